@@ -1,0 +1,1 @@
+"""Controllers behind one interface; installed as ``mobman_pin.controllers``."""

@@ -1,0 +1,65 @@
+"""The project's exception family: one base class, subclasses that carry data."""
+
+from __future__ import annotations
+
+
+class MobmanError(Exception):
+    """Base class of every error this package raises on purpose."""
+
+
+class ParameterError(MobmanError, ValueError):
+    """A parameter (of a robot, a scenario, a controller, ...) is missing, unknown or out of range.
+
+    Attributes:
+        field: name of the offending field.
+        value: the value that was given (``None`` when the field is missing).
+        allowed: human-readable allowed range or set, e.g. ``"> 0"`` or ``"one of pd, gpi"``.
+    """
+
+    def __init__(self, field: str, value: object, allowed: str, hint: str = "") -> None:
+        self.field = field
+        self.value = value
+        self.allowed = allowed
+        message = f"{field} = {value!r} is not allowed: expected {allowed}"
+        if hint:
+            message += f" ({hint})"
+        super().__init__(message)
+
+
+class UrdfError(MobmanError, ValueError):
+    """A URDF file or string cannot be turned into a model; the message says where and why."""
+
+
+class DivergenceError(MobmanError, RuntimeError):
+    """A simulation produced a non-finite or runaway state.
+
+    Attributes:
+        time: simulation time [s] at which the divergence was detected.
+        axis: name of the first offending axis (e.g. ``"q2"``).
+        value: the offending value.
+    """
+
+    def __init__(self, time: float, axis: str, value: float, what: str = "state") -> None:
+        self.time = time
+        self.axis = axis
+        self.value = value
+        super().__init__(
+            f"simulation diverged at t = {time:.4f} s: {what} of axis {axis} is {value!r}; "
+            "reduce the control period, soften the gains or check the reference"
+        )
+
+
+class SingularConfigurationError(MobmanError, ArithmeticError):
+    """The Jacobian is (numerically) rank deficient where a full-rank one is needed.
+
+    Attributes:
+        sigma_min: smallest singular value found. tol: the threshold it fell below.
+    """
+
+    def __init__(self, sigma_min: float, tol: float) -> None:
+        self.sigma_min = sigma_min
+        self.tol = tol
+        super().__init__(
+            f"the Jacobian is singular here (smallest singular value {sigma_min:.3g} < {tol:.3g});"
+            " use the damped pseudoinverse (mobman_pin.kinematics.damped_pinv)"
+        )

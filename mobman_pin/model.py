@@ -1,0 +1,493 @@
+"""The mobile manipulator: one Pinocchio model, the nonholonomic projection, reduced dynamics.
+
+Coordinates (the paper's, eqs 12 and 16):
+
+- ``q = [x, y, phi, q1, q2, q3]`` (6,): ``(x, y)`` is the arm base point ``h_p`` [m], ``phi`` the
+  heading [rad], ``q1..q3`` the arm joints [rad];
+- ``v = [u, omega, dq1, dq2, dq3]`` (5,): ``u`` the forward speed of the chassis point ``O``
+  [m/s], which has no lateral velocity, ``omega`` the heading rate [rad/s];
+- ``tau = [F, tau_a, tau1, tau2, tau3]`` (5,): the driving force along the heading [N], the
+  driving torque about z [N m] and the joint torques [N m]; ``tau_d`` in the same space.
+
+Pinocchio's own coordinates are the paper's ``q`` plus any wheel joints (the paper's robot has
+four, driven through the projection: their spin is ``(u ∓ c omega)/r``, eq 3). ``S_full`` stacks
+eq 16 over those wheel rows, so ``D_bar = S_full^T D S_full`` counts the wheels' spin inertia;
+``S`` is eq 16 itself (the six paper rows). The maths symbols (D, C, G, S, E, *_bar) are the
+paper's.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from scipy.linalg import lapack
+
+from .errors import ParameterError, UrdfError
+from .params import RobotParams, load_params
+from .urdf import ARM_JOINTS, BASE_JOINTS, EE_FRAME, WHEEL_JOINTS, urdf_string
+from .urdf_check import build_model_from_xml
+
+__all__ = ["RobotDescription", "Wheel", "ReducedDynamics", "MobileManipulator"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Wheel:
+    """A wheel joint driven through the projection: spin rate ``(u - side * c * omega) / r``.
+
+    Attributes:
+        joint: joint name in the model. side: +1 for a left wheel, -1 for a right one.
+    """
+
+    joint: str
+    side: int
+
+
+@dataclasses.dataclass(frozen=True)
+class RobotDescription:
+    """Which joints of a model are the planar base, the arm and the wheels.
+
+    Attributes:
+        base_joints: the three 1-DOF joints giving x [m], y [m] (prismatic) and phi [rad]
+            (revolute about z), in that order; they place the point ``h_p``.
+        arm_joints: the three 1-DOF arm joints (the paper's q1, q2, q3).
+        ee_frame: name of the end-effector frame.
+        l_p: distance from the no-lateral-slip point ``O`` forward to ``h_p`` [m].
+        wheels: wheel joints driven through the projection (may be empty).
+        wheel_radius: r [m]; half_track: c [m] (used for the wheels and by eq 3).
+        locked: joints to lock, by name, with their value [rad or m]; every other joint must be
+            a base, arm or wheel joint.
+    """
+
+    base_joints: tuple[str, str, str]
+    arm_joints: tuple[str, str, str]
+    ee_frame: str
+    l_p: float
+    wheel_radius: float
+    half_track: float
+    wheels: tuple[Wheel, ...] = ()
+    locked: Mapping[str, float] = dataclasses.field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for field in ("base_joints", "arm_joints"):
+            value = getattr(self, field)
+            if len(value) != 3 or not all(isinstance(n, str) for n in value):
+                raise ParameterError(field, value, "three joint names")
+        for field in ("wheel_radius", "half_track"):
+            value = getattr(self, field)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ParameterError(field, value, "a finite number > 0 [m]")
+        if not (isinstance(self.l_p, (int, float)) and math.isfinite(self.l_p)):
+            raise ParameterError("l_p", self.l_p, "a finite number [m]")
+        for wheel in self.wheels:
+            if wheel.side not in (1, -1):
+                raise ParameterError(f"wheels[{wheel.joint}].side", wheel.side, "+1 or -1")
+        object.__setattr__(self, "locked", dict(self.locked))
+
+
+@dataclasses.dataclass(frozen=True)
+class ReducedDynamics:
+    """The reduced model of eq 17: ``D v̇ + C v + G = E tau - tau_d`` (eq 18).
+
+    Attributes:
+        D: (5, 5) reduced inertia D_bar. C: (5, 5) reduced Coriolis matrix C_bar.
+        G: (5,) reduced gravity G_bar. E: (5, 5) reduced input matrix E_bar.
+    """
+
+    D: np.ndarray
+    C: np.ndarray
+    G: np.ndarray
+    E: np.ndarray
+
+
+class MobileManipulator:
+    """A Pinocchio model of a wheeled mobile manipulator in the paper's coordinates.
+
+    Build it with :meth:`from_params` (the paper's robot) or :meth:`from_urdf` (any robot with
+    a planar base and three arm joints). Methods take ``q`` (6,) and ``v`` (5,) as described in
+    the module docstring and return new arrays (callers may keep them).
+    """
+
+    def __init__(self, model: pin.Model, description: RobotDescription,
+                 params: RobotParams | None = None, urdf: str | None = None) -> None:
+        self.model = model
+        self.data = model.createData()
+        self.description = description
+        self.params = params
+        self.urdf = urdf
+        self._index(model, description)
+        self._l_p = float(description.l_p)
+        self._S = np.zeros((model.nv, 5))  # the constant part of S_full
+        for i, row in enumerate(self._arm_v):
+            self._S[row, 2 + i] = 1.0
+        self._S[self._base_v[2], 1] = 1.0
+        r, c = description.wheel_radius, description.half_track
+        for row, (side, spin) in zip(self._wheel_v, self._wheel_side):
+            self._S[row, 0] = spin / r
+            self._S[row, 1] = -spin * side * c / r
+
+    # -- construction -------------------------------------------------------------------------
+    @classmethod
+    def from_params(cls, spec: str | Path | RobotParams = "table2", *,
+                    mass_placement: str | None = None) -> MobileManipulator:
+        """The paper's robot from a parameter set: ``"table2"``, ``"table3"``, a TOML path, a
+        :class:`RobotParams`; ``mass_placement`` (``"paper"`` or ``"physical"``) overrides."""
+        params = load_params(spec, mass_placement=mass_placement)
+        xml = urdf_string(params)
+        model = build_model_from_xml(xml)
+        model.gravity.linear = np.array([0.0, 0.0, -params.g])
+        description = RobotDescription(
+            base_joints=BASE_JOINTS, arm_joints=ARM_JOINTS, ee_frame=EE_FRAME, l_p=params.l_p,
+            wheel_radius=params.r, half_track=params.c,
+            wheels=tuple(Wheel(name, side) for name, side in WHEEL_JOINTS),
+        )
+        return cls(model, description, params=params, urdf=xml)
+
+    @classmethod
+    def from_urdf(cls, urdf: str | Path, description: RobotDescription, *,
+                  add_planar_base_at: str | None = None) -> MobileManipulator:
+        """Any robot from a URDF file or string.
+
+        With ``add_planar_base_at=LINK``, three joints named ``description.base_joints`` (x, y,
+        yaw) are added from a new ``world`` link to ``LINK`` (the URDF's root), which turns a
+        fixed-base description into a mobile one. ``description.locked`` joints are locked.
+        """
+        from .urdf_check import add_planar_base, read_urdf_text
+
+        xml = read_urdf_text(urdf)
+        if add_planar_base_at is not None:
+            xml = add_planar_base(xml, add_planar_base_at, description.base_joints)
+        full = build_model_from_xml(xml)
+        model = _lock_joints(full, description.locked)
+        return cls(model, description, urdf=xml)
+
+    @classmethod
+    def tiago(cls) -> MobileManipulator:
+        """PAL's TIAGo from example-robot-data with an x-y-yaw base (see :mod:`.robots`)."""
+        from .robots import tiago
+
+        return tiago()
+
+    # -- indexing -----------------------------------------------------------------------------
+    def _index(self, model: pin.Model, d: RobotDescription) -> None:
+        def joint(name: str, role: str) -> pin.JointModel:
+            if not model.existJointName(name):
+                raise UrdfError(f"{role} joint {name!r} is not in the model; joints: "
+                                f"{', '.join(model.names[1:])}")
+            j = model.joints[model.getJointId(name)]
+            return j
+
+        base = [joint(n, "base") for n in d.base_joints]
+        arm = [joint(n, "arm") for n in d.arm_joints]
+        for j, name in zip(base + arm, d.base_joints + d.arm_joints):
+            if j.nq != 1 or j.nv != 1:
+                raise UrdfError(f"joint {name!r} must have one degree of freedom "
+                                f"(prismatic or revolute), it is {j.shortname()}")
+        wheels = [joint(w.joint, "wheel") for w in d.wheels]
+        for j, w in zip(wheels, d.wheels):
+            if j.nv != 1:
+                raise UrdfError(f"wheel joint {w.joint!r} must be revolute or continuous")
+        known = set(d.base_joints + d.arm_joints + tuple(w.joint for w in d.wheels))
+        extra = [n for n in model.names[1:] if n not in known]
+        if extra:
+            raise UrdfError(f"joints {', '.join(extra)} are neither base, arm nor wheel joints: "
+                            "list them in RobotDescription.locked")
+        if not model.existFrame(d.ee_frame):
+            raise UrdfError(f"end-effector frame {d.ee_frame!r} is not in the model")
+        self._base_q = [j.idx_q for j in base]
+        self._base_v = [j.idx_v for j in base]
+        self._arm_q = [j.idx_q for j in arm]
+        self._arm_v = [j.idx_v for j in arm]
+        self._paper_q = np.array(self._base_q + self._arm_q)
+        self._paper_v = np.array(self._base_v + self._arm_v)
+        self._wheel_v = [j.idx_v for j in wheels]
+        self._wheel_q = [(j.idx_q, j.nq) for j in wheels]
+        self._q_template = pin.neutral(model)
+        self._wheel_side = [_spin_direction(model, w, base[2].id)
+                            for w in d.wheels]
+        self._ee = model.getFrameId(d.ee_frame)
+
+    # -- coordinates --------------------------------------------------------------------------
+    @property
+    def nq(self) -> int:
+        """Size of the paper's configuration q (6)."""
+        return 6
+
+    @property
+    def nv(self) -> int:
+        """Size of the paper's velocity v (5)."""
+        return 5
+
+    def neutral(self) -> np.ndarray:
+        """q = 0 (6,): base at the origin heading along x, arm stretched forward."""
+        return np.zeros(6)
+
+    def random_configuration(self, rng: np.random.Generator, *, extent: float = 3.0
+                             ) -> np.ndarray:
+        """A random q (6,): x, y uniform in ±extent [m], angles uniform in [-pi, pi] (within the
+        arm joints' limits where they are tighter)."""
+        lower = np.full(6, -np.pi)
+        upper = np.full(6, np.pi)
+        lower[:2], upper[:2] = -extent, extent
+        for k, iq in enumerate(self._arm_q):
+            lower[3 + k] = max(-np.pi, self.model.lowerPositionLimit[iq])
+            upper[3 + k] = min(np.pi, self.model.upperPositionLimit[iq])
+        return rng.uniform(lower, upper)
+
+    def pin_configuration(self, q: np.ndarray, wheel_angles: Sequence[float] | None = None
+                          ) -> np.ndarray:
+        """Pinocchio's configuration (model.nq,) for the paper's q (6,) and wheel angles [rad]."""
+        qp = self._q_template.copy()
+        qp[self._paper_q] = q
+        if wheel_angles is not None:
+            for (iq, nq), angle in zip(self._wheel_q, wheel_angles):
+                if nq == 2:
+                    qp[iq], qp[iq + 1] = math.cos(angle), math.sin(angle)
+                else:
+                    qp[iq] = angle
+        return qp
+
+    def _check(self, q: np.ndarray, v: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
+        q = np.asarray(q, dtype=float)
+        if q.shape != (6,):
+            raise ParameterError("q", q.shape, "shape (6,): [x, y, phi, q1, q2, q3]")
+        if v is None:
+            return (q,)
+        v = np.asarray(v, dtype=float)
+        if v.shape != (5,):
+            raise ParameterError("v", v.shape, "shape (5,): [u, omega, dq1, dq2, dq3]")
+        return q, v
+
+    # -- projection (eq 16) -------------------------------------------------------------------
+    def S_full(self, q: np.ndarray) -> np.ndarray:
+        """S(q) over all of Pinocchio's velocity coordinates, wheels included (model.nv, 5)."""
+        S = self._S.copy()
+        phi = float(q[2])
+        c, s = math.cos(phi), math.sin(phi)
+        ix, iy = self._base_v[0], self._base_v[1]
+        S[ix, 0], S[ix, 1] = c, -self._l_p * s
+        S[iy, 0], S[iy, 1] = s, self._l_p * c
+        return S
+
+    def S(self, q: np.ndarray) -> np.ndarray:
+        """The nonholonomic projection of eq 16, q̇ = S(q) v (6, 5)."""
+        (q,) = self._check(q)
+        return self.S_full(q)[self._paper_v]
+
+    def S_dot_full(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """dS/dt along v, over Pinocchio's velocity coordinates (model.nv, 5) [1/s]."""
+        Sd = np.zeros((self.model.nv, 5))
+        phi, w = float(q[2]), float(v[1])
+        c, s = math.cos(phi), math.sin(phi)
+        ix, iy = self._base_v[0], self._base_v[1]
+        Sd[ix, 0], Sd[ix, 1] = -s * w, -self._l_p * c * w
+        Sd[iy, 0], Sd[iy, 1] = c * w, -self._l_p * s * w
+        return Sd
+
+    def S_dot(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """dS/dt along v (6, 5) [1/s]."""
+        q, v = self._check(q, v)
+        return self.S_dot_full(q, v)[self._paper_v]
+
+    def qdot(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """q̇ = S(q) v (6,): [ẋ, ẏ, φ̇, q̇1, q̇2, q̇3] (eq 16)."""
+        q, v = self._check(q, v)
+        return self.S(q) @ v
+
+    def wheel_rates(self, v: np.ndarray) -> np.ndarray:
+        """Spin rates of the wheels [rad/s] (n_wheels,), in ``description.wheels`` order."""
+        return self._S[self._wheel_v] @ np.asarray(v, dtype=float)
+
+    # -- full-coordinate dynamics (eq 15) -----------------------------------------------------
+    def D(self, q: np.ndarray) -> np.ndarray:
+        """Inertia matrix D(q) by CRBA (model.nv, model.nv) [kg, kg m, kg m^2].
+
+        CRBA fills the upper triangle; Pinocchio's Python binding mirrors it in C++
+        (``make_symmetric``), which is cheaper than any numpy mirroring."""
+        (q,) = self._check(q)
+        return pin.crba(self.model, self.data, self.pin_configuration(q))
+
+    def C(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Coriolis matrix C(q, q̇) with q̇ = S v (model.nv, model.nv), Pinocchio's choice
+        (Ḋ - 2C is skew-symmetric)."""
+        q, v = self._check(q, v)
+        return pin.computeCoriolisMatrix(self.model, self.data, self.pin_configuration(q),
+                                         self.S_full(q) @ v).copy()
+
+    def G(self, q: np.ndarray) -> np.ndarray:
+        """Generalized gravity G(q) (model.nv,) [N, N m]."""
+        (q,) = self._check(q)
+        return pin.computeGeneralizedGravity(self.model, self.data,
+                                             self.pin_configuration(q)).copy()
+
+    def E_full(self, q: np.ndarray) -> np.ndarray:
+        """Input matrix E (model.nv, 5): F along the heading and tau_a about z act on the base
+        joints, tau1..3 on the arm joints."""
+        E = np.zeros((self.model.nv, 5))
+        phi = float(q[2])
+        E[self._base_v[0], 0] = math.cos(phi)
+        E[self._base_v[1], 0] = math.sin(phi)
+        E[self._base_v[2], 1] = 1.0
+        for k, row in enumerate(self._arm_v):
+            E[row, 2 + k] = 1.0
+        return E
+
+    # -- reduced dynamics (eqs 17-18) ---------------------------------------------------------
+    def reduced_dynamics(self, q: np.ndarray, v: np.ndarray) -> ReducedDynamics:
+        """D_bar, C_bar, G_bar, E_bar of eq 17 at (q, v)."""
+        q, v = self._check(q, v)
+        qp = self.pin_configuration(q)
+        S = self.S_full(q)
+        M = pin.crba(self.model, self.data, qp)
+        Cf = pin.computeCoriolisMatrix(self.model, self.data, qp, S @ v)
+        G = pin.computeGeneralizedGravity(self.model, self.data, qp)
+        St = S.T
+        return ReducedDynamics(
+            D=St @ M @ S,
+            C=St @ M @ self.S_dot_full(q, v) + St @ Cf @ S,
+            G=St @ G,
+            E=St @ self.E_full(q),
+        )
+
+    def bias(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """C_bar v + G_bar (5,) from one RNEA call: S^T rnea(q, S v, Ṡ v)."""
+        q, v = self._check(q, v)
+        S = self.S_full(q)
+        tau = pin.rnea(self.model, self.data, self.pin_configuration(q), S @ v,
+                       self.S_dot_full(q, v) @ v)
+        return S.T @ tau
+
+    def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+                         tau_d: np.ndarray | None = None) -> np.ndarray:
+        """v̇ = D_bar^-1 (E_bar tau - C_bar v - G_bar - tau_d) (eq 18) (5,).
+
+        One CRBA, one RNEA and a Cholesky solve; ``tau``, ``tau_d`` (5,) in [N, N m].
+        """
+        q, v = self._check(q, v)
+        qp = self._q_template.copy()
+        qp[self._paper_q] = q
+        S = self.S_full(q)
+        St = S.T
+        M = pin.crba(self.model, self.data, qp)
+        b = pin.rnea(self.model, self.data, qp, S @ v, self.S_dot_full(q, v) @ v)
+        phi = q[2]
+        Etau = np.zeros(self.model.nv)
+        Etau[self._base_v[0]] = tau[0] * math.cos(phi)
+        Etau[self._base_v[1]] = tau[0] * math.sin(phi)
+        Etau[self._base_v[2]] = tau[1]
+        Etau[self._arm_v] = tau[2:]
+        rhs = St @ (Etau - b)
+        if tau_d is not None:
+            rhs -= tau_d
+        _, x, info = lapack.dposv(St @ M @ S, rhs)
+        if info != 0:
+            raise ParameterError("q", q.tolist(), "a configuration where D_bar is positive "
+                                 "definite", hint=f"LAPACK dposv info = {info}")
+        return x
+
+    # -- energies -----------------------------------------------------------------------------
+    def kinetic_energy(self, q: np.ndarray, v: np.ndarray) -> float:
+        """K = ½ (S v)^T D (S v) [J] (wheels' spin included)."""
+        q, v = self._check(q, v)
+        return float(pin.computeKineticEnergy(self.model, self.data, self.pin_configuration(q),
+                                              self.S_full(q) @ v))
+
+    def potential_energy(self, q: np.ndarray) -> float:
+        """P = Σ m_i g z_i [J], zero at ground level."""
+        (q,) = self._check(q)
+        return float(pin.computePotentialEnergy(self.model, self.data,
+                                                self.pin_configuration(q)))
+
+    # -- kinematics ---------------------------------------------------------------------------
+    def ee_position(self, q: np.ndarray) -> np.ndarray:
+        """End-effector position h(q) in the world frame (3,) [m]."""
+        (q,) = self._check(q)
+        pin.forwardKinematics(self.model, self.data, self.pin_configuration(q))
+        return pin.updateFramePlacement(self.model, self.data, self._ee).translation.copy()
+
+    def ee_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """J(q) of eq 6, ḣ = J v (3, 5), from Pinocchio's LOCAL_WORLD_ALIGNED frame Jacobian
+        composed with S_full(q)."""
+        (q,) = self._check(q)
+        qp = self._q_template.copy()
+        qp[self._paper_q] = q
+        Jf = pin.computeFrameJacobian(self.model, self.data, qp, self._ee,
+                                      pin.LOCAL_WORLD_ALIGNED)
+        return Jf[:3] @ self.S_full(q)
+
+    def frame_velocity(self, q: np.ndarray, v: np.ndarray, frame: str) -> np.ndarray:
+        """Linear velocity of a frame's origin, in that frame's axes (3,) [m/s]."""
+        q, v = self._check(q, v)
+        fid = self.model.getFrameId(frame)
+        if fid >= self.model.nframes:
+            raise ParameterError("frame", frame, "a frame of the model")
+        qp = self.pin_configuration(q)
+        pin.forwardKinematics(self.model, self.data, qp, self.S_full(q) @ v)
+        return pin.getFrameVelocity(self.model, self.data, fid, pin.LOCAL).linear.copy()
+
+    # -- inputs -------------------------------------------------------------------------------
+    def wheel_torques(self, tau: np.ndarray) -> tuple[float, float]:
+        """Left and right side wheel torques [N m] giving tau[:2] = [F, tau_a] (eq 3
+        transposed): tau_L = r/2 (F - tau_a / c), tau_R = r/2 (F + tau_a / c)."""
+        r, c = self.description.wheel_radius, self.description.half_track
+        F, ta = float(tau[0]), float(tau[1])
+        return 0.5 * r * (F - ta / c), 0.5 * r * (F + ta / c)
+
+    def summary(self) -> str:
+        """A few lines describing the model (sizes, masses, joints)."""
+        names = self.model.names[1:]
+        mass = sum(inertia.mass for inertia in self.model.inertias)
+        lines = [
+            f"model: {self.model.name}  (Pinocchio nq = {self.model.nq}, nv = {self.model.nv}; "
+            f"paper q: 6, v: 5)",
+            f"joints: {', '.join(names)}",
+            f"total mass: {mass:.4f} kg",
+            f"base joints: {', '.join(self.description.base_joints)}; arm joints: "
+            f"{', '.join(self.description.arm_joints)}; end effector: {self.description.ee_frame}",
+            f"l_p = {self._l_p:g} m, r = {self.description.wheel_radius:g} m, "
+            f"c = {self.description.half_track:g} m, wheels driven: {len(self.description.wheels)}",
+        ]
+        if self.params is not None:
+            lines.append(f"parameters: {self.params.name} (mass placement: "
+                         f"{self.params.mass_placement})")
+        return "\n".join(lines)
+
+
+def _spin_direction(model: pin.Model, wheel: Wheel, yaw_joint: int) -> tuple[int, int]:
+    """(side, spin): the wheel's side, checked against its position in the base frame, and +1
+    if its joint axis points along the base's +y (positive spin rolls forward), -1 if along -y.
+    """
+    data = model.createData()
+    pin.forwardKinematics(model, data, pin.neutral(model))
+    jid = model.getJointId(wheel.joint)
+    base = data.oMi[yaw_joint]
+    local = base.inverse() * data.oMi[jid]
+    axis = local.rotation @ np.asarray(data.joints[jid].S).reshape(-1)[3:6]
+    if abs(abs(axis[1]) - 1.0) > 1e-6:
+        raise UrdfError(f"wheel joint {wheel.joint!r} must turn about the base's y axis; its "
+                        f"axis in the base frame is {axis.round(6).tolist()}")
+    if wheel.side * local.translation[1] <= 0:
+        raise UrdfError(f"wheel joint {wheel.joint!r} is declared side {wheel.side:+d} (+1 left)"
+                        f" but sits at y = {local.translation[1]:.4f} m in the base frame")
+    return wheel.side, (1 if axis[1] > 0 else -1)
+
+
+def _lock_joints(model: pin.Model, locked: Mapping[str, float]) -> pin.Model:
+    if not locked:
+        return model
+    q_ref = pin.neutral(model)
+    ids = []
+    for name, value in locked.items():
+        if not model.existJointName(name):
+            raise UrdfError(f"locked joint {name!r} is not in the model")
+        j = model.joints[model.getJointId(name)]
+        if j.nq == 2:  # continuous joint: (cos, sin)
+            q_ref[j.idx_q], q_ref[j.idx_q + 1] = math.cos(value), math.sin(value)
+        else:
+            q_ref[j.idx_q] = value
+        ids.append(model.getJointId(name))
+    return pin.buildReducedModel(model, sorted(ids), q_ref)
