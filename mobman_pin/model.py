@@ -114,7 +114,7 @@ class MobileManipulator:
 
     def __init__(self, model: pin.Model, description: RobotDescription,
                  params: RobotParams | None = None, urdf: str | None = None) -> None:
-        self.model = model
+        self.model = model = pin.Model(model)  # our own copy: the caller's model is untouched
         self.data = model.createData()
         self.description = description
         self.params = params
@@ -209,6 +209,8 @@ class MobileManipulator:
         self._q_template = pin.neutral(model)
         self._wheel_side = [_spin_direction(model, w, base[2].id)
                             for w in d.wheels]
+        for w in d.wheels:
+            _make_axisymmetric(model, w.joint)
         self._ee = model.getFrameId(d.ee_frame)
 
     # -- coordinates --------------------------------------------------------------------------
@@ -474,6 +476,38 @@ def _spin_direction(model: pin.Model, wheel: Wheel, yaw_joint: int) -> tuple[int
         raise UrdfError(f"wheel joint {wheel.joint!r} is declared side {wheel.side:+d} (+1 left)"
                         f" but sits at y = {local.translation[1]:.4f} m in the base frame")
     return wheel.side, (1 if axis[1] > 0 else -1)
+
+
+#: Largest asymmetry of a wheel about its axle that is smoothed away [kg m^2 and m].
+_WHEEL_ASYMMETRY_TOL = 1e-6
+
+
+def _make_axisymmetric(model: pin.Model, joint: str) -> None:
+    """Make a wheel's inertia exactly axisymmetric about its axle, in place.
+
+    The paper's state carries no wheel angles, so the dynamics must not depend on them; real
+    descriptions carry rounding noise (TIAGo's wheels: products of inertia of 4e-8 kg m^2),
+    which is averaged out. Larger asymmetries raise UrdfError.
+    """
+    jid = model.getJointId(joint)
+    data = model.createData()
+    pin.forwardKinematics(model, data, pin.neutral(model))
+    axis = np.asarray(data.joints[jid].S).reshape(-1)[3:6]
+    axis = axis / np.linalg.norm(axis)
+    body = model.inertias[jid]
+    inertia = np.asarray(body.inertia)
+    spin = float(axis @ inertia @ axis)
+    across = 0.5 * (np.trace(inertia) - spin)
+    outer = np.outer(axis, axis)
+    symmetric = spin * outer + across * (np.eye(3) - outer)
+    lever = np.asarray(body.lever)
+    on_axis = float(lever @ axis) * axis
+    if (np.abs(symmetric - inertia).max() > _WHEEL_ASYMMETRY_TOL
+            or np.abs(on_axis - lever).max() > _WHEEL_ASYMMETRY_TOL):
+        raise UrdfError(f"wheel {joint!r} is not axisymmetric about its axle (inertia "
+                        f"{inertia.round(8).tolist()}, centre of mass {lever.tolist()}): the "
+                        "dynamics would depend on the wheel angle")
+    model.inertias[jid] = pin.Inertia(body.mass, on_axis, symmetric)
 
 
 def _lock_joints(model: pin.Model, locked: Mapping[str, float]) -> pin.Model:

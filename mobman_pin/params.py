@@ -207,6 +207,8 @@ class RobotParams:
         A mapping may start from a named set with ``base = "table2"`` and override some keys.
         """
         data = dict(data)
+        if name is not None:
+            data.setdefault("name", name)
         base_name = data.pop("base", None)
         if base_name is not None:
             if base_name not in NAMED_PARAMS:
@@ -214,8 +216,6 @@ class RobotParams:
             merged = NAMED_PARAMS[base_name].to_dict()
             merged.update(data)
             data = merged
-        if name is not None:
-            data.setdefault("name", name)
         unknown = sorted(set(data) - _FIELD_NAMES)
         if unknown:
             raise ParameterError(unknown[0], data[unknown[0]], "a RobotParams field",

@@ -76,7 +76,7 @@ def axis_index(axis: str | int) -> int:
 
 def _as_float(name: str, value: Any) -> float:
     """``value`` as a finite Python float, or a ParameterError naming ``name``."""
-    if isinstance(value, bool):
+    if isinstance(value, (bool, str, bytes)):
         raise ParameterError(name, value, "a finite number")
     try:
         result = float(value)
@@ -100,9 +100,12 @@ def _check_time(t: Any, name: str = "t") -> None:
 def _as_times(ts: Any, name: str = "ts") -> np.ndarray:
     """``ts`` as a 1-D float array of finite times [s], shape (N,)."""
     try:
-        arr = np.asarray(ts, dtype=float)
+        arr = np.asarray(ts)
     except (TypeError, ValueError):
         raise ParameterError(name, ts, "a 1-D array of finite times [s]") from None
+    if arr.dtype.kind not in "iuf":  # no bool, str or object arrays
+        raise ParameterError(name, ts, "a 1-D array of finite times [s]")
+    arr = arr.astype(float, copy=False)
     if arr.ndim != 1:
         raise ParameterError(name, f"array of shape {arr.shape}", "a 1-D array of times, (N,)")
     if not np.all(np.isfinite(arr)):
@@ -113,9 +116,11 @@ def _as_times(ts: Any, name: str = "ts") -> np.ndarray:
 def _as_vector(name: str, value: Any, size: int) -> tuple[float, ...]:
     """``value`` as a tuple of ``size`` finite floats (shape (size,))."""
     try:
-        arr = np.asarray(value, dtype=float)
+        arr = np.asarray(value)
     except (TypeError, ValueError):
         raise ParameterError(name, value, f"{size} finite numbers") from None
+    if arr.dtype.kind not in "iuf":  # no bool, str or object arrays
+        raise ParameterError(name, value, f"{size} finite numbers")
     if arr.shape != (size,):
         raise ParameterError(name, value, f"an array of shape ({size},), got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
