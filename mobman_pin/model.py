@@ -122,6 +122,7 @@ class MobileManipulator:
         self._index(model, description)
         self._l_p = float(description.l_p)
         self._S = np.zeros((model.nv, 5))  # the constant part of S_full
+        self._zeros_nv = np.zeros(model.nv)
         for i, row in enumerate(self._arm_v):
             self._S[row, 2 + i] = 1.0
         self._S[self._base_v[2], 1] = 1.0
@@ -129,6 +130,7 @@ class MobileManipulator:
         for row, (side, spin) in zip(self._wheel_v, self._wheel_side):
             self._S[row, 0] = spin / r
             self._S[row, 1] = -spin * side * c / r
+        self._S_work = self._S.copy()  # scratch S for forward_dynamics, never returned
 
     # -- construction -------------------------------------------------------------------------
     @classmethod
@@ -367,25 +369,33 @@ class MobileManipulator:
                          tau_d: np.ndarray | None = None) -> np.ndarray:
         """v̇ = D_bar^-1 (E_bar tau - C_bar v - G_bar - tau_d) (eq 18) (5,).
 
-        One CRBA, one RNEA and a Cholesky solve; ``tau``, ``tau_d`` (5,) in [N, N m].
+        One CRBA, one RNEA (which gives D Ṡ v + C S v + G at once) and a Cholesky solve;
+        ``tau``, ``tau_d`` (5,) in [N, N m]. This is the simulator's hot path: the structure of
+        S (only the x, y rows depend on phi) is used instead of building S and Ṡ.
         """
         q, v = self._check(q, v)
+        tau = np.asarray(tau, dtype=float)
+        if tau.shape != (5,):
+            raise ParameterError("tau", tau.shape, "shape (5,): [F, tau_a, tau1, tau2, tau3]")
         qp = self._q_template.copy()
         qp[self._paper_q] = q
-        S = self.S_full(q)
-        St = S.T
-        M = pin.crba(self.model, self.data, qp)
-        b = pin.rnea(self.model, self.data, qp, S @ v, self.S_dot_full(q, v) @ v)
-        phi = q[2]
-        Etau = np.zeros(self.model.nv)
-        Etau[self._base_v[0]] = tau[0] * math.cos(phi)
-        Etau[self._base_v[1]] = tau[0] * math.sin(phi)
-        Etau[self._base_v[2]] = tau[1]
-        Etau[self._arm_v] = tau[2:]
-        rhs = St @ (Etau - b)
+        phi, u, w = q[2], v[0], v[1]
+        c, s, lp = math.cos(phi), math.sin(phi), self._l_p
+        ix, iy = self._base_v[0], self._base_v[1]
+        S = self._S_work
+        S[ix, 0], S[ix, 1], S[iy, 0], S[iy, 1] = c, -lp * s, s, lp * c
+        S_dot_v = self._zeros_nv.copy()
+        S_dot_v[ix] = (-s * u - lp * c * w) * w
+        S_dot_v[iy] = (c * u - lp * s * w) * w
+        # E_bar = S^T E is the identity for this input (reduced_dynamics computes it; a test
+        # checks it), so E_bar tau = tau.
+        rhs = tau - S.T @ pin.rnea(self.model, self.data, qp, S @ v, S_dot_v)
         if tau_d is not None:
+            if np.shape(tau_d) != (5,):
+                raise ParameterError("tau_d", np.shape(tau_d), "shape (5,) [N, N m]")
             rhs -= tau_d
-        _, x, info = lapack.dposv(St @ M @ S, rhs)
+        M = pin.crba(self.model, self.data, qp)
+        _, x, info = lapack.dposv(S.T @ M @ S, rhs)
         if info != 0:
             raise ParameterError("q", q.tolist(), "a configuration where D_bar is positive "
                                  "definite", hint=f"LAPACK dposv info = {info}")

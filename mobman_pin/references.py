@@ -426,7 +426,8 @@ class BezierReference(JointReference):
         """Vectorised :meth:`evaluate` at ``ts`` (N,) [s]: three arrays of shape (N, 5)."""
         ts = _as_times(ts)
         columns = [axis._sample(ts) for axis in self.axes]
-        return tuple(np.stack([c[k] for c in columns], axis=1) for k in range(3))  # type: ignore[return-value]
+        p, v, a = (np.stack([c[k] for c in columns], axis=1) for k in range(3))
+        return p, v, a
 
 
 # --------------------------------------------------------------------------- Cartesian references

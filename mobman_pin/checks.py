@@ -1,0 +1,100 @@
+"""Self-checks of a model at random configurations: the numbers `mobman info` prints.
+
+Each check compares two independent routes and returns the largest discrepancy, so a user can
+see at a glance that a model (theirs, from a URDF, or the paper's) is consistent.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from .kinematics import paper_jacobian
+from .model import MobileManipulator
+
+__all__ = ["SelfCheck", "self_check"]
+
+
+@dataclasses.dataclass(frozen=True)
+class SelfCheck:
+    """Largest discrepancies found over the sampled configurations.
+
+    Attributes:
+        samples: number of random (q, v) pairs.
+        jacobian_vs_eq6: max |J_pinocchio - J_eq6| (None when the robot is not the paper's).
+        jacobian_vs_fd: max |J v - FD of h along S v| [m/s].
+        D_bar_min_eig: smallest eigenvalue of D_bar seen (must be > 0).
+        D_bar_asymmetry: max |D_bar - D_bar^T|.
+        skew_residual: max |N + N^T| with N = Ḋ̄ (finite difference) - 2 C̄.
+        bias_two_routes: max |C̄ v + Ḡ - S^T RNEA(q, S v, Ṡ v)| [N, N m].
+        lateral_velocity_O: max |lateral velocity of O| from Pinocchio [m/s] (paper robot).
+    """
+
+    samples: int
+    jacobian_vs_eq6: float | None
+    jacobian_vs_fd: float
+    D_bar_min_eig: float
+    D_bar_asymmetry: float
+    skew_residual: float
+    bias_two_routes: float
+    lateral_velocity_O: float | None
+
+    def passed(self) -> bool:
+        """True when every discrepancy is at round-off or finite-difference level."""
+        ok = (self.jacobian_vs_fd < 1e-6 and self.D_bar_min_eig > 0
+              and self.D_bar_asymmetry < 1e-9 and self.skew_residual < 1e-4
+              and self.bias_two_routes < 1e-8)
+        if self.jacobian_vs_eq6 is not None:
+            ok = ok and self.jacobian_vs_eq6 < 1e-10
+        if self.lateral_velocity_O is not None:
+            ok = ok and self.lateral_velocity_O < 1e-10
+        return ok
+
+    def lines(self) -> list[str]:
+        """Human-readable lines, one per check."""
+        rows = [
+            ("J (Pinocchio) vs eq 6 by hand", self.jacobian_vs_eq6),
+            ("J v vs finite difference of h", self.jacobian_vs_fd),
+            ("min eigenvalue of D_bar", self.D_bar_min_eig),
+            ("|D_bar - D_bar^T|", self.D_bar_asymmetry),
+            ("|N + N^T|, N = dD_bar/dt - 2 C_bar", self.skew_residual),
+            ("C_bar v + G_bar vs one RNEA", self.bias_two_routes),
+            ("lateral velocity of O", self.lateral_velocity_O),
+        ]
+        return [f"  {name:38s} {'n/a' if value is None else f'{value:.3e}'}"
+                for name, value in rows]
+
+
+def self_check(robot: MobileManipulator, *, samples: int = 10, seed: int = 0) -> SelfCheck:
+    """Run the checks at ``samples`` seeded random (q, v)."""
+    rng = np.random.default_rng(seed)
+    h = 1e-6
+    worst = dict(eq6=0.0, fd=0.0, eig=np.inf, asym=0.0, skew=0.0, bias=0.0, lat=0.0)
+    chassis = robot.params is not None
+    for _ in range(samples):
+        q, v = robot.random_configuration(rng), rng.normal(size=5)
+        qdot = robot.S(q) @ v
+        J = robot.ee_jacobian(q)
+        if robot.params is not None:
+            worst["eq6"] = max(worst["eq6"], float(np.abs(J - paper_jacobian(q, robot.params)).max()))
+        fd = (robot.ee_position(q + h * qdot) - robot.ee_position(q - h * qdot)) / (2 * h)
+        worst["fd"] = max(worst["fd"], float(np.abs(J @ v - fd).max()))
+        dyn = robot.reduced_dynamics(q, v)
+        worst["eig"] = min(worst["eig"], float(np.linalg.eigvalsh(dyn.D)[0]))
+        worst["asym"] = max(worst["asym"], float(np.abs(dyn.D - dyn.D.T).max()))
+        D_dot = (robot.reduced_dynamics(q + h * qdot, v).D
+                 - robot.reduced_dynamics(q - h * qdot, v).D) / (2 * h)
+        N = D_dot - 2 * dyn.C
+        worst["skew"] = max(worst["skew"], float(np.abs(N + N.T).max()))
+        worst["bias"] = max(worst["bias"],
+                            float(np.abs(dyn.C @ v + dyn.G - robot.bias(q, v)).max()))
+        if chassis:
+            worst["lat"] = max(worst["lat"], abs(float(robot.frame_velocity(q, v, "chassis")[1])))
+    return SelfCheck(
+        samples=samples,
+        jacobian_vs_eq6=worst["eq6"] if robot.params is not None else None,
+        jacobian_vs_fd=worst["fd"], D_bar_min_eig=worst["eig"], D_bar_asymmetry=worst["asym"],
+        skew_residual=worst["skew"], bias_two_routes=worst["bias"],
+        lateral_velocity_O=worst["lat"] if chassis else None,
+    )
