@@ -134,23 +134,28 @@ class BSplineNetwork:
         self._weights = self._checked_weights(initial_weights)
 
         n, k, m, c = self._n_inputs, self._order, self._n_intervals, self._n_channels
-        per_input = m + k - 1
-        # x -> t = x * scale + shift in [0, m] knot units; interval j = min(floor(t), m - 1).
-        self._scale = m / (bounds[1] - bounds[0])
-        self._shift = -bounds[0] * self._scale
-        self._segments = _uniform_segment_matrix(k)
+        # Constants of the hot path, as arrays: numpy mixes 0-d arrays with arrays faster than
+        # Python floats. Input x -> t = x * scale + shift in [0, m] knot units.
+        self._scale = np.array(m / (bounds[1] - bounds[0]))
+        self._shift = np.array(-bounds[0] * m / (bounds[1] - bounds[0]))
+        self._t_max = np.array(float(m))
+        self._j_max = np.array(m - 1)
+        self._zero = np.array(0.0)
         self._powers = np.arange(k, dtype=float)
-        # Flat row of W (viewed as (C * n_basis, O)) of the block's first basis function, and
-        # the offsets of the k**n block's entries (C order over the inputs), in exact floats.
-        self._strides = per_input ** np.arange(n - 1, -1, -1, dtype=float)
+        self._segments = _uniform_segment_matrix(k)
+        if self._output_bounds is not None:
+            self._lo = np.ascontiguousarray(self._output_bounds[:, 0])
+            self._hi = np.ascontiguousarray(self._output_bounds[:, 1])
+        # Row, in W viewed as (C * n_basis, O), of each entry of each channel's active k**n block
+        # (C order over the inputs): rows = strides @ j + block_rows, j the (n, C) intervals.
+        self._strides = (m + k - 1) ** np.arange(n - 1, -1, -1)
         block = np.indices((k,) * n).reshape(n, -1)
-        self._offsets = self._strides @ block
-        self._channel_rows = np.arange(c, dtype=float) * self.n_basis
+        self._block_rows = (np.arange(c) * self.n_basis)[:, None] + (self._strides @ block)
         self._rows_view = self._weights.reshape(c * self.n_basis, self._n_outputs)
-        # Memo of the last basis evaluation, so that update(x, .) after predict(x) reuses it.
-        self._last_x = np.full((c, n), np.nan)
-        self._last_rows = np.zeros((c, k**n), dtype=np.intp)
-        self._last_a = np.zeros((c, k**n))
+        # The active block of the last input: (x.tobytes(), rows, a as (C, 1, K), a as (C, K, 1),
+        # weights there (C, K, O)). update() keeps the cached weights equal to W's, so that
+        # predict(x) then update(x, e_n) evaluates the basis once.
+        self._memo: tuple[bytes, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def _checked_output_bounds(self, output_bounds: ArrayLike | None) -> np.ndarray | None:
         if output_bounds is None:
@@ -180,7 +185,8 @@ class BSplineNetwork:
         if not np.isfinite(values).all():
             raise ParameterError("initial_weights", "non-finite values", "finite values")
         if self._output_bounds is not None and not (
-            (values >= self._output_bounds[:, 0]).all() and (values <= self._output_bounds[:, 1]).all()
+            (values >= self._output_bounds[:, 0]).all()
+            and (values <= self._output_bounds[:, 1]).all()
         ):
             raise ParameterError(
                 "initial_weights", "values outside output_bounds", "within output_bounds"
@@ -241,43 +247,51 @@ class BSplineNetwork:
 
     # -- evaluation and learning ----------------------------------------------------------------
 
-    def _local_basis(self, x: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-        """Rows of W (flat, shape (C, k**n)) and basis values (C, k**n) of the active block."""
+    def _active(
+        self, x: ArrayLike
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The active block at inputs x (C, n), exploiting local support.
+
+        Returns rows of W in its (C * n_basis, O) view (C, K), the nonzero basis values a as
+        (C, 1, K) and as (C, K, 1), and the weights at those rows (C, K, O); K = order**n_inputs.
+        """
         x = np.asarray(x, dtype=float)
         c, n = self._n_channels, self._n_inputs
         if x.shape != (c, n):
             raise ParameterError("x", f"array of shape {x.shape}", f"shape ({c}, {n})")
-        if (x == self._last_x).all():
-            return self._last_rows, self._last_a
-        t = x * self._scale
+        key = x.tobytes()
+        if self._memo is not None and self._memo[0] == key:
+            return self._memo[1:]
+        t = np.multiply(x.T, self._scale)  # (n, C)
         t += self._shift
-        np.clip(t, 0.0, self._n_intervals, out=t)
-        if math.isnan(t.sum()):
+        np.maximum(t, self._zero, out=t)
+        np.minimum(t, self._t_max, out=t)
+        if math.isnan(sum(t.ravel().tolist())):
             raise ParameterError("x", x.tolist(), "no NaN (values outside the range are clipped)")
-        j = np.floor(t)
-        np.minimum(j, self._n_intervals - 1, out=j)
-        u = t - j
-        values = (u[..., None] ** self._powers) @ self._segments  # (C, n, k)
-        a = values[:, 0, :]
+        j = t.astype(np.intp)  # floor(t), as t >= 0
+        np.minimum(j, self._j_max, out=j)  # x = hi belongs to the last interval
+        values = ((t - j)[..., None] ** self._powers) @ self._segments  # (n, C, k)
+        np.maximum(values, self._zero, out=values)  # cancellation near u = 1 can give -1e-17
+        a = values[0]
         for i in range(1, n):
-            a = (a[:, :, None] * values[:, i, None, :]).reshape(c, -1)
-        rows = ((j @ self._strides + self._channel_rows)[:, None] + self._offsets).astype(np.intp)
-        self._last_x[...] = x
-        self._last_rows, self._last_a = rows, a
-        return rows, a
+            a = (a[:, :, None] * values[i][:, None, :]).reshape(c, -1)
+        rows = (self._strides @ j)[:, None] + self._block_rows
+        a_row, a_col = a[:, None, :], a[:, :, None]
+        block = np.take(self._rows_view, rows, axis=0)
+        self._memo = (key, rows, a_row, a_col, block)
+        return rows, a_row, a_col, block
 
     def basis(self, x: ArrayLike) -> np.ndarray:
         """Multivariate basis vectors a(x), shape (C, n_basis), for inputs x of shape (C, n)."""
-        rows, a = self._local_basis(x)
+        rows, a_row, _, _ = self._active(x)
         dense = np.zeros(self._n_channels * self.n_basis)
-        dense[rows] = a
+        dense[rows] = a_row[:, 0, :]
         return dense.reshape(self._n_channels, self.n_basis)
 
     def predict(self, x: ArrayLike) -> np.ndarray:
         """Outputs y = a(x) W of eq 32, shape (C, O), for inputs x of shape (C, n)."""
-        rows, a = self._local_basis(x)
-        block = np.take(self._rows_view, rows, axis=0)  # (C, k**n, O)
-        return np.matmul(a[:, None, :], block)[:, 0, :]
+        _, a_row, _, block = self._active(x)
+        return np.matmul(a_row, block)[:, 0, :]
 
     def update(self, x: ArrayLike, e_n: ArrayLike) -> np.ndarray:
         """One step of eq 33, W <- W + ℓ e_n a / ||a||², per channel and output; new outputs.
@@ -292,21 +306,19 @@ class BSplineNetwork:
             shape (C, O).
         """
         e_n = np.asarray(e_n, dtype=float)
-        if e_n.shape != (self._n_channels, self._n_outputs):
-            raise ParameterError(
-                "e_n", f"array of shape {e_n.shape}", f"shape ({self._n_channels}, {self._n_outputs})"
-            )
-        if not math.isfinite(e_n.sum()):
+        c, o = self._n_channels, self._n_outputs
+        if e_n.shape != (c, o):
+            raise ParameterError("e_n", f"array of shape {e_n.shape}", f"shape ({c}, {o})")
+        if not math.isfinite(sum(e_n.ravel().tolist())) and not np.isfinite(e_n).all():
             raise ParameterError("e_n", e_n.tolist(), "finite values")
-        rows, a = self._local_basis(x)
-        gain = self._learning_rate / np.einsum("ck,ck->c", a, a)  # ||a||² >= 1 / k**n > 0
-        block = np.take(self._rows_view, rows, axis=0)
-        block += a[:, :, None] * (e_n * gain[:, None])[:, None, :]
+        rows, a_row, a_col, block = self._active(x)
+        gain = self._learning_rate / np.matmul(a_row, a_col)  # ℓ / ||a||², (C, 1, 1)
+        block += np.matmul(a_col * gain, e_n[:, None, :])
         if self._output_bounds is not None:
-            np.maximum(block, self._output_bounds[:, 0], out=block)
-            np.minimum(block, self._output_bounds[:, 1], out=block)
+            np.maximum(block, self._lo, out=block)
+            np.minimum(block, self._hi, out=block)
         self._rows_view[rows] = block
-        return np.matmul(a[:, None, :], block)[:, 0, :]
+        return np.matmul(a_row, block)[:, 0, :]
 
     # -- persistence ---------------------------------------------------------------------------
 
@@ -347,7 +359,7 @@ class BSplineNetwork:
         weights = fields["weights"]
         if weights.ndim != 3:
             raise ParameterError(
-                "weights", f"array of shape {weights.shape}", "shape (n_channels, n_basis, n_outputs)"
+                "weights", f"array of shape {weights.shape}", "(n_channels, n_basis, n_outputs)"
             )
         bounds = fields["output_bounds"]
         return cls(

@@ -365,40 +365,62 @@ class MobileManipulator:
                        self.S_dot_full(q, v) @ v)
         return S.T @ tau
 
-    def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
-                         tau_d: np.ndarray | None = None) -> np.ndarray:
-        """v̇ = D_bar^-1 (E_bar tau - C_bar v - G_bar - tau_d) (eq 18) (5,).
-
-        One CRBA, one RNEA (which gives D Ṡ v + C S v + G at once) and a Cholesky solve;
-        ``tau``, ``tau_d`` (5,) in [N, N m]. This is the simulator's hot path: the structure of
-        S (only the x, y rows depend on phi) is used instead of building S and Ṡ.
-        """
-        q, v = self._check(q, v)
-        tau = np.asarray(tau, dtype=float)
-        if tau.shape != (5,):
-            raise ParameterError("tau", tau.shape, "shape (5,): [F, tau_a, tau1, tau2, tau3]")
-        qp = self._q_template.copy()
-        qp[self._paper_q] = q
-        phi, u, w = q[2], v[0], v[1]
+    def _S_work_at(self, phi: float) -> np.ndarray:
+        """The scratch S_full at heading phi (internal, overwritten by the next call)."""
         c, s, lp = math.cos(phi), math.sin(phi), self._l_p
         ix, iy = self._base_v[0], self._base_v[1]
         S = self._S_work
         S[ix, 0], S[ix, 1], S[iy, 0], S[iy, 1] = c, -lp * s, s, lp * c
+        return S
+
+    def reduced_mass(self, q: np.ndarray) -> np.ndarray:
+        """D_bar(q) = S^T D S (5, 5) from one CRBA: what a positions-only controller needs."""
+        (q,) = self._check(q)
+        qp = self._q_template.copy()
+        qp[self._paper_q] = q
+        S = self._S_work_at(q[2])
+        return S.T @ pin.crba(self.model, self.data, qp) @ S
+
+    def reduced_mass_and_bias(self, q: np.ndarray, v: np.ndarray
+                              ) -> tuple[np.ndarray, np.ndarray]:
+        """(D_bar (5, 5), C_bar v + G_bar (5,)) from one CRBA and one RNEA.
+
+        RNEA(q, S v, Ṡ v) gives D Ṡ v + C S v + G at once; the structure of S (only the x, y
+        rows depend on phi) is used instead of building S and Ṡ. The simulator's hot path.
+        """
+        q, v = self._check(q, v)
+        qp = self._q_template.copy()
+        qp[self._paper_q] = q
+        phi, u, w = q[2], v[0], v[1]
+        c, s, lp = math.cos(phi), math.sin(phi), self._l_p
+        S = self._S_work_at(phi)
         S_dot_v = self._zeros_nv.copy()
-        S_dot_v[ix] = (-s * u - lp * c * w) * w
-        S_dot_v[iy] = (c * u - lp * s * w) * w
-        # E_bar = S^T E is the identity for this input (reduced_dynamics computes it; a test
-        # checks it), so E_bar tau = tau.
-        rhs = tau - S.T @ pin.rnea(self.model, self.data, qp, S @ v, S_dot_v)
+        S_dot_v[self._base_v[0]] = (-s * u - lp * c * w) * w
+        S_dot_v[self._base_v[1]] = (c * u - lp * s * w) * w
+        bias = S.T @ pin.rnea(self.model, self.data, qp, S @ v, S_dot_v)
+        return S.T @ pin.crba(self.model, self.data, qp) @ S, bias
+
+    def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+                         tau_d: np.ndarray | None = None) -> np.ndarray:
+        """v̇ = D_bar^-1 (E_bar tau - C_bar v - G_bar - tau_d) (eq 18) (5,).
+
+        ``tau``, ``tau_d`` (5,) in [N, N m]. E_bar = S^T E is the identity for this input
+        (:meth:`reduced_dynamics` computes it; a test checks it), so E_bar tau = tau. One CRBA,
+        one RNEA and a Cholesky solve (LAPACK dposv).
+        """
+        tau = np.asarray(tau, dtype=float)
+        if tau.shape != (5,):
+            raise ParameterError("tau", tau.shape, "shape (5,): [F, tau_a, tau1, tau2, tau3]")
+        D_bar, bias = self.reduced_mass_and_bias(q, v)
+        rhs = tau - bias
         if tau_d is not None:
             if np.shape(tau_d) != (5,):
                 raise ParameterError("tau_d", np.shape(tau_d), "shape (5,) [N, N m]")
             rhs -= tau_d
-        M = pin.crba(self.model, self.data, qp)
-        _, x, info = lapack.dposv(S.T @ M @ S, rhs)
+        _, x, info = lapack.dposv(D_bar, rhs)
         if info != 0:
-            raise ParameterError("q", q.tolist(), "a configuration where D_bar is positive "
-                                 "definite", hint=f"LAPACK dposv info = {info}")
+            raise ParameterError("q", np.asarray(q).tolist(), "a configuration where D_bar is "
+                                 "positive definite", hint=f"LAPACK dposv info = {info}")
         return x
 
     # -- energies -----------------------------------------------------------------------------

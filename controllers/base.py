@@ -1,0 +1,101 @@
+"""The control interface: what a controller is given each period and what it returns.
+
+A controller is called once per control period with the time, a :class:`Measurement` and a
+:class:`ReferenceSample`, and returns a :class:`ControlOutput`: the reduced input
+tau = [F, tau_a, tau1, tau2, tau3] [N, N m] and named diagnostics (e.g. the adaptive omega,
+zeta, P of every axis). It declares what it measures (:attr:`Controller.measures_velocity`);
+the simulator then gives it velocities or ``None``.
+
+Model-based controllers hold their own nominal :class:`~mobman_pin.model.MobileManipulator`,
+which may differ from the simulated plant (parametric uncertainty). With this package's input
+choice E_bar = S^T E is the identity (see :meth:`MobileManipulator.forward_dynamics`), so the
+paper's E_bar^-1 is the identity too.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from typing import ClassVar
+
+import numpy as np
+
+from mobman_pin.errors import ParameterError
+
+__all__ = ["Measurement", "ReferenceSample", "ControlOutput", "Controller", "AXES"]
+
+#: The five controlled axes: p = [p_ml (m), p_ma = phi (rad), q1, q2, q3 (rad)] (eq 21).
+AXES = ("linear", "angular", "q1", "q2", "q3")
+
+
+@dataclasses.dataclass(frozen=True)
+class Measurement:
+    """What the sensors give at one tick.
+
+    Attributes:
+        p: measured positions [p_ml (m), phi, q1, q2, q3 (rad)] (5,); p_ml is the odometric
+            distance travelled along the heading.
+        q: measured configuration [x, y, phi, q1, q2, q3] (6,) [m, rad].
+        v: measured velocities [u, omega, dq1, dq2, dq3] (5,), or ``None`` for a controller that
+            measures positions only.
+    """
+
+    p: np.ndarray
+    q: np.ndarray
+    v: np.ndarray | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class ReferenceSample:
+    """The reference at one tick: p* (5,), ṗ* (5,), p̈* (5,) in the units of ``Measurement.p``."""
+
+    p: np.ndarray
+    dp: np.ndarray
+    ddp: np.ndarray
+
+
+@dataclasses.dataclass(frozen=True)
+class ControlOutput:
+    """tau (5,) [N, N m] and named diagnostics, each an array of shape (5,) (one per axis)."""
+
+    tau: np.ndarray
+    diagnostics: Mapping[str, np.ndarray] = dataclasses.field(default_factory=dict)
+
+
+class Controller(ABC):
+    """Base class of every controller.
+
+    Subclasses set :attr:`name`, :attr:`measures_velocity`, :attr:`diagnostics` (the keys of
+    ``ControlOutput.diagnostics``) and implement :meth:`compute`; stateful ones override
+    :meth:`reset`, which the simulator calls once before the first tick with the period.
+    """
+
+    name: ClassVar[str] = "controller"
+    measures_velocity: ClassVar[bool] = False
+    diagnostics: ClassVar[tuple[str, ...]] = ()
+
+    def reset(self, dt: float) -> None:
+        """Clear the internal state before a run with control period ``dt`` [s]."""
+        if not (isinstance(dt, (int, float)) and np.isfinite(dt) and dt > 0):
+            raise ParameterError("dt", dt, "a finite control period > 0 [s]")
+        self.dt = float(dt)
+
+    @abstractmethod
+    def compute(self, t: float, measurement: Measurement, reference: ReferenceSample
+                ) -> ControlOutput:
+        """The input to hold over the next period (zero-order hold)."""
+
+
+def per_axis(name: str, value: float | np.ndarray, *, positive: bool = True) -> np.ndarray:
+    """A per-axis gain (5,) from a scalar or a sequence of five, validated (finite, > 0)."""
+    array = np.asarray(value, dtype=float)
+    if array.ndim == 0:
+        array = np.full(5, float(array))
+    if array.shape != (5,):
+        raise ParameterError(name, np.shape(value), f"a number or five numbers, one per axis "
+                             f"({', '.join(AXES)})")
+    for axis, x in zip(AXES, array):
+        if not np.isfinite(x) or (positive and x <= 0):
+            raise ParameterError(f"{name}[{axis}]", float(x), "a finite number > 0")
+    return array

@@ -1,0 +1,200 @@
+"""A simulation's result: time series, metrics, and atomic saving.
+
+``Result.save(dir)`` writes ``timeseries.csv``, ``metrics.json`` and (optionally) the figures,
+each through a temporary file renamed into place, so an interrupted run never leaves a
+half-written file.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._io import atomic_open, atomic_write_text
+from .controllers.base import AXES
+from .errors import ParameterError
+
+__all__ = ["Result", "RunningMetrics"]
+
+_Q_NAMES = ("x", "y", "phi", "q1", "q2", "q3")
+_V_NAMES = ("u", "omega", "dq1", "dq2", "dq3")
+
+
+class RunningMetrics:
+    """Exact per-tick accumulators of |e_p|, tau and the end-effector error."""
+
+    def __init__(self, *, cartesian: bool) -> None:
+        self.n = 0
+        self.sum_e2 = np.zeros(5)
+        self.max_e = np.zeros(5)
+        self.last_e = np.zeros(5)
+        self.sum_tau2 = np.zeros(5)
+        self.cartesian = cartesian
+        self.sum_ee2 = 0.0
+        self.max_ee = 0.0
+        self.last_ee = 0.0
+
+    def add(self, e: np.ndarray, tau: np.ndarray, ee: np.ndarray | None) -> None:
+        self.n += 1
+        abs_e = np.abs(e)
+        self.sum_e2 += abs_e * abs_e
+        np.maximum(self.max_e, abs_e, out=self.max_e)
+        self.last_e = abs_e
+        self.sum_tau2 += tau * tau
+        if ee is not None:
+            norm = math.sqrt(float(ee @ ee))
+            self.sum_ee2 += norm * norm
+            self.max_ee = max(self.max_ee, norm)
+            self.last_ee = norm
+
+    def as_dict(self) -> dict[str, Any]:
+        n = max(self.n, 1)
+        axes = {
+            axis: {"rms": float(np.sqrt(self.sum_e2[i] / n)), "max": float(self.max_e[i]),
+                   "final": float(self.last_e[i]),
+                   "effort_rms": float(np.sqrt(self.sum_tau2[i] / n))}
+            for i, axis in enumerate(AXES)
+        }
+        out: dict[str, Any] = {"axes": axes}
+        if self.cartesian:
+            out["ee"] = {"rms": math.sqrt(self.sum_ee2 / n), "max": self.max_ee,
+                         "final": self.last_ee}
+        return out
+
+
+@dataclasses.dataclass
+class Result:
+    """A run's time series (recorded every ``record_period``) and exact metrics.
+
+    Attributes (N samples):
+        t (N,) [s]; q (N, 6); v (N, 5); p, p_ref, e (N, 5) positions, reference and error
+        e = p - p*; tau, tau_d (N, 5) [N, N m]; diagnostics: name -> (N, 5) (e.g. the
+        adaptive "omega", "zeta", "P"); h, h_ref (N, 3) [m] for Cartesian runs, else None.
+        scenario, controller, params (controller's nominal set), plant_params; dt, duration,
+        wall_time_s [s].
+    """
+
+    scenario: str
+    controller: str
+    params: str
+    plant_params: str
+    dt: float
+    duration: float
+    wall_time_s: float
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    p: np.ndarray
+    p_ref: np.ndarray
+    e: np.ndarray
+    tau: np.ndarray
+    tau_d: np.ndarray
+    diagnostics: dict[str, np.ndarray]
+    h: np.ndarray | None
+    h_ref: np.ndarray | None
+    running: dict[str, Any]
+
+    @staticmethod
+    def recorder(capacity: int, *, cartesian: bool, diagnostics: tuple[str, ...]
+                 ) -> _Recorder:
+        """A preallocated recorder for ``capacity`` samples (used by the simulator)."""
+        return _Recorder(capacity, cartesian, diagnostics)
+
+    @property
+    def cartesian(self) -> bool:
+        return self.h is not None
+
+    def metrics(self) -> dict[str, Any]:
+        """The run's metrics (see the README for the keys), JSON-ready."""
+        return {"scenario": self.scenario, "controller": self.controller,
+                "params": self.params, "plant_params": self.plant_params,
+                "duration_s": self.duration, "dt_s": self.dt,
+                "wall_time_s": self.wall_time_s,
+                "real_time_factor": self.duration / self.wall_time_s if self.wall_time_s else None,
+                **self.running}
+
+    def window_rms(self, start: float, stop: float | None = None) -> dict[str, float]:
+        """RMS of |e| per axis over recorded samples with start <= t <= stop."""
+        mask = (self.t >= start) & (self.t <= (self.t[-1] if stop is None else stop))
+        if not mask.any():
+            raise ParameterError("start", start, f"a time within [0, {self.t[-1]}] s")
+        rms = np.sqrt((self.e[mask] ** 2).mean(axis=0))
+        return dict(zip(AXES, rms.tolist()))
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """Every time series as named 1-D columns (the CSV's header and data)."""
+        cols: dict[str, np.ndarray] = {"t": self.t}
+        for prefix, names, data in (("", _Q_NAMES, self.q), ("", _V_NAMES, self.v),
+                                    ("p_", AXES, self.p), ("p_ref_", AXES, self.p_ref),
+                                    ("e_", AXES, self.e), ("tau_", AXES, self.tau),
+                                    ("tau_d_", AXES, self.tau_d)):
+            cols.update({f"{prefix}{n}": data[:, i] for i, n in enumerate(names)})
+        for key, data in self.diagnostics.items():
+            cols.update({f"{key}_{n}": data[:, i] for i, n in enumerate(AXES)})
+        if self.h is not None and self.h_ref is not None:
+            for i, n in enumerate("xyz"):
+                cols[f"h_{n}"] = self.h[:, i]
+                cols[f"h_ref_{n}"] = self.h_ref[:, i]
+        return cols
+
+    def save(self, out_dir: str | Path, *, plots: bool = True) -> list[Path]:
+        """Write timeseries.csv, metrics.json and (if ``plots``) the figures, atomically."""
+        out = Path(out_dir)
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ParameterError("out", str(out), "a folder that can be created and written",
+                                 hint=str(exc)) from None
+        written = [self._save_csv(out / "timeseries.csv"),
+                   atomic_write_text(out / "metrics.json",
+                                     json.dumps(self.metrics(), indent=2) + "\n")]
+        if plots:
+            from .plots import save_figures
+
+            written += save_figures(self, out)
+        return written
+
+    def _save_csv(self, path: Path) -> Path:
+        cols = self.columns()
+        data = np.column_stack(list(cols.values()))
+        with atomic_open(path, "w") as handle:
+            handle.write(",".join(cols) + "\n")
+            np.savetxt(handle, data, delimiter=",", fmt="%.9g")
+        return path
+
+
+class _Recorder:
+    def __init__(self, capacity: int, cartesian: bool, diagnostics: tuple[str, ...]) -> None:
+        self.n = 0
+        self.arrays = {name: np.zeros((capacity, size)) for name, size in
+                       (("t", 1), ("q", 6), ("v", 5), ("p", 5), ("p_ref", 5), ("e", 5),
+                        ("tau", 5), ("tau_d", 5))}
+        self.diag = {name: np.full((capacity, 5), np.nan) for name in diagnostics}
+        self.cartesian = cartesian
+        if cartesian:
+            self.arrays["h"] = np.zeros((capacity, 3))
+            self.arrays["h_ref"] = np.zeros((capacity, 3))
+
+    def add(self, *, diagnostics: Mapping[str, np.ndarray], **values: Any) -> None:
+        i = self.n
+        for name, value in values.items():
+            if value is not None:
+                self.arrays[name][i] = value
+        for name, value in diagnostics.items():
+            if name in self.diag:
+                self.diag[name][i] = value
+        self.n += 1
+
+    def finish(self, *, running: RunningMetrics, **meta: Any) -> Result:
+        n = self.n
+        a = {name: array[:n] for name, array in self.arrays.items()}
+        return Result(t=a["t"][:, 0], q=a["q"], v=a["v"], p=a["p"], p_ref=a["p_ref"], e=a["e"],
+                      tau=a["tau"], tau_d=a["tau_d"],
+                      diagnostics={k: v[:n] for k, v in self.diag.items()},
+                      h=a.get("h"), h_ref=a.get("h_ref"), running=running.as_dict(), **meta)
