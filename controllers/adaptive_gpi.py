@@ -98,16 +98,20 @@ class AdaptiveGPI(RobustGPI):
             raise ParameterError("dt", dt, f"< 2 filter_time = {2 * self.filter_time} s")
         self.network = self._new_network()
         self._filter: np.ndarray | None = None
+        self._x = np.zeros((5, 2))
 
     def _gains(self, e: np.ndarray) -> tuple[np.ndarray, ...]:
         if self._filter is None:
             self._filter = e.copy()
         e_dot = (e - self._filter) / self.filter_time
         self._filter += self.dt * e_dot
-        x = np.stack([e, e_dot], axis=1) * self._inv_scale
+        x = self._x
+        x[:, 0] = e
+        x[:, 1] = e_dot
+        x *= self._inv_scale
         np.clip(x, -1.0, 1.0, out=x)
-        rho = np.abs(x).max(axis=1, keepdims=True)
-        target = self._nominal * (1.0 + self.variation * rho)
+        rho = np.abs(x).max(axis=1)
+        target = self._nominal * (1.0 + self.variation * rho)[:, None]
         y = self.network.predict(x)
         y = self.network.update(x, target - y)
         omega, zeta, p = y[:, 0], y[:, 1], y[:, 2]

@@ -14,10 +14,10 @@ paper's E_bar^-1 is the identity too.
 
 from __future__ import annotations
 
-import dataclasses
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
-from typing import ClassVar
+from types import MappingProxyType
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 
@@ -29,9 +29,8 @@ __all__ = ["Measurement", "ReferenceSample", "ControlOutput", "Controller", "AXE
 AXES = ("linear", "angular", "q1", "q2", "q3")
 
 
-@dataclasses.dataclass(frozen=True)
-class Measurement:
-    """What the sensors give at one tick.
+class Measurement(NamedTuple):
+    """What the sensors give at one tick (an immutable record: cheap to build every tick).
 
     Attributes:
         p: measured positions [p_ml (m), phi, q1, q2, q3 (rad)] (5,); p_ml is the odometric
@@ -46,8 +45,7 @@ class Measurement:
     v: np.ndarray | None = None
 
 
-@dataclasses.dataclass(frozen=True)
-class ReferenceSample:
+class ReferenceSample(NamedTuple):
     """The reference at one tick: p* (5,), ṗ* (5,), p̈* (5,) in the units of ``Measurement.p``."""
 
     p: np.ndarray
@@ -55,12 +53,14 @@ class ReferenceSample:
     ddp: np.ndarray
 
 
-@dataclasses.dataclass(frozen=True)
-class ControlOutput:
+_NO_DIAGNOSTICS: Mapping[str, np.ndarray] = MappingProxyType({})
+
+
+class ControlOutput(NamedTuple):
     """tau (5,) [N, N m] and named diagnostics, each an array of shape (5,) (one per axis)."""
 
     tau: np.ndarray
-    diagnostics: Mapping[str, np.ndarray] = dataclasses.field(default_factory=dict)
+    diagnostics: Mapping[str, np.ndarray] = _NO_DIAGNOSTICS
 
 
 class Controller(ABC):

@@ -67,9 +67,10 @@ class RobustGPI(Controller):
 
     def reset(self, dt: float) -> None:
         super().reset(dt)
-        self._integrals = np.zeros((4, 5))  # I1, I2, I3, I4
-        self._integrands: np.ndarray | None = None  # f1, f2, f3, f4 at the previous tick
-        self._w = np.zeros(5)
+        # I1, I2, I3, I4 and the integrands f1..f4 of the previous tick, per axis, as Python
+        # floats: five axes are too few for numpy's per-call cost (2.4 µs here against 9 µs).
+        self._integrals = [[0.0] * 5 for _ in range(4)]
+        self._integrands: list[list[float]] | None = None
 
     def _gains(self, e: np.ndarray) -> tuple[np.ndarray, ...]:
         """(betas (5, 5) ordered [β0..β4] per axis, omega, zeta, P): fixed here."""
@@ -79,21 +80,27 @@ class RobustGPI(Controller):
                 ) -> ControlOutput:
         e = measurement.p - reference.p
         betas, omega, zeta, p = self._gains(e)
+        dt, half_dt = self.dt, 0.5 * self.dt
         I1, I2, I3, I4 = self._integrals
-        half_dt = 0.5 * self.dt
-        f3 = betas[:, 0] * e
-        if self._integrands is None:
-            f2 = betas[:, 1] * e
-            f1 = betas[:, 2] * e
-        else:
-            g1, g2, g3, g4 = self._integrands
-            I4 += self.dt * g4
-            I3 += half_dt * (f3 + g3)
-            f2 = betas[:, 1] * e + I3
-            I2 += half_dt * (f2 + g2)
-            f1 = betas[:, 2] * e + I2
-            I1 += half_dt * (f1 + g1)
-        self._w = w = -(I4 + betas[:, 3] * e + I1)
-        self._integrands = np.stack([f1, f2, f3, betas[:, 4] * w])
-        tau = self.model.reduced_mass(measurement.q) @ w
+        first = self._integrands is None
+        if first:
+            self._integrands = [[0.0] * 5 for _ in range(4)]
+        g1, g2, g3, g4 = self._integrands
+        w = [0.0] * 5
+        for i, (b, ei) in enumerate(zip(betas.tolist(), e.tolist())):
+            f3 = b[0] * ei
+            if first:
+                f2 = b[1] * ei
+                f1 = b[2] * ei
+            else:
+                I4[i] += dt * g4[i]
+                I3[i] += half_dt * (f3 + g3[i])
+                f2 = b[1] * ei + I3[i]
+                I2[i] += half_dt * (f2 + g2[i])
+                f1 = b[2] * ei + I2[i]
+                I1[i] += half_dt * (f1 + g1[i])
+            wi = -(I4[i] + b[3] * ei + I1[i])
+            g1[i], g2[i], g3[i], g4[i] = f1, f2, f3, b[4] * wi
+            w[i] = wi
+        tau = self.model.reduced_mass(measurement.q) @ np.array(w)
         return ControlOutput(tau, {"omega": omega, "zeta": zeta, "P": p})

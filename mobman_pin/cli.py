@@ -61,10 +61,107 @@ def _cmd_info(args: argparse.Namespace) -> int:
     return 0 if check.passed() else 1
 
 
+def _run_one(args: argparse.Namespace, scenario: str, controller: str,
+             duration: float | None = None):
+    from .scenarios import run_scenario
+
+    return run_scenario(scenario, controller=controller, params=args.params,
+                        plant_params=args.plant_params, mismatch=args.mismatch, seed=args.seed,
+                        duration=args.duration if duration is None else duration, dt=args.dt,
+                        substeps=args.substeps, noise_std=args.noise)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from .results import check_writable, summary_table
+    from .scenarios import get_scenario, make_controller
+
+    get_scenario(args.scenario)
+    make_controller(args.controller, _load_robot("table2", None))  # fail fast on a bad name
+    out = check_writable(args.out or Path("runs") / f"{args.scenario}-{args.controller}")
+    result = _run_one(args, args.scenario, args.controller)
+    paths = result.save(out, plots=not args.no_plot)
+    print(summary_table([result]))
+    print(f"real-time factor {result.metrics()['real_time_factor']:.1f}; wrote "
+          f"{len(paths)} files to {out}")
+    return 0
+
+
+def _compare(args: argparse.Namespace, scenario: str, out: Path, duration: float | None,
+             controllers: Sequence[str]) -> list:
+    from .plots import save_compare_figures
+    from .results import summary_table
+    from .scenarios import SCENARIOS
+
+    results = []
+    for name in controllers:
+        result = _run_one(args, scenario, name, duration)
+        result.save(out / name, plots=not args.no_plot)
+        results.append(result)
+    if not args.no_plot:
+        save_compare_figures(results, out)
+    since = 10.0 if SCENARIOS[scenario].disturbed else None
+    print(f"\n{scenario}: {SCENARIOS[scenario].title} ({results[0].duration:g} s)")
+    print(summary_table(results))
+    if since is not None and results[0].duration > since:
+        print(f"\nRMS of |e| once the disturbances act (t >= {since:g} s):")
+        print(summary_table(results, since=since))
+    return results
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from .controllers import CONTROLLERS
+    from .results import check_writable
+    from .scenarios import get_scenario
+
+    get_scenario(args.scenario)
+    out = check_writable(args.out or Path("runs") / f"compare-{args.scenario}")
+    _compare(args, args.scenario, out, args.duration, list(CONTROLLERS))
+    print(f"\nwrote results and figures to {out}")
+    return 0
+
+
+def _cmd_list(args: argparse.Namespace) -> int:
+    from .controllers import CONTROLLERS
+    from .scenarios import SCENARIOS
+
+    print("scenarios:")
+    for s in SCENARIOS.values():
+        print(f"  {s.name:10s} {s.duration:6g} s  {s.params}  {s.title}")
+    print("controllers:")
+    for name, cls in CONTROLLERS.items():
+        doc = (cls.__doc__ or "").strip().splitlines()[0]
+        print(f"  {name:10s} {doc}")
+    return 0
+
+
 def _cmd_demo(args: argparse.Namespace) -> int:
-    """The README's main job: grows as the project does."""
-    args.params, args.mass_placement, args.seed, args.samples = "table2", None, 0, 10
-    return _cmd_info(args)
+    """The README's main job: scenario 2 compared across controllers, a shortened scenario 3."""
+    from .controllers import CONTROLLERS
+    from .results import check_writable
+
+    out = check_writable(args.out or Path("runs") / "demo")
+    _compare(args, "scenario2", out / "scenario2", None, list(CONTROLLERS))
+    _compare(args, "scenario3", out / "scenario3", args.scenario3_duration, ["gpi", "bspline"])
+    print(f"\nwrote results and figures to {out}")
+    return 0
+
+
+def _add_run_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--params", default=None,
+                   help="the controller's nominal model: table2, table3 or a TOML file "
+                        "(default: the scenario's)")
+    p.add_argument("--plant-params", default=None,
+                   help="the simulated plant's parameters (default: the same as --params)")
+    p.add_argument("--mismatch", type=float, default=0.0,
+                   help="draw every plant mass, inertia and length within ±FRACTION of nominal")
+    p.add_argument("--seed", type=int, default=0, help="seed of the mismatch draw and noise")
+    p.add_argument("--duration", type=float, default=None, help="simulated time [s]")
+    p.add_argument("--dt", type=float, default=1e-3, help="control period [s] (default 1 ms)")
+    p.add_argument("--substeps", type=int, default=1, help="plant RK4 steps per period")
+    p.add_argument("--noise", type=float, default=0.0,
+                   help="measurement noise standard deviation [m, rad]")
+    p.add_argument("--out", default=None, help="output folder (default: runs/...)")
+    p.add_argument("--no-plot", action="store_true", help="write no figures")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -89,7 +186,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--samples", type=int, default=10)
     p.set_defaults(func=_cmd_info)
 
-    p = sub.add_parser("demo", help="the README's main job")
+    p = sub.add_parser("list", help="the scenarios and controllers")
+    p.set_defaults(func=_cmd_list)
+
+    p = sub.add_parser("run", help="run one scenario with one controller")
+    p.add_argument("scenario", help="scenario1 .. scenario4 (see mobman list)")
+    p.add_argument("--controller", default="bspline", help="pd, gpi or bspline")
+    _add_run_options(p)
+    p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("compare", help="run one scenario with every controller")
+    p.add_argument("scenario", help="scenario1 .. scenario4")
+    _add_run_options(p)
+    p.set_defaults(func=_cmd_compare)
+
+    p = sub.add_parser("demo", help="the README's main job: scenario 2 compared across "
+                       "controllers and a shortened scenario 3, figures and tables")
+    _add_run_options(p)
+    p.add_argument("--scenario3-duration", type=float, default=40.0,
+                   help="length of the shortened scenario 3 [s]")
     p.set_defaults(func=_cmd_demo)
     return parser
 

@@ -58,8 +58,8 @@ class KinematicLoop:
         if self._p_ref is None:
             raise ParameterError("KinematicLoop", "not reset", "reset(p0) before step()")
         h_ref, hd_ref, _ = self.path.evaluate(t)
-        h = self.model.ee_position(q)
-        inverse = damped_pinv(self.model.ee_jacobian(q), epsilon=self.epsilon,
+        h, J = self.model.ee_position_and_jacobian(q)
+        inverse = damped_pinv(J, epsilon=self.epsilon,
                               lambda_max=self.lambda_max)
         v_ref = inverse.matrix @ (hd_ref - self.kp * (h - h_ref))
         a_ref = np.zeros(5) if self._v_prev is None else (v_ref - self._v_prev) / dt

@@ -389,6 +389,10 @@ class MobileManipulator:
         rows depend on phi) is used instead of building S and Ṡ. The simulator's hot path.
         """
         q, v = self._check(q, v)
+        return self._mass_and_bias(q, v)
+
+    def _mass_and_bias(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """reduced_mass_and_bias without input checks (for callers that checked)."""
         qp = self._q_template.copy()
         qp[self._paper_q] = q
         phi, u, w = q[2], v[0], v[1]
@@ -408,14 +412,20 @@ class MobileManipulator:
         (:meth:`reduced_dynamics` computes it; a test checks it), so E_bar tau = tau. One CRBA,
         one RNEA and a Cholesky solve (LAPACK dposv).
         """
+        q, v = self._check(q, v)
         tau = np.asarray(tau, dtype=float)
         if tau.shape != (5,):
             raise ParameterError("tau", tau.shape, "shape (5,): [F, tau_a, tau1, tau2, tau3]")
-        D_bar, bias = self.reduced_mass_and_bias(q, v)
+        if tau_d is not None and np.shape(tau_d) != (5,):
+            raise ParameterError("tau_d", np.shape(tau_d), "shape (5,) [N, N m]")
+        return self._forward_dynamics(q, v, tau, tau_d)
+
+    def _forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+                          tau_d: np.ndarray | None) -> np.ndarray:
+        """forward_dynamics without input checks (the simulator's inner loop)."""
+        D_bar, bias = self._mass_and_bias(q, v)
         rhs = tau - bias
         if tau_d is not None:
-            if np.shape(tau_d) != (5,):
-                raise ParameterError("tau_d", np.shape(tau_d), "shape (5,) [N, N m]")
             rhs -= tau_d
         _, x, info = lapack.dposv(D_bar, rhs)
         if info != 0:
@@ -452,6 +462,16 @@ class MobileManipulator:
         Jf = pin.computeFrameJacobian(self.model, self.data, qp, self._ee,
                                       pin.LOCAL_WORLD_ALIGNED)
         return Jf[:3] @ self.S_full(q)
+
+    def ee_position_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(h(q) (3,) [m], J(q) (3, 5)) with one forward-kinematics pass (the kinematic loop)."""
+        (q,) = self._check(q)
+        qp = self._q_template.copy()
+        qp[self._paper_q] = q
+        pin.computeJointJacobians(self.model, self.data, qp)
+        h = pin.updateFramePlacement(self.model, self.data, self._ee).translation.copy()
+        Jf = pin.getFrameJacobian(self.model, self.data, self._ee, pin.LOCAL_WORLD_ALIGNED)
+        return h, Jf[:3] @ self.S_full(q)
 
     def frame_velocity(self, q: np.ndarray, v: np.ndarray, frame: str) -> np.ndarray:
         """Linear velocity of a frame's origin, in that frame's axes (3,) [m/s]."""

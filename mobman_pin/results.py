@@ -20,7 +20,7 @@ from ._io import atomic_open, atomic_write_text
 from .controllers.base import AXES
 from .errors import ParameterError
 
-__all__ = ["Result", "RunningMetrics"]
+__all__ = ["Result", "RunningMetrics", "summary_table", "check_writable"]
 
 _Q_NAMES = ("x", "y", "phi", "q1", "q2", "q3")
 _V_NAMES = ("u", "omega", "dq1", "dq2", "dq3")
@@ -198,3 +198,38 @@ class _Recorder:
                       tau=a["tau"], tau_d=a["tau_d"],
                       diagnostics={k: v[:n] for k, v in self.diag.items()},
                       h=a.get("h"), h_ref=a.get("h_ref"), running=running.as_dict(), **meta)
+
+
+def summary_table(results: list[Result], *, since: float | None = None) -> str:
+    """A plain-text table: one row per result, RMS and max |e| per axis (and ee for Cartesian
+    runs); with ``since``, the RMS over t >= since (e.g. once the disturbances act)."""
+    head = ["controller", "plant"] + [f"{a} rms" for a in AXES]
+    cartesian = any(r.cartesian for r in results)
+    if cartesian:
+        head += ["ee rms [m]", "ee final [m]"]
+    head += ["wall [s]"]
+    rows = []
+    for r in results:
+        m = r.metrics()
+        rms = r.window_rms(since) if since is not None else {a: m["axes"][a]["rms"] for a in AXES}
+        row = [r.controller, r.plant_params] + [f"{rms[a]:.2e}" for a in AXES]
+        if cartesian:
+            ee = m.get("ee", {})
+            row += [f"{ee.get('rms', float('nan')):.2e}", f"{ee.get('final', float('nan')):.2e}"]
+        rows.append(row + [f"{r.wall_time_s:.1f}"])
+    widths = [max(len(x) for x in column) for column in zip(head, *rows)]
+    lines = ["  ".join(x.ljust(w) for x, w in zip(line, widths)) for line in [head, *rows]]
+    return "\n".join([lines[0], "  ".join("-" * w for w in widths), *lines[1:]])
+
+
+def check_writable(out_dir: str | Path) -> Path:
+    """Create ``out_dir`` and check that files can be written there, before a long run."""
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(out / ".write-test", "")
+        (out / ".write-test").unlink()
+    except (OSError, ParameterError) as exc:
+        raise ParameterError("out", str(out), "a folder that can be created and written",
+                             hint=str(exc)) from None
+    return out

@@ -105,27 +105,21 @@ def simulate(plant: MobileManipulator, controller: Controller,
     metrics = RunningMetrics(cartesian=cartesian)
     zero_disturbance = np.zeros(5)
     tau_d_of = disturbance if disturbance is not None else (lambda t: zero_disturbance)
-    p_ml = 0.0
     controller.reset(dt)
     if cartesian:
         reference.reset(np.array([0.0, q[2], q[3], q[4], q[5]]))
     show = sys.stderr.isatty() if progress is None else progress
     bar = _progress_bar(n_ticks, show, f"{scenario}/{controller.name}")
-    h_sub = dt / substeps
-    fd = plant.forward_dynamics
-    lp = plant.description.l_p
+    step = _rk4_stepper(plant, tau_d_of, dt / substeps)
+    # the plant state x = [q (6), v (5), p_ml]; p = [p_ml, phi, q1, q2, q3] = x[[11, 2, 3, 4, 5]]
+    x = np.concatenate([q, v, [0.0]])
+    p_index = np.array([11, 2, 3, 4, 5])
+    velocity_measured = controller.measures_velocity
     started = time.perf_counter()
-
-    def derivatives(q: np.ndarray, v: np.ndarray, tau: np.ndarray, t: float):
-        c, s = math.cos(q[2]), math.sin(q[2])
-        u, w = v[0], v[1]
-        q_dot = np.array([c * u - lp * s * w, s * u + lp * c * w, w, v[2], v[3], v[4]])
-        return q_dot, fd(q, v, tau, tau_d_of(t)), u
-
     try:
         for k in range(n_ticks + 1):
             t = k * dt
-            p = np.array([p_ml, q[2], q[3], q[4], q[5]])
+            q, v, p = x[:6], x[6:11], x[p_index]
             p_meas, q_meas, v_meas = p, q, v
             if noisy:
                 n5 = noise * rng.standard_normal(5)
@@ -136,15 +130,16 @@ def simulate(plant: MobileManipulator, controller: Controller,
             ref = (reference.step(t, q_meas, dt) if cartesian
                    else ReferenceSample(*reference.evaluate(t)))
             out = controller.compute(t, Measurement(
-                p_meas, q_meas, v_meas if controller.measures_velocity else None), ref)
-            tau = np.asarray(out.tau, dtype=float)
-            if tau.shape != (5,):
-                raise ParameterError(f"{controller.name}.compute().tau", tau.shape, "shape (5,)")
+                p_meas, q_meas, v_meas if velocity_measured else None), ref)
+            tau = out.tau
+            if not isinstance(tau, np.ndarray) or tau.shape != (5,):
+                raise ParameterError(f"{controller.name}.compute().tau", np.shape(tau),
+                                     "a numpy array of shape (5,)")
             if limits is not None:
                 tau = np.clip(tau, -limits, limits)
-            for axis, value in zip(AXES, tau):
-                if not math.isfinite(value):
-                    raise DivergenceError(t, axis, float(value), what="control input")
+            if not math.isfinite(tau.sum()):
+                axis = AXES[int(np.flatnonzero(~np.isfinite(tau))[0])]
+                raise DivergenceError(t, axis, float(tau[AXES.index(axis)]), what="control input")
             e = p - ref.p
             metrics.add(e, tau, reference.h - reference.h_ref if cartesian else None)
             if k % stride == 0:
@@ -155,17 +150,9 @@ def simulate(plant: MobileManipulator, controller: Controller,
             if k == n_ticks:
                 break
             for j in range(substeps):
-                ts = t + j * h_sub
-                k1q, k1v, k1s = derivatives(q, v, tau, ts)
-                k2q, k2v, k2s = derivatives(q + 0.5 * h_sub * k1q, v + 0.5 * h_sub * k1v, tau,
-                                            ts + 0.5 * h_sub)
-                k3q, k3v, k3s = derivatives(q + 0.5 * h_sub * k2q, v + 0.5 * h_sub * k2v, tau,
-                                            ts + 0.5 * h_sub)
-                k4q, k4v, k4s = derivatives(q + h_sub * k3q, v + h_sub * k3v, tau, ts + h_sub)
-                q = q + (h_sub / 6.0) * (k1q + 2.0 * k2q + 2.0 * k3q + k4q)
-                v = v + (h_sub / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
-                p_ml += (h_sub / 6.0) * (k1s + 2.0 * k2s + 2.0 * k3s + k4s)
-            _check_state(t + dt, q, v, velocity_limit)
+                x = step(x, tau, t + j * dt / substeps)
+            if not (math.isfinite(x.sum()) and np.abs(x[6:11]).max() <= velocity_limit):
+                _raise_divergence(t + dt, x, velocity_limit)
             if bar is not None and k % 1000 == 0:
                 bar.update(1000)
     finally:
@@ -178,22 +165,47 @@ def simulate(plant: MobileManipulator, controller: Controller,
     )
 
 
+def _rk4_stepper(plant: MobileManipulator, tau_d_of, h: float):
+    """One classical RK4 step of x = [q, v, p_ml] under a held tau: x, tau, t -> x(t + h)."""
+    fd = plant._forward_dynamics  # inputs are checked once by simulate()
+    lp = plant.description.l_p
+
+    def f(x: np.ndarray, tau: np.ndarray, tau_d: np.ndarray) -> np.ndarray:
+        _, _, phi, _, _, _, u, w, dq1, dq2, dq3, _ = x.tolist()
+        c, s = math.cos(phi), math.sin(phi)
+        out = np.empty(12)
+        out[:6] = (c * u - lp * s * w, s * u + lp * c * w, w, dq1, dq2, dq3)
+        out[6:11] = fd(x[:6], x[6:11], tau, tau_d)
+        out[11] = u
+        return out
+
+    def step(x: np.ndarray, tau: np.ndarray, t: float) -> np.ndarray:
+        d0, d_mid, d1 = tau_d_of(t), tau_d_of(t + 0.5 * h), tau_d_of(t + h)
+        k1 = f(x, tau, d0)
+        k2 = f(x + (0.5 * h) * k1, tau, d_mid)
+        k3 = f(x + (0.5 * h) * k2, tau, d_mid)
+        k4 = f(x + h * k3, tau, d1)
+        return x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+
+    return step
+
+
 def _label(obj: object) -> str:
-    model = getattr(obj, "model", obj)
-    params = getattr(model, "params", None)
-    return params.name if params is not None else getattr(getattr(model, "model", None),
-                                                          "name", "custom")
+    """The parameter-set name of a robot or of a controller's nominal model."""
+    robot = obj if isinstance(obj, MobileManipulator) else getattr(obj, "model", None)
+    if not isinstance(robot, MobileManipulator):
+        return "custom"
+    return robot.params.name if robot.params is not None else robot.model.name
 
 
-def _check_state(t: float, q: np.ndarray, v: np.ndarray, velocity_limit: float) -> None:
-    if np.isfinite(q).all() and np.isfinite(v).all() and np.abs(v).max() <= velocity_limit:
-        return
-    for axis, value in zip(_STATE_AXES, q):
+def _raise_divergence(t: float, x: np.ndarray, velocity_limit: float) -> None:
+    for axis, value in zip(_STATE_AXES, x[:6]):
         if not math.isfinite(value):
             raise DivergenceError(t, axis, float(value), what="position")
-    for axis, value in zip(AXES, v):
+    for axis, value in zip(AXES, x[6:11]):
         if not math.isfinite(value) or abs(value) > velocity_limit:
             raise DivergenceError(t, axis, float(value), what="velocity")
+    raise DivergenceError(t, "linear", float(x[11]), what="odometry")
 
 
 def _progress_bar(total: int, show: bool, label: str):

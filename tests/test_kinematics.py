@@ -101,3 +101,10 @@ def test_bad_jacobian_is_rejected():
         mm.pinv(np.ones((5, 3)))
     with pytest.raises(mm.ParameterError, match="finite"):
         mm.damped_pinv(np.full((3, 5), np.nan))
+
+
+def test_position_and_jacobian_in_one_pass_match_separate_calls(robot, rng):
+    q = robot.random_configuration(rng)
+    h, J = robot.ee_position_and_jacobian(q)
+    np.testing.assert_allclose(h, robot.ee_position(q), atol=1e-14)
+    np.testing.assert_allclose(J, robot.ee_jacobian(q), atol=1e-14)
