@@ -23,6 +23,7 @@ def atomic_open(path: Path, mode: str = "w") -> Iterator[IO]:
     try:
         folder.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
+        os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual permissions
     except OSError as exc:
         raise ParameterError("path", str(path), "a writable location", hint=str(exc)) from None
     try:
@@ -35,6 +36,12 @@ def atomic_open(path: Path, mode: str = "w") -> Iterator[IO]:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def atomic_write_text(path: Path, text: str) -> Path:

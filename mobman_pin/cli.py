@@ -164,6 +164,12 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-plot", action="store_true", help="write no figures")
 
 
+#: Subcommands implemented in other modules: name -> (module, help). Each module provides
+#: ``configure_parser(parser)`` and ``command(args) -> int`` and imports its heavy
+#: dependencies inside functions, so that building this parser stays fast.
+_PLUGINS: dict[str, tuple[str, str]] = {}
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``mobman`` (subcommands)."""
     parser = argparse.ArgumentParser(
@@ -206,6 +212,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario3-duration", type=float, default=40.0,
                    help="length of the shortened scenario 3 [s]")
     p.set_defaults(func=_cmd_demo)
+
+    import importlib
+
+    for name, (module_name, help_text) in _PLUGINS.items():
+        module = importlib.import_module(module_name)
+        p = sub.add_parser(name, help=help_text)
+        module.configure_parser(p)
+        p.set_defaults(func=module.command)
     return parser
 
 

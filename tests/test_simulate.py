@@ -111,3 +111,17 @@ def test_bad_simulation_inputs(robots, kwargs, field):
     with pytest.raises(mm.ParameterError) as info:
         simulate(robot, PDLike(robot), BezierReference.constant([0.0] * 5), **args)
     assert info.value.field == field
+
+
+def test_saved_files_get_the_usual_permissions(tmp_path):
+    import os
+    import stat
+
+    from mobman_pin._io import atomic_write_text
+
+    mask = os.umask(0o022)
+    try:
+        path = atomic_write_text(tmp_path / "a.txt", "x")
+    finally:
+        os.umask(mask)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o644
