@@ -27,6 +27,7 @@ injected disturbances) or, by default, the constant nominal values.
 
 from __future__ import annotations
 
+import importlib.resources
 from pathlib import Path
 
 import numpy as np
@@ -39,7 +40,10 @@ from .bspline_network import BSplineNetwork
 from .gains import gpi_gains
 from .gpi import RobustGPI
 
-__all__ = ["AdaptiveGPI"]
+__all__ = ["AdaptiveGPI", "TRAINED_WEIGHTS"]
+
+#: Initial weights trained offline for the default gains (:mod:`mobman_pin.training` says how).
+TRAINED_WEIGHTS = Path(str(importlib.resources.files("mobman_pin"))) / "data" / "bspline_table2.npz"
 
 
 class AdaptiveGPI(RobustGPI):

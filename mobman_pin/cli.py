@@ -146,6 +146,16 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_train(args: argparse.Namespace) -> int:
+    from .training import TRAINED_WEIGHTS, train_offline
+
+    out = Path(args.out) if args.out else TRAINED_WEIGHTS
+    path = train_offline(out, params=args.params, episodes=args.episodes,
+                         duration=args.duration, seed=args.seed)
+    print(f"wrote {path}")
+    return 0
+
+
 def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--params", default=None,
                    help="the controller's nominal model: table2, table3 or a TOML file "
@@ -212,6 +222,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario3-duration", type=float, default=40.0,
                    help="length of the shortened scenario 3 [s]")
     p.set_defaults(func=_cmd_demo)
+
+    p = sub.add_parser("train", help="offline training of the B-Spline network's weights")
+    p.add_argument("--params", default="table2")
+    p.add_argument("--episodes", type=int, default=12)
+    p.add_argument("--duration", type=float, default=20.0, help="length of an episode [s]")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default=None, help="weights file (default: the shipped one)")
+    p.set_defaults(func=_cmd_train)
 
     import importlib
 

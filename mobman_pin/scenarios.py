@@ -23,7 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from .controllers import CONTROLLERS, Controller
+from .controllers import CONTROLLERS, AdaptiveGPI, Controller
+from .controllers.adaptive_gpi import TRAINED_WEIGHTS
 from .disturbances import Disturbance, paper_disturbance
 from .errors import ParameterError
 from .kinematic_loop import KinematicLoop
@@ -130,9 +131,16 @@ def perturb_params(params: RobotParams, fraction: float, seed: int) -> RobotPara
 
 
 def make_controller(name: str, model: MobileManipulator, **gains: Any) -> Controller:
-    """A built-in controller by name (pd, gpi, bspline) on a nominal model."""
+    """A built-in controller by name (pd, gpi, bspline) on a nominal model.
+
+    With no gains given, ``bspline`` starts from the shipped offline-trained weights
+    (:data:`~mobman_pin.controllers.adaptive_gpi.TRAINED_WEIGHTS`), which were trained for
+    the default gains.
+    """
     if name not in CONTROLLERS:
         raise ParameterError("controller", name, f"one of {', '.join(CONTROLLERS)}")
+    if name == AdaptiveGPI.name and not gains:
+        gains = {"weights": TRAINED_WEIGHTS}
     return CONTROLLERS[name](model, **gains)
 
 
