@@ -130,7 +130,9 @@ class MobileManipulator:
         for row, (side, spin) in zip(self._wheel_v, self._wheel_side):
             self._S[row, 0] = spin / r
             self._S[row, 1] = -spin * side * c / r
-        self._S_work = self._S.copy()  # scratch S for forward_dynamics, never returned
+        self._S_work = self._S.copy()  # scratch S for reduced_mass, never returned
+        self._S0 = self.S_full(np.zeros(6))  # S at phi = 0 (see _mass_and_bias)
+        self._S0T = np.ascontiguousarray(self._S0.T)
 
     # -- construction -------------------------------------------------------------------------
     @classmethod
@@ -189,6 +191,7 @@ class MobileManipulator:
             if j.nq != 1 or j.nv != 1:
                 raise UrdfError(f"joint {name!r} must have one degree of freedom "
                                 f"(prismatic or revolute), it is {j.shortname()}")
+        _check_planar_base(model, [j.id for j in base], d.base_joints)
         wheels = [joint(w.joint, "wheel") for w in d.wheels]
         for j, w in zip(wheels, d.wheels):
             if j.nv != 1:
@@ -392,17 +395,21 @@ class MobileManipulator:
         return self._mass_and_bias(q, v)
 
     def _mass_and_bias(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """reduced_mass_and_bias without input checks (for callers that checked)."""
+        """reduced_mass_and_bias without input checks (for callers that checked).
+
+        D_bar and C_bar v + G_bar do not depend on the base pose (x, y, phi): v is expressed
+        in the chassis frame and gravity is vertical (checked when the model is built; a test
+        compares with the general formulas). So Pinocchio is evaluated with the base at the
+        origin, where S is the constant ``_S0``; only the arm joints are set.
+        """
         qp = self._q_template.copy()
-        qp[self._paper_q] = q
-        phi, u, w = q[2], v[0], v[1]
-        c, s, lp = math.cos(phi), math.sin(phi), self._l_p
-        S = self._S_work_at(phi)
+        qp[self._arm_q] = q[3:]
+        u, w = v[0], v[1]
         S_dot_v = self._zeros_nv.copy()
-        S_dot_v[self._base_v[0]] = (-s * u - lp * c * w) * w
-        S_dot_v[self._base_v[1]] = (c * u - lp * s * w) * w
-        bias = S.T @ pin.rnea(self.model, self.data, qp, S @ v, S_dot_v)
-        return S.T @ pin.crba(self.model, self.data, qp) @ S, bias
+        S_dot_v[self._base_v[0]] = -self._l_p * w * w
+        S_dot_v[self._base_v[1]] = u * w
+        bias = self._S0T @ pin.rnea(self.model, self.data, qp, self._S0 @ v, S_dot_v)
+        return self._S0T @ pin.crba(self.model, self.data, qp) @ self._S0, bias
 
     def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                          tau_d: np.ndarray | None = None) -> np.ndarray:
@@ -528,6 +535,27 @@ def _spin_direction(model: pin.Model, wheel: Wheel, yaw_joint: int) -> tuple[int
         raise UrdfError(f"wheel joint {wheel.joint!r} is declared side {wheel.side:+d} (+1 left)"
                         f" but sits at y = {local.translation[1]:.4f} m in the base frame")
     return wheel.side, (1 if axis[1] > 0 else -1)
+
+
+def _check_planar_base(model: pin.Model, ids: list[int], names: tuple[str, ...]) -> None:
+    """The base joints must translate along world x, y and turn about world z, and gravity
+    must be vertical: the reduced dynamics then do not depend on the base pose."""
+    data = model.createData()
+    pin.forwardKinematics(model, data, pin.neutral(model))
+    expected = ((np.array([1.0, 0, 0]), np.zeros(3)), (np.array([0, 1.0, 0]), np.zeros(3)),
+                (np.zeros(3), np.array([0, 0, 1.0])))
+    roles = ("prismatic along world x", "prismatic along world y", "revolute about world z")
+    for jid, name, (linear, angular), role in zip(ids, names, expected, roles):
+        motion = np.asarray(data.joints[jid].S).reshape(-1)
+        rotation = data.oMi[jid].rotation
+        world_linear, world_angular = rotation @ motion[:3], rotation @ motion[3:6]
+        if not (np.allclose(world_linear, linear, atol=1e-9)
+                and np.allclose(world_angular, angular, atol=1e-9)):
+            raise UrdfError(f"base joint {name!r} must be {role}; in the world frame it moves "
+                            f"with linear {world_linear.round(6).tolist()}, angular "
+                            f"{world_angular.round(6).tolist()}")
+    if np.abs(model.gravity.linear[:2]).max() > 0:
+        raise UrdfError(f"gravity {model.gravity.linear} must be vertical (along -z)")
 
 
 #: Largest asymmetry of a wheel about its axle that is smoothed away [kg m^2 and m].

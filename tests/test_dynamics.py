@@ -170,3 +170,21 @@ def test_bad_state_shapes_are_rejected(robots):
         robot.S(np.zeros(5))
     with pytest.raises(mm.ParameterError, match="v"):
         robot.forward_dynamics(np.zeros(6), np.zeros(6), np.zeros(5))
+
+
+def test_reduced_dynamics_do_not_depend_on_the_base_pose(robot, rng):
+    """The fast path evaluates Pinocchio with the base at the origin; check the invariance it
+    relies on against the general formulas at random base poses."""
+    for _ in range(10):
+        q, v = robot.random_configuration(rng), rng.normal(size=5)
+        D_fast, bias_fast = robot.reduced_mass_and_bias(q, v)
+        dyn = robot.reduced_dynamics(q, v)
+        np.testing.assert_allclose(D_fast, dyn.D, atol=1e-12)
+        np.testing.assert_allclose(bias_fast, dyn.C @ v + dyn.G, atol=1e-10)
+
+
+def test_a_base_joint_along_the_wrong_axis_is_rejected():
+    xml = mm.urdf_string(mm.TABLE2).replace('<axis xyz="1 0 0"/>', '<axis xyz="0 0 1"/>', 1)
+    description = mm.MobileManipulator.from_params("table2").description
+    with pytest.raises(mm.UrdfError, match="base_x.*prismatic along world x"):
+        mm.MobileManipulator.from_urdf(xml, description)
