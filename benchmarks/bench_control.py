@@ -40,11 +40,13 @@ def main() -> None:
     for name in args.controllers.split(","):
         controller = make_controller(name, robot)
         controller.reset(1e-3)
-        print(f"{'controller ' + name:44s} {median_us(lambda: controller.compute(0.0, m, ref)):8.1f}")
+        cost = median_us(lambda c=controller: c.compute(0.0, m, ref))
+        print(f"{'controller ' + name:44s} {cost:8.1f}")
     step = _rk4_stepper(robot, lambda t: np.zeros(5), 1e-3)
     x = np.concatenate([q, v, [0.0]])
     tau = np.zeros(5)
-    print(f"{'plant RK4 step (4 x forward_dynamics)':44s} {median_us(lambda: step(x, tau, 0.0)):8.1f}")
+    cost = median_us(lambda: step(x, tau, 0.0))
+    print(f"{'plant RK4 step (4 x forward_dynamics)':44s} {cost:8.1f}")
     loop = KinematicLoop(robot, eq45_path())
     loop.reset(p)
     print(f"{'kinematic loop eq 42 (J, damped pinv)':44s} "

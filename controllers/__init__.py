@@ -5,7 +5,7 @@ The folder is ``controllers/`` at the repository's top level; ``pyproject.toml``
 """
 
 from .adaptive_gpi import AdaptiveGPI
-from .base import AXES, ControlOutput, Controller, Measurement, ReferenceSample
+from .base import AXES, Controller, ControlOutput, Measurement, ReferenceSample
 from .bspline_network import BSplineNetwork
 from .gains import characteristic_roots, gpi_gains, is_hurwitz
 from .gpi import RobustGPI

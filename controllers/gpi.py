@@ -35,7 +35,7 @@ import numpy as np
 
 from mobman_pin.model import MobileManipulator
 
-from .base import ControlOutput, Controller, Measurement, ReferenceSample, per_axis
+from .base import Controller, ControlOutput, Measurement, ReferenceSample, per_axis
 from .gains import gpi_gains
 
 __all__ = ["RobustGPI"]

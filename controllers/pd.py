@@ -12,7 +12,7 @@ import numpy as np
 
 from mobman_pin.model import MobileManipulator
 
-from .base import ControlOutput, Controller, Measurement, ReferenceSample, per_axis
+from .base import Controller, ControlOutput, Measurement, ReferenceSample, per_axis
 
 __all__ = ["PDLike"]
 

@@ -77,7 +77,8 @@ def self_check(robot: MobileManipulator, *, samples: int = 10, seed: int = 0) ->
         qdot = robot.S(q) @ v
         J = robot.ee_jacobian(q)
         if robot.params is not None:
-            worst["eq6"] = max(worst["eq6"], float(np.abs(J - paper_jacobian(q, robot.params)).max()))
+            by_hand = paper_jacobian(q, robot.params)
+            worst["eq6"] = max(worst["eq6"], float(np.abs(J - by_hand).max()))
         fd = (robot.ee_position(q + h * qdot) - robot.ee_position(q - h * qdot)) / (2 * h)
         worst["fd"] = max(worst["fd"], float(np.abs(J @ v - fd).max()))
         dyn = robot.reduced_dynamics(q, v)

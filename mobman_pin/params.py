@@ -146,7 +146,8 @@ class RobotParams:
                 if lhs < rhs * (1 - 1e-12):
                     raise ParameterError(
                         _INERTIA_FIELDS[body], (ixx, iyy, izz),
-                        f"principal moments (Ixx, Iyy, Izz) obeying the triangle inequality {names}",
+                        "principal moments (Ixx, Iyy, Izz) obeying the triangle inequality "
+                        + names,
                         hint="set the omitted moment (e.g. I_x2) explicitly",
                     )
 

@@ -75,7 +75,8 @@ class Scenario:
                         (26.0, 34.0, math.pi / 3)],
             "q1": [(1.0, 8.0, math.pi / 3), (12.0, 20.0, -math.pi / 4), (26.0, 34.0, 0.0)],
             "q2": [(1.0, 8.0, math.pi / 4), (12.0, 20.0, math.pi / 12), (26.0, 34.0, math.pi / 3)],
-            "q3": [(1.0, 8.0, -math.pi / 6), (12.0, 20.0, -math.pi / 2), (26.0, 34.0, -math.pi / 4)],
+            "q3": [(1.0, 8.0, -math.pi / 6), (12.0, 20.0, -math.pi / 2),
+                   (26.0, 34.0, -math.pi / 4)],
         })
 
     def path(self) -> CartesianReference:
@@ -171,7 +172,8 @@ def run_scenario(name: str, *, controller: str | Controller = "bspline",
         plant = perturb_params(plant, mismatch, seed)
     nominal = MobileManipulator.from_params(nominal_params)
     plant_model = nominal if plant == nominal_params else MobileManipulator.from_params(plant)
-    ctrl = controller if isinstance(controller, Controller) else make_controller(controller, nominal)
+    ctrl = (controller if isinstance(controller, Controller)
+            else make_controller(controller, nominal))
     reference = (KinematicLoop(nominal, scenario.path(), kp=scenario.kp)
                  if scenario.kind == "cartesian" else scenario.joint_reference())
     return simulate(plant_model, ctrl, reference,

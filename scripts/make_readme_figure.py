@@ -18,7 +18,8 @@ from mobman_pin.controllers import AXES
 from mobman_pin.scenarios import run_scenario
 
 UNITS = {"linear": "m", "angular": "rad", "q1": "rad", "q2": "rad", "q3": "rad"}
-LABELS = {"pd": "PD-like (eq 41)", "gpi": "robust GPI, fixed gains", "bspline": "B-spline adaptive GPI"}
+LABELS = {"pd": "PD-like (eq 41)", "gpi": "robust GPI, fixed gains",
+          "bspline": "B-spline adaptive GPI"}
 
 
 def main() -> None:

@@ -7,8 +7,8 @@ import os
 
 import numpy as np
 import pytest
-from mobman_pin.controllers.bspline_network import BSplineNetwork
 
+from mobman_pin.controllers.bspline_network import BSplineNetwork
 from mobman_pin.errors import ParameterError
 
 BOUNDS = [[0.5, 20.0], [0.2, 3.0], [0.5, 40.0]]  # (lo, hi) of ω [rad/s], ζ [-], P [rad/s]

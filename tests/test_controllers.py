@@ -8,8 +8,8 @@ import pytest
 import mobman_pin as mm
 from mobman_pin.controllers import (
     AdaptiveGPI,
-    ControlOutput,
     Controller,
+    ControlOutput,
     Measurement,
     PDLike,
     ReferenceSample,

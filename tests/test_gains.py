@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from mobman_pin.controllers.gains import characteristic_roots, gpi_gains, is_hurwitz
 from numpy.polynomial import polynomial as P
 
+from mobman_pin.controllers.gains import characteristic_roots, gpi_gains, is_hurwitz
 from mobman_pin.errors import ParameterError
 
 

@@ -6,6 +6,7 @@ import dataclasses
 import io
 
 import numpy as np
+import pinocchio as pin
 import pytest
 import yourdfpy
 
@@ -16,7 +17,8 @@ from mobman_pin.urdf import committed_urdf_path
 def test_tables_hold_the_paper_values():
     assert (mm.TABLE2.c, mm.TABLE2.r, mm.TABLE2.l_p, mm.TABLE2.l3) == (0.192, 0.06, 0.1, 0.3018)
     assert (mm.TABLE2.m_p, mm.TABLE2.I_zp, mm.TABLE2.I_z3) == (7.1368, 0.2308, 0.0032)
-    assert (mm.TABLE3.m_p, mm.TABLE3.l_p, mm.TABLE3.I_zw, mm.TABLE3.l1) == (19.2372, 0.27, 0.003, 0.2)
+    table3 = (mm.TABLE3.m_p, mm.TABLE3.l_p, mm.TABLE3.I_zw, mm.TABLE3.l1)
+    assert table3 == (19.2372, 0.27, 0.003, 0.2)
 
 
 def test_params_are_frozen():
@@ -99,7 +101,6 @@ def test_yourdfpy_forward_kinematics_equals_pinocchio(name, robots, rng):
         ee = urdf.get_transform("end_effector", "world")[:3, 3]
         np.testing.assert_allclose(ee, robot.ee_position(q), atol=1e-12)
         wheel_frame = urdf.get_transform("wheel_link_front_left", "world")
-        import pinocchio as pin
         data = robot.model.createData()
         pin.framesForwardKinematics(robot.model, data, robot.pin_configuration(q, wheels))
         fid = robot.model.getFrameId("wheel_link_front_left")

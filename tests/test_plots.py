@@ -14,9 +14,9 @@ import matplotlib.image as mpimg
 import numpy as np
 import pytest
 from matplotlib.figure import Figure
-from mobman_pin.controllers.base import AXES
 
 from mobman_pin import plots
+from mobman_pin.controllers.base import AXES
 from mobman_pin.errors import ParameterError
 from mobman_pin.results import Result
 from mobman_pin.scenarios import run_scenario
