@@ -113,7 +113,8 @@ class AdaptiveGPI(RobustGPI):
         x[:, 0] = e
         x[:, 1] = e_dot
         x *= self._inv_scale
-        np.clip(x, -1.0, 1.0, out=x)
+        np.minimum(x, 1.0, out=x)  # np.clip costs ~10x more on tiny arrays
+        np.maximum(x, -1.0, out=x)
         rho = np.abs(x).max(axis=1)
         target = self._nominal * (1.0 + self.variation * rho)[:, None]
         y = self.network.predict(x)

@@ -11,22 +11,28 @@ The closed loop obeys e⁽⁵⁾ + β4 e⁽⁴⁾ + β3 e⁽³⁾ + β2 ë + β1
 ζ = d0 + d1 t (eqs 22, 28): constant and ramp disturbances are rejected exactly. The gains follow
 from (omega, zeta, P) per axis by eq 31 (:func:`~mobman_pin.controllers.gains.gpi_gains`).
 
-Realisation: the integral terms are computed as nested integrators with the gains inside,
+Realisation. Eqs 23 and 25 make w a linear filter of e: W = -K(s) E with
 
-    I3 = ∫ β0 e,   I2 = ∫ (β1 e + I3),   I1 = ∫ (β2 e + I2),   I4 = ∫ β4 w,
-    w = -I4 - β3 e - I1,
+    K(s) = (β3 s³ + β2 s² + β1 s + β0) / (s² (s + β4))
+         = β3 + A / s² + B / s + C / (s + β4),
+    A = β0 / β4,  B = (β1 - A) / β4,  C = β2 - β3 β4 - B,
 
-which equals eq 25 term by term for constant gains (I4 = β4 ê, I1 = β2 ∫e + β1 ∫²e + β0 ∫³e)
-and is bumpless when the gains vary (the adaptive controller): the integrators keep the
-accumulated compensation instead of rescaling it at each gain change. This matters: ê = ∫ w
-carries the integral of the disturbance (eq 24), so it grows without bound under a constant
-disturbance and a 1 % change of β4 would otherwise kick w.
+and this partial-fraction form is what is computed:
 
-Discretisation at the control period T (zero-order hold on tau): w is held over each period, so
-the reconstructor is integrated exactly, I4_k = I4_{k-1} + T β4_{k-1} w_{k-1}; I3, I2, I1 use
-the trapezoidal rule on their integrands (each evaluated with the gains of its own tick).
-All states start at zero (the unknown initial conditions are left to the integral action, as
-the paper does).
+    J = ∫ A e,  I_A = ∫ J,  I_B = ∫ B e,  ẋ = -β4 x + e,  w = -(β3 e + I_A + I_B + C x).
+
+For constant gains it is eq 25 exactly (same K(s), so the same closed loop, eq 28). It differs
+where the gains vary (the adaptive controller): the direct form multiplies β4 by ê = ∫ w, which
+carries the integral of the disturbance (eq 24) and so ramps without bound under a constant
+disturbance — gravity on the arm joints makes ê grow by ~40 rad/s every second — so a 0.2 %
+change of β4 kicks w, the kick raises the error, the error changes the gains, and a limit cycle
+follows (seen in scenario 3). Here every state stays bounded (under a constant disturbance
+I_A + I_B holds the compensation, J and x go to zero) and the gains sit inside the integrators
+or multiply signals that vanish at equilibrium, so gain changes are bumpless.
+
+Discretisation at the control period T: the trapezoidal rule (Tustin) on every state, each
+integrand evaluated with the gains of its own tick. All states start at zero (the unknown
+initial conditions are left to the integral action, as the paper does).
 """
 
 from __future__ import annotations
@@ -67,10 +73,10 @@ class RobustGPI(Controller):
 
     def reset(self, dt: float) -> None:
         super().reset(dt)
-        # I1, I2, I3, I4 and the integrands f1..f4 of the previous tick, per axis, as Python
-        # floats: five axes are too few for numpy's per-call cost (2.4 µs here against 9 µs).
-        self._integrals = [[0.0] * 5 for _ in range(4)]
-        self._integrands: list[list[float]] | None = None
+        # per axis, as Python floats (five axes are too few for numpy's per-call cost):
+        # J, I_A, I_B, x and the integrands A e, J, B e, e of the previous tick
+        self._states = [[0.0] * 5 for _ in range(4)]
+        self._previous: list[list[float]] | None = None
 
     def _gains(self, e: np.ndarray) -> tuple[np.ndarray, ...]:
         """(betas (5, 5) ordered [β0..β4] per axis, omega, zeta, P): fixed here."""
@@ -80,27 +86,25 @@ class RobustGPI(Controller):
                 ) -> ControlOutput:
         e = measurement.p - reference.p
         betas, omega, zeta, p = self._gains(e)
-        dt, half_dt = self.dt, 0.5 * self.dt
-        I1, I2, I3, I4 = self._integrals
-        first = self._integrands is None
+        h = 0.5 * self.dt
+        J, IA, IB, X = self._states
+        first = self._previous is None
         if first:
-            self._integrands = [[0.0] * 5 for _ in range(4)]
-        g1, g2, g3, g4 = self._integrands
+            self._previous = [[0.0] * 5 for _ in range(4)]
+        gA, gJ, gB, ge = self._previous
         w = [0.0] * 5
-        for i, (b, ei) in enumerate(zip(betas.tolist(), e.tolist())):
-            f3 = b[0] * ei
-            if first:
-                f2 = b[1] * ei
-                f1 = b[2] * ei
-            else:
-                I4[i] += dt * g4[i]
-                I3[i] += half_dt * (f3 + g3[i])
-                f2 = b[1] * ei + I3[i]
-                I2[i] += half_dt * (f2 + g2[i])
-                f1 = b[2] * ei + I2[i]
-                I1[i] += half_dt * (f1 + g1[i])
-            wi = -(I4[i] + b[3] * ei + I1[i])
-            g1[i], g2[i], g3[i], g4[i] = f1, f2, f3, b[4] * wi
-            w[i] = wi
+        for i, ((b0, b1, b2, b3, b4), ei) in enumerate(zip(betas.tolist(), e.tolist())):
+            A = b0 / b4
+            B = (b1 - A) / b4
+            C = b2 - b3 * b4 - B
+            fA, fB = A * ei, B * ei
+            if not first:
+                J_new = J[i] + h * (fA + gA[i])
+                IA[i] += h * (J_new + gJ[i])
+                J[i] = J_new
+                IB[i] += h * (fB + gB[i])
+                X[i] = ((1.0 - b4 * h) * X[i] + h * (ei + ge[i])) / (1.0 + b4 * h)
+            gA[i], gJ[i], gB[i], ge[i] = fA, J[i], fB, ei
+            w[i] = -(b3 * ei + IA[i] + IB[i] + C * X[i])
         tau = self.model.reduced_mass(measurement.q) @ np.array(w)
         return ControlOutput(tau, {"omega": omega, "zeta": zeta, "P": p})

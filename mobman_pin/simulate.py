@@ -136,7 +136,7 @@ def simulate(plant: MobileManipulator, controller: Controller,
                 raise ParameterError(f"{controller.name}.compute().tau", np.shape(tau),
                                      "a numpy array of shape (5,)")
             if limits is not None:
-                tau = np.clip(tau, -limits, limits)
+                tau = np.minimum(np.maximum(tau, -limits), limits)
             if not math.isfinite(tau.sum()):
                 axis = AXES[int(np.flatnonzero(~np.isfinite(tau))[0])]
                 raise DivergenceError(t, axis, float(tau[AXES.index(axis)]), what="control input")

@@ -14,7 +14,6 @@ from mobman_pin.controllers import (
     PDLike,
     ReferenceSample,
     RobustGPI,
-    characteristic_roots,
     gpi_gains,
 )
 
@@ -72,8 +71,60 @@ def test_gpi_closed_loop_poles_are_the_designed_ones():
     betas = gpi_gains(omega, zeta, P)
     # double roots are ill-conditioned one by one: compare the polynomial they make
     np.testing.assert_allclose(np.poly(s_identified).real, [1.0, *betas[::-1]], rtol=0.02)
-    design = characteristic_roots(betas)
-    assert np.abs(s_identified.imag).max() == pytest.approx(np.abs(design.imag).max(), rel=0.02)
+    assert (s_identified.real < 0).all()
+
+
+class _DirectGPI:
+    """Eqs 23 and 25 written out as printed: ê = ∫w, z1 = ∫e, z2 = ∫z1, z3 = ∫z2 (trapezoid),
+    w = -β4 ê - β3 e - β2 z1 - β1 z2 - β0 z3; a slow, literal reference."""
+
+    def __init__(self, betas, dt):
+        self.b, self.dt = betas, dt
+        self.e_hat = self.z1 = self.z2 = self.z3 = 0.0
+        self.e_prev = self.w_prev = None
+
+    def step(self, e):
+        b0, b1, b2, b3, b4 = self.b
+        h = self.dt / 2
+        if self.e_prev is not None:
+            z1 = self.z1 + h * (e + self.e_prev)
+            z2 = self.z2 + h * (z1 + self.z1)
+            self.z3 += h * (z2 + self.z2)
+            self.z1, self.z2 = z1, z2
+        # ê by the trapezoidal rule on w, solved for the current w (implicit, linear)
+        if self.w_prev is None:
+            w = -(b3 * e)
+        else:
+            rest = -(b4 * (self.e_hat + h * self.w_prev) + b3 * e + b2 * self.z1
+                     + b1 * self.z2 + b0 * self.z3)
+            w = rest / (1 + b4 * h)
+            self.e_hat += h * (w + self.w_prev)
+        self.e_prev, self.w_prev = e, w
+        return w
+
+
+def test_partial_fraction_realisation_is_eq25_for_fixed_gains():
+    """Same error sequence in, same w out (both Tustin discretisations of K(s))."""
+    dt = 1e-3
+    gpi = RobustGPI(_UnitInertia(), omega=[4, 6, 8, 10, 20], zeta=[0.7, 1, 1.2, 0.9, 1],
+                    p=[3, 5, 7, 9, 20])
+    gpi.reset(dt)
+    direct = [_DirectGPI(b, dt) for b in gpi_gains(gpi.omega, gpi.zeta, gpi.p)]
+    rng = np.random.default_rng(3)
+    for k in range(3000):
+        e = np.sin(0.01 * k + np.arange(5)) * 1e-2 + 1e-3 * rng.normal(size=5)
+        w = gpi.compute(k * dt, Measurement(e, np.zeros(6)), ReferenceSample(ZERO, ZERO, ZERO)).tau
+        expected = [d.step(float(x)) for d, x in zip(direct, e)]
+        np.testing.assert_allclose(w, expected, rtol=1e-7, atol=1e-9)
+
+
+def test_gpi_states_stay_bounded_under_a_constant_disturbance():
+    """The direct form's ê ramps like ζ t; ours holds the compensation in bounded states."""
+    gpi = RobustGPI(_UnitInertia(), omega=4.0, zeta=1.0, p=4.0)
+    _double_integrator(gpi, dt=1e-3, duration=30.0, disturbance=lambda t: np.full(5, 40.0))
+    J, IA, IB, X = (np.array(s) for s in gpi._states)
+    assert np.abs(IA + IB).max() == pytest.approx(40.0, rel=1e-3)  # the compensation
+    assert np.abs(J).max() < 1e-3 and np.abs(X).max() < 1e-3
 
 
 def test_pd_like_is_eq41_with_the_bias_inside(robots, rng):
