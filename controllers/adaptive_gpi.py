@@ -117,7 +117,6 @@ class AdaptiveGPI(RobustGPI):
         np.maximum(x, -1.0, out=x)
         rho = np.abs(x).max(axis=1)
         target = self._nominal * (1.0 + self.variation * rho)[:, None]
-        y = self.network.predict(x)
-        y = self.network.update(x, target - y)
+        y = self.network.learn(x, target)
         omega, zeta, p = y[:, 0], y[:, 1], y[:, 2]
         return gpi_gains(omega, zeta, p, validate=False), omega, zeta, p

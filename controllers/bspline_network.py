@@ -320,6 +320,25 @@ class BSplineNetwork:
         self._rows_view[rows] = block
         return np.matmul(a_row, block)[:, 0, :]
 
+    def learn(self, x: ArrayLike, target: ArrayLike) -> np.ndarray:
+        """One step of eq 33 towards ``target`` (C, O): e_n = target - a(x) W, then as
+        :meth:`update`; returns the new outputs (C, O). Same as ``update(x, target -
+        predict(x))`` with one basis evaluation (the adaptive controller's hot path)."""
+        target = np.asarray(target, dtype=float)
+        c, o = self._n_channels, self._n_outputs
+        if target.shape != (c, o) or not np.isfinite(target).all():
+            raise ParameterError("target", f"array of shape {target.shape}",
+                                 f"finite values of shape ({c}, {o})")
+        rows, a_row, a_col, block = self._active(x)
+        e_n = target - np.matmul(a_row, block)[:, 0, :]
+        gain = self._learning_rate / np.matmul(a_row, a_col)
+        block += np.matmul(a_col * gain, e_n[:, None, :])
+        if self._output_bounds is not None:
+            np.maximum(block, self._lo, out=block)
+            np.minimum(block, self._hi, out=block)
+        self._rows_view[rows] = block
+        return np.matmul(a_row, block)[:, 0, :]
+
     # -- persistence ---------------------------------------------------------------------------
 
     def save(self, path: str | os.PathLike[str]) -> Path:

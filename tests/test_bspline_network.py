@@ -388,3 +388,16 @@ def test_huge_finite_errors_are_accepted() -> None:
     net = BSplineNetwork(initial_weights=1.0, output_bounds=BOUNDS)
     y = net.update(np.zeros((5, 2)), np.full((5, 3), 1e308))
     np.testing.assert_allclose(y, np.broadcast_to(np.array(BOUNDS)[:, 1], (5, 3)))
+
+
+def test_learn_equals_predict_then_update():
+    rng = np.random.default_rng(11)
+    kwargs = dict(initial_weights=[20.0, 1.0, 20.0], output_bounds=[[10, 30], [0.5, 1.5], [10, 30]])
+    fused, split = BSplineNetwork(**kwargs), BSplineNetwork(**kwargs)
+    for _ in range(50):
+        x = rng.uniform(-1.2, 1.2, size=(5, 2))
+        target = rng.uniform(15, 35, size=(5, 3)) * [1, 0.05, 1]
+        y_fused = fused.learn(x, target)
+        y_split = split.update(x, target - split.predict(x))
+        np.testing.assert_allclose(y_fused, y_split, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(fused.weights, split.weights, atol=1e-12)
