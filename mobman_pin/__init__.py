@@ -4,6 +4,7 @@ The paper's coordinates throughout: q = [x, y, phi, q1, q2, q3], v = [u, omega, 
 tau = [F, tau_a, tau1, tau2, tau3] (see :mod:`mobman_pin.model`).
 """
 
+from . import viz  # light: meshcat is imported only when a viewer is used
 from .errors import (
     DivergenceError,
     MobmanError,
@@ -32,5 +33,5 @@ __all__ = [
     "paper_jacobian", "paper_ee_position", "pinv", "damped_pinv", "DampedPinv",
     "inverse_differential_kinematics",
     "MobmanError", "ParameterError", "UrdfError", "DivergenceError",
-    "SingularConfigurationError",
+    "SingularConfigurationError", "viz",
 ]

@@ -177,7 +177,9 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
 #: Subcommands implemented in other modules: name -> (module, help). Each module provides
 #: ``configure_parser(parser)`` and ``command(args) -> int`` and imports its heavy
 #: dependencies inside functions, so that building this parser stays fast.
-_PLUGINS: dict[str, tuple[str, str]] = {}
+_PLUGINS: dict[str, tuple[str, str]] = {
+    "viz": ("mobman_pin.viz", "show a run in meshcat: replay, --live, --html"),
+}
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,464 @@
+"""The meshcat viewer: a server bound to loopback, its lifecycle, runs read back, and the
+picture a real browser draws (headless Chromium; skipped, with the reason, where it is missing).
+
+Every socket here is on 127.0.0.1; the listening addresses are read from the operating system
+(/proc), not by sending traffic anywhere.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import json
+import os
+import selectors
+import signal
+import socket
+import subprocess
+import sys
+import textwrap
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mobman_pin import viz
+from mobman_pin.errors import ParameterError
+from mobman_pin.params import TABLE2
+from mobman_pin.scenarios import perturb_params, run_scenario
+
+LINUX_PROC = Path("/proc/net/tcp").exists()
+needs_proc = pytest.mark.skipif(not LINUX_PROC, reason="reads sockets from Linux's /proc")
+
+
+@pytest.fixture(scope="module")
+def joint_run():
+    return run_scenario("scenario1", controller="gpi", duration=1.0, progress=False)
+
+
+@pytest.fixture(scope="module")
+def cartesian_run():
+    return run_scenario("scenario3", controller="gpi", duration=2.0, progress=False)
+
+
+@pytest.fixture(scope="module")
+def server():
+    with viz.MeshcatServer.start(port=0) as started:
+        yield started
+
+
+# -- helpers: what the operating system says ---------------------------------------------------
+def _hex_address(text: str) -> tuple[str, int]:
+    """An address of /proc/net/tcp{,6} ("0100007F:1F40") as (ip, port)."""
+    host, port = text.split(":")
+    raw = bytes.fromhex(host)
+    # the kernel prints each 32-bit word in host (little-endian) order
+    words = b"".join(raw[i:i + 4][::-1] for i in range(0, len(raw), 4))
+    ip = socket.inet_ntop(socket.AF_INET if len(raw) == 4 else socket.AF_INET6, words)
+    return ip, int(port, 16)
+
+
+def listening_addresses(pid: int) -> set[tuple[str, int]]:
+    """(ip, port) of every TCP socket that process ``pid`` has in the LISTEN state."""
+    inodes = set()
+    for fd in Path(f"/proc/{pid}/fd").iterdir():
+        with contextlib.suppress(OSError):
+            target = os.readlink(fd)
+            if target.startswith("socket:["):
+                inodes.add(target[8:-1])
+    found = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        with contextlib.suppress(FileNotFoundError):
+            for line in Path(table).read_text().splitlines()[1:]:
+                fields = line.split()
+                if fields[3] == "0A" and fields[9] in inodes:  # 0A: LISTEN
+                    found.add(_hex_address(fields[1]))
+    return found
+
+
+def process_gone(pid: int) -> bool:
+    """No such process, or only a zombie left for its (new) parent to reap."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (FileNotFoundError, ProcessLookupError):
+        return True
+    return state in ("Z", "X")
+
+
+def wait_until(condition, timeout: float = 10.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        time.sleep(0.05)
+    return condition()
+
+
+def port_is_free(port: int) -> bool:
+    with socket.socket() as probe:
+        try:
+            probe.bind(("127.0.0.1", port))
+        except OSError:
+            return False
+    return True
+
+
+# -- binding -----------------------------------------------------------------------------------
+@needs_proc
+def test_server_listens_on_loopback_only(server):
+    addresses = listening_addresses(server.pid)
+    assert server.port in {port for _, port in addresses}
+    assert len(addresses) >= 2  # the web server and the ZMQ command socket
+    assert {ip for ip, _ in addresses} == {"127.0.0.1"}, addresses
+    assert server.host == "127.0.0.1" and server.web_url.startswith("http://127.0.0.1:")
+    assert server.zmq_url.startswith("tcp://127.0.0.1:")
+    with urllib.request.urlopen(server.web_url, timeout=10) as page:
+        assert b"MeshCat" in page.read()
+
+
+@needs_proc
+def test_explicit_host_is_used_and_a_non_loopback_one_warns(monkeypatch, capsys):
+    monkeypatch.setattr(viz, "_is_loopback", lambda host: False)  # bind stays on 127.0.0.2
+    with viz.MeshcatServer.start(host="127.0.0.2", port=0) as started:
+        assert {ip for ip, _ in listening_addresses(started.pid)} == {"127.0.0.2", "127.0.0.1"}
+    warning = capsys.readouterr().err
+    assert "127.0.0.2" in warning and "visible to the network" in warning
+
+
+@pytest.mark.parametrize("host, loopback", [
+    ("127.0.0.1", True), ("127.0.0.2", True), ("::1", True), ("localhost", True),
+    ("0.0.0.0", False), ("::", False), ("192.168.1.5", False), ("example.org", False),
+])
+def test_which_hosts_count_as_this_machine_only(host, loopback):
+    assert viz._is_loopback(host) is loopback
+
+
+def test_importing_viz_loads_no_viewer_library():
+    code = ("import sys, mobman_pin.viz; print(sorted(m for m in sys.modules "
+            "if m.split('.')[0] in ('meshcat', 'zmq', 'tornado') or m == 'pinocchio.visualize'))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=60, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+# -- lifecycle ---------------------------------------------------------------------------------
+@needs_proc
+def test_stop_ends_the_server_and_frees_its_port():
+    started = viz.MeshcatServer.start(port=0)
+    pid, port = started.pid, started.port
+    assert started.running and not process_gone(pid)
+    started.stop()
+    started.stop()  # idempotent
+    assert not started.running and process_gone(pid) and port_is_free(port)
+
+
+_CHILD = textwrap.dedent("""
+    import json, os, sys, time
+    from mobman_pin.viz import MeshcatServer
+    server = MeshcatServer.start(port=0)
+    worker = os.fork() if "fork" in sys.argv else None  # a forked worker, still alive later
+    if worker == 0:
+        time.sleep(30)
+        os._exit(0)
+    print(json.dumps({"pid": server.pid, "port": server.port, "worker": worker}), flush=True)
+    time.sleep(60)
+""")
+
+
+def _read_line(process: subprocess.Popen, timeout: float) -> str:
+    with selectors.DefaultSelector() as selector:
+        selector.register(process.stdout, selectors.EVENT_READ)
+        assert selector.select(timeout), "the child printed nothing in time"
+    return process.stdout.readline()
+
+
+@needs_proc
+@pytest.mark.parametrize("signum, fork", [
+    (signal.SIGTERM, False), (signal.SIGINT, False), (signal.SIGKILL, False),
+    (signal.SIGKILL, True),
+], ids=["SIGTERM", "SIGINT", "SIGKILL", "SIGKILL-with-a-forked-worker"])
+def test_no_orphan_when_the_owner_is_signalled(signum, fork):
+    child = subprocess.Popen([sys.executable, "-c", _CHILD] + (["fork"] if fork else []),
+                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    info: dict = {}
+    try:
+        info = json.loads(_read_line(child, 30))
+        child.send_signal(signum)
+        child.wait(timeout=10)
+        assert wait_until(lambda: process_gone(info["pid"]), 10), "the server outlived its owner"
+        assert wait_until(lambda: port_is_free(info["port"]), 5)
+        if fork:
+            assert not process_gone(info["worker"])  # the worker lives on; the server did not
+    finally:
+        if child.poll() is None:
+            child.kill()
+            child.wait(timeout=5)
+        for pid in (info.get("pid"), info.get("worker")):
+            with contextlib.suppress(TypeError, ProcessLookupError):
+                if not process_gone(pid):
+                    os.kill(pid, signal.SIGKILL)
+
+
+def test_busy_port_moves_on_to_the_next_free_one():
+    with socket.socket() as holder:
+        holder.bind(("127.0.0.1", 0))
+        holder.listen()
+        busy = holder.getsockname()[1]
+        started = time.monotonic()
+        with viz.MeshcatServer.start(port=busy, tries=5) as moved:
+            assert busy < moved.port < busy + 5
+        with pytest.raises(ParameterError, match="in use") as error:
+            viz.MeshcatServer.start(port=busy, tries=1)
+        assert error.value.field == "port"
+        assert time.monotonic() - started < 20  # never a hang
+
+
+@pytest.mark.parametrize("port", [-1, 65536, True, "7000", 7000.0])
+def test_port_out_of_range_is_refused(port):
+    with pytest.raises(ParameterError) as error:
+        viz.MeshcatServer.start(port=port)
+    assert error.value.field == "port"
+
+
+def test_a_server_that_does_not_answer_times_out():
+    with socket.socket() as probe:  # a port with nothing behind it
+        probe.bind(("127.0.0.1", 0))
+        silent = probe.getsockname()[1]
+    started = time.monotonic()
+    with pytest.raises(viz.ViewerError, match="did not answer"):
+        viz.open_viewer(zmq_url=f"tcp://127.0.0.1:{silent}", timeout=0.3)
+    assert time.monotonic() - started < 5
+
+
+def test_a_running_server_is_reused(server, joint_run):
+    again = viz.open_viewer(zmq_url=server.zmq_url)
+    assert again.url() == server.web_url
+    viz.animate(joint_run, viewer=again)
+    assert "MeshCat.Viewer" in again.static_html()
+    try:  # this process's own server: started once, then reused
+        first, second = viz.open_viewer(port=0), viz.open_viewer(port=0)
+        assert first.url() == second.url() == viz._DEFAULT_SERVER.web_url
+    finally:
+        if viz._DEFAULT_SERVER is not None:
+            viz._DEFAULT_SERVER.stop()
+
+
+# -- runs read back, robots rebuilt, wheels -----------------------------------------------------
+def test_load_result_reads_back_what_save_wrote(cartesian_run, tmp_path):
+    cartesian_run.save(tmp_path, plots=False)
+    back = viz.load_result(tmp_path)
+    for field in ("t", "q", "v", "p", "p_ref", "e", "tau", "tau_d", "h", "h_ref"):
+        np.testing.assert_allclose(getattr(back, field), getattr(cartesian_run, field),
+                                   rtol=1e-8, atol=1e-12, err_msg=field)
+    assert back.diagnostics.keys() == cartesian_run.diagnostics.keys()
+    assert back.metrics() == json.loads((tmp_path / "metrics.json").read_text())
+    assert (back.scenario, back.controller, back.plant_params) == (
+        "scenario3", "gpi", "table2")
+
+
+def test_load_result_of_a_joint_space_run_has_no_paths(joint_run, tmp_path):
+    joint_run.save(tmp_path, plots=False)
+    back = viz.load_result(tmp_path)
+    assert back.h is None and back.h_ref is None and len(back.t) == len(joint_run.t)
+
+
+@pytest.mark.parametrize("make, hint", [
+    (lambda d: d / "missing", "no such folder"),
+    (lambda d: d, "timeseries.csv and metrics.json missing"),
+    (lambda d: (d / "metrics.json").write_text("{}") and d, "timeseries.csv missing"),
+    (lambda d: (d / "metrics.json").write_text("{}") and (d / "timeseries.csv").write_text(
+        "t,x\n") and d, "no samples"),
+], ids=["missing", "empty", "no-csv", "no-samples"])
+def test_load_result_refuses_what_is_not_a_run(tmp_path, make, hint):
+    with pytest.raises(ParameterError, match=hint) as error:
+        viz.load_result(make(tmp_path))
+    assert error.value.field == "result_dir"
+
+
+@pytest.mark.parametrize("label, scenario, expected", [
+    ("table2", "scenario1", TABLE2),
+    ("table2~0.2@3", "scenario1", perturb_params(TABLE2, 0.2, 3)),
+    ("unknown-set", "scenario4", "table3"),
+], ids=["nominal", "perturbed", "scenario-fallback"])
+def test_robot_is_rebuilt_from_the_plant_label(joint_run, label, scenario, expected):
+    robot = viz.robot_for(dataclasses.replace(joint_run, plant_params=label, scenario=scenario))
+    if isinstance(expected, str):
+        assert robot.params.name == expected
+    else:
+        assert robot.params == expected
+
+
+def test_unknown_robot_label_is_a_clear_error(joint_run):
+    with pytest.raises(ParameterError, match="robot=") as error:
+        viz.robot_for(dataclasses.replace(joint_run, plant_params="nope", scenario="custom"))
+    assert error.value.field == "plant_params"
+
+
+def test_wheel_angles_are_the_integral_of_the_wheel_rates():
+    from mobman_pin.kinematic_loop import KinematicLoop
+    from mobman_pin.model import MobileManipulator
+    from mobman_pin.references import eq45_path
+    from mobman_pin.scenarios import SCENARIOS, make_controller
+    from mobman_pin.simulate import simulate
+
+    robot = MobileManipulator.from_params("table2")  # scenario 3, every 1 ms tick recorded
+    run = simulate(robot, make_controller("gpi", robot), KinematicLoop(robot, eq45_path()),
+                   duration=1.0, q0=SCENARIOS["scenario3"].q0, record_period=1e-3)
+    angles = viz.wheel_angles(robot, run.p)
+    rates = np.array([robot.wheel_rates(v) for v in run.v])
+    steps = np.diff(run.t)[:, None]
+    trapezoid = np.vstack([np.zeros((1, rates.shape[1])),
+                           np.cumsum(0.5 * steps * (rates[1:] + rates[:-1]), axis=0)])
+    assert np.abs(angles).max() > 0.1  # the wheels do turn
+    np.testing.assert_allclose(angles, trapezoid, atol=2e-4)
+
+
+def test_animation_covers_the_run_at_the_asked_speed(cartesian_run):
+    import umsgpack
+    from meshcat.servers.tree import walk
+
+    for speed, fps in ((1.0, 30), (2.0, 30), (1.0, 10)):
+        viewer = viz._offline_viewer()
+        scene = viz.RobotScene(viz.robot_for(cartesian_run), viewer)
+        scene.show(cartesian_run, speed=speed, fps=fps)
+        tree = viewer.window._bridge.tree
+        (packed,) = [node.animation for node in walk(tree) if node.animation is not None]
+        animations = umsgpack.unpackb(packed)["animations"]
+        assert len(animations) == len(scene.geometry.geometryObjects)
+        for animation in animations:
+            keys = animation["clip"]["tracks"][0]["keys"]
+            assert animation["clip"]["fps"] == fps
+            # the last frame shows the last sample, at duration / speed [s] of playback
+            assert keys[-1]["time"] / fps == pytest.approx(cartesian_run.t[-1] / speed)
+            assert len(keys) == int(np.ceil(cartesian_run.t[-1] * fps / speed)) + 1
+
+
+def test_animation_tracks_match_meshcats_own_recording():
+    """The tracks built in one pass equal what meshcat's at_frame(...).set_transform records."""
+    from meshcat.animation import Animation
+
+    from mobman_pin.model import MobileManipulator
+
+    rng = np.random.default_rng(7)
+    scene = viz.RobotScene(MobileManipulator.from_params("table3"), viz._offline_viewer())
+    qs, wheels, keys = rng.normal(size=(20, 6)), rng.normal(size=(20, 4)), np.arange(20.0)
+    reference = Animation(default_framerate=30)
+    for key, q, w in zip(keys.tolist(), qs, wheels):
+        at_frame = reference.at_frame(scene.viewer, key)
+        for node, pose in scene.placements(q, w):
+            at_frame[node].set_transform(pose)
+    ours, theirs = scene.animation(keys, qs, wheels, 30).lower(), reference.lower()
+    assert [a["path"] for a in ours] == [b["path"] for b in theirs]
+    for a, b in zip(ours, theirs):
+        for track, expected in zip(a["clip"]["tracks"], b["clip"]["tracks"]):
+            assert (track["name"], track["type"]) == (expected["name"], expected["type"])
+            assert [k["time"] for k in track["keys"]] == [k["time"] for k in expected["keys"]]
+            got = np.array([k["value"] for k in track["keys"]])
+            want = np.array([k["value"] for k in expected["keys"]])
+            if track["name"] == ".quaternion":  # q and -q are one rotation
+                got *= np.sign(np.sum(got * want, axis=1, keepdims=True))
+            np.testing.assert_allclose(got, want, atol=1e-12)
+
+
+def test_bad_display_options_are_refused(joint_run, tmp_path):
+    for kwargs, field in (({"speed": 0.0}, "speed"), ({"fps": 0}, "fps"), ({"at": 5.0}, "at")):
+        with pytest.raises(ParameterError) as error:
+            viz.export_html(joint_run, tmp_path / "x.html", **kwargs)
+        assert error.value.field == field
+
+
+# -- the command line --------------------------------------------------------------------------
+def _args(*argv: str):
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="mobman viz")
+    viz.configure_parser(parser)
+    return parser.parse_args(list(argv))
+
+
+def test_cli_writes_html_without_a_server(joint_run, tmp_path):
+    joint_run.save(tmp_path / "run", plots=False)
+    assert viz.command(_args(str(tmp_path / "run"), "--html", str(tmp_path / "a.html"))) == 0
+    html = (tmp_path / "a.html").read_text()
+    # meshcat's viewer and every command of the scene inline: nothing to fetch from a server
+    assert "MeshCat.Viewer" in html and html.count("data:application/octet-binary;base64") > 10
+    assert '<script src=' not in html
+
+
+@pytest.mark.parametrize("argv, field", [
+    ((), "result_dir"), (("nowhere",), "result_dir"), (("x", "--port", "70000"), "port"),
+    (("x", "--speed", "-1"), "speed"), (("--live", "scenario9"), "scenario"),
+    (("--live", "scenario1", "--controller", "nope"), "controller"),
+])
+def test_cli_refuses_bad_input(argv, field):
+    with pytest.raises(ParameterError) as error:
+        viz.command(_args(*argv))
+    assert error.value.field == field
+
+
+def test_cli_reuses_a_running_server_and_leaves_it_running(server, joint_run, tmp_path):
+    joint_run.save(tmp_path, plots=False)
+    assert viz.command(_args(str(tmp_path), "--zmq-url", server.zmq_url)) == 0
+    assert server.running  # not ours to stop
+
+
+def test_cli_live_shows_saves_and_stops(tmp_path, capsys):
+    out = tmp_path / "live"
+    status = viz.command(_args(str(out), "--live", "scenario3", "--controller", "gpi",
+                               "--duration", "0.6", "--speed", "4", "--port", "0",
+                               "--serve-for", "0.2"))
+    assert status == 0
+    assert len(viz.load_result(out).t) == 61
+    printed = capsys.readouterr().out
+    assert "meshcat: open http://127.0.0.1:" in printed and "serving" in printed
+
+
+# -- a real browser ----------------------------------------------------------------------------
+def _need_chromium() -> None:
+    if viz.find_chromium() is None:
+        pytest.skip("Chromium is not installed (apt-get install -y chromium): the browser "
+                    "tests cannot run")
+
+
+def _picture(page, png: Path) -> np.ndarray:
+    from PIL import Image
+
+    viz.screenshot(page, png)
+    return np.asarray(Image.open(png).convert("RGB")).astype(int)
+
+
+def _robot_pixels(image: np.ndarray) -> tuple[int, int]:
+    """(coloured pixels in the central half of the picture, coloured pixels elsewhere): the
+    background, the ground grid and the wheels are grey; the chassis and the arm are not."""
+    coloured = image.max(axis=2) - image.min(axis=2) > 40
+    h, w = coloured.shape
+    centre = coloured[h // 4:3 * h // 4, w // 4:3 * w // 4].sum()
+    return int(centre), int(coloured.sum() - centre)
+
+
+def test_browser_draws_the_exported_run(joint_run, tmp_path):
+    _need_chromium()
+    page = viz.export_html(joint_run, tmp_path / "run.html")
+    centre, elsewhere = _robot_pixels(_picture(page, tmp_path / "run.png"))
+    assert centre > 2000, "the robot is not drawn"  # of 120 000 pixels
+    assert elsewhere < centre / 5
+
+
+def test_browser_draws_two_poses_differently(tmp_path):
+    _need_chromium()
+    poses = {"folded": [0, 0, 0, 0, 0.5, -1.0], "raised": [0.3, 0.2, 0.8, 1.2, 1.0, -0.2]}
+    images = {name: _picture(viz.export_pose_html(q, tmp_path / f"{name}.html"),
+                             tmp_path / f"{name}.png") for name, q in poses.items()}
+    for image in images.values():
+        assert _robot_pixels(image)[0] > 2000
+    changed = (np.abs(images["folded"] - images["raised"]).max(axis=2) > 30).mean()
+    assert changed > 0.01, f"only {changed:.2%} of the pixels differ"
+
+
+def test_browser_draws_the_served_scene(server, joint_run, tmp_path):
+    _need_chromium()
+    viz.animate(joint_run, viewer=viz.open_viewer(server=server))
+    centre, _ = _robot_pixels(_picture(server.web_url, tmp_path / "served.png"))
+    assert centre > 2000
