@@ -63,3 +63,7 @@ class SingularConfigurationError(MobmanError, ArithmeticError):
             f"the Jacobian is singular here (smallest singular value {sigma_min:.3g} < {tol:.3g});"
             " use the damped pseudoinverse (mobman_pin.kinematics.damped_pinv)"
         )
+
+
+class ViewerError(MobmanError, RuntimeError):
+    """The meshcat server could not be started or did not answer in time; the message says why."""

@@ -10,6 +10,8 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import re
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -24,6 +26,9 @@ __all__ = ["Result", "RunningMetrics", "summary_table", "check_writable"]
 
 _Q_NAMES = ("x", "y", "phi", "q1", "q2", "q3")
 _V_NAMES = ("u", "omega", "dq1", "dq2", "dq3")
+#: The labels of metrics.json (the rest are the running metrics).
+_META_KEYS = ("scenario", "controller", "params", "plant_params", "duration_s", "dt_s",
+              "wall_time_s", "real_time_factor")
 
 
 class RunningMetrics:
@@ -142,6 +147,70 @@ class Result:
                 cols[f"h_{n}"] = self.h[:, i]
                 cols[f"h_ref_{n}"] = self.h_ref[:, i]
         return cols
+
+    @classmethod
+    def load(cls, folder: str | Path) -> Result:
+        """Read a run back from a folder written by :meth:`save` (timeseries.csv and
+        metrics.json): the inverse of ``save`` for the time series, labels and metrics."""
+        folder = Path(folder)
+        allowed = "a folder written by Result.save / mobman run (timeseries.csv and metrics.json)"
+
+        def bad(hint: str) -> ParameterError:
+            return ParameterError("result_dir", str(folder), allowed, hint=hint)
+
+        if not folder.is_dir():
+            raise bad("no such folder")
+        csv, meta = folder / "timeseries.csv", folder / "metrics.json"
+        missing = [path.name for path in (csv, meta) if not path.is_file()]
+        if missing:
+            raise bad(f"{' and '.join(missing)} missing")
+        try:
+            metrics = json.loads(meta.read_text(encoding="utf-8"))
+            with csv.open(encoding="utf-8") as handle:
+                header = handle.readline().strip().split(",")
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)  # "input contained no data"
+                data = np.loadtxt(csv, delimiter=",", skiprows=1, ndmin=2)
+        except (OSError, ValueError) as exc:
+            raise bad(f"unreadable: {exc}") from None
+        if not isinstance(metrics, dict):
+            raise bad("metrics.json is not a JSON object")
+        if data.size == 0:
+            raise bad("timeseries.csv has no samples")
+        if data.shape[1] != len(header):
+            raise bad(f"timeseries.csv has {len(header)} names but {data.shape[1]} columns")
+        columns = dict(zip(header, data.T))
+        blocks = {"q": list(_Q_NAMES), "v": list(_V_NAMES)}
+        for prefix in ("p", "p_ref", "e", "tau", "tau_d"):
+            blocks[prefix] = [f"{prefix}_{axis}" for axis in AXES]
+        needed = ["t"] + [name for names in blocks.values() for name in names]
+        lacking = [name for name in needed if name not in columns]
+        absent = [key for key in _META_KEYS[:-1] if key not in metrics]
+        if lacking or absent:
+            raise bad(f"lacks {', '.join(lacking + absent)}")
+        arrays = {key: np.column_stack([columns[n] for n in names])
+                  for key, names in blocks.items()}
+        path_names = [f"{kind}_{c}" for kind in ("h", "h_ref") for c in "xyz"]
+        cartesian = all(name in columns for name in path_names)
+        known = set(needed) | set(path_names)
+        axis_pattern = re.compile(rf"(.+)_({'|'.join(AXES)})")
+        diagnostic_keys = dict.fromkeys(m.group(1) for name in header if name not in known
+                                        if (m := axis_pattern.fullmatch(name)))
+        diagnostics = {key: np.column_stack([columns[f"{key}_{axis}"] for axis in AXES])
+                       for key in diagnostic_keys
+                       if all(f"{key}_{axis}" in columns for axis in AXES)}
+        h = h_ref = None
+        if cartesian:
+            h = np.column_stack([columns[f"h_{c}"] for c in "xyz"])
+            h_ref = np.column_stack([columns[f"h_ref_{c}"] for c in "xyz"])
+        return cls(
+            scenario=str(metrics["scenario"]), controller=str(metrics["controller"]),
+            params=str(metrics["params"]), plant_params=str(metrics["plant_params"]),
+            dt=float(metrics["dt_s"]), duration=float(metrics["duration_s"]),
+            wall_time_s=float(metrics["wall_time_s"]), t=columns["t"].copy(), **arrays,
+            diagnostics=diagnostics, h=h, h_ref=h_ref,
+            running={k: v for k, v in metrics.items() if k not in _META_KEYS},
+        )
 
     def save(self, out_dir: str | Path, *, plots: bool = True) -> list[Path]:
         """Write timeseries.csv, metrics.json and (if ``plots``) the figures, atomically."""

@@ -8,7 +8,7 @@
 - :func:`export_html` writes one self-contained HTML file (meshcat's static HTML with the
   animation) that any browser opens with no server; :func:`export_pose_html` one still pose.
 - ``mobman viz RESULT_DIR`` (:func:`configure_parser`, :func:`command`) does either for a folder
-  written by :meth:`Result.save <mobman_pin.results.Result.save>` (read by :func:`load_result`).
+  written by :meth:`Result.save <mobman_pin.results.Result.save>` (read by :meth:`Result.load`).
 
 The server (:class:`MeshcatServer`) is meshcat's own ZMQ-WebSocket bridge in a child process
 (``_meshcat_server.py``) with our binding: the web server listens on 127.0.0.1 only unless a
@@ -50,7 +50,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ._io import atomic_write_text
-from .errors import MobmanError, ParameterError, UrdfError
+from .errors import MobmanError, ParameterError, UrdfError, ViewerError
 
 if TYPE_CHECKING:
     from .model import MobileManipulator
@@ -58,7 +58,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "ViewerError", "MeshcatServer", "RobotScene", "open_viewer", "animate", "live",
-    "export_html", "export_pose_html", "load_result", "robot_for", "wheel_angles",
+    "export_html", "export_pose_html", "robot_for", "wheel_angles",
     "screenshot", "find_chromium", "configure_parser", "command", "DEFAULT_PORT", "LOOPBACK",
 ]
 
@@ -85,14 +85,6 @@ _CAMERA_DIRECTION = np.array([1.0, -1.4, 1.3]) / np.linalg.norm([1.0, -1.4, 1.3]
 _CAMERA_DISTANCE = 2.2
 _MIN_RADIUS = 0.75
 
-_Q_NAMES = ("x", "y", "phi", "q1", "q2", "q3")
-_V_NAMES = ("u", "omega", "dq1", "dq2", "dq3")
-_META_KEYS = ("scenario", "controller", "params", "plant_params", "duration_s", "dt_s",
-              "wall_time_s", "real_time_factor")
-
-
-class ViewerError(MobmanError, RuntimeError):
-    """The meshcat server could not be started or did not answer in time; the message says why."""
 
 
 # -- input checks ------------------------------------------------------------------------------
@@ -137,72 +129,6 @@ def _meshcat() -> Any:
 
 
 # -- reading a saved run -----------------------------------------------------------------------
-def load_result(folder: str | Path) -> Result:
-    """Read a run back from a folder written by :meth:`Result.save` (timeseries.csv and
-    metrics.json): the inverse of ``save`` for the time series, labels and metrics."""
-    from .controllers.base import AXES
-    from .results import Result
-
-    folder = Path(folder)
-    allowed = "a folder written by Result.save / mobman run (timeseries.csv and metrics.json)"
-
-    def bad(hint: str) -> ParameterError:
-        return ParameterError("result_dir", str(folder), allowed, hint=hint)
-
-    if not folder.is_dir():
-        raise bad("no such folder")
-    csv, meta = folder / "timeseries.csv", folder / "metrics.json"
-    missing = [path.name for path in (csv, meta) if not path.is_file()]
-    if missing:
-        raise bad(f"{' and '.join(missing)} missing")
-    try:
-        metrics = json.loads(meta.read_text(encoding="utf-8"))
-        with csv.open(encoding="utf-8") as handle:
-            header = handle.readline().strip().split(",")
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", UserWarning)  # "input contained no data"
-            data = np.loadtxt(csv, delimiter=",", skiprows=1, ndmin=2)
-    except (OSError, ValueError) as exc:
-        raise bad(f"unreadable: {exc}") from None
-    if not isinstance(metrics, dict):
-        raise bad("metrics.json is not a JSON object")
-    if data.size == 0:
-        raise bad("timeseries.csv has no samples")
-    if data.shape[1] != len(header):
-        raise bad(f"timeseries.csv has {len(header)} names but {data.shape[1]} columns")
-    columns = dict(zip(header, data.T))
-    blocks = {"q": list(_Q_NAMES), "v": list(_V_NAMES)}
-    for prefix in ("p", "p_ref", "e", "tau", "tau_d"):
-        blocks[prefix] = [f"{prefix}_{axis}" for axis in AXES]
-    needed = ["t"] + [name for names in blocks.values() for name in names]
-    lacking = [name for name in needed if name not in columns]
-    absent = [key for key in _META_KEYS[:-1] if key not in metrics]
-    if lacking or absent:
-        raise bad(f"lacks {', '.join(lacking + absent)}")
-    arrays = {key: np.column_stack([columns[n] for n in names]) for key, names in blocks.items()}
-    path_names = [f"{kind}_{c}" for kind in ("h", "h_ref") for c in "xyz"]
-    cartesian = all(name in columns for name in path_names)
-    known = set(needed) | set(path_names)
-    axis_pattern = re.compile(rf"(.+)_({'|'.join(AXES)})")
-    diagnostic_keys = dict.fromkeys(m.group(1) for name in header if name not in known
-                                    if (m := axis_pattern.fullmatch(name)))
-    diagnostics = {key: np.column_stack([columns[f"{key}_{axis}"] for axis in AXES])
-                   for key in diagnostic_keys
-                   if all(f"{key}_{axis}" in columns for axis in AXES)}
-    h = h_ref = None
-    if cartesian:
-        h = np.column_stack([columns[f"h_{c}"] for c in "xyz"])
-        h_ref = np.column_stack([columns[f"h_ref_{c}"] for c in "xyz"])
-    return Result(
-        scenario=str(metrics["scenario"]), controller=str(metrics["controller"]),
-        params=str(metrics["params"]), plant_params=str(metrics["plant_params"]),
-        dt=float(metrics["dt_s"]), duration=float(metrics["duration_s"]),
-        wall_time_s=float(metrics["wall_time_s"]), t=columns["t"].copy(), **arrays,
-        diagnostics=diagnostics, h=h, h_ref=h_ref,
-        running={k: v for k, v in metrics.items() if k not in _META_KEYS},
-    )
-
-
 def robot_for(result: Result) -> MobileManipulator:
     """The robot that a result simulated, rebuilt from its ``plant_params`` label.
 
@@ -780,7 +706,7 @@ def animate(result: Result, *, robot: MobileManipulator | None = None, speed: fl
 
     Args:
         result: the run (from :func:`~mobman_pin.scenarios.run_scenario`, or
-            :func:`load_result`).
+            :meth:`Result.load`).
         robot: the robot to draw (default: :func:`robot_for` (result)).
         speed: playback speed [x real time] (2: twice as fast).
         viewer: a ``meshcat.Visualizer``; default :func:`open_viewer` (``host``, ``port``,
@@ -1002,6 +928,12 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
                         help="stop the server after SECONDS (default: at Ctrl-C)")
 
 
+def _load(folder: str) -> Result:
+    from .results import Result
+
+    return Result.load(folder)
+
+
 def command(args: argparse.Namespace) -> int:
     """Run ``mobman viz``; returns the exit status."""
     speed = _check_positive("speed", args.speed, "(x real time)")
@@ -1016,7 +948,7 @@ def command(args: argparse.Namespace) -> int:
         if args.result_dir is None:
             raise ParameterError("result_dir", None, "a folder written by 'mobman run' "
                                  "(timeseries.csv, metrics.json), or --live SCENARIO")
-        result = load_result(args.result_dir)
+        result = _load(args.result_dir)
         if args.html is not None:
             print(f"wrote {export_html(result, args.html, speed=speed, fps=fps)}")
             return 0

@@ -27,6 +27,7 @@ import pytest
 from mobman_pin import viz
 from mobman_pin.errors import ParameterError
 from mobman_pin.params import TABLE2
+from mobman_pin.results import Result
 from mobman_pin.scenarios import perturb_params, run_scenario
 
 LINUX_PROC = Path("/proc/net/tcp").exists()
@@ -248,7 +249,7 @@ def test_a_running_server_is_reused(server, joint_run):
 # -- runs read back, robots rebuilt, wheels -----------------------------------------------------
 def test_load_result_reads_back_what_save_wrote(cartesian_run, tmp_path):
     cartesian_run.save(tmp_path, plots=False)
-    back = viz.load_result(tmp_path)
+    back = Result.load(tmp_path)
     for field in ("t", "q", "v", "p", "p_ref", "e", "tau", "tau_d", "h", "h_ref"):
         np.testing.assert_allclose(getattr(back, field), getattr(cartesian_run, field),
                                    rtol=1e-8, atol=1e-12, err_msg=field)
@@ -260,7 +261,7 @@ def test_load_result_reads_back_what_save_wrote(cartesian_run, tmp_path):
 
 def test_load_result_of_a_joint_space_run_has_no_paths(joint_run, tmp_path):
     joint_run.save(tmp_path, plots=False)
-    back = viz.load_result(tmp_path)
+    back = Result.load(tmp_path)
     assert back.h is None and back.h_ref is None and len(back.t) == len(joint_run.t)
 
 
@@ -273,7 +274,7 @@ def test_load_result_of_a_joint_space_run_has_no_paths(joint_run, tmp_path):
 ], ids=["missing", "empty", "no-csv", "no-samples"])
 def test_load_result_refuses_what_is_not_a_run(tmp_path, make, hint):
     with pytest.raises(ParameterError, match=hint) as error:
-        viz.load_result(make(tmp_path))
+        Result.load(make(tmp_path))
     assert error.value.field == "result_dir"
 
 
@@ -410,7 +411,7 @@ def test_cli_live_shows_saves_and_stops(tmp_path, capsys):
                                "--duration", "0.6", "--speed", "4", "--port", "0",
                                "--serve-for", "0.2"))
     assert status == 0
-    assert len(viz.load_result(out).t) == 61
+    assert len(Result.load(out).t) == 61
     printed = capsys.readouterr().out
     assert "meshcat: open http://127.0.0.1:" in printed and "serving" in printed
 
