@@ -133,6 +133,19 @@ class MobileManipulator:
         self._S_work = self._S.copy()  # scratch S for reduced_mass, never returned
         self._S0 = self.S_full(np.zeros(6))  # S at phi = 0 (see _mass_and_bias)
         self._S0T = np.ascontiguousarray(self._S0.T)
+        self._check_inertia()
+
+    def _check_inertia(self) -> None:
+        """D_bar must be positive definite: every axis must move some mass or inertia."""
+        D = self.reduced_mass(self.neutral())
+        eigenvalues, vectors = np.linalg.eigh(D)
+        if eigenvalues[0] > 1e-12 * max(eigenvalues[-1], 1e-300):
+            return
+        names = ("base forward motion", "base rotation", *self.description.arm_joints)
+        axis = names[int(np.argmax(np.abs(vectors[:, 0])))]
+        raise UrdfError(f"the reduced inertia matrix is singular (eigenvalues "
+                        f"{eigenvalues.round(12).tolist()}): {axis} moves no mass or inertia; "
+                        "give the links it moves a mass and an inertia")
 
     # -- construction -------------------------------------------------------------------------
     @classmethod

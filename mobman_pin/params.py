@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import sys
 from collections.abc import Mapping
 from pathlib import Path
@@ -42,6 +43,7 @@ __all__ = ["RobotParams", "TABLE2", "TABLE3", "NAMED_PARAMS", "load_params", "Ma
 MassPlacement = Literal["paper", "physical"]
 _PLACEMENTS = ("paper", "physical")
 
+_NAME = re.compile(r"[A-Za-z0-9_.~@+-]{1,100}")
 # Fields that must be > 0 and finite; with units for the error messages.
 _POSITIVE = {
     "c": "m", "r": "m", "l": "m", "l1": "m", "l2": "m", "l3": "m",
@@ -122,8 +124,9 @@ class RobotParams:
     wheel_width: float = 0.04
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name:
-            raise ParameterError("name", self.name, "a non-empty string")
+        if not isinstance(self.name, str) or not _NAME.fullmatch(self.name) or "--" in self.name:
+            raise ParameterError("name", self.name, "1-100 letters, digits and _ . ~ @ + - "
+                                 "(no '--'): it names files and the URDF")
         if self.mass_placement not in _PLACEMENTS:
             raise ParameterError("mass_placement", self.mass_placement, "one of paper, physical")
         for field, unit in _POSITIVE.items():

@@ -32,7 +32,7 @@ from .model import MobileManipulator
 from .params import RobotParams, load_params
 from .references import BezierReference, CartesianReference, JointReference, eq45_path, eq46_path
 from .results import Result
-from .simulate import simulate
+from .simulate import _seed, simulate
 
 __all__ = ["Scenario", "SCENARIOS", "get_scenario", "perturb_params", "make_controller",
            "run_scenario"]
@@ -120,7 +120,7 @@ def perturb_params(params: RobotParams, fraction: float, seed: int) -> RobotPara
     """
     if not (isinstance(fraction, (int, float)) and 0 <= fraction < 1):
         raise ParameterError("mismatch", fraction, "a fraction in [0, 1)")
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(_seed(seed))
     changes: dict[str, Any] = {}
     for name in _LENGTHS + _MASSES:
         changes[name] = getattr(params, name) * (1 + rng.uniform(-fraction, fraction))

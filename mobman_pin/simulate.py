@@ -31,6 +31,17 @@ __all__ = ["simulate"]
 _STATE_AXES = ("x", "y", "phi", "q1", "q2", "q3")
 
 
+#: Most control periods one run may take (~28 h of simulated time at 1 ms).
+MAX_TICKS = 100_000_000
+
+
+def _seed(seed: object) -> int:
+    """A seed for numpy's generators: an integer >= 0."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ParameterError("seed", seed, "an integer >= 0")
+    return int(seed)
+
+
 def _positive(name: str, value: float) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
             or value <= 0:
@@ -82,6 +93,9 @@ def simulate(plant: MobileManipulator, controller: Controller,
     dt = _positive("dt", dt)
     if dt > duration:
         raise ParameterError("dt", dt, f"<= duration = {duration} s")
+    if duration / dt > MAX_TICKS:
+        raise ParameterError("dt", dt, f">= duration / {MAX_TICKS:.0e} = "
+                             f"{duration / MAX_TICKS:.3g} s (at most {MAX_TICKS:.0e} periods)")
     if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
         raise ParameterError("substeps", substeps, "an integer >= 1")
     record_period = _positive("record_period", record_period)
@@ -96,7 +110,7 @@ def simulate(plant: MobileManipulator, controller: Controller,
         raise ParameterError("reference", type(reference).__name__,
                              "a JointReference or a KinematicLoop")
 
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(_seed(seed))
     noisy = bool(noise.any())
     n_ticks = int(round(duration / dt))
     stride = max(1, int(round(record_period / dt)))

@@ -21,12 +21,20 @@ __all__ = ["MAX_URDF_BYTES", "read_urdf_text", "check_urdf", "build_model_from_x
 
 #: Largest URDF accepted [bytes]; real robot descriptions are well below 1 MB.
 MAX_URDF_BYTES = 5_000_000
+#: Deepest kinematic chain accepted [links]; Pinocchio's parser recurses per link and crashes
+#: (stack overflow) near 4000; real robots are below 100.
+MAX_TREE_DEPTH = 1000
+#: Largest mass [kg] and principal moment [kg m^2] accepted: beyond this the dynamics overflow.
+MAX_MASS = 1e6
+MAX_MOMENT = 1e6
 _INERTIA_TOL = 1e-6  # [kg m^2]
 _JOINT_TYPES = {"revolute", "continuous", "prismatic", "fixed", "floating", "planar"}
 
 
 def read_urdf_text(urdf: str | Path) -> str:
     """The XML text of a URDF given as a path or as the XML itself."""
+    if isinstance(urdf, str) and not urdf.strip():
+        raise UrdfError("the URDF is empty")
     if isinstance(urdf, str) and urdf.lstrip().startswith("<"):
         text = urdf
     else:
@@ -41,9 +49,13 @@ def read_urdf_text(urdf: str | Path) -> str:
             text = path.read_text(encoding="utf-8")
         except UnicodeDecodeError as exc:
             raise UrdfError(f"URDF file {str(path)!r} is not UTF-8 text: {exc}") from None
-    if len(text.encode("utf-8")) > MAX_URDF_BYTES:
-        raise UrdfError(f"URDF text is larger than the {MAX_URDF_BYTES} bytes accepted")
+    _check_size(text)
     return text
+
+
+def _check_size(text: str) -> None:
+    if len(text) > MAX_URDF_BYTES or len(text.encode("utf-8", "surrogatepass")) > MAX_URDF_BYTES:
+        raise UrdfError(f"URDF text is larger than the {MAX_URDF_BYTES} bytes accepted")
 
 
 def _numbers(element: ET.Element, attribute: str, count: int, where: str) -> list[float]:
@@ -116,6 +128,12 @@ def check_urdf(text: str) -> ET.Element:
         if origin is not None:
             _numbers(origin, "xyz", 3, f"joint {name!r} <origin>")
             _numbers(origin, "rpy", 3, f"joint {name!r} <origin>")
+        limit = joint.find("limit")
+        if limit is not None:
+            bounds = [_numbers(limit, key, 1, f"joint {name!r} <limit>")[0]
+                      for key in ("lower", "upper")]
+            if bounds[0] > bounds[1]:
+                raise UrdfError(f"joint {name!r} <limit>: lower {bounds[0]} > upper {bounds[1]}")
         axis = joint.find("axis")
         if axis is not None and kind != "fixed":
             xyz = _numbers(axis, "xyz", 3, f"joint {name!r} <axis>")
@@ -124,14 +142,30 @@ def check_urdf(text: str) -> ET.Element:
     roots = [n for n in links if n not in parent_of]
     if len(roots) != 1:
         raise UrdfError(f"URDF must form one tree; root links: {roots or 'none (a cycle)'}")
-    for start in links:  # every link must reach the root: no cycles
-        seen, node = set(), start
-        while node in parent_of:
-            if node in seen:
-                raise UrdfError(f"the joints form a cycle through link {node!r}")
-            seen.add(node)
-            node = parent_of[node]
+    children: dict[str, list[str]] = {}
+    for child, parent in parent_of.items():
+        children.setdefault(parent, []).append(child)
+    reached, stack = 0, [(roots[0], 0)]  # one walk from the root: O(n)
+    while stack:
+        node, depth = stack.pop()
+        reached += 1
+        if depth > MAX_TREE_DEPTH:
+            raise UrdfError(f"the kinematic tree is deeper than {MAX_TREE_DEPTH} links (at "
+                            f"{node!r}): Pinocchio's recursive parser would overflow its stack")
+        stack.extend((c, depth + 1) for c in children.get(node, ()))
+    if reached != len(links):
+        loop = next(n for n in parent_of if n not in _reachable(roots[0], children))
+        raise UrdfError(f"the joints form a cycle through link {loop!r}")
     return root
+
+
+def _reachable(root: str, children: dict[str, list[str]]) -> set[str]:
+    seen, stack = set(), [root]
+    while stack:
+        node = stack.pop()
+        seen.add(node)
+        stack.extend(children.get(node, ()))
+    return seen
 
 
 def _check_inertial(link: ET.Element, name: str) -> None:
@@ -143,8 +177,8 @@ def _check_inertial(link: ET.Element, name: str) -> None:
     if mass_el is None:
         raise UrdfError(f"{where} has no <mass>")
     (mass,) = _numbers(mass_el, "value", 1, f"{where} <mass>")
-    if mass < 0:
-        raise UrdfError(f"{where} <mass value={mass}> must be >= 0 kg")
+    if not 0 <= mass <= MAX_MASS:
+        raise UrdfError(f"{where} <mass value={mass}> must be in [0, {MAX_MASS:g}] kg")
     origin = inertial.find("origin")
     if origin is not None:
         _numbers(origin, "xyz", 3, f"{where} <origin>")
@@ -161,6 +195,11 @@ def _check_inertial(link: ET.Element, name: str) -> None:
     moments = np.linalg.eigvalsh(I)
     # Real descriptions carry rounding noise (TIAGo's antenna: -3.5e-8 kg m^2): tolerate
     # violations below _INERTIA_TOL, reject anything larger.
+    if moments[-1] > MAX_MOMENT:
+        raise UrdfError(f"{where}: principal moment {moments[-1]} exceeds {MAX_MOMENT:g} kg m^2")
+    if mass == 0 and moments[-1] > _INERTIA_TOL:
+        raise UrdfError(f"{where}: a body of zero mass has rotational inertia "
+                        f"{moments.tolist()} kg m^2")
     if moments[0] < -_INERTIA_TOL:
         raise UrdfError(f"{where}: inertia has principal moments {moments.tolist()}; they must "
                         "be >= 0 [kg m^2]")
@@ -172,6 +211,7 @@ def _check_inertial(link: ET.Element, name: str) -> None:
 
 def build_model_from_xml(text: str) -> pin.Model:
     """A Pinocchio model (kinematics and dynamics only, no geometry) from checked URDF text."""
+    _check_size(text)
     check_urdf(text)
     try:
         return pin.buildModelFromXML(text)
