@@ -174,11 +174,17 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-plot", action="store_true", help="write no figures")
 
 
-#: Subcommands implemented in other modules: name -> (module, help). Each module provides
-#: ``configure_parser(parser)`` and ``command(args) -> int`` and imports its heavy
-#: dependencies inside functions, so that building this parser stays fast.
-_PLUGINS: dict[str, tuple[str, str]] = {
-    "viz": ("mobman_pin.viz", "show a run in meshcat: replay, --live, --html"),
+#: Subcommands implemented in other modules: name -> (module, help, configure, command), the
+#: names of the module's ``configure(parser)`` and ``command(args) -> int`` functions. The
+#: modules import their heavy dependencies (meshcat, dask) inside functions, so that building
+#: this parser stays fast.
+_PLUGINS: dict[str, tuple[str, str, str, str]] = {
+    "viz": ("mobman_pin.viz", "show a run in meshcat: replay, --live, --html",
+            "configure_parser", "command"),
+    "sweep": ("mobman_pin.sweep", "Monte Carlo sweep on Dask: random plants, disturbances, "
+              "noise; resumable", "configure_parser", "command"),
+    "replay": ("mobman_pin.sweep", "replay one run of a sweep exactly from its seed",
+               "configure_replay_parser", "replay_command"),
 }
 
 
@@ -235,11 +241,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     import importlib
 
-    for name, (module_name, help_text) in _PLUGINS.items():
+    for name, (module_name, help_text, configure, command) in _PLUGINS.items():
         module = importlib.import_module(module_name)
         p = sub.add_parser(name, help=help_text)
-        module.configure_parser(p)
-        p.set_defaults(func=module.command)
+        getattr(module, configure)(p)
+        p.set_defaults(func=getattr(module, command))
     return parser
 
 

@@ -108,8 +108,9 @@ def damped_pinv(J: np.ndarray, *, epsilon: float = 0.04, lambda_max: float = 0.0
 
     lambda^2 = (1 - (sigma_min / epsilon)^2) lambda_max^2 when sigma_min < epsilon, else 0
     (the schedule of Nakamura & Hanafusa used by Chiaverini et al. 1994), so away from
-    singularities this is exactly eq 8, and at one the answer stays finite:
-    ||J^+|| <= 1 / (2 lambda_max).
+    singularities this is exactly eq 8, and near one the answer stays finite:
+    ||J^+|| <= 1 / epsilon everywhere (25 with the defaults), 1 / (2 lambda_max) at the
+    singularity itself.
 
     Args:
         J: Jacobian (3, n) for the fast path, or any (m, n) with m <= n.

@@ -44,6 +44,11 @@ MassPlacement = Literal["paper", "physical"]
 _PLACEMENTS = ("paper", "physical")
 
 _NAME = re.compile(r"[A-Za-z0-9_.~@+-]{1,100}")
+#: Largest mass [kg], principal moment [kg m^2] and length [m] accepted: beyond this the
+#: dynamics overflow or stop making sense (also applied to URDFs by urdf_check).
+MAX_MASS = 1e6
+MAX_MOMENT = 1e6
+MAX_LENGTH = 1e3
 # Fields that must be > 0 and finite; with units for the error messages.
 _POSITIVE = {
     "c": "m", "r": "m", "l": "m", "l1": "m", "l2": "m", "l3": "m",
@@ -245,11 +250,13 @@ def _unit(field: str) -> str:
 
 
 def _check_number(field: str, value: object, unit: str, *, strict: bool) -> None:
+    upper = {"kg": MAX_MASS, "kg m^2": MAX_MOMENT, "m": MAX_LENGTH}.get(unit, math.inf)
     bound = "> 0" if strict else ">= 0"
-    allowed = f"a finite number {bound} [{unit}]"
+    allowed = f"a finite number {bound}" + (f" and <= {upper:g}" if upper < math.inf else "") \
+        + f" [{unit}]"
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ParameterError(field, value, allowed)
-    if not math.isfinite(value) or (value <= 0 if strict else value < 0):
+    if not math.isfinite(value) or (value <= 0 if strict else value < 0) or value > upper:
         raise ParameterError(field, value, allowed)
 
 

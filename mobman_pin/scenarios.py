@@ -145,12 +145,25 @@ def make_controller(name: str, model: MobileManipulator, **gains: Any) -> Contro
     return CONTROLLERS[name](model, **gains)
 
 
+def _load(spec: str | Path | RobotParams, field: str) -> RobotParams:
+    """load_params, with errors about the spec itself naming ``field``."""
+    if not isinstance(spec, (str, Path, RobotParams)):
+        raise ParameterError(field, spec, "table2, table3, a TOML file or a RobotParams")
+    try:
+        return load_params(spec)
+    except ParameterError as exc:
+        if exc.field != "params":
+            raise
+        raise ParameterError(field, exc.value, exc.allowed) from None
+
+
 def run_scenario(name: str, *, controller: str | Controller = "bspline",
                  params: str | Path | RobotParams | None = None,
                  plant_params: str | Path | RobotParams | None = None,
                  mismatch: float = 0.0, seed: int = 0, duration: float | None = None,
                  dt: float = 1e-3, substeps: int = 1, noise_std: float = 0.0,
-                 disturbance_scale: float = 1.0, progress: bool | None = None) -> Result:
+                 disturbance_scale: float = 1.0, disturbance: Disturbance | None = None,
+                 progress: bool | None = None) -> Result:
     """Run one of the paper's scenarios.
 
     Args:
@@ -164,10 +177,12 @@ def run_scenario(name: str, *, controller: str | Controller = "bspline",
         dt: control period [s]; substeps: plant RK4 steps per period.
         noise_std: measurement noise standard deviation [m, rad].
         disturbance_scale: multiplies the disturbances of eqs 36-40.
+        disturbance: replaces the scenario's disturbance (e.g. a sweep's random draw;
+            ``NoDisturbance()`` to switch it off); None keeps the scenario's.
     """
     scenario = get_scenario(name)
-    nominal_params = load_params(scenario.params if params is None else params)
-    plant = load_params(nominal_params if plant_params is None else plant_params)
+    nominal_params = _load(scenario.params if params is None else params, "params")
+    plant = _load(nominal_params if plant_params is None else plant_params, "plant_params")
     if mismatch:
         plant = perturb_params(plant, mismatch, seed)
     nominal = MobileManipulator.from_params(nominal_params)
@@ -179,5 +194,6 @@ def run_scenario(name: str, *, controller: str | Controller = "bspline",
     return simulate(plant_model, ctrl, reference,
                     duration=scenario.duration if duration is None else duration, dt=dt,
                     substeps=substeps, q0=scenario.q0,
-                    disturbance=scenario.disturbance(disturbance_scale), noise_std=noise_std,
+                    disturbance=(scenario.disturbance(disturbance_scale) if disturbance is None
+                                 else disturbance), noise_std=noise_std,
                     seed=seed, progress=progress, scenario=name)

@@ -15,6 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import UrdfError
+from .params import MAX_MASS, MAX_MOMENT
 
 __all__ = ["MAX_URDF_BYTES", "read_urdf_text", "check_urdf", "build_model_from_xml",
            "add_planar_base"]
@@ -24,9 +25,7 @@ MAX_URDF_BYTES = 5_000_000
 #: Deepest kinematic chain accepted [links]; Pinocchio's parser recurses per link and crashes
 #: (stack overflow) near 4000; real robots are below 100.
 MAX_TREE_DEPTH = 1000
-#: Largest mass [kg] and principal moment [kg m^2] accepted: beyond this the dynamics overflow.
-MAX_MASS = 1e6
-MAX_MOMENT = 1e6
+
 _INERTIA_TOL = 1e-6  # [kg m^2]
 _JOINT_TYPES = {"revolute", "continuous", "prismatic", "fixed", "floating", "planar"}
 

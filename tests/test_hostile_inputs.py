@@ -175,6 +175,13 @@ def test_toml_text_loads_or_names_the_field_and_never_writes_a_partial_urdf(doc)
             build_model_from_xml(out.read_text(encoding="utf-8"))  # complete and valid
 
 
+@pytest.mark.parametrize("changes", [{"m_p": 1_000_001.0}, {"I_zp": 2e6}], ids=["mass", "moment"])
+def test_params_beyond_the_urdf_bounds_are_refused_by_robot_params(changes):
+    with pytest.raises(ParameterError) as info:
+        TABLE2.replace(**changes)
+    assert info.value.field in changes
+
+
 @pytest.mark.parametrize("name", ["a--b", 'a"b', "a\x01b", "x\ud800"],
                          ids=["double-dash", "quote", "control-char", "lone-surrogate"])
 def test_parameter_set_names_are_checked_or_escaped(name):

@@ -1,0 +1,342 @@
+"""Monte Carlo sweeps on Dask: a LocalCluster and a scheduler/worker pair started here agree
+row for row; sweeps resume, survive an interrupt and a dying worker; runs replay exactly."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from mobman_pin import cli
+from mobman_pin import sweep as sweep_module
+from mobman_pin.errors import ParameterError
+from mobman_pin.sweep import (
+    SweepSettings,
+    draw_run,
+    read_rows,
+    replay,
+    run_seeds,
+    sweep,
+)
+
+# Tiny runs: scenario 2 for 0.3 s (the reference starts moving at 1 s, the plant's mismatch
+# acts from t = 0), three runs with the three controllers.
+SMALL = {"controllers": ("pd", "gpi", "bspline"), "runs": 3, "uncertainty": 0.3,
+         "seed": 11, "duration": 0.3}
+
+
+@pytest.fixture(scope="module")
+def local_sweep(tmp_path_factory):
+    """The reference: SMALL on the default LocalCluster (2 worker processes)."""
+    out = tmp_path_factory.mktemp("local")
+    result = sweep("scenario2", out_dir=out, workers=2, **SMALL)
+    return result
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    """Stop a process group this test started: SIGTERM, then SIGKILL after 10 s."""
+    if proc.poll() is not None:
+        return
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(proc.pid, signal.SIGTERM)
+    try:
+        proc.wait(10)
+    except subprocess.TimeoutExpired:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(10)
+
+
+@pytest.fixture(scope="module")
+def dask_pair(tmp_path_factory):
+    """A ``dask scheduler`` and a ``dask worker`` (2 processes behind nannies) on 127.0.0.1,
+    random free ports (port 0, the address read from the scheduler file); yields the address."""
+    from distributed import Client
+
+    folder = tmp_path_factory.mktemp("dask")
+    scheduler_file = folder / "scheduler.json"
+    logs = [open(folder / "scheduler.log", "w"), open(folder / "worker.log", "w")]  # noqa: SIM115
+    procs: list[subprocess.Popen] = []
+    try:
+        procs.append(subprocess.Popen(
+            [sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+             "--port", "0", "--no-dashboard", "--dashboard-address", "127.0.0.1:0",
+             "--scheduler-file", str(scheduler_file)],
+            stdout=logs[0], stderr=subprocess.STDOUT, start_new_session=True))
+        deadline = time.monotonic() + 60
+        while not scheduler_file.is_file() or not scheduler_file.read_text().strip():
+            if time.monotonic() > deadline or procs[0].poll() is not None:
+                pytest.fail("the dask scheduler did not start: "
+                            + (folder / "scheduler.log").read_text())
+            time.sleep(0.1)
+        address = json.loads(scheduler_file.read_text())["address"]
+        procs.append(subprocess.Popen(
+            [sys.executable, "-m", "distributed.cli.dask_worker", address, "--host",
+             "127.0.0.1", "--nworkers", "2", "--nthreads", "1", "--no-dashboard"],
+            stdout=logs[1], stderr=subprocess.STDOUT, start_new_session=True))
+        with Client(address, timeout="30s", set_as_default=False) as client:
+            client.wait_for_workers(2, timeout=60)
+        yield address
+    finally:
+        for proc in reversed(procs):
+            _stop(proc)
+        for log in logs:
+            log.close()
+
+
+def _worker_pids(address: str) -> dict[str, int]:
+    from distributed import Client
+
+    with Client(address, timeout="30s", set_as_default=False) as client:
+        return client.run(os.getpid)
+
+
+# --------------------------------------------------------------------------- draws
+
+
+def test_run_seeds_are_the_spawned_children_of_the_sweep_seed():
+    children = np.random.SeedSequence(11).spawn(3)
+    for run, child in enumerate(children):
+        expected = tuple(int(c.generate_state(1, np.uint64)[0]) for c in child.spawn(3))
+        assert run_seeds(11, run) == expected
+    assert run_seeds(11, 0) != run_seeds(12, 0)
+
+
+def test_draws_are_within_the_uncertainty_and_differ_between_runs():
+    from mobman_pin.disturbances import paper_disturbance
+    from mobman_pin.params import TABLE2
+
+    settings = SweepSettings.for_scenario("scenario2", seed=3, uncertainty=0.3, duration=1.0)
+    a, b = draw_run(settings, 0), draw_run(settings, 1)
+    assert a.plant != b.plant and a.disturbance != b.disturbance
+    assert draw_run(settings, 0) == a  # deterministic
+    for name in ("m_p", "m1", "l2", "I_zp", "I_y3"):
+        ratio = getattr(a.plant, name) / getattr(TABLE2, name)
+        assert 0.7 <= ratio <= 1.3, name
+    for drawn, nominal in zip(a.disturbance.terms, paper_disturbance().terms, strict=True):
+        assert (drawn.axis, drawn.onset, drawn.omega) == (nominal.axis, nominal.onset,
+                                                          nominal.omega)
+        assert abs(drawn.amplitude) <= 1.3 * abs(nominal.amplitude) + 1e-12
+        assert 0.0 <= drawn.phase < 2 * np.pi
+
+
+# --------------------------------------------------------------------------- validation
+
+
+@pytest.mark.parametrize(("changes", "field"), [
+    ({"uncertainty": 1.5}, "uncertainty"), ({"uncertainty": float("nan")}, "uncertainty"),
+    ({"controllers": "pd,foo"}, "controllers"), ({"controllers": "pd,pd"}, "controllers"),
+    ({"runs": 0}, "runs"), ({"seed": -1}, "seed"), ({"noise_std": -1.0}, "noise_std"),
+    ({"duration": 0.0}, "duration"), ({"workers": 0}, "workers"),
+    ({"workers": 2, "scheduler": "tcp://127.0.0.1:1"}, "workers"),
+], ids=lambda x: x if isinstance(x, str) else None)
+def test_bad_settings_name_their_field_before_anything_starts(tmp_path, changes, field):
+    with pytest.raises(ParameterError) as info:
+        sweep("scenario2", out_dir=tmp_path, **{**SMALL, **changes})
+    assert info.value.field == field
+    assert not (tmp_path / "rows").exists()
+
+
+def test_a_folder_holds_one_sweep(local_sweep):
+    with pytest.raises(ParameterError) as info:
+        sweep("scenario2", out_dir=local_sweep.out_dir, **{**SMALL, "uncertainty": 0.2})
+    assert info.value.field == "out_dir" and "uncertainty" in str(info.value)
+
+
+def test_an_unreachable_scheduler_is_a_clear_error(tmp_path, monkeypatch):
+    monkeypatch.setattr(sweep_module, "CONNECT_TIMEOUT", "1s")
+    with pytest.raises(ParameterError) as info:
+        sweep("scenario1", out_dir=tmp_path, controllers="pd", runs=1, duration=0.1,
+              scheduler="tcp://127.0.0.1:9")
+    assert info.value.field == "scheduler"
+
+
+# --------------------------------------------------------------------------- the sweep
+
+
+def test_local_cluster_sweep_writes_every_row_and_the_summary(local_sweep):
+    r = local_sweep
+    out = r.out_dir
+    assert r.ran == 9 and r.skipped == 0 and r.failed == ()
+    assert len(r.rows) == 9 and not any(row["diverged"] for row in r.rows)
+    assert [(row["run"], row["controller"]) for row in r.rows] == [
+        (run, c) for run in range(3) for c in ("pd", "gpi", "bspline")]
+    for name in ("sweep.json", "rows.csv", "timings.csv", "summary.csv", "summary.md",
+                 "errors.png"):
+        assert (out / name).stat().st_size > 0, name
+    assert not list(out.rglob("*.tmp"))
+    assert len((out / "rows.csv").read_text().splitlines()) == 10
+    # every controller of a run sees the same draws
+    for run in range(3):
+        mine = [row for row in r.rows if row["run"] == run]
+        for key in mine[0]:
+            if key.startswith(("plant_", "dist", "noise_seed")):
+                assert len({row[key] for row in mine}) == 1, key
+    assert r.rows[0]["plant_m_p"] != r.rows[3]["plant_m_p"]
+    assert {s["controller"] for s in r.summary} == {"pd", "gpi", "bspline"}
+    assert len(r.summary) == 15 and all(s["rms_median"] <= s["rms_p95"] <= s["rms_worst"]
+                                        for s in r.summary)
+    assert "| pd | q2 [rad] | 3 | 0 |" in (out / "summary.md").read_text()
+
+
+def test_scheduler_and_worker_pair_gives_identical_rows(local_sweep, dask_pair, tmp_path):
+    r = sweep("scenario2", out_dir=tmp_path, scheduler=dask_pair, **SMALL)
+    assert r.failed == () and r.ran == 9
+    assert r.rows == local_sweep.rows
+    assert (tmp_path / "rows.csv").read_bytes() == \
+        (local_sweep.out_dir / "rows.csv").read_bytes()
+
+
+def test_second_call_runs_nothing_new(local_sweep):
+    before = (local_sweep.out_dir / "rows.csv").read_bytes()
+    # nothing is left to run, so no cluster is started: an address with nothing behind it
+    # would fail if the sweep tried to connect
+    r = sweep("scenario2", out_dir=local_sweep.out_dir, scheduler="tcp://127.0.0.1:9", **SMALL)
+    assert r.ran == 0 and r.skipped == 9 and r.rows == local_sweep.rows
+    assert (local_sweep.out_dir / "rows.csv").read_bytes() == before
+
+
+def test_a_missing_pair_is_run_again_and_matches(local_sweep, dask_pair, tmp_path):
+    import shutil
+
+    out = tmp_path / "copy"
+    shutil.copytree(local_sweep.out_dir, out)
+    (out / "rows" / "r000001-gpi.json").unlink()
+    r = sweep("scenario2", out_dir=out, scheduler=dask_pair, **SMALL)
+    assert r.ran == 1 and r.skipped == 8
+    assert r.rows == local_sweep.rows
+
+
+def test_an_interrupt_leaves_whole_rows_and_the_sweep_resumes(local_sweep, dask_pair, tmp_path):
+    seen = []
+
+    def interrupt(row, timing):
+        seen.append(row)
+        if len(seen) == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        sweep("scenario2", out_dir=tmp_path, scheduler=dask_pair, on_row=interrupt, **SMALL)
+    assert len(list((tmp_path / "rows").glob("r*.json"))) == 2
+    assert not list(tmp_path.rglob("*.tmp"))
+    assert len(read_rows(tmp_path)) == 2
+    assert len((tmp_path / "rows.csv").read_text().splitlines()) == 3  # header + 2 rows
+    r = sweep("scenario2", out_dir=tmp_path, scheduler=dask_pair, **SMALL)
+    assert r.ran == 7 and r.skipped == 2 and r.rows == local_sweep.rows
+
+
+def test_a_worker_that_dies_is_replaced_and_its_task_rerun(local_sweep, dask_pair, tmp_path):
+    before = _worker_pids(dask_pair)
+    killed = []
+
+    def kill_workers(row, timing):
+        if not killed:  # after the first row both workers hold the next tasks
+            for pid in before.values():
+                os.kill(pid, signal.SIGKILL)
+                killed.append(pid)
+
+    r = sweep("scenario2", out_dir=tmp_path, scheduler=dask_pair, on_row=kill_workers, **SMALL)
+    assert killed and r.failed == ()
+    assert r.rows == local_sweep.rows
+    from distributed import Client
+
+    with Client(dask_pair, timeout="30s", set_as_default=False) as client:
+        client.wait_for_workers(2, timeout=60)  # the nannies restarted them
+        assert set(client.run(os.getpid).values()).isdisjoint(before.values())
+
+
+def test_a_diverging_run_is_recorded_with_its_flag(dask_pair, tmp_path):
+    """Noise of 10 rad on every measured position drives every controller past the velocity
+    limit within a few ticks, deterministically (seeded noise)."""
+    r = sweep("scenario2", out_dir=tmp_path, scheduler=dask_pair, controllers="pd,gpi",
+              runs=2, noise_std=10.0, duration=0.3, seed=5)
+    assert r.failed == () and len(r.rows) == 4
+    for row in r.rows:
+        assert row["diverged"] == 1 and "diverged at t =" in row["message"]
+        assert row["divergence_time_s"] < 0.05 and row["divergence_axis"]
+        assert row["rms_q1"] is None
+    assert {s["diverged"] for s in r.summary} == {2}
+    header, first = (tmp_path / "rows.csv").read_text().splitlines()[:2]
+    assert "diverged" in header.split(",") and "simulation diverged" in first
+    again = replay(tmp_path, 1)
+    assert all(new == old for new, old in again)
+
+
+# --------------------------------------------------------------------------- replay, CLI
+
+
+def test_replay_reproduces_the_stored_rows_exactly(local_sweep, tmp_path):
+    pairs = replay(local_sweep.out_dir, 2, save=tmp_path / "replayed")
+    assert [new["controller"] for new, _ in pairs] == ["pd", "gpi", "bspline"]
+    for new, old in pairs:
+        assert new == old
+    assert (tmp_path / "replayed" / "gpi" / "metrics.json").is_file()
+
+
+def _replay_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="mobman replay")
+    sweep_module.configure_replay_parser(p)
+    return p
+
+
+def test_replay_command_says_identical(local_sweep, capsys):
+    args = _replay_parser().parse_args([str(local_sweep.out_dir), "0", "--controller", "bspline"])
+    assert sweep_module.replay_command(args) == 0
+    out = capsys.readouterr().out
+    assert "run 0 bspline" in out and "identical to the stored row" in out
+
+
+def test_sweep_and_replay_commands_through_the_cli(dask_pair, tmp_path, capsys):
+    argv = ["sweep", "scenario1", "--controllers", "pd,gpi", "--runs", "2", "--duration",
+            "0.2", "--seed", "4", "--scheduler", dask_pair, "--out", str(tmp_path / "cli"),
+            "--no-plot"]
+    assert cli.main(argv) == 0
+    out = capsys.readouterr().out
+    assert "| gpi | q3 [rad] | 2 | 0 |" in out and "4 pairs computed" in out
+    assert not (tmp_path / "cli" / "errors.png").exists()
+    assert cli.main([*argv[:-3], "--workers", "2", "--out", str(tmp_path / "x")]) == 2
+    assert "workers = 2 is not allowed" in capsys.readouterr().err
+    assert cli.main(["replay", str(tmp_path / "cli"), "1"]) == 0
+    out = capsys.readouterr().out
+    assert "run 1 pd" in out and "run 1 gpi" in out and "DIFFERS" not in out
+    assert cli.main(["replay", str(tmp_path / "nothing-here"), "1"]) == 2
+
+
+def test_importing_the_plugin_loads_neither_dask_nor_matplotlib():
+    """``mobman --help`` builds every plugin's parser: the module must stay light."""
+    from mobman_pin.controllers.base import AXES
+
+    assert sweep_module.AXES == AXES
+    code = ("import sys, mobman_pin.sweep; "
+            "print(sorted(m for m in ('distributed', 'dask', 'matplotlib') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[]"
+
+
+def test_rows_record_the_code_that_computed_them_and_replay_notes_a_change(local_sweep,
+                                                                            tmp_path, capsys):
+    import shutil
+
+    timings = (local_sweep.out_dir / "timings.csv").read_text().splitlines()
+    column = timings[0].split(",").index("code")
+    assert {line.split(",")[column] for line in timings[1:]} == {
+        sweep_module.code_fingerprint()}
+    out = tmp_path / "copy"
+    shutil.copytree(local_sweep.out_dir, out)
+    path = out / "rows" / "r000000-pd.json"
+    data = json.loads(path.read_text())
+    data["timing"]["code"] = "000000000000"
+    path.write_text(json.dumps(data))
+    args = _replay_parser().parse_args([str(out), "0", "--controller", "pd"])
+    assert sweep_module.replay_command(args) == 0
+    printed = capsys.readouterr().out
+    assert "identical to the stored row (stored by code 000000000000, replayed by code" in printed
