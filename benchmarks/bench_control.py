@@ -6,6 +6,7 @@ micro-benchmarks). Run: python benchmarks/bench_control.py [--scenarios scenario
 from __future__ import annotations
 
 import argparse
+import itertools
 import statistics
 import timeit
 
@@ -34,13 +35,15 @@ def main() -> None:
     q = robot.random_configuration(rng)
     v = 0.1 * rng.normal(size=5)
     p = np.array([0.0, *q[2:]])
-    m = Measurement(p, q, v)
-    ref = ReferenceSample(p + 1e-3, np.zeros(5), np.zeros(5))
+    ref = ReferenceSample(p, np.zeros(5), np.zeros(5))
+    # a new measurement every tick, as in a run (the network caches its last input)
+    measurements = itertools.cycle([Measurement(p + 1e-3 * rng.normal(size=5), q, v)
+                                    for _ in range(997)])
     print(f"{'per tick':44s} {'us':>8s}")
     for name in args.controllers.split(","):
         controller = make_controller(name, robot)
         controller.reset(1e-3)
-        cost = median_us(lambda c=controller: c.compute(0.0, m, ref))
+        cost = median_us(lambda c=controller: c.compute(0.0, next(measurements), ref))
         print(f"{'controller ' + name:44s} {cost:8.1f}")
     step = _rk4_stepper(robot, lambda t: np.zeros(5), 1e-3)
     x = np.concatenate([q, v, [0.0]])
@@ -53,7 +56,7 @@ def main() -> None:
           f"{median_us(lambda: loop.step(0.0, q, 1e-3)):8.1f}")
     print(f"\n{'scenario':10s} {'controller':10s} {'simulated [s]':>14s} {'wall [s]':>9s} "
           f"{'x real time':>12s}")
-    for scenario in args.scenarios.split(","):
+    for scenario in filter(None, args.scenarios.split(",")):
         for name in args.controllers.split(","):
             duration = 20.0 if args.quick else None
             r = run_scenario(scenario, controller=name, duration=duration, progress=False)
