@@ -130,7 +130,6 @@ class MobileManipulator:
         for row, (side, spin) in zip(self._wheel_v, self._wheel_side):
             self._S[row, 0] = spin / r
             self._S[row, 1] = -spin * side * c / r
-        self._S_work = self._S.copy()  # scratch S for reduced_mass, never returned
         self._S0 = self.S_full(np.zeros(6))  # S at phi = 0 (see _mass_and_bias)
         self._S0T = np.ascontiguousarray(self._S0.T)
         self._check_inertia()
@@ -381,21 +380,12 @@ class MobileManipulator:
                        self.S_dot_full(q, v) @ v)
         return S.T @ tau
 
-    def _S_work_at(self, phi: float) -> np.ndarray:
-        """The scratch S_full at heading phi (internal, overwritten by the next call)."""
-        c, s, lp = math.cos(phi), math.sin(phi), self._l_p
-        ix, iy = self._base_v[0], self._base_v[1]
-        S = self._S_work
-        S[ix, 0], S[ix, 1], S[iy, 0], S[iy, 1] = c, -lp * s, s, lp * c
-        return S
-
     def reduced_mass(self, q: np.ndarray) -> np.ndarray:
         """D_bar(q) = S^T D S (5, 5) from one CRBA: what a positions-only controller needs."""
         (q,) = self._check(q)
         qp = self._q_template.copy()
-        qp[self._paper_q] = q
-        S = self._S_work_at(q[2])
-        return S.T @ pin.crba(self.model, self.data, qp) @ S
+        qp[self._arm_q] = q[3:]  # the base at the origin: see _mass_and_bias
+        return self._S0T @ pin.crba(self.model, self.data, qp) @ self._S0
 
     def reduced_mass_and_bias(self, q: np.ndarray, v: np.ndarray
                               ) -> tuple[np.ndarray, np.ndarray]:

@@ -180,6 +180,7 @@ def test_reduced_dynamics_do_not_depend_on_the_base_pose(robot, rng):
         D_fast, bias_fast = robot.reduced_mass_and_bias(q, v)
         dyn = robot.reduced_dynamics(q, v)
         np.testing.assert_allclose(D_fast, dyn.D, atol=1e-12)
+        np.testing.assert_allclose(robot.reduced_mass(q), dyn.D, atol=1e-12)
         np.testing.assert_allclose(bias_fast, dyn.C @ v + dyn.G, atol=1e-10)
 
 
