@@ -316,11 +316,11 @@ def paper_disturbance(scale: float = 1.0) -> SinusoidBank:
     15 s; tau_d3 = 0.4 + 0.15 cos 4t [N m] from 18 s; zero before each onset.
 
     Args:
-        scale: dimensionless intensity, finite and >= 0 (0 disables the disturbance).
+        scale: dimensionless intensity, in [0, 1e6] (0 disables the disturbance).
     """
     k = _as_float("scale", scale)
-    if k < 0.0:
-        raise ParameterError("scale", scale, ">= 0 (a dimensionless intensity)")
+    if not 0.0 <= k <= 1e6:
+        raise ParameterError("scale", scale, "in [0, 1e6] (a dimensionless intensity)")
     cos = math.pi / 2  # sin(x + pi/2) = cos(x)
     return SinusoidBank(
         (
