@@ -311,14 +311,7 @@ class BSplineNetwork:
             raise ParameterError("e_n", f"array of shape {e_n.shape}", f"shape ({c}, {o})")
         if not math.isfinite(sum(e_n.ravel().tolist())) and not np.isfinite(e_n).all():
             raise ParameterError("e_n", e_n.tolist(), "finite values")
-        rows, a_row, a_col, block = self._active(x)
-        gain = self._learning_rate / np.matmul(a_row, a_col)  # ℓ / ||a||², (C, 1, 1)
-        block += np.matmul(a_col * gain, e_n[:, None, :])
-        if self._output_bounds is not None:
-            np.maximum(block, self._lo, out=block)
-            np.minimum(block, self._hi, out=block)
-        self._rows_view[rows] = block
-        return np.matmul(a_row, block)[:, 0, :]
+        return self._step(*self._active(x), e_n)
 
     def learn(self, x: ArrayLike, target: ArrayLike) -> np.ndarray:
         """One step of eq 33 towards ``target`` (C, O): e_n = target - a(x) W, then as
@@ -330,8 +323,12 @@ class BSplineNetwork:
             raise ParameterError("target", f"array of shape {target.shape}",
                                  f"finite values of shape ({c}, {o})")
         rows, a_row, a_col, block = self._active(x)
-        e_n = target - np.matmul(a_row, block)[:, 0, :]
-        gain = self._learning_rate / np.matmul(a_row, a_col)
+        return self._step(rows, a_row, a_col, block, target - np.matmul(a_row, block)[:, 0, :])
+
+    def _step(self, rows: np.ndarray, a_row: np.ndarray, a_col: np.ndarray, block: np.ndarray,
+              e_n: np.ndarray) -> np.ndarray:
+        """Eq 33 on the active block, the clipping to the bounds, and the new outputs."""
+        gain = self._learning_rate / np.matmul(a_row, a_col)  # ℓ / ||a||², (C, 1, 1)
         block += np.matmul(a_col * gain, e_n[:, None, :])
         if self._output_bounds is not None:
             np.maximum(block, self._lo, out=block)
