@@ -33,6 +33,8 @@ _STATE_AXES = ("x", "y", "phi", "q1", "q2", "q3")
 
 #: Most control periods one run may take (~28 h of simulated time at 1 ms).
 MAX_TICKS = 100_000_000
+#: Shortest control period [s].
+MIN_DT = 1e-6
 
 
 def _seed(seed: object) -> int:
@@ -93,9 +95,11 @@ def simulate(plant: MobileManipulator, controller: Controller,
     dt = _positive("dt", dt)
     if dt > duration:
         raise ParameterError("dt", dt, f"<= duration = {duration} s")
+    if dt < MIN_DT:
+        raise ParameterError("dt", dt, f">= {MIN_DT:g} s")
     if duration / dt > MAX_TICKS:
-        raise ParameterError("dt", dt, f">= duration / {MAX_TICKS:.0e} = "
-                             f"{duration / MAX_TICKS:.3g} s (at most {MAX_TICKS:.0e} periods)")
+        raise ParameterError("duration", duration, f"<= {MAX_TICKS * dt:.6g} s at dt = {dt:g} s "
+                             f"(at most {MAX_TICKS:.0e} control periods)")
     if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
         raise ParameterError("substeps", substeps, "an integer >= 1")
     record_period = _positive("record_period", record_period)
