@@ -3,13 +3,31 @@
 Pinocchio and urdfdom are known to crash the process on some malformed files (e.g. duplicate
 joint names, broken trees), so :func:`build_model_from_xml` validates the document first and
 raises :class:`~mobman_pin.errors.UrdfError` with the element and attribute at fault.
+
+The check sees the document as urdfdom (tinyxml2) does, not only as ElementTree does. Where the
+two would differ, the file is refused:
+
+- XML namespaces in any form (a default ``xmlns``, a prefixed element or attribute): tinyxml2
+  matches raw names, so ``<joint xmlns="urn:x">`` is a joint to urdfdom and ``{urn:x}joint`` to
+  ElementTree. Declaring a prefix that nothing uses (``xmlns:xacro`` on ``<robot>``) is harmless.
+- A document type declaration (``<!DOCTYPE``): expat expands its entities, tinyxml2 does not.
+- Any element or attribute that urdfdom does not read (:data:`URDF_VOCABULARY`), except the
+  extension blocks and attributes it skips that real descriptions carry
+  (:data:`IGNORED_ELEMENTS`, :data:`IGNORED_ATTRIBUTES`: Gazebo, transmissions, ros2_control,
+  example-robot-data's extras); their contents are not read by either side.
+- A second copy of an element urdfdom reads once (a joint's ``<origin>``, a link's
+  ``<inertial>``, ...): urdfdom silently takes the first.
+- Numbers in any syntax but the C locale's (``1_000``, ``\u0661``, ``nan``): urdfdom's
+  ``strToDouble`` reads them differently from Python's ``float``.
 """
 
 from __future__ import annotations
 
 import math
+import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
+from xml.parsers import expat
 
 import numpy as np
 import pinocchio as pin
@@ -28,6 +46,57 @@ MAX_TREE_DEPTH = 1000
 
 _INERTIA_TOL = 1e-6  # [kg m^2]
 _JOINT_TYPES = {"revolute", "continuous", "prismatic", "fixed", "floating", "planar"}
+
+#: What urdfdom 4-6 reads (urdf_parser/src/{model,link,joint,pose}.cpp): element name ->
+#: (numeric attributes and how many numbers each holds, other attributes, child elements).
+#: A name means the same element wherever it appears.
+URDF_VOCABULARY: dict[str, tuple[dict[str, int], set[str], set[str]]] = {
+    "robot": ({}, {"name", "version"}, {"link", "joint", "material"}),
+    "link": ({}, {"name"}, {"inertial", "visual", "collision"}),
+    "inertial": ({}, set(), {"origin", "mass", "inertia"}),
+    "origin": ({"xyz": 3, "rpy": 3}, set(), set()),
+    "mass": ({"value": 1}, set(), set()),
+    "inertia": (dict.fromkeys(("ixx", "ixy", "ixz", "iyy", "iyz", "izz"), 1), set(), set()),
+    "visual": ({}, {"name"}, {"origin", "geometry", "material"}),
+    "collision": ({}, {"name"}, {"origin", "geometry"}),
+    "geometry": ({}, set(), {"box", "cylinder", "sphere", "mesh"}),
+    "box": ({"size": 3}, set(), set()),
+    "cylinder": ({"radius": 1, "length": 1}, set(), set()),
+    "sphere": ({"radius": 1}, set(), set()),
+    "mesh": ({"scale": 3}, {"filename"}, set()),
+    "material": ({}, {"name"}, {"color", "texture"}),
+    "color": ({"rgba": 4}, set(), set()),
+    "texture": ({}, {"filename"}, set()),
+    "joint": ({}, {"name", "type"}, {"origin", "parent", "child", "axis", "limit", "dynamics",
+                                     "safety_controller", "calibration", "mimic"}),
+    "parent": ({}, {"link"}, set()),
+    "child": ({}, {"link"}, set()),
+    "axis": ({"xyz": 3}, set(), set()),
+    "limit": (dict.fromkeys(("lower", "upper", "effort", "velocity"), 1), set(), set()),
+    "dynamics": ({"damping": 1, "friction": 1}, set(), set()),
+    "safety_controller": (dict.fromkeys(("soft_lower_limit", "soft_upper_limit", "k_position",
+                                         "k_velocity"), 1), set(), set()),
+    "calibration": ({"rising": 1, "falling": 1}, set(), set()),
+    "mimic": ({"multiplier": 1, "offset": 1}, {"joint"}, set()),
+}
+#: Elements that may appear more than once in their parent (urdfdom reads every copy).
+_REPEATED = {"link", "joint", "material", "visual", "collision"}
+#: Blocks urdfdom skips, by parent element, that real descriptions carry (Gazebo, ROS
+#: transmissions and ros2_control, example-robot-data's extras); nothing inside is read.
+IGNORED_ELEMENTS: dict[str, set[str]] = {
+    "robot": {"gazebo", "transmission", "ros2_control", "sensor"},
+    "link": {"origin", "contact", "surface", "collision_checking", "self_filter", "gravity",
+             "kinematic"},
+    "collision": {"material", "verbose"},
+}
+#: Attributes urdfdom skips that real descriptions carry, by element.
+IGNORED_ATTRIBUTES: dict[str, set[str]] = {
+    "link": {"type"}, "joint": {"dont_collapse"}, "geometry": {"name"},
+    "limit": {"command_effort", "current", "gear_velocity"},
+    "dynamics": {"D", "K", "mu_coulomb", "mu_viscous"}, "calibration": {"reference_position"},
+}
+# A number as urdfdom's strToDouble reads it (C locale, the whole piece).
+_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?", re.ASCII)
 
 
 def read_urdf_text(urdf: str | Path) -> str:
@@ -61,10 +130,18 @@ def _numbers(element: ET.Element, attribute: str, count: int, where: str) -> lis
     raw = element.get(attribute)
     if raw is None:
         return [0.0] * count
-    try:
-        values = [float(x) for x in raw.split()]
-    except ValueError:
-        raise UrdfError(f"{where}: {attribute}={raw!r} is not a list of numbers") from None
+    # urdfdom splits vectors at spaces and reads a scalar after any leading white space
+    pieces = [raw.lstrip()] if count == 1 else [x for x in raw.split(" ") if x]
+    values = []
+    for piece in pieces:
+        try:
+            value = float(piece)
+        except ValueError:
+            raise UrdfError(f"{where}: {attribute}={raw!r} is not a list of numbers") from None
+        if math.isfinite(value) and not _NUMBER.fullmatch(piece):
+            raise UrdfError(f"{where}: {attribute}={raw!r}: {piece!r} is not a number as "
+                            "urdfdom reads it (digits, '.', an exponent; spaces between)")
+        values.append(value)
     if len(values) != count or not all(math.isfinite(x) for x in values):
         raise UrdfError(f"{where}: {attribute}={raw!r} must be {count} finite numbers")
     return values
@@ -79,12 +156,17 @@ def check_urdf(text: str) -> ET.Element:
     masses (>= 0); inertias with finite entries, principal moments >= 0 (point masses are
     allowed) obeying the triangle inequality.
     """
+    _refuse_doctype(text)
     try:
         root = ET.fromstring(text)
     except ET.ParseError as exc:
         raise UrdfError(f"URDF is not well-formed XML: {exc}") from None
     if root.tag != "robot":
-        raise UrdfError(f"URDF root element is <{root.tag}>, expected <robot>")
+        raise UrdfError(f"URDF root element is <{root.tag}>, expected <robot>"
+                        + (" (with no XML namespace)" if root.tag.endswith("}robot") else ""))
+    if not root.get("name"):
+        raise UrdfError("the <robot> element has no name")
+    _check_vocabulary(root, "<robot>")
     links: dict[str, ET.Element] = {}
     for link in root.findall("link"):
         name = link.get("name", "")
@@ -138,6 +220,11 @@ def check_urdf(text: str) -> ET.Element:
             xyz = _numbers(axis, "xyz", 3, f"joint {name!r} <axis>")
             if math.hypot(*xyz) < 1e-12:
                 raise UrdfError(f"joint {name!r}: axis is zero")
+    for joint in root.findall("joint"):
+        mimic = joint.find("mimic")
+        if mimic is not None and mimic.get("joint") not in joints - {joint.get("name")}:
+            raise UrdfError(f"joint {joint.get('name')!r} <mimic joint={mimic.get('joint')!r}> "
+                            "must name another joint of the URDF")
     roots = [n for n in links if n not in parent_of]
     if len(roots) != 1:
         raise UrdfError(f"URDF must form one tree; root links: {roots or 'none (a cycle)'}")
@@ -156,6 +243,79 @@ def check_urdf(text: str) -> ET.Element:
         loop = next(n for n in parent_of if n not in _reachable(roots[0], children))
         raise UrdfError(f"the joints form a cycle through link {loop!r}")
     return root
+
+
+def _refuse_doctype(text: str) -> None:
+    """Refuse a document type declaration: expat expands its entities, tinyxml2 does not."""
+    parser = expat.ParserCreate()
+
+    def refuse(*_: object) -> None:
+        raise UrdfError("URDF has a document type declaration (<!DOCTYPE ...>): urdfdom does "
+                        "not expand its entities, so it would read another document; remove it")
+
+    parser.StartDoctypeDeclHandler = refuse
+    parser.StartElementHandler = _stop_at_first_element
+    try:
+        parser.Parse(text, True)
+    except (expat.ExpatError, _FirstElement):
+        pass  # not well-formed (ElementTree says where), or the prolog had no DOCTYPE
+
+
+class _FirstElement(Exception):
+    pass
+
+
+def _stop_at_first_element(*_: object) -> None:
+    raise _FirstElement  # a DOCTYPE comes before the root element: stop reading there
+
+
+def _describe(element: ET.Element, parent: str) -> str:
+    name = element.get("name")
+    if element.tag in ("link", "joint") or (element.tag == "material" and parent == "<robot>"):
+        return f"{element.tag} {name!r}"
+    return f"{parent} <{element.tag}>"
+
+
+def _namespace_error(where: str, what: str, name: str) -> UrdfError:
+    uri, _, local = name[1:].partition("}")
+    hint = " (an unexpanded xacro file: run xacro first)" if "xacro" in uri else ""
+    return UrdfError(f"{where}: {what} {local!r} is in the XML namespace {uri!r}{hint}; "
+                     f"urdfdom ignores namespaces and would read it as a plain {local!r}, so "
+                     "namespaced URDFs are refused")
+
+
+def _check_vocabulary(element: ET.Element, where: str) -> None:
+    """Refuse what urdfdom does not read as ElementTree does (see the module docstring)."""
+    numeric, others, children = URDF_VOCABULARY[element.tag]
+    skipped = IGNORED_ATTRIBUTES.get(element.tag, set())
+    for attribute in element.attrib:
+        if attribute.startswith("{"):
+            raise _namespace_error(where, "attribute", attribute)
+        if attribute in numeric:
+            _numbers(element, attribute, numeric[attribute], where)
+        elif attribute not in others and attribute not in skipped:
+            known = sorted({*numeric, *others})
+            raise UrdfError(f"{where}: attribute {attribute!r} is not one urdfdom reads "
+                            f"(known: {', '.join(known) or 'none'})")
+    seen: set[str] = set()
+    blocks = IGNORED_ELEMENTS.get(element.tag, set())
+    for child in element:
+        tag = child.tag
+        if not isinstance(tag, str):
+            continue  # a comment or processing instruction (both parsers skip them)
+        if tag.startswith("{"):
+            raise _namespace_error(where, "element", tag)
+        if tag in blocks:
+            continue
+        if tag not in children:
+            raise UrdfError(f"{where}: element <{tag}> is not one urdfdom reads there "
+                            f"(known: {', '.join(sorted(children | blocks)) or 'none'})")
+        if tag in seen and tag not in _REPEATED:
+            raise UrdfError(f"{where} has two <{tag}> elements; urdfdom reads only the first")
+        seen.add(tag)
+        _check_vocabulary(child, _describe(child, where))
+    if element.tag == "geometry" and len(seen) != 1:
+        raise UrdfError(f"{where} must hold one shape (box, cylinder, sphere or mesh)")
 
 
 def _reachable(root: str, children: dict[str, list[str]]) -> set[str]:

@@ -365,7 +365,61 @@ URDF_CASES = {
                          + "".join(f'<!ENTITY a{i} "{("&a;" if i == 0 else f"&a{i-1};") * 10}">'
                                    for i in range(7))
                          + ']><robot name="&a6;"><link name="l"/></robot>',
-                         r"not well-formed XML|amplification"),
+                         r"document type declaration"),
+    # urdfdom (tinyxml2) matches raw element names and expands no DTD entities; ElementTree
+    # resolves namespaces and expands entities. Each case below is read differently by the two.
+    "namespaced-second-parent": (  # a segfault in Pinocchio when the check did not see it
+        GOOD.replace("</robot>", '<joint name="evil" type="fixed" xmlns="urn:x"><parent '
+                     'link="link3"/><child link="link2"/></joint></robot>'),
+        r"<robot>: element 'joint' is in the XML namespace 'urn:x'"),
+    "namespaced-nan-mass": (
+        _edit('</inertial>', '</inertial><inertial xmlns="urn:x"><mass value="nan"/><inertia '
+              'ixx="-1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial>',
+              GOOD[GOOD.index('<link name="link2"'):]).join(
+            [GOOD[:GOOD.index('<link name="link2"')], ""]),
+        r"link 'link2': element 'inertial' is in the XML namespace"),
+    "default-namespace-robot": (GOOD.replace('<robot name=', '<robot xmlns="urn:x" name='),
+                                r"root element is <\{urn:x\}robot>.*no XML namespace"),
+    "prefixed-link": (GOOD.replace("</robot>", '<x:link xmlns:x="urn:x" name="l9"/></robot>'),
+                      r"element 'link' is in the XML namespace 'urn:x'"),
+    "prefixed-attribute": (_edit('<link name="link2">',
+                                 '<link name="link2" xmlns:x="urn:x" x:name="other">'),
+                           r"link 'link2': attribute 'name' is in the XML namespace 'urn:x'"),
+    "xacro": (GOOD.replace("</robot>", '<xacro:include xmlns:xacro="http://www.ros.org/wiki/'
+                           'xacro" filename="arm.xacro"/></robot>'), r"run xacro first"),
+    "doctype-entity-name": ('<?xml version="1.0"?><!DOCTYPE robot [<!ENTITY n "link2">]>'
+                            + GOOD.split("?>", 1)[1].replace('<link name="link2">',
+                                                             '<link name="&n;">'),
+                            r"document type declaration"),
+    "unknown-element": (_edit("<inertial>\n      <origin xyz=\"0.2031",
+                              "<inertal>\n      <origin xyz=\"0.2031").replace(
+        "</inertial>\n    <visual>\n      <origin xyz=\"0.10155",
+        "</inertal>\n    <visual>\n      <origin xyz=\"0.10155", 1),
+                        r"link 'link2': element <inertal> is not one urdfdom reads there"),
+    "unknown-attribute": (_edit('<joint name="q3" type="revolute">',
+                                '<joint name="q3" type="revolute" tpye="fixed">'),
+                          r"joint 'q3': attribute 'tpye' is not one urdfdom reads"),
+    "second-origin": (_edit('<origin xyz="0.2031 0 0" rpy="0 0 0"/>\n    <axis',
+                            '<origin xyz="0.2031 0 0" rpy="0 0 0"/>\n    <origin xyz="1 0 0"/>'
+                            '\n    <axis'),
+                      r"joint 'q3' has two <origin> elements; urdfdom reads only the first"),
+    "two-shapes": (_edit('<geometry><cylinder radius="0.025" length="0.2031"/>',
+                         '<geometry><cylinder radius="0.025" length="0.2031"/><sphere '
+                         'radius="1"/>'), r"<geometry> must hold one shape"),
+    "underscore-number": (_edit('<mass value="0.8524"/>', '<mass value="0_8524"/>'),
+                          r"'0_8524' is not a number as urdfdom reads it"),
+    "non-ascii-digits": (_edit('<mass value="0.8524"/>', '<mass value="\u0668"/>'),
+                         r"is not a number as urdfdom reads it"),
+    "nan-effort": (_edit('effort="1000"', 'effort="nan"'), r"<limit>: effort='nan'"),
+    "negative-colour": (GOOD.replace('<material name="chassis"', '<material name="chassis">'
+                                     '<color rgba="0 0 0 1"/></material><material name="c2"',
+                                     1).replace('rgba="0 0 0 1"', 'rgba="0 0 0 inf"', 1),
+                        r"rgba='0 0 0 inf' must be 4 finite numbers"),
+    "robot-without-name": (GOOD.replace('<robot name="mobman_table2">', "<robot>"),
+                           r"<robot> element has no name"),
+    "mimic-unknown-joint": (_edit('<joint name="q3" type="revolute">',
+                                  '<joint name="q3" type="revolute"><mimic joint="nope"/>'),
+                            r"joint 'q3' <mimic joint='nope'> must name another joint"),
 }
 # Inputs that pass validation although they should not: (text, what a fix should say).
 URDF_KNOWN_BAD = {
@@ -477,6 +531,20 @@ def test_unphysical_urdf_is_refused(case, urdf_outcomes):
         assert np.isfinite(vdot).all()
         kind = "ok"
     assert kind == "UrdfError" and re.search(pattern, message), (kind, message)
+
+
+def test_every_example_robot_data_description_uses_only_what_urdfdom_reads():
+    """The vocabulary check refuses no real description: their extension blocks (Gazebo,
+    transmissions, ros2_control, contact, ...) are ones urdfdom skips."""
+    import xml.etree.ElementTree as ET
+
+    from mobman_pin import urdf_check
+    from mobman_pin.robots import example_robot_data_dir
+
+    paths = sorted(example_robot_data_dir().rglob("*.urdf"))
+    assert len(paths) > 30
+    for path in paths:
+        urdf_check._check_vocabulary(ET.parse(path).getroot(), "<robot>")
 
 
 def test_point_masses_are_allowed():
