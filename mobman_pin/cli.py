@@ -5,31 +5,32 @@ line (``mobman: error: ...``) with exit status 2, never as a traceback."""
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-from .errors import MobmanError
+from . import __version__
+from .errors import MobmanError, ParameterError
 
 __all__ = ["main", "build_parser"]
 
 
 def _cmd_urdf(args: argparse.Namespace) -> int:
     from .params import load_params
-    from .urdf import committed_urdf_path, regenerate_committed, urdf_string, write_urdf
+    from .urdf import regenerate_committed, urdf_string, write_urdf
 
     if args.all:
         for path in regenerate_committed():
             print(f"wrote {path}")
         return 0
     params = load_params(args.params, mass_placement=args.mass_placement)
-    if args.output is None:
+    if args.output in (None, "-"):
         sys.stdout.write(urdf_string(params))
         return 0
-    path = write_urdf(params, committed_urdf_path(params.name) if args.output == "-"
-                      else Path(args.output))
+    path = write_urdf(params, Path(args.output))
     print(f"wrote {path}")
     return 0
 
@@ -68,15 +69,40 @@ def _run_one(args: argparse.Namespace, scenario: str, controller: str,
     return run_scenario(scenario, controller=controller, params=args.params,
                         plant_params=args.plant_params, mismatch=args.mismatch, seed=args.seed,
                         duration=args.duration if duration is None else duration, dt=args.dt,
-                        substeps=args.substeps, noise_std=args.noise)
+                        substeps=args.substeps, noise_std=args.noise,
+                        gains=_controller_gains(args, controller))
+
+
+def _controller_gains(args: argparse.Namespace, controller: str) -> dict:
+    """The keyword arguments of ``controller`` from --gains FILE and --weights FILE."""
+    gains = dict(args.controller_gains.get(controller, {}))
+    if args.weights is not None and controller == "bspline":
+        gains["weights"] = args.weights
+    return gains
+
+
+def _check_controller_options(args: argparse.Namespace, controllers: Sequence[str]) -> None:
+    """Read --gains, check --weights, and build every controller once (fail fast)."""
+    from .gains_file import check_gains, load_gains
+
+    if args.weights is not None:
+        if "bspline" not in controllers:
+            raise ParameterError("weights", args.weights, "only with the bspline controller")
+        if not Path(args.weights).is_file():
+            raise ParameterError("weights", args.weights,
+                                 "an existing .npz file written by mobman train")
+    args.controller_gains = {} if args.gains is None else load_gains(args.gains)
+    check_gains({name: _controller_gains(args, name) for name in controllers},
+                _load_robot("table2", None),
+                source=Path(args.gains).name if args.gains else "gains")
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from .results import check_writable, summary_table
-    from .scenarios import get_scenario, make_controller
+    from .scenarios import get_scenario
 
     get_scenario(args.scenario)
-    make_controller(args.controller, _load_robot("table2", None))  # fail fast on a bad name
+    _check_controller_options(args, [args.controller])  # fail fast on a bad name or gain
     out = check_writable(args.out or Path("runs") / f"{args.scenario}-{args.controller}")
     result = _run_one(args, args.scenario, args.controller)
     paths = result.save(out, plots=not args.no_plot)
@@ -114,6 +140,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from .scenarios import get_scenario
 
     get_scenario(args.scenario)
+    _check_controller_options(args, list(CONTROLLERS))
     out = check_writable(args.out or Path("runs") / f"compare-{args.scenario}")
     _compare(args, args.scenario, out, args.duration, list(CONTROLLERS))
     print(f"\nwrote results and figures to {out}")
@@ -139,6 +166,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     from .controllers import CONTROLLERS
     from .results import check_writable
 
+    _check_controller_options(args, list(CONTROLLERS))
     out = check_writable(args.out or Path("runs") / "demo")
     _compare(args, "scenario2", out / "scenario2", None, list(CONTROLLERS))
     _compare(args, "scenario3", out / "scenario3", args.scenario3_duration, ["gpi", "bspline"])
@@ -147,10 +175,9 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
-    from .training import TRAINED_WEIGHTS, train_offline
+    from .training import train_offline
 
-    out = Path(args.out) if args.out else TRAINED_WEIGHTS
-    path = train_offline(out, params=args.params, episodes=args.episodes,
+    path = train_offline(Path(args.out), params=args.params, episodes=args.episodes,
                          duration=args.duration, seed=args.seed)
     print(f"wrote {path}")
     return 0
@@ -166,12 +193,19 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
                    help="draw every plant mass, inertia and length within ±FRACTION of nominal")
     p.add_argument("--seed", type=int, default=0, help="seed of the mismatch draw and noise")
     p.add_argument("--duration", type=float, default=None, help="simulated time [s]")
-    p.add_argument("--dt", type=float, default=1e-3, help="control period [s] (default 1 ms)")
+    p.add_argument("--dt", type=float, default=1e-3, help="control period [s]")
     p.add_argument("--substeps", type=int, default=1, help="plant RK4 steps per period")
     p.add_argument("--noise", type=float, default=0.0,
                    help="measurement noise standard deviation [m, rad]")
     p.add_argument("--out", default=None, help="output folder (default: runs/...)")
     p.add_argument("--no-plot", action="store_true", help="write no figures")
+    p.add_argument("--gains", default=None, metavar="FILE",
+                   help="TOML file of controller gains: a table per controller ([pd] kp, kd; "
+                        "[gpi] and [bspline] omega, zeta, p), each a number or five, one per "
+                        "axis (see examples/gains.toml)")
+    p.add_argument("--weights", default=None, metavar="FILE",
+                   help="initial weights of the bspline network, from mobman train "
+                        "(default: the shipped ones)")
 
 
 #: Subcommands implemented in other modules: name -> (module, help, configure, command), the
@@ -188,62 +222,93 @@ _PLUGINS: dict[str, tuple[str, str, str, str]] = {
 }
 
 
+#: Where ``mobman train`` writes by default: the current folder, never the installed package.
+_TRAIN_OUT = "bspline_weights.npz"
+
+
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows an option's default in its help, unless the default is None or a False flag."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        if action.default is None or action.default is False:
+            return action.help or ""
+        return super()._get_help_string(action) or ""
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``mobman`` (subcommands)."""
     parser = argparse.ArgumentParser(
-        prog="mobman", description="Mobile manipulator model, simulator and controllers "
+        prog="mobman", formatter_class=_HelpFormatter,
+        description="Mobile manipulator model, simulator and controllers "
         "(Pinocchio). Parameters: table2, table3, a TOML file; 'tiago' where a robot is asked.")
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    subparsers = parser.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("urdf", help="write the robot's URDF for a parameter set")
+    def add(name: str, help: str) -> argparse.ArgumentParser:
+        return subparsers.add_parser(name, help=help, description=help,
+                                     formatter_class=_HelpFormatter)
+
+    p = add("urdf", help="write the robot's URDF for a parameter set")
     p.add_argument("--params", default="table2", help="table2, table3 or a TOML file")
-    p.add_argument("--mass-placement", choices=["paper", "physical"], default=None)
+    p.add_argument("--mass-placement", choices=["paper", "physical"], default=None,
+                   help="link masses at the tips (paper, eq 14) or mid-link (physical); "
+                        "default: the parameter set's")
     p.add_argument("-o", "--output", default=None,
-                   help="output file (default: standard output; '-' for urdf/mobman_NAME.urdf)")
+                   help="output file ('-' or none: standard output)")
     p.add_argument("--all", action="store_true", help="regenerate every file under urdf/")
     p.set_defaults(func=_cmd_urdf)
 
-    p = sub.add_parser("info", help="model sizes, masses and a dynamics/Jacobian self-check")
+    p = add("info", help="model sizes, masses and a dynamics/Jacobian self-check")
     p.add_argument("--params", default="table2", help="table2, table3, a TOML file, or tiago")
-    p.add_argument("--mass-placement", choices=["paper", "physical"], default=None)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--samples", type=int, default=10)
+    p.add_argument("--mass-placement", choices=["paper", "physical"], default=None,
+                   help="link masses at the tips (paper, eq 14) or mid-link (physical); "
+                        "default: the parameter set's")
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the random configuration shown and of the self-check's samples")
+    p.add_argument("--samples", type=int, default=10,
+                   help="random (q, v) pairs the self-check compares at")
     p.set_defaults(func=_cmd_info)
 
-    p = sub.add_parser("list", help="the scenarios and controllers")
+    p = add("list", help="the scenarios and controllers")
     p.set_defaults(func=_cmd_list)
 
-    p = sub.add_parser("run", help="run one scenario with one controller")
+    p = add("run", help="run one scenario with one controller")
     p.add_argument("scenario", help="scenario1 .. scenario4 (see mobman list)")
     p.add_argument("--controller", default="bspline", help="pd, gpi or bspline")
     _add_run_options(p)
     p.set_defaults(func=_cmd_run)
 
-    p = sub.add_parser("compare", help="run one scenario with every controller")
+    p = add("compare", help="run one scenario with every controller")
     p.add_argument("scenario", help="scenario1 .. scenario4")
     _add_run_options(p)
     p.set_defaults(func=_cmd_compare)
 
-    p = sub.add_parser("demo", help="the README's main job: scenario 2 compared across "
+    p = add("demo", help="the README's main job: scenario 2 compared across "
                        "controllers and a shortened scenario 3, figures and tables")
     _add_run_options(p)
     p.add_argument("--scenario3-duration", type=float, default=40.0,
                    help="length of the shortened scenario 3 [s]")
     p.set_defaults(func=_cmd_demo)
 
-    p = sub.add_parser("train", help="offline training of the B-Spline network's weights")
-    p.add_argument("--params", default="table2")
-    p.add_argument("--episodes", type=int, default=12)
-    p.add_argument("--duration", type=float, default=20.0, help="length of an episode [s]")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default=None, help="weights file (default: the shipped one)")
+    p = add("train", help="offline training of the B-Spline network's weights")
+    p.add_argument("--params", default="table2",
+                   help="the nominal model trained on: table2, table3 or a TOML file")
+    p.add_argument("--episodes", type=int, default=12,
+                   help="closed-loop runs, each with a random Bézier reference and random "
+                        "disturbances; the weights carry over from one to the next")
+    p.add_argument("--duration", type=float, default=20.0,
+                   help="length of an episode [s], at least 2.5")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random episodes")
+    p.add_argument("--out", default=_TRAIN_OUT,
+                   help="weights file to write (never the package's own; use it with "
+                        "--weights)")
     p.set_defaults(func=_cmd_train)
 
     import importlib
 
     for name, (module_name, help_text, configure, command) in _PLUGINS.items():
         module = importlib.import_module(module_name)
-        p = sub.add_parser(name, help=help_text)
+        p = add(name, help_text)
         getattr(module, configure)(p)
         p.set_defaults(func=getattr(module, command))
     return parser
@@ -254,13 +319,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args))
+        status = int(args.func(args))
+        sys.stdout.flush()  # a closed pipe shows here, not at the interpreter's exit
+        return status
     except MobmanError as exc:
         print(f"mobman: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("mobman: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # the reader went away (``mobman info | head``): stop quietly; point standard output
+        # at /dev/null so that the interpreter's final flush does not fail again
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -17,7 +17,9 @@ What the paper leaves out, chosen here (READING-NOTES item 9):
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import math
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -35,7 +37,7 @@ from .results import Result
 from .simulate import _seed, simulate
 
 __all__ = ["Scenario", "SCENARIOS", "get_scenario", "perturb_params", "make_controller",
-           "run_scenario"]
+           "controller_options", "run_scenario"]
 
 Q0 = (0.0, 0.0, 0.0, 0.0, math.pi / 6, -math.pi / 3)
 P0 = (0.0, 0.0, 0.0, math.pi / 6, -math.pi / 3)
@@ -134,15 +136,31 @@ def perturb_params(params: RobotParams, fraction: float, seed: int) -> RobotPara
 def make_controller(name: str, model: MobileManipulator, **gains: Any) -> Controller:
     """A built-in controller by name (pd, gpi, bspline) on a nominal model.
 
-    With no gains given, ``bspline`` starts from the shipped offline-trained weights
+    ``gains`` are the controller class's keyword arguments (:func:`controller_options` lists
+    them); an unknown one raises ParameterError naming it. Unless ``weights`` or the nominal
+    omega, zeta, p are given, ``bspline`` starts from the shipped offline-trained weights
     (:data:`~mobman_pin.controllers.adaptive_gpi.TRAINED_WEIGHTS`), which were trained for
-    the default gains.
+    the default omega, zeta, p.
     """
     if name not in CONTROLLERS:
         raise ParameterError("controller", name, f"one of {', '.join(CONTROLLERS)}")
-    if name == AdaptiveGPI.name and not gains:
-        gains = {"weights": TRAINED_WEIGHTS}
+    allowed = controller_options(name)
+    for key in gains:
+        if key not in allowed:
+            raise ParameterError(f"{name}.{key}", gains[key],
+                                 f"a gain of {name}: one of {', '.join(allowed)}")
+    if name == AdaptiveGPI.name and not {"weights", "omega", "zeta", "p"} & gains.keys():
+        gains = {**gains, "weights": TRAINED_WEIGHTS}
     return CONTROLLERS[name](model, **gains)
+
+
+def controller_options(name: str) -> tuple[str, ...]:
+    """The keyword arguments of a built-in controller's constructor (its gains, and
+    ``weights`` for bspline), e.g. ``("kp", "kd")`` for pd."""
+    if name not in CONTROLLERS:
+        raise ParameterError("controller", name, f"one of {', '.join(CONTROLLERS)}")
+    parameters = inspect.signature(CONTROLLERS[name].__init__).parameters.values()
+    return tuple(p.name for p in parameters if p.kind is inspect.Parameter.KEYWORD_ONLY)
 
 
 def _load(spec: str | Path | RobotParams, field: str) -> RobotParams:
@@ -163,6 +181,7 @@ def run_scenario(name: str, *, controller: str | Controller = "bspline",
                  mismatch: float = 0.0, seed: int = 0, duration: float | None = None,
                  dt: float = 1e-3, substeps: int = 1, noise_std: float = 0.0,
                  disturbance_scale: float = 1.0, disturbance: Disturbance | None = None,
+                 gains: Mapping[str, Any] | None = None,
                  progress: bool | None = None) -> Result:
     """Run one of the paper's scenarios.
 
@@ -179,6 +198,9 @@ def run_scenario(name: str, *, controller: str | Controller = "bspline",
         disturbance_scale: multiplies the disturbances of eqs 36-40.
         disturbance: replaces the scenario's disturbance (e.g. a sweep's random draw;
             ``NoDisturbance()`` to switch it off); None keeps the scenario's.
+        gains: keyword arguments of a built-in controller (e.g. ``{"kp": [400, 400, 900,
+            900, 900]}`` for pd, ``{"weights": "my.npz"}`` for bspline; see
+            :func:`make_controller`); not allowed with a Controller instance.
     """
     scenario = get_scenario(name)
     nominal_params = _load(scenario.params if params is None else params, "params")
@@ -187,8 +209,11 @@ def run_scenario(name: str, *, controller: str | Controller = "bspline",
         plant = perturb_params(plant, mismatch, seed)
     nominal = MobileManipulator.from_params(nominal_params)
     plant_model = nominal if plant == nominal_params else MobileManipulator.from_params(plant)
+    if gains and isinstance(controller, Controller):
+        raise ParameterError("gains", dict(gains), "None with a Controller instance (it holds "
+                             "its own gains)")
     ctrl = (controller if isinstance(controller, Controller)
-            else make_controller(controller, nominal))
+            else make_controller(controller, nominal, **(gains or {})))
     reference = (KinematicLoop(nominal, scenario.path(), kp=scenario.kp)
                  if scenario.kind == "cartesian" else scenario.joint_reference())
     return simulate(plant_model, ctrl, reference,

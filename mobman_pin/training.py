@@ -9,7 +9,9 @@ axis, of the size of eqs 36-40); the network learns online during each run and i
 carry over to the next run. The last weights are written with :meth:`BSplineNetwork.save`.
 
 The shipped ``mobman_pin/data/bspline_table2.npz`` was made by ``mobman train`` with the
-defaults below (table2, 12 episodes of 20 s, seed 0).
+defaults below (table2, 12 episodes of 20 s, seed 0). ``mobman train`` writes
+``bspline_weights.npz`` in the current folder (never into the installed package); use it with
+``mobman run ... --weights FILE`` or ``AdaptiveGPI(model, weights=FILE)``.
 """
 
 from __future__ import annotations
@@ -30,6 +32,9 @@ from .scenarios import P0, Q0
 from .simulate import simulate
 
 __all__ = ["TRAINED_WEIGHTS", "train_offline", "random_episode"]
+
+#: Shortest and longest episode [s]: the first move starts in [0.5 s, 0.2 duration].
+MIN_EPISODE, MAX_EPISODE = 2.5, 3600.0
 
 # Ranges of the random episodes: end-value changes per axis [m, rad] and disturbance sizes
 # per axis [N, N m] (those of eqs 36-40).
@@ -66,6 +71,10 @@ def train_offline(out: str | Path, *, params: str | Path | RobotParams = "table2
     """
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ParameterError("episodes", episodes, "an integer >= 1")
+    if isinstance(duration, bool) or not isinstance(duration, (int, float)) \
+            or not MIN_EPISODE <= duration <= MAX_EPISODE:
+        raise ParameterError("duration", duration, f"an episode length in [{MIN_EPISODE:g}, "
+                             f"{MAX_EPISODE:g}] s (two moves per axis must fit)")
     robot = MobileManipulator.from_params(load_params(params))
     rng = np.random.default_rng(seed)
     out = Path(out)
