@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import re
 import sys
 from collections.abc import Mapping
@@ -49,6 +50,8 @@ _NAME = re.compile(r"[A-Za-z0-9_.~@+-]{1,100}")
 MAX_MASS = 1e6
 MAX_MOMENT = 1e6
 MAX_LENGTH = 1e3
+#: Largest parameter file accepted [bytes] (as URDFs): a parameter set is a few hundred bytes.
+MAX_PARAMS_BYTES = 5_000_000
 # Fields that must be > 0 and finite; with units for the error messages.
 _POSITIVE = {
     "c": "m", "r": "m", "l": "m", "l1": "m", "l2": "m", "l3": "m",
@@ -220,7 +223,7 @@ class RobotParams:
             data.setdefault("name", name)
         base_name = data.pop("base", None)
         if base_name is not None:
-            if base_name not in NAMED_PARAMS:
+            if not isinstance(base_name, str) or base_name not in NAMED_PARAMS:
                 raise ParameterError("base", base_name, f"one of {', '.join(NAMED_PARAMS)}")
             merged = NAMED_PARAMS[base_name].to_dict()
             merged.update(data)
@@ -256,6 +259,10 @@ def _check_number(field: str, value: object, unit: str, *, strict: bool) -> None
         + f" [{unit}]"
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ParameterError(field, value, allowed)
+    if isinstance(value, int) and abs(value) > min(upper, sys.float_info.max):  # no float()
+        digits = len(str(abs(value))) if abs(value) < 10**1000 else "over 1000"
+        raise ParameterError(field, value if abs(value) < 10**20 else f"an integer of {digits} "
+                             "digits", allowed)
     if not math.isfinite(value) or (value <= 0 if strict else value < 0) or value > upper:
         raise ParameterError(field, value, allowed)
 
@@ -285,34 +292,56 @@ def load_params(spec: str | Path | RobotParams, *, mass_placement: MassPlacement
                 ) -> RobotParams:
     """A parameter set from a name (``"table2"``, ``"table3"``), a TOML file or a value.
 
-    A name may carry a placement suffix: ``"table2:physical"``. The TOML file holds the
-    fields at top level (or under ``[robot]``), optionally ``base = "table2"`` to override a
-    named set. ``mass_placement`` overrides the set's placement.
+    A name may carry a placement suffix: ``"table2:physical"``. A built-in name always means
+    the built-in set, even where a file of that name exists; a file is named by a path: a
+    ``Path``, or a string with a suffix or a slash (``robot.toml``, ``./table2``). Any other
+    bare word is refused, saying so. The TOML file (at most :data:`MAX_PARAMS_BYTES`) holds
+    the fields at top level (or under ``[robot]``), optionally ``base = "table2"`` to override
+    a named set. ``mass_placement`` overrides the set's placement.
     """
     if isinstance(spec, RobotParams):
         params = spec
+    elif isinstance(spec, Path):
+        params = _load_toml(spec)
+    elif not isinstance(spec, str):
+        raise ParameterError("params", spec, _PARAMS_ALLOWED)
     else:
-        text = str(spec)
-        head, _, suffix = text.partition(":")
-        if head in NAMED_PARAMS and not Path(text).exists():
+        head, colon, suffix = spec.partition(":")
+        if head in NAMED_PARAMS:
             params = NAMED_PARAMS[head]
-            if suffix:
+            if colon:
                 params = params.replace(mass_placement=suffix)
+        elif "/" in spec or os.sep in spec or Path(spec).suffix:
+            params = _load_toml(Path(spec))
         else:
-            params = _load_toml(Path(text))
+            raise ParameterError("params", spec, _PARAMS_ALLOWED, hint=(
+                f"name a parameter file by a path, such as ./{spec}" if spec and Path(spec).exists()
+                else "not a built-in set; name a parameter file by a path (robot.toml, "
+                f"./{spec})"))
     if mass_placement is not None:
         params = params.replace(mass_placement=mass_placement)
     return params
 
 
+_PARAMS_ALLOWED = f"one of {', '.join(NAMED_PARAMS)} or the path of a TOML file"
+
+
 def _load_toml(path: Path) -> RobotParams:
-    if not path.is_file():
-        raise ParameterError("params", str(path),
-                             f"one of {', '.join(NAMED_PARAMS)} or an existing TOML file")
     try:
+        if not path.is_file():
+            raise ParameterError("params", str(path), _PARAMS_ALLOWED,
+                                 hint="no such file" if not path.exists() else "not a file")
+        size = path.stat().st_size
+        if size > MAX_PARAMS_BYTES:
+            raise ParameterError("params", str(path), f"a TOML file of at most "
+                                 f"{MAX_PARAMS_BYTES} bytes", hint=f"it has {size}")
         data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ParameterError("params", str(path), "a valid TOML file", hint=str(exc)) from None
+    except (ValueError, UnicodeDecodeError, RecursionError, OSError) as exc:
+        if isinstance(exc, ParameterError):
+            raise
+        # TOMLDecodeError is a ValueError; so is an integer of more than 4300 digits
+        raise ParameterError("params", str(path), "a valid TOML file",
+                             hint=str(exc).splitlines()[0][:200]) from None
     if set(data) == {"robot"} and isinstance(data["robot"], dict):
         data = data["robot"]
     return RobotParams.from_mapping(data, name=path.stem)

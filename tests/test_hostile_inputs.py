@@ -193,6 +193,73 @@ def test_parameter_set_names_are_checked_or_escaped(name):
     mm.MobileManipulator.from_params(params)
 
 
+@pytest.mark.parametrize("shadow", ["file", "folder"])
+def test_built_in_names_mean_the_built_in_sets_whatever_the_current_folder_holds(
+        tmp_path, monkeypatch, shadow):
+    monkeypatch.chdir(tmp_path)
+    for name in ("table2", "table3"):
+        if shadow == "file":
+            Path(name).write_text('base = "table2"\nm3 = 3.9\n', encoding="utf-8")
+        else:
+            Path(name).mkdir()
+    assert load_params("table2") is mm.TABLE2 and load_params("table3") is mm.TABLE3
+    assert load_params("table2:physical").mass_placement == "physical"
+    assert cli.main(["urdf", "--params", "table3"]) == 0
+    if shadow == "file":  # the file is reached by a path
+        assert load_params("./table2").m3 == 3.9 and load_params(Path("table2")).m3 == 3.9
+    else:
+        with pytest.raises(ParameterError, match="not a file"):
+            load_params("./table2")
+
+
+@pytest.mark.parametrize("spec, hint", [
+    ("myrobot", r"not a built-in set; name a parameter file by a path \(robot.toml, "
+                r"./myrobot\)"),
+    ("table4", r"not a built-in set"),
+    ("robot.toml", r"no such file"),
+])
+def test_a_bare_name_that_is_not_built_in_says_how_to_name_a_file(tmp_path, monkeypatch,
+                                                                  spec, hint):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ParameterError, match=hint) as info:
+        load_params(spec)
+    assert info.value.field == "params"
+    Path("myrobot").write_text('base = "table2"\n', encoding="utf-8")
+    with pytest.raises(ParameterError, match=r"such as ./myrobot"):
+        load_params("myrobot")
+
+
+@pytest.mark.parametrize("text, field", [
+    ("base = 'table2'\nm3 = " + "9" * 400 + "\n", "m3"),
+    ("base = 'table2'\ng = " + "9" * 400 + "\n", "g"),  # g has no upper bound
+    ("base = 'table2'\nm3 = -" + "9" * 400 + "\n", "m3"),
+    ("base = 'table2'\nm3 = " + "9" * 5000 + "\n", "params"),  # beyond Python's int limit
+    ("a = " + "[" * 100_000 + "]" * 100_000 + "\n", "params"),  # nesting: RecursionError
+    ("base = [1]\n", "base"),
+    ("base = {a = 1}\n", "base"),
+], ids=["400-digits", "400-digits-unbounded-field", "negative-400-digits", "5000-digits",
+        "deep-nesting", "base-list", "base-table"])
+def test_toml_values_python_cannot_hold_as_floats_name_the_field(tmp_path, text, field):
+    path = tmp_path / "robot.toml"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(ParameterError) as info:
+        load_params(path)
+    assert info.value.field == field and len(str(info.value)) < 400, str(info.value)[:500]
+    assert cli.main(["urdf", "--params", str(path)]) == 2
+
+
+def test_an_oversized_toml_file_is_refused_before_it_is_read(tmp_path):
+    from mobman_pin.params import MAX_PARAMS_BYTES
+
+    path = tmp_path / "big.toml"
+    with open(path, "w", encoding="utf-8") as handle:
+        handle.write('base = "table2"\n')
+        handle.write(("# " + "x" * 98 + "\n") * (MAX_PARAMS_BYTES // 100 + 1))
+    with pytest.raises(ParameterError, match=rf"at most {MAX_PARAMS_BYTES} bytes") as info:
+        load_params(path)
+    assert info.value.field == "params"
+
+
 # --------------------------------------------------------------------------- scenario settings
 
 SETTING_ALIASES = {"disturbance_scale": {"disturbance_scale", "scale"},
