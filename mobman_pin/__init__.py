@@ -1,7 +1,8 @@
 """mobman_pin: model, simulator and controllers for a wheeled mobile manipulator, on Pinocchio.
 
-The paper's coordinates throughout: q = [x, y, phi, q1, q2, q3], v = [u, omega, dq1, dq2, dq3],
-tau = [F, tau_a, tau1, tau2, tau3] (see :mod:`mobman_pin.model`).
+The paper's coordinates throughout, for an arm of n joints (the paper's robot: n = 3):
+q = [x, y, phi, q1..qn], v = [u, omega, dq1..dqn], tau = [F, tau_a, tau1..taun] (see
+:mod:`mobman_pin.model`); robots by name: :func:`load_robot`, :func:`robots`.
 """
 
 from . import viz  # light: meshcat is imported only when a viewer is used
@@ -22,12 +23,14 @@ from .kinematics import (
 )
 from .model import MobileManipulator, ReducedDynamics, RobotDescription, Wheel
 from .params import NAMED_PARAMS, TABLE2, TABLE3, RobotParams, load_params
+from .registry import RobotRecord, load_robot, robots
 from .urdf import urdf_string, write_urdf
 
 __version__ = "0.1.0"
 
 __all__ = [
     "MobileManipulator", "RobotDescription", "Wheel", "ReducedDynamics",
+    "load_robot", "robots", "RobotRecord",
     "RobotParams", "TABLE2", "TABLE3", "NAMED_PARAMS", "load_params",
     "urdf_string", "write_urdf",
     "paper_jacobian", "paper_ee_position", "pinv", "damped_pinv", "DampedPinv",

@@ -1,18 +1,23 @@
 """The mobile manipulator: one Pinocchio model, the nonholonomic projection, reduced dynamics.
 
-Coordinates (the paper's, eqs 12 and 16):
+Coordinates (the paper's, eqs 12 and 16, for an arm of n one-DOF joints; the paper's robot has
+n = 3):
 
-- ``q = [x, y, phi, q1, q2, q3]`` (6,): ``(x, y)`` is the arm base point ``h_p`` [m], ``phi`` the
-  heading [rad], ``q1..q3`` the arm joints [rad];
-- ``v = [u, omega, dq1, dq2, dq3]`` (5,): ``u`` the forward speed of the chassis point ``O``
+- ``q = [x, y, phi, q1, ..., qn]`` (3+n,): ``(x, y)`` is the arm base point ``h_p`` [m], ``phi``
+  the heading [rad], ``q1..qn`` the arm joints [rad for revolute, m for prismatic joints];
+- ``v = [u, omega, dq1, ..., dqn]`` (2+n,): ``u`` the forward speed of the chassis point ``O``
   [m/s], which has no lateral velocity, ``omega`` the heading rate [rad/s];
-- ``tau = [F, tau_a, tau1, tau2, tau3]`` (5,): the driving force along the heading [N], the
-  driving torque about z [N m] and the joint torques [N m]; ``tau_d`` in the same space.
+- ``tau = [F, tau_a, tau1, ..., taun]`` (2+n,): the driving force along the heading [N], the
+  driving torque about z [N m] and the joint torques [N m or N]; ``tau_d`` in the same space.
+
+A continuous (unbounded revolute) arm joint is two configuration coordinates (cos, sin) in
+Pinocchio; the model replaces it by the equivalent revolute joint with infinite position
+limits, so ``q`` holds its angle and every arm joint is one Pinocchio coordinate.
 
 Pinocchio's own coordinates are the paper's ``q`` plus any wheel joints (the paper's robot has
 four, driven through the projection: their spin is ``(u ∓ c omega)/r``, eq 3). ``S_full`` stacks
 eq 16 over those wheel rows, so ``D_bar = S_full^T D S_full`` counts the wheels' spin inertia;
-``S`` is eq 16 itself (the six paper rows). The maths symbols (D, C, G, S, E, *_bar) are the
+``S`` is eq 16 itself (the 3+n paper rows). The maths symbols (D, C, G, S, E, *_bar) are the
 paper's.
 """
 
@@ -20,7 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -54,29 +59,44 @@ class RobotDescription:
     Attributes:
         base_joints: the three 1-DOF joints giving x [m], y [m] (prismatic) and phi [rad]
             (revolute about z), in that order; they place the point ``h_p``.
-        arm_joints: the three 1-DOF arm joints (the paper's q1, q2, q3).
+        arm_joints: the n >= 1 one-DOF arm joints (revolute, continuous or prismatic), in the
+            order of q1..qn (the paper's robot: q1, q2, q3).
         ee_frame: name of the end-effector frame.
         l_p: distance from the no-lateral-slip point ``O`` forward to ``h_p`` [m].
         wheels: wheel joints driven through the projection (may be empty).
         wheel_radius: r [m]; half_track: c [m] (used for the wheels and by eq 3).
         locked: joints to lock, by name, with their value [rad or m]; every other joint must be
             a base, arm or wheel joint.
+        chassis_frame: a frame at the point ``O`` with x along the heading (the frame whose
+            lateral velocity the constraint keeps at zero), if the model has one.
+        home: a start pose of the arm, by joint name [rad or m] (joints not named: as in
+            :meth:`MobileManipulator.neutral`).
     """
 
     base_joints: tuple[str, str, str]
-    arm_joints: tuple[str, str, str]
+    arm_joints: tuple[str, ...]
     ee_frame: str
     l_p: float
     wheel_radius: float
     half_track: float
     wheels: tuple[Wheel, ...] = ()
     locked: Mapping[str, float] = dataclasses.field(default_factory=dict)
+    chassis_frame: str | None = None
+    home: Mapping[str, float] = dataclasses.field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        for field in ("base_joints", "arm_joints"):
+        for field, allowed in (("base_joints", "three joint names"),
+                               ("arm_joints", "one or more distinct joint names")):
             value = getattr(self, field)
-            if len(value) != 3 or not all(isinstance(n, str) for n in value):
-                raise ParameterError(field, value, "three joint names")
+            if (isinstance(value, str) or not isinstance(value, Sequence)
+                    or not all(isinstance(n, str) and n for n in value)
+                    or len(set(value)) != len(value)):
+                raise ParameterError(field, value, allowed)
+            object.__setattr__(self, field, tuple(value))
+        if len(self.base_joints) != 3:
+            raise ParameterError("base_joints", self.base_joints, "three joint names")
+        if not self.arm_joints:
+            raise ParameterError("arm_joints", self.arm_joints, "one or more joint names")
         for field in ("wheel_radius", "half_track"):
             value = getattr(self, field)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
@@ -87,15 +107,20 @@ class RobotDescription:
             if wheel.side not in (1, -1):
                 raise ParameterError(f"wheels[{wheel.joint}].side", wheel.side, "+1 or -1")
         object.__setattr__(self, "locked", dict(self.locked))
+        object.__setattr__(self, "home", dict(self.home))
+        unknown = [name for name in self.home if name not in self.arm_joints]
+        if unknown:
+            raise ParameterError(f"home.{unknown[0]}", self.home[unknown[0]], "an arm joint: "
+                                 f"one of {', '.join(self.arm_joints)}")
 
 
 @dataclasses.dataclass(frozen=True)
 class ReducedDynamics:
     """The reduced model of eq 17: ``D v̇ + C v + G = E tau - tau_d`` (eq 18).
 
-    Attributes:
-        D: (5, 5) reduced inertia D_bar. C: (5, 5) reduced Coriolis matrix C_bar.
-        G: (5,) reduced gravity G_bar. E: (5, 5) reduced input matrix E_bar.
+    Attributes (nv = 2 + n):
+        D: (nv, nv) reduced inertia D_bar. C: (nv, nv) reduced Coriolis matrix C_bar.
+        G: (nv,) reduced gravity G_bar. E: (nv, nv) reduced input matrix E_bar.
     """
 
     D: np.ndarray
@@ -107,21 +132,30 @@ class ReducedDynamics:
 class MobileManipulator:
     """A Pinocchio model of a wheeled mobile manipulator in the paper's coordinates.
 
-    Build it with :meth:`from_params` (the paper's robot) or :meth:`from_urdf` (any robot with
-    a planar base and three arm joints). Methods take ``q`` (6,) and ``v`` (5,) as described in
-    the module docstring and return new arrays (callers may keep them).
+    Build it with :meth:`from_params` (the paper's robot), :meth:`from_urdf` (any robot with a
+    planar base and n >= 1 one-DOF arm joints) or :func:`mobman_pin.load_robot` (the registry).
+    Methods take ``q`` (nq,) = (3+n,) and ``v`` (nv,) = (2+n,) as described in the module
+    docstring and return new arrays (callers may keep them).
     """
 
     def __init__(self, model: pin.Model, description: RobotDescription,
-                 params: RobotParams | None = None, urdf: str | None = None) -> None:
-        self.model = model = pin.Model(model)  # our own copy: the caller's model is untouched
+                 params: RobotParams | None = None, urdf: str | None = None, *,
+                 visual_model: Callable[[], pin.GeometryModel] | None = None) -> None:
+        """``visual_model``: builds the robot's visual geometry when it is not built from
+        ``urdf`` (composed robots); called once, when :attr:`visual_model` is first read."""
+        # our own copy (the caller's model is untouched), continuous arm joints made revolute
+        self.model = model = _revolute_arm(pin.Model(model), description.arm_joints)
         self.data = model.createData()
         self.description = description
         self.params = params
         self.urdf = urdf
+        self._visual_source = visual_model
+        self._visual_model: pin.GeometryModel | None = None
         self._index(model, description)
+        self._check_home(description)
         self._l_p = float(description.l_p)
-        self._S = np.zeros((model.nv, 5))  # the constant part of S_full
+        self._n = len(description.arm_joints)
+        self._S = np.zeros((model.nv, self.nv))  # the constant part of S_full
         self._zeros_nv = np.zeros(model.nv)
         for i, row in enumerate(self._arm_v):
             self._S[row, 2 + i] = 1.0
@@ -130,7 +164,7 @@ class MobileManipulator:
         for row, (side, spin) in zip(self._wheel_v, self._wheel_side):
             self._S[row, 0] = spin / r
             self._S[row, 1] = -spin * side * c / r
-        self._S0 = self.S_full(np.zeros(6))  # S at phi = 0 (see _mass_and_bias)
+        self._S0 = self.S_full(np.zeros(self.nq))  # S at phi = 0 (see _mass_and_bias)
         self._S0T = np.ascontiguousarray(self._S0.T)
         self._check_inertia()
 
@@ -145,6 +179,22 @@ class MobileManipulator:
         raise UrdfError(f"the reduced inertia matrix is singular (eigenvalues "
                         f"{eigenvalues.round(12).tolist()}): {axis} moves no mass or inertia; "
                         "give the links it moves a mass and an inertia")
+
+    @property
+    def visual_model(self) -> pin.GeometryModel | None:
+        """The visual geometry given at construction (None: build it from :attr:`urdf`)."""
+        if self._visual_model is None and self._visual_source is not None:
+            self._visual_model = self._visual_source()
+        return self._visual_model
+
+    def _check_home(self, description: RobotDescription) -> None:
+        limits = self.position_limits
+        for k, name in enumerate(description.arm_joints):
+            value = description.home.get(name, 0.0)
+            lower, upper = limits[k]
+            if name in description.home and not lower <= value <= upper:
+                raise ParameterError(f"home.{name}", value, f"within the joint's position "
+                                     f"limits [{lower:g}, {upper:g}]")
 
     # -- construction -------------------------------------------------------------------------
     @classmethod
@@ -182,11 +232,12 @@ class MobileManipulator:
         return cls(model, description, urdf=xml)
 
     @classmethod
-    def tiago(cls) -> MobileManipulator:
-        """PAL's TIAGo from example-robot-data with an x-y-yaw base (see :mod:`.robots`)."""
+    def tiago(cls, *, whole_arm: bool = True) -> MobileManipulator:
+        """PAL's TIAGo from example-robot-data with an x-y-yaw base: the whole arm (n = 8) or
+        the 3-joint arm (see :func:`mobman_pin.robots.tiago`)."""
         from .robots import tiago
 
-        return tiago()
+        return tiago(whole_arm=whole_arm)
 
     # -- indexing -----------------------------------------------------------------------------
     def _index(self, model: pin.Model, d: RobotDescription) -> None:
@@ -202,7 +253,7 @@ class MobileManipulator:
         for j, name in zip(base + arm, d.base_joints + d.arm_joints):
             if j.nq != 1 or j.nv != 1:
                 raise UrdfError(f"joint {name!r} must have one degree of freedom "
-                                f"(prismatic or revolute), it is {j.shortname()}")
+                                f"(prismatic, revolute or continuous), it is {j.shortname()}")
         _check_planar_base(model, [j.id for j in base], d.base_joints)
         wheels = [joint(w.joint, "wheel") for w in d.wheels]
         for j, w in zip(wheels, d.wheels):
@@ -213,8 +264,9 @@ class MobileManipulator:
         if extra:
             raise UrdfError(f"joints {', '.join(extra)} are neither base, arm nor wheel joints: "
                             "list them in RobotDescription.locked")
-        if not model.existFrame(d.ee_frame):
-            raise UrdfError(f"end-effector frame {d.ee_frame!r} is not in the model")
+        for field, frame in (("ee_frame", d.ee_frame), ("chassis_frame", d.chassis_frame)):
+            if frame is not None and not model.existFrame(frame):
+                raise UrdfError(f"{field} {frame!r} is not a frame of the model")
         self._base_q = [j.idx_q for j in base]
         self._base_v = [j.idx_v for j in base]
         self._arm_q = [j.idx_q for j in arm]
@@ -232,34 +284,81 @@ class MobileManipulator:
 
     # -- coordinates --------------------------------------------------------------------------
     @property
+    def n_arm(self) -> int:
+        """Number of arm joints n."""
+        return self._n
+
+    @property
     def nq(self) -> int:
-        """Size of the paper's configuration q (6)."""
-        return 6
+        """Size of the paper's configuration q (3 + n)."""
+        return 3 + self._n
 
     @property
     def nv(self) -> int:
-        """Size of the paper's velocity v (5)."""
-        return 5
+        """Size of the paper's velocity v and of tau (2 + n)."""
+        return 2 + self._n
+
+    @property
+    def arm_joints(self) -> tuple[str, ...]:
+        """Names of the arm joints q1..qn."""
+        return self.description.arm_joints
+
+    @property
+    def axes(self) -> tuple[str, ...]:
+        """Labels of the controlled axes (nv,): ``("linear", "angular", "q1", ..., "qn")``."""
+        return ("linear", "angular", *(f"q{k + 1}" for k in range(self._n)))
+
+    @property
+    def position_limits(self) -> np.ndarray:
+        """Arm joint position limits (n, 2): [lower, upper] [rad or m], from the URDF;
+        ±inf for continuous joints."""
+        return np.column_stack([self.model.lowerPositionLimit[self._arm_q],
+                                self.model.upperPositionLimit[self._arm_q]])
+
+    @property
+    def velocity_limits(self) -> np.ndarray:
+        """Arm joint speed limits (n,) [rad/s or m/s] from the URDF; inf where none is given
+        (a limit <= 0 counts as none)."""
+        return _given(self.model.velocityLimit[self._arm_v])
+
+    @property
+    def effort_limits(self) -> np.ndarray:
+        """Arm joint effort limits (n,) [N m or N] from the URDF; inf where none is given (a
+        limit <= 0 counts as none)."""
+        return _given(self.model.effortLimit[self._arm_v])
 
     def neutral(self) -> np.ndarray:
-        """q = 0 (6,): base at the origin heading along x, arm stretched forward."""
-        return np.zeros(6)
+        """q (nq,): base at the origin heading along x, arm joints at 0 clipped into their
+        position limits (the paper's robot: q = 0, the arm stretched forward)."""
+        q = np.zeros(self.nq)
+        limits = self.position_limits
+        q[3:] = np.clip(0.0, limits[:, 0], limits[:, 1])
+        return q
+
+    def home(self) -> np.ndarray:
+        """q (nq,): base at the origin, arm at ``description.home`` (elsewhere as
+        :meth:`neutral`)."""
+        q = self.neutral()
+        for k, name in enumerate(self.arm_joints):
+            q[3 + k] = self.description.home.get(name, q[3 + k])
+        return q
 
     def random_configuration(self, rng: np.random.Generator, *, extent: float = 3.0
                              ) -> np.ndarray:
-        """A random q (6,): x, y uniform in ±extent [m], angles uniform in [-pi, pi] (within the
-        arm joints' limits where they are tighter)."""
-        lower = np.full(6, -np.pi)
-        upper = np.full(6, np.pi)
+        """A random q (nq,): x, y uniform in ±extent [m], phi uniform in [-pi, pi], arm joints
+        uniform within their position limits intersected with [-pi, pi]."""
+        lower = np.full(self.nq, -np.pi)
+        upper = np.full(self.nq, np.pi)
         lower[:2], upper[:2] = -extent, extent
-        for k, iq in enumerate(self._arm_q):
-            lower[3 + k] = max(-np.pi, self.model.lowerPositionLimit[iq])
-            upper[3 + k] = min(np.pi, self.model.upperPositionLimit[iq])
+        limits = self.position_limits
+        lower[3:] = np.maximum(-np.pi, limits[:, 0])
+        upper[3:] = np.minimum(np.pi, limits[:, 1])
         return rng.uniform(lower, upper)
 
     def pin_configuration(self, q: np.ndarray, wheel_angles: Sequence[float] | None = None
                           ) -> np.ndarray:
-        """Pinocchio's configuration (model.nq,) for the paper's q (6,) and wheel angles [rad]."""
+        """Pinocchio's configuration (model.nq,) for the paper's q (nq,) and wheel angles
+        [rad]."""
         qp = self._q_template.copy()
         qp[self._paper_q] = q
         if wheel_angles is not None:
@@ -272,18 +371,20 @@ class MobileManipulator:
 
     def _check(self, q: np.ndarray, v: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
         q = np.asarray(q, dtype=float)
-        if q.shape != (6,):
-            raise ParameterError("q", q.shape, "shape (6,): [x, y, phi, q1, q2, q3]")
+        if q.shape != (self.nq,):
+            raise ParameterError("q", q.shape, f"shape ({self.nq},): [x, y, phi, "
+                                 f"{_names('q', self._n)}]")
         if v is None:
             return (q,)
         v = np.asarray(v, dtype=float)
-        if v.shape != (5,):
-            raise ParameterError("v", v.shape, "shape (5,): [u, omega, dq1, dq2, dq3]")
+        if v.shape != (self.nv,):
+            raise ParameterError("v", v.shape, f"shape ({self.nv},): [u, omega, "
+                                 f"{_names('dq', self._n)}]")
         return q, v
 
     # -- projection (eq 16) -------------------------------------------------------------------
     def S_full(self, q: np.ndarray) -> np.ndarray:
-        """S(q) over all of Pinocchio's velocity coordinates, wheels included (model.nv, 5)."""
+        """S(q) over all of Pinocchio's velocity coordinates, wheels included (model.nv, nv)."""
         S = self._S.copy()
         phi = float(q[2])
         c, s = math.cos(phi), math.sin(phi)
@@ -293,13 +394,13 @@ class MobileManipulator:
         return S
 
     def S(self, q: np.ndarray) -> np.ndarray:
-        """The nonholonomic projection of eq 16, q̇ = S(q) v (6, 5)."""
+        """The nonholonomic projection of eq 16, q̇ = S(q) v (nq, nv)."""
         (q,) = self._check(q)
         return self.S_full(q)[self._paper_v]
 
     def S_dot_full(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """dS/dt along v, over Pinocchio's velocity coordinates (model.nv, 5) [1/s]."""
-        Sd = np.zeros((self.model.nv, 5))
+        """dS/dt along v, over Pinocchio's velocity coordinates (model.nv, nv) [1/s]."""
+        Sd = np.zeros((self.model.nv, self.nv))
         phi, w = float(q[2]), float(v[1])
         c, s = math.cos(phi), math.sin(phi)
         ix, iy = self._base_v[0], self._base_v[1]
@@ -308,12 +409,12 @@ class MobileManipulator:
         return Sd
 
     def S_dot(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """dS/dt along v (6, 5) [1/s]."""
+        """dS/dt along v (nq, nv) [1/s]."""
         q, v = self._check(q, v)
         return self.S_dot_full(q, v)[self._paper_v]
 
     def qdot(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """q̇ = S(q) v (6,): [ẋ, ẏ, φ̇, q̇1, q̇2, q̇3] (eq 16)."""
+        """q̇ = S(q) v (nq,): [ẋ, ẏ, φ̇, q̇1, ..., q̇n] (eq 16)."""
         q, v = self._check(q, v)
         return self.S(q) @ v
 
@@ -344,9 +445,9 @@ class MobileManipulator:
                                              self.pin_configuration(q)).copy()
 
     def E_full(self, q: np.ndarray) -> np.ndarray:
-        """Input matrix E (model.nv, 5): F along the heading and tau_a about z act on the base
-        joints, tau1..3 on the arm joints."""
-        E = np.zeros((self.model.nv, 5))
+        """Input matrix E (model.nv, nv): F along the heading and tau_a about z act on the base
+        joints, tau1..n on the arm joints."""
+        E = np.zeros((self.model.nv, self.nv))
         phi = float(q[2])
         E[self._base_v[0], 0] = math.cos(phi)
         E[self._base_v[1], 0] = math.sin(phi)
@@ -373,7 +474,7 @@ class MobileManipulator:
         )
 
     def bias(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """C_bar v + G_bar (5,) from one RNEA call: S^T rnea(q, S v, Ṡ v)."""
+        """C_bar v + G_bar (nv,) from one RNEA call: S^T rnea(q, S v, Ṡ v)."""
         q, v = self._check(q, v)
         S = self.S_full(q)
         tau = pin.rnea(self.model, self.data, self.pin_configuration(q), S @ v,
@@ -381,7 +482,7 @@ class MobileManipulator:
         return S.T @ tau
 
     def reduced_mass(self, q: np.ndarray) -> np.ndarray:
-        """D_bar(q) = S^T D S (5, 5) from one CRBA: what a positions-only controller needs."""
+        """D_bar(q) = S^T D S (nv, nv) from one CRBA: what a positions-only controller needs."""
         (q,) = self._check(q)
         qp = self._q_template.copy()
         qp[self._arm_q] = q[3:]  # the base at the origin: see _mass_and_bias
@@ -389,7 +490,7 @@ class MobileManipulator:
 
     def reduced_mass_and_bias(self, q: np.ndarray, v: np.ndarray
                               ) -> tuple[np.ndarray, np.ndarray]:
-        """(D_bar (5, 5), C_bar v + G_bar (5,)) from one CRBA and one RNEA.
+        """(D_bar (nv, nv), C_bar v + G_bar (nv,)) from one CRBA and one RNEA.
 
         RNEA(q, S v, Ṡ v) gives D Ṡ v + C S v + G at once; the structure of S (only the x, y
         rows depend on phi) is used instead of building S and Ṡ. The simulator's hot path.
@@ -416,18 +517,19 @@ class MobileManipulator:
 
     def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                          tau_d: np.ndarray | None = None) -> np.ndarray:
-        """v̇ = D_bar^-1 (E_bar tau - C_bar v - G_bar - tau_d) (eq 18) (5,).
+        """v̇ = D_bar^-1 (E_bar tau - C_bar v - G_bar - tau_d) (eq 18) (nv,).
 
-        ``tau``, ``tau_d`` (5,) in [N, N m]. E_bar = S^T E is the identity for this input
-        (:meth:`reduced_dynamics` computes it; a test checks it), so E_bar tau = tau. One CRBA,
-        one RNEA and a Cholesky solve (LAPACK dposv).
+        ``tau``, ``tau_d`` (nv,) in [N, N m, then N m or N per arm joint]. E_bar = S^T E is
+        the identity for this input (:meth:`reduced_dynamics` computes it; a test checks it),
+        so E_bar tau = tau. One CRBA, one RNEA and a Cholesky solve (LAPACK dposv).
         """
         q, v = self._check(q, v)
         tau = np.asarray(tau, dtype=float)
-        if tau.shape != (5,):
-            raise ParameterError("tau", tau.shape, "shape (5,): [F, tau_a, tau1, tau2, tau3]")
-        if tau_d is not None and np.shape(tau_d) != (5,):
-            raise ParameterError("tau_d", np.shape(tau_d), "shape (5,) [N, N m]")
+        if tau.shape != (self.nv,):
+            raise ParameterError("tau", tau.shape, f"shape ({self.nv},): [F, tau_a, "
+                                 f"{_names('tau', self._n)}]")
+        if tau_d is not None and np.shape(tau_d) != (self.nv,):
+            raise ParameterError("tau_d", np.shape(tau_d), f"shape ({self.nv},) [N, N m]")
         return self._forward_dynamics(q, v, tau, tau_d)
 
     def _forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
@@ -464,7 +566,7 @@ class MobileManipulator:
         return pin.updateFramePlacement(self.model, self.data, self._ee).translation.copy()
 
     def ee_jacobian(self, q: np.ndarray) -> np.ndarray:
-        """J(q) of eq 6, ḣ = J v (3, 5), from Pinocchio's LOCAL_WORLD_ALIGNED frame Jacobian
+        """J(q) of eq 6, ḣ = J v (3, nv), from Pinocchio's LOCAL_WORLD_ALIGNED frame Jacobian
         composed with S_full(q)."""
         (q,) = self._check(q)
         qp = self._q_template.copy()
@@ -474,7 +576,7 @@ class MobileManipulator:
         return Jf[:3] @ self.S_full(q)
 
     def ee_position_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(h(q) (3,) [m], J(q) (3, 5)) with one forward-kinematics pass (the kinematic loop)."""
+        """(h(q) (3,) [m], J(q) (3, nv)) with one forward-kinematics pass (the kinematic loop)."""
         (q,) = self._check(q)
         qp = self._q_template.copy()
         qp[self._paper_q] = q
@@ -507,7 +609,7 @@ class MobileManipulator:
         mass = sum(inertia.mass for inertia in self.model.inertias)
         lines = [
             f"model: {self.model.name}  (Pinocchio nq = {self.model.nq}, nv = {self.model.nv}; "
-            f"paper q: 6, v: 5)",
+            f"paper q: {self.nq}, v: {self.nv})",
             f"joints: {', '.join(names)}",
             f"total mass: {mass:.4f} kg",
             f"base joints: {', '.join(self.description.base_joints)}; arm joints: "
@@ -519,6 +621,60 @@ class MobileManipulator:
             lines.append(f"parameters: {self.params.name} (mass placement: "
                          f"{self.params.mass_placement})")
         return "\n".join(lines)
+
+
+def _names(prefix: str, n: int) -> str:
+    """``"q1, q2, q3"`` for ("q", 3); ``"q1, ..., q8"`` for longer arms."""
+    if n <= 3:
+        return ", ".join(f"{prefix}{k + 1}" for k in range(n))
+    return f"{prefix}1, ..., {prefix}{n}"
+
+
+def _given(limits: np.ndarray) -> np.ndarray:
+    """URDF limits with the ones not given (<= 0 or non-finite) as inf."""
+    limits = np.asarray(limits, dtype=float).copy()
+    limits[~(limits > 0) | ~np.isfinite(limits)] = np.inf
+    return limits
+
+
+#: Pinocchio's unbounded revolute joints and the bounded joint with the same motion.
+_UNBOUNDED = {"JointModelRUBX": pin.JointModelRX, "JointModelRUBY": pin.JointModelRY,
+              "JointModelRUBZ": pin.JointModelRZ}
+
+
+def _revolute_arm(model: pin.Model, arm_joints: Sequence[str]) -> pin.Model:
+    """The model with each continuous arm joint (cos, sin coordinates) replaced by a revolute
+    joint of the same axis and infinite position limits; joint and frame indices, inertias and
+    the other limits are kept, so geometry built for either model fits both."""
+    ids = {model.getJointId(n) for n in arm_joints if model.existJointName(n)}
+    if not any(model.joints[i].nq == 2 for i in ids):
+        return model
+    new = pin.Model()
+    new.name, new.gravity = model.name, model.gravity
+    new.inertias[0] = model.inertias[0]
+    for jid in range(1, model.njoints):
+        joint = model.joints[jid]
+        iq, nq, iv, nv = joint.idx_q, joint.nq, joint.idx_v, joint.nv
+        lower, upper = model.lowerPositionLimit[iq:iq + nq], model.upperPositionLimit[iq:iq + nq]
+        if jid in ids and nq == 2:
+            shortname = joint.shortname()
+            if shortname in _UNBOUNDED:
+                joint = _UNBOUNDED[shortname]()
+            elif shortname == "JointModelRevoluteUnboundedUnaligned":
+                joint = pin.JointModelRevoluteUnaligned(joint.extract().axis)
+            else:
+                raise UrdfError(f"arm joint {model.names[jid]!r} ({shortname}) is not a revolute "
+                                "joint")
+            lower, upper = np.array([-np.inf]), np.array([np.inf])
+        new_id = new.addJoint(model.parents[jid], joint, model.jointPlacements[jid],
+                              model.names[jid], model.effortLimit[iv:iv + nv],
+                              model.velocityLimit[iv:iv + nv], lower, upper)
+        new.appendBodyToJoint(new_id, model.inertias[jid], pin.SE3.Identity())
+    for frame in list(model.frames)[1:]:
+        new.addFrame(pin.Frame(frame), False)
+    for field in ("armature", "rotorInertia", "rotorGearRatio", "damping", "friction"):
+        setattr(new, field, getattr(model, field).copy())
+    return new
 
 
 def _spin_direction(model: pin.Model, wheel: Wheel, yaw_joint: int) -> tuple[int, int]:

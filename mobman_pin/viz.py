@@ -168,9 +168,12 @@ def wheel_angles(robot: MobileManipulator, p: np.ndarray) -> np.ndarray:
 
 # -- the scene ---------------------------------------------------------------------------------
 def visual_model(robot: MobileManipulator):
-    """The robot's visual geometry (a ``pin.GeometryModel``) from the visuals of its URDF."""
+    """The robot's visual geometry (a ``pin.GeometryModel``): its own (composed robots) or
+    from the visuals of its URDF."""
     import pinocchio as pin
 
+    if robot.visual_model is not None:
+        return robot.visual_model
     if robot.urdf is None:
         raise ParameterError("robot", robot.model.name, "a robot built from a URDF (robot.urdf)")
     try:

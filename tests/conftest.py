@@ -7,12 +7,12 @@ import pytest
 
 import mobman_pin as mm
 
-ROBOT_IDS = ["table2", "table3", "table2-physical", "tiago"]
+ROBOT_IDS = ["table2", "table3", "table2-physical", "tiago-3dof"]
 
 
 def _build(name: str) -> mm.MobileManipulator:
-    if name == "tiago":
-        return mm.MobileManipulator.tiago()
+    if name == "tiago-3dof":
+        return mm.load_robot("tiago-3dof")
     if name == "table2-physical":
         return mm.MobileManipulator.from_params("table2", mass_placement="physical")
     return mm.MobileManipulator.from_params(name)

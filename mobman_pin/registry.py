@@ -1,0 +1,181 @@
+"""The robot registry: ``load_robot(name)`` and ``robots()``, the list ``mobman robots`` prints.
+
+Registered names:
+
+- ``table2``, ``table3``: the paper's robot (:meth:`MobileManipulator.from_params`);
+- ``tiago``: PAL's TIAGo with its whole arm (torso lift and arm_1..arm_7, n = 8);
+  ``tiago-3dof``: TIAGo with the 3-joint arm of the first versions of this package;
+- ``table2+ARM`` for every arm of :data:`mobman_pin.robots.ARMS` (panda, ur5, kinova, xarm7):
+  the arm mounted on the paper's Table 2 base at the arm base point ``h_p``
+  (:func:`mobman_pin.compose.on_paper_base`).
+
+``load_robot`` also takes a path. ``FILE.toml`` describes a robot given by a URDF; ``FILE.urdf``
+reads ``FILE.toml`` beside it. The TOML keys (lengths in m)::
+
+    urdf = "my_robot.urdf"        # the URDF, relative to the TOML file (default: FILE.urdf)
+    arm_joints = ["shoulder", "elbow", "wrist"]     # q1..qn: 1-DOF joints, in order
+    ee_frame = "tool"             # the end-effector frame
+    left_wheels = ["wheel_l"]     # drive wheels (revolute or continuous, axle along the
+    right_wheels = ["wheel_r"]    #   base's y): at least one on each side
+    r = 0.1                       # wheel radius
+    c = 0.2                       # half the track (wheel centre to the base's x axis)
+    l_p = 0.0                     # from the no-lateral-slip point O forward to h_p
+    planar_base_at = "base_footprint"   # the root link to put on an added x-y-yaw base
+    # or, if the URDF already has one: base_joints = ["x", "y", "yaw"]
+    chassis_frame = "base_footprint"    # optional: a frame at O, x along the heading
+    [locked]                      # optional: every other movable joint, with its value
+    head_joint = 0.0
+    [home]                        # optional: a start pose of arm joints
+    elbow = 0.5
+
+From Python, :meth:`MobileManipulator.from_urdf` takes the same description as a
+:class:`~mobman_pin.model.RobotDescription`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from pathlib import Path
+
+from .errors import ParameterError
+from .model import MobileManipulator, RobotDescription, Wheel
+
+__all__ = ["RobotRecord", "robots", "load_robot", "load_robot_toml", "ROBOT_NAMES"]
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python < 3.11
+    import tomli as tomllib  # type: ignore[no-redef]
+
+
+@dataclasses.dataclass(frozen=True)
+class RobotRecord:
+    """One registered robot, as ``mobman robots`` lists it.
+
+    Attributes:
+        name: the registry name. arm_joints: names of q1..qn. wheels: driven wheel joints.
+        source: where the model comes from (parameter set, URDF path, composition).
+    """
+
+    name: str
+    arm_joints: tuple[str, ...]
+    wheels: tuple[str, ...]
+    source: str
+
+    def line(self) -> str:
+        """One line: name, arm joints (count and names), wheels, source."""
+        return (f"{self.name:14s} n = {len(self.arm_joints)}: {', '.join(self.arm_joints)}; "
+                f"wheels: {', '.join(self.wheels)}; source: {self.source}")
+
+
+def _paper(name: str) -> Callable[[], MobileManipulator]:
+    return lambda: MobileManipulator.from_params(name)
+
+
+def _tiago(whole_arm: bool) -> Callable[[], MobileManipulator]:
+    def build() -> MobileManipulator:
+        from .robots import tiago
+
+        return tiago(whole_arm=whole_arm)
+
+    return build
+
+
+def _composed(arm: str) -> Callable[[], MobileManipulator]:
+    def build() -> MobileManipulator:
+        from .compose import on_paper_base
+        from .robots import arm_spec
+
+        return on_paper_base(arm_spec(arm), "table2")
+
+    return build
+
+
+def _builders() -> dict[str, tuple[Callable[[], MobileManipulator], str]]:
+    from .robots import ARMS
+
+    table = {
+        "table2": (_paper("table2"), "the paper's robot, Table 2 parameters (generated URDF)"),
+        "table3": (_paper("table3"), "the paper's robot, Table 3 parameters (generated URDF)"),
+        "tiago": (_tiago(True), "example-robot-data tiago_no_hand.urdf, whole arm"),
+        "tiago-3dof": (_tiago(False), "example-robot-data tiago_no_hand.urdf, 3-joint arm"),
+    }
+    for arm, (path, *_rest) in ARMS.items():
+        table[f"table2+{arm}"] = (_composed(arm), f"Table 2 base + example-robot-data {path} "
+                                  "(pinocchio.appendModel)")
+    return table
+
+
+#: Every registered name, in listing order.
+ROBOT_NAMES: tuple[str, ...] = tuple(_builders())
+
+
+def load_robot(name: str | Path) -> MobileManipulator:
+    """The registered robot ``name`` (see the module docstring), or the robot a ``.toml`` or
+    ``.urdf`` file describes. Raises ParameterError naming the field for a bad name."""
+    text = str(name)
+    if text.endswith((".toml", ".urdf")):
+        return load_robot_toml(Path(text))
+    builders = _builders()
+    if text not in builders:
+        raise ParameterError("robot", text, f"one of {', '.join(builders)}, or a .toml/.urdf "
+                             "file", hint="see `mobman robots`")
+    return builders[text][0]()
+
+
+def robots() -> list[RobotRecord]:
+    """A record per registered robot (builds each model once: about a second in all)."""
+    records = []
+    for name, (build, source) in _builders().items():
+        robot = build()
+        records.append(RobotRecord(name, robot.arm_joints,
+                                   tuple(w.joint for w in robot.description.wheels), source))
+    return records
+
+
+_TOML_KEYS = {"urdf", "arm_joints", "ee_frame", "left_wheels", "right_wheels", "r", "c", "l_p",
+              "planar_base_at", "base_joints", "chassis_frame", "locked", "home"}
+
+
+def load_robot_toml(path: Path) -> MobileManipulator:
+    """A robot from a URDF and its TOML description (format: the module docstring)."""
+    toml = path.with_suffix(".toml")
+    if not toml.is_file():
+        raise ParameterError("robot", str(path), "a registered name or a robot file with its "
+                             f"TOML description (missing: {toml})")
+    try:
+        data = tomllib.loads(toml.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ParameterError("robot", str(toml), "a valid TOML file", hint=str(exc)) from None
+    unknown = sorted(set(data) - _TOML_KEYS)
+    if unknown:
+        raise ParameterError(unknown[0], data[unknown[0]],
+                             f"a key of the robot description: {', '.join(sorted(_TOML_KEYS))}")
+    for key in ("arm_joints", "ee_frame", "left_wheels", "right_wheels", "r", "c"):
+        if key not in data:
+            raise ParameterError(key, None, "a value (see mobman_pin.registry)")
+    for key in ("r", "c"):
+        value = data[key]
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise ParameterError(key, value, "a finite number > 0 [m]")
+    for key in ("left_wheels", "right_wheels"):
+        if not isinstance(data[key], list) or not data[key]:
+            raise ParameterError(key, data[key], "a non-empty list of wheel joint names: the "
+                                 "robot needs a drive wheel on each side")
+    if ("planar_base_at" in data) == ("base_joints" in data):
+        raise ParameterError("planar_base_at", data.get("planar_base_at"),
+                             "exactly one of planar_base_at (a root link) or base_joints")
+    urdf = (toml.parent / data["urdf"]) if "urdf" in data else path.with_suffix(".urdf")
+    wheels = tuple(Wheel(n, 1) for n in data["left_wheels"]) + tuple(
+        Wheel(n, -1) for n in data["right_wheels"])
+    description = RobotDescription(
+        base_joints=tuple(data.get("base_joints", ("planar_x", "planar_y", "planar_yaw"))),
+        arm_joints=tuple(data["arm_joints"]), ee_frame=data["ee_frame"],
+        l_p=data.get("l_p", 0.0), wheel_radius=data["r"], half_track=data["c"], wheels=wheels,
+        locked=data.get("locked", {}), chassis_frame=data.get("chassis_frame"),
+        home=data.get("home", {}),
+    )
+    return MobileManipulator.from_urdf(urdf, description,
+                                       add_planar_base_at=data.get("planar_base_at"))
