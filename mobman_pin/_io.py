@@ -1,12 +1,16 @@
-"""Atomic file writes: a temporary file in the target folder, then ``os.replace``.
+"""Atomic writes: a file through a temporary file beside it, a folder through a temporary
+folder beside it, then a rename.
 
-An interrupted writer never leaves a half-written file under the final name.
+An interrupted writer never leaves a half-written file under the final name, nor a result
+folder that mixes two runs. Nothing here creates a missing parent folder of a file.
 """
 
 from __future__ import annotations
 
 import contextlib
+import glob
 import os
+import shutil
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -14,14 +18,22 @@ from typing import IO
 
 from .errors import ParameterError
 
+#: The file that marks a folder as written by :func:`atomic_folder` (a mobman result).
+FOLDER_MARK = ".mobman-result"
+# Staging and retired folders: ".NAME.mobman-PID-XXXX" beside the target.
+_STAGING = ".{name}.mobman-"
+
 
 @contextlib.contextmanager
 def atomic_open(path: Path, mode: str = "w") -> Iterator[IO]:
-    """Open a temporary file beside ``path``; on success it replaces ``path``."""
+    """Open a temporary file beside ``path``; on success it replaces ``path``. The folder
+    must exist (a missing one is refused, not created)."""
     path = Path(path)
     folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise ParameterError("path", str(path), "a file in an existing folder",
+                             hint=f"{str(folder)!r} is not a folder")
     try:
-        folder.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
         os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual permissions
     except OSError as exc:
@@ -49,3 +61,86 @@ def atomic_write_text(path: Path, text: str) -> Path:
     with atomic_open(path, "w") as handle:
         handle.write(text)
     return Path(path)
+
+
+def check_result_folder(path: str | Path, *, overwrite: bool = False) -> Path:
+    """Check, creating nothing, that :func:`atomic_folder` can write ``path``: it is absent,
+    an empty folder, a folder this package wrote (:data:`FOLDER_MARK`), or ``overwrite`` is
+    set; and the nearest existing folder above it is writable. Returns ``path``."""
+    out = Path(path)
+    allowed = "a new folder, an empty one, or one written by mobman"
+    if out.exists() or out.is_symlink():
+        if not out.is_dir() or out.is_symlink():
+            raise ParameterError("out", str(out), allowed, hint="it exists and is not a folder")
+        if not overwrite and not (out / FOLDER_MARK).is_file() and any(out.iterdir()):
+            raise ParameterError("out", str(out), allowed, hint=(
+                "it holds files mobman did not write; pass --overwrite to replace them all, "
+                "or choose another folder"))
+    ancestor = out.absolute().parent
+    while not ancestor.exists():
+        ancestor = ancestor.parent
+    if not ancestor.is_dir() or not os.access(ancestor, os.W_OK | os.X_OK):
+        raise ParameterError("out", str(out), "a folder that can be created and written",
+                             hint=f"{str(ancestor)!r} is not a writable folder")
+    return out
+
+
+@contextlib.contextmanager
+def atomic_folder(path: str | Path, *, overwrite: bool = False) -> Iterator[Path]:
+    """Yield a new empty folder beside ``path`` to fill; on success it replaces ``path``
+    whole (files of an earlier run do not survive), on failure it is removed.
+
+    ``path`` is checked by :func:`check_result_folder`. A writer killed outright leaves its
+    staging folder behind, under a hidden name carrying its process id: the next write
+    beside it removes it. Between the two renames of a replacement there is an instant with
+    no folder at ``path`` (POSIX has no portable exchange of two folders), never a mixed one.
+    """
+    out = check_result_folder(path, overwrite=overwrite)
+    parent = out.absolute().parent
+    created = [folder for folder in (parent, *parent.parents) if not folder.exists()]
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        _remove_stale(parent, out.name)
+        staging = Path(tempfile.mkdtemp(dir=parent, prefix=_prefix(out.name)))
+        os.chmod(staging, 0o777 & ~_umask())
+    except OSError as exc:
+        raise ParameterError("out", str(out), "a folder that can be created and written",
+                             hint=str(exc)) from None
+    try:
+        yield staging
+        (staging / FOLDER_MARK).write_text("written by mobman_pin\n", encoding="utf-8")
+        if out.is_dir():
+            retired = Path(tempfile.mkdtemp(dir=parent, prefix=_prefix(out.name)))
+            os.replace(out, retired / "old")
+            os.replace(staging, out)
+            shutil.rmtree(retired, ignore_errors=True)
+        else:
+            os.replace(staging, out)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        for folder in created:  # the parents made above, innermost first, if still empty
+            with contextlib.suppress(OSError):
+                folder.rmdir()
+        raise
+
+
+def _prefix(name: str) -> str:
+    return _STAGING.format(name=name) + f"{os.getpid()}-"
+
+
+def _remove_stale(parent: Path, name: str) -> None:
+    """Remove the staging folders of writers to ``parent / name`` that no longer run."""
+    for entry in parent.glob(_STAGING.format(name=glob.escape(name)) + "*"):
+        pid = entry.name[len(_STAGING.format(name=name)):].split("-", 1)[0]
+        if pid.isdigit() and not _alive(int(pid)):
+            shutil.rmtree(entry, ignore_errors=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True

@@ -98,14 +98,16 @@ def _check_controller_options(args: argparse.Namespace, controllers: Sequence[st
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from .results import check_writable, summary_table
+    from ._io import check_result_folder
+    from .results import summary_table
     from .scenarios import get_scenario
 
     get_scenario(args.scenario)
     _check_controller_options(args, [args.controller])  # fail fast on a bad name or gain
-    out = check_writable(args.out or Path("runs") / f"{args.scenario}-{args.controller}")
+    out = check_result_folder(args.out or Path("runs") / f"{args.scenario}-{args.controller}",
+                              overwrite=args.overwrite)  # creates nothing before the run
     result = _run_one(args, args.scenario, args.controller)
-    paths = result.save(out, plots=not args.no_plot)
+    paths = result.save(out, plots=not args.no_plot, overwrite=args.overwrite)
     print(summary_table([result]))
     print(f"real-time factor {result.metrics()['real_time_factor']:.1f}; wrote "
           f"{len(paths)} files to {out}")
@@ -135,14 +137,15 @@ def _compare(args: argparse.Namespace, scenario: str, out: Path, duration: float
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
+    from ._io import atomic_folder
     from .controllers import CONTROLLERS
-    from .results import check_writable
     from .scenarios import get_scenario
 
     get_scenario(args.scenario)
     _check_controller_options(args, list(CONTROLLERS))
-    out = check_writable(args.out or Path("runs") / f"compare-{args.scenario}")
-    _compare(args, args.scenario, out, args.duration, list(CONTROLLERS))
+    out = Path(args.out or Path("runs") / f"compare-{args.scenario}")
+    with atomic_folder(out, overwrite=args.overwrite) as staging:  # swapped in whole at the end
+        _compare(args, args.scenario, staging, args.duration, list(CONTROLLERS))
     print(f"\nwrote results and figures to {out}")
     return 0
 
@@ -163,13 +166,15 @@ def _cmd_list(args: argparse.Namespace) -> int:
 
 def _cmd_demo(args: argparse.Namespace) -> int:
     """The README's main job: scenario 2 compared across controllers, a shortened scenario 3."""
+    from ._io import atomic_folder
     from .controllers import CONTROLLERS
-    from .results import check_writable
 
     _check_controller_options(args, list(CONTROLLERS))
-    out = check_writable(args.out or Path("runs") / "demo")
-    _compare(args, "scenario2", out / "scenario2", None, list(CONTROLLERS))
-    _compare(args, "scenario3", out / "scenario3", args.scenario3_duration, ["gpi", "bspline"])
+    out = Path(args.out or Path("runs") / "demo")
+    with atomic_folder(out, overwrite=args.overwrite) as staging:  # swapped in whole at the end
+        _compare(args, "scenario2", staging / "scenario2", None, list(CONTROLLERS))
+        _compare(args, "scenario3", staging / "scenario3", args.scenario3_duration,
+                 ["gpi", "bspline"])
     print(f"\nwrote results and figures to {out}")
     return 0
 
@@ -199,6 +204,8 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
                    help="measurement noise standard deviation [m, rad]")
     p.add_argument("--out", default=None, help="output folder (default: runs/...)")
     p.add_argument("--no-plot", action="store_true", help="write no figures")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace an output folder that mobman did not write")
     p.add_argument("--gains", default=None, metavar="FILE",
                    help="TOML file of controller gains: a table per controller ([pd] kp, kd; "
                         "[gpi] and [bspline] omega, zeta, p), each a number or five, one per "

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from ._io import atomic_open, atomic_write_text
+from ._io import atomic_folder, atomic_open, atomic_write_text
 from .controllers.base import AXES
 from .errors import ParameterError
 
@@ -159,7 +159,7 @@ class Result:
             return ParameterError("result_dir", str(folder), allowed, hint=hint)
 
         if not folder.is_dir():
-            raise bad("no such folder")
+            raise bad("it is a file, not a folder" if folder.exists() else "no such folder")
         csv, meta = folder / "timeseries.csv", folder / "metrics.json"
         missing = [path.name for path in (csv, meta) if not path.is_file()]
         if missing:
@@ -171,10 +171,12 @@ class Result:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", UserWarning)  # "input contained no data"
                 data = np.loadtxt(csv, delimiter=",", skiprows=1, ndmin=2)
-        except (OSError, ValueError) as exc:
-            raise bad(f"unreadable: {exc}") from None
+        except (OSError, ValueError, RecursionError) as exc:
+            raise bad(f"unreadable: {str(exc)[:200]}") from None
         if not isinstance(metrics, dict):
             raise bad("metrics.json is not a JSON object")
+        if len(set(header)) != len(header):
+            raise bad("timeseries.csv names a column twice")
         if data.size == 0:
             raise bad("timeseries.csv has no samples")
         if data.shape[1] != len(header):
@@ -188,11 +190,12 @@ class Result:
         absent = [key for key in _META_KEYS[:-1] if key not in metrics]
         if lacking or absent:
             raise bad(f"lacks {', '.join(lacking + absent)}")
+        _check_loaded(metrics, columns, [*needed, *(n for n in _PATH_NAMES if n in columns)],
+                      bad)
         arrays = {key: np.column_stack([columns[n] for n in names])
                   for key, names in blocks.items()}
-        path_names = [f"{kind}_{c}" for kind in ("h", "h_ref") for c in "xyz"]
-        cartesian = all(name in columns for name in path_names)
-        known = set(needed) | set(path_names)
+        cartesian = all(name in columns for name in _PATH_NAMES)
+        known = set(needed) | set(_PATH_NAMES)
         axis_pattern = re.compile(rf"(.+)_({'|'.join(AXES)})")
         diagnostic_keys = dict.fromkeys(m.group(1) for name in header if name not in known
                                         if (m := axis_pattern.fullmatch(name)))
@@ -212,22 +215,22 @@ class Result:
             running={k: v for k, v in metrics.items() if k not in _META_KEYS},
         )
 
-    def save(self, out_dir: str | Path, *, plots: bool = True) -> list[Path]:
-        """Write timeseries.csv, metrics.json and (if ``plots``) the figures, atomically."""
+    def save(self, out_dir: str | Path, *, plots: bool = True, overwrite: bool = False
+             ) -> list[Path]:
+        """Write timeseries.csv, metrics.json and (if ``plots``) the figures as one folder,
+        built beside ``out_dir`` and swapped in whole (:func:`~mobman_pin._io.atomic_folder`):
+        no file of an earlier run survives, and a kill leaves the old folder or the new one.
+        ``out_dir`` must be new, empty or written by mobman, unless ``overwrite``."""
         out = Path(out_dir)
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise ParameterError("out", str(out), "a folder that can be created and written",
-                                 hint=str(exc)) from None
-        written = [self._save_csv(out / "timeseries.csv"),
-                   atomic_write_text(out / "metrics.json",
-                                     json.dumps(self.metrics(), indent=2) + "\n")]
-        if plots:
-            from .plots import save_figures
+        with atomic_folder(out, overwrite=overwrite) as staging:
+            written = [self._save_csv(staging / "timeseries.csv"),
+                       atomic_write_text(staging / "metrics.json",
+                                         json.dumps(self.metrics(), indent=2) + "\n")]
+            if plots:
+                from .plots import save_figures
 
-            written += save_figures(self, out)
-        return written
+                written += save_figures(self, staging)
+        return [out / path.relative_to(staging) for path in written]
 
     def _save_csv(self, path: Path) -> Path:
         cols = self.columns()
@@ -236,6 +239,57 @@ class Result:
             handle.write(",".join(cols) + "\n")
             np.savetxt(handle, data, delimiter=",", fmt="%.9g")
         return path
+
+
+_PATH_NAMES = [f"{kind}_{c}" for kind in ("h", "h_ref") for c in "xyz"]
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) \
+        and math.isfinite(value)
+
+
+def _check_loaded(metrics: dict[str, Any], columns: dict[str, np.ndarray],
+                  finite: list[str], bad: Any) -> None:
+    """Refuse what :meth:`Result.load` must not trust: labels that are not strings, periods
+    and durations that are not finite positive numbers or exceed the simulator's tick bound,
+    per-axis metrics that are not numbers, time stamps that are not finite, increasing and
+    within the run's duration, non-finite states (NaN is allowed in diagnostics only: a tick
+    where the controller reported none)."""
+    from .simulate import MAX_TICKS
+
+    for key in ("scenario", "controller", "params", "plant_params"):
+        if not isinstance(metrics[key], str):
+            raise bad(f"metrics.json: {key} = {metrics[key]!r:.60} is not a string")
+    for key in ("dt_s", "duration_s", "wall_time_s"):
+        value = metrics[key]
+        if not _is_number(value) or value < 0 or (value == 0 and key != "wall_time_s"):
+            raise bad(f"metrics.json: {key} = {value!r:.60} is not a finite number "
+                      + (">= 0" if key == "wall_time_s" else "> 0"))
+    dt, duration = metrics["dt_s"], metrics["duration_s"]
+    if duration / dt > MAX_TICKS:
+        raise bad(f"metrics.json: duration_s / dt_s = {duration / dt:.3g} exceeds the "
+                  f"simulator's {MAX_TICKS:.0e} control periods")
+    axes = metrics.get("axes")
+    if not isinstance(axes, dict) or any(
+            not isinstance(axes.get(a), dict) or not all(map(_is_number, axes[a].values()))
+            for a in AXES):
+        raise bad(f"metrics.json: axes must map each of {', '.join(AXES)} to numbers")
+    ee = metrics.get("ee")
+    if ee is not None and (not isinstance(ee, dict) or not all(map(_is_number, ee.values()))):
+        raise bad("metrics.json: ee must map rms, max, final to numbers")
+    since = metrics.get("rms_since_s")
+    if since is not None and not _is_number(since):
+        raise bad(f"metrics.json: rms_since_s = {since!r:.60} is not a finite number")
+    for name, column in columns.items():
+        wrong = ~np.isfinite(column) if name in finite else np.isinf(column)
+        if wrong.any():
+            raise bad(f"timeseries.csv: column {name} is not finite at line "
+                      f"{int(np.flatnonzero(wrong)[0]) + 2}")
+    t = columns["t"]
+    if t[0] < 0 or (np.diff(t) <= 0).any() or t[-1] > duration + dt + 1e-9 * duration:
+        raise bad(f"timeseries.csv: the time stamps t must increase from >= 0 up to the run's "
+                  f"duration {duration:g} s (they run from {t[0]:g} to {t[-1]:g} s)")
 
 
 class _Recorder:

@@ -956,15 +956,15 @@ def command(args: argparse.Namespace) -> int:
             print(f"wrote {export_html(result, args.html, speed=speed, fps=fps)}")
             return 0
     else:
+        from ._io import check_result_folder
         from .controllers import CONTROLLERS
-        from .results import check_writable
         from .scenarios import get_scenario
 
         get_scenario(args.live)  # fail fast, before a server starts
         if args.controller not in CONTROLLERS:
             raise ParameterError("controller", args.controller, f"one of {', '.join(CONTROLLERS)}")
         if args.result_dir is not None:
-            check_writable(args.result_dir)
+            check_result_folder(args.result_dir)
     server = None
     try:
         if args.zmq_url is None:

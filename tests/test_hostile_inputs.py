@@ -314,7 +314,7 @@ def test_mobman_run_writes_whole_files_or_none(scenario, controller, duration, d
         status = cli.main(argv)
         files = sorted(p.name for p in Path(folder).rglob("*") if p.is_file())
         if status == 0:
-            assert files == ["metrics.json", "timeseries.csv"]
+            assert files == [".mobman-result", "metrics.json", "timeseries.csv"]
             json.loads((out / "metrics.json").read_text())
             lines = (out / "timeseries.csv").read_text().splitlines()
             assert len(lines) >= 2 and len({line.count(",") for line in lines}) == 1
