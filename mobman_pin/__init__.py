@@ -6,6 +6,7 @@ q = [x, y, phi, q1..qn], v = [u, omega, dq1..dqn], tau = [F, tau_a, tau1..taun] 
 """
 
 from . import viz  # light: meshcat is imported only when a viewer is used
+from .controllers import Controller, ControlOutput
 from .errors import (
     DivergenceError,
     MobmanError,
@@ -24,6 +25,9 @@ from .kinematics import (
 from .model import MobileManipulator, ReducedDynamics, RobotDescription, Wheel
 from .params import NAMED_PARAMS, TABLE2, TABLE3, RobotParams, load_params
 from .registry import RobotRecord, load_robot, robots
+from .results import Result
+from .scenarios import SCENARIOS, run_scenario
+from .simulate import simulate
 from .urdf import urdf_string, write_urdf
 
 __version__ = "0.1.0"
@@ -35,6 +39,7 @@ __all__ = [
     "urdf_string", "write_urdf",
     "paper_jacobian", "paper_ee_position", "pinv", "damped_pinv", "DampedPinv",
     "inverse_differential_kinematics",
+    "run_scenario", "simulate", "SCENARIOS", "Controller", "ControlOutput", "Result",
     "MobmanError", "ParameterError", "UrdfError", "DivergenceError",
     "SingularConfigurationError", "viz",
 ]

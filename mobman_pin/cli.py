@@ -127,12 +127,15 @@ def _compare(args: argparse.Namespace, scenario: str, out: Path, duration: float
         results.append(result)
     if not args.no_plot:
         save_compare_figures(results, out)
-    since = 10.0 if SCENARIOS[scenario].disturbed else None
+    since = SCENARIOS[scenario].since
+    ratio = ("pd", "bspline")  # the paper's claim: PD-like errors / adaptive errors
     print(f"\n{scenario}: {SCENARIOS[scenario].title} ({results[0].duration:g} s)")
-    print(summary_table(results))
+    print("RMS of |e| over the whole run, every control tick [m for linear, rad otherwise]:")
+    print(summary_table(results, ratio=ratio))
     if since is not None and results[0].duration > since:
-        print(f"\nRMS of |e| once the disturbances act (t >= {since:g} s):")
-        print(summary_table(results, since=since))
+        print(f"\nRMS of |e| once the disturbances act, t >= {since:g} s, recorded samples "
+              "[m, rad]:")
+        print(summary_table(results, since=since, ratio=ratio))
     return results
 
 
@@ -174,7 +177,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     with atomic_folder(out, overwrite=args.overwrite) as staging:  # swapped in whole at the end
         _compare(args, "scenario2", staging / "scenario2", None, list(CONTROLLERS))
         _compare(args, "scenario3", staging / "scenario3", args.scenario3_duration,
-                 ["gpi", "bspline"])
+                 list(CONTROLLERS))
     print(f"\nwrote results and figures to {out}")
     return 0
 

@@ -39,6 +39,7 @@ from .results import Result
 __all__ = [
     "axis_figure", "disturbance_figure", "cartesian_figure", "compare_figure",
     "save_figures", "save_compare_figures", "paper_figure_number", "MAX_POINTS", "DPI",
+    "CONTROLLER_COLORS",
 ]
 
 #: Most points drawn per line (min/max decimation beyond this).
@@ -52,6 +53,9 @@ _REF_STYLE = {"color": "k", "linestyle": "--", "linewidth": 1.1}
 _ACT_STYLE = {"color": "tab:blue", "linewidth": 1.4}
 _CONTROLLER_NAMES = {"pd": "nonlinear PD-like (eq 41)", "gpi": "robust GPI",
                      "bspline": "B-spline neural adaptive GPI"}
+#: One colour per built-in controller, the same in every figure (and in the README's).
+CONTROLLER_COLORS = {"pd": "tab:blue", "gpi": "tab:orange", "bspline": "tab:green"}
+_PREFIXES = ((1.0, ""), (1e3, "m"), (1e6, "µ"), (1e9, "n"))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -141,6 +145,15 @@ def _decimate(y: np.ndarray, max_points: int = MAX_POINTS) -> np.ndarray:
     base = np.arange(buckets) * size
     idx = np.concatenate([base + lo, base + hi, [0, n - 1]])
     return np.unique(np.minimum(idx, n - 1))
+
+
+def _scaled(y: np.ndarray, unit: str) -> tuple[np.ndarray, str]:
+    """``y`` in the SI-prefixed unit (m, mm, µm, nm; rad, mrad, ...) that keeps its largest
+    magnitude at 1 or more, so tick labels need no "1e-6" offset text over the panel."""
+    finite = np.abs(y[np.isfinite(y)])
+    peak = float(finite.max()) if finite.size else 0.0
+    factor, prefix = next(((f, p) for f, p in _PREFIXES if peak * f >= 1.0), _PREFIXES[-1])
+    return (y * factor, prefix + unit) if peak > 0 else (y, unit)
 
 
 def _line(ax: Axes, t: np.ndarray, y: np.ndarray, **style) -> None:
@@ -245,10 +258,11 @@ def axis_figure(result: Result, axis: str) -> Figure:
     _line(ax, t, result.tau[:, i], color="tab:red", linewidth=1.2)
     _panel(ax, k, f"Computed {text.effort_word} {text.effort.split()[0]}", text.effort)
     k, ax = next(panels)
-    _line(ax, t, result.e[:, i], color="tab:purple", linewidth=1.2)
+    error, error_unit = _scaled(result.e[:, i], unit)
+    _line(ax, t, error, color="tab:purple", linewidth=1.2)
     ax.axhline(0.0, color="k", linewidth=0.6)
     _panel(ax, k, f"Position error Err_{text.sub} = {text.position} - {text.position}*",
-           f"Err_{text.sub} [{unit}]")
+           f"Err_{text.sub} [{error_unit}]")
     for name, dunit, column in diagnostics:
         k, ax = next(panels)
         _line(ax, t, column, color="tab:orange", linewidth=1.3)
@@ -296,6 +310,7 @@ def cartesian_figure(result: Result) -> Figure:
     ax3.set_ylabel("y [m]", fontsize=9)
     ax3.set_zlabel("z [m]", fontsize=9)
     ax3.tick_params(labelsize=7)
+    ax3.set_aspect("equal")  # metres alike on x, y, z: a 1 cm rise stays a 1 cm rise
     ax3.set_title("(a) Three-dimensional trajectory tracking", fontsize=9.5, loc="left")
     ax3.legend(fontsize=8, loc="upper left")
     error = h - h_ref
@@ -308,10 +323,11 @@ def cartesian_figure(result: Result) -> Figure:
         _line(track, t, h[:, j], label=f"{name} (end effector)", **_ACT_STYLE)
         track.legend(fontsize=8, loc="best")
         _panel(track, 1 + 2 * j, f"Trajectory tracking on the {name}-axis", f"{name} [m]")
-        _line(err, t, error[:, j], color="tab:purple", linewidth=1.2)
+        scaled, error_unit = _scaled(error[:, j], "m")
+        _line(err, t, scaled, color="tab:purple", linewidth=1.2)
         err.axhline(0.0, color="k", linewidth=0.6)
         _panel(err, 2 + 2 * j, f"{name}-axis position error {name} - {name}*",
-               f"e_{name} [m]")
+               f"e_{name} [{error_unit}]")
         for ax in (track, err):
             ax.grid(True, alpha=0.3)
             ax.tick_params(labelsize=8)
@@ -336,6 +352,15 @@ def _labels(results: Sequence[Result]) -> list[str]:
             for k, (d, r) in enumerate(zip(detail, results, strict=True))]
 
 
+def _colors(results: Sequence[Result]) -> list[str | None]:
+    """Each run's line colour: its controller's when every run has its own built-in
+    controller, else None (matplotlib's colour cycle)."""
+    names = [r.controller for r in results]
+    if len(set(names)) == len(names) and all(n in CONTROLLER_COLORS for n in names):
+        return [CONTROLLER_COLORS[n] for n in names]
+    return [None] * len(names)
+
+
 def _check_results(results: Sequence[Result]) -> list[Result]:
     results = list(results)
     if not results:
@@ -345,7 +370,8 @@ def _check_results(results: Sequence[Result]) -> list[Result]:
 
 def compare_figure(results: Sequence[Result], axis: str) -> Figure:
     """Several runs overlaid on one axis: (a) position vs the (first run's) reference,
-    (b) error Err = p - p*, (c) computed force/torque.
+    (b) |Err| = |p - p*| on a log scale (errors 100 times apart stay apart), (c) computed
+    force/torque. Built-in controllers keep their :data:`CONTROLLER_COLORS`.
 
     Args:
         results: the runs, e.g. the same scenario with different controllers.
@@ -359,13 +385,16 @@ def compare_figure(results: Sequence[Result], axis: str) -> Figure:
     labels = _labels(results)
     _line(panels[0], results[0].t, results[0].p_ref[:, i],
           label=f"{text.position}* (reference)", **_REF_STYLE)
-    for r, label in zip(results, labels, strict=True):
-        _line(panels[0], r.t, r.p[:, i], label=label, linewidth=1.3)
-        _line(panels[1], r.t, r.e[:, i], label=label, linewidth=1.2)
-        _line(panels[2], r.t, r.tau[:, i], label=label, linewidth=1.1)
-    panels[1].axhline(0.0, color="k", linewidth=0.6)
+    for r, label, color in zip(results, labels, _colors(results), strict=True):
+        error = np.abs(r.e[:, i])
+        _line(panels[0], r.t, r.p[:, i], label=label, color=color, linewidth=1.3)
+        _line(panels[1], r.t, np.where(error > 0, error, np.nan), label=label, color=color,
+              linewidth=1.2)
+        _line(panels[2], r.t, r.tau[:, i], label=label, color=color, linewidth=1.1)
+    panels[1].set_yscale("log")
     _panel(panels[0], 0, f"Controlled position {text.position}", f"{text.position} [{text.unit}]")
-    _panel(panels[1], 1, f"Position error Err_{text.sub}", f"Err_{text.sub} [{text.unit}]")
+    _panel(panels[1], 1, f"Position error |Err_{text.sub}|, log scale",
+           f"|Err_{text.sub}| [{text.unit}]")
     _panel(panels[2], 2, f"Computed {text.effort_word} {text.effort.split()[0]}", text.effort)
     for ax in panels:
         ax.legend(fontsize=8, loc="best")
@@ -379,10 +408,11 @@ def _compare_ee_figure(results: Sequence[Result]) -> Figure:
     """End-effector error norm |h - h*| [m] of the Cartesian runs, linear and log scale."""
     fig = _new_figure(_ROW_HEIGHT * 2 + 0.8)
     panels = _panel_grid(fig, 2, ncols=1)
-    for r, label in zip(results, _labels(results), strict=True):
+    for r, label, color in zip(results, _labels(results), _colors(results), strict=True):
         norm = np.linalg.norm(r.h - r.h_ref, axis=1)
-        _line(panels[0], r.t, norm, label=label, linewidth=1.3)
-        _line(panels[1], r.t, np.where(norm > 0, norm, np.nan), label=label, linewidth=1.3)
+        _line(panels[0], r.t, norm, label=label, color=color, linewidth=1.3)
+        _line(panels[1], r.t, np.where(norm > 0, norm, np.nan), label=label, color=color,
+              linewidth=1.3)
     panels[1].set_yscale("log")
     _panel(panels[0], 0, "End-effector error norm |h - h*|", "|h - h*| [m]")
     _panel(panels[1], 1, "End-effector error norm, log scale", "|h - h*| [m]")
@@ -407,6 +437,17 @@ def _save(fig: Figure, path: Path) -> Path:
     return path
 
 
+def _folder(out_dir: str | Path) -> Path:
+    """``out_dir``, created if missing."""
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ParameterError("out", str(out), "a folder that can be created and written",
+                             hint=str(exc)) from None
+    return out
+
+
 def save_figures(result: Result, out_dir: str | Path) -> list[Path]:
     """Write the run's figures as PNGs into ``out_dir``; returns their paths.
 
@@ -414,7 +455,7 @@ def save_figures(result: Result, out_dir: str | Path) -> list[Path]:
     disturbance acted (tau_d not all zero); ``cartesian.png`` for Cartesian runs.
     """
     result = _check_result(result)
-    out = Path(out_dir)
+    out = _folder(out_dir)
     written = [_save(axis_figure(result, axis), out / f"axis_{axis}.png") for axis in AXES]
     if np.any(result.tau_d != 0):
         written.append(_save(disturbance_figure(result), out / "disturbances.png"))
@@ -428,7 +469,7 @@ def save_compare_figures(results: Sequence[Result], out_dir: str | Path) -> list
     end-effector error norm when some runs are Cartesian) into ``out_dir``; returns the paths.
     """
     results = _check_results(results)
-    out = Path(out_dir)
+    out = _folder(out_dir)
     written = [_save(compare_figure(results, axis), out / f"compare_{axis}.png")
                for axis in AXES]
     cartesian = [r for r in results if r.cartesian]

@@ -82,7 +82,8 @@ class Result:
         e = p - p*; tau, tau_d (N, 5) [N, N m]; diagnostics: name -> (N, 5) (e.g. the
         adaptive "omega", "zeta", "P"); h, h_ref (N, 3) [m] for Cartesian runs, else None.
         scenario, controller, params (controller's nominal set), plant_params; dt, duration,
-        wall_time_s [s].
+        wall_time_s [s]; since: start [s] of the second RMS window that :meth:`metrics`
+        reports (scenario 2: 10 s, when the disturbances start), or None.
     """
 
     scenario: str
@@ -104,6 +105,7 @@ class Result:
     h: np.ndarray | None
     h_ref: np.ndarray | None
     running: dict[str, Any]
+    since: float | None = None
 
     @staticmethod
     def recorder(capacity: int, *, cartesian: bool, diagnostics: tuple[str, ...]
@@ -116,13 +118,27 @@ class Result:
         return self.h is not None
 
     def metrics(self) -> dict[str, Any]:
-        """The run's metrics (see the README for the keys), JSON-ready."""
-        return {"scenario": self.scenario, "controller": self.controller,
-                "params": self.params, "plant_params": self.plant_params,
-                "duration_s": self.duration, "dt_s": self.dt,
-                "wall_time_s": self.wall_time_s,
-                "real_time_factor": self.duration / self.wall_time_s if self.wall_time_s else None,
-                **self.running}
+        """The run's metrics, JSON-ready (the README's "Metrics" section lists them).
+
+        Keys: scenario, controller, params, plant_params; duration_s, dt_s, wall_time_s,
+        real_time_factor; ``axes``: per axis of AXES, over every control tick of the whole
+        run, ``rms`` and ``max`` of |e| and ``final`` |e| [m or rad], ``effort_rms`` of tau
+        [N or N m]; for Cartesian runs ``ee``: rms, max, final of |h - h*| [m]. With
+        :attr:`since` set and reached: ``rms_since_s`` and, per axis, ``rms_since``, the RMS
+        of |e| over the recorded samples with t >= rms_since_s.
+        """
+        out = {"scenario": self.scenario, "controller": self.controller,
+               "params": self.params, "plant_params": self.plant_params,
+               "duration_s": self.duration, "dt_s": self.dt,
+               "wall_time_s": self.wall_time_s,
+               "real_time_factor": self.duration / self.wall_time_s if self.wall_time_s else None,
+               **self.running}
+        if self.since is not None and len(self.t) and self.t[-1] >= self.since:
+            window = self.window_rms(self.since)
+            out["rms_since_s"] = self.since
+            out["axes"] = {a: {**m, "rms_since": m.get("rms_since", window[a])}  # as loaded
+                           for a, m in out["axes"].items()}
+        return out
 
     def window_rms(self, start: float, stop: float | None = None) -> dict[str, float]:
         """RMS of |e| per axis over recorded samples with start <= t <= stop."""
@@ -212,7 +228,9 @@ class Result:
             dt=float(metrics["dt_s"]), duration=float(metrics["duration_s"]),
             wall_time_s=float(metrics["wall_time_s"]), t=columns["t"].copy(), **arrays,
             diagnostics=diagnostics, h=h, h_ref=h_ref,
-            running={k: v for k, v in metrics.items() if k not in _META_KEYS},
+            running={k: v for k, v in metrics.items() if k not in _META_KEYS
+                     and k != "rms_since_s"},
+            since=metrics.get("rms_since_s"),
         )
 
     def save(self, out_dir: str | Path, *, plots: bool = True, overwrite: bool = False
@@ -323,23 +341,33 @@ class _Recorder:
                       h=a.get("h"), h_ref=a.get("h_ref"), running=running.as_dict(), **meta)
 
 
-def summary_table(results: list[Result], *, since: float | None = None) -> str:
-    """A plain-text table: one row per result, RMS and max |e| per axis (and ee for Cartesian
-    runs); with ``since``, the RMS over t >= since (e.g. once the disturbances act)."""
-    head = ["controller", "plant"] + [f"{a} rms" for a in AXES]
+def summary_table(results: list[Result], *, since: float | None = None,
+                  ratio: tuple[str, str] | None = None) -> str:
+    """A plain-text table: one row per result, the RMS of |e| per axis [m or rad] (and the
+    end-effector error for Cartesian runs) over the whole run, or with ``since`` over the
+    recorded samples with t >= since (e.g. once the disturbances act). With ``ratio = (a, b)``
+    and both controllers present, a last row "a / b" of their RMS ratios per axis."""
+    head = ["controller", "plant"] + [f"{a} rms [{'m' if a == 'linear' else 'rad'}]"
+                                      for a in AXES]
     cartesian = any(r.cartesian for r in results)
     if cartesian:
         head += ["ee rms [m]", "ee final [m]"]
     head += ["wall [s]"]
-    rows = []
+    rows, rms_of = [], {}
     for r in results:
         m = r.metrics()
         rms = r.window_rms(since) if since is not None else {a: m["axes"][a]["rms"] for a in AXES}
+        rms_of[r.controller] = rms
         row = [r.controller, r.plant_params] + [f"{rms[a]:.2e}" for a in AXES]
         if cartesian:
             ee = m.get("ee", {})
             row += [f"{ee.get('rms', float('nan')):.2e}", f"{ee.get('final', float('nan')):.2e}"]
         rows.append(row + [f"{r.wall_time_s:.1f}"])
+    if ratio is not None and all(name in rms_of for name in ratio):
+        top, bottom = (rms_of[name] for name in ratio)
+        rows.append([f"{ratio[0]} / {ratio[1]}", ""]
+                    + [f"{top[a] / bottom[a]:.3g}x" if bottom[a] > 0 else "-" for a in AXES]
+                    + [""] * (len(head) - 2 - len(AXES)))
     widths = [max(len(x) for x in column) for column in zip(head, *rows)]
     lines = ["  ".join(x.ljust(w) for x, w in zip(line, widths)) for line in [head, *rows]]
     return "\n".join([lines[0], "  ".join("-" * w for w in widths), *lines[1:]])

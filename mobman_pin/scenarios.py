@@ -55,6 +55,8 @@ class Scenario:
         disturbed: whether the disturbances of eqs 36-40 act.
         q0: initial configuration (6,) [m, rad].
         kp: k_p of eq 43 for Cartesian scenarios [1/s].
+        since: start [s] of the second RMS window of the metrics (``rms_since``): when the
+            disturbances start (10 s in scenario 2), or None.
     """
 
     name: str
@@ -65,6 +67,7 @@ class Scenario:
     disturbed: bool
     q0: tuple[float, ...] = Q0
     kp: float = 0.1
+    since: float | None = None
 
     def joint_reference(self) -> JointReference:
         """The Bézier reference of scenarios 1-2 (eq 34 with eq 35 corrected)."""
@@ -94,7 +97,7 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
     Scenario("scenario1", "joint space, Bézier references, no disturbance", "table2", 12.0,
              "joint", False),
     Scenario("scenario2", "joint space, references changing three times, disturbances of "
-             "eqs 36-40", "table2", 40.0, "joint", True),
+             "eqs 36-40", "table2", 40.0, "joint", True, since=10.0),
     Scenario("scenario3", "Cartesian path of eq 45, end effector starting off the path",
              "table2", 252.0, "cartesian", False),
     Scenario("scenario4", "Cartesian path of eq 46 with the larger robot of Table 3",
@@ -216,9 +219,10 @@ def run_scenario(name: str, *, controller: str | Controller = "bspline",
             else make_controller(controller, nominal, **(gains or {})))
     reference = (KinematicLoop(nominal, scenario.path(), kp=scenario.kp)
                  if scenario.kind == "cartesian" else scenario.joint_reference())
-    return simulate(plant_model, ctrl, reference,
-                    duration=scenario.duration if duration is None else duration, dt=dt,
-                    substeps=substeps, q0=scenario.q0,
-                    disturbance=(scenario.disturbance(disturbance_scale) if disturbance is None
-                                 else disturbance), noise_std=noise_std,
-                    seed=seed, progress=progress, scenario=name)
+    result = simulate(plant_model, ctrl, reference,
+                      duration=scenario.duration if duration is None else duration, dt=dt,
+                      substeps=substeps, q0=scenario.q0,
+                      disturbance=(scenario.disturbance(disturbance_scale) if disturbance is None
+                                   else disturbance), noise_std=noise_std,
+                      seed=seed, progress=progress, scenario=name)
+    return dataclasses.replace(result, since=scenario.since)

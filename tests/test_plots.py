@@ -113,7 +113,8 @@ def test_axis_figure_panel_count(results, kind, panels):
 def test_axis_figure_labels_and_title(results):
     fig = plots.axis_figure(results["cartesian"], "linear")
     ylabels = [ax.get_ylabel() for ax in fig.axes]
-    assert ylabels == ["p_ml [m]", "u [m/s]", "F_ml [N]", "Err_ml [m]", "omega_ml [rad/s]",
+    unit = plots._scaled(results["cartesian"].e[:, 0], "m")[1]
+    assert ylabels == ["p_ml [m]", "u [m/s]", "F_ml [N]", f"Err_ml [{unit}]", "omega_ml [rad/s]",
                        "zeta_ml [-]", "P_ml [rad/s]"]
     assert fig.axes[-1].get_xlabel() == "t [s]"
     legend = [text.get_text() for text in fig.axes[0].get_legend().get_texts()]
@@ -123,7 +124,8 @@ def test_axis_figure_labels_and_title(results):
     assert "cf. paper Fig. 26" in title
 
     fig = plots.axis_figure(results["pd"], "q2")
-    assert [ax.get_ylabel() for ax in fig.axes] == ["q2 [rad]", "tau_2 [N m]", "Err_q2 [rad]"]
+    unit = plots._scaled(results["pd"].e[:, 3], "rad")[1]
+    assert [ax.get_ylabel() for ax in fig.axes] == ["q2 [rad]", "tau_2 [N m]", f"Err_q2 [{unit}]"]
     assert "cf. paper Fig. 22" in fig.get_suptitle()
     fig = plots.axis_figure(results["joint"], "angular")
     assert fig.axes[1].get_ylabel() == "tau_ma [N m]"
@@ -136,7 +138,8 @@ def test_axis_figure_plots_the_data(joint):
     np.testing.assert_allclose(actual.get_ydata(), joint.p[:, 2])
     np.testing.assert_allclose(ref.get_ydata(), joint.p_ref[:, 2])
     np.testing.assert_allclose(fig.axes[1].get_lines()[0].get_ydata(), joint.tau[:, 2])
-    np.testing.assert_allclose(fig.axes[2].get_lines()[0].get_ydata(), joint.e[:, 2])
+    np.testing.assert_allclose(fig.axes[2].get_lines()[0].get_ydata(),
+                               plots._scaled(joint.e[:, 2], "rad")[0])
     np.testing.assert_allclose(fig.axes[3].get_lines()[0].get_ydata(),
                                joint.diagnostics["omega"][:, 2])
 
@@ -169,10 +172,14 @@ def test_cartesian_figure(cartesian, joint):
     start = [c for c in ax3.collections if c.get_label() == "start of h"]
     assert len(start) == 1
     np.testing.assert_allclose(start[0].get_facecolor()[0], [1, 0, 0, 1])
+    error = cartesian.h - cartesian.h_ref
+    units = [plots._scaled(error[:, j], "m")[1] for j in range(3)]
     ylabels = [ax.get_ylabel() for ax in fig.axes[1:]]
-    assert ylabels == ["x [m]", "e_x [m]", "y [m]", "e_y [m]", "z [m]", "e_z [m]"]
+    assert ylabels == ["x [m]", f"e_x [{units[0]}]", "y [m]", f"e_y [{units[1]}]", "z [m]",
+                       f"e_z [{units[2]}]"]
     np.testing.assert_allclose(fig.axes[2].get_lines()[0].get_ydata(),
-                               cartesian.h[:, 0] - cartesian.h_ref[:, 0])
+                               plots._scaled(error[:, 0], "m")[0])
+    assert ax3.get_aspect() == "equal"  # metres alike on x, y and z
     assert "cf. paper Fig. 25" in fig.get_suptitle()
     with pytest.raises(ParameterError):
         plots.cartesian_figure(joint)
@@ -190,12 +197,38 @@ def test_disturbance_figure(pd_disturbed):
 def test_compare_figure_two_results(joint, pd_disturbed):
     fig = plots.compare_figure([joint, pd_disturbed], "q1")
     assert len(fig.axes) == 3
-    assert [ax.get_ylabel() for ax in fig.axes] == ["q1 [rad]", "Err_q1 [rad]", "tau_1 [N m]"]
+    assert [ax.get_ylabel() for ax in fig.axes] == ["q1 [rad]", "|Err_q1| [rad]", "tau_1 [N m]"]
+    assert fig.axes[1].get_yscale() == "log"
     legend = [t.get_text() for t in fig.axes[1].get_legend().get_texts()]
     assert legend == ["bspline", "pd"]
-    # position: the reference + one line per run; the error panel also has its zero line.
+    # position: the reference + one line per run
     assert len(fig.axes[0].get_lines()) == 3
-    np.testing.assert_allclose(fig.axes[1].get_lines()[1].get_ydata(), pd_disturbed.e[:, 2])
+    drawn = fig.axes[1].get_lines()[1].get_ydata()
+    error = np.abs(pd_disturbed.e[:, 2])
+    np.testing.assert_allclose(drawn[error > 0], error[error > 0])
+
+
+def test_a_controller_keeps_its_colour_in_every_figure(results):
+    def colours(fig) -> dict[str, str]:
+        return {line.get_label(): line.get_color() for line in fig.axes[1].get_lines()}
+
+    forward = colours(plots.compare_figure([results["joint"], results["pd"]], "q2"))
+    backward = colours(plots.compare_figure([results["pd"], results["joint"]], "q2"))
+    assert forward == backward == {name: plots.CONTROLLER_COLORS[name]
+                                   for name in ("bspline", "pd")}
+
+
+@pytest.mark.parametrize("kind", ["cartesian", "pd"])
+def test_no_offset_text_crowds_an_error_panel_title(results, kind):
+    result = results[kind]
+    figures = [plots.axis_figure(result, axis) for axis in AXES]
+    if result.cartesian:
+        figures.append(plots.cartesian_figure(result))
+    for fig in figures:
+        fig.canvas.draw()
+        for ax in fig.axes:
+            if "rr" in ax.get_ylabel() or ax.get_ylabel().startswith("e_"):
+                assert ax.yaxis.get_offset_text().get_text() == "", ax.get_title()
 
 
 def test_compare_labels_made_unique(joint):
