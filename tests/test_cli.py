@@ -168,3 +168,25 @@ def test_info_into_a_closed_pipe_ends_without_a_traceback():
 def test_a_huge_duration_blames_the_duration(tmp_path, capsys):
     assert cli.main(["run", "scenario1", "--duration", "1e9", "--out", str(tmp_path)]) == 2
     _one_error_line(capsys, "duration = 1000000000.0", "at dt = 0.001 s")
+
+
+def test_compare_labels_its_tables_and_stores_both_rms_windows(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    assert cli.main(["compare", "scenario2", "--duration", "10.2", "--no-plot",
+                     "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "RMS of |e| over the whole run, every control tick [m for linear, rad otherwise]" \
+        in text
+    assert "once the disturbances act, t >= 10 s" in text
+    assert "linear rms [m]" in text and "q3 rms [rad]" in text
+    ratio_rows = [line for line in text.splitlines() if line.startswith("pd / bspline")]
+    assert len(ratio_rows) == 2 and all(line.count("x") >= 5 for line in ratio_rows)
+    for name in ("pd", "gpi", "bspline"):
+        metrics = json.loads((out / name / "metrics.json").read_text())
+        assert metrics["rms_since_s"] == 10.0
+        back = Result.load(out / name)
+        window = back.window_rms(10.0)
+        for axis, values in metrics["axes"].items():
+            assert set(values) == {"rms", "max", "final", "effort_rms", "rms_since"}
+            assert values["rms_since"] == pytest.approx(window[axis], rel=1e-6)
+        assert back.metrics() == metrics
