@@ -28,7 +28,8 @@ class SelfCheck:
         D_bar_asymmetry: max |D_bar - D_bar^T|.
         skew_residual: max |N + N^T| with N = Ḋ̄ (finite difference) - 2 C̄.
         bias_two_routes: max |C̄ v + Ḡ - S^T RNEA(q, S v, Ṡ v)| [N, N m].
-        lateral_velocity_O: max |lateral velocity of O| from Pinocchio [m/s] (paper robot).
+        lateral_velocity_O: max |lateral velocity of O| from Pinocchio [m/s] (robots with a
+            ``description.chassis_frame``).
     """
 
     samples: int
@@ -71,9 +72,9 @@ def self_check(robot: MobileManipulator, *, samples: int = 10, seed: int = 0) ->
     rng = np.random.default_rng(seed)
     h = 1e-6
     worst = dict(eq6=0.0, fd=0.0, eig=np.inf, asym=0.0, skew=0.0, bias=0.0, lat=0.0)
-    chassis = robot.params is not None
+    chassis = robot.description.chassis_frame
     for _ in range(samples):
-        q, v = robot.random_configuration(rng), rng.normal(size=5)
+        q, v = robot.random_configuration(rng), rng.normal(size=robot.nv)
         qdot = robot.S(q) @ v
         J = robot.ee_jacobian(q)
         if robot.params is not None:
@@ -91,11 +92,11 @@ def self_check(robot: MobileManipulator, *, samples: int = 10, seed: int = 0) ->
         worst["bias"] = max(worst["bias"],
                             float(np.abs(dyn.C @ v + dyn.G - robot.bias(q, v)).max()))
         if chassis:
-            worst["lat"] = max(worst["lat"], abs(float(robot.frame_velocity(q, v, "chassis")[1])))
+            worst["lat"] = max(worst["lat"], abs(float(robot.frame_velocity(q, v, chassis)[1])))
     return SelfCheck(
         samples=samples,
         jacobian_vs_eq6=worst["eq6"] if robot.params is not None else None,
         jacobian_vs_fd=worst["fd"], D_bar_min_eig=worst["eig"], D_bar_asymmetry=worst["asym"],
         skew_residual=worst["skew"], bias_two_routes=worst["bias"],
-        lateral_velocity_O=worst["lat"] if chassis else None,
+        lateral_velocity_O=worst["lat"] if chassis is not None else None,
     )

@@ -35,26 +35,43 @@ def _cmd_urdf(args: argparse.Namespace) -> int:
     return 0
 
 
-def _load_robot(spec: str, mass_placement: str | None):
+def _load_robot(spec: str | None, mass_placement: str | None, robot: str | None = None):
+    """The robot of ``--robot NAME|FILE`` (the registry) or of ``--params`` (the paper's robot;
+    ``tiago`` is the registry's); both at once is an error."""
+    from .errors import ParameterError
     from .model import MobileManipulator
+    from .registry import load_robot
 
+    if robot is not None:
+        if spec is not None:
+            raise ParameterError("params", spec, "no --params with --robot (the robot carries "
+                                 "its parameters)")
+        return load_robot(robot)
     if spec == "tiago":
-        return MobileManipulator.tiago()
-    return MobileManipulator.from_params(spec, mass_placement=mass_placement)
+        return load_robot("tiago")
+    return MobileManipulator.from_params(spec or "table2", mass_placement=mass_placement)
+
+
+def _cmd_robots(args: argparse.Namespace) -> int:
+    from .registry import robots
+
+    for record in robots():
+        print(record.line())
+    return 0
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
     from .checks import self_check
 
-    robot = _load_robot(args.params, args.mass_placement)
+    robot = _load_robot(args.params, args.mass_placement, args.robot)
     print(robot.summary())
     q = robot.random_configuration(np.random.default_rng(args.seed))
     np.set_printoptions(precision=4, suppress=True)
     print(f"\nat the random configuration q = {q} (seed {args.seed}):")
     print(f"end effector h(q) = {robot.ee_position(q)} m")
-    print(f"J(q) (3 x 5, eq 6) =\n{robot.ee_jacobian(q)}")
-    dyn = robot.reduced_dynamics(q, np.zeros(5))
-    print(f"D_bar(q) (5 x 5, eq 17) =\n{dyn.D}")
+    print(f"J(q) (3 x {robot.nv}, eq 6) =\n{robot.ee_jacobian(q)}")
+    dyn = robot.reduced_dynamics(q, np.zeros(robot.nv))
+    print(f"D_bar(q) ({robot.nv} x {robot.nv}, eq 17) =\n{dyn.D}")
     check = self_check(robot, samples=args.samples, seed=args.seed)
     print(f"\nself-check over {check.samples} random (q, v): largest discrepancies")
     print("\n".join(check.lines()))
@@ -269,7 +286,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_urdf)
 
     p = add("info", help="model sizes, masses and a dynamics/Jacobian self-check")
-    p.add_argument("--params", default="table2", help="table2, table3, a TOML file, or tiago")
+    p.add_argument("--params", default=None,
+                   help="table2 (default), table3, a TOML file, or tiago")
+    p.add_argument("--robot", default=None, metavar="NAME|FILE",
+                   help="a robot of `mobman robots`, or a robot's .toml/.urdf description")
     p.add_argument("--mass-placement", choices=["paper", "physical"], default=None,
                    help="link masses at the tips (paper, eq 14) or mid-link (physical); "
                         "default: the parameter set's")
@@ -278,6 +298,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--samples", type=int, default=10,
                    help="random (q, v) pairs the self-check compares at")
     p.set_defaults(func=_cmd_info)
+
+    p = add("robots", help="the registered robots, one a line: name, arm joints, wheels, "
+            "source")
+    p.set_defaults(func=_cmd_robots)
 
     p = add("list", help="the scenarios and controllers")
     p.set_defaults(func=_cmd_list)

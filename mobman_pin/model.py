@@ -210,6 +210,7 @@ class MobileManipulator:
             base_joints=BASE_JOINTS, arm_joints=ARM_JOINTS, ee_frame=EE_FRAME, l_p=params.l_p,
             wheel_radius=params.r, half_track=params.c,
             wheels=tuple(Wheel(name, side) for name, side in WHEEL_JOINTS),
+            chassis_frame="chassis",
         )
         return cls(model, description, params=params, urdf=xml)
 
