@@ -5,6 +5,7 @@ line (``mobman: error: ...``) with exit status 2, never as a traceback."""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import sys
 from collections.abc import Sequence
@@ -90,6 +91,26 @@ def _run_one(args: argparse.Namespace, scenario: str, controller: str,
                         gains=_controller_gains(args, controller))
 
 
+def _run_keeping_partial(args: argparse.Namespace, scenario: str, controller: str, out: Path,
+                         duration: float | None = None):
+    """:func:`_run_one`; when the run diverges, the time series up to the divergence (the
+    error's ``result``) is saved to ``out`` with ``"diverged"`` in its metrics.json, and the
+    error is raised again."""
+    from .errors import DivergenceError
+
+    try:
+        return _run_one(args, scenario, controller, duration)
+    except DivergenceError as exc:
+        partial = getattr(exc, "result", None)
+        if partial is not None:
+            flag = {"t_s": exc.time, "axis": exc.axis, "message": str(exc)}
+            partial = dataclasses.replace(partial, running={**partial.running, "diverged": flag})
+            partial.save(out, plots=not args.no_plot, overwrite=args.overwrite)
+            print(f"{controller}: the run up to its divergence at t = {exc.time:g} s is in {out} "
+                  '(metrics.json: "diverged")')
+        raise
+
+
 def _controller_gains(args: argparse.Namespace, controller: str) -> dict:
     """The keyword arguments of ``controller`` from --gains FILE and --weights FILE."""
     gains = dict(args.controller_gains.get(controller, {}))
@@ -123,7 +144,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     _check_controller_options(args, [args.controller])  # fail fast on a bad name or gain
     out = check_result_folder(args.out or Path("runs") / f"{args.scenario}-{args.controller}",
                               overwrite=args.overwrite)  # creates nothing before the run
-    result = _run_one(args, args.scenario, args.controller)
+    result = _run_keeping_partial(args, args.scenario, args.controller, out)
     paths = result.save(out, plots=not args.no_plot, overwrite=args.overwrite)
     print(summary_table([result]))
     print(f"real-time factor {result.metrics()['real_time_factor']:.1f}; wrote "
@@ -132,16 +153,26 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace, scenario: str, out: Path, duration: float | None,
-             controllers: Sequence[str]) -> list:
+             controllers: Sequence[str]) -> list[str]:
+    """Run ``scenario`` with every controller, save each run and the overlays under ``out``,
+    print the tables; returns the controllers whose run diverged (their partial runs kept)."""
+    from .errors import DivergenceError
     from .plots import save_compare_figures
     from .results import summary_table
     from .scenarios import SCENARIOS
 
-    results = []
+    results, diverged = [], []
     for name in controllers:
-        result = _run_one(args, scenario, name, duration)
+        try:
+            result = _run_keeping_partial(args, scenario, name, out / name, duration)
+        except DivergenceError as exc:
+            print(f"mobman: {name} diverged: {exc}", file=sys.stderr)
+            diverged.append(name)
+            continue
         result.save(out / name, plots=not args.no_plot)
         results.append(result)
+    if not results:
+        return diverged
     if not args.no_plot:
         save_compare_figures(results, out)
     since = SCENARIOS[scenario].since
@@ -153,7 +184,7 @@ def _compare(args: argparse.Namespace, scenario: str, out: Path, duration: float
         print(f"\nRMS of |e| once the disturbances act, t >= {since:g} s, recorded samples "
               "[m, rad]:")
         print(summary_table(results, since=since, ratio=ratio))
-    return results
+    return diverged
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
@@ -165,9 +196,9 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     _check_controller_options(args, list(CONTROLLERS))
     out = Path(args.out or Path("runs") / f"compare-{args.scenario}")
     with atomic_folder(out, overwrite=args.overwrite) as staging:  # swapped in whole at the end
-        _compare(args, args.scenario, staging, args.duration, list(CONTROLLERS))
+        diverged = _compare(args, args.scenario, staging, args.duration, list(CONTROLLERS))
     print(f"\nwrote results and figures to {out}")
-    return 0
+    return 2 if diverged else 0
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
@@ -192,11 +223,11 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     _check_controller_options(args, list(CONTROLLERS))
     out = Path(args.out or Path("runs") / "demo")
     with atomic_folder(out, overwrite=args.overwrite) as staging:  # swapped in whole at the end
-        _compare(args, "scenario2", staging / "scenario2", None, list(CONTROLLERS))
-        _compare(args, "scenario3", staging / "scenario3", args.scenario3_duration,
-                 list(CONTROLLERS))
+        diverged = _compare(args, "scenario2", staging / "scenario2", None, list(CONTROLLERS))
+        diverged += _compare(args, "scenario3", staging / "scenario3", args.scenario3_duration,
+                             list(CONTROLLERS))
     print(f"\nwrote results and figures to {out}")
-    return 0
+    return 2 if diverged else 0
 
 
 def _cmd_train(args: argparse.Namespace) -> int:

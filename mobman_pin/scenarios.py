@@ -28,7 +28,7 @@ import numpy as np
 from .controllers import CONTROLLERS, AdaptiveGPI, Controller
 from .controllers.adaptive_gpi import TRAINED_WEIGHTS
 from .disturbances import Disturbance, paper_disturbance
-from .errors import ParameterError
+from .errors import DivergenceError, ParameterError
 from .kinematic_loop import KinematicLoop
 from .model import MobileManipulator
 from .params import RobotParams, load_params
@@ -37,7 +37,7 @@ from .results import Result
 from .simulate import _seed, simulate
 
 __all__ = ["Scenario", "SCENARIOS", "get_scenario", "perturb_params", "make_controller",
-           "controller_options", "run_scenario"]
+           "controller_options", "model_difference", "run_scenario"]
 
 Q0 = (0.0, 0.0, 0.0, 0.0, math.pi / 6, -math.pi / 3)
 P0 = (0.0, 0.0, 0.0, math.pi / 6, -math.pi / 3)
@@ -136,6 +136,18 @@ def perturb_params(params: RobotParams, fraction: float, seed: int) -> RobotPara
     return params.replace(**changes)
 
 
+def model_difference(plant: RobotParams, nominal: RobotParams) -> tuple[str, float]:
+    """The field (mass, length, inertia) in which ``plant`` differs most from ``nominal``, and
+    by how much, relative to nominal: e.g. ``("m_p", 2.1)`` for a chassis 210 % heavier."""
+    worst = ("", 0.0)
+    for name in _LENGTHS + _MASSES + tuple(n for body in _BODY_INERTIAS for n in body):
+        reference, value = getattr(nominal, name), getattr(plant, name)
+        change = abs(value - reference) / abs(reference) if reference else 0.0
+        if change > worst[1]:
+            worst = (name, change)
+    return worst
+
+
 def make_controller(name: str, model: MobileManipulator, **gains: Any) -> Controller:
     """A built-in controller by name (pd, gpi, bspline) on a nominal model.
 
@@ -219,10 +231,19 @@ def run_scenario(name: str, *, controller: str | Controller = "bspline",
             else make_controller(controller, nominal, **(gains or {})))
     reference = (KinematicLoop(nominal, scenario.path(), kp=scenario.kp)
                  if scenario.kind == "cartesian" else scenario.joint_reference())
-    result = simulate(plant_model, ctrl, reference,
-                      duration=scenario.duration if duration is None else duration, dt=dt,
-                      substeps=substeps, q0=scenario.q0,
-                      disturbance=(scenario.disturbance(disturbance_scale) if disturbance is None
-                                   else disturbance), noise_std=noise_std,
-                      seed=seed, progress=progress, scenario=name)
+    try:
+        result = simulate(plant_model, ctrl, reference,
+                          duration=scenario.duration if duration is None else duration, dt=dt,
+                          substeps=substeps, q0=scenario.q0,
+                          disturbance=(scenario.disturbance(disturbance_scale)
+                                       if disturbance is None else disturbance),
+                          noise_std=noise_std, seed=seed, progress=progress, scenario=name)
+    except DivergenceError as exc:
+        field, change = model_difference(plant, nominal_params)
+        if change > 0:  # name the likely cause in the message
+            exc.args = (f"{exc.args[0].split('; ')[0]}; likely cause: the plant "
+                        f"({plant.name}) differs from the controller's nominal model "
+                        f"({nominal_params.name}) by up to {change:.0%} ({field}): give the "
+                        "controller the plant's parameters (--params) or reduce the mismatch",)
+        raise
     return dataclasses.replace(result, since=scenario.since)

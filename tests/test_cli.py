@@ -190,3 +190,43 @@ def test_compare_labels_its_tables_and_stores_both_rms_windows(tmp_path, capsys)
             assert set(values) == {"rms", "max", "final", "effort_rms", "rms_since"}
             assert values["rms_since"] == pytest.approx(window[axis], rel=1e-6)
         assert back.metrics() == metrics
+
+
+def test_divergence_under_model_mismatch_names_the_likely_cause(tmp_path, capsys):
+    out = tmp_path / "div"
+    assert cli.main(["run", "scenario2", "--controller", "gpi", "--plant-params", "table3",
+                     "--no-plot", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err.startswith("mobman: error: simulation diverged at t = ")
+    assert "likely cause: the plant (table3) differs from the controller's nominal model " \
+           "(table2) by up to" in err and "--params" in err
+
+
+def test_a_diverged_run_keeps_its_time_series_flagged(tmp_path, capsys, monkeypatch):
+    from mobman_pin import scenarios
+    from mobman_pin.errors import DivergenceError
+
+    real = scenarios.simulate
+
+    def diverging(*args, **kwargs):  # what simulate() raises: the run up to the divergence
+        exc = DivergenceError(0.3, "q3", -101.0, what="velocity")
+        exc.result = real(*args, **{**kwargs, "duration": 0.3})
+        raise exc
+
+    monkeypatch.setattr(scenarios, "simulate", diverging)
+    out = tmp_path / "div"
+    assert cli.main(["run", "scenario1", "--controller", "pd", "--no-plot",
+                     "--out", str(out)]) == 2
+    captured = capsys.readouterr()
+    assert f"is in {out}" in captured.out
+    assert "diverged at t = 0.3000 s" in captured.err
+    back = Result.load(out)
+    assert back.t[-1] == pytest.approx(0.3)
+    flag = back.metrics()["diverged"]
+    assert flag["t_s"] == 0.3 and flag["axis"] == "q3" and "diverged" in flag["message"]
+    # compare: the diverged controller's partial run is kept, the others run on
+    out = tmp_path / "cmp"
+    assert cli.main(["compare", "scenario1", "--no-plot", "--out", str(out)]) == 2
+    assert {p.name for p in out.iterdir() if p.is_dir()} == {"pd", "gpi", "bspline"}
+    assert all("diverged" in json.loads((out / n / "metrics.json").read_text())
+               for n in ("pd", "gpi", "bspline"))
