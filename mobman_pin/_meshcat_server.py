@@ -7,7 +7,13 @@ static HTML) and replaces only the binding:
 
 - the web server listens on ``--host`` (default ``127.0.0.1``), on the first free port of
   ``--port .. --port + --tries - 1`` (``--port 0``: any free port, chosen by the OS);
-- the ZMQ command socket always listens on ``127.0.0.1``, on a port chosen by the OS.
+- the ZMQ command socket always listens on ``127.0.0.1``, on a port chosen by the OS;
+- only requests whose ``Host`` header names this server are served (Tornado's host routing,
+  :func:`_allowed_hosts`); any other gets 403, which closes the DNS-rebinding route (a page of
+  ``evil.example`` whose name is made to resolve to 127.0.0.1);
+- the page carries our overlay (``data/viewer_overlay.js``: time readout, path legend);
+- each browser's queue of unsent scene data is bounded (``--max-pending`` bytes): a client
+  that does not read is dropped instead of growing this process's memory.
 
 It prints one JSON line on standard output, ``{"web_url", "zmq_url", "port"}`` or
 ``{"error", "field"}``, and then nothing more. It stops on SIGTERM, on SIGINT and when its
@@ -18,11 +24,20 @@ standard input reaches end-of-file, which happens when the parent process exits 
 from __future__ import annotations
 
 import argparse
+import asyncio
 import errno
 import json
 import os
+import re
 import signal
+import socket
 import sys
+from pathlib import Path
+
+#: Unsent bytes a browser may have queued before it is dropped as too slow (one message
+#: larger than this, such as a long animation, is still sent to a client with nothing queued).
+MAX_PENDING_BYTES = 64_000_000
+_OVERLAY = Path(__file__).with_name("data") / "viewer_overlay.js"
 
 
 def _emit(message: dict) -> None:
@@ -31,9 +46,25 @@ def _emit(message: dict) -> None:
 
 
 def _url_host(host: str) -> str:
-    if host in ("", "0.0.0.0", "::"):
+    if host in ("", "0.0.0.0"):
         return "127.0.0.1"  # reachable from this machine; other addresses work too
+    if host == "::":
+        return "[::1]"  # Tornado binds "::" IPv6-only: 127.0.0.1 would not reach it
     return f"[{host}]" if ":" in host else host
+
+
+def _allowed_hosts(host: str) -> str:
+    """A regular expression of the Host names (without port) this server answers: this
+    machine's loopback names and the address it listens on; listening on every address, also
+    any IP literal (DNS rebinding needs a name) and this machine's own names."""
+    names = {"localhost", "127.0.0.1", "[::1]"}
+    literals = ""
+    if host in ("", "0.0.0.0", "::"):
+        names |= {socket.gethostname().lower(), socket.getfqdn().lower()}
+        literals = r"|[0-9]{1,3}(?:\.[0-9]{1,3}){3}|\[[0-9a-f:.]+\]"
+    else:
+        names.add(f"[{host.lower()}]" if ":" in host else host.lower())
+    return "(?:" + "|".join(re.escape(name) for name in sorted(names)) + literals + ")$"
 
 
 def _bind_first_free(host: str, port: int, tries: int) -> tuple[list, int]:
@@ -56,15 +87,81 @@ class _PortsBusy(Exception):
     pass
 
 
-def _make_bridge(host: str, port: int, tries: int):
+def _make_bridge(host: str, port: int, tries: int, max_pending: int = MAX_PENDING_BYTES):
     import tornado.httpserver
     import tornado.ioloop
+    import tornado.web
     import zmq
     from meshcat.servers.tree import SceneTree
-    from meshcat.servers.zmqserver import ZMQWebSocketBridge
+    from meshcat.servers.zmqserver import (
+        VIEWER_HTML,
+        VIEWER_ROOT,
+        StaticFileHandlerNoCache,
+        WebSocketHandler,
+        ZMQWebSocketBridge,
+    )
+    from tornado.routing import AnyMatches, HostMatches, Rule
+
+    class Page(tornado.web.RequestHandler):
+        """meshcat's page with our overlay (time readout, path legend) added."""
+
+        def get(self) -> None:
+            page = Path(VIEWER_ROOT, VIEWER_HTML).read_text(encoding="utf-8")
+            script = _OVERLAY.read_text(encoding="utf-8")
+            head, body, tail = page.rpartition("</body>")
+            self.set_header("Cache-Control", "no-store, no-cache, must-revalidate, max-age=0")
+            self.write(f"{head}<script>\n{script}</script>\n{body}{tail}")
+
+    class Forbidden(tornado.web.RequestHandler):
+        """Every request whose Host is not this server's."""
+
+        def prepare(self) -> None:
+            raise tornado.web.HTTPError(403, "this server answers for its own address only")
+
+    class BoundedWebSocket(WebSocketHandler):
+        """meshcat's websocket with a bounded queue: a client with more than ``max_pending``
+        unsent bytes is dropped (closed; Tornado aborts the stream if it does not answer)."""
+
+        def open(self) -> None:
+            self.pending = 0
+            super().open()
+
+        def write_message(self, message, binary=False):
+            done = asyncio.get_event_loop().create_future()
+            done.set_result(None)
+            if self.ws_connection is None or self.ws_connection.is_closing():
+                return done
+            size = len(message)
+            if self.pending and self.pending + size > max_pending:
+                self.bridge.websocket_pool.discard(self)
+                self.close(1008, "too slow: the scene is sent faster than it is read")
+                return done
+            self.pending += size
+            future = super().write_message(message, binary=binary)
+            future.add_done_callback(lambda _: self._sent(size))
+            return future
+
+        def _sent(self, size: int) -> None:
+            self.pending -= size
+
+        def on_close(self) -> None:
+            self.bridge.websocket_pool.discard(self)
 
     class LoopbackBridge(ZMQWebSocketBridge):
-        """meshcat's bridge with our binding (its ``__init__`` would listen everywhere)."""
+        """meshcat's bridge with our binding (its ``__init__`` would listen everywhere), host
+        check and bounded websockets."""
+
+        def make_app(self):
+            own = [(rf"/static/(?:{re.escape(VIEWER_HTML)})?", Page),
+                   (r"/static/(.*)", StaticFileHandlerNoCache,
+                    {"path": VIEWER_ROOT, "default_filename": VIEWER_HTML}),
+                   (r"/", BoundedWebSocket, {"bridge": self})]
+            return tornado.web.Application([Rule(HostMatches(_allowed_hosts(host)), own),
+                                            Rule(AnyMatches(), Forbidden)])
+
+        def forward_to_websockets(self, frames):
+            for websocket in list(self.websocket_pool):  # a dropped client leaves the pool
+                websocket.write_message(frames[2], binary=True)
 
         def __init__(self) -> None:  # noqa: D107 -- replaces the parent's on purpose
             self.host = host
@@ -102,9 +199,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--host", default="127.0.0.1")
     parser.add_argument("--port", type=int, default=7000)
     parser.add_argument("--tries", type=int, default=1)
+    parser.add_argument("--max-pending", type=int, default=MAX_PENDING_BYTES)
     args = parser.parse_args(argv)
     try:
-        bridge = _make_bridge(args.host, args.port, args.tries)
+        bridge = _make_bridge(args.host, args.port, args.tries, args.max_pending)
     except _PortsBusy as exc:
         _emit({"error": str(exc), "field": "port"})
         return 1

@@ -60,6 +60,7 @@ __all__ = [
     "ViewerError", "MeshcatServer", "RobotScene", "open_viewer", "animate", "live",
     "export_html", "export_pose_html", "robot_for", "wheel_angles",
     "screenshot", "find_chromium", "configure_parser", "command", "DEFAULT_PORT", "LOOPBACK",
+    "mesh_roots", "MAX_FRAMES",
 ]
 
 #: The address our web server listens on unless a host is given: this machine only.
@@ -70,6 +71,9 @@ DEFAULT_PORT = 7000
 DEFAULT_TRIES = 20
 #: Animation frames per second of displayed time.
 DEFAULT_FPS = 30
+#: Most animation frames in one scene (about 17 min of playback at 30 fps): each frame holds
+#: every visual's pose, in this process, in the server and in an exported page.
+MAX_FRAMES = 30_000
 #: Seconds to wait for the server process to be ready, and for any answer of a server.
 START_TIMEOUT = 15.0
 REPLY_TIMEOUT = 10.0
@@ -78,6 +82,9 @@ _ROOT = "mobman"
 _REFERENCE_COLOR = 0x2CA02C  # h*: green
 _ACTUAL_COLOR = 0xD62728  # h: red
 _GROUND_COLOR = 0x9A9A9A
+_CLOCK = f"{_ROOT}/clock"  # an empty node whose x position is the simulated time shown [s]
+#: The page's time readout and path legend (run in the browser, exported or served).
+OVERLAY_SCRIPT = Path(__file__).with_name("data") / "viewer_overlay.js"
 _SPOKE_COLOR = 0xD0D0D0  # a light bar across each (black) wheel, so that turning shows
 #: Camera direction from the scene's centre (world x, y, z; looking at the robot's left front).
 _CAMERA_DIRECTION = np.array([1.0, -1.4, 1.3]) / np.linalg.norm([1.0, -1.4, 1.3])
@@ -106,6 +113,14 @@ def _check_fps(fps: Any) -> int:
     if isinstance(fps, bool) or not isinstance(fps, (int, np.integer)) or not 1 <= fps <= 240:
         raise ParameterError("fps", fps, "an integer in 1..240 [frames/s]")
     return int(fps)
+
+
+def _check_frames(span: float, speed: float, fps: int) -> None:
+    """Refuse an animation of more than MAX_FRAMES frames (``span`` [s] of simulated time)."""
+    if span * fps / speed > MAX_FRAMES:
+        raise ParameterError("speed", speed, f">= {span * fps / MAX_FRAMES:.3g} (x real time) "
+                             f"for {span:g} s at {fps} frames/s", hint=f"at most {MAX_FRAMES} "
+                             "animation frames; raise --speed or lower --fps")
 
 
 def _is_loopback(host: str) -> bool:
@@ -169,18 +184,47 @@ def wheel_angles(robot: MobileManipulator, p: np.ndarray) -> np.ndarray:
 # -- the scene ---------------------------------------------------------------------------------
 def visual_model(robot: MobileManipulator):
     """The robot's visual geometry (a ``pin.GeometryModel``): its own (composed robots) or
-    from the visuals of its URDF."""
+    from the visuals of its URDF. Its meshes must lie in :func:`mesh_roots` (see there)."""
     import pinocchio as pin
 
     if robot.visual_model is not None:
-        return robot.visual_model
-    if robot.urdf is None:
+        geometry = robot.visual_model
+    elif robot.urdf is None:
         raise ParameterError("robot", robot.model.name, "a robot built from a URDF (robot.urdf)")
-    try:
-        return pin.buildGeomFromUrdfString(robot.model, robot.urdf, pin.GeometryType.VISUAL)
-    except (RuntimeError, ValueError) as exc:
-        raise UrdfError(f"cannot build the visual geometry from the robot's URDF: {exc}"
-                        ) from None
+    else:
+        try:
+            geometry = pin.buildGeomFromUrdfString(robot.model, robot.urdf,
+                                                   pin.GeometryType.VISUAL)
+        except (RuntimeError, ValueError) as exc:
+            raise UrdfError(f"cannot build the visual geometry from the robot's URDF: {exc}"
+                            ) from None
+    _check_meshes(geometry)
+    return geometry
+
+
+def mesh_roots() -> tuple[Path, ...]:
+    """The folders whose mesh files the viewer reads: this package's and example-robot-data's
+    share folder. A scene sends each mesh's bytes to the browser (and an exported page embeds
+    them), so a URDF naming ``/home/me/.ssh/id_rsa.obj`` must not make them part of a page."""
+    roots = [Path(__file__).resolve().parent]
+    with contextlib.suppress(MobmanError):
+        from .robots import example_robot_data_dir
+
+        roots.append(example_robot_data_dir().resolve().parent)
+    return tuple(roots)
+
+
+def _check_meshes(geometry: Any) -> None:
+    roots = mesh_roots()
+    for obj in geometry.geometryObjects:
+        path = str(obj.meshPath)
+        if not (os.sep in path or Path(path).is_absolute()):
+            continue  # a primitive ("BOX", "CYLINDER", ...): no file
+        resolved = Path(path).resolve()  # symbolic links and ".." followed
+        if not any(resolved.is_relative_to(root) for root in roots):
+            raise UrdfError(f"mesh {path!r} of {obj.name!r} is outside the folders the viewer "
+                            f"reads ({', '.join(str(r) for r in roots)}): its bytes would be "
+                            "sent to the browser; copy the mesh into one of them")
 
 
 class RobotScene:
@@ -339,15 +383,36 @@ class RobotScene:
             when = t[0] if at is None else at
             self.display(_interpolate(t, result.q, when)[0],
                          _interpolate(t, wheels, when)[0])
+            self.set_clock(when)
             return
         # frame k shows t0 + k speed / fps; the last frame is the last sample (a fractional k)
+        _check_frames(t[-1] - t[0], speed, fps)
         span = (t[-1] - t[0]) * fps / speed
         keys = np.arange(0.0, span, 1.0)
         keys = np.append(keys[keys < span - 1e-9], span)
         times = t[0] + keys * speed / fps
         qs, ws = _interpolate(t, result.q, times), _interpolate(t, wheels, times)
         self.display(qs[0], ws[0])
-        self.viewer.set_animation(self.animation(keys, qs, ws, fps), play=play, repetitions=1)
+        self.set_clock(times[0])
+        animation = self.animation(keys, qs, ws, fps)
+        animation.clips[self.viewer[_CLOCK].path] = self._clock_clip(keys, times, fps)
+        self.viewer.set_animation(animation, play=play, repetitions=1)
+
+    def set_clock(self, t: float) -> None:
+        """Show simulated time t [s] in the page's readout (the x position of the clock
+        node, an empty group read by ``data/viewer_overlay.js``)."""
+        import meshcat.transformations as tf
+
+        self.viewer[_CLOCK].set_transform(tf.translation_matrix([float(t), 0.0, 0.0]))
+
+    @staticmethod
+    def _clock_clip(keys: np.ndarray, times: np.ndarray, fps: int):
+        """The clock node's track: at frame keys[k], x = times[k] [s]."""
+        from meshcat.animation import AnimationClip, AnimationTrack
+
+        positions = [[float(t), 0.0, 0.0] for t in times]
+        return AnimationClip(fps=fps, tracks={"position": AnimationTrack(
+            "position", "vector3", keys.tolist(), positions)})
 
     def animation(self, keys: np.ndarray, qs: np.ndarray, wheels: np.ndarray, fps: int):
         """A ``meshcat.animation.Animation``: the pose (qs[k], wheels[k]) at frame keys[k].
@@ -735,7 +800,7 @@ def export_html(result: Result, path: str | Path, *, robot: MobileManipulator | 
     viewer = _offline_viewer()
     scene = RobotScene(robot_for(result) if robot is None else robot, viewer)
     scene.show(result, speed=speed, fps=fps, at=at)
-    return atomic_write_text(Path(path), viewer.static_html())
+    return atomic_write_text(Path(path), with_overlay(viewer.static_html()))
 
 
 def export_pose_html(q: Sequence[float] | np.ndarray, path: str | Path, *,
@@ -754,7 +819,16 @@ def export_pose_html(q: Sequence[float] | np.ndarray, path: str | Path, *,
     scene = RobotScene(robot, viewer)
     scene.frame(scene._points_of(q[None, :]))
     scene.display(q, wheel_angles)
-    return atomic_write_text(Path(path), viewer.static_html())
+    return atomic_write_text(Path(path), with_overlay(viewer.static_html()))
+
+
+def with_overlay(html: str) -> str:
+    """A meshcat page with :data:`OVERLAY_SCRIPT` (time readout, path legend) added."""
+    script = OVERLAY_SCRIPT.read_text(encoding="utf-8")
+    head, body, tail = html.rpartition("</body>")
+    if not body:
+        raise ViewerError("the meshcat page has no </body>: cannot add the overlay")
+    return f"{head}<script>\n{script}</script>\n{body}{tail}"
 
 
 def live(scenario: str, *, controller: str = "bspline", duration: float | None = None,
@@ -779,6 +853,7 @@ def live(scenario: str, *, controller: str = "bspline", duration: float | None =
     speed = _check_positive("speed", speed, "(x real time)")
     fps = _check_fps(fps)
     total = spec.duration if duration is None else _check_positive("duration", duration, "[s]")
+    _check_frames(total, speed, fps)
     robot = MobileManipulator.from_params(spec.params)
     inner = make_controller(controller, robot)
     if viewer is None:
@@ -808,6 +883,7 @@ def live(scenario: str, *, controller: str = "bspline", duration: float | None =
         if ahead > 0:
             time.sleep(ahead)
         scene.display(q, wheel_angles(robot, np.vstack([state["p0"], p]))[1])
+        scene.set_clock(t)
         if spec.kind == "cartesian":
             state["h"].append(robot.ee_position(q))
             if time.perf_counter() - state["drawn"] > 0.5:
@@ -823,6 +899,7 @@ def live(scenario: str, *, controller: str = "bspline", duration: float | None =
             self.model = getattr(inner, "model", None)  # the result's "params" label
 
         def reset(self, dt: float) -> None:
+            super().reset(dt)
             inner.reset(dt)
 
         def compute(self, t, measurement, reference):

@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mobman_pin import viz
-from mobman_pin.errors import ParameterError
+from mobman_pin import cli, viz
+from mobman_pin.errors import ParameterError, UrdfError
 from mobman_pin.params import TABLE2
 from mobman_pin.results import Result
 from mobman_pin.scenarios import perturb_params, run_scenario
@@ -142,6 +142,95 @@ def test_importing_viz_loads_no_viewer_library():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=60, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def _status(port: int, host_header: str, path: str = "/static/", headers: dict | None = None,
+            address: str = "127.0.0.1") -> int:
+    import http.client
+
+    connection = http.client.HTTPConnection(address, port, timeout=10)
+    try:
+        connection.putrequest("GET", path, skip_host=True)
+        connection.putheader("Host", host_header)
+        for name, value in (headers or {}).items():
+            connection.putheader(name, value)
+        connection.endheaders()
+        return connection.getresponse().status
+    finally:
+        connection.close()
+
+
+_UPGRADE = {"Upgrade": "websocket", "Connection": "Upgrade", "Sec-WebSocket-Version": "13",
+            "Sec-WebSocket-Key": "dGhlIHNhbXBsZSBub25jZQ=="}
+
+
+@pytest.mark.parametrize("host_header, status", [
+    ("127.0.0.1:{port}", 200), ("localhost:{port}", 200), ("127.0.0.1", 200),
+    ("LOCALHOST:{port}", 200), ("[::1]:{port}", 200),
+    ("evil.example", 403), ("evil.example:{port}", 403), ("127.0.0.1.evil.example", 403),
+    ("localhost.evil.example:{port}", 403), ("10.0.0.7:{port}", 403), ("", 403),
+])
+def test_only_requests_for_this_servers_address_are_served(server, host_header, status):
+    """DNS rebinding: a page of evil.example whose name now resolves to 127.0.0.1 sends
+    Host: evil.example (with a matching Origin): it gets 403, for the page and the scene."""
+    header = host_header.format(port=server.port)
+    assert _status(server.port, header) == status
+    origin = {"Origin": f"http://{header}"} if header else {}
+    assert _status(server.port, header, "/", {**_UPGRADE, **origin}) == (
+        101 if status == 200 else 403)
+
+
+def _rss(pid: int) -> int:
+    """Resident memory of a process [bytes] (from /proc)."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) * 1024
+    raise AssertionError("no VmRSS")
+
+
+@needs_proc
+def test_a_client_that_never_reads_is_dropped_and_the_servers_memory_stays_bounded():
+    import zmq
+
+    from mobman_pin._meshcat_server import MAX_PENDING_BYTES
+
+    with viz.MeshcatServer.start(port=0) as started, socket.socket() as client:
+        client.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+        client.connect(("127.0.0.1", started.port))
+        request = ["GET / HTTP/1.1", f"Host: 127.0.0.1:{started.port}",
+                   *(f"{k}: {v}" for k, v in _UPGRADE.items()), "", ""]
+        client.sendall("\r\n".join(request).encode())
+        answer = b""
+        while b"\r\n\r\n" not in answer:  # read the handshake's answer, then nothing more
+            answer += client.recv(1)
+        assert answer.startswith(b"HTTP/1.1 101")
+        commands = zmq.Context.instance().socket(zmq.REQ)
+        commands.setsockopt(zmq.RCVTIMEO, 10_000)
+        commands.setsockopt(zmq.LINGER, 0)
+        commands.connect(started.zmq_url)
+        try:
+            baseline, peak = _rss(started.pid), 0
+            for i in range(300):  # 300 MB of scene updates
+                commands.send_multipart([b"set_object", b"/mobman/x",
+                                         bytes([i % 251]) * 1_000_000])
+                assert commands.recv() == b"ok"
+                peak = max(peak, _rss(started.pid))
+        finally:
+            commands.close(linger=0)
+        assert peak - baseline < MAX_PENDING_BYTES + 80_000_000, (baseline, peak)
+        client.settimeout(20)
+        with contextlib.suppress(ConnectionResetError):
+            while client.recv(1 << 20):  # the server closed the connection: end of stream
+                pass
+
+
+@pytest.mark.skipif(not socket.has_ipv6, reason="no IPv6")
+def test_listening_on_every_ipv6_address_prints_a_url_that_reaches_the_server(capsys):
+    with viz.MeshcatServer.start(host="::", port=0) as started:
+        assert started.web_url == f"http://[::1]:{started.port}/static/"
+        with urllib.request.urlopen(started.web_url, timeout=10) as page:
+            assert b"MeshCat" in page.read()
+    assert "visible to the network" in capsys.readouterr().err
 
 
 # -- lifecycle ---------------------------------------------------------------------------------
@@ -327,7 +416,12 @@ def test_animation_covers_the_run_at_the_asked_speed(cartesian_run):
         tree = viewer.window._bridge.tree
         (packed,) = [node.animation for node in walk(tree) if node.animation is not None]
         animations = umsgpack.unpackb(packed)["animations"]
-        assert len(animations) == len(scene.geometry.geometryObjects)
+        # one clip per visual, and the clock's (the page's time readout)
+        assert len(animations) == len(scene.geometry.geometryObjects) + 1
+        clock = [a for a in animations if a["path"].endswith("/mobman/clock")]
+        times = [k["value"][0] for k in clock[0]["clip"]["tracks"][0]["keys"]]
+        assert times[0] == pytest.approx(cartesian_run.t[0])
+        assert times[-1] == pytest.approx(cartesian_run.t[-1])
         for animation in animations:
             keys = animation["clip"]["tracks"][0]["keys"]
             assert animation["clip"]["fps"] == fps
@@ -361,6 +455,53 @@ def test_animation_tracks_match_meshcats_own_recording():
             if track["name"] == ".quaternion":  # q and -q are one rotation
                 got *= np.sign(np.sum(got * want, axis=1, keepdims=True))
             np.testing.assert_allclose(got, want, atol=1e-12)
+
+
+def _robot_with_mesh(filename: str):
+    from mobman_pin.model import MobileManipulator
+    from mobman_pin.urdf import urdf_string
+
+    paper = MobileManipulator.from_params("table2")
+    sphere = '<geometry><sphere radius="0.03"/></geometry>'
+    text = urdf_string(TABLE2)
+    assert sphere in text
+    return MobileManipulator.from_urdf(
+        text.replace(sphere, f'<geometry><mesh filename="{filename}"/></geometry>'),
+        paper.description)
+
+
+def test_exported_pages_embed_only_meshes_of_known_roots(joint_run, tmp_path):
+    """A mesh named by a URDF becomes bytes of the page: only this package's and
+    example-robot-data's folders are read; anything else (directly, through '..' or a
+    symbolic link) is refused with one line and no page."""
+    from mobman_pin.robots import example_robot_data_dir
+
+    secret = tmp_path / "secret.obj"
+    secret.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    link = tmp_path / "inside.obj"
+    link.symlink_to(secret)
+    share = example_robot_data_dir()
+    mesh = share / "panda_description" / "meshes" / "collision" / "link4.stl"
+    escape = share / ("../" * len(share.parts)) / str(secret).lstrip("/")
+    for filename in (secret, link, escape):
+        with pytest.raises(UrdfError, match="outside the folders the viewer reads"):
+            viz.export_html(joint_run, tmp_path / "page.html", robot=_robot_with_mesh(filename))
+        assert not (tmp_path / "page.html").exists()
+    page = viz.export_html(joint_run, tmp_path / "page.html", robot=_robot_with_mesh(mesh))
+    assert page.stat().st_size > 0
+
+
+def test_the_frame_count_is_bounded(joint_run, tmp_path, capsys):
+    joint_run.save(tmp_path / "run", plots=False)
+    started = time.monotonic()
+    status = cli.main(["viz", str(tmp_path / "run"), "--html", str(tmp_path / "x.html"),
+                       "--speed", "1e-5"])
+    error = capsys.readouterr().err
+    assert status == 2 and error.count("\n") == 1 and "--speed" in error and "speed" in error
+    assert not (tmp_path / "x.html").exists() and time.monotonic() - started < 10
+    with pytest.raises(ParameterError, match=f"at most {viz.MAX_FRAMES}") as info:
+        viz.live("scenario4", speed=1e-3)
+    assert info.value.field == "speed"
 
 
 def test_bad_display_options_are_refused(joint_run, tmp_path):
