@@ -1,10 +1,11 @@
 """External disturbances tau_d(t) in the reduced space (eqs 15, 18, 36-40).
 
 tau_d enters the reduced dynamics as D_bar v-dot + C_bar v + G_bar = E_bar tau - tau_d (eq 18),
-so a *positive* component opposes a positive actuator effort. It has five components in the
-order of :data:`mobman_pin.references.AXES`: a force [N] on the linear axis, then torques [N m]
-on the heading and on joints q1, q2, q3. Every disturbance returns these values as given by the
-paper; applying the sign of eq 18 is the simulator's job.
+so a *positive* component opposes a positive actuator effort. It has ``size`` = 2 + n components
+in the order of :func:`mobman_pin.references.axis_names` (five, ``AXES``, for the paper's robot,
+the default): a force [N] on the linear axis, then torques [N m] on the heading and on joints
+q1..qn (a force [N] on a prismatic joint). Every disturbance returns these values as given by
+the paper; applying the sign of eq 18 is the simulator's job.
 
 Eqs 36-40 switch on abruptly: each term is zero before its onset and bias + amplitude
 sin(omega t + phase) from the onset on, with the sine of t (not of t - onset), so tau_d jumps at
@@ -23,7 +24,14 @@ from typing import Any
 import numpy as np
 
 from mobman_pin.errors import ParameterError
-from mobman_pin.references import AXES, _as_float, _as_times, _check_time, axis_index
+from mobman_pin.references import (
+    AXES,
+    _as_float,
+    _as_times,
+    _check_time,
+    axis_index,
+    axis_names,
+)
 
 __all__ = [
     "Disturbance",
@@ -37,23 +45,30 @@ __all__ = [
 ]
 
 _N_AXES = len(AXES)
-_UNITS = "[N, N m, N m, N m, N m]"
+_UNITS = "[N, N m, then N m or N per joint]"
+
+
+def _check_size(size: Any) -> int:
+    """The number of axes 2 + n (>= 3), or a ParameterError naming ``size``."""
+    if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or size < 3:
+        raise ParameterError("size", size, "an integer >= 3: the robot's nv = 2 + n (5 for the "
+                             "paper's robot)")
+    return int(size)
 
 
 class Disturbance(ABC):
-    """tau_d(t): a force/torque vector of shape (5,) [N, N m, N m, N m, N m] (eq 18)."""
+    """tau_d(t): a force/torque vector of shape (2+n,) [N, N m, then N m or N] (eq 18)."""
 
     @abstractmethod
     def __call__(self, t: float) -> np.ndarray:
-        """tau_d at time ``t`` [s], a new array of shape (5,)."""
+        """tau_d at time ``t`` [s], a new array of shape (2+n,)."""
 
     def sample(self, ts: np.ndarray) -> np.ndarray:
-        """tau_d at each time of ``ts`` (N,) [s]: shape (N, 5)."""
+        """tau_d at each time of ``ts`` (N,) [s]: shape (N, 2+n)."""
         ts = _as_times(ts)
-        out = np.empty((ts.size, _N_AXES))
-        for i, t in enumerate(ts.tolist()):
-            out[i] = self(t)
-        return out
+        if not ts.size:
+            return np.empty((0, len(self(0.0))))
+        return np.array([self(t) for t in ts.tolist()])
 
     def __add__(self, other: object) -> SumDisturbance:
         if not isinstance(other, Disturbance):
@@ -89,14 +104,14 @@ class SumDisturbance(Disturbance):
         object.__setattr__(self, "terms", tuple(flat))
 
     def __call__(self, t: float) -> np.ndarray:
-        """Sum of the terms at ``t`` [s], shape (5,)."""
+        """Sum of the terms at ``t`` [s], shape (2+n,)."""
         out = self.terms[0](t)
         for term in self.terms[1:]:
             out += term(t)
         return out
 
     def sample(self, ts: np.ndarray) -> np.ndarray:
-        """Sum of the terms' samples at ``ts`` (N,) [s], shape (N, 5)."""
+        """Sum of the terms' samples at ``ts`` (N,) [s], shape (N, 2+n)."""
         out = self.terms[0].sample(ts)
         for term in self.terms[1:]:
             out += term.sample(ts)
@@ -105,16 +120,21 @@ class SumDisturbance(Disturbance):
 
 @dataclass(frozen=True)
 class NoDisturbance(Disturbance):
-    """tau_d = 0 (scenarios 1, 3 and 4)."""
+    """tau_d = 0 (scenarios 1, 3 and 4), of ``size`` = 2 + n axes."""
+
+    size: int = _N_AXES
+
+    def __post_init__(self) -> None:
+        _check_size(self.size)
 
     def __call__(self, t: float) -> np.ndarray:
-        """Zeros, shape (5,)."""
+        """Zeros, shape (size,)."""
         _check_time(t)
-        return np.zeros(_N_AXES)
+        return np.zeros(self.size)
 
     def sample(self, ts: np.ndarray) -> np.ndarray:
-        """Zeros, shape (N, 5)."""
-        return np.zeros((_as_times(ts).size, _N_AXES))
+        """Zeros, shape (N, size)."""
+        return np.zeros((_as_times(ts).size, self.size))
 
 
 @dataclass(frozen=True)
@@ -122,12 +142,14 @@ class Sinusoid(Disturbance):
     """One term of eqs 36-40 on one axis: 0 before onset, then bias + amplitude sin(omega t + phi).
 
     Attributes:
-        axis: the axis it acts on, a name of :data:`AXES` or an index 0..4 (stored as the name).
+        axis: the axis it acts on, a name of :func:`axis_names` or an index 0..size-1 (stored
+            as the name).
         onset: switch-on time [s].
         bias: constant part [N or N m].
         amplitude: amplitude of the oscillation [N or N m].
         omega: angular frequency [rad/s].
         phase: phase [rad] at t = 0 (not at the onset); pi/2 gives a cosine.
+        size: the number of axes 2 + n of the output (5: the paper's robot).
     """
 
     axis: str | int
@@ -137,27 +159,28 @@ class Sinusoid(Disturbance):
     amplitude: float = 0.0
     omega: float = 0.0
     phase: float = 0.0
+    size: int = _N_AXES
     _index: int = field(default=0, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        index = axis_index(self.axis)
-        object.__setattr__(self, "axis", AXES[index])
+        index = axis_index(self.axis, _check_size(self.size))
+        object.__setattr__(self, "axis", axis_names(self.size)[index])
         object.__setattr__(self, "_index", index)
         for name in ("onset", "bias", "amplitude", "omega", "phase"):
             object.__setattr__(self, name, _as_float(name, getattr(self, name)))
 
     def __call__(self, t: float) -> np.ndarray:
-        """The term at ``t`` [s] on its axis, zeros elsewhere; shape (5,)."""
+        """The term at ``t`` [s] on its axis, zeros elsewhere; shape (size,)."""
         _check_time(t)
-        out = np.zeros(_N_AXES)
+        out = np.zeros(self.size)
         if t >= self.onset:
             out[self._index] = self.bias + self.amplitude * math.sin(self.omega * t + self.phase)
         return out
 
     def sample(self, ts: np.ndarray) -> np.ndarray:
-        """Vectorised :meth:`__call__` at ``ts`` (N,) [s], shape (N, 5)."""
+        """Vectorised :meth:`__call__` at ``ts`` (N,) [s], shape (N, size)."""
         ts = _as_times(ts)
-        out = np.zeros((ts.size, _N_AXES))
+        out = np.zeros((ts.size, self.size))
         value = self.bias + self.amplitude * np.sin(self.omega * ts + self.phase)
         out[:, self._index] = np.where(ts >= self.onset, value, 0.0)
         return out
@@ -165,32 +188,35 @@ class Sinusoid(Disturbance):
 
 @dataclass(frozen=True)
 class Step(Disturbance):
-    """0 for t < onset, ``amplitude`` [N or N m] from ``onset`` [s] on, on one axis."""
+    """0 for t < onset, ``amplitude`` [N or N m] from ``onset`` [s] on, on one axis of
+    ``size`` = 2 + n."""
 
     axis: str | int
     onset: float
     amplitude: float
+    _: KW_ONLY
+    size: int = _N_AXES
     _index: int = field(default=0, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        index = axis_index(self.axis)
-        object.__setattr__(self, "axis", AXES[index])
+        index = axis_index(self.axis, _check_size(self.size))
+        object.__setattr__(self, "axis", axis_names(self.size)[index])
         object.__setattr__(self, "_index", index)
         for name in ("onset", "amplitude"):
             object.__setattr__(self, name, _as_float(name, getattr(self, name)))
 
     def __call__(self, t: float) -> np.ndarray:
-        """The step at ``t`` [s], shape (5,)."""
+        """The step at ``t`` [s], shape (size,)."""
         _check_time(t)
-        out = np.zeros(_N_AXES)
+        out = np.zeros(self.size)
         if t >= self.onset:
             out[self._index] = self.amplitude
         return out
 
     def sample(self, ts: np.ndarray) -> np.ndarray:
-        """Vectorised :meth:`__call__` at ``ts`` (N,) [s], shape (N, 5)."""
+        """Vectorised :meth:`__call__` at ``ts`` (N,) [s], shape (N, size)."""
         ts = _as_times(ts)
-        out = np.zeros((ts.size, _N_AXES))
+        out = np.zeros((ts.size, self.size))
         out[:, self._index] = np.where(ts >= self.onset, self.amplitude, 0.0)
         return out
 
@@ -204,7 +230,7 @@ class SinusoidBank(Disturbance):
     ufuncs on arrays this small); :meth:`sample` is vectorised over times and terms.
 
     Attributes:
-        terms: the K terms, any axes, any onsets.
+        terms: the K terms, any axes, any onsets, all of the same ``size``.
     """
 
     terms: tuple[Sinusoid, ...]
@@ -222,6 +248,9 @@ class SinusoidBank(Disturbance):
         for k, term in enumerate(terms):
             if not isinstance(term, Sinusoid):
                 raise ParameterError(f"terms[{k}]", term, "a Sinusoid")
+            if term.size != terms[0].size:
+                raise ParameterError(f"terms[{k}].size", term.size,
+                                     f"terms[0].size = {terms[0].size}")
         object.__setattr__(self, "terms", terms)
         # Sorted by onset, so the scalar path stops at the first term not yet switched on.
         ordered = sorted(terms, key=lambda term: term.onset)
@@ -230,9 +259,9 @@ class SinusoidBank(Disturbance):
             for term in ordered
         )
         object.__setattr__(self, "_rows", rows)
-        # (K,) arrays onset, bias, amplitude, omega, phase and the (5, K) axis-mixing matrix.
+        # (K,) arrays onset, bias, amplitude, omega, phase and the (size, K) axis-mixing matrix.
         columns = [np.array(column, dtype=float) for column in zip(*rows, strict=True)][1:]
-        mix = np.zeros((_N_AXES, len(rows)))
+        mix = np.zeros((self.size, len(rows)))
         mix[[row[0] for row in rows], np.arange(len(rows))] = 1.0
         arrays = (*columns, mix)
         for array in arrays:
@@ -240,14 +269,19 @@ class SinusoidBank(Disturbance):
         object.__setattr__(self, "_arrays", arrays)
 
     @property
+    def size(self) -> int:
+        """The number of axes 2 + n of the output."""
+        return self.terms[0].size
+
+    @property
     def onsets(self) -> tuple[float, ...]:
         """Distinct switch-on times [s], increasing: tau_d is discontinuous there."""
         return tuple(sorted({row[1] for row in self._rows}))
 
     def __call__(self, t: float) -> np.ndarray:
-        """Sum of the active terms at ``t`` [s], shape (5,)."""
+        """Sum of the active terms at ``t`` [s], shape (size,)."""
         _check_time(t)
-        out = [0.0, 0.0, 0.0, 0.0, 0.0]
+        out = [0.0] * self.terms[0].size
         for index, onset, bias, amplitude, omega, phase in self._rows:
             if t < onset:
                 break
@@ -255,7 +289,7 @@ class SinusoidBank(Disturbance):
         return np.array(out)
 
     def sample(self, ts: np.ndarray) -> np.ndarray:
-        """Vectorised :meth:`__call__` at ``ts`` (N,) [s], shape (N, 5)."""
+        """Vectorised :meth:`__call__` at ``ts`` (N,) [s], shape (N, size)."""
         ts = _as_times(ts)
         onset, bias, amplitude, omega, phase, mix = self._arrays
         value = bias + amplitude * np.sin(np.outer(ts, omega) + phase)  # (N, K)
@@ -265,23 +299,27 @@ class SinusoidBank(Disturbance):
 
 @dataclass(frozen=True)
 class FunctionDisturbance(Disturbance):
-    """A user function t [s] -> array-like (5,) [N, N m, N m, N m, N m].
+    """A user function t [s] -> array-like (size,) [N, N m, then N m or N per joint].
 
-    Its output is checked (shape (5,), finite) on every call; a bad output raises a
+    Its output is checked (shape (size,), finite) on every call; a bad output raises a
     ParameterError naming the function.
 
     Attributes:
         fn: the function.
         name: name used in error messages (default: the function's qualified name).
+        size: the number of axes 2 + n (5: the paper's robot).
     """
 
     fn: Callable[[float], Any]
     _: KW_ONLY
     name: str = ""
+    size: int = _N_AXES
 
     def __post_init__(self) -> None:
+        _check_size(self.size)
         if not callable(self.fn):
-            raise ParameterError("fn", self.fn, f"a callable t [s] -> array-like (5,) {_UNITS}")
+            raise ParameterError("fn", self.fn,
+                                 f"a callable t [s] -> array-like ({self.size},) {_UNITS}")
         if not isinstance(self.name, str):
             raise ParameterError("name", self.name, "a string")
         if not self.name:
@@ -289,7 +327,7 @@ class FunctionDisturbance(Disturbance):
             object.__setattr__(self, "name", name)
 
     def __call__(self, t: float) -> np.ndarray:
-        """``fn(t)`` as a new float array of shape (5,)."""
+        """``fn(t)`` as a new float array of shape (size,)."""
         _check_time(t)
         raw = self.fn(t)
         field_name = f"{self.name}({t!r})"
@@ -297,14 +335,14 @@ class FunctionDisturbance(Disturbance):
             out = np.array(raw, dtype=float)
         except (TypeError, ValueError):
             raise ParameterError(
-                field_name, raw, f"an array-like of {_N_AXES} numbers {_UNITS}"
+                field_name, raw, f"an array-like of {self.size} numbers {_UNITS}"
             ) from None
-        if out.shape != (_N_AXES,):
+        if out.shape != (self.size,):
             raise ParameterError(
-                field_name, raw, f"shape ({_N_AXES},) {_UNITS}, got shape {out.shape}"
+                field_name, raw, f"shape ({self.size},) {_UNITS}, got shape {out.shape}"
             )
         if not np.all(np.isfinite(out)):
-            raise ParameterError(field_name, raw, f"{_N_AXES} finite numbers {_UNITS}")
+            raise ParameterError(field_name, raw, f"{self.size} finite numbers {_UNITS}")
         return out
 
 

@@ -1,9 +1,10 @@
 """Reference trajectories: smooth joint-space profiles (eqs 34-35) and Cartesian paths (eqs 45-46).
 
-Joint-space references live in the reduced ("paper") coordinates, five axes in the order
-:data:`AXES`: p = [p_ml, p_ma, q1, q2, q3], where p_ml is the distance travelled along the
-heading [m], p_ma = phi the heading [rad], and q1, q2, q3 the arm's joint angles [rad]; p-dot = v
-(eq 21). Cartesian references are end-effector positions h* = [x*, y*, z*] in the world frame [m].
+Joint-space references live in the reduced ("paper") coordinates, 2 + n axes in the order
+:func:`axis_names` gives (:data:`AXES` for the paper's n = 3): p = [p_ml, p_ma, q1, ..., qn],
+where p_ml is the distance travelled along the heading [m], p_ma = phi the heading [rad], and
+q1..qn the arm's joint positions [rad, or m for a prismatic joint]; p-dot = v (eq 21).
+Cartesian references are end-effector positions h* = [x*, y*, z*] in the world frame [m].
 
 Eq 35, as printed, is wrong. It writes B(tau) = sum_k delta_k tau^k with n = 6 and all-positive
 coefficients delta_1..delta_6 = 252, 1050, 1800, 1575, 700, 126, which gives B(1) = 5503 instead
@@ -40,6 +41,7 @@ from mobman_pin.errors import ParameterError
 
 __all__ = [
     "AXES",
+    "axis_names",
     "axis_index",
     "bezier",
     "BezierSegment",
@@ -56,22 +58,29 @@ AXES: tuple[str, str, str, str, str] = ("linear", "angular", "q1", "q2", "q3")
 """Names of the five reduced coordinates, in order: p_ml [m], p_ma = phi [rad], q1, q2, q3 [rad]."""
 
 _N_AXES = len(AXES)
-_UNITS = ("m", "rad", "rad", "rad", "rad")
+
+
+def axis_names(size: int) -> tuple[str, ...]:
+    """Names of the ``size`` = 2 + n reduced coordinates: ``("linear", "angular", "q1", ...,
+    "qn")`` (the robot's ``axes``; :data:`AXES` for size 5)."""
+    return ("linear", "angular", *(f"q{k}" for k in range(1, size - 1)))
 
 
 # --------------------------------------------------------------------------- validation helpers
 # (shared, privately, with mobman_pin.disturbances)
 
 
-def axis_index(axis: str | int) -> int:
-    """Index (0..4) of an axis given by name (one of :data:`AXES`) or by index."""
+def axis_index(axis: str | int, size: int = _N_AXES) -> int:
+    """Index (0..size-1) of an axis given by name (one of :func:`axis_names`) or by index."""
+    names = AXES if size == _N_AXES else axis_names(size)
     if isinstance(axis, str):
-        if axis in AXES:
-            return AXES.index(axis)
+        if axis in names:
+            return names.index(axis)
     elif not isinstance(axis, bool) and isinstance(axis, (int, np.integer)):
-        if 0 <= int(axis) < _N_AXES:
+        if 0 <= int(axis) < size:
             return int(axis)
-    raise ParameterError("axis", axis, f"one of {', '.join(AXES)} or an index 0..{_N_AXES - 1}")
+    shown = ", ".join(names) if size <= 8 else f"linear, angular, q1, ..., q{size - 2}"
+    raise ParameterError("axis", axis, f"one of {shown} or an index 0..{size - 1}")
 
 
 def _as_float(name: str, value: Any) -> float:
@@ -329,56 +338,70 @@ class AxisProfile:
 
 
 class JointReference(ABC):
-    """A reference p*(t) in the reduced coordinates (:data:`AXES`), with its two derivatives."""
+    """A reference p*(t) in the reduced coordinates (:func:`axis_names`), with its two
+    derivatives."""
 
     @abstractmethod
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(p*, p*-dot, p*-ddot) at time ``t`` [s], each shape (5,) [m | rad, per s, per s^2]."""
+        """(p*, p*-dot, p*-ddot) at time ``t`` [s], each shape (2+n,) [m | rad, per s, per
+        s^2]."""
 
     def sample(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``evaluate`` at each time of ``ts`` (N,) [s]: three arrays of shape (N, 5)."""
+        """``evaluate`` at each time of ``ts`` (N,) [s]: three arrays of shape (N, 2+n)."""
         ts = _as_times(ts)
-        out = np.empty((3, ts.size, _N_AXES))
-        for i, t in enumerate(ts.tolist()):
-            out[0, i], out[1, i], out[2, i] = self.evaluate(t)
-        return out[0], out[1], out[2]
+        rows = [self.evaluate(t) for t in ts.tolist()]
+        if not rows:
+            size = len(self.evaluate(0.0)[0])
+            return tuple(np.empty((0, size)) for _ in range(3))  # type: ignore[return-value]
+        return tuple(np.array([row[k] for row in rows]) for k in range(3))  # type: ignore
+
+
+def _size(name: str, values: Any) -> int:
+    """The number of axes of an initial-values vector: 2 + n, at least 3."""
+    size = np.shape(values)[0] if np.ndim(values) == 1 else -1
+    if size < 3:
+        raise ParameterError(name, values, "one value per axis: [linear, angular, q1, ..., qn], "
+                             "n >= 1 (5 for the paper's robot)")
+    return size
 
 
 @dataclass(frozen=True)
 class BezierReference(JointReference):
-    """Eq 34 on each of the five axes: one :class:`AxisProfile` per axis, in :data:`AXES` order."""
+    """Eq 34 on each of the 2 + n axes: one :class:`AxisProfile` per axis, in
+    :func:`axis_names` order (:data:`AXES` for the paper's robot)."""
 
-    axes: tuple[AxisProfile, AxisProfile, AxisProfile, AxisProfile, AxisProfile]
+    axes: tuple[AxisProfile, ...]
 
     def __post_init__(self) -> None:
+        allowed = "2 + n >= 3 AxisProfile, one per axis (linear, angular, q1, ..., qn)"
         if isinstance(self.axes, AxisProfile) or not isinstance(self.axes, Iterable):
-            raise ParameterError("axes", self.axes, f"{_N_AXES} AxisProfile, one per axis {AXES}")
+            raise ParameterError("axes", self.axes, allowed)
         axes = tuple(self.axes)
-        if len(axes) != _N_AXES:
-            raise ParameterError(
-                "axes", f"{len(axes)} profiles", f"{_N_AXES} AxisProfile, one per axis {AXES}"
-            )
-        for name, profile in zip(AXES, axes, strict=True):
+        if len(axes) < 3:
+            raise ParameterError("axes", f"{len(axes)} profiles", allowed)
+        for name, profile in zip(axis_names(len(axes)), axes, strict=True):
             if not isinstance(profile, AxisProfile):
                 raise ParameterError(f"axes[{name}]", profile, "an AxisProfile")
         object.__setattr__(self, "axes", axes)
 
     @classmethod
     def constant(cls, values: Sequence[float]) -> BezierReference:
-        """Hold ``values`` (5,) [m, rad, rad, rad, rad] for all time."""
-        values = _as_vector("values", values, _N_AXES)
+        """Hold ``values`` (2+n,) [m, rad, then rad or m per joint] for all time."""
+        values = _as_vector("values", values, _size("values", values))
         return cls(tuple(AxisProfile(v) for v in values))
 
     @classmethod
     def from_endpoints(
         cls, initial: Sequence[float], final: Sequence[float], *, t1: float, t2: float
     ) -> BezierReference:
-        """Eq 34 with one transition from ``initial`` (5,) to ``final`` (5,) between t1 and t2 [s].
+        """Eq 34 with one transition from ``initial`` (2+n,) to ``final`` (2+n,) between t1
+        and t2 [s].
 
         Axes whose initial and final values are equal stay constant.
         """
-        initial = _as_vector("initial", initial, _N_AXES)
-        final = _as_vector("final", final, _N_AXES)
+        size = _size("initial", initial)
+        initial = _as_vector("initial", initial, size)
+        final = _as_vector("final", final, size)
         t1, t2 = _as_float("t1", t1), _as_float("t2", t2)
         if not t2 > t1:
             raise ParameterError("t2", t2, f"> t1 = {t1!r}")
@@ -395,35 +418,27 @@ class BezierReference(JointReference):
         initial: Sequence[float],
         waypoints: Mapping[str | int, Iterable[tuple[float, float, float]]],
     ) -> BezierReference:
-        """Start at ``initial`` (5,); ``waypoints`` maps an axis (name or index) to its
+        """Start at ``initial`` (2+n,); ``waypoints`` maps an axis (name or index) to its
         [(t1 [s], t2 [s], end), ...] (see :meth:`AxisProfile.from_waypoints`); other axes hold."""
-        initial = _as_vector("initial", initial, _N_AXES)
+        size = _size("initial", initial)
+        initial = _as_vector("initial", initial, size)
         if not isinstance(waypoints, Mapping):
             raise ParameterError("waypoints", waypoints, "a mapping axis -> [(t1, t2, end), ...]")
-        per_axis: list[Iterable[tuple[float, float, float]]] = [()] * _N_AXES
+        per_axis: list[Iterable[tuple[float, float, float]]] = [()] * size
         for axis, axis_waypoints in waypoints.items():
-            per_axis[axis_index(axis)] = axis_waypoints
+            per_axis[axis_index(axis, size)] = axis_waypoints
         return cls(
             tuple(AxisProfile.from_waypoints(a, w) for a, w in zip(initial, per_axis, strict=True))
         )
 
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Eq 34 on all axes at ``t`` [s]: (p*, p*-dot, p*-ddot), each shape (5,)."""
+        """Eq 34 on all axes at ``t`` [s]: (p*, p*-dot, p*-ddot), each shape (2+n,)."""
         _check_time(t)
-        a0, a1, a2, a3, a4 = self.axes
-        p0, v0, c0 = a0._evaluate(t)
-        p1, v1, c1 = a1._evaluate(t)
-        p2, v2, c2 = a2._evaluate(t)
-        p3, v3, c3 = a3._evaluate(t)
-        p4, v4, c4 = a4._evaluate(t)
-        return (
-            np.array((p0, p1, p2, p3, p4)),
-            np.array((v0, v1, v2, v3, v4)),
-            np.array((c0, c1, c2, c3, c4)),
-        )
+        p, v, a = zip(*[axis._evaluate(t) for axis in self.axes], strict=True)
+        return np.array(p), np.array(v), np.array(a)
 
     def sample(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Vectorised :meth:`evaluate` at ``ts`` (N,) [s]: three arrays of shape (N, 5)."""
+        """Vectorised :meth:`evaluate` at ``ts`` (N,) [s]: three arrays of shape (N, 2+n)."""
         ts = _as_times(ts)
         columns = [axis._sample(ts) for axis in self.axes]
         p, v, a = (np.stack([c[k] for c in columns], axis=1) for k in range(3))

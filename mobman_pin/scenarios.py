@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from . import robot_scenarios
 from .controllers import CONTROLLERS, AdaptiveGPI, Controller
 from .controllers.adaptive_gpi import TRAINED_WEIGHTS
 from .disturbances import Disturbance, paper_disturbance
@@ -33,6 +34,7 @@ from .kinematic_loop import KinematicLoop
 from .model import MobileManipulator
 from .params import RobotParams, load_params
 from .references import BezierReference, CartesianReference, JointReference, eq45_path, eq46_path
+from .registry import load_robot
 from .results import Result
 from .simulate import _seed, simulate
 
@@ -197,11 +199,19 @@ def run_scenario(name: str, *, controller: str | Controller = "bspline",
                  dt: float = 1e-3, substeps: int = 1, noise_std: float = 0.0,
                  disturbance_scale: float = 1.0, disturbance: Disturbance | None = None,
                  gains: Mapping[str, Any] | None = None,
-                 progress: bool | None = None) -> Result:
+                 progress: bool | None = None,
+                 robot: str | Path | MobileManipulator | None = None) -> Result:
     """Run one of the paper's scenarios.
 
     Args:
         name: scenario1 .. scenario4.
+        robot: a robot of the registry (:func:`mobman_pin.load_robot`: a name or a .toml/.urdf
+            file) or a MobileManipulator; None: the paper's robot of ``params``. The paper's
+            robot runs the paper's scenarios; any other robot the same scenarios carried over
+            by the rules of :mod:`mobman_pin.robot_scenarios` (start pose, joint profiles
+            within its limits, scaled disturbances, the path placed relative to its end
+            effector; ``mismatch`` scales its masses and inertias), without ``params`` or
+            ``plant_params``.
         controller: a built-in name or a Controller instance (which holds its own model).
         params: the controller's nominal parameters (default: the scenario's set).
         plant_params: the simulated plant's parameters (default: the nominal ones).
@@ -218,27 +228,55 @@ def run_scenario(name: str, *, controller: str | Controller = "bspline",
             :func:`make_controller`); not allowed with a Controller instance.
     """
     scenario = get_scenario(name)
-    nominal_params = _load(scenario.params if params is None else params, "params")
-    plant = _load(nominal_params if plant_params is None else plant_params, "plant_params")
-    if mismatch:
-        plant = perturb_params(plant, mismatch, seed)
-    nominal = MobileManipulator.from_params(nominal_params)
-    plant_model = nominal if plant == nominal_params else MobileManipulator.from_params(plant)
+    if robot is not None:
+        robot = robot if isinstance(robot, MobileManipulator) else load_robot(robot)
+        if robot_scenarios.is_paper_robot(robot):
+            if params is not None:
+                raise ParameterError("params", params, "None with robot (the paper's robot "
+                                     f"{robot.params.name} carries its parameters)")
+            params, robot = robot.params, None
+    if robot is None:
+        nominal_params = _load(scenario.params if params is None else params, "params")
+        plant = _load(nominal_params if plant_params is None else plant_params, "plant_params")
+        if mismatch:
+            plant = perturb_params(plant, mismatch, seed)
+        nominal = MobileManipulator.from_params(nominal_params)
+        plant_model = nominal if plant == nominal_params else MobileManipulator.from_params(plant)
+        q0: Any = scenario.q0
+        path = scenario.path() if scenario.kind == "cartesian" else None
+        joint_reference = scenario.joint_reference if scenario.kind == "joint" else None
+        scenario_disturbance = scenario.disturbance(disturbance_scale)
+    else:
+        for field, value in (("params", params), ("plant_params", plant_params)):
+            if value is not None:
+                raise ParameterError(field, value, "None with a robot other than the paper's "
+                                     "(use mismatch for a different plant)")
+        nominal = robot
+        plant_model = robot_scenarios.perturb_robot(robot, mismatch, seed) if mismatch else robot
+        q0 = robot.home()
+        path = (robot_scenarios.cartesian_path(name, robot, q0)
+                if scenario.kind == "cartesian" else None)
+        joint_reference = (lambda: robot_scenarios.joint_reference(name, robot, q0)) \
+            if scenario.kind == "joint" else None
+        scenario_disturbance = (robot_scenarios.disturbance(robot, q0, disturbance_scale)
+                                if scenario.disturbed else None)
     if gains and isinstance(controller, Controller):
         raise ParameterError("gains", dict(gains), "None with a Controller instance (it holds "
                              "its own gains)")
     ctrl = (controller if isinstance(controller, Controller)
             else make_controller(controller, nominal, **(gains or {})))
-    reference = (KinematicLoop(nominal, scenario.path(), kp=scenario.kp)
-                 if scenario.kind == "cartesian" else scenario.joint_reference())
+    reference = (KinematicLoop(nominal, path, kp=scenario.kp)
+                 if path is not None else joint_reference())
     try:
         result = simulate(plant_model, ctrl, reference,
                           duration=scenario.duration if duration is None else duration, dt=dt,
-                          substeps=substeps, q0=scenario.q0,
-                          disturbance=(scenario.disturbance(disturbance_scale)
+                          substeps=substeps, q0=q0,
+                          disturbance=(scenario_disturbance
                                        if disturbance is None else disturbance),
                           noise_std=noise_std, seed=seed, progress=progress, scenario=name)
     except DivergenceError as exc:
+        if robot is not None:
+            raise
         field, change = model_difference(plant, nominal_params)
         if change > 0:  # name the likely cause in the message
             exc.args = (f"{exc.args[0].split('; ')[0]}; likely cause: the plant "

@@ -398,14 +398,25 @@ def test_reference_constant() -> None:
     assert not v.any() and not a.any()
 
 
+def test_references_for_any_number_of_axes() -> None:
+    """An arm of n joints has 2 + n axes (issue 9): q4.. are named, sizes follow the input."""
+    ref = BezierReference.from_waypoints([0.0] * 10, {"q8": [(1.0, 2.0, 0.5)], 3: [(0, 1, 1)]})
+    p, v, a = ref.evaluate(5.0)
+    assert p.shape == v.shape == a.shape == (10,)
+    assert p[9] == 0.5 and p[3] == 1.0 and not v.any()
+    assert ref.sample(np.array([0.0, 1.5]))[0].shape == (2, 10)
+    with pytest.raises(ParameterError, match="q1, ..., q8"):
+        BezierReference.from_waypoints([0.0] * 10, {"q9": [(0, 1, 1)]})
+
+
 @pytest.mark.parametrize(
     ("make", "field"),
     [
-        (lambda: BezierReference((AxisProfile(0.0),) * 4), "axes"),
-        (lambda: BezierReference((AxisProfile(0.0),) * 6), "axes"),
+        (lambda: BezierReference((AxisProfile(0.0),) * 2), "axes"),
+        (lambda: BezierReference(()), "axes"),
         (lambda: BezierReference((AxisProfile(0.0),) * 4 + (0.0,)), "axes[q3]"),
         (lambda: BezierReference(AxisProfile(0.0)), "axes"),
-        (lambda: BezierReference.constant([0.0] * 4), "values"),
+        (lambda: BezierReference.constant([0.0] * 2), "values"),
         (lambda: BezierReference.constant([0.0, 0.0, math.nan, 0.0, 0.0]), "values"),
         (lambda: BezierReference.from_endpoints([0] * 5, [1] * 5, t1=3.0, t2=3.0), "t2"),
         (lambda: BezierReference.from_endpoints([0] * 5, [1] * 3, t1=0.0, t2=3.0), "final"),
@@ -415,11 +426,11 @@ def test_reference_constant() -> None:
         (lambda: BezierReference.from_waypoints([[0] * 5], {}), "initial"),
     ],
     ids=[
-        "4-axes",
-        "6-axes",
+        "2-axes",
+        "no-axes",
         "not-a-profile",
         "bare-profile",
-        "constant-4",
+        "constant-2",
         "constant-nan",
         "t2=t1",
         "final-3",
