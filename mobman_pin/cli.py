@@ -88,7 +88,7 @@ def _run_one(args: argparse.Namespace, scenario: str, controller: str,
                         plant_params=args.plant_params, mismatch=args.mismatch, seed=args.seed,
                         duration=args.duration if duration is None else duration, dt=args.dt,
                         substeps=args.substeps, noise_std=args.noise,
-                        gains=_controller_gains(args, controller))
+                        gains=_controller_gains(args, controller), robot=args.robot)
 
 
 def _run_keeping_partial(args: argparse.Namespace, scenario: str, controller: str, out: Path,
@@ -131,7 +131,7 @@ def _check_controller_options(args: argparse.Namespace, controllers: Sequence[st
                                  "an existing .npz file written by mobman train")
     args.controller_gains = {} if args.gains is None else load_gains(args.gains)
     check_gains({name: _controller_gains(args, name) for name in controllers},
-                _load_robot("table2", None),
+                _load_robot(None, None, args.robot) if args.robot else _load_robot("table2", None),
                 source=Path(args.gains).name if args.gains else "gains")
 
 
@@ -240,6 +240,10 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
 
 def _add_run_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--robot", default=None, metavar="NAME|FILE",
+                   help="a robot of `mobman robots` or a robot's .toml/.urdf description: the "
+                        "scenario carried over to it (mobman_pin.robot_scenarios); default: the "
+                        "paper's robot of --params")
     p.add_argument("--params", default=None,
                    help="the controller's nominal model: table2, table3 or a TOML file "
                         "(default: the scenario's)")

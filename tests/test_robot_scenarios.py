@@ -126,3 +126,14 @@ def test_a_robot_scenario_runs_and_tracks(registry):
 def test_robot_scenarios_refuse_paper_parameters(registry):
     with pytest.raises(mm.ParameterError, match="^params = 'table2'"):
         mm.run_scenario("scenario1", robot=registry["tiago"], params="table2")
+
+
+def test_cli_run_takes_a_robot(tmp_path, capsys):
+    from mobman_pin.cli import main
+
+    out = tmp_path / "run"
+    assert main(["run", "scenario2", "--controller", "pd", "--robot", "tiago-3dof",
+                 "--duration", "0.2", "--no-plot", "--out", str(out)]) == 0
+    assert (out / "metrics.json").is_file()
+    assert main(["run", "scenario2", "--robot", "nope", "--out", str(tmp_path / "x")]) == 2
+    assert "robot = 'nope'" in capsys.readouterr().err
