@@ -11,22 +11,33 @@ k-th child of ``SeedSequence(S).spawn``), three independent streams:
 - the measurement noise of :func:`mobman_pin.simulate.simulate` (standard deviation
   ``noise_std`` [m, rad], the same for every run).
 
-Every controller of a run sees the same draws. A (run, controller) pair is one Dask task; by
-default the tasks run on a :class:`distributed.LocalCluster` of worker processes on this machine,
-or, with ``scheduler="tcp://HOST:PORT"``, on an existing Dask cluster. A run that diverges is a
-result (a row with ``diverged = 1`` and the message); a worker that dies is not: the scheduler
-reschedules its tasks on another worker (up to ``distributed.scheduler.allowed-failures``
-deaths, 3 by default, then the task fails with ``KilledWorker``), and a task that raises is
-retried ``retries`` times. A task that still fails writes no row, so re-running the same sweep
-tries it again.
+Every controller of a run sees the same draws. The (run, controller) pairs are grouped into Dask
+tasks of up to :data:`MAX_GROUP` consecutive pairs (:func:`group_size`: a task costs ~0.09 s of
+scheduling, so short runs are batched; enough tasks stay for every worker), submitted lazily with
+at most two tasks per worker thread in flight, so even a sweep of :data:`MAX_RUNS` runs holds
+only a handful of tasks at a time and stops at once on Ctrl-C. Rows do not depend on the
+grouping or the cluster's layout.
+
+By default the tasks run on a :class:`distributed.LocalCluster` of worker processes on this
+machine, authenticated and encrypted with throw-away TLS certificates
+(:meth:`distributed.security.Security.temporary`): another local user or process cannot run
+code on it. With ``scheduler="tls://HOST:PORT"`` they run on an existing cluster with the TLS
+settings of the Dask configuration (``distributed.comm.tls.*``, or a YAML file given as
+``security``); a plain ``tcp://`` cluster runs whatever anyone who reaches its port sends it.
+A run that diverges is a result (a row with ``diverged = 1`` and the message); a worker that dies
+is not: the scheduler reschedules its tasks on another worker (up to
+``distributed.scheduler.allowed-failures`` deaths, 3 by default, then the task fails with
+``KilledWorker``), and a task that raises is retried ``retries`` times. A task that still fails
+writes no row, so re-running the same sweep tries it again.
 
 The output folder::
 
-    sweep.json           the settings; a folder holds one sweep (re-running with other settings
-                         is refused, with more runs or other controllers it extends the sweep)
+    sweep.json           the settings and their digest; a folder holds one sweep (re-running
+                         with other settings is refused, with more runs or other controllers it
+                         extends the sweep)
     rows/rNNNNNN-CTRL.json   one file per finished (run, controller), written atomically as the
                          task finishes: an interrupt never leaves a half-written row
-    rows.csv             every finished row, sorted by run then controller (deterministic: two
+    rows.csv             every valid row, sorted by run then controller (deterministic: two
                          sweeps with the same settings give byte-identical files)
     timings.csv          wall time [s], worker and code fingerprint of every row (not
                          deterministic; :func:`code_fingerprint`)
@@ -35,23 +46,32 @@ The output folder::
                          not diverge, with the count of those that did
     errors.png           RMS error distributions per controller and axis
 
-Re-running the same sweep skips the pairs that have a row (resumable), and :func:`replay`
+One process at a time writes a folder: the sweep holds an exclusive ``flock`` on the folder
+itself for its whole length (the kernel drops it when the process ends, even by SIGKILL, so a
+stale lock never blocks). Every stored row is checked before it is used: its file name, the
+settings digest, the schema (keys, their order and types), the seeds and draws recomputed from
+the settings, and the fingerprint of the code that computed it; a row that fails is left out of
+``rows.csv`` and computed again (:attr:`SweepResult.rejected` says which and why).
+
+Re-running the same sweep skips the pairs that have a valid row (resumable), and :func:`replay`
 recomputes any run from its seed alone, exactly.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import functools
 import json
 import math
 import os
+import re
 import socket
 import sys
 import time
 import uuid
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -60,10 +80,11 @@ import numpy as np
 from ._io import atomic_open, atomic_write_text
 from .errors import DivergenceError, ParameterError
 
-__all__ = ["SweepSettings", "SweepResult", "RunDraw", "sweep", "replay", "run_seeds",
-           "draw_disturbance", "draw_run", "run_one", "read_rows", "summarise",
-           "summary_markdown", "code_fingerprint", "CONNECT_TIMEOUT",
-           "configure_parser", "command", "configure_replay_parser", "replay_command"]
+__all__ = ["SweepSettings", "SweepResult", "SweepInterrupted", "RunDraw", "sweep", "replay",
+           "run_seeds", "draw_disturbance", "draw_run", "run_one", "read_rows", "summarise",
+           "summary_markdown", "code_fingerprint", "source_fingerprint", "group_size",
+           "ENGINES", "MAX_RUNS", "MAX_GROUP", "CONNECT_TIMEOUT", "configure_parser", "command",
+           "configure_replay_parser", "replay_command"]
 
 #: The controlled axes, in the order of mobman_pin.controllers.base.AXES (not imported here so
 #: that ``mobman --help`` does not load the controllers).
@@ -73,11 +94,24 @@ AXIS_UNITS = {"linear": "m", "angular": "rad", "q1": "rad", "q2": "rad", "q3": "
 # Plant fields drawn by perturb_params, in its order (lengths, masses, inertias).
 _DRAWN_FIELDS = ("c", "r", "l", "l_p", "l1", "l2", "l3", "a", "b", "m_p", "m_w", "m1", "m2",
                  "m3", "I_zp", "I_yw", "I_zw", "I_z1", "I_y2", "I_z2", "I_y3", "I_z3")
-_FORMAT = 1
+#: The simulation engines a sweep can ask run_scenario for.
+ENGINES = ("auto", "compiled", "python")
+#: Most runs in one sweep: run ids are six digits in the row files (r000000 .. r999999).
+MAX_RUNS = 1_000_000
+#: Most (run, controller) pairs in one Dask task (see :func:`group_size`).
+MAX_GROUP = 8
+#: Most worker processes of the local cluster, per CPU of this machine.
+_WORKERS_PER_CPU = 4
+#: How long to wait for an existing scheduler to answer [s].
+CONNECT_TIMEOUT = 20.0
+_FORMAT = 2
 _SETTINGS_FILE = "sweep.json"
 _ROWS_DIR = "rows"
-#: How long to wait for an existing scheduler to answer.
-CONNECT_TIMEOUT = "20s"
+_SECURITY_FILE_BYTES = 1 << 20
+# Run in every worker process of the local cluster as it starts: Ctrl-C in the terminal
+# reaches the whole process group, and the main process alone handles it (it cancels the
+# tasks and closes the cluster), so the workers print no KeyboardInterrupt tracebacks.
+_WORKER_IGNORES_SIGINT = "import signal; signal.signal(signal.SIGINT, signal.SIG_IGN)"
 
 
 # --------------------------------------------------------------------------- settings
@@ -119,6 +153,9 @@ class SweepSettings:
         dt: control period [s].
         disturbance_scale: multiplies the nominal disturbances of eqs 36-40 [-].
         params: the controllers' nominal parameter set (table2 or table3).
+        engine: what run_scenario runs (one of :data:`ENGINES`).
+        weights: SHA-256 (hex) of the initial weights file of the bspline controller, or None
+            for the shipped ones.
     """
 
     scenario: str
@@ -129,6 +166,8 @@ class SweepSettings:
     dt: float
     disturbance_scale: float
     params: str
+    engine: str = "auto"
+    weights: str | None = None
 
     def __post_init__(self) -> None:
         from .params import NAMED_PARAMS
@@ -151,18 +190,33 @@ class SweepSettings:
             "disturbance_scale", self.disturbance_scale, "-"))
         if self.params not in NAMED_PARAMS:
             raise ParameterError("params", self.params, f"one of {', '.join(NAMED_PARAMS)}")
+        if self.engine not in ENGINES:
+            raise ParameterError("engine", self.engine, f"one of {', '.join(ENGINES)}")
+        if self.weights is not None and not (
+                isinstance(self.weights, str) and len(self.weights) == 64
+                and all(ch in "0123456789abcdef" for ch in self.weights)):
+            raise ParameterError("weights", self.weights, "None or a SHA-256 in hex")
 
     @classmethod
     def for_scenario(cls, scenario: str, *, seed: int = 0, uncertainty: float = 0.3,
                      noise_std: float = 0.0, duration: float | None = None, dt: float = 1e-3,
-                     disturbance_scale: float = 1.0) -> SweepSettings:
+                     disturbance_scale: float = 1.0, engine: str = "auto",
+                     weights: str | None = None) -> SweepSettings:
         """Settings for ``scenario``; ``duration=None`` is the scenario's own length [s]."""
         from .scenarios import get_scenario
 
         spec = get_scenario(scenario)
         return cls(scenario=scenario, seed=seed, uncertainty=uncertainty, noise_std=noise_std,
                    duration=spec.duration if duration is None else duration, dt=dt,
-                   disturbance_scale=disturbance_scale, params=spec.params)
+                   disturbance_scale=disturbance_scale, params=spec.params, engine=engine,
+                   weights=weights)
+
+    def digest(self) -> str:
+        """The first 16 hex digits of a SHA-256 of the settings: stored with every row."""
+        import hashlib
+
+        text = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def to_dict(self) -> dict[str, Any]:
         """The settings as a JSON-ready dict."""
@@ -256,93 +310,188 @@ def draw_run(settings: SweepSettings, run: int) -> RunDraw:
     return RunDraw(run, seeds, plant, disturbance, seeds[2])
 
 
-def _simulate(settings: SweepSettings, draw: RunDraw, controller: str):
+def file_sha256(path: str | Path) -> str:
+    """SHA-256 (hex) of a file's bytes; a missing or unreadable file names ``weights``."""
+    import hashlib
+
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError as exc:
+        raise ParameterError("weights", str(path), "a readable weights file (.npz)",
+                             hint=exc.strerror or str(exc)) from None
+
+
+def _gains(settings: SweepSettings, controller: str, weights_file: str | None
+           ) -> dict[str, Any]:
+    """run_scenario's ``gains`` for ``controller``: the sweep's initial weights for bspline,
+    checked against the digest in the settings (a worker may see another file there)."""
+    if controller != "bspline" or settings.weights is None:
+        return {}
+    if weights_file is None:
+        raise ParameterError("weights", None, f"the weights file of this sweep (SHA-256 "
+                             f"{settings.weights[:12]}...)")
+    if file_sha256(weights_file) != settings.weights:
+        raise ParameterError("weights", weights_file, f"the file of SHA-256 "
+                             f"{settings.weights[:12]}... this sweep was started with",
+                             hint="the file has changed since")
+    return {"weights": weights_file}
+
+
+def _simulate(settings: SweepSettings, draw: RunDraw, controller: str,
+              weights_file: str | None):
     """The run's Result (or raises DivergenceError): run_scenario with the drawn plant,
     disturbance and noise seed."""
+    import inspect
+
     from .disturbances import NoDisturbance
     from .scenarios import run_scenario
 
+    options: dict[str, Any] = {}
+    gains = _gains(settings, controller, weights_file)
+    if gains:
+        options["gains"] = gains
+    # run_scenario(engine=) is being added with the compiled core; until then the Python
+    # engine is the only one, which "auto" and "python" both mean.
+    if "engine" in inspect.signature(run_scenario).parameters:
+        options["engine"] = settings.engine
+    elif settings.engine == "compiled":
+        raise ParameterError("engine", settings.engine, "auto or python (this build has no "
+                             "compiled engine)")
     return run_scenario(settings.scenario, controller=controller, params=settings.params,
                         plant_params=draw.plant, seed=draw.noise_seed,
                         duration=settings.duration, dt=settings.dt,
                         noise_std=settings.noise_std,
-                        disturbance=draw.disturbance or NoDisturbance(), progress=False)
+                        disturbance=draw.disturbance or NoDisturbance(), progress=False,
+                        **options)
 
 
 @functools.lru_cache(maxsize=1)
 def code_fingerprint() -> str:
-    """Which code computed a row: the first 12 hex digits of a SHA-256 over this package's
-    Python sources and shipped data (mobman_pin, mobman_pin.controllers, mobman_pin/data).
-
-    Computed once per process, when its first run imports the package, and stored with each
-    row's timing; :func:`replay` compares it with the current one.
+    """Which code computed a row: :func:`source_fingerprint` computed once per process, when
+    its first run imports the package, and stored with each row's timing; :func:`replay`
+    compares it with the current one.
     """
+    return source_fingerprint()
+
+
+#: Files that cannot change a row (the command line, figures, the viewer and its assets),
+#: left out of :func:`source_fingerprint` so that editing them does not invalidate sweeps.
+_PRESENTATION = frozenset({"cli.py", "plots.py", "viz.py", "_meshcat_server.py"})
+_PRESENTATION_SUFFIXES = frozenset({".js", ".html", ".css"})
+
+
+def source_fingerprint() -> str:
+    """The first 12 hex digits of a SHA-256 over the files that compute a row, as they are
+    now: this package's Python sources, shipped data and compiled core (mobman_pin,
+    mobman_pin.controllers, mobman_pin/data, mobman_pin._core if built), without the
+    presentation modules (command line, figures, viewer)."""
     import hashlib
+    import importlib.util
 
     from . import controllers
 
     digest = hashlib.sha256()
     here = Path(__file__).resolve().parent
+    files = []
     for folder, pattern in ((here, "*.py"), (Path(controllers.__file__).resolve().parent,
                                              "*.py"), (here / "data", "*")):
-        for path in sorted(folder.glob(pattern)):
-            if path.is_file():
-                digest.update(path.name.encode() + b"\0" + path.read_bytes())
+        files += sorted(path for path in folder.glob(pattern) if path.is_file()
+                        and path.name not in _PRESENTATION and not path.name.startswith(".")
+                        and path.suffix not in _PRESENTATION_SUFFIXES)
+    core = importlib.util.find_spec(f"{__package__}._core")
+    if core is not None and core.origin:
+        files.append(Path(core.origin))
+    for path in files:
+        digest.update(path.name.encode() + b"\0" + path.read_bytes())
     return digest.hexdigest()[:12]
 
 
-def run_one(settings: SweepSettings, run: int, controller: str, *, keep_result: bool = False
+def _row_head(settings: SweepSettings, run: int, controller: str, draw: RunDraw
+              ) -> dict[str, Any]:
+    """The first columns of a row: what the settings and the run id determine."""
+    return {"run": run, "seed": settings.seed, "controller": controller,
+            "scenario": settings.scenario, "uncertainty": settings.uncertainty,
+            "noise_std": settings.noise_std, "duration_s": settings.duration,
+            "dt_s": settings.dt, "plant_seed": draw.seeds[0], "disturbance_seed": draw.seeds[1],
+            "noise_seed": draw.seeds[2]}
+
+
+def _row_tail(draw: RunDraw) -> dict[str, Any]:
+    """The last columns of a row: the plant's and the disturbance's draws."""
+    tail: dict[str, Any] = {f"plant_{name}": getattr(draw.plant, name)
+                            for name in _DRAWN_FIELDS}
+    if draw.disturbance is not None:
+        for k, term in enumerate(draw.disturbance.terms):
+            tail[f"dist{k}_bias"] = term.bias
+            tail[f"dist{k}_amplitude"] = term.amplitude
+            tail[f"dist{k}_phase"] = term.phase
+    return tail
+
+
+def _metric_keys(settings: SweepSettings) -> tuple[str, ...]:
+    """The metric columns of a row (floats, or None when the run diverged)."""
+    from .scenarios import get_scenario
+
+    keys = [f"{kind}_{axis}" for kind in ("rms", "max", "effort") for axis in AXES]
+    if get_scenario(settings.scenario).kind == "cartesian":
+        keys += ["ee_rms", "ee_max"]
+    return tuple(keys)
+
+
+def _metrics_row(settings: SweepSettings, result: Any) -> dict[str, Any]:
+    """The metric columns of a run's Result (None: the run diverged)."""
+    metrics = result.metrics() if result is not None else None
+    ee = {} if metrics is None else metrics.get("ee", {})
+    row: dict[str, Any] = {}
+    for key in _metric_keys(settings):
+        kind, axis = key.split("_", 1)
+        if metrics is None:
+            row[key] = None
+        elif kind == "ee":
+            row[key] = ee.get(axis)
+        else:
+            row[key] = metrics["axes"][axis]["effort_rms" if kind == "effort" else kind]
+    return row
+
+
+def run_one(settings: SweepSettings, run: int, controller: str, *,
+            weights_file: str | None = None, keep_result: bool = False
             ) -> tuple[dict[str, Any], dict[str, Any], Any]:
     """Simulate one (run, controller) pair: (row, timing, Result or None).
 
     The row holds only deterministic values (seeds, draws, metrics, divergence); the timing
     holds the wall time [s] and where it ran. The Result is returned with ``keep_result``
-    (None when the run diverged).
+    (None when the run diverged). ``weights_file``: the file whose SHA-256 is
+    ``settings.weights`` (needed by bspline when it is set).
     """
-    from .scenarios import get_scenario
-
     code_fingerprint()  # of the code this process has just imported
     started = time.perf_counter()
     draw = draw_run(settings, run)
-    row: dict[str, Any] = {
-        "run": run, "seed": settings.seed, "controller": controller,
-        "scenario": settings.scenario, "uncertainty": settings.uncertainty,
-        "noise_std": settings.noise_std, "duration_s": settings.duration, "dt_s": settings.dt,
-        "plant_seed": draw.seeds[0], "disturbance_seed": draw.seeds[1],
-        "noise_seed": draw.seeds[2],
-    }
+    row = _row_head(settings, run, controller, draw)
     result = None
     try:
-        result = _simulate(settings, draw, controller)
+        result = _simulate(settings, draw, controller, weights_file)
     except DivergenceError as exc:
         row.update(diverged=1, divergence_time_s=float(exc.time), divergence_axis=exc.axis,
                    message=str(exc))
     else:
         row.update(diverged=0, divergence_time_s=None, divergence_axis="", message="")
-    metrics = result.metrics() if result is not None else None
-    for kind, key in (("rms", "rms"), ("max", "max"), ("effort", "effort_rms")):
-        for axis in AXES:
-            row[f"{kind}_{axis}"] = None if metrics is None else metrics["axes"][axis][key]
-    if get_scenario(settings.scenario).kind == "cartesian":
-        ee = {} if metrics is None else metrics.get("ee", {})
-        row["ee_rms"], row["ee_max"] = ee.get("rms"), ee.get("max")
-    for name in _DRAWN_FIELDS:
-        row[f"plant_{name}"] = getattr(draw.plant, name)
-    if draw.disturbance is not None:
-        for k, term in enumerate(draw.disturbance.terms):
-            row[f"dist{k}_bias"] = term.bias
-            row[f"dist{k}_amplitude"] = term.amplitude
-            row[f"dist{k}_phase"] = term.phase
+    row.update(_metrics_row(settings, result))
+    row.update(_row_tail(draw))
     timing = {"run": run, "controller": controller,
               "wall_time_s": time.perf_counter() - started,
               "worker": f"{socket.gethostname()}:{os.getpid()}", "code": code_fingerprint()}
     return row, timing, (result if keep_result else None)
 
 
-def _task(settings: SweepSettings, run: int, controller: str) -> tuple[dict, dict]:
-    """What a Dask worker runs for one (run, controller) pair."""
-    row, timing, _ = run_one(settings, run, controller)
-    return row, timing
+def _task(settings: SweepSettings, pairs: Sequence[tuple[int, str]], weights_file: str | None
+          ) -> list[tuple[dict, dict]]:
+    """What a Dask worker runs: a group of (run, controller) pairs, in order."""
+    done = []
+    for run, controller in pairs:
+        row, timing, _ = run_one(settings, run, controller, weights_file=weights_file)
+        done.append((row, timing))
+    return done
 
 
 # --------------------------------------------------------------------------- files
@@ -352,37 +501,169 @@ def _row_path(out: Path, run: int, controller: str) -> Path:
     return out / _ROWS_DIR / f"r{run:06d}-{controller}.json"
 
 
-def _load_settings(out: Path) -> SweepSettings | None:
+_ROW_NAME = re.compile(r"r(\d{6})-([A-Za-z0-9_]+)\.json")
+_DIVERGENCE_KEYS = ("diverged", "divergence_time_s", "divergence_axis", "message")
+_TIMING_KEYS = ("run", "controller", "wall_time_s", "worker", "code")
+
+
+@dataclasses.dataclass(frozen=True)
+class _Folder:
+    """What ``sweep.json`` holds: the settings, the most runs asked so far, the weights file."""
+
+    settings: SweepSettings
+    runs: int
+    weights_file: str | None
+
+
+def _load_folder(out: Path) -> _Folder | None:
+    """The folder's sweep.json (None: there is none); a damaged one is refused."""
     path = out / _SETTINGS_FILE
     if not path.is_file():
         return None
+    allowed = f"a sweep folder with a readable {_SETTINGS_FILE} of format {_FORMAT}"
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
-        return SweepSettings.from_dict(data["settings"])
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise ParameterError("out_dir", str(out), f"a sweep folder with a readable "
-                             f"{_SETTINGS_FILE}", hint=str(exc)) from None
+        if data.get("format") != _FORMAT:
+            raise ValueError(f"format {data.get('format')!r}: written by another version of "
+                             "mobman_pin; sweep into a new folder")
+        settings = SweepSettings.from_dict(data["settings"])
+        if data.get("digest") != settings.digest():
+            raise ValueError("its settings do not match their digest (edited by hand?)")
+        runs, weights_file = data["runs"], data["weights_file"]
+        if isinstance(runs, bool) or not isinstance(runs, int) or not 1 <= runs <= MAX_RUNS \
+                or not (weights_file is None or isinstance(weights_file, str)):
+            raise ValueError("runs or weights_file has the wrong type")
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise ParameterError("out_dir", str(out), allowed, hint=str(exc)) from None
+    return _Folder(settings, runs, weights_file)
 
 
-def _read_row_files(out: Path) -> dict[tuple[int, str], tuple[dict, dict]]:
-    """Every finished (run, controller) -> (row, timing) found in ``out/rows``."""
-    found: dict[tuple[int, str], tuple[dict, dict]] = {}
+def _write_folder(out: Path, folder: _Folder) -> None:
+    from . import __version__
+
+    atomic_write_text(out / _SETTINGS_FILE, json.dumps(
+        {"format": _FORMAT, "mobman_pin": __version__, "settings": folder.settings.to_dict(),
+         "digest": folder.settings.digest(), "runs": folder.runs,
+         "weights_file": folder.weights_file}, indent=2) + "\n")
+
+
+@contextlib.contextmanager
+def _locked(out: Path) -> Iterator[None]:
+    """Hold an exclusive lock on the folder ``out`` itself (``flock`` on its descriptor): a
+    second sweep into it is refused; the kernel releases the lock when this process ends."""
+    import fcntl
+
+    fd = os.open(out, os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise ParameterError("out_dir", str(out), "a folder no other sweep is writing",
+                                 hint="another mobman sweep holds it; wait for it to end or "
+                                      "choose another folder") from None
+        yield
+    finally:
+        os.close(fd)  # releases the lock
+
+
+def _same(stored: Any, expected: Any) -> bool:
+    return type(stored) is type(expected) and stored == expected
+
+
+def _is_finite_float(value: Any) -> bool:
+    return type(value) is float and math.isfinite(value)
+
+
+def _row_problem(data: Any, settings: SweepSettings, digest: str, run: int, controller: str,
+                 draw: RunDraw, code: str | None) -> str | None:
+    """Why the stored row file ``data`` of (run, controller) is not a row of this sweep, or
+    None. ``code``: the code fingerprint rows must have (None: any)."""
+    if not isinstance(data, dict) or list(data) != ["format", "settings", "row", "timing"] \
+            or data["format"] != _FORMAT:
+        return f"not a row file of format {_FORMAT}"
+    if data["settings"] != digest:
+        return "from another sweep (its settings digest differs)"
+    row, timing = data["row"], data["timing"]
+    if not isinstance(row, dict) or not isinstance(timing, dict):
+        return "bad schema: row and timing must be objects"
+    head, tail = _row_head(settings, run, controller, draw), _row_tail(draw)
+    metric_keys = _metric_keys(settings)
+    keys = [*head, *_DIVERGENCE_KEYS, *metric_keys, *tail]
+    if list(row) != keys:
+        missing = [k for k in keys if k not in row]
+        extra = [k for k in row if k not in keys]
+        return "bad schema: " + (f"missing {missing[0]}" if missing else
+                                 f"unknown key {extra[0]}" if extra else "keys out of order")
+    for key, value in (*head.items(), *tail.items()):
+        if not _same(row[key], value):
+            return f"{key} = {row[key]!r}, the settings and seed give {value!r}"
+    diverged = row["diverged"]
+    if type(diverged) is not int or diverged not in (0, 1):
+        return f"bad schema: diverged = {diverged!r} (0 or 1)"
+    if diverged:
+        ok = (all(row[k] is None for k in metric_keys)
+              and _is_finite_float(row["divergence_time_s"]) and row["divergence_time_s"] >= 0
+              and isinstance(row["divergence_axis"], str) and row["divergence_axis"]
+              and isinstance(row["message"], str) and row["message"])
+    else:
+        ok = (all(_is_finite_float(row[k]) and row[k] >= 0 for k in metric_keys)
+              and row["divergence_time_s"] is None and row["divergence_axis"] == ""
+              and row["message"] == "")
+    if not ok:
+        return "bad schema: a metric or divergence field has the wrong type or value"
+    if list(timing) != list(_TIMING_KEYS) or not _same(timing["run"], run) \
+            or timing["controller"] != controller or not _is_finite_float(timing["wall_time_s"]) \
+            or not isinstance(timing["worker"], str) or not isinstance(timing["code"], str):
+        return "bad schema: timing"
+    if code is not None and timing["code"] != code:
+        return f"computed by other code ({timing['code']}; this code is {code})"
+    return None
+
+
+def _scan_rows(out: Path, settings: SweepSettings, code: str | None
+               ) -> tuple[dict[tuple[int, str], tuple[dict, dict]], list[tuple[str, str]]]:
+    """The valid rows in ``out/rows`` as (run, controller) -> (row, timing), and the files
+    that are not rows of this sweep as (file name, why)."""
+    from .controllers import CONTROLLERS
+
+    valid: dict[tuple[int, str], tuple[dict, dict]] = {}
+    rejected: list[tuple[str, str]] = []
     folder = out / _ROWS_DIR
     if not folder.is_dir():
-        return found
+        return valid, rejected
+    digest = settings.digest()
+    draw = None
     for path in sorted(folder.glob("r*.json")):
+        match = _ROW_NAME.fullmatch(path.name)
+        if match is None:
+            continue  # not a row file's name: not ours
+        run, controller = int(match[1]), match[2]
+        if controller not in CONTROLLERS:
+            rejected.append((path.name, f"unknown controller {controller}"))
+            continue
         try:
             data = json.loads(path.read_text(encoding="utf-8"))
-            row, timing = data["row"], data["timing"]
-            found[(int(row["run"]), str(row["controller"]))] = (row, timing)
-        except (OSError, ValueError, KeyError, TypeError):
-            continue  # not one of ours, or damaged by hand: the pair is run again
-    return found
+        except (OSError, ValueError) as exc:
+            rejected.append((path.name, f"unreadable: {exc}"))
+            continue
+        if draw is None or draw.run != run:  # files are sorted by run
+            draw = draw_run(settings, run)
+        problem = _row_problem(data, settings, digest, run, controller, draw, code)
+        if problem is None:
+            valid[(run, controller)] = (data["row"], data["timing"])
+        else:
+            rejected.append((path.name, problem))
+    return valid, rejected
 
 
 def read_rows(out_dir: str | Path) -> list[dict[str, Any]]:
-    """The finished rows of the sweep in ``out_dir``, sorted by run then controller."""
-    found = _read_row_files(Path(out_dir))
+    """The valid rows of the sweep in ``out_dir``, sorted by run then controller (rows by
+    any code version; see :func:`code_fingerprint`)."""
+    out = Path(out_dir)
+    folder = _load_folder(out)
+    if folder is None:
+        raise ParameterError("out_dir", str(out), f"a sweep folder (with {_SETTINGS_FILE})")
+    found, _ = _scan_rows(out, folder.settings, None)
     return [found[key][0] for key in _sorted_keys(found)]
 
 
@@ -511,9 +792,9 @@ def _figure(rows: Sequence[dict[str, Any]], settings: SweepSettings, path: Path)
     return path
 
 
-def _write_outputs(out: Path, settings: SweepSettings, *, plots: bool
+def _write_outputs(out: Path, settings: SweepSettings,
+                   found: dict[tuple[int, str], tuple[dict, dict]], *, plots: bool
                    ) -> tuple[list[dict], list[dict], list[Path]]:
-    found = _read_row_files(out)
     keys = _sorted_keys(found)
     rows = [found[k][0] for k in keys]
     timings = [found[k][1] for k in keys]
@@ -537,10 +818,12 @@ class SweepResult:
 
     Attributes:
         out_dir: the folder. settings: the sweep's settings. controllers: those asked for.
-        rows: every finished row in the folder (dicts, sorted by run then controller).
+        rows: every valid row in the folder (dicts, sorted by run then controller).
         summary: per controller and axis (see :func:`summarise`).
         ran: pairs computed by this call. skipped: pairs already finished before it.
         failed: (run, controller, error) of tasks that failed (no row written; re-run them).
+        rejected: (file name, why) of the stored row files that were not rows of this sweep
+            (left out of rows.csv; those of the runs and controllers asked were computed again).
         wall_time_s: duration of the call [s]. files: the files written.
     """
 
@@ -552,6 +835,7 @@ class SweepResult:
     ran: int
     skipped: int
     failed: tuple[tuple[int, str, str], ...]
+    rejected: tuple[tuple[str, str], ...]
     wall_time_s: float
     files: tuple[Path, ...]
 
@@ -560,29 +844,116 @@ class SweepResult:
         return summary_markdown(self.summary, self.settings)
 
 
-def _open_client(workers: int | None, scheduler: str | None):
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C stopped a sweep; every finished row is stored and the outputs are written.
+
+    Attributes:
+        out_dir: the sweep's folder. stored: the valid rows it holds (rerun to resume).
+    """
+
+    def __init__(self, out_dir: Path, stored: int) -> None:
+        self.out_dir = out_dir
+        self.stored = stored
+        super().__init__(f"interrupted; {stored} pairs stored in {out_dir}, rerun to resume")
+
+
+def group_size(pairs: int, threads: int) -> int:
+    """Pairs per Dask task for ``pairs`` pairs on ``threads`` worker threads.
+
+    A task costs ~0.09 s of scheduling, comparable to a short compiled run, so pairs are
+    grouped; but each thread should get at least 4 tasks, so that the last ones balance out
+    and the progress bar moves. Hence ``pairs // (4 threads)``, between 1 and
+    :data:`MAX_GROUP`.
+    """
+    return max(1, min(MAX_GROUP, pairs // (4 * max(1, threads))))
+
+
+def _security_from_file(path: str | Path | None):
+    """A :class:`distributed.security.Security` from the Dask configuration, with the YAML
+    file ``path`` (Dask's configuration format: ``distributed.comm.tls.*``) merged over it."""
+    import dask
+    import yaml
+    from distributed.security import Security
+
+    if path is None:
+        return Security()
+    file = Path(path)
+    try:
+        if file.stat().st_size > _SECURITY_FILE_BYTES:
+            raise ValueError(f"larger than {_SECURITY_FILE_BYTES} bytes")
+        loaded = yaml.safe_load(file.read_text(encoding="utf-8"))
+        if not isinstance(loaded, dict):
+            raise ValueError("not a mapping of Dask configuration keys")
+        with dask.config.set(dask.config.merge(dask.config.config, loaded)):
+            return Security()
+    except (OSError, ValueError, TypeError, yaml.YAMLError) as exc:
+        raise ParameterError("security", str(path), "a Dask configuration YAML file with "
+                             "distributed.comm.tls settings", hint=str(exc)) from None
+
+
+def _connect(scheduler: str, security, timeout: float):
+    """A Client of ``scheduler``, or ParameterError after ``timeout`` [s] without an answer.
+
+    distributed's own connect waits for the scheduler's handshake with no deadline, so a port
+    that accepts and never answers would hang it: the handshake is tried first under one.
+    """
+    import asyncio
+
+    from distributed import Client
+    from distributed.comm import connect
+
+    allowed = "the address of a running Dask scheduler, e.g. tls://127.0.0.1:8786"
+    args = security.get_connection_args("client")
+    if scheduler.startswith("tls://") and args["ssl_context"] is None:
+        raise ParameterError("scheduler", scheduler, allowed, hint="tls:// needs the client's "
+                             "certificates: distributed.comm.tls.ca-file, .client.cert and "
+                             ".client.key in the Dask configuration or --security FILE")
+
+    async def handshake() -> None:
+        comm = await asyncio.wait_for(connect(scheduler, timeout=timeout, **args), timeout)
+        await comm.close()
+
+    try:
+        asyncio.run(handshake())
+        return Client(scheduler, security=security, timeout=timeout, set_as_default=False)
+    except asyncio.TimeoutError:
+        raise ParameterError("scheduler", scheduler, allowed,
+                             hint=f"no answer within {timeout:g} s") from None
+    except (OSError, ValueError, TypeError) as exc:
+        raise ParameterError("scheduler", scheduler, allowed, hint=str(exc)) from None
+
+
+def _local_cluster(workers: int):
+    """A LocalCluster of ``workers`` processes on 127.0.0.1, TLS with throw-away certificates."""
+    import dask
+    from distributed import LocalCluster
+    from distributed.security import Security
+
+    # No dashboard, and the scheduler's and workers' small HTTP servers on free local ports
+    # with no routes (they would tell any local process about the cluster). The nannies'
+    # default MALLOC_TRIM_THRESHOLD_=65536 makes every small numpy allocation trim the heap:
+    # ~35 % slower runs here, for no gain (a run holds a few MB), so the workers keep glibc's.
+    with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+                          "distributed.scheduler.http.routes": [],
+                          "distributed.worker.http.routes": []}):
+        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                            host="127.0.0.1", protocol="tls://", security=Security.temporary(),
+                            dashboard_address=None, scheduler_port=0,
+                            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                            worker_dashboard_address="127.0.0.1:0",
+                            preload=[_WORKER_IGNORES_SIGINT])
+
+
+def _open_client(workers: int | None, scheduler: str | None, security, connect_timeout: float):
     """(client, cluster or None): a LocalCluster of processes, or a client of ``scheduler``."""
     try:
-        from distributed import Client, LocalCluster
+        from distributed import Client
     except ImportError:  # pragma: no cover - depends on the environment
         raise ParameterError("scheduler", scheduler, "an installed Dask distributed",
                              hint="pip install 'dask[distributed]>=2024.1'") from None
     if scheduler is not None:
-        try:
-            return Client(scheduler, timeout=CONNECT_TIMEOUT, set_as_default=False), None
-        except (OSError, TimeoutError, ValueError, TypeError) as exc:
-            raise ParameterError("scheduler", scheduler, "the address of a running Dask "
-                                 "scheduler, e.g. tcp://127.0.0.1:8786", hint=str(exc)) from None
-    import dask
-
-    # No dashboard; the scheduler's small HTTP server (health, metrics) on a free local port
-    # instead of 8787, which another cluster may hold. The nannies' default
-    # MALLOC_TRIM_THRESHOLD_=65536 makes every small numpy allocation trim the heap: ~35 %
-    # slower runs here, for no gain (a run holds a few MB), so the workers keep glibc's default.
-    with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}):
-        cluster = LocalCluster(n_workers=workers or 2, threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address=None, scheduler_port=0,
-                               scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})
+        return _connect(scheduler, security, connect_timeout), None
+    cluster = _local_cluster(workers or 2)
     try:
         return Client(cluster, set_as_default=False), cluster
     except BaseException:
@@ -590,112 +961,230 @@ def _open_client(workers: int | None, scheduler: str | None):
         raise
 
 
+def _check_options(runs: int, workers: int | None, scheduler: str | None, retries: int,
+                   connect_timeout: float, group: int | None) -> None:
+    _check_int("runs", runs, 1)
+    if runs > MAX_RUNS:
+        raise ParameterError("runs", runs, f"an integer in [1, {MAX_RUNS}]")
+    if _check_int("retries", retries, 0) > 10:
+        raise ParameterError("retries", retries, "an integer in [0, 10]")
+    if workers is not None:
+        most = _WORKERS_PER_CPU * (os.cpu_count() or 1)
+        if _check_int("workers", workers, 1) > most:
+            raise ParameterError("workers", workers, f"an integer in [1, {most}] "
+                                 f"({_WORKERS_PER_CPU} per CPU)")
+        if scheduler is not None:
+            raise ParameterError("workers", workers, "unset when a scheduler is given (the "
+                                 "cluster has its own workers)")
+    if scheduler is not None and not (isinstance(scheduler, str) and scheduler.strip()):
+        raise ParameterError("scheduler", scheduler, "an address such as tls://HOST:PORT")
+    if isinstance(connect_timeout, bool) or not isinstance(connect_timeout, (int, float)) \
+            or not (math.isfinite(connect_timeout) and 0 < connect_timeout <= 3600):
+        raise ParameterError("connect_timeout", connect_timeout, "a number in (0, 3600] [s]")
+    if group is not None and _check_int("group", group, 1) > MAX_GROUP:
+        raise ParameterError("group", group, f"an integer in [1, {MAX_GROUP}]")
+
+
 def sweep(scenario: str, *, controllers: str | Sequence[str] = ("pd", "gpi", "bspline"),
           runs: int, uncertainty: float = 0.3, noise_std: float = 0.0, seed: int = 0,
-          workers: int | None = None, scheduler: str | None = None, out_dir: str | Path,
-          duration: float | None = None, dt: float = 1e-3, disturbance_scale: float = 1.0,
-          retries: int = 2, plots: bool = True,
-          on_row: Callable[[dict[str, Any], dict[str, Any]], None] | None = None
-          ) -> SweepResult:
+          workers: int | None = None, scheduler: str | None = None,
+          security: str | Path | None = None, connect_timeout: float = CONNECT_TIMEOUT,
+          out_dir: str | Path, duration: float | None = None, dt: float = 1e-3,
+          disturbance_scale: float = 1.0, engine: str = "auto",
+          weights: str | Path | None = None, retries: int = 2, group: int | None = None,
+          plots: bool = True,
+          on_row: Callable[[dict[str, Any], dict[str, Any]], None] | None = None,
+          on_start: Callable[[int], None] | None = None) -> SweepResult:
     """Run ``runs`` randomised runs of ``scenario`` with every controller on Dask.
 
     Args:
         scenario: scenario1 .. scenario4.
         controllers: names (a sequence or "pd,gpi,bspline").
-        runs: number of runs (indices 0 .. runs-1; a later call with more runs extends).
+        runs: number of runs, 1 .. :data:`MAX_RUNS` (indices 0 .. runs-1; a later call with
+            more runs extends).
         uncertainty: plant masses, lengths, inertias and disturbance amplitudes within
             ±uncertainty of nominal, a fraction in [0, 1).
         noise_std: measurement noise standard deviation [m, rad].
         seed: the sweep's seed (integer >= 0).
         workers: worker processes of the local cluster (default 2); not with ``scheduler``.
-        scheduler: address of an existing Dask scheduler (e.g. "tcp://127.0.0.1:8786").
+        scheduler: address of an existing Dask scheduler ("tls://HOST:PORT"; "tcp://" works
+            but lets anyone who reaches the port run code on the cluster).
+        security: a Dask configuration YAML file with the client's TLS settings for
+            ``scheduler`` (default: the Dask configuration alone).
+        connect_timeout: how long to wait for ``scheduler`` to answer [s].
         out_dir: the sweep's folder (see the module docstring).
         duration: simulated time of each run [s] (default: the scenario's).
         dt: control period [s]. disturbance_scale: multiplies eqs 36-40 [-].
+        engine: run_scenario's engine (auto, compiled, python).
+        weights: initial weights file (.npz) of the bspline controller (default: the
+            shipped ones); its SHA-256 is part of the settings, and the workers must read
+            the same file at the same path.
         retries: how often Dask retries a task that raised (worker deaths are handled by the
             scheduler, see the module docstring).
+        group: pairs per Dask task (default: :func:`group_size`).
         plots: write errors.png.
         on_row: called in this process with (row, timing) after each row is written.
+        on_start: called with the number of pairs to compute, before the first is submitted.
+
+    Raises:
+        SweepInterrupted: on Ctrl-C, after the outputs are written.
     """
     started = time.perf_counter()
-    settings = SweepSettings.for_scenario(scenario, seed=seed, uncertainty=uncertainty,
-                                          noise_std=noise_std, duration=duration, dt=dt,
-                                          disturbance_scale=disturbance_scale)
+    _check_options(runs, workers, scheduler, retries, connect_timeout, group)
+    weights_file = None if weights is None else str(Path(weights).resolve())
+    settings = SweepSettings.for_scenario(
+        scenario, seed=seed, uncertainty=uncertainty, noise_std=noise_std, duration=duration,
+        dt=dt, disturbance_scale=disturbance_scale, engine=engine,
+        weights=None if weights_file is None else file_sha256(weights_file))
     names = _check_controllers(controllers)
-    runs = _check_int("runs", runs, 1)
-    retries = _check_int("retries", retries, 0)
-    if workers is not None:
-        workers = _check_int("workers", workers, 1)
-        if scheduler is not None:
-            raise ParameterError("workers", workers, "unset when a scheduler is given (the "
-                                 "cluster has its own workers)")
-    if scheduler is not None and not (isinstance(scheduler, str) and scheduler.strip()):
-        raise ParameterError("scheduler", scheduler, "an address such as tcp://HOST:PORT")
+    tls = _security_from_file(security) if scheduler is not None else None
     from .results import check_writable
 
+    created = not Path(out_dir).exists()
     out = check_writable(out_dir)
-    previous = _load_settings(out)
-    if previous is not None and previous != settings:
-        diff = [f"{k}: {getattr(previous, k)!r} there, {getattr(settings, k)!r} asked"
-                for k in settings.to_dict() if getattr(previous, k) != getattr(settings, k)]
+    try:
+        with _locked(out):
+            return _sweep_locked(out, settings, names, runs, weights_file, started, workers=workers,
+                                 scheduler=scheduler, security=tls,
+                                 connect_timeout=float(connect_timeout), retries=retries,
+                                 group=group, plots=plots, on_row=on_row, on_start=on_start)
+    finally:
+        if created:
+            with contextlib.suppress(OSError):
+                out.rmdir()  # only when still empty: a sweep that never connected
+
+
+def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...], runs: int,
+                  weights_file: str | None, started: float, *, workers: int | None,
+                  scheduler: str | None, security, connect_timeout: float, retries: int,
+                  group: int | None, plots: bool,
+                  on_row: Callable[[dict, dict], None] | None,
+                  on_start: Callable[[int], None] | None) -> SweepResult:
+    """:func:`sweep` once the folder is locked."""
+    previous = _load_folder(out)
+    if previous is not None and previous.settings != settings:
+        diff = [f"{k}: {getattr(previous.settings, k)!r} there, {getattr(settings, k)!r} asked"
+                for k in settings.to_dict()
+                if getattr(previous.settings, k) != getattr(settings, k)]
         raise ParameterError("out_dir", str(out), "an empty folder or one holding the same "
                              "sweep", hint="; ".join(diff))
-    if previous is None:
-        from . import __version__
-
-        atomic_write_text(out / _SETTINGS_FILE, json.dumps(
-            {"format": _FORMAT, "mobman_pin": __version__, "settings": settings.to_dict()},
-            indent=2) + "\n")
-    (out / _ROWS_DIR).mkdir(exist_ok=True)
-    for stale in (out / _ROWS_DIR).glob(".r*.json.*.tmp"):  # left by a killed process
-        stale.unlink(missing_ok=True)
-    done = _read_row_files(out)
-    todo = [(run, name) for run in range(runs) for name in names if (run, name) not in done]
-    skipped = runs * len(names) - len(todo)
+    code = source_fingerprint()  # the workers import the files as they are now
+    found, rejected = _scan_rows(out, settings, code)
+    asked = set(names)
+    skipped = sum(1 for run, name in found if run < runs and name in asked)
+    total = runs * len(names) - skipped
+    folder = _Folder(settings, max(runs, previous.runs if previous else 0), weights_file)
+    client = cluster = None
+    if total:
+        client, cluster = _open_client(workers, scheduler, security, connect_timeout)
     failed: list[tuple[int, str, str]] = []
+    interrupted = False
     try:
-        if todo:
-            failed = _compute(out, settings, todo, workers, scheduler, retries, on_row)
+        if previous != folder:
+            _write_folder(out, folder)
+        (out / _ROWS_DIR).mkdir(exist_ok=True)
+        for stale in (out / _ROWS_DIR).glob(".r*.json.*.tmp"):  # left by a killed process
+            stale.unlink(missing_ok=True)
+        if client is not None:
+            if on_start is not None:
+                on_start(total)
+            todo = ((run, name) for run in range(runs) for name in names
+                    if (run, name) not in found)
+            failed = _compute(out, settings, todo, total, client, code, retries, group,
+                              weights_file, found, on_row)
+    except KeyboardInterrupt:
+        interrupted = True
     finally:
-        rows, summary, files = _write_outputs(out, settings, plots=plots)
-    return SweepResult(out, settings, names, tuple(rows), tuple(summary), len(todo) -
-                       len(failed), skipped, tuple(failed), time.perf_counter() - started,
+        if client is not None:
+            _close(client, cluster)
+        rows, summary, files = _write_outputs(out, settings, found, plots=plots)
+    if interrupted:
+        raise SweepInterrupted(out, len(rows))
+    return SweepResult(out, settings, names, tuple(rows), tuple(summary), total - len(failed),
+                       skipped, tuple(failed), tuple(rejected), time.perf_counter() - started,
                        tuple(files))
 
 
-def _compute(out: Path, settings: SweepSettings, todo: list[tuple[int, str]],
-             workers: int | None, scheduler: str | None, retries: int,
-             on_row: Callable[[dict, dict], None] | None) -> list[tuple[int, str, str]]:
-    from distributed import as_completed
+def _close(client, cluster) -> None:
+    """Close the client and the local cluster, quietly: after Ctrl-C the nannies would log
+    each worker they have to kill."""
+    import logging
 
-    token = f"{settings.scenario}-{uuid.uuid4().hex[:10]}"
-    client, cluster = _open_client(workers, scheduler)
-    failed: list[tuple[int, str, str]] = []
-    futures = {}
+    quiet = [logging.getLogger(name) for name in ("distributed", "tornado")]
+    levels = [log.level for log in quiet]
+    for log in quiet:
+        log.setLevel(logging.CRITICAL)
     try:
-        for run, name in todo:
-            future = client.submit(_task, settings, run, name, key=f"mobman-{token}-{run}-{name}",
-                                   retries=retries, pure=False)
-            futures[future] = (run, name)
-        for future in as_completed(list(futures), loop=client.loop):
-            run, name = futures.pop(future)
-            try:
-                row, timing = future.result()
-            except Exception as exc:  # the task raised after its retries, or KilledWorker
-                failed.append((run, name, f"{type(exc).__name__}: {exc}"))
-                continue
-            finally:
-                future.release()
-            atomic_write_text(_row_path(out, run, name),
-                              json.dumps({"row": row, "timing": timing}) + "\n")
-            if on_row is not None:
-                on_row(row, timing)
-    finally:
-        for future in futures:
-            future.cancel()
         client.close()
         if cluster is not None:
             cluster.close()
+    finally:
+        for log, level in zip(quiet, levels):
+            log.setLevel(level)
+
+
+def _groups(pairs: Iterable[tuple[int, str]], size: int) -> Iterator[list[tuple[int, str]]]:
+    """Consecutive lists of ``size`` pairs (the last one shorter), lazily."""
+    import itertools
+
+    iterator = iter(pairs)
+    while chunk := list(itertools.islice(iterator, size)):
+        yield chunk
+
+
+def _compute(out: Path, settings: SweepSettings, todo: Iterable[tuple[int, str]], total: int,
+             client, code: str, retries: int, group: int | None, weights_file: str | None,
+             found: dict[tuple[int, str], tuple[dict, dict]],
+             on_row: Callable[[dict, dict], None] | None) -> list[tuple[int, str, str]]:
+    """Compute the pairs ``todo`` (``total`` of them) on ``client``: tasks of ``group`` pairs,
+    at most two per worker thread in flight. Each row is written as its task ends and added to
+    ``found``; returns the failed pairs."""
+    from distributed import as_completed
+
+    threads = sum(client.nthreads().values()) or 1
+    groups = _groups(todo, group or group_size(total, threads))
+    token = f"{settings.scenario}-{uuid.uuid4().hex[:10]}"
+    pending: dict[Any, list[tuple[int, str]]] = {}
+    running = as_completed(loop=client.loop)
+    failed: list[tuple[int, str, str]] = []
+
+    def submit() -> None:
+        pairs = next(groups, None)
+        if pairs is not None:
+            run, name = pairs[0]
+            future = client.submit(_task, settings, pairs, weights_file, retries=retries,
+                                   key=f"mobman-{token}-{run}-{name}-{len(pairs)}", pure=False)
+            pending[future] = pairs
+            running.add(future)
+
+    try:
+        for _ in range(2 * threads):
+            submit()
+        for future in running:
+            pairs = pending.pop(future)
+            try:
+                results = future.result()
+            except Exception as exc:  # the task raised after its retries, or KilledWorker
+                failed += [(run, name, f"{type(exc).__name__}: {exc}") for run, name in pairs]
+                results = []
+            finally:
+                future.release()
+            for row, timing in results:
+                run, name = row["run"], row["controller"]
+                if timing["code"] != code:
+                    failed.append((run, name, f"the worker runs other code ({timing['code']}; "
+                                              f"this process runs {code})"))
+                    continue
+                atomic_write_text(_row_path(out, run, name), json.dumps(
+                    {"format": _FORMAT, "settings": settings.digest(), "row": row,
+                     "timing": timing}) + "\n")
+                found[(run, name)] = (row, timing)
+                if on_row is not None:
+                    on_row(row, timing)
+            submit()
+    finally:
+        for future in pending:
+            future.cancel()
     return failed
 
 
@@ -703,19 +1192,26 @@ def _compute(out: Path, settings: SweepSettings, todo: list[tuple[int, str]],
 
 
 def replay(out_dir: str | Path, run: int, *, controllers: Sequence[str] | None = None,
-           save: str | Path | None = None) -> list[tuple[dict[str, Any], dict[str, Any] | None]]:
+           weights: str | Path | None = None, save: str | Path | None = None
+           ) -> list[tuple[dict[str, Any], dict[str, Any] | None]]:
     """Recompute run ``run`` of the sweep in ``out_dir`` here, from its seed.
 
-    Returns (new row, stored row or None) per controller (default: every controller with a
-    stored row for this run, else every built-in controller). With ``save``, each run's full
-    Result is also saved under ``save/CONTROLLER`` (time series, metrics, figures).
+    Returns (new row, valid stored row or None) per controller (default: every controller
+    with a stored row for this run, else every built-in controller). ``weights``: the bspline
+    weights file when the sweep used one (default: the path stored in sweep.json). With
+    ``save``, each run's full Result is also saved under ``save/CONTROLLER`` (time series,
+    metrics, figures).
     """
     out = Path(out_dir)
-    settings = _load_settings(out)
-    if settings is None:
+    folder = _load_folder(out)
+    if folder is None:
         raise ParameterError("out_dir", str(out), f"a sweep folder (with {_SETTINGS_FILE})")
-    run = _check_int("run", run, 0)
-    stored = {name: row for (r, name), (row, _) in _read_row_files(out).items() if r == run}
+    if _check_int("run", run, 0) >= folder.runs:
+        raise ParameterError("run", run, f"a run of this sweep, 0 .. {folder.runs - 1}")
+    settings = folder.settings
+    weights_file = folder.weights_file if weights is None else str(Path(weights).resolve())
+    found, _ = _scan_rows(out, settings, None)
+    stored = {name: row for (r, name), (row, _) in found.items() if r == run}
     if controllers is None:
         from .controllers import CONTROLLERS
 
@@ -724,7 +1220,8 @@ def replay(out_dir: str | Path, run: int, *, controllers: Sequence[str] | None =
         names = _check_controllers(controllers)
     pairs = []
     for name in names:
-        row, _, result = run_one(settings, run, name, keep_result=save is not None)
+        row, _, result = run_one(settings, run, name, weights_file=weights_file,
+                                 keep_result=save is not None)
         if save is not None and result is not None:
             result.save(Path(save) / name)
         pairs.append((row, stored.get(name)))
@@ -744,7 +1241,8 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", help="scenario1 .. scenario4 (see mobman list)")
     p.add_argument("--controllers", default="pd,gpi,bspline",
                    help="comma-separated controller names (default: pd,gpi,bspline)")
-    p.add_argument("--runs", type=int, required=True, help="number of randomised runs")
+    p.add_argument("--runs", type=int, required=True,
+                   help=f"number of randomised runs, 1 .. {MAX_RUNS}")
     p.add_argument("--uncertainty", type=float, default=0.3,
                    help="plant parameters and disturbance amplitudes within ±FRACTION "
                         "(default 0.3)")
@@ -752,37 +1250,71 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
                    help="measurement noise standard deviation [m, rad]")
     p.add_argument("--seed", type=int, default=0, help="the sweep's seed (default 0)")
     p.add_argument("--workers", type=int, default=None,
-                   help="worker processes of the local Dask cluster (default 2)")
+                   help="worker processes of the local Dask cluster (default 2; it uses TLS "
+                        "with throw-away certificates)")
     p.add_argument("--scheduler", default=None,
-                   help="address of an existing Dask scheduler, e.g. tcp://HOST:PORT")
+                   help="address of an existing Dask scheduler, tls://HOST:PORT (a tcp:// "
+                        "cluster runs code from anyone who reaches its port)")
+    p.add_argument("--security", default=None, metavar="FILE",
+                   help="Dask configuration YAML with the TLS settings for --scheduler "
+                        "(distributed.comm.tls.ca-file, client.cert, client.key)")
+    p.add_argument("--connect-timeout", type=float, default=CONNECT_TIMEOUT, metavar="SECONDS",
+                   help=f"how long to wait for --scheduler to answer (default {CONNECT_TIMEOUT:g})")
     p.add_argument("--duration", type=float, default=None,
                    help="simulated time of each run [s] (default: the scenario's)")
     p.add_argument("--dt", type=float, default=1e-3, help="control period [s] (default 1 ms)")
     p.add_argument("--disturbance-scale", type=float, default=1.0,
                    help="multiplies the disturbances of eqs 36-40 (default 1)")
+    p.add_argument("--engine", default="auto", choices=ENGINES,
+                   help="simulation engine (default auto: compiled where it can)")
+    p.add_argument("--weights", default=None, metavar="FILE",
+                   help="initial weights of the bspline controller (.npz from mobman train; "
+                        "default: the shipped ones)")
     p.add_argument("--out", required=True, help="the sweep's folder (resumable)")
     p.add_argument("--no-plot", action="store_true", help="write no figure")
 
 
 def command(args: argparse.Namespace) -> int:
-    """``mobman sweep``: exit status 0, or 1 when some tasks failed (re-run to retry them)."""
+    """``mobman sweep``: exit status 0, 1 when some tasks failed (re-run to retry them), 130
+    on Ctrl-C (the finished rows are kept: re-run to resume)."""
     bar = None
-    if sys.stderr.isatty():
-        from tqdm import tqdm
 
-        bar = tqdm(desc="sweep", unit="run", leave=False)
-    result = sweep(args.scenario, controllers=args.controllers, runs=args.runs,
-                   uncertainty=args.uncertainty, noise_std=args.noise, seed=args.seed,
-                   workers=args.workers, scheduler=args.scheduler, out_dir=args.out,
-                   duration=args.duration, dt=args.dt,
-                   disturbance_scale=args.disturbance_scale, plots=not args.no_plot,
-                   on_row=None if bar is None else (lambda row, timing: bar.update(1)))
+    def start(total: int) -> None:
+        nonlocal bar
+        if sys.stderr.isatty():
+            from tqdm import tqdm
+
+            bar = tqdm(total=total, desc="sweep", unit="pair", leave=False)
+
+    def row_done(row: dict[str, Any], timing: dict[str, Any]) -> None:
+        if bar is not None:
+            bar.update(1)
+
+    try:
+        result = sweep(args.scenario, controllers=args.controllers, runs=args.runs,
+                       uncertainty=args.uncertainty, noise_std=args.noise, seed=args.seed,
+                       workers=args.workers, scheduler=args.scheduler, security=args.security,
+                       connect_timeout=args.connect_timeout, out_dir=args.out,
+                       duration=args.duration, dt=args.dt,
+                       disturbance_scale=args.disturbance_scale, engine=args.engine,
+                       weights=args.weights, plots=not args.no_plot, on_start=start,
+                       on_row=row_done)
+    except SweepInterrupted as exc:
+        if bar is not None:
+            bar.close()
+        print(f"mobman: {exc}", file=sys.stderr)
+        return 130
     if bar is not None:
         bar.close()
     print(result.markdown())
     diverged = sum(1 for row in result.rows if row["diverged"])
     print(f"{result.ran} pairs computed, {result.skipped} already done, {diverged} diverged, "
           f"{len(result.failed)} failed, in {result.wall_time_s:.1f} s; wrote {result.out_dir}")
+    if result.rejected:
+        print(f"{len(result.rejected)} stored row files are not rows of this sweep: left out "
+              "of rows.csv, computed again where asked:", file=sys.stderr)
+        for name, why in result.rejected[:10]:
+            print(f"  {name}: {why}", file=sys.stderr)
     for run, name, error in result.failed[:10]:
         print(f"failed: run {run} {name}: {error}", file=sys.stderr)
     return 1 if result.failed else 0
@@ -796,14 +1328,19 @@ def configure_replay_parser(p: argparse.ArgumentParser) -> None:
                    help="comma-separated controllers (default: those with a row for the run)")
     p.add_argument("--save", default=None,
                    help="also save each run's time series, metrics and figures here")
+    p.add_argument("--weights", default=None, metavar="FILE",
+                   help="the bspline weights file of the sweep (default: the path it was "
+                        "started with)")
 
 
 def replay_command(args: argparse.Namespace) -> int:
     """``mobman replay``: exit status 0 when every recomputed row equals the stored one."""
     pairs = replay(args.dir, args.run_id,
                    controllers=None if args.controller is None else args.controller.split(","),
-                   save=args.save)
-    timings = {name: timing for (run, name), (_, timing) in _read_row_files(Path(args.dir)).items()
+                   weights=args.weights, save=args.save)
+    folder = _load_folder(Path(args.dir))  # replay has checked it is there
+    found = {} if folder is None else _scan_rows(Path(args.dir), folder.settings, None)[0]
+    timings = {name: timing for (run, name), (_, timing) in found.items()
                if run == args.run_id}
     status = 0
     for new, old in pairs:

@@ -55,21 +55,53 @@ def _stop(proc: subprocess.Popen) -> None:
         proc.wait(10)
 
 
-@pytest.fixture(scope="module")
-def dask_pair(tmp_path_factory):
-    """A ``dask scheduler`` and a ``dask worker`` (2 processes behind nannies) on 127.0.0.1,
-    random free ports (port 0, the address read from the scheduler file); yields the address."""
+def _write_tls_files(folder) -> dict[str, str]:
+    """A throw-away CA, certificate and key for every role of a cluster, as files (0600), and
+    a Dask configuration YAML that points the client at them; returns the paths."""
+    from distributed.security import Security
+
+    temporary = Security.temporary()
+    files = {"ca": temporary.tls_ca_file, "cert": temporary.tls_client_cert,
+             "key": temporary.tls_client_key}
+    paths = {}
+    for name, text in files.items():
+        path = folder / f"{name}.pem"
+        path.write_text(text)
+        path.chmod(0o600)
+        paths[name] = str(path)
+    config = folder / "security.yaml"
+    config.write_text("distributed:\n  comm:\n    require-encryption: true\n    tls:\n"
+                      f"      ca-file: {paths['ca']}\n      client:\n"
+                      f"        cert: {paths['cert']}\n        key: {paths['key']}\n")
+    paths["config"] = str(config)
+    return paths
+
+
+def _client(pair: dict[str, str]):
+    """A Client of the test's scheduler, with the TLS settings of its YAML file."""
     from distributed import Client
 
+    return Client(pair["scheduler"], timeout="30s", set_as_default=False,
+                  security=sweep_module._security_from_file(pair["security"]))
+
+
+@pytest.fixture(scope="module")
+def dask_cluster(tmp_path_factory):
+    """A ``dask scheduler`` and a ``dask worker`` (2 processes behind nannies) on 127.0.0.1
+    with TLS (certificates in files), random free ports (port 0, the address read from the
+    scheduler file); yields {"scheduler": address, "security": the client's YAML file}."""
     folder = tmp_path_factory.mktemp("dask")
+    tls = _write_tls_files(folder)
+    tls_options = ["--tls-ca-file", tls["ca"], "--tls-cert", tls["cert"], "--tls-key",
+                   tls["key"]]
     scheduler_file = folder / "scheduler.json"
     logs = [open(folder / "scheduler.log", "w"), open(folder / "worker.log", "w")]  # noqa: SIM115
     procs: list[subprocess.Popen] = []
     try:
         procs.append(subprocess.Popen(
             [sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
-             "--port", "0", "--no-dashboard", "--dashboard-address", "127.0.0.1:0",
-             "--scheduler-file", str(scheduler_file)],
+             "--protocol", "tls", "--port", "0", "--no-dashboard", "--dashboard-address",
+             "127.0.0.1:0", "--scheduler-file", str(scheduler_file), *tls_options],
             stdout=logs[0], stderr=subprocess.STDOUT, start_new_session=True))
         deadline = time.monotonic() + 60
         while not scheduler_file.is_file() or not scheduler_file.read_text().strip():
@@ -80,11 +112,13 @@ def dask_pair(tmp_path_factory):
         address = json.loads(scheduler_file.read_text())["address"]
         procs.append(subprocess.Popen(
             [sys.executable, "-m", "distributed.cli.dask_worker", address, "--host",
-             "127.0.0.1", "--nworkers", "2", "--nthreads", "1", "--no-dashboard"],
+             "127.0.0.1", "--nworkers", "2", "--nthreads", "1", "--no-dashboard",
+             *tls_options],
             stdout=logs[1], stderr=subprocess.STDOUT, start_new_session=True))
-        with Client(address, timeout="30s", set_as_default=False) as client:
+        pair = {"scheduler": address, "security": tls["config"]}
+        with _client(pair) as client:
             client.wait_for_workers(2, timeout=60)
-        yield address
+        yield pair
     finally:
         for proc in reversed(procs):
             _stop(proc)
@@ -92,10 +126,20 @@ def dask_pair(tmp_path_factory):
             log.close()
 
 
-def _worker_pids(address: str) -> dict[str, int]:
-    from distributed import Client
+@pytest.fixture()
+def dask_pair(dask_cluster):
+    """sweep()'s keyword arguments for the scheduler/worker pair, whose workers run the code
+    as it is now (restarted if a file changed since they imported it: the sweep refuses rows
+    computed by other code)."""
+    with _client(dask_cluster) as client:
+        now = sweep_module.source_fingerprint()
+        if set(client.run(sweep_module.code_fingerprint).values()) - {now}:
+            client.restart()
+    return {"scheduler": dask_cluster["scheduler"], "security": dask_cluster["security"]}
 
-    with Client(address, timeout="30s", set_as_default=False) as client:
+
+def _worker_pids(pair: dict[str, str]) -> dict[str, int]:
+    with _client(pair) as client:
         return client.run(os.getpid)
 
 
@@ -151,11 +195,10 @@ def test_a_folder_holds_one_sweep(local_sweep):
     assert info.value.field == "out_dir" and "uncertainty" in str(info.value)
 
 
-def test_an_unreachable_scheduler_is_a_clear_error(tmp_path, monkeypatch):
-    monkeypatch.setattr(sweep_module, "CONNECT_TIMEOUT", "1s")
+def test_an_unreachable_scheduler_is_a_clear_error(tmp_path):
     with pytest.raises(ParameterError) as info:
         sweep("scenario1", out_dir=tmp_path, controllers="pd", runs=1, duration=0.1,
-              scheduler="tcp://127.0.0.1:9")
+              scheduler="tcp://127.0.0.1:9", connect_timeout=1)
     assert info.value.field == "scheduler"
 
 
@@ -188,7 +231,7 @@ def test_local_cluster_sweep_writes_every_row_and_the_summary(local_sweep):
 
 
 def test_scheduler_and_worker_pair_gives_identical_rows(local_sweep, dask_pair, tmp_path):
-    r = sweep("scenario2", out_dir=tmp_path, scheduler=dask_pair, **SMALL)
+    r = sweep("scenario2", out_dir=tmp_path, **dask_pair, **SMALL)
     assert r.failed == () and r.ran == 9
     assert r.rows == local_sweep.rows
     assert (tmp_path / "rows.csv").read_bytes() == \
@@ -210,7 +253,7 @@ def test_a_missing_pair_is_run_again_and_matches(local_sweep, dask_pair, tmp_pat
     out = tmp_path / "copy"
     shutil.copytree(local_sweep.out_dir, out)
     (out / "rows" / "r000001-gpi.json").unlink()
-    r = sweep("scenario2", out_dir=out, scheduler=dask_pair, **SMALL)
+    r = sweep("scenario2", out_dir=out, **dask_pair, **SMALL)
     assert r.ran == 1 and r.skipped == 8
     assert r.rows == local_sweep.rows
 
@@ -224,12 +267,12 @@ def test_an_interrupt_leaves_whole_rows_and_the_sweep_resumes(local_sweep, dask_
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        sweep("scenario2", out_dir=tmp_path, scheduler=dask_pair, on_row=interrupt, **SMALL)
+        sweep("scenario2", out_dir=tmp_path, **dask_pair, on_row=interrupt, **SMALL)
     assert len(list((tmp_path / "rows").glob("r*.json"))) == 2
     assert not list(tmp_path.rglob("*.tmp"))
     assert len(read_rows(tmp_path)) == 2
     assert len((tmp_path / "rows.csv").read_text().splitlines()) == 3  # header + 2 rows
-    r = sweep("scenario2", out_dir=tmp_path, scheduler=dask_pair, **SMALL)
+    r = sweep("scenario2", out_dir=tmp_path, **dask_pair, **SMALL)
     assert r.ran == 7 and r.skipped == 2 and r.rows == local_sweep.rows
 
 
@@ -243,12 +286,10 @@ def test_a_worker_that_dies_is_replaced_and_its_task_rerun(local_sweep, dask_pai
                 os.kill(pid, signal.SIGKILL)
                 killed.append(pid)
 
-    r = sweep("scenario2", out_dir=tmp_path, scheduler=dask_pair, on_row=kill_workers, **SMALL)
+    r = sweep("scenario2", out_dir=tmp_path, **dask_pair, on_row=kill_workers, **SMALL)
     assert killed and r.failed == ()
     assert r.rows == local_sweep.rows
-    from distributed import Client
-
-    with Client(dask_pair, timeout="30s", set_as_default=False) as client:
+    with _client(dask_pair) as client:
         client.wait_for_workers(2, timeout=60)  # the nannies restarted them
         assert set(client.run(os.getpid).values()).isdisjoint(before.values())
 
@@ -256,7 +297,7 @@ def test_a_worker_that_dies_is_replaced_and_its_task_rerun(local_sweep, dask_pai
 def test_a_diverging_run_is_recorded_with_its_flag(dask_pair, tmp_path):
     """Noise of 10 rad on every measured position drives every controller past the velocity
     limit within a few ticks, deterministically (seeded noise)."""
-    r = sweep("scenario2", out_dir=tmp_path, scheduler=dask_pair, controllers="pd,gpi",
+    r = sweep("scenario2", out_dir=tmp_path, **dask_pair, controllers="pd,gpi",
               runs=2, noise_std=10.0, duration=0.3, seed=5)
     assert r.failed == () and len(r.rows) == 4
     for row in r.rows:
@@ -296,13 +337,14 @@ def test_replay_command_says_identical(local_sweep, capsys):
 
 def test_sweep_and_replay_commands_through_the_cli(dask_pair, tmp_path, capsys):
     argv = ["sweep", "scenario1", "--controllers", "pd,gpi", "--runs", "2", "--duration",
-            "0.2", "--seed", "4", "--scheduler", dask_pair, "--out", str(tmp_path / "cli"),
+            "0.2", "--seed", "4", "--scheduler", dask_pair["scheduler"],
+            "--security", dask_pair["security"], "--out", str(tmp_path / "cli"),
             "--no-plot"]
     assert cli.main(argv) == 0
     out = capsys.readouterr().out
     assert "| gpi | q3 [rad] | 2 | 0 |" in out and "4 pairs computed" in out
     assert not (tmp_path / "cli" / "errors.png").exists()
-    assert cli.main([*argv[:-3], "--workers", "2", "--out", str(tmp_path / "x")]) == 2
+    assert cli.main([*argv[:-5], "--workers", "2", "--out", str(tmp_path / "x")]) == 2
     assert "workers = 2 is not allowed" in capsys.readouterr().err
     assert cli.main(["replay", str(tmp_path / "cli"), "1"]) == 0
     out = capsys.readouterr().out
