@@ -1,0 +1,50 @@
+"""Build the API reference (HTML) from the docstrings with pdoc: one page per public module.
+
+    python scripts/make_api_docs.py [--out docs/api]     # then open docs/api/index.html
+
+Public modules are those of ``mobman_pin`` (and ``mobman_pin.controllers``) whose names do not
+start with an underscore. ``tests/test_api_docs.py`` builds it, so a docstring that breaks the
+build fails the tests.
+"""
+
+from __future__ import annotations
+
+import argparse
+import pkgutil
+import sys
+from pathlib import Path
+
+import pdoc
+
+import mobman_pin
+import mobman_pin.controllers
+
+
+def public_modules() -> list[str]:
+    """``mobman_pin``, its controllers and every public submodule, by name."""
+    names = ["mobman_pin"]
+    for package in (mobman_pin, mobman_pin.controllers):
+        names += [info.name for info in pkgutil.iter_modules(package.__path__,
+                                                             package.__name__ + ".")
+                  if not info.name.rsplit(".", 1)[1].startswith("_")]
+    return names
+
+
+def build(out: Path) -> list[Path]:
+    """Write the reference into ``out``; returns the module pages."""
+    pdoc.render.configure(docformat="google", footer_text="mobman_pin API reference")
+    pdoc.pdoc(*public_modules(), output_directory=out)
+    return sorted(out.rglob("*.html"))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path("docs") / "api")
+    args = parser.parse_args(argv)
+    pages = build(args.out)
+    print(f"wrote {len(pages)} pages to {args.out} (open {args.out / 'index.html'})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
