@@ -150,19 +150,22 @@ def robot_for(result: Result) -> MobileManipulator:
     ``"table2"``, ``"table3"``: that set. A perturbed label ``"NAME~FRACTION@SEED"`` (written by
     :func:`~mobman_pin.scenarios.perturb_params`) is drawn again from the same seed, so the drawn
     links match the recorded end-effector path; where that fails, NAME's nominal set, then the
-    scenario's nominal set.
+    scenario's nominal set. A label is never read as a file name (a saved run is not trusted
+    to name files to open).
     """
     from .model import MobileManipulator
-    from .params import load_params
+    from .params import NAMED_PARAMS, load_params
     from .scenarios import SCENARIOS, perturb_params
 
     label = str(result.plant_params)
     base, _, perturbation = label.partition("~")
     candidates: list[Callable[[], Any]] = []
-    if perturbation:
-        fraction, _, seed = perturbation.partition("@")
-        candidates.append(lambda: perturb_params(load_params(base), float(fraction), int(seed)))
-    candidates.append(lambda: load_params(base))
+    if base.partition(":")[0] in NAMED_PARAMS:
+        if perturbation:
+            fraction, _, seed = perturbation.partition("@")
+            candidates.append(lambda: perturb_params(load_params(base), float(fraction),
+                                                     int(seed)))
+        candidates.append(lambda: load_params(base))
     if result.scenario in SCENARIOS:
         candidates.append(lambda: load_params(SCENARIOS[result.scenario].params))
     for candidate in candidates:

@@ -380,6 +380,14 @@ def test_robot_is_rebuilt_from_the_plant_label(joint_run, label, scenario, expec
         assert robot.params == expected
 
 
+def test_a_robot_label_is_never_read_as_a_file(joint_run, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    Path("evil.toml").write_text('base = "table3"\n')
+    for label in ("evil.toml", "./evil.toml", str(tmp_path / "evil.toml") + "~0.1@1"):
+        robot = viz.robot_for(dataclasses.replace(joint_run, plant_params=label))
+        assert robot.params.name == "table2"  # the scenario's set, not the file's table3
+
+
 def test_unknown_robot_label_is_a_clear_error(joint_run):
     with pytest.raises(ParameterError, match="robot=") as error:
         viz.robot_for(dataclasses.replace(joint_run, plant_params="nope", scenario="custom"))
@@ -604,3 +612,40 @@ def test_browser_draws_the_served_scene(server, joint_run, tmp_path):
     viz.animate(joint_run, viewer=viz.open_viewer(server=server))
     centre, _ = _robot_pixels(_picture(server.web_url, tmp_path / "served.png"))
     assert centre > 2000
+
+
+def _overlay(page) -> tuple[float | None, bool]:
+    """(the time the page's readout shows [s], whether its path legend shows) after 2 s of
+    Chromium's virtual time."""
+    import re
+    import tempfile
+
+    url = page if isinstance(page, str) else Path(page).resolve().as_uri()
+    with tempfile.TemporaryDirectory() as profile:
+        dom = subprocess.run([viz.find_chromium(), *viz.CHROMIUM_FLAGS,
+                              f"--user-data-dir={profile}", "--virtual-time-budget=2000",
+                              "--dump-dom", url], capture_output=True, text=True,
+                             timeout=120).stdout
+    time_shown = re.search(r'<div id="mobman-time">t = ([0-9.]+) s</div>', dom)
+    legend = re.search(r'<div id="mobman-legend" style="([^"]*)"', dom)
+    assert legend, "the page has no overlay"
+    return (float(time_shown.group(1)) if time_shown else None,
+            "display: none" not in legend.group(1))
+
+
+def test_pages_show_the_time_and_a_legend_of_the_paths(joint_run, cartesian_run, server,
+                                                       tmp_path):
+    _need_chromium()
+    shown, legend = _overlay(viz.export_html(cartesian_run, tmp_path / "c.html"))
+    assert legend and 0.0 < shown <= cartesian_run.t[-1]  # the animation plays
+    shown, legend = _overlay(viz.export_html(joint_run, tmp_path / "j.html", at=0.5))
+    assert shown == pytest.approx(0.5) and not legend  # no paths in a joint-space run
+    viz.animate(cartesian_run, viewer=viz.open_viewer(server=server), play=False)
+    shown, legend = _overlay(server.web_url)
+    assert legend and shown == pytest.approx(cartesian_run.t[0])
+
+
+def test_the_overlay_legend_uses_the_path_colours():
+    script = viz.OVERLAY_SCRIPT.read_text()
+    assert f"#{viz._REFERENCE_COLOR:06x}" in script and f"#{viz._ACTUAL_COLOR:06x}" in script
+

@@ -9,8 +9,8 @@
     for (var i = 0; n && i < path.length; i++) { n = n.children[path[i]]; }
     return n || null;
   }
-  function drawn(name) {
-    var n = node(["meshcat", "mobman", "paths", name]);
+  function drawn(name) {  // meshcat puts a node's object in its child "<object>"
+    var n = node(["meshcat", "mobman", "paths", name, "<object>"]);
     return !!(n && n.object && n.object.type !== "Group");
   }
   var box = document.createElement("div");
