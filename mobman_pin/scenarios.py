@@ -155,9 +155,10 @@ def make_controller(name: str, model: MobileManipulator, **gains: Any) -> Contro
 
     ``gains`` are the controller class's keyword arguments (:func:`controller_options` lists
     them); an unknown one raises ParameterError naming it. Unless ``weights`` or the nominal
-    omega, zeta, p are given, ``bspline`` starts from the shipped offline-trained weights
-    (:data:`~mobman_pin.controllers.adaptive_gpi.TRAINED_WEIGHTS`), which were trained for
-    the default omega, zeta, p.
+    omega, zeta, p are given, ``bspline`` on the paper's robot starts from the shipped
+    offline-trained weights (:data:`~mobman_pin.controllers.adaptive_gpi.TRAINED_WEIGHTS`),
+    which were trained for the default omega, zeta, p; on any other robot from the
+    controller's own default.
     """
     if name not in CONTROLLERS:
         raise ParameterError("controller", name, f"one of {', '.join(CONTROLLERS)}")
@@ -166,8 +167,9 @@ def make_controller(name: str, model: MobileManipulator, **gains: Any) -> Contro
         if key not in allowed:
             raise ParameterError(f"{name}.{key}", gains[key],
                                  f"a gain of {name}: one of {', '.join(allowed)}")
-    if name == AdaptiveGPI.name and not {"weights", "omega", "zeta", "p"} & gains.keys():
-        gains = {**gains, "weights": TRAINED_WEIGHTS}
+    if (name == AdaptiveGPI.name and robot_scenarios.is_paper_robot(model)
+            and not {"weights", "omega", "zeta", "p"} & gains.keys()):
+        gains = {**gains, "weights": TRAINED_WEIGHTS}  # trained on the paper's robot only
     return CONTROLLERS[name](model, **gains)
 
 

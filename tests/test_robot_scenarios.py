@@ -137,3 +137,12 @@ def test_cli_run_takes_a_robot(tmp_path, capsys):
     assert (out / "metrics.json").is_file()
     assert main(["run", "scenario2", "--robot", "nope", "--out", str(tmp_path / "x")]) == 2
     assert "robot = 'nope'" in capsys.readouterr().err
+
+
+def test_the_adaptive_controller_builds_on_any_robot(registry):
+    """The shipped weights were trained on the paper's robot: other robots start from the
+    controller's default (they have more channels)."""
+    from mobman_pin.scenarios import make_controller
+
+    for name in OTHERS:
+        make_controller("bspline", registry[name])
