@@ -382,3 +382,181 @@ def test_rows_record_the_code_that_computed_them_and_replay_notes_a_change(local
     assert sweep_module.replay_command(args) == 0
     printed = capsys.readouterr().out
     assert "identical to the stored row (stored by code 000000000000, replayed by code" in printed
+
+
+# --------------------------------------------------------------------------- hardening
+
+_STRANGER = '''
+import asyncio, json, os, ssl, sys
+from distributed import Client
+from distributed.security import Security
+
+host_port, out = sys.argv[1], {}
+
+def attempt(name, fn):
+    try:
+        out[name] = f"ran: {fn()!r}"
+    except BaseException as exc:
+        out[name] = f"refused: {type(exc).__name__}"
+
+def submit(address, **kw):
+    with Client(address, timeout=5, set_as_default=False, **kw) as client:
+        return client.submit(os.getuid, pure=False).result(timeout=5)
+
+def without_certificate():
+    from distributed.comm import connect
+    context = ssl.create_default_context()
+    context.check_hostname = False
+    context.verify_mode = ssl.CERT_NONE
+    async def identity():
+        comm = await connect("tls://" + host_port, timeout=5, ssl_context=context)
+        await comm.write({"op": "identity"})
+        return await comm.read()
+    return asyncio.run(asyncio.wait_for(identity(), 10))
+
+attempt("tcp", lambda: submit("tcp://" + host_port))
+attempt("tls with its own certificate", lambda: submit("tls://" + host_port,
+                                                       security=Security.temporary()))
+attempt("tls without a certificate", without_certificate)
+print(json.dumps(out))
+'''
+
+
+def test_a_stranger_cannot_run_code_on_the_local_cluster(tmp_path, monkeypatch):
+    """While the sweep's own cluster runs, another process connects to its scheduler with
+    plain tcp, with TLS and a certificate of its own, and with TLS and none: all fail; the
+    sweep's own credentials work (so the stranger's failure is not a dead port)."""
+    from distributed import Client
+
+    clusters = []
+    start = sweep_module._local_cluster
+    monkeypatch.setattr(sweep_module, "_local_cluster",
+                        lambda workers: clusters.append(start(workers)) or clusters[-1])
+    script = tmp_path / "stranger.py"
+    script.write_text(_STRANGER)
+    seen = {}
+
+    def attack(row, timing):
+        if seen:
+            return
+        cluster = clusters[0]
+        with Client(cluster, set_as_default=False) as own:
+            seen["own"] = own.submit(os.getuid, pure=False).result(timeout=30)
+        host_port = cluster.scheduler_address.split("://", 1)[1]
+        seen.update(json.loads(subprocess.run(
+            [sys.executable, str(script), host_port], capture_output=True, text=True,
+            timeout=120, check=True).stdout))
+
+    r = sweep("scenario1", out_dir=tmp_path / "out", controllers="pd", runs=1, duration=0.05,
+              workers=1, on_row=attack)
+    assert r.ran == 1 and clusters[0].scheduler_address.startswith("tls://")
+    assert seen.pop("own") == os.getuid()
+    assert seen and all(v.startswith("refused") for v in seen.values()), seen
+
+
+_HOLD_LOCK = ("import sys, time; from pathlib import Path; from mobman_pin.sweep import _locked\n"
+              "with _locked(Path(sys.argv[1])):\n    print('locked', flush=True)\n"
+              "    time.sleep(120)\n")
+
+
+def test_a_locked_folder_is_refused_and_a_killed_holder_does_not_block(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    out.mkdir()
+    holder = subprocess.Popen([sys.executable, "-c", _HOLD_LOCK, str(out)],
+                              stdout=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        argv = ["sweep", "scenario1", "--controllers", "pd", "--runs", "1", "--duration",
+                "0.05", "--out", str(out), "--no-plot"]
+        assert cli.main(argv) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "a folder no other sweep is writing" in err[0]
+        assert list(out.iterdir()) == []
+        os.killpg(holder.pid, signal.SIGKILL)  # a holder killed without cleaning up
+        holder.wait(10)
+        with sweep_module._locked(out):  # the kernel dropped its lock
+            pass
+    finally:
+        _stop(holder)
+
+
+def test_two_sweeps_with_different_seeds_into_one_folder_leave_one_sweep(dask_pair, tmp_path):
+    """The issue's race: both used to 'succeed', leaving sweep.json with one seed and rows with
+    another. Now one is refused (the lock, or the other's settings) and every row agrees."""
+    import threading
+
+    out = tmp_path / "shared"
+    outcomes: dict[int, object] = {}
+
+    def run(seed: int) -> None:
+        try:
+            outcomes[seed] = sweep("scenario1", out_dir=out, controllers="pd,gpi", runs=2,
+                                   duration=0.05, seed=seed, plots=False, **dask_pair)
+        except ParameterError as exc:
+            outcomes[seed] = exc
+
+    threads = [threading.Thread(target=run, args=(seed,)) for seed in (1, 2)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join(120)
+    errors = [v for v in outcomes.values() if isinstance(v, ParameterError)]
+    assert len(outcomes) == 2 and len(errors) == 1 and errors[0].field == "out_dir"
+    seed = json.loads((out / "sweep.json").read_text())["settings"]["seed"]
+    rows = read_rows(out)
+    assert len(rows) == 4 and {row["seed"] for row in rows} == {seed}
+
+
+def _stored(path, key):
+    return json.loads(path.read_text())["row"][key]
+
+
+def _edit_row(path, edit) -> None:
+    data = json.loads(path.read_text())
+    edit(data)
+    path.write_text(json.dumps(data))
+
+
+def test_stored_rows_that_do_not_belong_are_left_out_and_recomputed(local_sweep, dask_pair,
+                                                                     tmp_path, capsys):
+    import shutil
+
+    out = tmp_path / "copy"
+    shutil.copytree(local_sweep.out_dir, out)
+    rows = out / "rows"
+    # a valid row of another sweep (seed 12), copied in under the same name
+    other = SweepSettings.for_scenario("scenario2", seed=12, uncertainty=0.3, duration=0.3)
+    row, timing, _ = sweep_module.run_one(other, 0, "pd")
+    (rows / "r000000-pd.json").write_text(json.dumps(
+        {"format": 2, "settings": other.digest(), "row": row, "timing": timing}))
+
+    def set_key(key, value):
+        return lambda data: data["row"].__setitem__(key, value)
+
+    edits = {"r000000-gpi.json": lambda data: data.__setitem__("settings", "0" * 16),
+             "r000001-gpi.json": set_key("rms_q1", "0.01"),
+             "r000002-bspline.json": lambda data: data["row"].pop("max_q2"),
+             "r000001-pd.json": set_key("plant_m1",
+                                        1.01 * _stored(rows / "r000001-pd.json", "plant_m1")),
+             "r000002-pd.json": lambda data: data["timing"].__setitem__("code", "0" * 12),
+             "r000001-bspline.json": set_key("diverged", True)}
+    for name, edit in edits.items():
+        _edit_row(rows / name, edit)
+    # read_rows keeps rows of any code, the sweep only rows of this code
+    assert len(read_rows(out)) == 9 - len(edits)
+    argv = ["sweep", "scenario2", "--runs", "3", "--seed", "11", "--duration", "0.3",
+            "--scheduler", dask_pair["scheduler"], "--security", dask_pair["security"],
+            "--out", str(out), "--no-plot"]
+    assert cli.main(argv) == 0
+    captured = capsys.readouterr()
+    assert f"{len(edits) + 1} pairs computed, {9 - len(edits) - 1} already done" in captured.out
+    for name, reason in [("r000000-pd.json", "another sweep"), ("r000000-gpi.json", "another"),
+                         ("r000001-gpi.json", "bad schema"), ("r000002-bspline.json",
+                                                              "missing max_q2"),
+                         ("r000001-pd.json", "plant_m1 = "), ("r000002-pd.json", "other code"),
+                         ("r000001-bspline.json", "diverged = True")]:
+        line = next(line for line in captured.err.splitlines() if name in line)
+        assert reason in line, line
+    assert read_rows(out) == list(local_sweep.rows)
+    for name in ("rows.csv", "summary.csv"):
+        assert (out / name).read_bytes() == (local_sweep.out_dir / name).read_bytes(), name
