@@ -149,32 +149,42 @@ def robot_for(result: Result) -> MobileManipulator:
 
     ``"table2"``, ``"table3"``: that set. A perturbed label ``"NAME~FRACTION@SEED"`` (written by
     :func:`~mobman_pin.scenarios.perturb_params`) is drawn again from the same seed, so the drawn
-    links match the recorded end-effector path; where that fails, NAME's nominal set, then the
-    scenario's nominal set. A label is never read as a file name (a saved run is not trusted
-    to name files to open).
+    links match the recorded end-effector path; where that fails, NAME's nominal set. A robot
+    of the registry (:func:`mobman_pin.load_robot`; its label is its model's name, e.g.
+    ``tiago``, ``mobman_table2+ur5``) is loaded by name. Last, the scenario's nominal set. The
+    first candidate with as many coordinates as the run's q is taken. A label is never read as
+    a file name (a saved run is not trusted to name files to open).
     """
     from .model import MobileManipulator
     from .params import NAMED_PARAMS, load_params
+    from .registry import ROBOT_NAMES, load_robot
     from .scenarios import SCENARIOS, perturb_params
 
     label = str(result.plant_params)
     base, _, perturbation = label.partition("~")
-    candidates: list[Callable[[], Any]] = []
+    candidates: list[Callable[[], MobileManipulator]] = []
     if base.partition(":")[0] in NAMED_PARAMS:
         if perturbation:
             fraction, _, seed = perturbation.partition("@")
-            candidates.append(lambda: perturb_params(load_params(base), float(fraction),
-                                                     int(seed)))
-        candidates.append(lambda: load_params(base))
+            candidates.append(lambda: MobileManipulator.from_params(perturb_params(
+                load_params(base), float(fraction), int(seed))))
+        candidates.append(lambda: MobileManipulator.from_params(base))
+    names = dict.fromkeys((base, base.removeprefix("mobman_"), f"{base}-3dof"))
+    candidates += [lambda name=name: load_robot(name) for name in names
+                   if name in ROBOT_NAMES and name not in NAMED_PARAMS]
     if result.scenario in SCENARIOS:
-        candidates.append(lambda: load_params(SCENARIOS[result.scenario].params))
+        candidates.append(lambda: MobileManipulator.from_params(
+            SCENARIOS[result.scenario].params))
     for candidate in candidates:
         try:
-            return MobileManipulator.from_params(candidate())
+            robot = candidate()
         except (MobmanError, ValueError, OSError):
             continue
-    raise ParameterError("plant_params", label, "table2, table3 or a perturbed label such as "
-                         "table2~0.2@3", hint="pass robot=... to draw another robot")
+        if robot.nq == np.shape(result.q)[1]:
+            return robot
+    raise ParameterError("plant_params", label, "table2, table3, a perturbed label such as "
+                         "table2~0.2@3 or a registered robot (mobman robots)",
+                         hint="pass robot=... to draw another robot")
 
 
 def wheel_angles(robot: MobileManipulator, p: np.ndarray) -> np.ndarray:
@@ -195,9 +205,10 @@ def visual_model(robot: MobileManipulator):
     elif robot.urdf is None:
         raise ParameterError("robot", robot.model.name, "a robot built from a URDF (robot.urdf)")
     else:
-        try:
+        try:  # package://example-robot-data/... meshes (TIAGo's) resolve under share/
             geometry = pin.buildGeomFromUrdfString(robot.model, robot.urdf,
-                                                   pin.GeometryType.VISUAL)
+                                                   pin.GeometryType.VISUAL,
+                                                   package_dirs=_package_dirs())
         except (RuntimeError, ValueError) as exc:
             raise UrdfError(f"cannot build the visual geometry from the robot's URDF: {exc}"
                             ) from None
@@ -215,6 +226,16 @@ def mesh_roots() -> tuple[Path, ...]:
 
         roots.append(example_robot_data_dir().resolve().parent)
     return tuple(roots)
+
+
+def _package_dirs() -> list[str]:
+    """Folders where ``package://NAME/...`` mesh paths are looked up: example-robot-data's
+    share folder (its URDFs name ``package://example-robot-data/robots/...``)."""
+    with contextlib.suppress(MobmanError):
+        from .robots import example_robot_data_dir
+
+        return [str(example_robot_data_dir().parent.parent)]
+    return []
 
 
 def _check_meshes(geometry: Any) -> None:
@@ -810,14 +831,14 @@ def export_pose_html(q: Sequence[float] | np.ndarray, path: str | Path, *,
                      robot: MobileManipulator | None = None,
                      wheel_angles: Sequence[float] | None = None) -> Path:
     """Write a self-contained HTML file of the robot (default: Table 2's) at the paper's
-    q (6,) [m, rad]. Written atomically; returns the path."""
+    q (3 + n,) = [x, y, phi, q1..qn] [m, rad]. Written atomically; returns the path."""
     from .model import MobileManipulator
 
     robot = MobileManipulator.from_params("table2") if robot is None else robot
     q = np.asarray(q, dtype=float)
-    if q.shape != (6,) or not np.isfinite(q).all():
-        raise ParameterError("q", np.asarray(q).tolist(), "six finite numbers [x, y, phi, q1, "
-                             "q2, q3] [m, rad]")
+    if q.shape != (robot.nq,) or not np.isfinite(q).all():
+        raise ParameterError("q", np.asarray(q).tolist(), f"{robot.nq} finite numbers [x, y, "
+                             f"phi, q1..q{robot.nq - 3}] [m, rad]")
     viewer = _offline_viewer()
     scene = RobotScene(robot, viewer)
     scene.frame(scene._points_of(q[None, :]))

@@ -649,3 +649,31 @@ def test_the_overlay_legend_uses_the_path_colours():
     script = viz.OVERLAY_SCRIPT.read_text()
     assert f"#{viz._REFERENCE_COLOR:06x}" in script and f"#{viz._ACTUAL_COLOR:06x}" in script
 
+
+@pytest.mark.parametrize("label, columns, expected", [
+    ("tiago", 11, "tiago"), ("tiago", 6, "tiago-3dof"),
+    ("mobman_table2+ur5", 9, "mobman_table2+ur5"),
+])
+def test_registered_robots_are_rebuilt_from_their_label(joint_run, label, columns, expected):
+    run = dataclasses.replace(joint_run, plant_params=label, q=np.zeros((len(joint_run.t),
+                                                                          columns)))
+    robot = viz.robot_for(run)
+    assert robot.nq == columns and robot.model.name == expected.removesuffix("-3dof")
+
+
+def test_browser_draws_tiago_with_its_meshes(tmp_path):
+    """TIAGo's meshes (package://example-robot-data/...) are found and drawn: its black arm
+    and orange base ring fill the centre of the picture."""
+    _need_chromium()
+    from mobman_pin.registry import load_robot
+
+    tiago = load_robot("tiago")
+    image = _picture(viz.export_pose_html(tiago.home(), tmp_path / "tiago.html", robot=tiago),
+                     tmp_path / "tiago.png")
+    h, w, _ = image.shape
+    centre = image[h // 8:7 * h // 8, w // 4:3 * w // 4]
+    dark = (centre.max(axis=2) < 60).sum()
+    orange = ((centre[..., 0] > 200) & (centre[..., 1] > 80) & (centre[..., 1] < 170)
+              & (centre[..., 2] < 60)).sum()
+    assert dark > 3000 and orange > 300, (dark, orange)  # measured: 4840, 739
+
