@@ -39,13 +39,15 @@ from .results import Result
 __all__ = [
     "axis_figure", "disturbance_figure", "cartesian_figure", "compare_figure",
     "save_figures", "save_compare_figures", "paper_figure_number", "MAX_POINTS", "DPI",
-    "CONTROLLER_COLORS",
+    "CONTROLLER_COLORS", "DECADES",
 ]
 
 #: Most points drawn per line (min/max decimation beyond this).
 MAX_POINTS = 5000
 #: Resolution of the saved PNGs [dots per inch].
 DPI = 110
+#: Decades shown below the largest error on log-scale error panels.
+DECADES = 8
 
 _WIDTH = 11.0  # figure width [in]
 _ROW_HEIGHT = 2.35  # height of one row of panels [in]
@@ -310,7 +312,9 @@ def cartesian_figure(result: Result) -> Figure:
     ax3.set_ylabel("y [m]", fontsize=9)
     ax3.set_zlabel("z [m]", fontsize=9)
     ax3.tick_params(labelsize=7)
-    ax3.set_aspect("equal")  # metres alike on x, y, z: a 1 cm rise stays a 1 cm rise
+    # metres alike on x, y, z (a 1 cm rise stays a 1 cm rise), in a cube: the limits widen
+    # rather than a short axis squashing its tick labels together
+    ax3.set_aspect("equal", adjustable="datalim")
     ax3.set_title("(a) Three-dimensional trajectory tracking", fontsize=9.5, loc="left")
     ax3.legend(fontsize=8, loc="upper left")
     error = h - h_ref
@@ -350,6 +354,16 @@ def _labels(results: Sequence[Result]) -> list[str]:
         return detail
     return [f"{d}, {r.scenario} #{k + 1}"
             for k, (d, r) in enumerate(zip(detail, results, strict=True))]
+
+
+def _floor(ax: Axes, decades: float) -> None:
+    """Show at most ``decades`` below the largest value of a log-scale panel: round-off
+    floors (1e-15 where an error is exactly zero in theory) stay out of the picture."""
+    peaks = [np.nanmax(line.get_ydata()) for line in ax.get_lines()
+             if np.isfinite(line.get_ydata()).any()]
+    if peaks:
+        low, high = ax.get_ylim()
+        ax.set_ylim(max(low, max(peaks) * 10.0 ** -decades), high)
 
 
 def _colors(results: Sequence[Result]) -> list[str | None]:
@@ -392,6 +406,7 @@ def compare_figure(results: Sequence[Result], axis: str) -> Figure:
               linewidth=1.2)
         _line(panels[2], r.t, r.tau[:, i], label=label, color=color, linewidth=1.1)
     panels[1].set_yscale("log")
+    _floor(panels[1], DECADES)
     _panel(panels[0], 0, f"Controlled position {text.position}", f"{text.position} [{text.unit}]")
     _panel(panels[1], 1, f"Position error |Err_{text.sub}|, log scale",
            f"|Err_{text.sub}| [{text.unit}]")
@@ -414,6 +429,7 @@ def _compare_ee_figure(results: Sequence[Result]) -> Figure:
         _line(panels[1], r.t, np.where(norm > 0, norm, np.nan), label=label, color=color,
               linewidth=1.3)
     panels[1].set_yscale("log")
+    _floor(panels[1], DECADES)
     _panel(panels[0], 0, "End-effector error norm |h - h*|", "|h - h*| [m]")
     _panel(panels[1], 1, "End-effector error norm, log scale", "|h - h*| [m]")
     for ax in panels:

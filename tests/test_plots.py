@@ -179,7 +179,12 @@ def test_cartesian_figure(cartesian, joint):
                        f"e_z [{units[2]}]"]
     np.testing.assert_allclose(fig.axes[2].get_lines()[0].get_ydata(),
                                plots._scaled(error[:, 0], "m")[0])
-    assert ax3.get_aspect() == "equal"  # metres alike on x, y and z
+    assert ax3.get_aspect() == "equal" and ax3.get_adjustable() == "datalim"  # a metre cube
+    fig.canvas.draw()  # the limits widen when the axes are drawn
+    spans = np.array([abs(high - low) for low, high in (ax3.get_xlim(), ax3.get_ylim(),
+                                                        ax3.get_zlim())])
+    per_unit = spans / np.asarray(ax3.get_box_aspect())  # metres per unit of box length
+    np.testing.assert_allclose(per_unit, per_unit[0], rtol=1e-6)
     assert "cf. paper Fig. 25" in fig.get_suptitle()
     with pytest.raises(ParameterError):
         plots.cartesian_figure(joint)
@@ -203,6 +208,9 @@ def test_compare_figure_two_results(joint, pd_disturbed):
     assert legend == ["bspline", "pd"]
     # position: the reference + one line per run
     assert len(fig.axes[0].get_lines()) == 3
+    low, _ = fig.axes[1].get_ylim()
+    peak = max(np.nanmax(line.get_ydata()) for line in fig.axes[1].get_lines())
+    assert low == pytest.approx(peak * 10.0 ** -plots.DECADES)  # no round-off floor shown
     drawn = fig.axes[1].get_lines()[1].get_ydata()
     error = np.abs(pd_disturbed.e[:, 2])
     np.testing.assert_allclose(drawn[error > 0], error[error > 0])
