@@ -7,7 +7,9 @@ static HTML) and replaces only the binding:
 
 - the web server listens on ``--host`` (default ``127.0.0.1``), on the first free port of
   ``--port .. --port + --tries - 1`` (``--port 0``: any free port, chosen by the OS);
-- the ZMQ command socket always listens on ``127.0.0.1``, on a port chosen by the OS;
+- the ZMQ command socket is a Unix socket in a private folder (mode 0700, removed at exit):
+  only this user's processes can send commands or read the scene (a TCP port on 127.0.0.1
+  would take them from any local user);
 - only requests whose ``Host`` header names this server are served (Tornado's host routing,
   :func:`_allowed_hosts`); any other gets 403, which closes the DNS-rebinding route (a page of
   ``evil.example`` whose name is made to resolve to 127.0.0.1);
@@ -29,9 +31,11 @@ import errno
 import json
 import os
 import re
+import shutil
 import signal
 import socket
 import sys
+import tempfile
 from pathlib import Path
 
 #: Unsent bytes a browser may have queued before it is dropped as too slow (one message
@@ -168,7 +172,9 @@ def _make_bridge(host: str, port: int, tries: int, max_pending: int = MAX_PENDIN
             self.websocket_pool = set()
             self.app = self.make_app()
             self.ioloop = tornado.ioloop.IOLoop.current()
-            self.zmq_socket, self.zmq_stream, _ = self.setup_zmq("tcp://127.0.0.1:*")
+            self.private = tempfile.mkdtemp(prefix="mobman-meshcat-")  # mode 0700
+            self.zmq_socket, self.zmq_stream, _ = self.setup_zmq(
+                f"ipc://{os.path.join(self.private, 'commands')}")
             self.zmq_url = self.zmq_socket.getsockopt_string(zmq.LAST_ENDPOINT)
             sockets, self.fileserver_port = _bind_first_free(host, port, tries)
             self.http_server = tornado.httpserver.HTTPServer(self.app)
@@ -226,6 +232,7 @@ def main(argv: list[str] | None = None) -> int:
         bridge.http_server.stop()
         bridge.zmq_stream.close(linger=0)
         bridge.context.destroy(linger=0)
+        shutil.rmtree(bridge.private, ignore_errors=True)
     return 0
 
 

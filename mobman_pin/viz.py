@@ -12,8 +12,9 @@
 
 The server (:class:`MeshcatServer`) is meshcat's own ZMQ-WebSocket bridge in a child process
 (``_meshcat_server.py``) with our binding: the web server listens on 127.0.0.1 only unless a
-host is given explicitly (then a warning says the scene is visible to the network), the ZMQ
-command socket always on 127.0.0.1. meshcat 0.3.2's own server listens on every interface
+host is given explicitly (then a warning says the scene is visible to the network) and answers
+only requests for its own address; the ZMQ command socket is a Unix socket in a folder only
+this user can enter (``ipc://...``). meshcat 0.3.2's own server listens on every interface
 (meshcat-python issue #14). The child stops when :meth:`MeshcatServer.stop` is called, when
 this process exits (``atexit``, so also after Ctrl-C), and by itself when this process dies by
 any signal, SIGTERM and SIGKILL included: its standard input is a pipe from us, which the
@@ -121,6 +122,11 @@ def _check_frames(span: float, speed: float, fps: int) -> None:
         raise ParameterError("speed", speed, f">= {span * fps / MAX_FRAMES:.3g} (x real time) "
                              f"for {span:g} s at {fps} frames/s", hint=f"at most {MAX_FRAMES} "
                              "animation frames; raise --speed or lower --fps")
+
+
+def _bracketed(host: str) -> str:
+    """An IPv6 address in brackets (as in a URL), anything else unchanged."""
+    return f"[{host}]" if ":" in host else host
 
 
 def _is_loopback(host: str) -> bool:
@@ -647,8 +653,8 @@ class MeshcatServer:
                      host=address, port=int(message["port"]))
         atexit.register(server.stop)
         if not _is_loopback(address):
-            print(f"mobman: warning: the meshcat server listens on {address}: the scene is "
-                  f"visible to the network (anyone who reaches this machine at port "
+            print(f"mobman: warning: the meshcat server listens on {_bracketed(address)}: the "
+                  f"scene is visible to the network (anyone who reaches this machine at port "
                   f"{server.port} sees it); the default, {LOOPBACK}, is this machine only",
                   file=sys.stderr)
         return server

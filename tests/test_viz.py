@@ -111,10 +111,12 @@ def port_is_free(port: int) -> bool:
 def test_server_listens_on_loopback_only(server):
     addresses = listening_addresses(server.pid)
     assert server.port in {port for _, port in addresses}
-    assert len(addresses) >= 2  # the web server and the ZMQ command socket
-    assert {ip for ip, _ in addresses} == {"127.0.0.1"}, addresses
+    assert {ip for ip, _ in addresses} == {"127.0.0.1"}, addresses  # the web server only
     assert server.host == "127.0.0.1" and server.web_url.startswith("http://127.0.0.1:")
-    assert server.zmq_url.startswith("tcp://127.0.0.1:")
+    # commands: a Unix socket in a folder that only this user can enter
+    assert server.zmq_url.startswith("ipc://")
+    folder = Path(server.zmq_url[len("ipc://"):]).parent
+    assert folder.stat().st_mode & 0o777 == 0o700 and folder.stat().st_uid == os.getuid()
     with urllib.request.urlopen(server.web_url, timeout=10) as page:
         assert b"MeshCat" in page.read()
 
@@ -123,7 +125,7 @@ def test_server_listens_on_loopback_only(server):
 def test_explicit_host_is_used_and_a_non_loopback_one_warns(monkeypatch, capsys):
     monkeypatch.setattr(viz, "_is_loopback", lambda host: False)  # bind stays on 127.0.0.2
     with viz.MeshcatServer.start(host="127.0.0.2", port=0) as started:
-        assert {ip for ip, _ in listening_addresses(started.pid)} == {"127.0.0.2", "127.0.0.1"}
+        assert {ip for ip, _ in listening_addresses(started.pid)} == {"127.0.0.2"}
     warning = capsys.readouterr().err
     assert "127.0.0.2" in warning and "visible to the network" in warning
 
@@ -239,9 +241,12 @@ def test_stop_ends_the_server_and_frees_its_port():
     started = viz.MeshcatServer.start(port=0)
     pid, port = started.pid, started.port
     assert started.running and not process_gone(pid)
+    private = Path(started.zmq_url[len("ipc://"):]).parent
+    assert private.is_dir()
     started.stop()
     started.stop()  # idempotent
     assert not started.running and process_gone(pid) and port_is_free(port)
+    assert not private.exists()  # the command socket's folder is removed
 
 
 _CHILD = textwrap.dedent("""
