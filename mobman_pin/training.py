@@ -78,6 +78,9 @@ def train_offline(out: str | Path, *, params: str | Path | RobotParams = "table2
     robot = MobileManipulator.from_params(load_params(params))
     rng = np.random.default_rng(seed)
     out = Path(out)
+    if not out.absolute().parent.is_dir():  # before the training, not after it
+        raise ParameterError("out", str(out), "a file in an existing folder",
+                             hint=f"{str(out.parent)!r} is not a folder")
     with tempfile.TemporaryDirectory() as scratch:
         weights: Path | None = None
         for episode in range(episodes):

@@ -140,6 +140,12 @@ def test_urdf_output_into_a_missing_folder_is_refused_and_creates_nothing(tmp_pa
     assert error.count("\n") == 1 and "nonexistdir" in error and "not a folder" in error
 
 
+def test_train_into_a_missing_folder_is_refused_before_training(tmp_path, capsys):
+    status = cli.main(["train", "--out", str(tmp_path / "nonexistdir" / "w.npz")])
+    assert status == 2 and "nonexistdir" in capsys.readouterr().err
+    assert _everything(tmp_path) == []
+
+
 # -- reading a run back: what Result.load must not trust -------------------------------------
 def _tamper(folder: Path, *, column: str | None = None, row: int = 3, value: str = "",
             metrics: dict | None = None) -> Path:
