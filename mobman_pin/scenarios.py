@@ -282,8 +282,10 @@ def run_scenario(name: str, *, controller: str | Controller = "bspline",
         field, change = model_difference(plant, nominal_params)
         if change > 0:  # name the likely cause in the message
             exc.args = (f"{exc.args[0].split('; ')[0]}; likely cause: the plant "
-                        f"({plant.name}) differs from the controller's nominal model "
-                        f"({nominal_params.name}) by up to {change:.0%} ({field}): give the "
-                        "controller the plant's parameters (--params) or reduce the mismatch",)
+                        f"({plant.name}, {plant.total_mass:.3g} kg) differs from the "
+                        f"controller's nominal model ({nominal_params.name}, "
+                        f"{nominal_params.total_mass:.3g} kg) by up to {change:.0%} (in "
+                        f"{field}): give the controller the plant's parameters (--params) or "
+                        "reduce the mismatch",)
         raise
     return dataclasses.replace(result, since=scenario.since)
