@@ -43,7 +43,8 @@ from .gpi import RobustGPI
 __all__ = ["AdaptiveGPI", "TRAINED_WEIGHTS"]
 
 #: Initial weights trained offline for the default gains (:mod:`mobman_pin.training` says how).
-TRAINED_WEIGHTS = Path(str(importlib.resources.files("mobman_pin"))) / "data" / "bspline_table2.npz"
+TRAINED_WEIGHTS = Path(str(importlib.resources.files("mobman_pin").joinpath("data",
+                                                                         "bspline_table2.npz")))
 
 
 class AdaptiveGPI(RobustGPI):
@@ -74,8 +75,8 @@ class AdaptiveGPI(RobustGPI):
             raise ParameterError("variation", variation, "a number in [0, 0.5]")
         self.variation = float(variation)
         self._nominal = np.stack([self.omega, self.zeta, self.p], axis=1)  # (5, 3)
-        self._inv_scale = np.stack([1 / per_axis("e_scale", e_scale),
-                                    1 / per_axis("e_dot_scale", e_dot_scale)], axis=1)
+        self._inv_scale = np.stack([1 / per_axis("e_scale", e_scale, model.nv),
+                                    1 / per_axis("e_dot_scale", e_dot_scale, model.nv)], axis=1)
         self.learning_rate = learning_rate
         if not (isinstance(filter_time, (int, float)) and filter_time > 0):
             raise ParameterError("filter_time", filter_time, "a number > 0 [s]")
@@ -86,13 +87,16 @@ class AdaptiveGPI(RobustGPI):
     def _new_network(self) -> BSplineNetwork:
         if self.weights_file is not None:
             network = BSplineNetwork.load(self.weights_file)
-            if network.n_channels != 5 or network.n_inputs != 2 or network.n_outputs != 3:
+            n = self.model.nv
+            if network.n_channels != n or network.n_inputs != 2 or network.n_outputs != 3:
                 raise ParameterError("weights", str(self.weights_file),
-                                     "a network with 5 channels, 2 inputs and 3 outputs")
+                                     f"a network with {n} channels (one per axis of this robot),"
+                                     " 2 inputs and 3 outputs")
             return network
         bounds = np.stack([0.5 * self._nominal.min(axis=0), 1.5 * self._nominal.max(axis=0)],
                           axis=1)
-        return BSplineNetwork(n_channels=5, n_inputs=2, n_outputs=3, order=3, n_intervals=5,
+        return BSplineNetwork(n_channels=self.model.nv, n_inputs=2, n_outputs=3, order=3,
+                              n_intervals=5,
                               initial_weights=self._nominal, output_bounds=bounds,
                               learning_rate=self.learning_rate)
 
@@ -102,7 +106,7 @@ class AdaptiveGPI(RobustGPI):
             raise ParameterError("dt", dt, f"< 2 filter_time = {2 * self.filter_time} s")
         self.network = self._new_network()
         self._filter: np.ndarray | None = None
-        self._x = np.zeros((5, 2))
+        self._x = np.zeros((self.model.nv, 2))
 
     def _gains(self, e: np.ndarray) -> tuple[np.ndarray, ...]:
         if self._filter is None:

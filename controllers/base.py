@@ -87,15 +87,21 @@ class Controller(ABC):
         """The input to hold over the next period (zero-order hold)."""
 
 
-def per_axis(name: str, value: float | np.ndarray, *, positive: bool = True) -> np.ndarray:
-    """A per-axis gain (5,) from a scalar or a sequence of five, validated (finite, > 0)."""
+def per_axis(name: str, value: float | np.ndarray, size: int = len(AXES), *,
+             positive: bool = True) -> np.ndarray:
+    """A per-axis gain (size,) from a scalar or a sequence of ``size``, validated (finite, > 0).
+
+    ``size`` is the robot's number of controlled axes, ``model.nv`` (five for the paper's robot,
+    whose axes are named in :data:`AXES`)."""
     array = np.asarray(value, dtype=float)
     if array.ndim == 0:
-        array = np.full(5, float(array))
-    if array.shape != (5,):
-        raise ParameterError(name, np.shape(value), f"a number or five numbers, one per axis "
-                             f"({', '.join(AXES)})")
-    for axis, x in zip(AXES, array):
+        array = np.full(size, float(array))
+    names = AXES if size == len(AXES) else ("linear", "angular",
+                                           *(f"q{i}" for i in range(1, size - 1)))
+    if array.shape != (size,):
+        raise ParameterError(name, np.shape(value), f"a number or {size} numbers, one per axis "
+                             f"({', '.join(names)})")
+    for axis, x in zip(names, array):
         if not np.isfinite(x) or (positive and x <= 0):
             raise ParameterError(f"{name}[{axis}]", float(x), "a finite number > 0")
     return array

@@ -245,6 +245,12 @@ class BSplineNetwork:
         """Copy of the weights W, shape (C, n_basis, O)."""
         return self._weights.copy()
 
+    def set_weights(self, weights: ArrayLike) -> None:
+        """Replace W in place by ``weights`` of shape (C, n_basis, O), validated like
+        ``initial_weights`` (e.g. the weights a compiled run learned)."""
+        self._weights[...] = self._checked_weights(weights)
+        self._memo = None
+
     # -- evaluation and learning ----------------------------------------------------------------
 
     def _active(

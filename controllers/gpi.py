@@ -64,47 +64,46 @@ class RobustGPI(Controller):
     def __init__(self, model: MobileManipulator, *, omega: float | np.ndarray = 20.0,
                  zeta: float | np.ndarray = 1.0, p: float | np.ndarray = 20.0) -> None:
         self.model = model
-        self.omega = per_axis("omega", omega)
-        self.zeta = per_axis("zeta", zeta)
-        self.p = per_axis("p", p)
+        self.omega = per_axis("omega", omega, model.nv)
+        self.zeta = per_axis("zeta", zeta, model.nv)
+        self.p = per_axis("p", p, model.nv)
         # omega, zeta, P > 0 (checked above) make eq 30, hence eq 28, Hurwitz.
         self._betas = gpi_gains(self.omega, self.zeta, self.p)
         self.dt = 0.0
 
     def reset(self, dt: float) -> None:
         super().reset(dt)
-        # per axis, as Python floats (five axes are too few for numpy's per-call cost):
-        # J, I_A, I_B, x and the integrands A e, J, B e, e of the previous tick
-        self._states = [[0.0] * 5 for _ in range(4)]
-        self._previous: list[list[float]] | None = None
+        n = self.omega.size
+        #: rows J, I_A, I_B, x (one column per axis), all zero at the start
+        self.states = np.zeros((4, n))
+        #: rows A e, J, B e, e of the previous tick (the trapezoidal rule's other end)
+        self.integrands = np.zeros((4, n))
+        #: False before the first tick, which only sets the integrands
+        self.started = False
 
     def _gains(self, e: np.ndarray) -> tuple[np.ndarray, ...]:
-        """(betas (5, 5) ordered [β0..β4] per axis, omega, zeta, P): fixed here."""
+        """(betas (n, 5) ordered [β0..β4] per axis, omega, zeta, P): fixed here."""
         return self._betas, self.omega, self.zeta, self.p
 
     def compute(self, t: float, measurement: Measurement, reference: ReferenceSample
                 ) -> ControlOutput:
         e = measurement.p - reference.p
         betas, omega, zeta, p = self._gains(e)
+        b0, b1, b2, b3, b4 = betas.T
+        A = b0 / b4
+        B = (b1 - A) / b4
+        C = b2 - b3 * b4 - B
         h = 0.5 * self.dt
-        J, IA, IB, X = self._states
-        first = self._previous is None
-        if first:
-            self._previous = [[0.0] * 5 for _ in range(4)]
-        gA, gJ, gB, ge = self._previous
-        w = [0.0] * 5
-        for i, ((b0, b1, b2, b3, b4), ei) in enumerate(zip(betas.tolist(), e.tolist())):
-            A = b0 / b4
-            B = (b1 - A) / b4
-            C = b2 - b3 * b4 - B
-            fA, fB = A * ei, B * ei
-            if not first:
-                J_new = J[i] + h * (fA + gA[i])
-                IA[i] += h * (J_new + gJ[i])
-                J[i] = J_new
-                IB[i] += h * (fB + gB[i])
-                X[i] = ((1.0 - b4 * h) * X[i] + h * (ei + ge[i])) / (1.0 + b4 * h)
-            gA[i], gJ[i], gB[i], ge[i] = fA, J[i], fB, ei
-            w[i] = -(b3 * ei + IA[i] + IB[i] + C * X[i])
-        tau = self.model.reduced_mass(measurement.q) @ np.array(w)
+        J, I_A, I_B, x = self.states
+        if self.started:  # Tustin on J' = A e, I_A' = J, I_B' = B e, x' = -b4 x + e
+            g_A, g_J, g_B, g_e = self.integrands
+            J_new = J + h * (A * e + g_A)
+            I_A += h * (J_new + g_J)
+            J[:] = J_new
+            I_B += h * (B * e + g_B)
+            x[:] = ((1.0 - b4 * h) * x + h * (e + g_e)) / (1.0 + b4 * h)
+        self.integrands[:] = (A * e, J, B * e, e)
+        self.started = True
+        w = -(b3 * e + I_A + I_B + C * x)  # eq 25 through K(s)
+        tau = self.model.reduced_mass(measurement.q) @ w  # eq 27
         return ControlOutput(tau, {"omega": omega, "zeta": zeta, "P": p})

@@ -32,8 +32,8 @@ class PDLike(Controller):
     def __init__(self, model: MobileManipulator, *, kp: float | np.ndarray = 400.0,
                  kd: float | np.ndarray = 40.0) -> None:
         self.model = model
-        self.kp = per_axis("kp", kp)
-        self.kd = per_axis("kd", kd)
+        self.kp = per_axis("kp", kp, model.nv)
+        self.kd = per_axis("kd", kd, model.nv)
 
     def compute(self, t: float, measurement: Measurement, reference: ReferenceSample
                 ) -> ControlOutput:

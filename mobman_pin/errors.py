@@ -37,15 +37,20 @@ class DivergenceError(MobmanError, RuntimeError):
         time: simulation time [s] at which the divergence was detected.
         axis: name of the first offending axis (e.g. ``"q2"``).
         value: the offending value.
+        result: the run up to the divergence (a :class:`~mobman_pin.results.Result`), when the
+            simulator had one.
     """
 
-    def __init__(self, time: float, axis: str, value: float, what: str = "state") -> None:
+    def __init__(self, time: float, axis: str, value: float, what: str = "state",
+                 advice: str = "reduce the control period, soften the gains or check the "
+                               "reference") -> None:
         self.time = time
         self.axis = axis
         self.value = value
+        self.result = None
         super().__init__(
             f"simulation diverged at t = {time:.4f} s: {what} of axis {axis} is {value!r}; "
-            "reduce the control period, soften the gains or check the reference"
+            f"{advice}"
         )
 
 

@@ -54,15 +54,20 @@ class KinematicLoop:
         self._v_prev = None
 
     def step(self, t: float, q: np.ndarray, dt: float) -> ReferenceSample:
-        """The reference for this tick from the measured q (6,); advances p* by one period."""
+        """The reference for this tick from the measured q (nq,); advances p* by one period."""
+        h_ref, hd_ref, _ = self.path.evaluate(t)
+        return self.advance(q, dt, h_ref, hd_ref)
+
+    def advance(self, q: np.ndarray, dt: float, h_ref: np.ndarray, hd_ref: np.ndarray
+                ) -> ReferenceSample:
+        """:meth:`step` with the path sample h*(t) (3,) [m], ḣ*(t) (3,) [m/s] given (the
+        simulator samples the path ahead, in chunks)."""
         if self._p_ref is None:
             raise ParameterError("KinematicLoop", "not reset", "reset(p0) before step()")
-        h_ref, hd_ref, _ = self.path.evaluate(t)
         h, J = self.model.ee_position_and_jacobian(q)
-        inverse = damped_pinv(J, epsilon=self.epsilon,
-                              lambda_max=self.lambda_max)
-        v_ref = inverse.matrix @ (hd_ref - self.kp * (h - h_ref))
-        a_ref = np.zeros(5) if self._v_prev is None else (v_ref - self._v_prev) / dt
+        inverse = damped_pinv(J, epsilon=self.epsilon, lambda_max=self.lambda_max)
+        v_ref = inverse.matrix @ (hd_ref - self.kp * (h - h_ref))  # eq 42
+        a_ref = np.zeros(v_ref.size) if self._v_prev is None else (v_ref - self._v_prev) / dt
         sample = ReferenceSample(self._p_ref.copy(), v_ref, a_ref)
         self._p_ref += dt * v_ref
         self._v_prev = v_ref

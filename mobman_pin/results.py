@@ -21,42 +21,51 @@ import numpy as np
 from ._io import atomic_folder, atomic_open, atomic_write_text
 from .controllers.base import AXES
 from .errors import ParameterError
+from .references import axis_names
 
 __all__ = ["Result", "RunningMetrics", "summary_table", "check_writable"]
 
 _Q_NAMES = ("x", "y", "phi", "q1", "q2", "q3")
 _V_NAMES = ("u", "omega", "dq1", "dq2", "dq3")
+
+
+def _state_names(axes: tuple[str, ...]) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """Column names of q (nq,) and v (nv,) for a run with these axes (``_Q_NAMES``,
+    ``_V_NAMES`` for the paper's robot)."""
+    joints = axes[2:]
+    return ("x", "y", "phi", *joints), ("u", "omega", *(f"d{j}" for j in joints))
 #: The labels of metrics.json (the rest are the running metrics).
 _META_KEYS = ("scenario", "controller", "params", "plant_params", "duration_s", "dt_s",
-              "wall_time_s", "real_time_factor")
+              "wall_time_s", "engine", "real_time_factor")
 
 
 class RunningMetrics:
-    """Exact per-tick accumulators of |e_p|, tau and the end-effector error."""
+    """Exact per-tick accumulators of |e_p|, tau and the end-effector error (nv axes)."""
 
-    def __init__(self, *, cartesian: bool) -> None:
+    def __init__(self, *, cartesian: bool, size: int = len(AXES)) -> None:
         self.n = 0
-        self.sum_e2 = np.zeros(5)
-        self.max_e = np.zeros(5)
-        self.last_e = np.zeros(5)
-        self.sum_tau2 = np.zeros(5)
+        self.sum_e2 = np.zeros(size)
+        self.max_e = np.zeros(size)
+        self.last_e = np.zeros(size)
+        self.sum_tau2 = np.zeros(size)
         self.cartesian = cartesian
         self.sum_ee2 = 0.0
         self.max_ee = 0.0
         self.last_ee = 0.0
 
-    def add(self, e: np.ndarray, tau: np.ndarray, ee: np.ndarray | None) -> None:
-        self.n += 1
+    def add_batch(self, e: np.ndarray, tau: np.ndarray, ee: np.ndarray | None) -> None:
+        """Add consecutive ticks: e, tau (m, nv); ee (m, 3) the end-effector error or None."""
+        self.n += len(e)
         abs_e = np.abs(e)
-        self.sum_e2 += abs_e * abs_e
-        np.maximum(self.max_e, abs_e, out=self.max_e)
-        self.last_e = abs_e
-        self.sum_tau2 += tau * tau
+        self.sum_e2 += (abs_e * abs_e).sum(axis=0)
+        np.maximum(self.max_e, abs_e.max(axis=0), out=self.max_e)
+        self.last_e = abs_e[-1]
+        self.sum_tau2 += (tau * tau).sum(axis=0)
         if ee is not None:
-            norm = math.sqrt(float(ee @ ee))
-            self.sum_ee2 += norm * norm
-            self.max_ee = max(self.max_ee, norm)
-            self.last_ee = norm
+            norm2 = (ee * ee).sum(axis=1)
+            self.sum_ee2 += float(norm2.sum())
+            self.max_ee = max(self.max_ee, math.sqrt(float(norm2.max())))
+            self.last_ee = math.sqrt(float(norm2[-1]))
 
     def as_dict(self) -> dict[str, Any]:
         n = max(self.n, 1)
@@ -64,7 +73,7 @@ class RunningMetrics:
             axis: {"rms": float(np.sqrt(self.sum_e2[i] / n)), "max": float(self.max_e[i]),
                    "final": float(self.last_e[i]),
                    "effort_rms": float(np.sqrt(self.sum_tau2[i] / n))}
-            for i, axis in enumerate(AXES)
+            for i, axis in enumerate(axis_names(len(self.sum_e2)))
         }
         out: dict[str, Any] = {"axes": axes}
         if self.cartesian:
@@ -106,16 +115,23 @@ class Result:
     h_ref: np.ndarray | None
     running: dict[str, Any]
     since: float | None = None
+    engine: str = "python"
 
     @staticmethod
-    def recorder(capacity: int, *, cartesian: bool, diagnostics: tuple[str, ...]
-                 ) -> _Recorder:
+    def recorder(capacity: int, *, cartesian: bool, diagnostics: tuple[str, ...],
+                 nq: int = len(_Q_NAMES), nv: int = len(AXES)) -> _Recorder:
         """A preallocated recorder for ``capacity`` samples (used by the simulator)."""
-        return _Recorder(capacity, cartesian, diagnostics)
+        return _Recorder(capacity, cartesian, diagnostics, nq, nv)
 
     @property
     def cartesian(self) -> bool:
         return self.h is not None
+
+    @property
+    def axes(self) -> tuple[str, ...]:
+        """Labels of this run's controlled axes (nv,): linear, angular, q1..qn (``AXES`` for
+        the paper's robot)."""
+        return axis_names(self.e.shape[1])
 
     def metrics(self) -> dict[str, Any]:
         """The run's metrics, JSON-ready (the README's "Metrics" section lists them).
@@ -132,7 +148,7 @@ class Result:
                "duration_s": self.duration, "dt_s": self.dt,
                "wall_time_s": self.wall_time_s,
                "real_time_factor": self.duration / self.wall_time_s if self.wall_time_s else None,
-               **self.running}
+               "engine": self.engine, **self.running}
         if self.since is not None and len(self.t) and self.t[-1] >= self.since:
             window = self.window_rms(self.since)
             out["rms_since_s"] = self.since
@@ -146,18 +162,20 @@ class Result:
         if not mask.any():
             raise ParameterError("start", start, f"a time within [0, {self.t[-1]}] s")
         rms = np.sqrt((self.e[mask] ** 2).mean(axis=0))
-        return dict(zip(AXES, rms.tolist()))
+        return dict(zip(self.axes, rms.tolist()))
 
     def columns(self) -> dict[str, np.ndarray]:
         """Every time series as named 1-D columns (the CSV's header and data)."""
         cols: dict[str, np.ndarray] = {"t": self.t}
-        for prefix, names, data in (("", _Q_NAMES, self.q), ("", _V_NAMES, self.v),
-                                    ("p_", AXES, self.p), ("p_ref_", AXES, self.p_ref),
-                                    ("e_", AXES, self.e), ("tau_", AXES, self.tau),
-                                    ("tau_d_", AXES, self.tau_d)):
+        axes = self.axes
+        q_names, v_names = _state_names(axes)
+        for prefix, names, data in (("", q_names, self.q), ("", v_names, self.v),
+                                    ("p_", axes, self.p), ("p_ref_", axes, self.p_ref),
+                                    ("e_", axes, self.e), ("tau_", axes, self.tau),
+                                    ("tau_d_", axes, self.tau_d)):
             cols.update({f"{prefix}{n}": data[:, i] for i, n in enumerate(names)})
         for key, data in self.diagnostics.items():
-            cols.update({f"{key}_{n}": data[:, i] for i, n in enumerate(AXES)})
+            cols.update({f"{key}_{n}": data[:, i] for i, n in enumerate(axes)})
         if self.h is not None and self.h_ref is not None:
             for i, n in enumerate("xyz"):
                 cols[f"h_{n}"] = self.h[:, i]
@@ -198,26 +216,32 @@ class Result:
         if data.shape[1] != len(header):
             raise bad(f"timeseries.csv has {len(header)} names but {data.shape[1]} columns")
         columns = dict(zip(header, data.T))
-        blocks = {"q": list(_Q_NAMES), "v": list(_V_NAMES)}
+        n_arm = 1  # the arm joints q1..qn: as many as the error columns e_q1, e_q2, ...
+        while f"e_q{n_arm + 1}" in columns:
+            n_arm += 1
+        axes = axis_names(2 + n_arm)
+        q_names, v_names = _state_names(axes)
+        blocks = {"q": list(q_names), "v": list(v_names)}
         for prefix in ("p", "p_ref", "e", "tau", "tau_d"):
-            blocks[prefix] = [f"{prefix}_{axis}" for axis in AXES]
+            blocks[prefix] = [f"{prefix}_{axis}" for axis in axes]
         needed = ["t"] + [name for names in blocks.values() for name in names]
         lacking = [name for name in needed if name not in columns]
-        absent = [key for key in _META_KEYS[:-1] if key not in metrics]
+        absent = [key for key in _META_KEYS if key not in metrics
+                  and key not in ("engine", "real_time_factor")]
         if lacking or absent:
             raise bad(f"lacks {', '.join(lacking + absent)}")
         _check_loaded(metrics, columns, [*needed, *(n for n in _PATH_NAMES if n in columns)],
-                      bad)
+                      bad, axes)
         arrays = {key: np.column_stack([columns[n] for n in names])
                   for key, names in blocks.items()}
         cartesian = all(name in columns for name in _PATH_NAMES)
         known = set(needed) | set(_PATH_NAMES)
-        axis_pattern = re.compile(rf"(.+)_({'|'.join(AXES)})")
+        axis_pattern = re.compile(rf"(.+)_({'|'.join(axes)})")
         diagnostic_keys = dict.fromkeys(m.group(1) for name in header if name not in known
                                         if (m := axis_pattern.fullmatch(name)))
-        diagnostics = {key: np.column_stack([columns[f"{key}_{axis}"] for axis in AXES])
+        diagnostics = {key: np.column_stack([columns[f"{key}_{axis}"] for axis in axes])
                        for key in diagnostic_keys
-                       if all(f"{key}_{axis}" in columns for axis in AXES)}
+                       if all(f"{key}_{axis}" in columns for axis in axes)}
         h = h_ref = None
         if cartesian:
             h = np.column_stack([columns[f"h_{c}"] for c in "xyz"])
@@ -230,7 +254,7 @@ class Result:
             diagnostics=diagnostics, h=h, h_ref=h_ref,
             running={k: v for k, v in metrics.items() if k not in _META_KEYS
                      and k != "rms_since_s"},
-            since=metrics.get("rms_since_s"),
+            since=metrics.get("rms_since_s"), engine=str(metrics.get("engine", "python")),
         )
 
     def save(self, out_dir: str | Path, *, plots: bool = True, overwrite: bool = False
@@ -268,7 +292,7 @@ def _is_number(value: object) -> bool:
 
 
 def _check_loaded(metrics: dict[str, Any], columns: dict[str, np.ndarray],
-                  finite: list[str], bad: Any) -> None:
+                  finite: list[str], bad: Any, axes: tuple[str, ...]) -> None:
     """Refuse what :meth:`Result.load` must not trust: labels that are not strings, periods
     and durations that are not finite positive numbers or exceed the simulator's tick bound,
     per-axis metrics that are not numbers, time stamps that are not finite, increasing and
@@ -288,11 +312,11 @@ def _check_loaded(metrics: dict[str, Any], columns: dict[str, np.ndarray],
     if duration / dt > MAX_TICKS:
         raise bad(f"metrics.json: duration_s / dt_s = {duration / dt:.3g} exceeds the "
                   f"simulator's {MAX_TICKS:.0e} control periods")
-    axes = metrics.get("axes")
-    if not isinstance(axes, dict) or any(
-            not isinstance(axes.get(a), dict) or not all(map(_is_number, axes[a].values()))
-            for a in AXES):
-        raise bad(f"metrics.json: axes must map each of {', '.join(AXES)} to numbers")
+    per_axis = metrics.get("axes")
+    if not isinstance(per_axis, dict) or any(
+            not isinstance(per_axis.get(a), dict)
+            or not all(map(_is_number, per_axis[a].values())) for a in axes):
+        raise bad(f"metrics.json: axes must map each of {', '.join(axes)} to numbers")
     ee = metrics.get("ee")
     if ee is not None and (not isinstance(ee, dict) or not all(map(_is_number, ee.values()))):
         raise bad("metrics.json: ee must map rms, max, final to numbers")
@@ -311,26 +335,29 @@ def _check_loaded(metrics: dict[str, Any], columns: dict[str, np.ndarray],
 
 
 class _Recorder:
-    def __init__(self, capacity: int, cartesian: bool, diagnostics: tuple[str, ...]) -> None:
+    def __init__(self, capacity: int, cartesian: bool, diagnostics: tuple[str, ...], nq: int,
+                 nv: int) -> None:
         self.n = 0
         self.arrays = {name: np.zeros((capacity, size)) for name, size in
-                       (("t", 1), ("q", 6), ("v", 5), ("p", 5), ("p_ref", 5), ("e", 5),
-                        ("tau", 5), ("tau_d", 5))}
-        self.diag = {name: np.full((capacity, 5), np.nan) for name in diagnostics}
+                       (("t", 1), ("q", nq), ("v", nv), ("p", nv), ("p_ref", nv), ("e", nv),
+                        ("tau", nv), ("tau_d", nv))}
+        self.diag = {name: np.full((capacity, nv), np.nan) for name in diagnostics}
         self.cartesian = cartesian
         if cartesian:
             self.arrays["h"] = np.zeros((capacity, 3))
             self.arrays["h_ref"] = np.zeros((capacity, 3))
 
-    def add(self, *, diagnostics: Mapping[str, np.ndarray], **values: Any) -> None:
-        i = self.n
+    def add_rows(self, *, diagnostics: Mapping[str, np.ndarray], **values: Any) -> None:
+        """Append m samples: each value (m, size) (``t`` (m,)), None for an absent one."""
+        m = len(values["t"])
+        rows = slice(self.n, self.n + m)
         for name, value in values.items():
             if value is not None:
-                self.arrays[name][i] = value
+                self.arrays[name][rows] = np.reshape(value, (m, -1))
         for name, value in diagnostics.items():
             if name in self.diag:
-                self.diag[name][i] = value
-        self.n += 1
+                self.diag[name][rows] = value
+        self.n += m
 
     def finish(self, *, running: RunningMetrics, **meta: Any) -> Result:
         n = self.n
@@ -347,8 +374,9 @@ def summary_table(results: list[Result], *, since: float | None = None,
     end-effector error for Cartesian runs) over the whole run, or with ``since`` over the
     recorded samples with t >= since (e.g. once the disturbances act). With ``ratio = (a, b)``
     and both controllers present, a last row "a / b" of their RMS ratios per axis."""
+    axes = results[0].axes if results else AXES
     head = ["controller", "plant"] + [f"{a} rms [{'m' if a == 'linear' else 'rad'}]"
-                                      for a in AXES]
+                                      for a in axes]
     cartesian = any(r.cartesian for r in results)
     if cartesian:
         head += ["ee rms [m]", "ee final [m]"]
@@ -356,9 +384,9 @@ def summary_table(results: list[Result], *, since: float | None = None,
     rows, rms_of = [], {}
     for r in results:
         m = r.metrics()
-        rms = r.window_rms(since) if since is not None else {a: m["axes"][a]["rms"] for a in AXES}
+        rms = r.window_rms(since) if since is not None else {a: m["axes"][a]["rms"] for a in axes}
         rms_of[r.controller] = rms
-        row = [r.controller, r.plant_params] + [f"{rms[a]:.2e}" for a in AXES]
+        row = [r.controller, r.plant_params] + [f"{rms[a]:.2e}" for a in axes]
         if cartesian:
             ee = m.get("ee", {})
             row += [f"{ee.get('rms', float('nan')):.2e}", f"{ee.get('final', float('nan')):.2e}"]
@@ -366,8 +394,8 @@ def summary_table(results: list[Result], *, since: float | None = None,
     if ratio is not None and all(name in rms_of for name in ratio):
         top, bottom = (rms_of[name] for name in ratio)
         rows.append([f"{ratio[0]} / {ratio[1]}", ""]
-                    + [f"{top[a] / bottom[a]:.3g}x" if bottom[a] > 0 else "-" for a in AXES]
-                    + [""] * (len(head) - 2 - len(AXES)))
+                    + [f"{top[a] / bottom[a]:.3g}x" if bottom[a] > 0 else "-" for a in axes]
+                    + [""] * (len(head) - 2 - len(axes)))
     widths = [max(len(x) for x in column) for column in zip(head, *rows)]
     lines = ["  ".join(x.ljust(w) for x, w in zip(line, widths)) for line in [head, *rows]]
     return "\n".join([lines[0], "  ".join("-" * w for w in widths), *lines[1:]])

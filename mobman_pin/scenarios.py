@@ -202,7 +202,8 @@ def run_scenario(name: str, *, controller: str | Controller = "bspline",
                  disturbance_scale: float = 1.0, disturbance: Disturbance | None = None,
                  gains: Mapping[str, Any] | None = None,
                  progress: bool | None = None,
-                 robot: str | Path | MobileManipulator | None = None) -> Result:
+                 robot: str | Path | MobileManipulator | None = None,
+                 engine: str = "auto") -> Result:
     """Run one of the paper's scenarios.
 
     Args:
@@ -225,6 +226,8 @@ def run_scenario(name: str, *, controller: str | Controller = "bspline",
         disturbance_scale: multiplies the disturbances of eqs 36-40.
         disturbance: replaces the scenario's disturbance (e.g. a sweep's random draw;
             ``NoDisturbance()`` to switch it off); None keeps the scenario's.
+        engine: ``"auto"`` (compiled when it can), ``"compiled"`` or ``"python"`` (see
+            :func:`~mobman_pin.simulate.simulate`).
         gains: keyword arguments of a built-in controller (e.g. ``{"kp": [400, 400, 900,
             900, 900]}`` for pd, ``{"weights": "my.npz"}`` for bspline; see
             :func:`make_controller`); not allowed with a Controller instance.
@@ -275,7 +278,8 @@ def run_scenario(name: str, *, controller: str | Controller = "bspline",
                           substeps=substeps, q0=q0,
                           disturbance=(scenario_disturbance
                                        if disturbance is None else disturbance),
-                          noise_std=noise_std, seed=seed, progress=progress, scenario=name)
+                          noise_std=noise_std, seed=seed, progress=progress, scenario=name,
+                          engine=engine)
     except DivergenceError as exc:
         if robot is not None:
             raise

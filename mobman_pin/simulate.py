@@ -3,10 +3,25 @@
 Each control period T (default 1 ms) the controller sees the measured positions (and velocities
 if it asks), returns tau, and tau is held constant (zero-order hold) while the plant's reduced
 dynamics (eq 18) are integrated with classical RK4 over ``substeps`` equal sub-steps. The plant
-state is (q (6,), v (5,), p_ml): p_ml = ∫ u dt is the odometric distance along the heading, so
-the controlled positions are p = [p_ml, phi, q1, q2, q3] (eq 21). The disturbance tau_d(t) is
+state is (q (3+n), v (2+n), p_ml): p_ml = ∫ u dt is the odometric distance along the heading, so
+the controlled positions are p = [p_ml, phi, q1..qn] (eq 21). The disturbance tau_d(t) is
 evaluated at every RK4 stage. Divergence (NaN, inf, or a velocity beyond ``velocity_limit``)
-stops the run with :class:`~mobman_pin.errors.DivergenceError` naming the time and axis.
+stops the run with :class:`~mobman_pin.errors.DivergenceError` naming the time and axis; the
+error's ``result`` holds the run up to there.
+
+Engines. The run goes in chunks of ticks: for each chunk the reference, the disturbance (at every
+RK4 stage) and the measurement noise are sampled ahead, then a loop runs the chunk, and the
+metrics and the record are taken from what it wrote. Two loops do that:
+
+- ``"python"``: :class:`_PythonLoop`, the readable reference implementation;
+- ``"compiled"``: the C++ twin in :mod:`mobman_pin._core` (``cpp/closed_loop.cpp``), for the
+  built-in controllers and the kinematic loop of eq 42, with the GIL released; Ctrl-C is seen
+  between chunks;
+- ``"auto"`` (default) picks ``"compiled"`` when every piece has a compiled twin (exact type:
+  a subclass of a built-in is the user's own), else runs **hybrid**: the Python loop on the
+  compiled plant, calling the user's controller (reference, disturbance) from Python.
+
+Both loops see identical tables, so they agree to rounding (tests: 1e-9 relative).
 """
 
 from __future__ import annotations
@@ -14,27 +29,41 @@ from __future__ import annotations
 import math
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
-from .controllers.base import AXES, Controller, Measurement, ReferenceSample
-from .disturbances import Disturbance
+from . import _compiled
+from .controllers.base import Controller, ControlOutput, Measurement, ReferenceSample
+from .disturbances import (
+    Disturbance,
+    NoDisturbance,
+    Sinusoid,
+    SinusoidBank,
+    Step,
+    SumDisturbance,
+)
 from .errors import DivergenceError, ParameterError
 from .kinematic_loop import KinematicLoop
 from .model import MobileManipulator
-from .references import JointReference
+from .references import BezierReference, JointReference, SinusoidalPath
 from .results import Result, RunningMetrics
 
-__all__ = ["simulate"]
+__all__ = ["simulate", "ENGINES"]
 
-_STATE_AXES = ("x", "y", "phi", "q1", "q2", "q3")
-
-
+#: The engine choices of :func:`simulate`.
+ENGINES = ("auto", "compiled", "python")
 #: Most control periods one run may take (~28 h of simulated time at 1 ms).
 MAX_TICKS = 100_000_000
+#: Most plant RK4 steps (ticks x substeps) one run may take.
+MAX_PLANT_STEPS = 400_000_000
 #: Shortest control period [s].
 MIN_DT = 1e-6
+#: Ticks per chunk: tables sampled ahead, metrics and record taken, Ctrl-C seen, between chunks.
+CHUNK_TICKS = 2000
+
+_BUILTIN_DISTURBANCES = (NoDisturbance, Sinusoid, Step, SinusoidBank)
 
 
 def _seed(seed: object) -> int:
@@ -44,16 +73,19 @@ def _seed(seed: object) -> int:
     return int(seed)
 
 
-def _positive(name: str, value: float) -> float:
+def _positive(name: str, value: float, unit: str = "[s]") -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
             or value <= 0:
-        raise ParameterError(name, value, "a finite number > 0 [s]")
+        raise ParameterError(name, value, f"a finite number > 0 {unit}")
     return float(value)
 
 
 def _vector(name: str, value: float | Sequence[float] | np.ndarray, size: int,
             minimum: float | None = None) -> np.ndarray:
-    array = np.asarray(value, dtype=float)
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(name, value, f"a finite number or {size} of them") from None
     if array.ndim == 0:
         array = np.full(size, float(array))
     if array.shape != (size,) or not np.isfinite(array).all():
@@ -71,7 +103,8 @@ def simulate(plant: MobileManipulator, controller: Controller,
              noise_std: float | Sequence[float] = 0.0,
              saturation: float | Sequence[float] | None = None, seed: int = 0,
              record_period: float = 0.01, velocity_limit: float = 100.0,
-             progress: bool | None = None, scenario: str = "custom") -> Result:
+             progress: bool | None = None, scenario: str = "custom",
+             engine: str = "auto") -> Result:
     """Simulate a closed loop; returns a :class:`~mobman_pin.results.Result`.
 
     Args:
@@ -80,17 +113,20 @@ def simulate(plant: MobileManipulator, controller: Controller,
         reference: a joint-space reference p*(t), or a :class:`KinematicLoop` (eq 42).
         duration: simulated time [s]; dt: control period [s] (<= duration).
         substeps: RK4 sub-steps of the plant per control period.
-        q0, v0: initial configuration (6,) and velocity (5,) (default zero).
-        disturbance: tau_d(t) (5,) [N, N m] acting on the plant (eq 18).
+        q0, v0: initial configuration (nq,) and velocity (nv,) (default zero).
+        disturbance: tau_d(t) (nv,) [N, N m] acting on the plant (eq 18).
         noise_std: standard deviation of Gaussian noise on every measured position (and
-            velocity), a number or five [m, rad (/s)].
+            velocity), a number or nv [m, rad (/s)].
         saturation: symmetric limits |tau_i| <= saturation_i [N, N m], or None.
         seed: seed of the measurement noise.
         record_period: time between recorded samples [s] (metrics use every tick).
         velocity_limit: |v_i| beyond which the run counts as diverged [m/s, rad/s].
         progress: show a progress bar; default: only when standard error is a terminal.
         scenario: label stored in the result.
+        engine: ``"auto"``, ``"compiled"`` or ``"python"`` (see the module docstring); the
+            result's ``engine`` says which ran (``"compiled"``, ``"hybrid"`` or ``"python"``).
     """
+    nq, nv = plant.nq, plant.nv
     duration = _positive("duration", duration)
     dt = _positive("dt", dt)
     if dt > duration:
@@ -102,110 +138,412 @@ def simulate(plant: MobileManipulator, controller: Controller,
                              f"(at most {MAX_TICKS:.0e} control periods)")
     if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
         raise ParameterError("substeps", substeps, "an integer >= 1")
+    n_ticks = int(round(duration / dt))
+    if n_ticks * substeps > MAX_PLANT_STEPS:
+        raise ParameterError("substeps", substeps, f"<= {MAX_PLANT_STEPS // n_ticks} for "
+                             f"{n_ticks} control periods (at most {MAX_PLANT_STEPS:.0e} plant "
+                             "steps a run)")
     record_period = _positive("record_period", record_period)
-    q = _vector("q0", np.zeros(6) if q0 is None else q0, 6)
-    v = _vector("v0", np.zeros(5) if v0 is None else v0, 5)
-    noise = _vector("noise_std", noise_std, 5, minimum=0.0)
-    limits = None if saturation is None else _vector("saturation", saturation, 5, minimum=0.0)
+    velocity_limit = _positive("velocity_limit", velocity_limit, "[m/s, rad/s]")
+    q = _vector("q0", np.zeros(nq) if q0 is None else q0, nq)
+    v = _vector("v0", np.zeros(nv) if v0 is None else v0, nv)
+    noise = _vector("noise_std", noise_std, nv, minimum=0.0)
+    limits = None if saturation is None else _vector("saturation", saturation, nv, minimum=0.0)
     if not isinstance(controller, Controller):
         raise ParameterError("controller", type(controller).__name__, "a Controller")
     cartesian = isinstance(reference, KinematicLoop)
     if not cartesian and not isinstance(reference, JointReference):
         raise ParameterError("reference", type(reference).__name__,
                              "a JointReference or a KinematicLoop")
+    if disturbance is not None and not isinstance(disturbance, Disturbance):
+        raise ParameterError("disturbance", type(disturbance).__name__,
+                             "a Disturbance (FunctionDisturbance wraps a function) or None")
+    chosen = _choose_engine(engine, controller, reference, disturbance)
 
     rng = np.random.default_rng(_seed(seed))
-    noisy = bool(noise.any())
-    n_ticks = int(round(duration / dt))
     stride = max(1, int(round(record_period / dt)))
-    recorder = Result.recorder(n_ticks // stride + 1, cartesian=cartesian,
-                               diagnostics=controller.diagnostics)
-    metrics = RunningMetrics(cartesian=cartesian)
-    zero_disturbance = np.zeros(5)
-    tau_d_of = disturbance if disturbance is not None else (lambda t: zero_disturbance)
     controller.reset(dt)
     if cartesian:
-        reference.reset(np.array([0.0, q[2], q[3], q[4], q[5]]))
+        reference.reset(np.concatenate([[0.0], q[2:]]))
+    x = np.concatenate([q, v, [0.0]])  # the plant state [q, v, p_ml]
+    tables = _Tables(reference, disturbance, noise if noise.any() else None, rng, dt, substeps,
+                     nv)
+    if chosen == "compiled":
+        loop: _PythonLoop | _CompiledLoop = _CompiledLoop(plant, controller, reference)
+    else:
+        stepper = (_compiled.plant(plant).advance if chosen == "hybrid"
+                   else _PythonPlant(plant).advance)
+        loop = _PythonLoop(plant, controller, reference, stepper)
+    recorder = Result.recorder(n_ticks // stride + 1, cartesian=cartesian,
+                               diagnostics=controller.diagnostics, nq=nq, nv=nv)
+    metrics = RunningMetrics(cartesian=cartesian, size=nv)
     show = sys.stderr.isatty() if progress is None else progress
     bar = _progress_bar(n_ticks, show, f"{scenario}/{controller.name}")
-    step = _rk4_stepper(plant, tau_d_of, dt / substeps)
-    # the plant state x = [q (6), v (5), p_ml]; p = [p_ml, phi, q1, q2, q3] = x[[11, 2, 3, 4, 5]]
-    x = np.concatenate([q, v, [0.0]])
-    p_index = np.array([11, 2, 3, 4, 5])
-    velocity_measured = controller.measures_velocity
+    labels = dict(scenario=scenario, controller=controller.name, dt=dt, params=_label(controller),
+                  plant_params=_label(plant), engine=chosen)
     started = time.perf_counter()
     try:
-        for k in range(n_ticks + 1):
-            t = k * dt
-            q, v, p = x[:6], x[6:11], x[p_index]
-            p_meas, q_meas, v_meas = p, q, v
-            if noisy:
-                n5 = noise * rng.standard_normal(5)
-                p_meas = p + n5
-                q_meas = q.copy()
-                q_meas[2:] += n5[1:]
-                v_meas = v + noise * rng.standard_normal(5)
-            ref = (reference.step(t, q_meas, dt) if cartesian
-                   else ReferenceSample(*reference.evaluate(t)))
-            out = controller.compute(t, Measurement(
-                p_meas, q_meas, v_meas if velocity_measured else None), ref)
-            tau = out.tau
-            if not isinstance(tau, np.ndarray) or tau.shape != (5,):
-                raise ParameterError(f"{controller.name}.compute().tau", np.shape(tau),
-                                     "a numpy array of shape (5,)")
-            if limits is not None:
-                tau = np.minimum(np.maximum(tau, -limits), limits)
-            if not math.isfinite(tau.sum()):
-                axis = AXES[int(np.flatnonzero(~np.isfinite(tau))[0])]
-                raise DivergenceError(t, axis, float(tau[AXES.index(axis)]), what="control input")
-            e = p - ref.p
-            metrics.add(e, tau, reference.h - reference.h_ref if cartesian else None)
-            if k % stride == 0:
-                recorder.add(t=t, q=q, v=v, p=p, p_ref=ref.p, e=e, tau=tau,
-                             tau_d=tau_d_of(t), diagnostics=out.diagnostics,
-                             h=plant.ee_position(q) if cartesian else None,
-                             h_ref=reference.h_ref if cartesian else None)
-            if k == n_ticks:
-                break
-            for j in range(substeps):
-                x = step(x, tau, t + j * dt / substeps)
-            if not (math.isfinite(x.sum()) and np.abs(x[6:11]).max() <= velocity_limit):
-                _raise_divergence(t + dt, x, velocity_limit)
-            if bar is not None and k % 1000 == 0:
-                bar.update(1000)
+        for k0 in range(0, n_ticks + 1, CHUNK_TICKS):
+            n = min(CHUNK_TICKS, n_ticks + 1 - k0)
+            chunk = _Chunk(n, nq, nv, len(controller.diagnostics), cartesian)
+            sample = tables.chunk(k0, n)
+            done, status, axis, value = loop.run(x, k0, n, n_ticks, stride, velocity_limit,
+                                                 limits, sample, chunk)
+            _take(chunk, sample, done, k0, dt, stride, metrics, recorder, controller)
+            if status != _OK:
+                k = k0 + done
+                partial = recorder.finish(duration=max(k - 1, 0) * dt,
+                                          wall_time_s=time.perf_counter() - started,
+                                          running=metrics, **labels)
+                _raise_stop(status, k, dt, x, plant, axis, value, velocity_limit, controller,
+                            partial)
+            if bar is not None:
+                bar.update(n)
     finally:
         if bar is not None:
             bar.close()
-    wall = time.perf_counter() - started
-    return recorder.finish(
-        scenario=scenario, controller=controller.name, dt=dt, duration=n_ticks * dt,
-        wall_time_s=wall, running=metrics, params=_label(controller), plant_params=_label(plant),
-    )
+        loop.finish()
+    return recorder.finish(duration=n_ticks * dt, wall_time_s=time.perf_counter() - started,
+                           running=metrics, **labels)
 
 
-def _rk4_stepper(plant: MobileManipulator, tau_d_of, h: float):
-    """One classical RK4 step of x = [q, v, p_ml] under a held tau: x, tau, t -> x(t + h)."""
-    fd = plant._forward_dynamics  # inputs are checked once by simulate()
-    lp = plant.description.l_p
+# -- the engine choice -------------------------------------------------------------------------
+def _python_pieces(controller: Controller, reference: JointReference | KinematicLoop,
+                   disturbance: Disturbance | None) -> list[str]:
+    """The pieces that have no compiled twin, named for an error message."""
+    pieces = []
+    if type(controller) not in _compiled.COMPILED_CONTROLLERS:
+        pieces.append(f"controller {type(controller).__name__}")
+    if isinstance(reference, KinematicLoop):
+        if type(reference) is not KinematicLoop:
+            pieces.append(f"reference {type(reference).__name__}")
+        elif type(reference.path) is not SinusoidalPath:
+            pieces.append(f"path {type(reference.path).__name__}")
+    elif type(reference) is not BezierReference:
+        pieces.append(f"reference {type(reference).__name__}")
+    if disturbance is not None and not _builtin_disturbance(disturbance):
+        pieces.append(f"disturbance {type(disturbance).__name__}")
+    return pieces
 
-    def f(x: np.ndarray, tau: np.ndarray, tau_d: np.ndarray) -> np.ndarray:
-        _, _, phi, _, _, _, u, w, dq1, dq2, dq3, _ = x.tolist()
-        c, s = math.cos(phi), math.sin(phi)
-        out = np.empty(12)
-        out[:6] = (c * u - lp * s * w, s * u + lp * c * w, w, dq1, dq2, dq3)
-        out[6:11] = fd(x[:6], x[6:11], tau, tau_d)
-        out[11] = u
-        return out
 
-    def step(x: np.ndarray, tau: np.ndarray, t: float) -> np.ndarray:
-        d0, d_mid, d1 = tau_d_of(t), tau_d_of(t + 0.5 * h), tau_d_of(t + h)
-        k1 = f(x, tau, d0)
-        k2 = f(x + (0.5 * h) * k1, tau, d_mid)
-        k3 = f(x + (0.5 * h) * k2, tau, d_mid)
-        k4 = f(x + h * k3, tau, d1)
-        return x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+def _builtin_disturbance(disturbance: Disturbance) -> bool:
+    if type(disturbance) is SumDisturbance:
+        return all(_builtin_disturbance(term) for term in disturbance.terms)
+    return type(disturbance) in _BUILTIN_DISTURBANCES
 
-    return step
+
+def _choose_engine(engine: str, controller: Controller, reference: JointReference | KinematicLoop,
+                   disturbance: Disturbance | None) -> str:
+    """``"compiled"``, ``"hybrid"`` or ``"python"`` for the requested ``engine``."""
+    if engine not in ENGINES:
+        raise ParameterError("engine", engine, f"one of {', '.join(ENGINES)}")
+    if engine == "python" or (engine == "auto" and not _compiled.available()):
+        return "python"
+    _compiled.require()
+    pieces = _python_pieces(controller, reference, disturbance)
+    if engine == "compiled" and pieces:
+        raise ParameterError("engine", "compiled", "pieces that all have a compiled twin",
+                             hint=f"{', '.join(pieces)} runs in Python only: use engine='auto' "
+                             "(hybrid: compiled plant, your piece in Python) or 'python'")
+    return "hybrid" if pieces else "compiled"
+
+
+# -- tables sampled ahead ------------------------------------------------------------------------
+class _Sample:
+    """The inputs of one chunk of n ticks (row-major, as the compiled loop reads them)."""
+
+    def __init__(self, reference: np.ndarray, tau_d: np.ndarray, noise: np.ndarray | None):
+        self.reference = reference  # joint: (n, 3, nv) p*, ṗ*, p̈*; Cartesian: (n, 2, 3) h*, ḣ*
+        self.tau_d = tau_d          # (n, 2 substeps + 1, nv) at t_k + m h / 2
+        self.noise = noise          # (n, 2, nv) position then velocity noise, or None
+
+
+class _Tables:
+    """Samples the reference, the disturbance and the noise of each chunk, ahead of the loop."""
+
+    def __init__(self, reference: JointReference | KinematicLoop,
+                 disturbance: Disturbance | None, noise_std: np.ndarray | None,
+                 rng: np.random.Generator, dt: float, substeps: int, nv: int) -> None:
+        self.reference, self.disturbance, self.noise_std = reference, disturbance, noise_std
+        self.rng, self.dt, self.substeps, self.nv = rng, dt, substeps, nv
+        self.stage_offsets = np.arange(2 * substeps + 1) * (0.5 * dt / substeps)
+
+    def chunk(self, k0: int, n: int) -> _Sample:
+        ts = np.arange(k0, k0 + n) * self.dt
+        if isinstance(self.reference, KinematicLoop):
+            h_ref, hd_ref, _ = _sampled(self.reference.path, ts, (3,), "path")
+            reference = np.stack([h_ref, hd_ref], axis=1)
+        else:
+            reference = np.stack(_sampled(self.reference, ts, (self.nv,), "reference"), axis=1)
+        stages = (ts[:, None] + self.stage_offsets).reshape(-1)
+        if self.disturbance is None:
+            tau_d = np.zeros((stages.size, self.nv))
+        else:
+            tau_d = _sampled_disturbance(self.disturbance, stages, self.nv)
+        noise = None
+        if self.noise_std is not None:  # the same draws, in the same order, as tick by tick
+            noise = self.rng.standard_normal((n, 2, self.nv)) * self.noise_std
+        return _Sample(np.ascontiguousarray(reference),
+                       tau_d.reshape(n, self.stage_offsets.size, self.nv), noise)
+
+
+def _sampled(source: Any, ts: np.ndarray, shape: tuple[int, ...], field: str
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(value, first, second derivative) at ``ts``: the built-ins vectorised, a user's own
+    reference called once per tick, each value checked."""
+    if type(source) in (BezierReference, SinusoidalPath):
+        return source.sample(ts)
+    rows = [_checked_triple(source.evaluate(t), shape, field, t) for t in ts.tolist()]
+    return tuple(np.array(part) for part in zip(*rows))  # type: ignore[return-value]
+
+
+def _checked_triple(value: Any, shape: tuple[int, ...], field: str, t: float
+                    ) -> tuple[np.ndarray, ...]:
+    try:
+        parts = tuple(np.asarray(part, dtype=float) for part in value)
+    except (TypeError, ValueError):
+        parts = ()
+    if len(parts) != 3 or any(p.shape != shape or not np.isfinite(p).all() for p in parts):
+        raise ParameterError(f"{field}.evaluate({t:g})", _describe(value),
+                             f"three finite arrays of shape {shape} (value, rate, acceleration)")
+    return parts
+
+
+def _sampled_disturbance(disturbance: Disturbance, ts: np.ndarray, nv: int) -> np.ndarray:
+    """tau_d at ``ts`` (N, nv): built-ins vectorised, a user's own called at every time."""
+    if _builtin_disturbance(disturbance):
+        table = np.asarray(disturbance.sample(ts), dtype=float)
+        if table.shape == (ts.size, nv) and np.isfinite(table).all():
+            return table
+        raise ParameterError("disturbance", f"{type(disturbance).__name__} of shape "
+                             f"{table.shape[1:]}", f"finite values of shape ({nv},): one per axis "
+                             "of the plant")
+    table = np.empty((ts.size, nv))
+    for i, t in enumerate(ts.tolist()):
+        value = disturbance(t)
+        try:
+            row = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            row = np.empty(0)
+        if row.shape != (nv,) or not np.isfinite(row).all():
+            raise ParameterError(f"disturbance({t:g})", _describe(value),
+                                 f"finite values of shape ({nv},) [N, N m], one per axis")
+        table[i] = row
+    return table
+
+
+def _describe(value: Any) -> str:
+    shape = np.shape(value) if isinstance(value, (np.ndarray, list, tuple)) else None
+    return f"{type(value).__name__} of shape {shape}" if shape is not None else repr(value)[:80]
+
+
+# -- the loops -----------------------------------------------------------------------------------
+_OK, _BAD_INPUT, _DIVERGED = 0, 1, 2
+
+
+class _Chunk:
+    """What a loop writes for each tick of a chunk (n rows)."""
+
+    def __init__(self, n: int, nq: int, nv: int, n_diagnostics: int, cartesian: bool) -> None:
+        self.q = np.zeros((n, nq))
+        self.v, self.p, self.p_ref, self.tau = (np.zeros((n, nv)) for _ in range(4))
+        self.diagnostics = np.full((n, n_diagnostics, nv), np.nan)
+        self.h = self.h_ref = self.ee_error = None
+        if cartesian:
+            self.h, self.h_ref, self.ee_error = (np.zeros((n, 3)) for _ in range(3))
+
+
+class _PythonPlant:
+    """The plant's RK4 step in numpy (the reference the compiled ``Plant`` is tested against)."""
+
+    def __init__(self, plant: MobileManipulator) -> None:
+        self.fd = plant._forward_dynamics  # inputs were checked by simulate()
+        self.lp = plant.description.l_p
+        self.nq, self.nv = plant.nq, plant.nv
+
+    def f(self, x: np.ndarray, tau: np.ndarray, tau_d: np.ndarray) -> np.ndarray:
+        """dx/dt: q̇ = S(q) v (eq 16), v̇ of eq 18, ṗ_ml = u."""
+        nq, nv = self.nq, self.nv
+        q, v = x[:nq], x[nq:nq + nv]
+        c, s = math.cos(q[2]), math.sin(q[2])
+        u, w = v[0], v[1]
+        return np.concatenate([[c * u - self.lp * s * w, s * u + self.lp * c * w, w],
+                               v[2:], self.fd(q, v, tau, tau_d), [u]])
+
+    def advance(self, x: np.ndarray, tau: np.ndarray, tau_d: np.ndarray, substeps: int,
+                h: float) -> None:
+        """``substeps`` RK4 steps of h, in place; tau_d (2 substeps + 1, nv) at t + m h / 2."""
+        for j in range(substeps):
+            d0, d_mid, d1 = tau_d[2 * j], tau_d[2 * j + 1], tau_d[2 * j + 2]
+            k1 = self.f(x, tau, d0)
+            k2 = self.f(x + (0.5 * h) * k1, tau, d_mid)
+            k3 = self.f(x + (0.5 * h) * k2, tau, d_mid)
+            k4 = self.f(x + h * k3, tau, d1)
+            x += (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+
+
+class _PythonLoop:
+    """The closed loop tick by tick in Python: the reference implementation of
+    ``cpp/closed_loop.cpp``, and the hybrid engine when ``advance`` is the compiled plant's."""
+
+    def __init__(self, plant: MobileManipulator, controller: Controller,
+                 reference: JointReference | KinematicLoop,
+                 advance: Callable[[np.ndarray, np.ndarray, np.ndarray, int, float], None]):
+        self.plant, self.controller, self.reference = plant, controller, reference
+        self.advance = advance
+
+    def run(self, x: np.ndarray, k0: int, n: int, n_ticks: int, stride: int,
+            velocity_limit: float, limits: np.ndarray | None, sample: _Sample, out: _Chunk
+            ) -> tuple[int, int, int, float]:
+        """Ticks k0 .. k0 + n - 1; returns (ticks done, status, axis, value) like the core."""
+        plant, controller, reference = self.plant, self.controller, self.reference
+        nq, nv = plant.nq, plant.nv
+        dt = controller.dt
+        substeps = sample.tau_d.shape[1] // 2
+        cartesian = isinstance(reference, KinematicLoop)
+        for i in range(n):
+            k = k0 + i
+            t = k * dt
+            q, v = x[:nq].copy(), x[nq:nq + nv].copy()
+            p = np.concatenate([x[-1:], q[2:]])  # p = [p_ml, phi, q1..qn] (eq 21)
+            p_meas, q_meas, v_meas = p, q, v
+            if sample.noise is not None:  # the same noise on phi in p and in q
+                n_p, n_v = sample.noise[i]
+                p_meas = p + n_p
+                q_meas = q.copy()
+                q_meas[2:] += n_p[1:]
+                v_meas = v + n_v
+            if cartesian:
+                h_ref, hd_ref = sample.reference[i]
+                ref = reference.advance(q_meas, dt, h_ref, hd_ref)
+                out.h_ref[i] = h_ref
+                out.ee_error[i] = reference.h - h_ref
+                if k % stride == 0:
+                    out.h[i] = plant.ee_position(q)
+            else:
+                ref = ReferenceSample(*sample.reference[i])
+            measurement = Measurement(p_meas, q_meas,
+                                      v_meas if controller.measures_velocity else None)
+            tau, diagnostics = _control_input(controller, t, k, measurement, ref, nv)
+            if limits is not None:
+                tau = np.minimum(np.maximum(tau, -limits), limits)
+            bad = np.flatnonzero(~np.isfinite(tau))
+            if bad.size:
+                return i, _BAD_INPUT, int(bad[0]), float(tau[bad[0]])
+            out.q[i], out.v[i], out.p[i], out.p_ref[i], out.tau[i] = q, v, p, ref.p, tau
+            for j, name in enumerate(controller.diagnostics):
+                if name in diagnostics:
+                    out.diagnostics[i, j] = diagnostics[name]
+            if k == n_ticks:
+                return i + 1, _OK, 0, 0.0
+            self.advance(x, tau, sample.tau_d[i], substeps, dt / substeps)
+            if not (np.isfinite(x).all() and np.abs(x[nq:nq + nv]).max() <= velocity_limit):
+                return i + 1, _DIVERGED, 0, 0.0
+        return n, _OK, 0, 0.0
+
+    def finish(self) -> None:
+        """Nothing to write back: the Python objects hold their own state."""
+
+
+class _CompiledLoop:
+    """The closed loop in C++ (:mod:`mobman_pin._core`), the GIL released, state written back."""
+
+    def __init__(self, plant: MobileManipulator, controller: Controller,
+                 reference: JointReference | KinematicLoop) -> None:
+        self.controller = controller
+        self.reference = reference if isinstance(reference, KinematicLoop) else None
+        self.core_plant = _compiled.plant(plant)
+        self.core_controller = _compiled.controller(controller)
+        self.core_loop = (None if self.reference is None
+                          else _compiled.kinematic_loop(self.reference))
+
+    def run(self, x: np.ndarray, k0: int, n: int, n_ticks: int, stride: int,
+            velocity_limit: float, limits: np.ndarray | None, sample: _Sample, out: _Chunk
+            ) -> tuple[int, int, int, float]:
+        substeps = sample.tau_d.shape[1] // 2
+        return _compiled._core.run_chunk(
+            self.core_plant, self.core_controller, self.core_loop, dt=self.controller.dt,
+            substeps=substeps, n_ticks=n_ticks, stride=stride, velocity_limit=velocity_limit,
+            saturation=np.zeros(0) if limits is None else limits, k0=k0, n=n, x=x,
+            reference=sample.reference, tau_d=sample.tau_d, noise=sample.noise, q=out.q,
+            v=out.v, p=out.p, p_ref=out.p_ref, tau=out.tau, diagnostics=out.diagnostics,
+            h=out.h, h_ref=out.h_ref, ee_error=out.ee_error)
+
+    def finish(self) -> None:
+        _compiled.write_back(self.controller, self.core_controller, self.reference,
+                             self.core_loop)
+
+
+def _control_input(controller: Controller, t: float, k: int, measurement: Measurement,
+                   ref: ReferenceSample, nv: int) -> tuple[np.ndarray, Any]:
+    """tau (nv,) and the diagnostics from the controller, or a ParameterError that says what
+    it should have returned. A bare array (or sequence) of nv numbers is taken as tau."""
+    where = f"{controller.name}.compute() at tick {k} (t = {t:g} s)"
+    try:
+        output = controller.compute(t, measurement, ref)
+    except TypeError as exc:
+        if measurement.v is None and "NoneType" in str(exc):
+            raise ParameterError(f"{type(controller).__name__}.measures_velocity", False,
+                                 "True to be given measurement.v (it is None for a controller "
+                                 "that measures positions only)", hint=f"{where}: {exc}") from exc
+        raise
+    diagnostics: Any = {}
+    if isinstance(output, ControlOutput):
+        tau, diagnostics = output.tau, output.diagnostics
+    else:
+        tau = output
+    try:
+        tau = np.asarray(tau, dtype=float)
+    except (TypeError, ValueError):
+        tau = None
+    if tau is None or tau.shape != (nv,):
+        raise ParameterError(where, _describe(output),
+                             f"ControlOutput(tau) or an array tau of shape ({nv},) [N, N m]")
+    return tau, diagnostics
+
+
+def _take(chunk: _Chunk, sample: _Sample, done: int, k0: int, dt: float, stride: int,
+          metrics: RunningMetrics, recorder: Any, controller: Controller) -> None:
+    """Metrics of every tick the loop completed, and the record at the record period."""
+    if done == 0:
+        return
+    e = chunk.p[:done] - chunk.p_ref[:done]
+    metrics.add_batch(e, chunk.tau[:done], None if chunk.ee_error is None
+                      else chunk.ee_error[:done])
+    rows = np.flatnonzero((np.arange(k0, k0 + done) % stride) == 0)
+    diagnostics = {name: chunk.diagnostics[rows, j]
+                   for j, name in enumerate(controller.diagnostics)}
+    recorder.add_rows(t=(k0 + rows) * dt, q=chunk.q[rows], v=chunk.v[rows], p=chunk.p[rows],
+                      p_ref=chunk.p_ref[rows], e=e[rows], tau=chunk.tau[rows],
+                      tau_d=sample.tau_d[rows, 0], diagnostics=diagnostics,
+                      h=None if chunk.h is None else chunk.h[rows],
+                      h_ref=None if chunk.h_ref is None else chunk.h_ref[rows])
+
+
+def _raise_stop(status: int, k: int, dt: float, x: np.ndarray, plant: MobileManipulator,
+                axis: int, value: float, velocity_limit: float, controller: Controller,
+                partial: Result) -> None:
+    """The DivergenceError of a run stopped at tick k, carrying the run up to there."""
+    axes = plant.axes
+    if status == _BAD_INPUT:
+        error = DivergenceError(k * dt, axes[axis], value, what="control input",
+                                advice=f"{controller.name}.compute() returned it at tick {k}")
+    else:
+        error = _divergence(k * dt, x, plant.nq, axes, velocity_limit)
+    error.result = partial
+    raise error
+
+
+def _divergence(t: float, x: np.ndarray, nq: int, axes: tuple[str, ...],
+                velocity_limit: float) -> DivergenceError:
+    state_axes = ("x", "y", "phi", *axes[2:])
+    for axis, value in zip(state_axes, x[:nq]):
+        if not math.isfinite(value):
+            return DivergenceError(t, axis, float(value), what="position")
+    for axis, value in zip(axes, x[nq:-1]):
+        if not math.isfinite(value) or abs(value) > velocity_limit:
+            return DivergenceError(t, axis, float(value), what="velocity")
+    return DivergenceError(t, "linear", float(x[-1]), what="odometry")
 
 
 def _label(obj: object) -> str:
@@ -214,16 +552,6 @@ def _label(obj: object) -> str:
     if not isinstance(robot, MobileManipulator):
         return "custom"
     return robot.params.name if robot.params is not None else robot.model.name
-
-
-def _raise_divergence(t: float, x: np.ndarray, velocity_limit: float) -> None:
-    for axis, value in zip(_STATE_AXES, x[:6]):
-        if not math.isfinite(value):
-            raise DivergenceError(t, axis, float(value), what="position")
-    for axis, value in zip(AXES, x[6:11]):
-        if not math.isfinite(value) or abs(value) > velocity_limit:
-            raise DivergenceError(t, axis, float(value), what="velocity")
-    raise DivergenceError(t, "linear", float(x[11]), what="odometry")
 
 
 def _progress_bar(total: int, show: bool, label: str):

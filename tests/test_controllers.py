@@ -23,6 +23,8 @@ ZERO = np.zeros(5)
 class _UnitInertia:
     """A stand-in nominal model with D_bar = I: the GPI then commands w itself."""
 
+    nv = 5
+
     def reduced_mass(self, q):
         return np.eye(5)
 
@@ -122,7 +124,7 @@ def test_gpi_states_stay_bounded_under_a_constant_disturbance():
     """The direct form's ê ramps like ζ t; ours holds the compensation in bounded states."""
     gpi = RobustGPI(_UnitInertia(), omega=4.0, zeta=1.0, p=4.0)
     _double_integrator(gpi, dt=1e-3, duration=30.0, disturbance=lambda t: np.full(5, 40.0))
-    J, IA, IB, X = (np.array(s) for s in gpi._states)
+    J, IA, IB, X = gpi.states
     assert np.abs(IA + IB).max() == pytest.approx(40.0, rel=1e-3)  # the compensation
     assert np.abs(J).max() < 1e-3 and np.abs(X).max() < 1e-3
 

@@ -1,0 +1,52 @@
+# The compiled closed loop mobman_pin._core (C++17, nanobind), built by scikit-build-core.
+# Pinocchio is used header-only (its `pinocchio_headers` target and the compile definitions its
+# CMake config gives); the robot model is rebuilt from arrays, so no libpinocchio is linked.
+cmake_minimum_required(VERSION 3.18)
+if(NOT DEFINED CMAKE_CXX_COMPILER AND NOT DEFINED ENV{CXX})
+  find_program(MOBMAN_CXX NAMES c++ g++ clang++)
+  if(NOT MOBMAN_CXX)
+    message(FATAL_ERROR "mobman_pin needs a C++17 compiler to build its compiled core: "
+                        "install one (Debian/Ubuntu: apt-get install g++) and run pip again")
+  endif()
+endif()
+project(mobman_core LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+
+find_package(Python 3.10 REQUIRED COMPONENTS Interpreter Development.Module)
+# The cmeel wheels (pin's headers, Eigen, Boost) install under one prefix inside site-packages.
+execute_process(COMMAND "${Python_EXECUTABLE}" -m cmeel cmake
+                OUTPUT_VARIABLE CMEEL_PREFIX OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+list(APPEND CMAKE_PREFIX_PATH ${CMEEL_PREFIX})
+execute_process(COMMAND "${Python_EXECUTABLE}" -m nanobind --cmake_dir
+                OUTPUT_VARIABLE nanobind_ROOT OUTPUT_STRIP_TRAILING_WHITESPACE)
+find_package(nanobind CONFIG REQUIRED)
+find_package(Eigen3 CONFIG REQUIRED)
+find_package(Boost CONFIG REQUIRED COMPONENTS serialization)
+# Pinocchio's config file pulls in its collision and parser dependencies; the header target
+# needs none of them, so its targets file is read directly, and only its include folders and
+# compile definitions are used: nothing of Pinocchio or Boost is linked.
+find_path(PINOCCHIO_CMAKE_DIR pinocchioTargets.cmake PATHS ${CMEEL_PREFIX}/lib/cmake/pinocchio
+          REQUIRED NO_DEFAULT_PATH)
+include(${PINOCCHIO_CMAKE_DIR}/pinocchioTargets.cmake)
+get_target_property(PINOCCHIO_INCLUDE_DIRS pinocchio::pinocchio_headers
+                    INTERFACE_INCLUDE_DIRECTORIES)
+get_target_property(PINOCCHIO_DEFINITIONS pinocchio::pinocchio_headers
+                    INTERFACE_COMPILE_DEFINITIONS)
+
+nanobind_add_module(_core NOMINSIZE
+    cpp/bindings.cpp
+    cpp/robot_dynamics.cpp
+    cpp/plant.cpp
+    cpp/gpi.cpp
+    cpp/bspline_network.cpp
+    cpp/adaptive_gpi.cpp
+    cpp/kinematic_loop.cpp
+    cpp/closed_loop.cpp
+)
+target_include_directories(_core PRIVATE ${PINOCCHIO_INCLUDE_DIRS})
+target_compile_definitions(_core PRIVATE ${PINOCCHIO_DEFINITIONS})
+target_link_libraries(_core PRIVATE Eigen3::Eigen Boost::headers)
+target_compile_options(_core PRIVATE -O3)
+install(TARGETS _core LIBRARY DESTINATION mobman_pin)

@@ -1,0 +1,125 @@
+"""Speed of the two engines: cost per tick of each piece, and the real-time factor of every
+scenario x controller at full length (python engine optional: it takes minutes).
+
+    python benchmarks/bench_engines.py                 # compiled: pieces + every scenario
+    python benchmarks/bench_engines.py --python        # also the python engine, same runs
+    python benchmarks/bench_engines.py --hybrid        # a user's controller: python vs hybrid
+    python benchmarks/bench_engines.py --sweep-runs 1000   # + a scenario 2 sweep of 3 x N runs
+
+Times are medians of repeats on this machine; compare ratios within one run (shared machines
+are noisy). The README's speed table comes from this script.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import tempfile
+import time
+
+import numpy as np
+
+from mobman_pin import _compiled
+from mobman_pin.controllers.gpi import RobustGPI
+from mobman_pin.model import MobileManipulator
+from mobman_pin.scenarios import SCENARIOS, get_scenario, run_scenario
+from mobman_pin.simulate import _PythonPlant
+
+CONTROLLERS = ("pd", "gpi", "bspline")
+
+
+def _median_us(fn, repeats: int = 5, number: int = 2000) -> float:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for _ in range(number):
+            fn()
+        times.append((time.perf_counter() - start) / number)
+    return statistics.median(times) * 1e6
+
+
+def pieces() -> None:
+    """µs per tick of the plant step and of each controller, per engine."""
+    robot = MobileManipulator.from_params("table2")
+    rng = np.random.default_rng(0)
+    x = np.concatenate([robot.random_configuration(rng), rng.normal(size=5) * 0.1, [0.0]])
+    tau, tau_d = rng.normal(size=5), np.zeros((3, 5))
+    python_plant, core_plant = _PythonPlant(robot), _compiled.plant(robot)
+    print("piece                                   python [µs]   compiled [µs]")
+    py = _median_us(lambda: python_plant.advance(x.copy(), tau, tau_d, 1, 1e-3), number=500)
+    cc = _median_us(lambda: core_plant.advance(x.copy(), tau, tau_d, 1, 1e-3))
+    print(f"plant RK4 step (eq 18)                  {py:11.1f}   {cc:13.2f}  (one call from "
+          "Python)")
+    # each controller in the compiled closed loop: scenario 2 (joint space) per tick, and the
+    # kinematic loop as the difference scenario 3 - scenario 2
+    per_tick = {}
+    for name in ("scenario2", "scenario3"):
+        for ctrl in CONTROLLERS:
+            runs = [run_scenario(name, controller=ctrl, duration=20.0) for _ in range(3)]
+            per_tick[name, ctrl] = min(r.wall_time_s for r in runs) / 20_000 * 1e6
+    for ctrl in CONTROLLERS:
+        cost = per_tick["scenario2", ctrl]
+        print(f"closed loop per tick, {ctrl:<8} (scen. 2)            {cost:13.2f}")
+    kl = statistics.median(per_tick["scenario3", c] - per_tick["scenario2", c]
+                           for c in CONTROLLERS)
+    print(f"kinematic loop eq 42 (scen. 3 - 2)                    {kl:13.2f}")
+
+
+def scenarios(engines: list[str]) -> None:
+    """Real-time factor of every scenario x controller at full length, per engine."""
+    print("\nscenario   controller  duration [s]  " + "  ".join(f"{e:>16}" for e in engines))
+    for name in SCENARIOS:
+        duration = get_scenario(name).duration
+        for ctrl in CONTROLLERS:
+            cells = []
+            for engine in engines:
+                result = run_scenario(name, controller=ctrl, engine=engine)
+                factor = result.duration / result.wall_time_s
+                cells.append(f"{result.wall_time_s:6.2f} s {factor:5.0f}x")
+            row = "  ".join(f"{c:>16}" for c in cells)
+            print(f"{name:<10} {ctrl:<11} {duration:12.0f}  {row}")
+
+
+class _UserGPI(RobustGPI):
+    """A user's own controller (a subclass is not a built-in): runs through the hybrid path."""
+
+
+def hybrid() -> None:
+    robot = MobileManipulator.from_params("table2")
+    print("\na user's controller (scenario 2, 40 s):")
+    for engine in ("python", "auto"):
+        result = run_scenario("scenario2", controller=_UserGPI(robot), engine=engine)
+        print(f"  {result.engine:<8} {result.wall_time_s:6.2f} s  "
+              f"{result.duration / result.wall_time_s:5.1f}x real time")
+
+
+def sweep(runs: int) -> None:
+    from mobman_pin.sweep import sweep as run_sweep
+
+    with tempfile.TemporaryDirectory() as folder:
+        start = time.perf_counter()
+        run_sweep("scenario2", controllers=list(CONTROLLERS), runs=runs, out_dir=folder)
+        wall = time.perf_counter() - start
+    print(f"\nsweep: scenario 2, {runs} runs x 3 controllers, default LocalCluster: "
+          f"{wall:.0f} s ({wall / 60:.1f} min)")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--python", action="store_true", help="also time the python engine")
+    parser.add_argument("--hybrid", action="store_true", help="time a user's controller")
+    parser.add_argument("--sweep-runs", type=int, default=0, help="runs of the sweep timing")
+    parser.add_argument("--no-scenarios", action="store_true", help="skip the full-length runs")
+    args = parser.parse_args()
+    _compiled.require()
+    pieces()
+    if not args.no_scenarios:
+        scenarios(["compiled", "python"] if args.python else ["compiled"])
+    if args.hybrid:
+        hybrid()
+    if args.sweep_runs:
+        sweep(args.sweep_runs)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,47 @@
+// The closed loop at the control period (mirrors the tick loop of mobman_pin/simulate.py): measure
+// (with the noise drawn beforehand), take the reference (a joint-space table, or the kinematic loop
+// of eq 42 on a path table), compute tau, saturate, hold it while the plant advances (eq 18, RK4).
+// It runs one chunk of ticks; Python samples the tables, keeps the metrics and the record.
+#pragma once
+
+#include "controller.hpp"
+#include "kinematic_loop.hpp"
+#include "plant.hpp"
+
+namespace mobman {
+
+struct LoopSettings {
+  double dt;              // control period [s]
+  int substeps;           // RK4 steps of the plant per period
+  long n_ticks;           // the run's last tick (no plant step after it)
+  long stride;            // ticks between recorded samples (the plant's h is computed there)
+  double velocity_limit;  // |v_i| beyond it the run has diverged
+  VectorXd saturation;    // |tau_i| <= saturation_i, or empty
+};
+
+// Row-major tables and outputs of one chunk of n ticks, as numpy lays them out.
+struct ChunkTables {
+  const double* reference;  // joint: (n, 3, nv) p*, p*', p*''; Cartesian: (n, 2, 3) h*, h*'
+  const double* tau_d;      // (n, 2 substeps + 1, nv) at t + m h / 2
+  const double* noise;      // (n, 2, nv): position then velocity noise, or nullptr
+};
+
+struct ChunkOutputs {
+  double *q, *v, *p, *p_ref, *tau, *diagnostics;  // (n, nq), (n, nv) x 4, (n, n_diag, nv)
+  double *h, *h_ref, *ee_error;                   // Cartesian runs: (n, 3) each, else nullptr
+};
+
+enum class ChunkStatus { ok = 0, bad_input = 1, diverged = 2 };
+
+struct ChunkResult {
+  long ticks;          // ticks completed and written
+  ChunkStatus status;  // bad_input: tau non-finite at the next tick; diverged: after the last
+  int axis;            // bad_input: first non-finite axis of tau
+  double value;        // ... and its value
+};
+
+ChunkResult run_chunk(Plant& plant, Controller& controller, KinematicLoop* kinematic_loop,
+                      const LoopSettings& settings, long k0, long n, VectorXd& x,
+                      const ChunkTables& tables, const ChunkOutputs& out);
+
+}  // namespace mobman

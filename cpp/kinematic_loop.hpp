@@ -1,0 +1,38 @@
+// The kinematic loop of eq 42 (mirrors mobman_pin/kinematic_loop.py): v* = J^+(q) (h*' - kp (h - h*))
+// with the damped pseudoinverse of mobman_pin/kinematics.py (exactly eq 8 outside the singular
+// region), p* integrated by forward Euler at the control period, p*'' a backward difference.
+#pragma once
+
+#include "controller.hpp"
+#include "robot_dynamics.hpp"
+
+namespace mobman {
+
+struct KinematicLoopState {
+  VectorXd p_ref;   // p* of this tick (nv)
+  VectorXd v_prev;  // v* of the previous tick (nv)
+  bool has_prev;    // false at the first tick (p*'' = 0 there)
+};
+
+class KinematicLoop {
+ public:
+  KinematicLoop(const RobotDynamics& model, double kp, double epsilon, double lambda_max,
+                const KinematicLoopState& state);
+
+  // The reference for this tick from the measured q and the path sample (h*, h*'); advances p*.
+  void step(const VectorXd& q, const Eigen::Vector3d& h_ref, const Eigen::Vector3d& hd_ref,
+            double dt, ReferenceSample& out);
+  const Eigen::Vector3d& h() const { return h_; }  // h(q) of the last step [m]
+  bool damped() const { return damped_; }
+  const KinematicLoopState& state() const { return state_; }
+
+ private:
+  RobotDynamics model_;
+  double kp_, epsilon_, lambda_max_;
+  KinematicLoopState state_;
+  Eigen::Vector3d h_;
+  MatrixXd J_;
+  bool damped_;
+};
+
+}  // namespace mobman
