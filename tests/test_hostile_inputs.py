@@ -165,7 +165,7 @@ def test_toml_text_loads_or_names_the_field_and_never_writes_a_partial_urdf(doc)
                         if f.default is dataclasses.MISSING}
             assert names_field(exc, keys | {"params"} | required), (text, str(exc))
             params = None
-        out = Path(folder) / "out" / "robot.urdf"
+        out = Path(folder) / "robot.urdf"
         status = cli.main(["urdf", "--params", str(path), "-o", str(out)])
         leftovers = [p for p in Path(folder).rglob("*") if p.is_file() and p != path]
         if params is None:
