@@ -234,3 +234,12 @@ def test_a_diverged_run_keeps_its_time_series_flagged(tmp_path, capsys, monkeypa
     assert {p.name for p in out.iterdir() if p.is_dir()} == {"pd", "gpi", "bspline"}
     assert all("diverged" in json.loads((out / n / "metrics.json").read_text())
                for n in ("pd", "gpi", "bspline"))
+
+
+def test_demo_compares_every_controller_in_both_scenarios(tmp_path, monkeypatch):
+    calls = []
+    monkeypatch.setattr(cli, "_compare", lambda args, scenario, out, duration, controllers:
+                        calls.append((scenario, tuple(controllers))) or [])
+    assert cli.main(["demo", "--out", str(tmp_path / "demo")]) == 0
+    assert calls == [("scenario2", ("pd", "gpi", "bspline")),
+                     ("scenario3", ("pd", "gpi", "bspline"))]
