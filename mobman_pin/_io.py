@@ -33,6 +33,8 @@ def atomic_open(path: Path, mode: str = "w") -> Iterator[IO]:
     if not folder.is_dir():
         raise ParameterError("path", str(path), "a file in an existing folder",
                              hint=f"{str(folder)!r} is not a folder")
+    if path.is_dir():
+        raise ParameterError("path", str(path), "a file name", hint="it is a folder")
     try:
         fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
         os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual permissions
@@ -44,9 +46,12 @@ def atomic_open(path: Path, mode: str = "w") -> Iterator[IO]:
             handle.flush()
             os.fsync(handle.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
+        if isinstance(exc, OSError):  # e.g. the disk is full, or path became a folder
+            raise ParameterError("path", str(path), "a writable file",
+                                 hint=str(exc)) from None
         raise
 
 

@@ -130,6 +130,17 @@ def test_compare_replaces_its_whole_folder(tmp_path, capsys):
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
 
 
+def test_a_folder_given_as_an_output_file_is_refused(runs, tmp_path, capsys):
+    (tmp_path / "taken").mkdir()
+    run = runs["scenario1"].save(tmp_path / "run", plots=False)[0].parent
+    for argv in (["urdf", "-o", str(tmp_path / "taken")],
+                 ["viz", str(run), "--html", str(tmp_path / "taken")]):
+        assert cli.main(argv) == 2
+    errors = capsys.readouterr().err.splitlines()
+    assert len(errors) == 2 and all("it is a folder" in line for line in errors)
+    assert [p for p in _everything(tmp_path) if not p.startswith("run")] == ["taken"]
+
+
 @pytest.mark.parametrize("argv", [["urdf", "-o", "{tmp}/nonexistdir/x.urdf"],
                                   ["urdf", "-o", "{tmp}/nonexistdir/deeper/x.urdf"]])
 def test_urdf_output_into_a_missing_folder_is_refused_and_creates_nothing(tmp_path, argv,
