@@ -198,6 +198,10 @@ class Result:
         missing = [path.name for path in (csv, meta) if not path.is_file()]
         if missing:
             raise bad(f"{' and '.join(missing)} missing")
+        for path, limit in ((csv, MAX_TIMESERIES_BYTES), (meta, MAX_METRICS_BYTES)):
+            if path.stat().st_size > limit:
+                raise bad(f"{path.name} is {path.stat().st_size} bytes, more than the {limit} "
+                          "read")
         try:
             metrics = json.loads(meta.read_text(encoding="utf-8"))
             with csv.open(encoding="utf-8") as handle:
@@ -284,6 +288,9 @@ class Result:
 
 
 _PATH_NAMES = [f"{kind}_{c}" for kind in ("h", "h_ref") for c in "xyz"]
+#: Largest files :meth:`Result.load` reads [bytes] (a 450 s run recorded every 10 ms is 20 MB).
+MAX_TIMESERIES_BYTES = 2_000_000_000
+MAX_METRICS_BYTES = 5_000_000
 
 
 def _is_number(value: object) -> bool:

@@ -218,6 +218,18 @@ def test_deeply_nested_metrics_are_refused(runs, tmp_path):
         Result.load(folder)
 
 
+def test_oversized_run_files_are_refused_before_they_are_read(runs, tmp_path, monkeypatch):
+    from mobman_pin import results
+
+    folder = runs["scenario1"].save(tmp_path / "run", plots=False)[0].parent
+    monkeypatch.setattr(results, "MAX_METRICS_BYTES", 100)
+    with pytest.raises(ParameterError, match="metrics.json is .* bytes, more than the 100"):
+        Result.load(folder)
+    monkeypatch.setattr(results, "MAX_TIMESERIES_BYTES", 1000)
+    with pytest.raises(ParameterError, match="timeseries.csv is .* bytes, more than the 1000"):
+        Result.load(folder)
+
+
 def test_a_file_given_as_the_run_folder_is_called_a_file(tmp_path):
     (tmp_path / "run.csv").write_text("t\n0\n")
     with pytest.raises(ParameterError, match="it is a file, not a folder"):
