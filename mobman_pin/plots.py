@@ -1,6 +1,7 @@
 """Figures of a run in the paper's layout (Section 5, Figures 8-36), and PNG saving.
 
-One figure per axis of ``AXES`` (linear, angular, q1, q2, q3), panels as in the paper:
+One figure per axis of the run (``Result.axes``: linear, angular, q1..qn; the paper's robot has
+q1, q2, q3), panels as in the paper:
 (a) controlled position p vs the reference p*, (b) the performed velocity (Cartesian runs only,
 as in Figs 26-30 and 32-36), the computed force/torque, the position error Err = p - p*, and,
 when the controller records them, the adaptive omega [rad/s], zeta [-] and P [rad/s]. Besides:
@@ -79,15 +80,18 @@ _AXIS_TEXT = {
                         "linear motion of the mobile robot (local frame)"),
     "angular": _AxisText(1, "ma", "rad", "p_ma", "dphi [rad/s]", "tau_ma [N m]",
                          "driving torque", "angular motion of the mobile robot (local frame)"),
-    **{f"q{k}": _AxisText(1 + k, f"q{k}", "rad", f"q{k}", f"dq{k} [rad/s]", f"tau_{k} [N m]",
-                          "driving torque", f"angular motion of manipulator link {k}")
-       for k in (1, 2, 3)},
 }
+
+
+def _joint_text(k: int) -> _AxisText:
+    """Labels of arm joint k (q_k, rad: a run does not record which joints are prismatic)."""
+    return _AxisText(1 + k, f"q{k}", "rad", f"q{k}", f"dq{k} [rad/s]", f"tau_{k} [N m]",
+                     "driving torque", f"angular motion of manipulator link {k}")
 
 # (symbol, unit) of the adaptive parameters, in the paper's panel order (d-f / e-g).
 _DIAGNOSTICS = (("omega", "rad/s"), ("zeta", "-"), ("P", "rad/s"))
-_DISTURBANCE_LABELS = ("F_dL [N]", "tau_dA [N m]", "tau_d1 [N m]", "tau_d2 [N m]",
-                       "tau_d3 [N m]")
+#: Labels of the base's disturbance channels (the joints': tau_d1 .. tau_dn [N m]).
+_DISTURBANCE_LABELS = ("F_dL [N]", "tau_dA [N m]")
 
 # The paper's first per-axis figure for (scenario, controller); the axes follow in AXES order.
 _PAPER_AXIS_FIGURES = {("scenario1", "bspline"): 8, ("scenario2", "bspline"): 14,
@@ -114,10 +118,10 @@ def paper_figure_number(scenario: str, controller: str, what: str) -> int | None
 # --------------------------------------------------------------------------- helpers
 
 
-def _check_axis(axis: str) -> _AxisText:
-    if axis not in _AXIS_TEXT:
-        raise ParameterError("axis", axis, f"one of {', '.join(AXES)}")
-    return _AXIS_TEXT[axis]
+def _check_axis(axis: str, axes: tuple[str, ...]) -> _AxisText:
+    if not isinstance(axis, str) or axis not in axes:
+        raise ParameterError("axis", axis, f"one of {', '.join(axes)}")
+    return _AXIS_TEXT[axis] if axis in _AXIS_TEXT else _joint_text(axes.index(axis) - 1)
 
 
 def _check_result(result: object) -> Result:
@@ -236,10 +240,10 @@ def axis_figure(result: Result, axis: str) -> Figure:
 
     Args:
         result: a run's :class:`~mobman_pin.results.Result`.
-        axis: one of ``AXES`` ("linear", "angular", "q1", "q2", "q3").
+        axis: one of ``result.axes`` ("linear", "angular", "q1", ..., "qn").
     """
-    text = _check_axis(axis)
     result = _check_result(result)
+    text = _check_axis(axis, result.axes)
     i, t = text.index, result.t
     diagnostics = _diagnostic_columns(result, i)
     n = 3 + int(result.cartesian) + len(diagnostics)
@@ -276,13 +280,14 @@ def axis_figure(result: Result, axis: str) -> Figure:
 
 
 def disturbance_figure(result: Result) -> Figure:
-    """The five disturbance channels tau_d [N, N m] (cf. Fig. 13, eqs 36-40)."""
+    """The disturbance channels tau_d [N, N m], one per axis (cf. Fig. 13, eqs 36-40)."""
     result = _check_result(result)
-    fig = _new_figure(_ROW_HEIGHT * 3 + 0.7)
-    panels = _panel_grid(fig, 5)
-    names = ("Vibratory force", "Vibratory torque", "Vibratory torque", "Vibratory torque",
-             "Vibratory torque")
-    for k, (ax, label, word) in enumerate(zip(panels, _DISTURBANCE_LABELS, names, strict=True)):
+    size = len(result.axes)
+    fig = _new_figure(_ROW_HEIGHT * math.ceil(size / 2) + 0.7)
+    panels = _panel_grid(fig, size)
+    labels = _DISTURBANCE_LABELS + tuple(f"tau_d{k} [N m]" for k in range(1, size - 1))
+    names = ("Vibratory force",) + ("Vibratory torque",) * (size - 1)
+    for k, (ax, label, word) in enumerate(zip(panels, labels, names, strict=True)):
         _line(ax, result.t, result.tau_d[:, k], color="tab:brown", linewidth=1.0)
         _panel(ax, k, f"{word} {label.split()[0]}", label)
     quiet = "" if np.any(result.tau_d != 0) else " (none acted: all zero)"
@@ -389,10 +394,10 @@ def compare_figure(results: Sequence[Result], axis: str) -> Figure:
 
     Args:
         results: the runs, e.g. the same scenario with different controllers.
-        axis: one of ``AXES``.
+        axis: one of the runs' ``axes``.
     """
-    text = _check_axis(axis)
     results = _check_results(results)
+    text = _check_axis(axis, results[0].axes)
     i = text.index
     fig = _new_figure(_ROW_HEIGHT * 3 + 0.8)
     panels = _panel_grid(fig, 3, ncols=1)
@@ -467,12 +472,13 @@ def _folder(out_dir: str | Path) -> Path:
 def save_figures(result: Result, out_dir: str | Path) -> list[Path]:
     """Write the run's figures as PNGs into ``out_dir``; returns their paths.
 
-    Files: ``axis_<axis>.png`` for every axis of ``AXES``; ``disturbances.png`` when any
+    Files: ``axis_<axis>.png`` for every axis of ``result.axes``; ``disturbances.png`` when any
     disturbance acted (tau_d not all zero); ``cartesian.png`` for Cartesian runs.
     """
     result = _check_result(result)
     out = _folder(out_dir)
-    written = [_save(axis_figure(result, axis), out / f"axis_{axis}.png") for axis in AXES]
+    written = [_save(axis_figure(result, axis), out / f"axis_{axis}.png")
+               for axis in result.axes]
     if np.any(result.tau_d != 0):
         written.append(_save(disturbance_figure(result), out / "disturbances.png"))
     if result.cartesian:
@@ -487,7 +493,7 @@ def save_compare_figures(results: Sequence[Result], out_dir: str | Path) -> list
     results = _check_results(results)
     out = _folder(out_dir)
     written = [_save(compare_figure(results, axis), out / f"compare_{axis}.png")
-               for axis in AXES]
+               for axis in results[0].axes]
     cartesian = [r for r in results if r.cartesian]
     if cartesian:
         written.append(_save(_compare_ee_figure(cartesian), out / "compare_ee.png"))

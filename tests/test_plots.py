@@ -193,7 +193,8 @@ def test_cartesian_figure(cartesian, joint):
 def test_disturbance_figure(pd_disturbed):
     fig = plots.disturbance_figure(pd_disturbed)
     assert len(fig.axes) == 5
-    assert [ax.get_ylabel() for ax in fig.axes] == list(plots._DISTURBANCE_LABELS)
+    assert [ax.get_ylabel() for ax in fig.axes] == ["F_dL [N]", "tau_dA [N m]", "tau_d1 [N m]",
+                                                    "tau_d2 [N m]", "tau_d3 [N m]"]
     assert "cf. paper Fig. 13" in fig.get_suptitle()
     drawn = np.concatenate([ax.get_lines()[0].get_ydata() for ax in fig.axes])
     assert np.any(drawn != 0)

@@ -146,3 +146,23 @@ def test_the_adaptive_controller_builds_on_any_robot(registry):
 
     for name in OTHERS:
         make_controller("bspline", registry[name])
+
+
+def test_results_and_figures_have_every_axis_of_the_robot(registry, tmp_path):
+    from mobman_pin import plots
+    from mobman_pin.results import Result, summary_table
+
+    robot = registry["tiago"]
+    result = mm.run_scenario("scenario2", controller="pd", robot=robot, duration=0.3)
+    assert result.axes == robot.axes and len(result.metrics()["axes"]) == robot.nv
+    result.save(tmp_path / "run", plots=False)
+    loaded = Result.load(tmp_path / "run")
+    assert loaded.axes == robot.axes
+    np.testing.assert_allclose(loaded.q, result.q, rtol=1e-12)
+    np.testing.assert_allclose(loaded.tau_d, result.tau_d, rtol=1e-12)
+    assert "q8 rms" in summary_table([result]).splitlines()[0]
+    assert len(plots.disturbance_figure(result).axes) == robot.nv
+    fig = plots.axis_figure(result, "q8")
+    assert fig.axes[0].get_ylabel() == "q8 [rad]"
+    with pytest.raises(mm.ParameterError, match="^axis = 'q9'"):
+        plots.axis_figure(result, "q9")
