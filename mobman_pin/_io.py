@@ -77,10 +77,14 @@ def check_result_folder(path: str | Path, *, overwrite: bool = False) -> Path:
     if out.exists() or out.is_symlink():
         if not out.is_dir() or out.is_symlink():
             raise ParameterError("out", str(out), allowed, hint="it exists and is not a folder")
-        if not overwrite and not (out / FOLDER_MARK).is_file() and any(out.iterdir()):
-            raise ParameterError("out", str(out), allowed, hint=(
-                "it holds files mobman did not write; pass --overwrite to replace them all, "
-                "or choose another folder"))
+        _check_not_above_cwd_or_home(out)
+        ours = (out / FOLDER_MARK).is_file()
+        if not ours and any(out.iterdir()):
+            if not overwrite:
+                raise ParameterError("out", str(out), allowed, hint=(
+                    "it holds files mobman did not write; pass --overwrite to replace them "
+                    "all, or choose another folder"))
+            _check_replaceable(out)
     ancestor = out.absolute().parent
     while not ancestor.exists():
         ancestor = ancestor.parent
@@ -88,6 +92,27 @@ def check_result_folder(path: str | Path, *, overwrite: bool = False) -> Path:
         raise ParameterError("out", str(out), "a folder that can be created and written",
                              hint=f"{str(ancestor)!r} is not a writable folder")
     return out
+
+
+def _check_not_above_cwd_or_home(out: Path) -> None:
+    """A folder that is replaced whole must not be the current or the home folder or one
+    above them (a typo must not delete a tree, nor move the current folder away)."""
+    resolved = out.resolve()
+    for keep in (Path.cwd().resolve(), Path.home().resolve()):
+        if resolved == keep or resolved in keep.parents:
+            raise ParameterError("out", str(out), "a folder below the current and home "
+                                 "folders", hint="mobman never replaces those, --overwrite "
+                                 "or not")
+
+
+def _check_replaceable(out: Path) -> None:
+    """What ``--overwrite`` may replace: a folder of files only (and mobman's folders)."""
+    inner = next((entry for entry in out.iterdir()
+                  if entry.is_dir() and not (entry / FOLDER_MARK).is_file()), None)
+    if inner is not None:
+        raise ParameterError("out", str(out), "a folder of files", hint=(
+            f"it holds the folder {inner.name!r}, which mobman did not write; --overwrite "
+            "replaces files only: remove it yourself or choose another folder"))
 
 
 @contextlib.contextmanager

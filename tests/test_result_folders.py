@@ -78,6 +78,22 @@ _KILLED_WRITER = textwrap.dedent("""
 """)
 
 
+def test_overwrite_never_replaces_a_tree_or_the_current_or_home_folder(runs, tmp_path,
+                                                                       monkeypatch):
+    user = tmp_path / "user"
+    (user / "photos").mkdir(parents=True)
+    (user / "notes.txt").write_text("keep me")
+    with pytest.raises(ParameterError, match="it holds the folder 'photos'"):
+        runs["scenario1"].save(user, plots=False, overwrite=True)
+    monkeypatch.chdir(user / "photos")
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    (user / "photos" / "cat.jpg").write_text("x")
+    for target in (Path("."), user / "photos", Path("..")):
+        with pytest.raises(ParameterError, match="mobman never replaces those"):
+            runs["scenario1"].save(target, plots=False, overwrite=True)
+    assert sorted(_everything(user)) == ["notes.txt", "photos", "photos/cat.jpg"]
+
+
 def test_a_writer_killed_mid_folder_leaves_the_old_run_whole_and_no_stale_files(runs,
                                                                                tmp_path):
     out = tmp_path / "run"
