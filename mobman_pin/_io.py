@@ -76,7 +76,8 @@ def check_result_folder(path: str | Path, *, overwrite: bool = False) -> Path:
     allowed = "a new folder, an empty one, or one written by mobman"
     if out.exists() or out.is_symlink():
         if not out.is_dir() or out.is_symlink():
-            raise ParameterError("out", str(out), allowed, hint="it exists and is not a folder")
+            raise ParameterError("out", str(out), allowed, hint=(
+                "it is a symbolic link" if out.is_symlink() else "it exists and is not a folder"))
         _check_not_above_cwd_or_home(out)
         ours = (out / FOLDER_MARK).is_file()
         if not ours and any(out.iterdir()):
