@@ -10,7 +10,8 @@ two would differ, the file is refused:
 - XML namespaces in any form (a default ``xmlns``, a prefixed element or attribute): tinyxml2
   matches raw names, so ``<joint xmlns="urn:x">`` is a joint to urdfdom and ``{urn:x}joint`` to
   ElementTree. Declaring a prefix that nothing uses (``xmlns:xacro`` on ``<robot>``) is harmless.
-- A document type declaration (``<!DOCTYPE``): expat expands its entities, tinyxml2 does not.
+- A document type declaration (``<!DOCTYPE``): expat expands its entities, tinyxml2 does not;
+  a processing instruction (``<?name ...?>`` after the XML declaration): tinyxml2 refuses it.
 - Any element or attribute that urdfdom does not read (:data:`URDF_VOCABULARY`), except the
   extension blocks and attributes it skips that real descriptions carry
   (:data:`IGNORED_ELEMENTS`, :data:`IGNORED_ATTRIBUTES`: Gazebo, transmissions, ros2_control,
@@ -246,27 +247,24 @@ def check_urdf(text: str) -> ET.Element:
 
 
 def _refuse_doctype(text: str) -> None:
-    """Refuse a document type declaration: expat expands its entities, tinyxml2 does not."""
+    """Refuse a document type declaration (expat expands its entities, tinyxml2 does not) and
+    processing instructions (tinyxml2 refuses them after the XML declaration)."""
     parser = expat.ParserCreate()
 
-    def refuse(*_: object) -> None:
+    def doctype(*_: object) -> None:
         raise UrdfError("URDF has a document type declaration (<!DOCTYPE ...>): urdfdom does "
                         "not expand its entities, so it would read another document; remove it")
 
-    parser.StartDoctypeDeclHandler = refuse
-    parser.StartElementHandler = _stop_at_first_element
+    def instruction(target: str, _data: str) -> None:
+        raise UrdfError(f"URDF has a processing instruction <?{target} ...?> at line "
+                        f"{parser.CurrentLineNumber}: urdfdom's parser refuses it; remove it")
+
+    parser.StartDoctypeDeclHandler = doctype
+    parser.ProcessingInstructionHandler = instruction
     try:
         parser.Parse(text, True)
-    except (expat.ExpatError, _FirstElement):
-        pass  # not well-formed (ElementTree says where), or the prolog had no DOCTYPE
-
-
-class _FirstElement(Exception):
-    pass
-
-
-def _stop_at_first_element(*_: object) -> None:
-    raise _FirstElement  # a DOCTYPE comes before the root element: stop reading there
+    except expat.ExpatError:
+        pass  # not well-formed: ElementTree says where
 
 
 def _describe(element: ET.Element, parent: str) -> str:

@@ -458,6 +458,9 @@ URDF_CASES = {
                             + GOOD.split("?>", 1)[1].replace('<link name="link2">',
                                                              '<link name="&n;">'),
                             r"document type declaration"),
+    "processing-instruction": (_edit('<joint name="q3" type="revolute">',
+                                     '<joint name="q3" type="revolute"><?pi x?>'),
+                               r"processing instruction <\?pi \.\.\.\?> at line \d+"),
     "unknown-element": (_edit("<inertial>\n      <origin xyz=\"0.2031",
                               "<inertal>\n      <origin xyz=\"0.2031").replace(
         "</inertial>\n    <visual>\n      <origin xyz=\"0.10155",
@@ -612,6 +615,20 @@ def test_every_example_robot_data_description_uses_only_what_urdfdom_reads():
     assert len(paths) > 30
     for path in paths:
         urdf_check._check_vocabulary(ET.parse(path).getroot(), "<robot>")
+
+
+def test_what_both_parsers_skip_is_accepted():
+    """Comments, an unused namespace declaration (xacro's output carries one) and blocks
+    urdfdom skips, whatever is inside them, change neither view."""
+    text = GOOD.replace('<robot name="mobman_table2">',
+                        '<robot name="mobman_table2" xmlns:xacro="http://www.ros.org/wiki/xacro">')
+    text = _edit('<joint name="q3" type="revolute">',
+                 '<joint name="q3" type="revolute"><!-- <joint name="hidden"/> -->', text)
+    text = text.replace("</robot>", '<gazebo reference="link2"><x:plugin xmlns:x="urn:x" '
+                        'y:z="1" xmlns:y="urn:y"><joint name="inner"/></x:plugin></gazebo>'
+                        '<transmission name="t"><joint name="q2"/></transmission></robot>')
+    model = build_model_from_xml(text)
+    assert model.nq == build_model_from_xml(GOOD).nq
 
 
 def test_point_masses_are_allowed():
