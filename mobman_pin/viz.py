@@ -539,8 +539,9 @@ class _ZmqWindow:
             socket.connect(self.zmq_url)
         except zmq.ZMQError as exc:
             socket.close(linger=0)
-            raise ParameterError("zmq_url", self.zmq_url, "a meshcat server's ZMQ address, "
-                                 "such as tcp://127.0.0.1:6000", hint=str(exc)) from None
+            raise ParameterError("zmq_url", self.zmq_url, "a meshcat server's ZMQ address as "
+                                 "printed (ipc://... for ours, or tcp://HOST:PORT)",
+                                 hint=str(exc)) from None
         self._socket = socket
 
     def _request(self, frames: list[bytes]) -> bytes:
