@@ -135,8 +135,38 @@ def robots() -> list[RobotRecord]:
     return records
 
 
-_TOML_KEYS = {"urdf", "arm_joints", "ee_frame", "left_wheels", "right_wheels", "r", "c", "l_p",
-              "planar_base_at", "base_joints", "chassis_frame", "locked", "home"}
+_WHEELS = "a non-empty list of wheel joint names: the robot needs a drive wheel on each side"
+#: The TOML keys: (kind, what is allowed).
+_TOML_KEYS = {
+    "urdf": ("text", "the URDF's path, relative to the TOML file"),
+    "arm_joints": ("names", "a non-empty list of joint names"),
+    "ee_frame": ("text", "a frame name"),
+    "left_wheels": ("names", _WHEELS), "right_wheels": ("names", _WHEELS),
+    "r": ("length", "a finite number > 0 [m]"), "c": ("length", "a finite number > 0 [m]"),
+    "l_p": ("number", "a finite number [m]"),
+    "planar_base_at": ("text", "a link name"), "base_joints": ("names", "three joint names"),
+    "chassis_frame": ("text", "a frame name"),
+    "locked": ("values", "a table joint = value [rad or m]"),
+    "home": ("values", "a table joint = value [rad or m]"),
+}
+
+
+def _number(value: object) -> bool:
+    return (isinstance(value, (int, float)) and not isinstance(value, bool)
+            and math.isfinite(value))
+
+
+def _valid(kind: str, value: object) -> bool:
+    if kind == "text":
+        return isinstance(value, str) and bool(value)
+    if kind == "names":
+        return (isinstance(value, list) and bool(value)
+                and all(isinstance(n, str) and n for n in value))
+    if kind == "length":
+        return _number(value) and value > 0  # type: ignore[operator]
+    if kind == "number":
+        return _number(value)
+    return isinstance(value, dict) and all(map(_number, value.values()))
 
 
 def load_robot_toml(path: Path) -> MobileManipulator:
@@ -149,21 +179,17 @@ def load_robot_toml(path: Path) -> MobileManipulator:
         data = tomllib.loads(toml.read_text(encoding="utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ParameterError("robot", str(toml), "a valid TOML file", hint=str(exc)) from None
-    unknown = sorted(set(data) - _TOML_KEYS)
+    unknown = sorted(set(data) - set(_TOML_KEYS))
     if unknown:
         raise ParameterError(unknown[0], data[unknown[0]],
                              f"a key of the robot description: {', '.join(sorted(_TOML_KEYS))}")
     for key in ("arm_joints", "ee_frame", "left_wheels", "right_wheels", "r", "c"):
         if key not in data:
-            raise ParameterError(key, None, "a value (see mobman_pin.registry)")
-    for key in ("r", "c"):
-        value = data[key]
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-            raise ParameterError(key, value, "a finite number > 0 [m]")
-    for key in ("left_wheels", "right_wheels"):
-        if not isinstance(data[key], list) or not data[key]:
-            raise ParameterError(key, data[key], "a non-empty list of wheel joint names: the "
-                                 "robot needs a drive wheel on each side")
+            raise ParameterError(key, None, f"{_TOML_KEYS[key][1]} (see mobman_pin.registry)")
+    for key, value in data.items():
+        kind, allowed = _TOML_KEYS[key]
+        if not _valid(kind, value):
+            raise ParameterError(key, value, allowed)
     if ("planar_base_at" in data) == ("base_joints" in data):
         raise ParameterError("planar_base_at", data.get("planar_base_at"),
                              "exactly one of planar_base_at (a root link) or base_joints")

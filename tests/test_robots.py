@@ -327,7 +327,14 @@ def test_a_toml_description_gives_the_registered_robot(tmp_path, registry, rng):
     (("right_wheels = [\"wheel_right_joint\"]\n", ""), "right_wheels"),
     (("r = 0.0985", "r = -1"), "r"),
     (("ee_frame", "ee_link"), "ee_link"),
-], ids=["no-left-wheel", "no-right-wheel", "negative-radius", "unknown-key"])
+    (('ee_frame = "arm_tool_link"', "ee_frame = 5"), "ee_frame"),
+    (('r = 0.0985', "r = true"), "r"),
+    (('right_wheels = ["wheel_right_joint"]', "right_wheels = [1]"), "right_wheels"),
+    (("head_1_joint = 0.0", 'head_1_joint = "up"'), "locked"),
+    (('planar_base_at = "base_footprint"\n', ""), "planar_base_at"),
+    (("ee_frame", "urdf = 3\nee_frame"), "robot"),  # urdf twice: not valid TOML
+], ids=["no-left-wheel", "no-right-wheel", "negative-radius", "unknown-key", "frame-not-text",
+        "radius-bool", "wheel-not-text", "locked-not-number", "no-base", "urdf-twice"])
 def test_a_bad_toml_description_names_the_field(tmp_path, change, field):
     path = _tiago_toml(tmp_path, _TIAGO_TOML.replace(*change, 1))
     with pytest.raises(mm.ParameterError, match=f"^{field} = "):
