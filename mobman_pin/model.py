@@ -97,6 +97,10 @@ class RobotDescription:
             raise ParameterError("base_joints", self.base_joints, "three joint names")
         if not self.arm_joints:
             raise ParameterError("arm_joints", self.arm_joints, "one or more joint names")
+        if not (isinstance(self.ee_frame, str) and self.ee_frame):
+            raise ParameterError("ee_frame", self.ee_frame, "a frame name")
+        if self.chassis_frame is not None and not isinstance(self.chassis_frame, str):
+            raise ParameterError("chassis_frame", self.chassis_frame, "a frame name or None")
         for field in ("wheel_radius", "half_track"):
             value = getattr(self, field)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):

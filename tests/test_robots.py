@@ -287,6 +287,19 @@ def test_a_missing_mount_frame_is_refused():
                 mount=pin.SE3.Identity())
 
 
+@pytest.mark.parametrize("change, field", [
+    ({"arm_joints": ()}, "arm_joints"), ({"arm_joints": ("q1", "q1")}, "arm_joints"),
+    ({"arm_joints": "q1"}, "arm_joints"), ({"ee_frame": 3}, "ee_frame"),
+    ({"chassis_frame": 3}, "chassis_frame"), ({"home": {"q9": 0.0}}, "home.q9"),
+], ids=["no-arm", "twice", "a-string", "frame-number", "chassis-number", "home-not-arm"])
+def test_a_bad_description_names_the_field(change, field):
+    import dataclasses
+
+    description = mm.MobileManipulator.from_params().description
+    with pytest.raises(mm.ParameterError, match=f"^{field} = "):
+        dataclasses.replace(description, **change)
+
+
 def test_an_arm_joint_that_is_not_one_dof_is_refused():
     xml = mm.urdf_string(mm.TABLE2).replace('name="q2" type="revolute"', 'name="q2" type="planar"')
     with pytest.raises(mm.UrdfError, match="'q2' must have one degree of freedom"):
