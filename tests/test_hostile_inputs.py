@@ -755,9 +755,8 @@ class _RecordingLoop(KinematicLoop):
         super().__init__(*args, **kwargs)
         self.records: list[tuple[float, float]] = []
 
-    def step(self, t, q, dt):
-        sample = super().step(t, q, dt)
-        _, hd_ref, _ = self.path.evaluate(t)
+    def advance(self, q, dt, h_ref, hd_ref):  # what every engine's Python loop calls
+        sample = super().advance(q, dt, h_ref, hd_ref)
         command = hd_ref - self.kp * (self.h - self.h_ref)
         self.records.append((float(np.linalg.norm(sample.dp)), float(np.linalg.norm(command))))
         return sample
