@@ -140,13 +140,14 @@ def cartesian_path(scenario: str, robot: MobileManipulator, q0: np.ndarray) -> S
 def perturb_robot(robot: MobileManipulator, fraction: float, seed: int) -> MobileManipulator:
     """``robot`` with every body's mass and rotational inertia scaled by one factor drawn
     uniformly in [1 - fraction, 1 + fraction] (centres of mass and lengths kept), from
-    ``seed``; deterministic."""
+    ``seed``; deterministic. Its model is named ``NAME~FRACTION@SEED`` (a run's plant label)."""
     from .simulate import _seed
 
     if not (isinstance(fraction, (int, float)) and 0 <= fraction < 1):
         raise ParameterError("mismatch", fraction, "a fraction in [0, 1)")
     rng = np.random.default_rng(_seed(seed))
     model = pin.Model(robot.model)
+    model.name = f"{robot.model.name}~{fraction:g}@{seed}"  # as perturb_params names a set
     for i in range(model.njoints):
         body = model.inertias[i]
         factor = 1 + rng.uniform(-fraction, fraction)

@@ -93,6 +93,10 @@ def test_perturbed_robot_scales_masses_within_the_fraction(registry):
     assert np.all(np.abs(changed[moving] / masses[moving] - 1) <= 0.2)
     assert np.any(np.abs(changed[moving] / masses[moving] - 1) > 0.05)
     np.testing.assert_array_equal(changed, [i.mass for i in again.model.inertias])
+    assert plant.model.name == "mobman_table2+panda~0.2@7"
+    assert mm.viz.robot_for(mm.run_scenario("scenario1", controller="pd", robot=robot,
+                                            mismatch=0.2, seed=7, duration=0.05)
+                            ).model.name == robot.model.name  # the viewer finds the robot
     q = robot.home()
     np.testing.assert_array_equal(robot.ee_position(q), plant.ee_position(q))  # lengths kept
     with pytest.raises(mm.ParameterError, match="mismatch"):
