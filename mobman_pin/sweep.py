@@ -94,7 +94,8 @@ AXIS_UNITS = {"linear": "m", "angular": "rad", "q1": "rad", "q2": "rad", "q3": "
 # Plant fields drawn by perturb_params, in its order (lengths, masses, inertias).
 _DRAWN_FIELDS = ("c", "r", "l", "l_p", "l1", "l2", "l3", "a", "b", "m_p", "m_w", "m1", "m2",
                  "m3", "I_zp", "I_yw", "I_zw", "I_z1", "I_y2", "I_z2", "I_y3", "I_z3")
-#: The simulation engines a sweep can ask run_scenario for.
+#: The simulation engines a sweep can ask run_scenario for (mobman_pin.simulate.ENGINES, not
+#: imported here for the same reason as AXES).
 ENGINES = ("auto", "compiled", "python")
 #: Most runs in one sweep: run ids are six digits in the row files (r000000 .. r999999).
 MAX_RUNS = 1_000_000
@@ -340,29 +341,17 @@ def _gains(settings: SweepSettings, controller: str, weights_file: str | None
 def _simulate(settings: SweepSettings, draw: RunDraw, controller: str,
               weights_file: str | None):
     """The run's Result (or raises DivergenceError): run_scenario with the drawn plant,
-    disturbance and noise seed."""
-    import inspect
-
+    disturbance and noise seed, on the settings' engine."""
     from .disturbances import NoDisturbance
     from .scenarios import run_scenario
 
-    options: dict[str, Any] = {}
-    gains = _gains(settings, controller, weights_file)
-    if gains:
-        options["gains"] = gains
-    # run_scenario(engine=) is being added with the compiled core; until then the Python
-    # engine is the only one, which "auto" and "python" both mean.
-    if "engine" in inspect.signature(run_scenario).parameters:
-        options["engine"] = settings.engine
-    elif settings.engine == "compiled":
-        raise ParameterError("engine", settings.engine, "auto or python (this build has no "
-                             "compiled engine)")
     return run_scenario(settings.scenario, controller=controller, params=settings.params,
                         plant_params=draw.plant, seed=draw.noise_seed,
                         duration=settings.duration, dt=settings.dt,
                         noise_std=settings.noise_std,
                         disturbance=draw.disturbance or NoDisturbance(), progress=False,
-                        **options)
+                        gains=_gains(settings, controller, weights_file) or None,
+                        engine=settings.engine)
 
 
 @functools.lru_cache(maxsize=1)
@@ -1040,10 +1029,16 @@ def sweep(scenario: str, *, controllers: str | Sequence[str] = ("pd", "gpi", "bs
     tls = _security_from_file(security) if scheduler is not None else None
     from .results import check_writable
 
-    created = not Path(out_dir).exists()
-    out = check_writable(out_dir)
+    out = Path(out_dir)
+    created = not out.exists()
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ParameterError("out_dir", str(out), "a folder that can be created and written",
+                             hint=exc.strerror or str(exc)) from None
     try:
         with _locked(out):
+            check_writable(out)  # in the lock: its probe file is the same for every process
             return _sweep_locked(out, settings, names, runs, weights_file, started, workers=workers,
                                  scheduler=scheduler, security=tls,
                                  connect_timeout=float(connect_timeout), retries=retries,
@@ -1079,25 +1074,26 @@ def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...], ru
         client, cluster = _open_client(workers, scheduler, security, connect_timeout)
     failed: list[tuple[int, str, str]] = []
     interrupted = False
-    try:
-        if previous != folder:
-            _write_folder(out, folder)
-        (out / _ROWS_DIR).mkdir(exist_ok=True)
-        for stale in (out / _ROWS_DIR).glob(".r*.json.*.tmp"):  # left by a killed process
-            stale.unlink(missing_ok=True)
-        if client is not None:
-            if on_start is not None:
-                on_start(total)
-            todo = ((run, name) for run in range(runs) for name in names
-                    if (run, name) not in found)
-            failed = _compute(out, settings, todo, total, client, code, retries, group,
-                              weights_file, found, on_row)
-    except KeyboardInterrupt:
-        interrupted = True
-    finally:
-        if client is not None:
-            _close(client, cluster)
-        rows, summary, files = _write_outputs(out, settings, found, plots=plots)
+    with _quiet_after_sigint():
+        try:
+            if previous != folder:
+                _write_folder(out, folder)
+            (out / _ROWS_DIR).mkdir(exist_ok=True)
+            for stale in (out / _ROWS_DIR).glob(".r*.json.*.tmp"):  # left by a killed process
+                stale.unlink(missing_ok=True)
+            if client is not None:
+                if on_start is not None:
+                    on_start(total)
+                todo = ((run, name) for run in range(runs) for name in names
+                        if (run, name) not in found)
+                failed = _compute(out, settings, todo, total, client, code, retries, group,
+                                  weights_file, found, on_row)
+        except KeyboardInterrupt:
+            interrupted = True
+        finally:
+            if client is not None:
+                _close(client, cluster, interrupted)
+    rows, summary, files = _write_outputs(out, settings, found, plots=plots)
     if interrupted:
         raise SweepInterrupted(out, len(rows))
     return SweepResult(out, settings, names, tuple(rows), tuple(summary), total - len(failed),
@@ -1105,22 +1101,63 @@ def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...], ru
                        tuple(files))
 
 
-def _close(client, cluster) -> None:
-    """Close the client and the local cluster, quietly: after Ctrl-C the nannies would log
-    each worker they have to kill."""
+@contextlib.contextmanager
+def _quiet_logging(quiet: bool = True) -> Iterator[None]:
+    """Dask's and Tornado's loggers in this process at CRITICAL (when ``quiet``)."""
     import logging
 
-    quiet = [logging.getLogger(name) for name in ("distributed", "tornado")]
-    levels = [log.level for log in quiet]
-    for log in quiet:
+    logs = [logging.getLogger(name) for name in ("distributed", "tornado")] if quiet else []
+    levels = [log.level for log in logs]
+    for log in logs:
         log.setLevel(logging.CRITICAL)
     try:
+        yield
+    finally:
+        for log, level in zip(logs, levels):
+            log.setLevel(level)
+
+
+@contextlib.contextmanager
+def _quiet_after_sigint() -> Iterator[None]:
+    """In the main thread: Ctrl-C (SIGINT) raises KeyboardInterrupt as usual, and first mutes
+    Dask's and Tornado's loggers here until the block ends; what they log while a sweep stops
+    (results no longer wanted, calls cut short) is noise."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    with contextlib.ExitStack() as stack:
+        def interrupt(signum: int, frame: Any) -> None:
+            stack.enter_context(_quiet_logging())
+            raise KeyboardInterrupt
+
+        previous = signal.signal(signal.SIGINT, interrupt)
+        try:
+            yield
+        finally:
+            signal.signal(signal.SIGINT, previous)
+
+
+def _close(client, cluster, interrupted: bool) -> None:
+    """Close the client and the local cluster; after Ctrl-C quietly: the scheduler would log
+    each result it no longer holds, the workers each task they drop, the nannies each worker
+    they have to kill."""
+    with _quiet_logging(interrupted):
+        if interrupted and cluster is not None:
+            with contextlib.suppress(Exception):
+                client.run(_silence_logging)
         client.close()
         if cluster is not None:
             cluster.close()
-    finally:
-        for log, level in zip(quiet, levels):
-            log.setLevel(level)
+
+
+def _silence_logging() -> None:
+    """Run on each worker of the local cluster as it is closed after Ctrl-C."""
+    import logging
+
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)
 
 
 def _groups(pairs: Iterable[tuple[int, str]], size: int) -> Iterator[list[tuple[int, str]]]:
@@ -1157,34 +1194,29 @@ def _compute(out: Path, settings: SweepSettings, todo: Iterable[tuple[int, str]]
             pending[future] = pairs
             running.add(future)
 
-    try:
-        for _ in range(2 * threads):
-            submit()
-        for future in running:
-            pairs = pending.pop(future)
-            try:
-                results = future.result()
-            except Exception as exc:  # the task raised after its retries, or KilledWorker
-                failed += [(run, name, f"{type(exc).__name__}: {exc}") for run, name in pairs]
-                results = []
-            finally:
-                future.release()
-            for row, timing in results:
-                run, name = row["run"], row["controller"]
-                if timing["code"] != code:
-                    failed.append((run, name, f"the worker runs other code ({timing['code']}; "
-                                              f"this process runs {code})"))
-                    continue
-                atomic_write_text(_row_path(out, run, name), json.dumps(
-                    {"format": _FORMAT, "settings": settings.digest(), "row": row,
-                     "timing": timing}) + "\n")
-                found[(run, name)] = (row, timing)
-                if on_row is not None:
-                    on_row(row, timing)
-            submit()
-    finally:
-        for future in pending:
-            future.cancel()
+    for _ in range(2 * threads):
+        submit()
+    for future in running:
+        pairs = pending.pop(future)
+        try:
+            results = future.result()
+        except Exception as exc:  # the task raised after its retries, or KilledWorker
+            failed += [(run, name, f"{type(exc).__name__}: {exc}") for run, name in pairs]
+            results = []
+        future.release()  # not on Ctrl-C: closing the client releases every future quietly
+        for row, timing in results:
+            run, name = row["run"], row["controller"]
+            if timing["code"] != code:
+                failed.append((run, name, f"the worker runs other code ({timing['code']}; "
+                                          f"this process runs {code})"))
+                continue
+            atomic_write_text(_row_path(out, run, name), json.dumps(
+                {"format": _FORMAT, "settings": settings.digest(), "row": row,
+                 "timing": timing}) + "\n")
+            found[(run, name)] = (row, timing)
+            if on_row is not None:
+                on_row(row, timing)
+        submit()
     return failed
 
 

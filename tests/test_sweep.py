@@ -181,12 +181,17 @@ def test_draws_are_within_the_uncertainty_and_differ_between_runs():
     ({"runs": 0}, "runs"), ({"seed": -1}, "seed"), ({"noise_std": -1.0}, "noise_std"),
     ({"duration": 0.0}, "duration"), ({"workers": 0}, "workers"),
     ({"workers": 2, "scheduler": "tcp://127.0.0.1:1"}, "workers"),
+    ({"runs": sweep_module.MAX_RUNS + 1}, "runs"), ({"runs": 10**9}, "runs"),
+    ({"workers": 10**6}, "workers"), ({"retries": 11}, "retries"), ({"group": 0}, "group"),
+    ({"group": sweep_module.MAX_GROUP + 1}, "group"), ({"engine": "fast"}, "engine"),
+    ({"connect_timeout": 0}, "connect_timeout"), ({"weights": "no-such.npz"}, "weights"),
+    ({"scheduler": "tcp://127.0.0.1:1", "security": "no-such.yaml"}, "security"),
 ], ids=lambda x: x if isinstance(x, str) else None)
 def test_bad_settings_name_their_field_before_anything_starts(tmp_path, changes, field):
     with pytest.raises(ParameterError) as info:
         sweep("scenario2", out_dir=tmp_path, **{**SMALL, **changes})
     assert info.value.field == field
-    assert not (tmp_path / "rows").exists()
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_a_folder_holds_one_sweep(local_sweep):
@@ -238,7 +243,16 @@ def test_scheduler_and_worker_pair_gives_identical_rows(local_sweep, dask_pair, 
         (local_sweep.out_dir / "rows.csv").read_bytes()
 
 
+def _as_current_code(out) -> None:
+    """Mark the rows in ``out`` as computed by the code as it is now: other sessions edit
+    the package while these tests run, and a sweep recomputes rows of other code."""
+    code = sweep_module.source_fingerprint()
+    for path in (out / "rows").glob("r*.json"):
+        _edit_row(path, lambda data: data["timing"].__setitem__("code", code))
+
+
 def test_second_call_runs_nothing_new(local_sweep):
+    _as_current_code(local_sweep.out_dir)
     before = (local_sweep.out_dir / "rows.csv").read_bytes()
     # nothing is left to run, so no cluster is started: an address with nothing behind it
     # would fail if the sweep tried to connect
@@ -252,6 +266,7 @@ def test_a_missing_pair_is_run_again_and_matches(local_sweep, dask_pair, tmp_pat
 
     out = tmp_path / "copy"
     shutil.copytree(local_sweep.out_dir, out)
+    _as_current_code(out)
     (out / "rows" / "r000001-gpi.json").unlink()
     r = sweep("scenario2", out_dir=out, **dask_pair, **SMALL)
     assert r.ran == 1 and r.skipped == 8
@@ -355,8 +370,9 @@ def test_sweep_and_replay_commands_through_the_cli(dask_pair, tmp_path, capsys):
 def test_importing_the_plugin_loads_neither_dask_nor_matplotlib():
     """``mobman --help`` builds every plugin's parser: the module must stay light."""
     from mobman_pin.controllers.base import AXES
+    from mobman_pin.simulate import ENGINES
 
-    assert sweep_module.AXES == AXES
+    assert sweep_module.AXES == AXES and sweep_module.ENGINES == ENGINES
     code = ("import sys, mobman_pin.sweep; "
             "print(sorted(m for m in ('distributed', 'dask', 'matplotlib') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
@@ -370,8 +386,8 @@ def test_rows_record_the_code_that_computed_them_and_replay_notes_a_change(local
 
     timings = (local_sweep.out_dir / "timings.csv").read_text().splitlines()
     column = timings[0].split(",").index("code")
-    assert {line.split(",")[column] for line in timings[1:]} == {
-        sweep_module.code_fingerprint()}
+    codes = {line.split(",")[column] for line in timings[1:]}
+    assert len(codes) == 1 and len(codes.pop()) == 12
     out = tmp_path / "copy"
     shutil.copytree(local_sweep.out_dir, out)
     path = out / "rows" / "r000000-pd.json"
@@ -523,6 +539,7 @@ def test_stored_rows_that_do_not_belong_are_left_out_and_recomputed(local_sweep,
 
     out = tmp_path / "copy"
     shutil.copytree(local_sweep.out_dir, out)
+    _as_current_code(out)
     rows = out / "rows"
     # a valid row of another sweep (seed 12), copied in under the same name
     other = SweepSettings.for_scenario("scenario2", seed=12, uncertainty=0.3, duration=0.3)
@@ -560,3 +577,190 @@ def test_stored_rows_that_do_not_belong_are_left_out_and_recomputed(local_sweep,
     assert read_rows(out) == list(local_sweep.rows)
     for name in ("rows.csv", "summary.csv"):
         assert (out / name).read_bytes() == (local_sweep.out_dir / name).read_bytes(), name
+
+
+def test_an_edited_or_older_sweep_json_is_refused(local_sweep, tmp_path):
+    import shutil
+
+    for edit, expected in [(lambda d: d["settings"].__setitem__("seed", 12), "digest"),
+                           (lambda d: d.__setitem__("format", 1), "another version"),
+                           (lambda d: d.__setitem__("runs", "3"), "wrong type")]:
+        out = tmp_path / expected.replace(" ", "-")
+        shutil.copytree(local_sweep.out_dir, out)
+        data = json.loads((out / "sweep.json").read_text())
+        edit(data)
+        (out / "sweep.json").write_text(json.dumps(data))
+        with pytest.raises(ParameterError) as info:
+            sweep("scenario2", out_dir=out, **SMALL)
+        assert info.value.field == "out_dir" and expected in str(info.value)
+
+
+def test_another_engine_or_weights_is_another_sweep(local_sweep, tmp_path):
+    import shutil
+
+    from mobman_pin.controllers.adaptive_gpi import TRAINED_WEIGHTS
+
+    copy = tmp_path / "weights.npz"
+    shutil.copy(TRAINED_WEIGHTS, copy)
+    for changes, field in [({"engine": "python"}, "engine"), ({"weights": copy}, "weights")]:
+        with pytest.raises(ParameterError) as info:
+            sweep("scenario2", out_dir=local_sweep.out_dir, **{**SMALL, **changes})
+        assert info.value.field == "out_dir" and f"{field}: " in str(info.value)
+
+
+def test_group_size_batches_short_runs_and_keeps_every_thread_busy():
+    assert sweep_module.group_size(9, 2) == 1
+    assert sweep_module.group_size(40, 2) == 5
+    assert sweep_module.group_size(3 * sweep_module.MAX_RUNS, 2) == sweep_module.MAX_GROUP
+    assert sweep_module.group_size(5, 0) == 1
+
+
+def test_rows_do_not_depend_on_the_group_size(local_sweep, dask_pair, tmp_path):
+    r = sweep("scenario2", out_dir=tmp_path, group=4, **dask_pair, **SMALL)
+    assert r.failed == () and r.ran == 9
+    assert (tmp_path / "rows.csv").read_bytes() == \
+        (local_sweep.out_dir / "rows.csv").read_bytes()
+
+
+def test_a_huge_sweep_keeps_few_tasks_in_flight_and_stops_on_interrupt(dask_pair, tmp_path):
+    """--runs 300000 used to submit 900 000 tasks before the first ran, and ignore Ctrl-C."""
+    with _client(dask_pair) as watcher:
+        in_flight = []
+
+        def interrupt(row, timing):
+            in_flight.append(watcher.run_on_scheduler(
+                lambda dask_scheduler: len(dask_scheduler.tasks)))
+            if len(in_flight) == 20:
+                raise KeyboardInterrupt
+
+        started = time.monotonic()
+        with pytest.raises(sweep_module.SweepInterrupted) as info:
+            sweep("scenario1", out_dir=tmp_path, controllers="pd,gpi,bspline", runs=300_000,
+                  duration=0.002, plots=False, on_row=interrupt, **dask_pair)
+    assert time.monotonic() - started < 60
+    assert info.value.stored == 20 == len(read_rows(tmp_path))
+    assert "interrupted; 20 pairs stored" in str(info.value)
+    assert max(in_flight) <= 2 * 2  # two tasks per worker thread
+    assert json.loads((tmp_path / "sweep.json").read_text())["runs"] == 300_000
+
+
+class _SilentPort:
+    """A TCP port on 127.0.0.1 that accepts connections and never answers."""
+
+    def __enter__(self):
+        import socket
+        import threading
+
+        self.server = socket.create_server(("127.0.0.1", 0))
+        self.port = self.server.getsockname()[1]
+        self.accepted = []
+
+        def accept() -> None:
+            with contextlib.suppress(OSError):
+                while True:
+                    self.accepted.append(self.server.accept()[0])
+
+        threading.Thread(target=accept, daemon=True).start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.server.close()
+        for conn in self.accepted:
+            conn.close()
+
+
+def test_a_scheduler_that_never_answers_times_out_and_leaves_no_files(tmp_path, capsys):
+    with _SilentPort() as silent:
+        started = time.monotonic()
+        argv = ["sweep", "scenario1", "--controllers", "pd", "--runs", "1", "--duration",
+                "0.05", "--scheduler", f"tcp://127.0.0.1:{silent.port}",
+                "--connect-timeout", "1", "--out", str(tmp_path / "new")]
+        assert cli.main(argv) == 2
+        assert time.monotonic() - started < 15 and silent.accepted
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no answer within 1 s" in err[0]
+    assert not (tmp_path / "new").exists()
+    (tmp_path / "empty").mkdir()
+    assert cli.main([*argv[:-1], str(tmp_path / "empty")]) == 2
+    assert list((tmp_path / "empty").iterdir()) == []
+
+
+def test_a_tls_scheduler_without_certificates_is_one_clear_error(tmp_path):
+    with pytest.raises(ParameterError) as info:
+        sweep("scenario1", out_dir=tmp_path, controllers="pd", runs=1, duration=0.05,
+              scheduler="tls://127.0.0.1:9", connect_timeout=1)
+    assert info.value.field == "scheduler" and "--security FILE" in str(info.value)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_replay_refuses_a_run_the_sweep_does_not_have(local_sweep, capsys):
+    assert cli.main(["replay", str(local_sweep.out_dir), "99"]) == 2
+    err = capsys.readouterr().err
+    assert "run = 99 is not allowed: expected a run of this sweep, 0 .. 2" in err
+
+
+def test_the_progress_bar_shows_the_total_and_an_eta(dask_pair, tmp_path, monkeypatch, capsys):
+    import io
+
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    terminal = Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
+    assert cli.main(["sweep", "scenario1", "--controllers", "pd,gpi", "--runs", "3",
+                     "--duration", "0.05", "--scheduler", dask_pair["scheduler"], "--security",
+                     dask_pair["security"], "--out", str(tmp_path), "--no-plot"]) == 0
+    bar = terminal.getvalue()
+    assert "/6 " in bar and "<" in bar and ("pair/s" in bar or "s/pair" in bar), bar
+
+
+def test_a_sweep_with_its_own_weights(local_sweep, dask_pair, tmp_path):
+    """--weights: the file's SHA-256 is a setting, the rows of bspline change with it, replay
+    finds it, and a file changed afterwards is refused."""
+    from mobman_pin.controllers.adaptive_gpi import TRAINED_WEIGHTS
+    from mobman_pin.controllers.bspline_network import BSplineNetwork
+
+    network = BSplineNetwork.load(TRAINED_WEIGHTS)
+    weights = tmp_path / "mine.npz"
+    trained = network.weights  # (channels, basis, outputs): each output's mean is in bounds
+    network.set_weights(np.broadcast_to(trained.mean(axis=1, keepdims=True), trained.shape))
+    network.save(weights)
+    out = tmp_path / "sweep"
+    r = sweep("scenario2", out_dir=out, weights=weights, **dask_pair, **SMALL)
+    assert r.failed == () and r.settings.weights == sweep_module.file_sha256(weights)
+    for new, old in zip(r.rows, local_sweep.rows):
+        assert (new == old) is (new["controller"] != "bspline"), new["controller"]
+    assert all(n == o for n, o in replay(out, 1, controllers=["bspline"]))
+    weights.write_bytes(weights.read_bytes() + b"\0")
+    with pytest.raises(ParameterError) as info:
+        sweep("scenario2", out_dir=out, weights=weights, **dask_pair, **SMALL)
+    assert "weights: " in str(info.value)
+
+
+def test_ctrl_c_in_a_terminal_prints_one_line_and_stops_quickly(tmp_path):
+    """SIGINT to the whole process group, as the terminal sends it: the workers stay quiet,
+    the main process prints one line and exits 130; a rerun resumes."""
+    out = tmp_path / "sweep"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "mobman_pin.cli", "sweep", "scenario2", "--controllers", "pd",
+         "--runs", "40", "--duration", "1", "--workers", "2", "--out", str(out),
+         "--no-plot"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not ((out / "rows").is_dir() and any((out / "rows").glob("r*.json"))):
+            assert time.monotonic() < deadline and proc.poll() is None, proc.stderr.read()
+            time.sleep(0.1)
+        os.killpg(proc.pid, signal.SIGINT)
+        interrupted = time.monotonic()
+        _, err = proc.communicate(timeout=60)
+        took = time.monotonic() - interrupted
+    finally:
+        _stop(proc)
+    assert proc.returncode == 130
+    assert err.strip().startswith("mobman: interrupted; ") and "rerun to resume" in err
+    assert len(err.strip().splitlines()) == 1, err
+    assert took < 10, took
+    stored = len(read_rows(out))
+    assert f"interrupted; {stored} pairs stored" in err and 0 < stored < 40
