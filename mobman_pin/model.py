@@ -144,15 +144,18 @@ class MobileManipulator:
 
     def __init__(self, model: pin.Model, description: RobotDescription,
                  params: RobotParams | None = None, urdf: str | None = None, *,
-                 visual_model: Callable[[], pin.GeometryModel] | None = None) -> None:
+                 visual_model: Callable[[], pin.GeometryModel] | None = None,
+                 urdf_folder: Path | None = None) -> None:
         """``visual_model``: builds the robot's visual geometry when it is not built from
-        ``urdf`` (composed robots); called once, when :attr:`visual_model` is first read."""
+        ``urdf`` (composed robots); called once, when :attr:`visual_model` is first read.
+        ``urdf_folder``: the folder of the URDF file (its meshes are looked up there)."""
         # our own copy (the caller's model is untouched), continuous arm joints made revolute
         self.model = model = _revolute_arm(pin.Model(model), description.arm_joints)
         self.data = model.createData()
         self.description = description
         self.params = params
         self.urdf = urdf
+        self.urdf_folder = urdf_folder
         self._visual_source = visual_model
         self._visual_model: pin.GeometryModel | None = None
         self._index(model, description)
@@ -234,7 +237,9 @@ class MobileManipulator:
             xml = add_planar_base(xml, add_planar_base_at, description.base_joints)
         full = build_model_from_xml(xml)
         model = _lock_joints(full, description.locked)
-        return cls(model, description, urdf=xml)
+        text = isinstance(urdf, str) and urdf.lstrip().startswith("<")
+        return cls(model, description, urdf=xml,
+                   urdf_folder=None if text else Path(urdf).resolve().parent)
 
     @classmethod
     def tiago(cls, *, whole_arm: bool = True) -> MobileManipulator:

@@ -214,19 +214,21 @@ def visual_model(robot: MobileManipulator):
         try:  # package://example-robot-data/... meshes (TIAGo's) resolve under share/
             geometry = pin.buildGeomFromUrdfString(robot.model, robot.urdf,
                                                    pin.GeometryType.VISUAL,
-                                                   package_dirs=_package_dirs())
+                                                   package_dirs=_package_dirs(robot))
         except (RuntimeError, ValueError) as exc:
             raise UrdfError(f"cannot build the visual geometry from the robot's URDF: {exc}"
                             ) from None
-    _check_meshes(geometry)
+    _check_meshes(geometry, mesh_roots(robot))
     return geometry
 
 
-def mesh_roots() -> tuple[Path, ...]:
-    """The folders whose mesh files the viewer reads: this package's and example-robot-data's
-    share folder. A scene sends each mesh's bytes to the browser (and an exported page embeds
-    them), so a URDF naming ``/home/me/.ssh/id_rsa.obj`` must not make them part of a page."""
-    roots = [Path(__file__).resolve().parent]
+def mesh_roots(robot: MobileManipulator | None = None) -> tuple[Path, ...]:
+    """The folders whose mesh files the viewer reads: the robot's URDF's own folder (when it
+    was read from a file), this package's and example-robot-data's share folder. A scene sends
+    each mesh's bytes to the browser (and an exported page embeds them), so a URDF naming
+    ``/home/me/.ssh/id_rsa.obj`` must not make them part of a page."""
+    own = None if robot is None else robot.urdf_folder
+    roots = ([Path(own).resolve()] if own is not None else []) + [Path(__file__).resolve().parent]
     with contextlib.suppress(MobmanError):
         from .robots import example_robot_data_dir
 
@@ -234,18 +236,18 @@ def mesh_roots() -> tuple[Path, ...]:
     return tuple(roots)
 
 
-def _package_dirs() -> list[str]:
-    """Folders where ``package://NAME/...`` mesh paths are looked up: example-robot-data's
-    share folder (its URDFs name ``package://example-robot-data/robots/...``)."""
+def _package_dirs(robot: MobileManipulator) -> list[str]:
+    """Folders where mesh paths are looked up: the URDF's own folder (relative paths) and
+    example-robot-data's share folder (its URDFs name ``package://example-robot-data/...``)."""
+    folders = [] if robot.urdf_folder is None else [str(robot.urdf_folder)]
     with contextlib.suppress(MobmanError):
         from .robots import example_robot_data_dir
 
-        return [str(example_robot_data_dir().parent.parent)]
-    return []
+        folders.append(str(example_robot_data_dir().parent.parent))
+    return folders
 
 
-def _check_meshes(geometry: Any) -> None:
-    roots = mesh_roots()
+def _check_meshes(geometry: Any, roots: tuple[Path, ...]) -> None:
     for obj in geometry.geometryObjects:
         path = str(obj.meshPath)
         if not (os.sep in path or Path(path).is_absolute()):

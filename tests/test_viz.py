@@ -470,7 +470,8 @@ def test_animation_tracks_match_meshcats_own_recording():
             np.testing.assert_allclose(got, want, atol=1e-12)
 
 
-def _robot_with_mesh(filename: str):
+def _robot_with_mesh(filename: str, urdf_file: Path | None = None):
+    """Table 2's robot with a mesh end effector; read from ``urdf_file`` if given."""
     from mobman_pin.model import MobileManipulator
     from mobman_pin.urdf import urdf_string
 
@@ -478,9 +479,11 @@ def _robot_with_mesh(filename: str):
     sphere = '<geometry><sphere radius="0.03"/></geometry>'
     text = urdf_string(TABLE2)
     assert sphere in text
-    return MobileManipulator.from_urdf(
-        text.replace(sphere, f'<geometry><mesh filename="{filename}"/></geometry>'),
-        paper.description)
+    text = text.replace(sphere, f'<geometry><mesh filename="{filename}"/></geometry>')
+    if urdf_file is not None:
+        urdf_file.write_text(text)
+    return MobileManipulator.from_urdf(text if urdf_file is None else urdf_file,
+                                       paper.description)
 
 
 def test_exported_pages_embed_only_meshes_of_known_roots(joint_run, tmp_path):
@@ -502,6 +505,23 @@ def test_exported_pages_embed_only_meshes_of_known_roots(joint_run, tmp_path):
         assert not (tmp_path / "page.html").exists()
     page = viz.export_html(joint_run, tmp_path / "page.html", robot=_robot_with_mesh(mesh))
     assert page.stat().st_size > 0
+
+
+def test_a_urdf_files_own_folder_is_a_mesh_root(joint_run, tmp_path):
+    import shutil
+
+    from mobman_pin.robots import example_robot_data_dir
+
+    robot_dir = tmp_path / "my_robot"
+    (robot_dir / "meshes").mkdir(parents=True)
+    shutil.copy(example_robot_data_dir() / "panda_description" / "meshes" / "collision"
+                / "link4.stl", robot_dir / "meshes" / "tool.stl")
+    (tmp_path / "secret.stl").write_bytes((robot_dir / "meshes" / "tool.stl").read_bytes())
+    robot = _robot_with_mesh("meshes/tool.stl", robot_dir / "robot.urdf")  # relative path
+    assert viz.export_html(joint_run, tmp_path / "page.html", robot=robot).is_file()
+    with pytest.raises(UrdfError, match="outside the folders the viewer reads"):
+        viz.export_html(joint_run, tmp_path / "no.html",
+                        robot=_robot_with_mesh("../secret.stl", robot_dir / "robot.urdf"))
 
 
 def test_the_frame_count_is_bounded(joint_run, tmp_path, capsys):
