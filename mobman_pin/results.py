@@ -57,10 +57,11 @@ class RunningMetrics:
         """Add consecutive ticks: e, tau (m, nv); ee (m, 3) the end-effector error or None."""
         self.n += len(e)
         abs_e = np.abs(e)
+        with np.errstate(over="ignore"):  # a diverging run's last tau may square to inf
+            self.sum_tau2 += (tau * tau).sum(axis=0)
         self.sum_e2 += (abs_e * abs_e).sum(axis=0)
         np.maximum(self.max_e, abs_e.max(axis=0), out=self.max_e)
         self.last_e = abs_e[-1]
-        self.sum_tau2 += (tau * tau).sum(axis=0)
         if ee is not None:
             norm2 = (ee * ee).sum(axis=1)
             self.sum_ee2 += float(norm2.sum())

@@ -333,7 +333,13 @@ def _sampled_disturbance(disturbance: Disturbance, ts: np.ndarray, nv: int) -> n
 
 
 def _describe(value: Any) -> str:
-    shape = np.shape(value) if isinstance(value, (np.ndarray, list, tuple)) else None
+    """A short account of a wrong value: its type and shape."""
+    if isinstance(value, ControlOutput):
+        return f"ControlOutput with tau {_describe(value.tau)}"
+    try:
+        shape = np.shape(value) if isinstance(value, (np.ndarray, list, tuple)) else None
+    except ValueError:  # ragged
+        shape = "ragged"
     return f"{type(value).__name__} of shape {shape}" if shape is not None else repr(value)[:80]
 
 
