@@ -35,6 +35,7 @@ from matplotlib.figure import Figure
 from ._io import atomic_open
 from .controllers.base import AXES
 from .errors import ParameterError
+from .params import NAMED_PARAMS
 from .results import Result
 
 __all__ = [
@@ -113,6 +114,14 @@ def paper_figure_number(scenario: str, controller: str, what: str) -> int | None
         return _PAPER_CARTESIAN_FIGURES.get((scenario, controller))
     first = _PAPER_AXIS_FIGURES.get((scenario, controller))
     return None if first is None or what not in AXES else first + AXES.index(what)
+
+
+def _paper_figure(result: Result, what: str) -> int | None:
+    """:func:`paper_figure_number` for a run of the paper's robot (a controller on table2 or
+    table3), None for any other robot."""
+    if result.params not in NAMED_PARAMS:
+        return None
+    return paper_figure_number(result.scenario, result.controller, what)
 
 
 # --------------------------------------------------------------------------- helpers
@@ -275,7 +284,7 @@ def axis_figure(result: Result, axis: str) -> Figure:
         _panel(ax, k, f"Adaptive {name}_{text.sub} control parameter",
                f"{name}_{text.sub} [{dunit}]")
     _suptitle(fig, f"Controlled {text.motion}, axis '{axis}'", _run_name(result),
-              paper_figure_number(result.scenario, result.controller, axis))
+              _paper_figure(result, axis))
     return fig
 
 
@@ -292,7 +301,7 @@ def disturbance_figure(result: Result) -> Figure:
         _panel(ax, k, f"{word} {label.split()[0]}", label)
     quiet = "" if np.any(result.tau_d != 0) else " (none acted: all zero)"
     _suptitle(fig, f"Induced external disturbances tau_d{quiet}", _run_name(result),
-              paper_figure_number(result.scenario, result.controller, "disturbances"))
+              _paper_figure(result, "disturbances"))
     return fig
 
 
@@ -345,7 +354,7 @@ def cartesian_figure(result: Result) -> Figure:
                 ax.set_xlabel("t [s]")
     _suptitle(fig, "Trajectory tracking of the end effector in Cartesian space",
               _run_name(result),
-              paper_figure_number(result.scenario, result.controller, "cartesian"))
+              _paper_figure(result, "cartesian"))
     return fig
 
 

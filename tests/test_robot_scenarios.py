@@ -168,5 +168,6 @@ def test_results_and_figures_have_every_axis_of_the_robot(registry, tmp_path):
     assert len(plots.disturbance_figure(result).axes) == robot.nv
     fig = plots.axis_figure(result, "q8")
     assert fig.axes[0].get_ylabel() == "q8 [rad]"
+    assert "paper Fig" not in plots.axis_figure(result, "q1").get_suptitle()  # not the paper's
     with pytest.raises(mm.ParameterError, match="^axis = 'q9'"):
         plots.axis_figure(result, "q9")
