@@ -108,7 +108,8 @@ CONNECT_TIMEOUT = 20.0
 _FORMAT = 2
 _SETTINGS_FILE = "sweep.json"
 _ROWS_DIR = "rows"
-_SECURITY_FILE_BYTES = 1 << 20
+#: Largest sweep.json, row file and --security file read [bytes] (a row is ~3 kB).
+_FILE_BYTES = 1 << 20
 # Run in every worker process of the local cluster as it starts: Ctrl-C in the terminal
 # reaches the whole process group, and the main process alone handles it (it cancels the
 # tasks and closes the cluster), so the workers print no KeyboardInterrupt tracebacks.
@@ -511,6 +512,8 @@ def _load_folder(out: Path) -> _Folder | None:
         return None
     allowed = f"a sweep folder with a readable {_SETTINGS_FILE} of format {_FORMAT}"
     try:
+        if path.stat().st_size > _FILE_BYTES:
+            raise ValueError(f"larger than {_FILE_BYTES} bytes")
         data = json.loads(path.read_text(encoding="utf-8"))
         if data.get("format") != _FORMAT:
             raise ValueError(f"format {data.get('format')!r}: written by another version of "
@@ -631,6 +634,8 @@ def _scan_rows(out: Path, settings: SweepSettings, code: str | None
             rejected.append((path.name, f"unknown controller {controller}"))
             continue
         try:
+            if path.stat().st_size > _FILE_BYTES:
+                raise ValueError(f"larger than {_FILE_BYTES} bytes")
             data = json.loads(path.read_text(encoding="utf-8"))
         except (OSError, ValueError) as exc:
             rejected.append((path.name, f"unreadable: {exc}"))
@@ -868,8 +873,8 @@ def _security_from_file(path: str | Path | None):
         return Security()
     file = Path(path)
     try:
-        if file.stat().st_size > _SECURITY_FILE_BYTES:
-            raise ValueError(f"larger than {_SECURITY_FILE_BYTES} bytes")
+        if file.stat().st_size > _FILE_BYTES:
+            raise ValueError(f"larger than {_FILE_BYTES} bytes")
         loaded = yaml.safe_load(file.read_text(encoding="utf-8"))
         if not isinstance(loaded, dict):
             raise ValueError("not a mapping of Dask configuration keys")

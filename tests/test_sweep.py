@@ -559,19 +559,21 @@ def test_stored_rows_that_do_not_belong_are_left_out_and_recomputed(local_sweep,
              "r000001-bspline.json": set_key("diverged", True)}
     for name, edit in edits.items():
         _edit_row(rows / name, edit)
+    (rows / "r000002-gpi.json").write_text(" " * (1 << 20) + "{}")  # too large to read
     # read_rows keeps rows of any code, the sweep only rows of this code
-    assert len(read_rows(out)) == 9 - len(edits)
+    assert len(read_rows(out)) == 9 - len(edits) - 1
     argv = ["sweep", "scenario2", "--runs", "3", "--seed", "11", "--duration", "0.3",
             "--scheduler", dask_pair["scheduler"], "--security", dask_pair["security"],
             "--out", str(out), "--no-plot"]
     assert cli.main(argv) == 0
     captured = capsys.readouterr()
-    assert f"{len(edits) + 1} pairs computed, {9 - len(edits) - 1} already done" in captured.out
+    assert f"{len(edits) + 2} pairs computed, {9 - len(edits) - 2} already done" in captured.out
     for name, reason in [("r000000-pd.json", "another sweep"), ("r000000-gpi.json", "another"),
                          ("r000001-gpi.json", "bad schema"), ("r000002-bspline.json",
                                                               "missing max_q2"),
                          ("r000001-pd.json", "plant_m1 = "), ("r000002-pd.json", "other code"),
-                         ("r000001-bspline.json", "diverged = True")]:
+                         ("r000001-bspline.json", "diverged = True"),
+                         ("r000002-gpi.json", "larger than")]:
         line = next(line for line in captured.err.splitlines() if name in line)
         assert reason in line, line
     assert read_rows(out) == list(local_sweep.rows)
