@@ -1031,11 +1031,15 @@ def sweep(scenario: str, *, controllers: str | Sequence[str] = ("pd", "gpi", "bs
         dt=dt, disturbance_scale=disturbance_scale, engine=engine,
         weights=None if weights_file is None else file_sha256(weights_file))
     names = _check_controllers(controllers)
+    if weights_file is not None and "bspline" in names:
+        from .controllers import BSplineNetwork
+
+        BSplineNetwork.load(weights_file)  # a file that is not a network fails here, not in tasks
     tls = _security_from_file(security) if scheduler is not None else None
     from .results import check_writable
 
     out = Path(out_dir)
-    created = not out.exists()
+    created = [folder for folder in (out, *out.parents) if not folder.exists()]
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -1044,14 +1048,14 @@ def sweep(scenario: str, *, controllers: str | Sequence[str] = ("pd", "gpi", "bs
     try:
         with _locked(out):
             check_writable(out)  # in the lock: its probe file is the same for every process
-            return _sweep_locked(out, settings, names, runs, weights_file, started, workers=workers,
-                                 scheduler=scheduler, security=tls,
+            return _sweep_locked(out, settings, names, runs, weights_file, started,
+                                 workers=workers, scheduler=scheduler, security=tls,
                                  connect_timeout=float(connect_timeout), retries=retries,
                                  group=group, plots=plots, on_row=on_row, on_start=on_start)
     finally:
-        if created:
-            with contextlib.suppress(OSError):
-                out.rmdir()  # only when still empty: a sweep that never connected
+        with contextlib.suppress(OSError):  # only folders still empty: a sweep that never ran
+            for folder in created:
+                folder.rmdir()
 
 
 def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...], runs: int,

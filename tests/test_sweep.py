@@ -676,7 +676,7 @@ def test_a_scheduler_that_never_answers_times_out_and_leaves_no_files(tmp_path, 
         started = time.monotonic()
         argv = ["sweep", "scenario1", "--controllers", "pd", "--runs", "1", "--duration",
                 "0.05", "--scheduler", f"tcp://127.0.0.1:{silent.port}",
-                "--connect-timeout", "1", "--out", str(tmp_path / "new")]
+                "--connect-timeout", "1", "--out", str(tmp_path / "new" / "sweep")]
         assert cli.main(argv) == 2
         assert time.monotonic() - started < 15 and silent.accepted
     err = capsys.readouterr().err.strip().splitlines()
@@ -685,6 +685,16 @@ def test_a_scheduler_that_never_answers_times_out_and_leaves_no_files(tmp_path, 
     (tmp_path / "empty").mkdir()
     assert cli.main([*argv[:-1], str(tmp_path / "empty")]) == 2
     assert list((tmp_path / "empty").iterdir()) == []
+
+
+def test_a_weights_file_that_is_not_a_network_is_refused_before_anything_runs(tmp_path):
+    weights = tmp_path / "weights.npz"
+    weights.write_bytes(b"not a network")
+    with pytest.raises(ParameterError) as info:
+        sweep("scenario1", out_dir=tmp_path / "out", controllers="bspline", runs=1,
+              duration=0.05, weights=weights)
+    assert ".npz file written by BSplineNetwork.save" in str(info.value)
+    assert not (tmp_path / "out").exists()
 
 
 def test_a_tls_scheduler_without_certificates_is_one_clear_error(tmp_path):
