@@ -234,6 +234,10 @@ class SweepSettings:
         return cls(**{n: data[n] for n in names})
 
 
+#: A ParameterError naming one of these, raised in a task, is wrong for every run.
+_SETTINGS_FIELDS = frozenset(f.name for f in dataclasses.fields(SweepSettings))
+
+
 def _check_controllers(controllers: str | Sequence[str]) -> tuple[str, ...]:
     from .controllers import CONTROLLERS
 
@@ -475,13 +479,20 @@ def run_one(settings: SweepSettings, run: int, controller: str, *,
 
 
 def _task(settings: SweepSettings, pairs: Sequence[tuple[int, str]], weights_file: str | None
-          ) -> list[tuple[dict, dict]]:
-    """What a Dask worker runs: a group of (run, controller) pairs, in order."""
-    done = []
+          ) -> tuple[list[tuple[dict, dict]], list[tuple[int, str, str, Any, str, str]]]:
+    """What a Dask worker runs: a group of (run, controller) pairs, in order. Returns the
+    (row, timing) of each pair, and (run, controller, field, value, allowed, message) of each
+    ParameterError that refused one (returned, not raised: the error would not survive
+    pickling, and a retry would refuse it again)."""
+    done, refused = [], []
     for run, controller in pairs:
-        row, timing, _ = run_one(settings, run, controller, weights_file=weights_file)
+        try:
+            row, timing, _ = run_one(settings, run, controller, weights_file=weights_file)
+        except ParameterError as exc:
+            refused.append((run, controller, exc.field, exc.value, exc.allowed, str(exc)))
+            continue
         done.append((row, timing))
-    return done
+    return done, refused
 
 
 # --------------------------------------------------------------------------- files
@@ -1083,26 +1094,38 @@ def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...], ru
         client, cluster = _open_client(workers, scheduler, security, connect_timeout)
     failed: list[tuple[int, str, str]] = []
     interrupted = False
+    written = previous == folder
+
+    def prepare() -> None:
+        """sweep.json and rows/, written with the first row: a sweep whose every task is
+        refused leaves no files."""
+        nonlocal written
+        if not written:
+            _write_folder(out, folder)
+            (out / _ROWS_DIR).mkdir(exist_ok=True)
+            written = True
+
+    for stale in (out / _ROWS_DIR).glob(".r*.json.*.tmp"):  # left by a killed process
+        stale.unlink(missing_ok=True)
+    rows: list[dict] = []
+    summary: list[dict] = []
+    files: list[Path] = []
     with _quiet_after_sigint():
         try:
-            if previous != folder:
-                _write_folder(out, folder)
-            (out / _ROWS_DIR).mkdir(exist_ok=True)
-            for stale in (out / _ROWS_DIR).glob(".r*.json.*.tmp"):  # left by a killed process
-                stale.unlink(missing_ok=True)
             if client is not None:
                 if on_start is not None:
                     on_start(total)
                 todo = ((run, name) for run in range(runs) for name in names
                         if (run, name) not in found)
                 failed = _compute(out, settings, todo, total, client, code, retries, group,
-                                  weights_file, found, on_row)
+                                  weights_file, found, prepare, on_row)
         except KeyboardInterrupt:
             interrupted = True
         finally:
             if client is not None:
                 _close(client, cluster, interrupted)
-    rows, summary, files = _write_outputs(out, settings, found, plots=plots)
+            if written:
+                rows, summary, files = _write_outputs(out, settings, found, plots=plots)
     if interrupted:
         raise SweepInterrupted(out, len(rows))
     return SweepResult(out, settings, names, tuple(rows), tuple(summary), total - len(failed),
@@ -1180,11 +1203,13 @@ def _groups(pairs: Iterable[tuple[int, str]], size: int) -> Iterator[list[tuple[
 
 def _compute(out: Path, settings: SweepSettings, todo: Iterable[tuple[int, str]], total: int,
              client, code: str, retries: int, group: int | None, weights_file: str | None,
-             found: dict[tuple[int, str], tuple[dict, dict]],
+             found: dict[tuple[int, str], tuple[dict, dict]], prepare: Callable[[], None],
              on_row: Callable[[dict, dict], None] | None) -> list[tuple[int, str, str]]:
     """Compute the pairs ``todo`` (``total`` of them) on ``client``: tasks of ``group`` pairs,
-    at most two per worker thread in flight. Each row is written as its task ends and added to
-    ``found``; returns the failed pairs."""
+    at most two per worker thread in flight. Each row is written as its task ends (after
+    ``prepare()``) and added to ``found``; returns the failed pairs. A pair refused for
+    one of the settings (a ParameterError naming a SweepSettings field: every run would be)
+    stops the sweep with that error; refused for its own draw, it is a failed pair."""
     from distributed import as_completed
 
     threads = sum(client.nthreads().values()) or 1
@@ -1208,17 +1233,24 @@ def _compute(out: Path, settings: SweepSettings, todo: Iterable[tuple[int, str]]
     for future in running:
         pairs = pending.pop(future)
         try:
-            results = future.result()
+            results, refused = future.result()
         except Exception as exc:  # the task raised after its retries, or KilledWorker
             failed += [(run, name, f"{type(exc).__name__}: {exc}") for run, name in pairs]
-            results = []
+            results, refused = [], []
         future.release()  # not on Ctrl-C: closing the client releases every future quietly
+        for run, name, field, value, allowed, message in refused:
+            if field in _SETTINGS_FIELDS:  # wrong for every run: stop here
+                error = ParameterError(field, value, allowed)
+                error.args = (message,)  # with the worker's hint
+                raise error
+            failed.append((run, name, f"ParameterError: {message}"))
         for row, timing in results:
             run, name = row["run"], row["controller"]
             if timing["code"] != code:
                 failed.append((run, name, f"the worker runs other code ({timing['code']}; "
                                           f"this process runs {code})"))
                 continue
+            prepare()
             atomic_write_text(_row_path(out, run, name), json.dumps(
                 {"format": _FORMAT, "settings": settings.digest(), "row": row,
                  "timing": timing}) + "\n")

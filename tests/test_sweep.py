@@ -697,6 +697,19 @@ def test_a_weights_file_that_is_not_a_network_is_refused_before_anything_runs(tm
     assert not (tmp_path / "out").exists()
 
 
+def test_settings_a_worker_refuses_stop_the_sweep_with_one_line_and_no_files(dask_pair,
+                                                                             tmp_path, capsys):
+    """A duration beyond the simulator's tick bound is refused in every task: the first
+    refusal ends the sweep (exit 2), instead of every pair failing after its retries."""
+    argv = ["sweep", "scenario1", "--controllers", "pd", "--runs", "3", "--duration", "1e9",
+            "--scheduler", dask_pair["scheduler"], "--security", dask_pair["security"],
+            "--out", str(tmp_path / "new")]
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("mobman: error: duration = 1000000000.0")
+    assert not (tmp_path / "new").exists()
+
+
 def test_a_tls_scheduler_without_certificates_is_one_clear_error(tmp_path):
     with pytest.raises(ParameterError) as info:
         sweep("scenario1", out_dir=tmp_path, controllers="pd", runs=1, duration=0.05,
