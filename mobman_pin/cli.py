@@ -88,7 +88,18 @@ def _run_one(args: argparse.Namespace, scenario: str, controller: str,
                         plant_params=args.plant_params, mismatch=args.mismatch, seed=args.seed,
                         duration=args.duration if duration is None else duration, dt=args.dt,
                         substeps=args.substeps, noise_std=args.noise,
-                        gains=_controller_gains(args, controller), robot=args.robot)
+                        gains=_controller_gains(args, controller), robot=args.robot,
+                        saturation=_saturation(args.saturate), engine=args.engine)
+
+
+def _saturation(text: str | None) -> str | float | None:
+    """--saturate: "urdf" (the robot's effort limits) or one limit for every axis [N, N m]."""
+    if text is None or text == "urdf":
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        raise ParameterError("--saturate", text, "urdf or a number >= 0 [N, N m]") from None
 
 
 def _run_keeping_partial(args: argparse.Namespace, scenario: str, controller: str, out: Path,
@@ -257,6 +268,13 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--substeps", type=int, default=1, help="plant RK4 steps per period")
     p.add_argument("--noise", type=float, default=0.0,
                    help="measurement noise standard deviation [m, rad]")
+    p.add_argument("--saturate", default=None, metavar="urdf|LIMIT",
+                   help="limit |tau|: urdf (the arm joints' effort limits of the robot's URDF) "
+                        "or one number for every axis [N, N m]; default: no limit")
+    p.add_argument("--engine", default="auto", choices=("auto", "compiled", "python"),
+                   help="auto: the compiled closed loop when every piece has a compiled twin, "
+                        "else hybrid (compiled plant, your Python pieces); python: the "
+                        "reference implementation")
     p.add_argument("--out", default=None, help="output folder (default: runs/...)")
     p.add_argument("--no-plot", action="store_true", help="write no figures")
     p.add_argument("--overwrite", action="store_true",

@@ -23,7 +23,7 @@ from .controllers.base import AXES
 from .errors import ParameterError
 from .references import axis_names
 
-__all__ = ["Result", "RunningMetrics", "summary_table", "check_writable"]
+__all__ = ["Result", "RunningMetrics", "JointLimits", "summary_table", "check_writable"]
 
 _Q_NAMES = ("x", "y", "phi", "q1", "q2", "q3")
 _V_NAMES = ("u", "omega", "dq1", "dq2", "dq3")
@@ -39,10 +39,26 @@ _META_KEYS = ("scenario", "controller", "params", "plant_params", "duration_s", 
               "wall_time_s", "engine", "real_time_factor")
 
 
-class RunningMetrics:
-    """Exact per-tick accumulators of |e_p|, tau and the end-effector error (nv axes)."""
+@dataclasses.dataclass(frozen=True)
+class JointLimits:
+    """The arm's limits from its URDF (n joints), for the violation metrics.
 
-    def __init__(self, *, cartesian: bool, size: int = len(AXES)) -> None:
+    Attributes: names (n,); position (n, 2) [lower, upper] [rad or m]; velocity (n,)
+    [rad/s or m/s]; effort (n,) [N m or N]; ±inf where there is none.
+    """
+
+    names: tuple[str, ...]
+    position: np.ndarray
+    velocity: np.ndarray
+    effort: np.ndarray
+
+
+class RunningMetrics:
+    """Exact per-tick accumulators of |e_p|, tau, the end-effector error (nv axes) and, given
+    the arm's limits, how often and how far each joint went beyond them."""
+
+    def __init__(self, *, cartesian: bool, size: int = len(AXES),
+                 limits: JointLimits | None = None) -> None:
         self.n = 0
         self.sum_e2 = np.zeros(size)
         self.max_e = np.zeros(size)
@@ -52,9 +68,16 @@ class RunningMetrics:
         self.sum_ee2 = 0.0
         self.max_ee = 0.0
         self.last_ee = 0.0
+        self.limits = limits
+        n_arm = size - 2
+        #: per kind (position, velocity, effort): ticks beyond the limit, worst excess
+        self.violations = {kind: (np.zeros(n_arm, dtype=np.int64), np.zeros(n_arm))
+                           for kind in ("position", "velocity", "effort")}
 
-    def add_batch(self, e: np.ndarray, tau: np.ndarray, ee: np.ndarray | None) -> None:
-        """Add consecutive ticks: e, tau (m, nv); ee (m, 3) the end-effector error or None."""
+    def add_batch(self, e: np.ndarray, tau: np.ndarray, ee: np.ndarray | None,
+                  q: np.ndarray | None = None, v: np.ndarray | None = None) -> None:
+        """Add consecutive ticks: e, tau, v (m, nv); q (m, nq); ee (m, 3) the end-effector
+        error or None (q and v are needed only with limits)."""
         self.n += len(e)
         abs_e = np.abs(e)
         with np.errstate(over="ignore"):  # a diverging run's last tau may square to inf
@@ -67,6 +90,16 @@ class RunningMetrics:
             self.sum_ee2 += float(norm2.sum())
             self.max_ee = max(self.max_ee, math.sqrt(float(norm2.max())))
             self.last_ee = math.sqrt(float(norm2[-1]))
+        if self.limits is not None and q is not None and v is not None:
+            lim = self.limits
+            arm = q[:, 3:]
+            excess = {"position": np.maximum(lim.position[:, 0] - arm, arm - lim.position[:, 1]),
+                      "velocity": np.abs(v[:, 2:]) - lim.velocity,
+                      "effort": np.abs(tau[:, 2:]) - lim.effort}
+            for kind, beyond in excess.items():
+                count, worst = self.violations[kind]
+                count += (beyond > 0).sum(axis=0)
+                np.maximum(worst, beyond.max(axis=0), out=worst)
 
     def as_dict(self) -> dict[str, Any]:
         n = max(self.n, 1)
@@ -80,6 +113,11 @@ class RunningMetrics:
         if self.cartesian:
             out["ee"] = {"rms": math.sqrt(self.sum_ee2 / n), "max": self.max_ee,
                          "final": self.last_ee}
+        if self.limits is not None:
+            out["limits"] = {
+                joint: {kind: {"ticks": int(count[j]), "worst": float(worst[j])}
+                        for kind, (count, worst) in self.violations.items()}
+                for j, joint in enumerate(self.limits.names)}
         return out
 
 

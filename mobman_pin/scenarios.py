@@ -19,7 +19,7 @@ from __future__ import annotations
 import dataclasses
 import inspect
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -203,6 +203,7 @@ def run_scenario(name: str, *, controller: str | Controller = "bspline",
                  gains: Mapping[str, Any] | None = None,
                  progress: bool | None = None,
                  robot: str | Path | MobileManipulator | None = None,
+                 saturation: str | float | Sequence[float] | None = None,
                  engine: str = "auto") -> Result:
     """Run one of the paper's scenarios.
 
@@ -226,6 +227,9 @@ def run_scenario(name: str, *, controller: str | Controller = "bspline",
         disturbance_scale: multiplies the disturbances of eqs 36-40.
         disturbance: replaces the scenario's disturbance (e.g. a sweep's random draw;
             ``NoDisturbance()`` to switch it off); None keeps the scenario's.
+        saturation: ``"urdf"`` (|tau| of each arm joint within its URDF effort limit, the
+            base free), limits per axis [N, N m] (see :func:`~mobman_pin.simulate.simulate`),
+            or None.
         engine: ``"auto"`` (compiled when it can), ``"compiled"`` or ``"python"`` (see
             :func:`~mobman_pin.simulate.simulate`).
         gains: keyword arguments of a built-in controller (e.g. ``{"kp": [400, 400, 900,
@@ -272,14 +276,18 @@ def run_scenario(name: str, *, controller: str | Controller = "bspline",
             else make_controller(controller, nominal, **(gains or {})))
     reference = (KinematicLoop(nominal, path, kp=scenario.kp)
                  if path is not None else joint_reference())
+    if isinstance(saturation, str):
+        if saturation != "urdf":
+            raise ParameterError("saturation", saturation, "urdf, a number or one per axis")
+        saturation = np.concatenate([[np.inf, np.inf], plant_model.effort_limits])
     try:
         result = simulate(plant_model, ctrl, reference,
                           duration=scenario.duration if duration is None else duration, dt=dt,
                           substeps=substeps, q0=q0,
                           disturbance=(scenario_disturbance
                                        if disturbance is None else disturbance),
-                          noise_std=noise_std, seed=seed, progress=progress, scenario=name,
-                          engine=engine)
+                          noise_std=noise_std, saturation=saturation, seed=seed,
+                          progress=progress, scenario=name, engine=engine)
     except DivergenceError as exc:
         if robot is not None:
             raise

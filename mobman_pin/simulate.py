@@ -48,7 +48,7 @@ from .errors import DivergenceError, ParameterError
 from .kinematic_loop import KinematicLoop
 from .model import MobileManipulator
 from .references import BezierReference, JointReference, SinusoidalPath
-from .results import Result, RunningMetrics
+from .results import JointLimits, Result, RunningMetrics
 
 __all__ = ["simulate", "ENGINES"]
 
@@ -95,6 +95,18 @@ def _vector(name: str, value: float | Sequence[float] | np.ndarray, size: int,
     return array
 
 
+def _saturation(value: float | Sequence[float] | np.ndarray, size: int) -> np.ndarray:
+    """|tau_i| <= value_i (size,): numbers >= 0, inf for an axis left free."""
+    try:
+        array = np.broadcast_to(np.asarray(value, dtype=float), (size,)).copy()
+    except (TypeError, ValueError):
+        array = np.full(size, np.nan)
+    if np.isnan(array).any() or (array < 0).any():
+        raise ParameterError("saturation", np.asarray(value).tolist() if np.ndim(value) else
+                             value, f"a number >= 0 or {size} of them [N, N m] (inf: no limit)")
+    return array
+
+
 def simulate(plant: MobileManipulator, controller: Controller,
              reference: JointReference | KinematicLoop, *, duration: float, dt: float = 1e-3,
              substeps: int = 1, q0: Sequence[float] | np.ndarray | None = None,
@@ -117,7 +129,8 @@ def simulate(plant: MobileManipulator, controller: Controller,
         disturbance: tau_d(t) (nv,) [N, N m] acting on the plant (eq 18).
         noise_std: standard deviation of Gaussian noise on every measured position (and
             velocity), a number or nv [m, rad (/s)].
-        saturation: symmetric limits |tau_i| <= saturation_i [N, N m], or None.
+        saturation: symmetric limits |tau_i| <= saturation_i [N, N m] (inf: none), or None;
+            ``[inf, inf, *plant.effort_limits]`` applies the URDF's effort limits.
         seed: seed of the measurement noise.
         record_period: time between recorded samples [s] (metrics use every tick).
         velocity_limit: |v_i| beyond which the run counts as diverged [m/s, rad/s].
@@ -148,7 +161,7 @@ def simulate(plant: MobileManipulator, controller: Controller,
     q = _vector("q0", np.zeros(nq) if q0 is None else q0, nq)
     v = _vector("v0", np.zeros(nv) if v0 is None else v0, nv)
     noise = _vector("noise_std", noise_std, nv, minimum=0.0)
-    limits = None if saturation is None else _vector("saturation", saturation, nv, minimum=0.0)
+    limits = None if saturation is None else _saturation(saturation, nv)
     if not isinstance(controller, Controller):
         raise ParameterError("controller", type(controller).__name__, "a Controller")
     cartesian = isinstance(reference, KinematicLoop)
@@ -176,7 +189,8 @@ def simulate(plant: MobileManipulator, controller: Controller,
         loop = _PythonLoop(plant, controller, reference, stepper)
     recorder = Result.recorder(n_ticks // stride + 1, cartesian=cartesian,
                                diagnostics=controller.diagnostics, nq=nq, nv=nv)
-    metrics = RunningMetrics(cartesian=cartesian, size=nv)
+    metrics = RunningMetrics(cartesian=cartesian, size=nv, limits=JointLimits(
+        plant.arm_joints, plant.position_limits, plant.velocity_limits, plant.effort_limits))
     show = sys.stderr.isatty() if progress is None else progress
     bar = _progress_bar(n_ticks, show, f"{scenario}/{controller.name}")
     labels = dict(scenario=scenario, controller=controller.name, dt=dt, params=_label(controller),
@@ -250,7 +264,8 @@ def _choose_engine(engine: str, controller: Controller, reference: JointReferenc
 
 # -- tables sampled ahead ------------------------------------------------------------------------
 class _Sample:
-    """The inputs of one chunk of n ticks (row-major, as the compiled loop reads them)."""
+    """The inputs of one chunk of n ticks (row-major, as the compiled loop reads them; the
+    Python loop's kinematic loop evaluates its own path)."""
 
     def __init__(self, reference: np.ndarray, tau_d: np.ndarray, noise: np.ndarray | None):
         self.reference = reference  # joint: (n, 3, nv) p*, ṗ*, p̈*; Cartesian: (n, 2, 3) h*, ḣ*
@@ -419,11 +434,10 @@ class _PythonLoop:
                 q_meas = q.copy()
                 q_meas[2:] += n_p[1:]
                 v_meas = v + n_v
-            if cartesian:
-                h_ref, hd_ref = sample.reference[i]
-                ref = reference.advance(q_meas, dt, h_ref, hd_ref)
-                out.h_ref[i] = h_ref
-                out.ee_error[i] = reference.h - h_ref
+            if cartesian:  # the public step(), which a user's subclass may override
+                ref = reference.step(t, q_meas, dt)
+                out.h_ref[i] = reference.h_ref
+                out.ee_error[i] = reference.h - reference.h_ref
                 if k % stride == 0:
                     out.h[i] = plant.ee_position(q)
             else:
@@ -515,7 +529,7 @@ def _take(chunk: _Chunk, sample: _Sample, done: int, k0: int, dt: float, stride:
         return
     e = chunk.p[:done] - chunk.p_ref[:done]
     metrics.add_batch(e, chunk.tau[:done], None if chunk.ee_error is None
-                      else chunk.ee_error[:done])
+                      else chunk.ee_error[:done], chunk.q[:done], chunk.v[:done])
     rows = np.flatnonzero((np.arange(k0, k0 + done) % stride) == 0)
     diagnostics = {name: chunk.diagnostics[rows, j]
                    for j, name in enumerate(controller.diagnostics)}
