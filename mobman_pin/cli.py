@@ -244,8 +244,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 def _cmd_train(args: argparse.Namespace) -> int:
     from .training import train_offline
 
-    path = train_offline(Path(args.out), params=args.params, episodes=args.episodes,
-                         duration=args.duration, seed=args.seed)
+    path = train_offline(Path(args.out), robot=args.robot, params=args.params,
+                         episodes=args.episodes, duration=args.duration, seed=args.seed)
     print(f"wrote {path}")
     return 0
 
@@ -378,8 +378,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_demo)
 
     p = add("train", help="offline training of the B-Spline network's weights")
-    p.add_argument("--params", default="table2",
-                   help="the nominal model trained on: table2, table3 or a TOML file")
+    p.add_argument("--robot", default=None, metavar="NAME|FILE",
+                   help="a robot of `mobman robots` or a robot's .toml/.urdf description: the "
+                        "weights are for its axes (mobman_pin.training); default: the paper's "
+                        "robot of --params")
+    p.add_argument("--params", default=None,
+                   help="the paper's robot trained on: table2 (default), table3 or a TOML file")
     p.add_argument("--episodes", type=int, default=12,
                    help="closed-loop runs, each with a random Bézier reference and random "
                         "disturbances; the weights carry over from one to the next")

@@ -39,7 +39,8 @@ from .model import MobileManipulator
 from .references import AxisProfile, BezierReference, SinusoidalPath, axis_names
 
 __all__ = ["SCENARIO1_MOVE", "SCENARIO2_MOVES", "LIMIT_MARGIN", "PAPER_ROBOTS", "is_paper_robot",
-           "arm_targets", "joint_reference", "disturbance", "cartesian_path", "perturb_robot"]
+           "arm_targets", "joint_reference", "disturbance_scales", "disturbance", "cartesian_path",
+           "perturb_robot"]
 
 #: Scenario 1: each arm joint moves once by this fraction of its span (1 s to 8 s).
 SCENARIO1_MOVE = 0.1
@@ -104,18 +105,26 @@ def _paper_robot(params: str) -> MobileManipulator:
     return MobileManipulator.from_params(params)
 
 
-def disturbance(robot: MobileManipulator, q0: np.ndarray, scale: float = 1.0) -> SinusoidBank:
-    """Eqs 36-40 scaled to ``robot`` at ``q0`` (module docstring), shape (robot.nv,)."""
+def disturbance_scales(robot: MobileManipulator, q0: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """Per axis of ``robot`` (nv,): the paper's axis whose disturbance it takes, and the factor
+    ``D_bar_jj(robot, q0) / D_bar_jj(paper, Q0)`` that scales it (module docstring)."""
     from .scenarios import Q0
 
-    paper = paper_disturbance(scale)
     inertia = np.diag(robot.reduced_mass(np.asarray(q0, dtype=float)))
     reference = np.diag(_paper_robot("table2").reduced_mass(np.array(Q0)))
+    axes = np.arange(robot.nv)
+    sources = np.where(axes < 2, axes, 2 + (axes - 2) % 3)
+    return sources, inertia / reference[sources]
+
+
+def disturbance(robot: MobileManipulator, q0: np.ndarray, scale: float = 1.0) -> SinusoidBank:
+    """Eqs 36-40 scaled to ``robot`` at ``q0`` (module docstring), shape (robot.nv,)."""
+    paper = paper_disturbance(scale)
+    sources, ratios = disturbance_scales(robot, q0)
     names = axis_names(robot.nv)
     terms = []
-    for axis in range(robot.nv):
-        source = axis if axis < 2 else 2 + (axis - 2) % 3  # the paper's axis of the term
-        ratio = inertia[axis] / reference[source]
+    for axis, (source, ratio) in enumerate(zip(sources, ratios)):
         for term in paper.terms:
             if term._index == source:
                 terms.append(Sinusoid(names[axis], term.onset, bias=term.bias * ratio,
