@@ -1056,17 +1056,17 @@ def sweep(scenario: str, *, controllers: str | Sequence[str] = ("pd", "gpi", "bs
     except OSError as exc:
         raise ParameterError("out_dir", str(out), "a folder that can be created and written",
                              hint=exc.strerror or str(exc)) from None
-    try:
-        with _locked(out):
+    with _locked(out):
+        try:
             check_writable(out)  # in the lock: its probe file is the same for every process
             return _sweep_locked(out, settings, names, runs, weights_file, started,
                                  workers=workers, scheduler=scheduler, security=tls,
                                  connect_timeout=float(connect_timeout), retries=retries,
                                  group=group, plots=plots, on_row=on_row, on_start=on_start)
-    finally:
-        with contextlib.suppress(OSError):  # only folders still empty: a sweep that never ran
-            for folder in created:
-                folder.rmdir()
+        finally:
+            with contextlib.suppress(OSError):  # folders still empty: a sweep that never ran
+                for folder in created:
+                    folder.rmdir()
 
 
 def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...], runs: int,
