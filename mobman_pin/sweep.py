@@ -1107,6 +1107,8 @@ def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...], ru
 
     for stale in (out / _ROWS_DIR).glob(".r*.json.*.tmp"):  # left by a killed process
         stale.unlink(missing_ok=True)
+    if found:  # rows of this sweep are stored: sweep.json says so (and how many runs)
+        prepare()
     rows: list[dict] = []
     summary: list[dict] = []
     files: list[Path] = []
