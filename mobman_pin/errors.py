@@ -20,10 +20,14 @@ class ParameterError(MobmanError, ValueError):
         self.field = field
         self.value = value
         self.allowed = allowed
+        self.hint = hint
         message = f"{field} = {value!r} is not allowed: expected {allowed}"
         if hint:
             message += f" ({hint})"
         super().__init__(message)
+
+    def __reduce__(self):  # picklable with its fields (errors cross Dask's process boundary)
+        return type(self), (self.field, self.value, self.allowed, self.hint)
 
 
 class UrdfError(MobmanError, ValueError):
@@ -47,11 +51,16 @@ class DivergenceError(MobmanError, RuntimeError):
         self.time = time
         self.axis = axis
         self.value = value
+        self.what = what
+        self.advice = advice
         self.result = None
         super().__init__(
             f"simulation diverged at t = {time:.4f} s: {what} of axis {axis} is {value!r}; "
             f"{advice}"
         )
+
+    def __reduce__(self):  # picklable with its fields; the partial result stays behind
+        return type(self), (self.time, self.axis, self.value, self.what, self.advice)
 
 
 class SingularConfigurationError(MobmanError, ArithmeticError):

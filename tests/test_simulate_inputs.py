@@ -94,3 +94,15 @@ def test_a_user_disturbance_of_the_wrong_shape_is_refused(shape) -> None:
 def test_bad_settings_name_the_field(field: str, options: dict) -> None:
     with pytest.raises(ParameterError, match=field):
         _run(_Returns(np.zeros(5)), **options)
+
+
+def test_errors_survive_pickling() -> None:
+    """Errors raised on a Dask worker cross a process boundary with their fields."""
+    import pickle
+
+    error = pickle.loads(pickle.dumps(ParameterError("dt", -1.0, "> 0 [s]", hint="why")))
+    assert (error.field, error.value, error.allowed, str(error).endswith("(why)")) == (
+        "dt", -1.0, "> 0 [s]", True)
+    diverged = pickle.loads(pickle.dumps(DivergenceError(1.5, "q2", 101.0, what="velocity")))
+    assert (diverged.time, diverged.axis, "velocity of axis q2" in str(diverged)) == (
+        1.5, "q2", True)
