@@ -867,8 +867,13 @@ def with_overlay(html: str) -> str:
 def live(scenario: str, *, controller: str = "bspline", duration: float | None = None,
          speed: float = 1.0, fps: int = DEFAULT_FPS, viewer: Any = None,
          host: str | None = None, port: int = DEFAULT_PORT,
-         zmq_url: str | None = None) -> Result:
+         zmq_url: str | None = None,
+         robot: str | Path | MobileManipulator | None = None) -> Result:
     """Simulate one of the paper's scenarios and show it while it runs; returns the Result.
+
+    ``robot``: a robot of the registry (a name or a .toml/.urdf file) or a MobileManipulator,
+    which runs the scenario carried over to it (:mod:`mobman_pin.robot_scenarios`); None: the
+    scenario's own robot (the paper's).
 
     The simulator is :func:`~mobman_pin.scenarios.run_scenario`, unchanged: the controller is
     wrapped in an observer (a :class:`~mobman_pin.controllers.base.Controller` that calls the
@@ -878,8 +883,10 @@ def live(scenario: str, *, controller: str = "bspline", duration: float | None =
     h* at once and h as it grows. At the end the whole run is loaded as an animation (press
     "play" in the viewer to see it again).
     """
+    from . import robot_scenarios
     from .controllers.base import Controller
     from .model import MobileManipulator
+    from .registry import load_robot
     from .scenarios import get_scenario, make_controller, run_scenario
 
     spec = get_scenario(scenario)
@@ -887,19 +894,26 @@ def live(scenario: str, *, controller: str = "bspline", duration: float | None =
     fps = _check_fps(fps)
     total = spec.duration if duration is None else _check_positive("duration", duration, "[s]")
     _check_frames(total, speed, fps)
-    robot = MobileManipulator.from_params(spec.params)
+    if robot is None:
+        robot = MobileManipulator.from_params(spec.params)
+    elif not isinstance(robot, MobileManipulator):
+        robot = load_robot(robot)
+    paper = robot_scenarios.is_paper_robot(robot)
     inner = make_controller(controller, robot)
     if viewer is None:
         viewer = open_viewer(zmq_url=zmq_url, host=host, port=port)
     scene = RobotScene(robot, viewer)
     times = np.linspace(0.0, total, max(2, int(total * 4) + 1))
-    q0 = np.asarray(spec.q0, dtype=float)
+    q0 = np.asarray(spec.q0, dtype=float) if paper else robot.home()
     if spec.kind == "cartesian":
-        h_ref = spec.path().sample(times)[0]
+        path = spec.path() if paper else robot_scenarios.cartesian_path(scenario, robot, q0)
+        h_ref = path.sample(times)[0]
         scene.draw_path("reference", h_ref, _REFERENCE_COLOR)
         scene.frame(scene._points_of(q0[None, :], h_ref))
     else:
-        scene.frame(scene._points_of(_dead_reckoning(spec.joint_reference(), times, q0)))
+        reference = (spec.joint_reference() if paper
+                     else robot_scenarios.joint_reference(scenario, robot, q0))
+        scene.frame(scene._points_of(_dead_reckoning(reference, times, q0)))
     scene.display(q0, np.zeros(len(robot.description.wheels)))
 
     state: dict[str, Any] = {"next": 0.0, "start": None, "p0": None, "h": [], "drawn": 0.0}
@@ -940,17 +954,18 @@ def live(scenario: str, *, controller: str = "bspline", duration: float | None =
             on_tick(t, measurement.p, measurement.q)
             return out
 
-    result = run_scenario(scenario, controller=Observed(), duration=total, progress=False)
+    result = run_scenario(scenario, controller=Observed(), duration=total, progress=False,
+                          robot=robot)
     scene.show(result, speed=speed, fps=fps, play=False, frame=False)
     return result
 
 
 def _dead_reckoning(reference: Any, times: np.ndarray, q0: np.ndarray) -> np.ndarray:
-    """Approximate q (N, 6) along a joint reference (for framing the view before a run)."""
+    """Approximate q (N, 3 + n) along a joint reference (for framing the view before a run)."""
     p = reference.sample(times)[0]
     phi = p[:, 1]
     step = np.diff(p[:, 0], prepend=p[0, 0])
-    q = np.zeros((len(times), 6))
+    q = np.zeros((len(times), 1 + p.shape[1]))
     q[:, 0] = q0[0] + np.cumsum(step * np.cos(phi))
     q[:, 1] = q0[1] + np.cumsum(step * np.sin(phi))
     q[:, 2:] = p[:, 1:]
@@ -1035,6 +1050,10 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
                         help="simulate SCENARIO (scenario1 .. scenario4) and show it as it runs")
     parser.add_argument("--controller", default="bspline",
                         help="with --live: pd, gpi or bspline (default bspline)")
+    parser.add_argument("--robot", default=None, metavar="NAME|FILE",
+                        help="a robot of `mobman robots` or a robot's .toml/.urdf description: "
+                             "with --live, the robot that runs the scenario (default: the "
+                             "paper's); replaying, the robot drawn (default: the run's own)")
     parser.add_argument("--duration", type=float, default=None,
                         help="with --live: simulated time [s] (default: the scenario's)")
     parser.add_argument("--serve-for", type=float, default=None, metavar="SECONDS",
@@ -1057,13 +1076,22 @@ def command(args: argparse.Namespace) -> int:
     if args.zmq_url is not None and args.host is not None:
         raise ParameterError("host", args.host, "no --host with --zmq-url (the running server "
                              "listens where it was started)")
+    robot = None
+    if args.robot is not None:  # before a server starts
+        from .registry import load_robot
+
+        robot = load_robot(args.robot)
     if args.live is None:
         if args.result_dir is None:
             raise ParameterError("result_dir", None, "a folder written by 'mobman run' "
                                  "(timeseries.csv, metrics.json), or --live SCENARIO")
         result = _load(args.result_dir)
+        if robot is not None and robot.nq != result.q.shape[1]:
+            raise ParameterError("robot", args.robot, f"a robot with the run's {result.q.shape[1]}"
+                                 f" coordinates (it has {robot.nq})")
         if args.html is not None:
-            print(f"wrote {export_html(result, args.html, speed=speed, fps=fps)}")
+            path = export_html(result, args.html, robot=robot, speed=speed, fps=fps)
+            print(f"wrote {path}")
             return 0
     else:
         from ._io import check_result_folder
@@ -1081,15 +1109,16 @@ def command(args: argparse.Namespace) -> int:
             server = MeshcatServer.start(host=args.host, port=port)
         viewer = open_viewer(server=server, zmq_url=args.zmq_url)
         if args.live is None:
-            animate(result, viewer=viewer, speed=speed, fps=fps)
+            animate(result, robot=robot, viewer=viewer, speed=speed, fps=fps)
         else:
             result = live(args.live, controller=args.controller, duration=args.duration,
-                          speed=speed, fps=fps, viewer=viewer)
+                          speed=speed, fps=fps, viewer=viewer, robot=robot)
             if args.result_dir is not None:
                 paths = result.save(args.result_dir, plots=False)
                 print(f"wrote {len(paths)} files to {args.result_dir}")
             if args.html is not None:
-                print(f"wrote {export_html(result, args.html, speed=speed, fps=fps)}")
+                path = export_html(result, args.html, robot=robot, speed=speed, fps=fps)
+                print(f"wrote {path}")
         if server is not None:
             _serve(server, serve_for)
     finally:
