@@ -41,6 +41,7 @@ import re
 import selectors
 import subprocess
 import sys
+import tempfile
 import time
 import warnings
 import weakref
@@ -50,6 +51,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ._collada import viewer_geometry
 from ._io import atomic_write_text
 from .errors import MobmanError, ParameterError, UrdfError, ViewerError
 
@@ -283,11 +285,14 @@ class RobotScene:
         self.robot = robot
         self.viewer = viewer
         self.geometry = visual_model(robot)
-        self.visualizer = MeshcatVisualizer(robot.model, collision_model=None,
-                                            visual_model=self.geometry)
-        viewer[_ROOT].delete()
-        self.visualizer.initViewer(viewer=viewer)
-        self.visualizer.loadViewerModel(rootNodeName=_ROOT)
+        with tempfile.TemporaryDirectory(prefix="mobman-meshes-") as folder:
+            # .dae meshes that meshcat would draw in part, rewritten (see _collada)
+            self.visualizer = MeshcatVisualizer(
+                robot.model, collision_model=None,
+                visual_model=viewer_geometry(self.geometry, Path(folder)))
+            viewer[_ROOT].delete()
+            self.visualizer.initViewer(viewer=viewer)
+            self.visualizer.loadViewerModel(rootNodeName=_ROOT)
         self.visualizer.setBackgroundColor()  # Pinocchio's light grey: the robot stands out
         self._nodes = [self.visualizer.getViewerNodeName(g, pin.GeometryType.VISUAL)
                        for g in self.geometry.geometryObjects]
@@ -995,7 +1000,6 @@ def screenshot(page: str | Path, png: str | Path, *, size: tuple[int, int] = (80
     """A PNG of a page (an HTML file, or the URL of a server) as headless Chromium draws it
     after ``budget_ms`` of virtual time (a fresh profile each time; meshcat's ``get_image``
     is not used: it hangs headless). Raises ViewerError when Chromium is missing or fails."""
-    import tempfile
 
     chromium = find_chromium()
     if chromium is None:
