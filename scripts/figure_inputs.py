@@ -29,12 +29,13 @@ INPUTS: dict[str, tuple[str, ...]] = {
 }
 #: Modules that draw or compute nothing of a README figure: the exports, file writing, error
 #: messages, input checks, saved runs (results.py: saving, loading, tables), the command line,
-#: the viewer, sweeps, self-checks, gain files, offline training (its output, the weights,
-#: counts) and the package's own figures (the README's are drawn by their scripts, with
-#: plots.CONTROLLER_COLORS only). Often edited, they would make a fresh figure look stale.
+#: the viewer (_collada: its meshes), sweeps, self-checks, gain files, offline training (its
+#: output, the weights, counts) and the package's own figures (the README's are drawn by their
+#: scripts, with plots.CONTROLLER_COLORS only). Often edited, they would make a fresh figure
+#: look stale.
 EXCLUDED = frozenset(f"mobman_pin/{name}.py" for name in (
     "__init__", "_io", "errors", "urdf_check", "results", "cli", "viz", "_meshcat_server",
-    "sweep", "checks", "gains_file", "training", "plots"))
+    "_collada", "sweep", "checks", "gains_file", "training", "plots"))
 
 
 def _without_docstrings(source: str) -> str:
