@@ -80,6 +80,20 @@ def scenarios(engines: list[str]) -> None:
             print(f"{name:<10} {ctrl:<11} {duration:12.0f}  {row}")
 
 
+def robots() -> None:
+    """Real-time factor of scenario 3 (first 60 s) with the adaptive controller per robot."""
+    from mobman_pin.registry import robots as registry
+
+    print("\nrobot           n   scenario 3 (60 s), bspline, compiled")
+    for record in registry():
+        result = run_scenario("scenario3", controller="bspline", robot=record.name,
+                              duration=60.0)
+        n = len(result.q[0]) - 3
+        print(f"{record.name:<15} {n:2d}   {result.wall_time_s:6.2f} s "
+              f"{result.duration / result.wall_time_s:5.0f}x  "
+              f"({result.wall_time_s / 60_000 * 1e6:.1f} µs per tick)")
+
+
 class _UserGPI(RobustGPI):
     """A user's own controller (a subclass is not a built-in): runs through the hybrid path."""
 
@@ -110,11 +124,14 @@ def main() -> None:
     parser.add_argument("--hybrid", action="store_true", help="time a user's controller")
     parser.add_argument("--sweep-runs", type=int, default=0, help="runs of the sweep timing")
     parser.add_argument("--no-scenarios", action="store_true", help="skip the full-length runs")
+    parser.add_argument("--robots", action="store_true", help="scenario 3 on every robot")
     args = parser.parse_args()
     _compiled.require()
     pieces()
     if not args.no_scenarios:
         scenarios(["compiled", "python"] if args.python else ["compiled"])
+    if args.robots:
+        robots()
     if args.hybrid:
         hybrid()
     if args.sweep_runs:

@@ -26,17 +26,18 @@ double* data_or_null(const std::optional<Array>& a) {
   return a.has_value() ? a->data() : nullptr;
 }
 
-RobotSpec robot_spec(const Eigen::VectorXi& prismatic, const RowMatrix& axes,
+RobotSpec robot_spec(const Eigen::VectorXi& kinds, const RowMatrix& axes,
                      const Eigen::VectorXi& parents, const RowMatrix& rotations,
                      const RowMatrix& translations, const Eigen::VectorXd& masses,
                      const RowMatrix& levers, const RowMatrix& inertias, int ee_parent,
                      const Eigen::Matrix3d& ee_rotation, const Eigen::Vector3d& ee_translation,
-                     const Eigen::Vector3d& gravity, const std::vector<int>& paper_index,
-                     double l_p, const Eigen::MatrixXd& wheel_inertia) {
+                     const Eigen::Vector3d& gravity, const std::vector<int>& arm_q,
+                     const std::vector<int>& arm_v, double l_p,
+                     const Eigen::MatrixXd& wheel_inertia) {
   RobotSpec spec;
-  for (int i = 0; i < prismatic.size(); ++i) {
+  for (int i = 0; i < kinds.size(); ++i) {
     JointSpec j;
-    j.prismatic = prismatic[i] != 0;
+    j.kind = static_cast<JointSpec::Kind>(kinds[i]);
     j.axis = axes.row(i).transpose();
     j.parent = parents[i];
     j.rotation = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(
@@ -52,7 +53,8 @@ RobotSpec robot_spec(const Eigen::VectorXi& prismatic, const RowMatrix& axes,
   spec.ee_rotation = ee_rotation;
   spec.ee_translation = ee_translation;
   spec.gravity = gravity;
-  spec.paper_index = paper_index;
+  spec.arm_q = arm_q;
+  spec.arm_v = arm_v;
   spec.l_p = l_p;
   spec.wheel_inertia = wheel_inertia;
   return spec;
@@ -69,23 +71,23 @@ NB_MODULE(_core, m) {
   m.doc() = "The compiled closed loop of mobman_pin (see mobman_pin/_compiled.py).";
 
   nb::class_<RobotDynamics>(m, "RobotDynamics")
-      .def("__init__", [](RobotDynamics* self, const Eigen::VectorXi& prismatic,
+      .def("__init__", [](RobotDynamics* self, const Eigen::VectorXi& kinds,
                           const RowMatrix& axes, const Eigen::VectorXi& parents,
                           const RowMatrix& rotations, const RowMatrix& translations,
                           const Eigen::VectorXd& masses, const RowMatrix& levers,
                           const RowMatrix& inertias, int ee_parent,
                           const Eigen::Matrix3d& ee_rotation,
                           const Eigen::Vector3d& ee_translation, const Eigen::Vector3d& gravity,
-                          const std::vector<int>& paper_index, double l_p,
-                          const Eigen::MatrixXd& wheel_inertia) {
-             new (self) RobotDynamics(robot_spec(prismatic, axes, parents, rotations,
+                          const std::vector<int>& arm_q, const std::vector<int>& arm_v,
+                          double l_p, const Eigen::MatrixXd& wheel_inertia) {
+             new (self) RobotDynamics(robot_spec(kinds, axes, parents, rotations,
                                                  translations, masses, levers, inertias,
                                                  ee_parent, ee_rotation, ee_translation, gravity,
-                                                 paper_index, l_p, wheel_inertia));
+                                                 arm_q, arm_v, l_p, wheel_inertia));
            },
-           "prismatic"_a, "axes"_a, "parents"_a, "rotations"_a, "translations"_a, "masses"_a,
+           "kinds"_a, "axes"_a, "parents"_a, "rotations"_a, "translations"_a, "masses"_a,
            "levers"_a, "inertias"_a, "ee_parent"_a, "ee_rotation"_a, "ee_translation"_a,
-           "gravity"_a, "paper_index"_a, "l_p"_a, "wheel_inertia"_a)
+           "gravity"_a, "arm_q"_a, "arm_v"_a, "l_p"_a, "wheel_inertia"_a)
       .def_prop_ro("nq", &RobotDynamics::nq)
       .def_prop_ro("nv", &RobotDynamics::nv)
       .def("mass_and_bias", [](RobotDynamics& r, const Eigen::VectorXd& q,

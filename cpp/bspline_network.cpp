@@ -19,6 +19,18 @@ BSplineNetwork::BSplineNetwork(const BSplineConfig& config, const RowMatrixXd& w
   }
   rows_.assign(block_size_, 0);
   values_.assign(c_.n_inputs * k, 0.0);
+  // the active block's entries, first input outermost (C order): each entry's basis index per
+  // input and its row offset, computed once
+  block_digits_.assign(block_size_ * c_.n_inputs, 0);
+  block_offsets_.assign(block_size_, 0);
+  for (int b = 0; b < block_size_; ++b) {
+    int rest = b;
+    for (int i = c_.n_inputs - 1; i >= 0; --i) {
+      block_digits_[b * c_.n_inputs + i] = rest % k;
+      block_offsets_[b] += strides_[i] * (rest % k);
+      rest /= k;
+    }
+  }
   a_ = VectorXd::Zero(block_size_);
   powers_ = VectorXd::Zero(k);
 }
@@ -40,18 +52,14 @@ void BSplineNetwork::active_block(const Eigen::Ref<const VectorXd>& x) {
     }
     base_row += strides_[i] * j;
   }
-  // tensor product over the inputs, first input outermost (C order)
+  // tensor product over the inputs
   for (int b = 0; b < block_size_; ++b) {
-    int rest = b, offset = 0;
     double a = 1.0;
-    for (int i = c_.n_inputs - 1; i >= 0; --i) {
-      const int r = rest % k;
-      rest /= k;
-      a *= values_[i * k + r];
-      offset += strides_[i] * r;
+    for (int i = 0; i < c_.n_inputs; ++i) {
+      a *= values_[i * k + block_digits_[b * c_.n_inputs + i]];
     }
     a_[b] = a;
-    rows_[b] = base_row + offset;
+    rows_[b] = base_row + block_offsets_[b];
   }
 }
 

@@ -35,7 +35,7 @@ class BSplineNetwork {
   BSplineConfig c_;
   int n_basis_, block_size_;
   RowMatrixXd weights_;
-  std::vector<int> strides_, rows_;
+  std::vector<int> strides_, rows_, block_digits_, block_offsets_;
   std::vector<double> values_;  // (n_inputs x order) univariate basis values
   VectorXd a_, powers_;
 };

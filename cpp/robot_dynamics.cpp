@@ -2,6 +2,7 @@
 // arrays of a RobotSpec: no libpinocchio is linked, so any `pin` wheel works at run time.
 #include "robot_dynamics.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/algorithm/crba.hpp>
@@ -11,16 +12,19 @@
 #include <pinocchio/algorithm/rnea.hpp>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace mobman {
 
 namespace {
 
-// The joint model of a 1-DOF joint: an axis-aligned type where the axis is +x, +y or +z.
+// The joint model of a spec: an axis-aligned type where the axis is +x, +y or +z.
 pinocchio::JointModel joint_model(const JointSpec& j) {
+  if (j.kind == JointSpec::Kind::planar) return pinocchio::JointModelPlanar();
+  const bool prismatic = j.kind == JointSpec::Kind::prismatic;
   for (int k = 0; k < 3; ++k) {
     if (j.axis == Vector3d::Unit(k)) {
-      if (j.prismatic) {
+      if (prismatic) {
         if (k == 0) return pinocchio::JointModelPX();
         if (k == 1) return pinocchio::JointModelPY();
         return pinocchio::JointModelPZ();
@@ -30,25 +34,33 @@ pinocchio::JointModel joint_model(const JointSpec& j) {
       return pinocchio::JointModelRZ();
     }
   }
-  if (j.prismatic) return pinocchio::JointModelPrismaticUnaligned(j.axis);
+  if (prismatic) return pinocchio::JointModelPrismaticUnaligned(j.axis);
   return pinocchio::JointModelRevoluteUnaligned(j.axis);
 }
+
+// The planar base joint's coordinates: q = [x_O, y_O, cos phi, sin phi], v = [vx, vy, omega]
+// in its own frame; it is the first joint.
+constexpr int kBaseX = 0, kBaseY = 1, kBaseCos = 2, kBaseSin = 3;
+constexpr int kBaseForward = 0, kBaseTurn = 2;
 
 }  // namespace
 
 struct RobotDynamics::Impl {
   pinocchio::Model model;
   pinocchio::Data data;
-  std::vector<int> paper_index;
+  std::vector<int> arm_q;
+  std::vector<int> selection;  // Pinocchio v index of each paper velocity: S is a selection
   double l_p;
   MatrixXd wheel_inertia;
-  MatrixXd S0;                 // S at the origin (Pinocchio nv x paper nv)
   VectorXd q_pin, v_pin, a_pin;
   pinocchio::FrameIndex ee;
   pinocchio::Data::Matrix6x frame_jacobian;
 
-  explicit Impl(const RobotSpec& spec) : paper_index(spec.paper_index), l_p(spec.l_p),
+  explicit Impl(const RobotSpec& spec) : arm_q(spec.arm_q), l_p(spec.l_p),
                                          wheel_inertia(spec.wheel_inertia) {
+    if (spec.joints.empty() || spec.joints[0].kind != JointSpec::Kind::planar) {
+      throw std::invalid_argument("the first joint must be the planar base");
+    }
     for (std::size_t i = 0; i < spec.joints.size(); ++i) {
       const JointSpec& j = spec.joints[i];
       const pinocchio::SE3 placement(j.rotation, j.translation);
@@ -62,30 +74,35 @@ struct RobotDynamics::Impl {
                                          pinocchio::OP_FRAME));
     model.gravity.linear(spec.gravity);
     data = pinocchio::Data(model);
-    const int nv_pin = model.nv, nv = static_cast<int>(paper_index.size()) - 1;
-    if (model.nq != nv_pin) throw std::invalid_argument("every joint must have one DOF");
-    // eq 16 at phi = 0: x' = u, y' = l_p omega, phi' = omega, arm rates one to one
-    S0 = MatrixXd::Zero(nv_pin, nv);
-    S0(paper_index[0], 0) = 1.0;
-    S0(paper_index[1], 1) = l_p;
-    S0(paper_index[2], 1) = 1.0;
-    for (int i = 3; i < nv + 1; ++i) S0(paper_index[i], i - 1) = 1.0;
-    q_pin = VectorXd::Zero(nv_pin);
-    v_pin = VectorXd::Zero(nv_pin);
-    a_pin = VectorXd::Zero(nv_pin);
-    frame_jacobian = pinocchio::Data::Matrix6x::Zero(6, nv_pin);
+    selection = {kBaseForward, kBaseTurn};  // eq 16 at O: u along the heading, omega
+    selection.insert(selection.end(), spec.arm_v.begin(), spec.arm_v.end());
+    q_pin = pinocchio::neutral(model);
+    v_pin = VectorXd::Zero(model.nv);
+    a_pin = VectorXd::Zero(model.nv);  // S_dot v = 0: S is constant in the base's frame
+    frame_jacobian = pinocchio::Data::Matrix6x::Zero(6, model.nv);
   }
 
   // Pinocchio's configuration with the base at the origin and the arm at q[3:].
   void arm_only(const VectorXd& q) {
-    q_pin.setZero();
-    for (std::size_t i = 3; i < paper_index.size(); ++i) q_pin[paper_index[i]] = q[i];
+    q_pin[kBaseX] = q_pin[kBaseY] = q_pin[kBaseSin] = 0.0;
+    q_pin[kBaseCos] = 1.0;
+    for (std::size_t i = 0; i < arm_q.size(); ++i) q_pin[arm_q[i]] = q[3 + i];
+  }
+
+  // Pinocchio's configuration at the paper's q: O lies l_p behind h_p = (x, y).
+  void full(const VectorXd& q) {
+    const double c = std::cos(q[2]), s = std::sin(q[2]);
+    q_pin[kBaseX] = q[0] - l_p * c;
+    q_pin[kBaseY] = q[1] - l_p * s;
+    q_pin[kBaseCos] = c;
+    q_pin[kBaseSin] = s;
+    for (std::size_t i = 0; i < arm_q.size(); ++i) q_pin[arm_q[i]] = q[3 + i];
   }
 };
 
 RobotDynamics::RobotDynamics(const RobotSpec& spec)
     : impl_(std::make_unique<Impl>(spec)),
-      n_arm_(static_cast<int>(spec.paper_index.size()) - 3),
+      n_arm_(static_cast<int>(spec.arm_q.size())),
       l_p_(spec.l_p) {}
 
 RobotDynamics::RobotDynamics(const RobotDynamics& other)
@@ -99,48 +116,42 @@ void RobotDynamics::mass_and_bias(const VectorXd& q, const VectorXd& v, MatrixXd
                                   VectorXd& bias) {
   Impl& m = *impl_;
   m.arm_only(q);
-  const double u = v[0], w = v[1];
-  m.v_pin.noalias() = m.S0 * v;
-  // S_dot v at phi = 0 (the derivative of eq 16's x and y rows along omega)
-  m.a_pin.setZero();
-  m.a_pin[m.paper_index[0]] = -m.l_p * w * w;
-  m.a_pin[m.paper_index[1]] = u * w;
-  // RNEA(q, S v, S_dot v) = D S_dot v + C S v + G, so S^T of it is C_bar v + G_bar (eq 17)
-  bias.noalias() = m.S0.transpose() * pinocchio::rnea(m.model, m.data, m.q_pin, m.v_pin, m.a_pin);
+  for (int a = 0; a < nv(); ++a) m.v_pin[m.selection[a]] = v[a];  // S v
+  // RNEA(q, S v, S_dot v = 0) = C S v + G, so its selected rows are C_bar v + G_bar (eq 17)
+  const VectorXd& tau = pinocchio::rnea(m.model, m.data, m.q_pin, m.v_pin, m.a_pin);
+  for (int a = 0; a < nv(); ++a) bias[a] = tau[m.selection[a]];
   reduced_mass(q, D_bar);
 }
 
 void RobotDynamics::reduced_mass(const VectorXd& q, MatrixXd& D_bar) {
   Impl& m = *impl_;
   m.arm_only(q);
-  pinocchio::crba(m.model, m.data, m.q_pin);
-  m.data.M.triangularView<Eigen::StrictlyLower>() =
-      m.data.M.transpose().triangularView<Eigen::StrictlyLower>();
-  D_bar.noalias() = m.S0.transpose() * m.data.M * m.S0;  // eq 17: D_bar = S^T D S
-  D_bar += m.wheel_inertia;
+  // CRBA fills the upper triangle of D
+  const MatrixXd& D = pinocchio::crba(m.model, m.data, m.q_pin, pinocchio::Convention::WORLD);
+  for (int a = 0; a < nv(); ++a) {  // eq 17: D_bar = S^T D S (+ the wheels' spin)
+    for (int b = a; b < nv(); ++b) {
+      const int i = std::min(m.selection[a], m.selection[b]);
+      const int j = std::max(m.selection[a], m.selection[b]);
+      D_bar(a, b) = D_bar(b, a) = D(i, j) + m.wheel_inertia(a, b);
+    }
+  }
 }
 
 void RobotDynamics::ee_position_and_jacobian(const VectorXd& q, Vector3d& h, MatrixXd& J) {
   Impl& m = *impl_;
-  for (std::size_t i = 0; i < m.paper_index.size(); ++i) m.q_pin[m.paper_index[i]] = q[i];
+  m.full(q);
   pinocchio::computeJointJacobians(m.model, m.data, m.q_pin);
   h = pinocchio::updateFramePlacement(m.model, m.data, m.ee).translation();
   m.frame_jacobian.setZero();
   pinocchio::getFrameJacobian(m.model, m.data, m.ee, pinocchio::LOCAL_WORLD_ALIGNED,
                               m.frame_jacobian);
-  // J = dh/dq S(q), eq 6: the base columns through eq 16, the arm columns as they are
-  const double c = std::cos(q[2]), s = std::sin(q[2]);
-  const auto top = m.frame_jacobian.topRows<3>();
-  const auto jx = top.col(m.paper_index[0]), jy = top.col(m.paper_index[1]),
-             jphi = top.col(m.paper_index[2]);
-  J.col(0) = c * jx + s * jy;
-  J.col(1) = -m.l_p * s * jx + m.l_p * c * jy + jphi;
-  for (int i = 3; i < nq(); ++i) J.col(i - 1) = top.col(m.paper_index[i]);
+  // J = dh/dq S(q) (eq 6): S selects the base's forward and turning rates and the arm's
+  for (int a = 0; a < nv(); ++a) J.col(a) = m.frame_jacobian.col(m.selection[a]).head<3>();
 }
 
 Vector3d RobotDynamics::ee_position(const VectorXd& q) {
   Impl& m = *impl_;
-  for (std::size_t i = 0; i < m.paper_index.size(); ++i) m.q_pin[m.paper_index[i]] = q[i];
+  m.full(q);
   pinocchio::forwardKinematics(m.model, m.data, m.q_pin);
   return pinocchio::updateFramePlacement(m.model, m.data, m.ee).translation();
 }

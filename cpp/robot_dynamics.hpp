@@ -1,6 +1,11 @@
 // The reduced dynamics and end-effector kinematics of a wheeled mobile manipulator
 // (mirrors mobman_pin/model.py): a Pinocchio model rebuilt from plain arrays, in the paper's
 // coordinates q = [x, y, phi, q1..qn], v = [u, omega, dq1..dqn] (eqs 12, 16).
+//
+// The base is one planar joint placed at the no-slip point O (mobman_pin/_compiled.py moves it
+// there from h_p). Its velocity, in its own frame, is [u, 0, omega] at every configuration, so
+// the projection S of eq 16 becomes a constant selection of Pinocchio's coordinates, S_dot = 0,
+// and the reduced dynamics are D_bar = D[sel, sel], C_bar v + G_bar = RNEA(q, S v, 0)[sel].
 #pragma once
 
 #include <Eigen/Core>
@@ -13,10 +18,11 @@ using Eigen::MatrixXd;
 using Eigen::Vector3d;
 using Eigen::VectorXd;
 
-// One 1-DOF joint of the wheel-folded model, in Pinocchio's joint order.
+// One joint of the wheel-folded model, in Pinocchio's joint order.
 struct JointSpec {
-  bool prismatic;             // false: revolute (continuous joints too)
-  Vector3d axis;              // unit axis in the joint frame
+  enum class Kind { revolute, prismatic, planar };  // revolute: continuous joints too
+  Kind kind;
+  Vector3d axis;              // unit axis in the joint frame (revolute, prismatic)
   int parent;                 // parent joint index (0: the universe)
   Eigen::Matrix3d rotation;   // joint placement in the parent joint frame
   Vector3d translation;
@@ -32,7 +38,7 @@ struct RobotSpec {
   Eigen::Matrix3d ee_rotation;
   Vector3d ee_translation;
   Vector3d gravity;                // [m/s^2]
-  std::vector<int> paper_index;    // Pinocchio velocity index of each paper coordinate (3 + n)
+  std::vector<int> arm_q, arm_v;   // Pinocchio q and v index of each arm joint (n)
   double l_p;                      // O forward to h_p [m]
   MatrixXd wheel_inertia;          // constant D_bar term of the wheels' spin, (2 + n)^2
 };
@@ -43,7 +49,7 @@ class RobotDynamics {
   RobotDynamics(const RobotDynamics& other);
   ~RobotDynamics();
 
-  int nq() const { return n_arm_ + 3; }  // paper configuration size
+  int nq() const { return n_arm_ + 3; }  // paper configuration size (the planar base first)
   int nv() const { return n_arm_ + 2; }  // paper velocity size
   int n_arm() const { return n_arm_; }
   double l_p() const { return l_p_; }  // O forward to h_p [m]

@@ -56,38 +56,84 @@ def require() -> None:
                              hint=f"reinstall with `pip install -e .` ({IMPORT_ERROR})")
 
 
+#: Joint kinds of the core's robot description (cpp/robot_dynamics.hpp, JointSpec::Kind).
+_REVOLUTE, _PRISMATIC, _PLANAR = 0, 1, 2
+
+
 def robot_dynamics(robot: MobileManipulator) -> _core.RobotDynamics:
-    """The compiled twin of ``robot``'s reduced dynamics and end-effector kinematics."""
+    """The compiled twin of ``robot``'s reduced dynamics and end-effector kinematics.
+
+    The model is ``robot``'s with the wheels folded into the chassis and the x, y, yaw base
+    joints (which place h_p) replaced by one planar joint placed at the no-slip point O, l_p
+    behind h_p: the chassis and everything on it are re-expressed l_p further forward, so the
+    robot is the same, and the base's velocity in its own frame is [u, 0, omega] at every
+    configuration (eq 16 becomes a constant selection; see cpp/robot_dynamics.hpp).
+    """
     require()
     model = robot.model
     wheels = [model.getJointId(w.joint) for w in robot.description.wheels]
     folded = pin.buildReducedModel(model, wheels, pin.neutral(model)) if wheels else model
+    base = [folded.getJointId(n) for n in robot.description.base_joints]
+    _check_base_chain(folded, base)
     data = folded.createData()
     pin.forwardKinematics(folded, data, pin.neutral(folded))
-    prismatic, axes = [], []
-    for jid in range(1, folded.njoints):
+    to_O = pin.SE3(np.eye(3), np.array([robot.description.l_p, 0.0, 0.0]))  # O -> h_p
+    yaw = base[2]
+    body = folded.inertias[yaw]
+    offset = sum((np.asarray(folded.jointPlacements[j].translation) for j in base),
+                 np.zeros(3))
+    kinds, axes, parents, placements = [_PLANAR], [np.zeros(3)], [0], [pin.SE3(np.eye(3),
+                                                                               offset)]
+    bodies = [pin.Inertia(body.mass, np.asarray(body.lever) + to_O.translation,
+                          np.asarray(body.inertia))]
+    new_id = {yaw: 1}
+    for jid in range(yaw + 1, folded.njoints):  # depth-first order: parents come first
         motion = np.asarray(data.joints[jid].S).reshape(-1)  # [linear, angular], constant
         revolute = bool(np.abs(motion[3:]).max() > 0)
-        prismatic.append(0 if revolute else 1)
+        kinds.append(_REVOLUTE if revolute else _PRISMATIC)
         axes.append(motion[3:] if revolute else motion[:3])
-    joints = range(1, folded.njoints)
-    placements = [folded.jointPlacements[j] for j in joints]
-    bodies = [folded.inertias[j] for j in joints]
+        parent = folded.parents[jid]
+        if parent not in new_id:
+            raise ParameterError("joints", folded.names[jid], "joints on the chassis or the arm "
+                                 "(not on the x or y base joint), for the compiled engine")
+        parents.append(new_id[parent])
+        placement = folded.jointPlacements[jid]
+        placements.append(to_O * placement if parent == yaw else placement)
+        bodies.append(folded.inertias[jid])
+        new_id[jid] = len(kinds)
     ee = folded.frames[folded.getFrameId(robot.description.ee_frame)]
-    names = (*robot.description.base_joints, *robot.description.arm_joints)
-    paper_index = [int(folded.joints[folded.getJointId(n)].idx_v) for n in names]
+    if ee.parentJoint not in new_id:
+        raise ParameterError("ee_frame", robot.description.ee_frame, "a frame on the chassis or "
+                             "the arm (not on the x or y base joint)")
+    ee_placement = to_O * ee.placement if ee.parentJoint == yaw else ee.placement
+    # planar: q [x_O, y_O, cos, sin], v [vx, vy, omega]; every other joint one coordinate
+    arm = [new_id[folded.getJointId(n)] for n in robot.description.arm_joints]
     return _core.RobotDynamics(
-        prismatic=np.array(prismatic, dtype=np.int32), axes=np.array(axes),
-        parents=np.array([folded.parents[j] for j in joints], dtype=np.int32),
+        kinds=np.array(kinds, dtype=np.int32), axes=np.array(axes),
+        parents=np.array(parents, dtype=np.int32),
         rotations=np.array([p.rotation.reshape(-1) for p in placements]),
         translations=np.array([p.translation for p in placements]),
         masses=np.array([b.mass for b in bodies]), levers=np.array([b.lever for b in bodies]),
         inertias=np.array([np.asarray(b.inertia).reshape(-1) for b in bodies]),
-        ee_parent=int(ee.parentJoint), ee_rotation=ee.placement.rotation,
-        ee_translation=ee.placement.translation, gravity=np.asarray(folded.gravity.linear),
-        paper_index=paper_index, l_p=float(robot.description.l_p),
-        wheel_inertia=_wheel_spin_inertia(robot),
+        ee_parent=new_id[ee.parentJoint], ee_rotation=ee_placement.rotation,
+        ee_translation=ee_placement.translation, gravity=np.asarray(folded.gravity.linear),
+        arm_q=[2 + j for j in arm], arm_v=[1 + j for j in arm],
+        l_p=float(robot.description.l_p), wheel_inertia=_wheel_spin_inertia(robot),
     )
+
+
+def _check_base_chain(model: pin.Model, base: list[int]) -> None:
+    """The x, y, yaw joints must be the first three joints, a chain of massless x and y links
+    without rotations between them (how every robot of the package is built), so that one
+    planar joint replaces them exactly."""
+    chained = base == [1, 2, 3] and model.parents[2] == 1 and model.parents[3] == 2
+    massless = all(model.inertias[j].mass == 0.0 for j in base[:2])
+    aligned = all(np.allclose(model.jointPlacements[j].rotation, np.eye(3), atol=1e-12)
+                  for j in base)
+    if not (chained and massless and aligned):
+        raise ParameterError("base_joints", tuple(model.names[j] for j in base),
+                             "a chain of the first three joints, x and y links massless, no "
+                             "rotation between them (for the compiled engine)")
 
 
 def _wheel_spin_inertia(robot: MobileManipulator) -> np.ndarray:

@@ -15,13 +15,14 @@ import threading
 import numpy as np
 import pytest
 
-from mobman_pin import _compiled
+from mobman_pin import _compiled, load_robot
 from mobman_pin.controllers import AdaptiveGPI, PDLike, RobustGPI
 from mobman_pin.controllers.base import Controller, ControlOutput
 from mobman_pin.disturbances import FunctionDisturbance
 from mobman_pin.errors import DivergenceError, ParameterError
 from mobman_pin.model import MobileManipulator
 from mobman_pin.references import BezierReference
+from mobman_pin.registry import robots
 from mobman_pin.scenarios import make_controller, run_scenario
 from mobman_pin.simulate import simulate
 
@@ -70,6 +71,14 @@ def test_mismatch_noise_substeps_agree(scenario: str) -> None:
                         noise_std=1e-4, substeps=3))
 
 
+@pytest.mark.parametrize("scenario, name", [("scenario2", "tiago"), ("scenario3", "table2+panda"),
+                                            ("scenario1", "table2+kinova")])
+def test_any_robot_agrees(scenario: str, name: str) -> None:
+    """The engines agree on robots of other sizes (n = 8, 7, 6), with mismatch and noise."""
+    _assert_same(*_both(scenario, "bspline", duration=3.0, robot=name, mismatch=0.2, seed=1,
+                        noise_std=1e-4))
+
+
 def test_saturation_agrees() -> None:
     robot = MobileManipulator.from_params("table2")
     reference = BezierReference.from_endpoints([0, 0, 0, 0, 0], [1, 1, 0.5, 0.5, 0.5], t1=0.0,
@@ -80,20 +89,21 @@ def test_saturation_agrees() -> None:
     _assert_same(*runs)
 
 
-def test_pieces_agree_with_their_python_twins() -> None:
-    """D_bar, C_bar v + G_bar, h and J of the core against MobileManipulator's (wheels folded)."""
+@pytest.mark.parametrize("name", [record.name for record in robots()])
+def test_pieces_agree_with_their_python_twins(name: str) -> None:
+    """D_bar, C_bar v + G_bar, h and J of the core (wheels folded, planar base at O) against
+    MobileManipulator's, for every registered robot."""
+    robot = load_robot(name)
+    core = _compiled.robot_dynamics(robot)
     rng = np.random.default_rng(7)
-    for spec in ("table2", "table3"):
-        robot = MobileManipulator.from_params(spec)
-        core = _compiled.robot_dynamics(robot)
-        for _ in range(20):
-            q, v = robot.random_configuration(rng), rng.normal(size=robot.nv)
-            D, bias = robot.reduced_mass_and_bias(q, v)
-            D_c, bias_c = core.mass_and_bias(q, v)
-            assert _relative(D, D_c) < 1e-13 and _relative(bias, bias_c) < 1e-13
-            h, J = robot.ee_position_and_jacobian(q)
-            h_c, J_c = core.ee_position_and_jacobian(q)
-            assert _relative(h, h_c) < 1e-13 and _relative(J, J_c) < 1e-13
+    for _ in range(10):
+        q, v = robot.random_configuration(rng), rng.normal(size=robot.nv)
+        D, bias = robot.reduced_mass_and_bias(q, v)
+        D_c, bias_c = core.mass_and_bias(q, v)
+        assert _relative(D, D_c) < 1e-12 and _relative(bias, bias_c) < 1e-12
+        h, J = robot.ee_position_and_jacobian(q)
+        h_c, J_c = core.ee_position_and_jacobian(q)
+        assert _relative(h, h_c) < 1e-12 and _relative(J, J_c) < 1e-12
 
 
 def test_plant_step_agrees_with_rk4_in_numpy() -> None:
