@@ -21,11 +21,14 @@ import mobman_pin.controllers
 
 
 def public_modules() -> list[str]:
-    """``mobman_pin``, its controllers and every public submodule, by name."""
+    """``mobman_pin``, its controllers and every public submodule, by name.
+
+    Each package is listed from its own folder: an editable install's ``__path__`` may hold
+    other folders too (scikit-build-core's redirect adds the repository's root)."""
     names = ["mobman_pin"]
     for package in (mobman_pin, mobman_pin.controllers):
-        names += [info.name for info in pkgutil.iter_modules(package.__path__,
-                                                             package.__name__ + ".")
+        folder = [str(Path(package.__file__).parent)]
+        names += [info.name for info in pkgutil.iter_modules(folder, package.__name__ + ".")
                   if not info.name.rsplit(".", 1)[1].startswith("_")]
     return names
 
