@@ -5,10 +5,44 @@
 
 namespace mobman {
 
+namespace {
+
+// Solve A x = b for a symmetric positive definite A by Cholesky (A = L L^T), in place (L in
+// A's lower triangle, x in b); false when A is not positive definite. Plain loops: at these
+// sizes Eigen's blocked LLT costs several times more.
+bool cholesky_solve(MatrixXd& A, VectorXd& b) {
+  const int n = static_cast<int>(A.rows());
+  for (int j = 0; j < n; ++j) {
+    double d = A(j, j);
+    for (int k = 0; k < j; ++k) d -= A(j, k) * A(j, k);
+    if (!(d > 0.0)) return false;
+    d = std::sqrt(d);
+    A(j, j) = d;
+    for (int i = j + 1; i < n; ++i) {
+      double s = A(i, j);
+      for (int k = 0; k < j; ++k) s -= A(i, k) * A(j, k);
+      A(i, j) = s / d;
+    }
+  }
+  for (int i = 0; i < n; ++i) {  // L y = b
+    double s = b[i];
+    for (int k = 0; k < i; ++k) s -= A(i, k) * b[k];
+    b[i] = s / A(i, i);
+  }
+  for (int i = n - 1; i >= 0; --i) {  // L^T x = y
+    double s = b[i];
+    for (int k = i + 1; k < n; ++k) s -= A(k, i) * b[k];
+    b[i] = s / A(i, i);
+  }
+  return true;
+}
+
+}  // namespace
+
 Plant::Plant(const RobotDynamics& robot) : robot_(robot) {
   const int nq = robot_.nq(), nv = robot_.nv();
   D_bar_ = MatrixXd::Zero(nv, nv);
-  bias_ = rhs_ = v_ = v_dot_ = VectorXd::Zero(nv);
+  bias_ = v_ = v_dot_ = VectorXd::Zero(nv);
   q_ = VectorXd::Zero(nq);
   k1_ = k2_ = k3_ = k4_ = stage_ = VectorXd::Zero(state_size());
   l_p_ = robot_.l_p();
@@ -17,10 +51,8 @@ Plant::Plant(const RobotDynamics& robot) : robot_(robot) {
 void Plant::forward_dynamics(const VectorXd& q, const VectorXd& v, const VectorXd& tau,
                              const double* tau_d, VectorXd& v_dot) {
   robot_.mass_and_bias(q, v, D_bar_, bias_);
-  rhs_ = tau - bias_ - Eigen::Map<const VectorXd>(tau_d, v.size());  // E_bar = I (eq 18)
-  llt_.compute(D_bar_);
-  if (llt_.info() != Eigen::Success) throw std::domain_error("D_bar is not positive definite");
-  v_dot = llt_.solve(rhs_);
+  v_dot = tau - bias_ - Eigen::Map<const VectorXd>(tau_d, v.size());  // E_bar = I (eq 18)
+  if (!cholesky_solve(D_bar_, v_dot)) throw std::domain_error("D_bar is not positive definite");
 }
 
 void Plant::derivative(const VectorXd& x, const VectorXd& tau, const double* tau_d,

@@ -3,8 +3,6 @@
 // held, on the state x = [q (3+n), v (2+n), p_ml] (p_ml = integral of u: the odometry, eq 21).
 #pragma once
 
-#include <Eigen/Cholesky>
-
 #include "robot_dynamics.hpp"
 
 namespace mobman {
@@ -29,8 +27,7 @@ class Plant {
   RobotDynamics robot_;
   double l_p_;
   MatrixXd D_bar_;
-  VectorXd bias_, rhs_, q_, v_, v_dot_, k1_, k2_, k3_, k4_, stage_;
-  Eigen::LLT<MatrixXd> llt_;
+  VectorXd bias_, q_, v_, v_dot_, k1_, k2_, k3_, k4_, stage_;
 };
 
 }  // namespace mobman

@@ -77,35 +77,43 @@ def robot_dynamics(robot: MobileManipulator) -> _core.RobotDynamics:
     _check_base_chain(folded, base)
     data = folded.createData()
     pin.forwardKinematics(folded, data, pin.neutral(folded))
-    to_O = pin.SE3(np.eye(3), np.array([robot.description.l_p, 0.0, 0.0]))  # O -> h_p
     yaw = base[2]
-    body = folded.inertias[yaw]
+    # new frame -> old frame of each joint: the base's moves from h_p back to O; a joint about
+    # (along) -e_k turns by pi about another axis so that it is about +e_k, an aligned joint
+    # type (cheaper in Pinocchio); what hangs on a joint is re-expressed in its new frame.
+    to_old = {yaw: pin.SE3(np.eye(3), np.array([robot.description.l_p, 0.0, 0.0]))}
+    identity = pin.SE3.Identity()
     offset = sum((np.asarray(folded.jointPlacements[j].translation) for j in base),
                  np.zeros(3))
-    kinds, axes, parents, placements = [_PLANAR], [np.zeros(3)], [0], [pin.SE3(np.eye(3),
-                                                                               offset)]
-    bodies = [pin.Inertia(body.mass, np.asarray(body.lever) + to_O.translation,
-                          np.asarray(body.inertia))]
+    kinds, axes, parents = [_PLANAR], [np.zeros(3)], [0]
+    placements = [pin.SE3(np.eye(3), offset)]
+    bodies = [to_old[yaw].act(folded.inertias[yaw])]
     new_id = {yaw: 1}
     for jid in range(yaw + 1, folded.njoints):  # depth-first order: parents come first
         motion = np.asarray(data.joints[jid].S).reshape(-1)  # [linear, angular], constant
         revolute = bool(np.abs(motion[3:]).max() > 0)
-        kinds.append(_REVOLUTE if revolute else _PRISMATIC)
-        axes.append(motion[3:] if revolute else motion[:3])
+        axis = motion[3:] if revolute else motion[:3]
         parent = folded.parents[jid]
         if parent not in new_id:
             raise ParameterError("joints", folded.names[jid], "joints on the chassis or the arm "
                                  "(not on the x or y base joint), for the compiled engine")
+        placement = to_old.get(parent, identity) * folded.jointPlacements[jid]
+        flip = _flip_to_positive(axis)
+        if flip is not None:
+            placement = placement * flip
+            to_old[jid] = flip.inverse()
+            axis = -axis
+        kinds.append(_REVOLUTE if revolute else _PRISMATIC)
+        axes.append(axis)
         parents.append(new_id[parent])
-        placement = folded.jointPlacements[jid]
-        placements.append(to_O * placement if parent == yaw else placement)
-        bodies.append(folded.inertias[jid])
+        placements.append(placement)
+        bodies.append(to_old.get(jid, identity).act(folded.inertias[jid]))
         new_id[jid] = len(kinds)
     ee = folded.frames[folded.getFrameId(robot.description.ee_frame)]
     if ee.parentJoint not in new_id:
         raise ParameterError("ee_frame", robot.description.ee_frame, "a frame on the chassis or "
                              "the arm (not on the x or y base joint)")
-    ee_placement = to_O * ee.placement if ee.parentJoint == yaw else ee.placement
+    ee_placement = to_old.get(ee.parentJoint, identity) * ee.placement
     # planar: q [x_O, y_O, cos, sin], v [vx, vy, omega]; every other joint one coordinate
     arm = [new_id[folded.getJointId(n)] for n in robot.description.arm_joints]
     return _core.RobotDynamics(
@@ -120,6 +128,16 @@ def robot_dynamics(robot: MobileManipulator) -> _core.RobotDynamics:
         arm_q=[2 + j for j in arm], arm_v=[1 + j for j in arm],
         l_p=float(robot.description.l_p), wheel_inertia=_wheel_spin_inertia(robot),
     )
+
+
+def _flip_to_positive(axis: np.ndarray) -> pin.SE3 | None:
+    """A half turn R with R e_k = -e_k when ``axis`` is -e_k (else None): the joint about
+    (along) -e_k in frame F is the one about +e_k in frame F R."""
+    k = int(np.argmax(np.abs(axis)))
+    if not (np.isclose(axis[k], -1.0, rtol=0.0, atol=1e-15)
+            and np.abs(np.delete(axis, k)).max() == 0.0):
+        return None
+    return pin.SE3(pin.AngleAxis(np.pi, np.eye(3)[(k + 1) % 3]).matrix(), np.zeros(3))
 
 
 def _check_base_chain(model: pin.Model, base: list[int]) -> None:
