@@ -89,21 +89,26 @@ class RobustGPI(Controller):
                 ) -> ControlOutput:
         e = measurement.p - reference.p
         betas, omega, zeta, p = self._gains(e)
-        b0, b1, b2, b3, b4 = betas.T
-        A = b0 / b4
-        B = (b1 - A) / b4
-        C = b2 - b3 * b4 - B
         h = 0.5 * self.dt
-        J, I_A, I_B, x = self.states
-        if self.started:  # Tustin on J' = A e, I_A' = J, I_B' = B e, x' = -b4 x + e
-            g_A, g_J, g_B, g_e = self.integrands
-            J_new = J + h * (A * e + g_A)
-            I_A += h * (J_new + g_J)
-            J[:] = J_new
-            I_B += h * (B * e + g_B)
-            x[:] = ((1.0 - b4 * h) * x + h * (e + g_e)) / (1.0 + b4 * h)
-        self.integrands[:] = (A * e, J, B * e, e)
+        # per axis on Python floats: a handful of axes is too few for numpy's per-call cost
+        J, I_A, I_B, x = self.states.tolist()
+        g_A, g_J, g_B, g_e = self.integrands.tolist()
+        w = []
+        for i, ((b0, b1, b2, b3, b4), ei) in enumerate(zip(betas.tolist(), e.tolist())):
+            A = b0 / b4
+            B = (b1 - A) / b4
+            C = b2 - b3 * b4 - B
+            f_A, f_B = A * ei, B * ei
+            if self.started:  # Tustin on J' = A e, I_A' = J, I_B' = B e, x' = -b4 x + e
+                J_new = J[i] + h * (f_A + g_A[i])
+                I_A[i] += h * (J_new + g_J[i])
+                J[i] = J_new
+                I_B[i] += h * (f_B + g_B[i])
+                x[i] = ((1.0 - b4 * h) * x[i] + h * (ei + g_e[i])) / (1.0 + b4 * h)
+            g_A[i], g_J[i], g_B[i], g_e[i] = f_A, J[i], f_B, ei
+            w.append(-(b3 * ei + I_A[i] + I_B[i] + C * x[i]))  # eq 25 through K(s)
+        self.states[:] = (J, I_A, I_B, x)
+        self.integrands[:] = (g_A, g_J, g_B, g_e)
         self.started = True
-        w = -(b3 * e + I_A + I_B + C * x)  # eq 25 through K(s)
-        tau = self.model.reduced_mass(measurement.q) @ w  # eq 27
+        tau = self.model.reduced_mass(measurement.q) @ np.array(w)  # eq 27
         return ControlOutput(tau, {"omega": omega, "zeta": zeta, "P": p})

@@ -8,14 +8,15 @@ namespace mobman {
 namespace {
 
 // Solve A x = b for a symmetric positive definite A by Cholesky (A = L L^T), in place (L in
-// A's lower triangle, x in b); false when A is not positive definite. Plain loops: at these
-// sizes Eigen's blocked LLT costs several times more.
+// A's lower triangle, x in b); false when A is not positive definite (NaN goes on through, for
+// the loop's divergence check to name). Plain loops: at these sizes Eigen's blocked LLT costs
+// several times more.
 bool cholesky_solve(MatrixXd& A, VectorXd& b) {
   const int n = static_cast<int>(A.rows());
   for (int j = 0; j < n; ++j) {
     double d = A(j, j);
     for (int k = 0; k < j; ++k) d -= A(j, k) * A(j, k);
-    if (!(d > 0.0)) return false;
+    if (d <= 0.0) return false;
     d = std::sqrt(d);
     A(j, j) = d;
     for (int i = j + 1; i < n; ++i) {

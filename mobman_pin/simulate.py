@@ -422,11 +422,13 @@ class _PythonLoop:
         dt = controller.dt
         substeps = sample.tau_d.shape[1] // 2
         cartesian = isinstance(reference, KinematicLoop)
+        p_index = np.r_[nq + nv, 2:nq]  # p = [p_ml, phi, q1..qn] (eq 21) in x
+        diagnostic_names = list(enumerate(controller.diagnostics))
         for i in range(n):
             k = k0 + i
             t = k * dt
-            q, v = x[:nq].copy(), x[nq:nq + nv].copy()
-            p = np.concatenate([x[-1:], q[2:]])  # p = [p_ml, phi, q1..qn] (eq 21)
+            out.q[i], out.v[i], out.p[i] = x[:nq], x[nq:nq + nv], x[p_index]
+            q, v, p = out.q[i], out.v[i], out.p[i]  # rows of the output: x moves on
             p_meas, q_meas, v_meas = p, q, v
             if sample.noise is not None:  # the same noise on phi in p and in q
                 n_p, n_v = sample.noise[i]
@@ -447,17 +449,21 @@ class _PythonLoop:
             tau, diagnostics = _control_input(controller, t, k, measurement, ref, nv)
             if limits is not None:
                 tau = np.minimum(np.maximum(tau, -limits), limits)
-            bad = np.flatnonzero(~np.isfinite(tau))
-            if bad.size:
-                return i, _BAD_INPUT, int(bad[0]), float(tau[bad[0]])
-            out.q[i], out.v[i], out.p[i], out.p_ref[i], out.tau[i] = q, v, p, ref.p, tau
-            for j, name in enumerate(controller.diagnostics):
-                if name in diagnostics:
-                    out.diagnostics[i, j] = diagnostics[name]
+            if not math.isfinite(tau.sum()):  # (a sum of finite values can overflow too)
+                bad = np.flatnonzero(~np.isfinite(tau))
+                if bad.size:
+                    return i, _BAD_INPUT, int(bad[0]), float(tau[bad[0]])
+            out.p_ref[i], out.tau[i] = ref.p, tau
+            if k % stride == 0:  # diagnostics are recorded only
+                for j, name in diagnostic_names:
+                    if name in diagnostics:
+                        out.diagnostics[i, j] = diagnostics[name]
             if k == n_ticks:
                 return i + 1, _OK, 0, 0.0
             self.advance(x, tau, sample.tau_d[i], substeps, dt / substeps)
-            if not (np.isfinite(x).all() and np.abs(x[nq:nq + nv]).max() <= velocity_limit):
+            slow_enough = np.abs(x[nq:nq + nv]).max() <= velocity_limit  # False for NaN
+            # a finite sum means finite entries (the exact check only when it overflows)
+            if not (slow_enough and (math.isfinite(x.sum()) or np.isfinite(x).all())):
                 return i + 1, _DIVERGED, 0, 0.0
         return n, _OK, 0, 0.0
 
@@ -498,28 +504,33 @@ def _control_input(controller: Controller, t: float, k: int, measurement: Measur
                    ref: ReferenceSample, nv: int) -> tuple[np.ndarray, Any]:
     """tau (nv,) and the diagnostics from the controller, or a ParameterError that says what
     it should have returned. A bare array (or sequence) of nv numbers is taken as tau."""
-    where = f"{controller.name}.compute() at tick {k} (t = {t:g} s)"
     try:
         output = controller.compute(t, measurement, ref)
     except TypeError as exc:
         if measurement.v is None and "NoneType" in str(exc):
             raise ParameterError(f"{type(controller).__name__}.measures_velocity", False,
                                  "True to be given measurement.v (it is None for a controller "
-                                 "that measures positions only)", hint=f"{where}: {exc}") from exc
+                                 "that measures positions only)",
+                                 hint=f"{_where(controller, t, k)}: {exc}") from exc
         raise
-    diagnostics: Any = {}
-    if isinstance(output, ControlOutput):
+    if type(output) is ControlOutput:
         tau, diagnostics = output.tau, output.diagnostics
+        if type(tau) is np.ndarray and tau.shape == (nv,) and tau.dtype == np.float64:
+            return tau, diagnostics  # the usual case, checked cheaply
     else:
-        tau = output
+        tau, diagnostics = output, {}
     try:
         tau = np.asarray(tau, dtype=float)
     except (TypeError, ValueError):
         tau = None
     if tau is None or tau.shape != (nv,):
-        raise ParameterError(where, _describe(output),
+        raise ParameterError(_where(controller, t, k), _describe(output),
                              f"ControlOutput(tau) or an array tau of shape ({nv},) [N, N m]")
     return tau, diagnostics
+
+
+def _where(controller: Controller, t: float, k: int) -> str:
+    return f"{controller.name}.compute() at tick {k} (t = {t:g} s)"
 
 
 def _take(chunk: _Chunk, sample: _Sample, done: int, k0: int, dt: float, stride: int,
