@@ -20,6 +20,7 @@ import time
 import numpy as np
 
 from mobman_pin import _compiled
+from mobman_pin.controllers.base import Controller, ControlOutput
 from mobman_pin.controllers.gpi import RobustGPI
 from mobman_pin.model import MobileManipulator
 from mobman_pin.scenarios import SCENARIOS, get_scenario, run_scenario
@@ -98,13 +99,23 @@ class _UserGPI(RobustGPI):
     """A user's own controller (a subclass is not a built-in): runs through the hybrid path."""
 
 
+class _JointPD(Controller):
+    """The README's controller of one's own: a joint PD, no model."""
+
+    name, measures_velocity = "joint-pd", True
+
+    def compute(self, t, m, r):
+        return ControlOutput(50.0 * (r.p - m.p) + 5.0 * (r.dp - m.v))
+
+
 def hybrid() -> None:
     robot = MobileManipulator.from_params("table2")
     print("\na user's controller (scenario 2, 40 s):")
-    for engine in ("python", "auto"):
-        result = run_scenario("scenario2", controller=_UserGPI(robot), engine=engine)
-        print(f"  {result.engine:<8} {result.wall_time_s:6.2f} s  "
-              f"{result.duration / result.wall_time_s:5.1f}x real time")
+    for make in (lambda: _UserGPI(robot), _JointPD):
+        for engine in ("python", "auto"):
+            result = run_scenario("scenario2", controller=make(), engine=engine)
+            print(f"  {type(make()).__name__:<9} {result.engine:<8} {result.wall_time_s:6.2f} s"
+                  f"  {result.duration / result.wall_time_s:5.1f}x real time")
 
 
 def sweep(runs: int) -> None:
