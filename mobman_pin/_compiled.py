@@ -130,6 +130,19 @@ def robot_dynamics(robot: MobileManipulator) -> _core.RobotDynamics:
     )
 
 
+def unsupported(robot: MobileManipulator) -> str:
+    """Why the core cannot run ``robot`` ("" when it can): its base must be the chain that one
+    planar joint replaces (every robot built by this package's registry is)."""
+    model = robot.model
+    wheels = [model.getJointId(w.joint) for w in robot.description.wheels]
+    folded = pin.buildReducedModel(model, wheels, pin.neutral(model)) if wheels else model
+    try:
+        _check_base_chain(folded, [folded.getJointId(n) for n in robot.description.base_joints])
+    except ParameterError as exc:
+        return str(exc)
+    return ""
+
+
 def _flip_to_positive(axis: np.ndarray) -> pin.SE3 | None:
     """A half turn R with R e_k = -e_k when ``axis`` is -e_k (else None): the joint about
     (along) -e_k in frame F is the one about +e_k in frame F R."""

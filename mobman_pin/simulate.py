@@ -171,7 +171,7 @@ def simulate(plant: MobileManipulator, controller: Controller,
     if disturbance is not None and not isinstance(disturbance, Disturbance):
         raise ParameterError("disturbance", type(disturbance).__name__,
                              "a Disturbance (FunctionDisturbance wraps a function) or None")
-    chosen = _choose_engine(engine, controller, reference, disturbance)
+    chosen = _choose_engine(engine, plant, controller, reference, disturbance)
 
     rng = np.random.default_rng(_seed(seed))
     stride = max(1, int(round(record_period / dt)))
@@ -180,7 +180,7 @@ def simulate(plant: MobileManipulator, controller: Controller,
         reference.reset(np.concatenate([[0.0], q[2:]]))
     x = np.concatenate([q, v, [0.0]])  # the plant state [q, v, p_ml]
     tables = _Tables(reference, disturbance, noise if noise.any() else None, rng, dt, substeps,
-                     nv)
+                     nv, path_ahead=chosen == "compiled")
     if chosen == "compiled":
         loop: _PythonLoop | _CompiledLoop = _CompiledLoop(plant, controller, reference)
     else:
@@ -246,15 +246,26 @@ def _builtin_disturbance(disturbance: Disturbance) -> bool:
     return type(disturbance) in _BUILTIN_DISTURBANCES
 
 
-def _choose_engine(engine: str, controller: Controller, reference: JointReference | KinematicLoop,
-                   disturbance: Disturbance | None) -> str:
+def _choose_engine(engine: str, plant: MobileManipulator, controller: Controller,
+                   reference: JointReference | KinematicLoop, disturbance: Disturbance | None
+                   ) -> str:
     """``"compiled"``, ``"hybrid"`` or ``"python"`` for the requested ``engine``."""
     if engine not in ENGINES:
         raise ParameterError("engine", engine, f"one of {', '.join(ENGINES)}")
     if engine == "python" or (engine == "auto" and not _compiled.available()):
         return "python"
     _compiled.require()
+    why = _compiled.unsupported(plant)
+    if why:
+        if engine == "compiled":
+            raise ParameterError("engine", "compiled", "a plant the compiled core can run",
+                                 hint=why)
+        return "python"
     pieces = _python_pieces(controller, reference, disturbance)
+    model = getattr(controller, "model", None)
+    if isinstance(model, MobileManipulator) and model is not plant \
+            and _compiled.unsupported(model):
+        pieces.append(f"the controller's model {_label(controller)}")
     if engine == "compiled" and pieces:
         raise ParameterError("engine", "compiled", "pieces that all have a compiled twin",
                              hint=f"{', '.join(pieces)} runs in Python only: use engine='auto' "
@@ -278,16 +289,21 @@ class _Tables:
 
     def __init__(self, reference: JointReference | KinematicLoop,
                  disturbance: Disturbance | None, noise_std: np.ndarray | None,
-                 rng: np.random.Generator, dt: float, substeps: int, nv: int) -> None:
+                 rng: np.random.Generator, dt: float, substeps: int, nv: int, *,
+                 path_ahead: bool) -> None:
         self.reference, self.disturbance, self.noise_std = reference, disturbance, noise_std
+        self.path_ahead = path_ahead  # the Python loop's kinematic loop evaluates its own path
         self.rng, self.dt, self.substeps, self.nv = rng, dt, substeps, nv
         self.stage_offsets = np.arange(2 * substeps + 1) * (0.5 * dt / substeps)
 
     def chunk(self, k0: int, n: int) -> _Sample:
         ts = np.arange(k0, k0 + n) * self.dt
         if isinstance(self.reference, KinematicLoop):
-            h_ref, hd_ref, _ = _sampled(self.reference.path, ts, (3,), "path")
-            reference = np.stack([h_ref, hd_ref], axis=1)
+            if self.path_ahead:
+                h_ref, hd_ref, _ = _sampled(self.reference.path, ts, (3,), "path")
+                reference = np.stack([h_ref, hd_ref], axis=1)
+            else:
+                reference = np.zeros((n, 2, 3))
         else:
             reference = np.stack(_sampled(self.reference, ts, (self.nv,), "reference"), axis=1)
         stages = (ts[:, None] + self.stage_offsets).reshape(-1)

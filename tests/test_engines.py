@@ -208,3 +208,17 @@ def test_memory_flat_over_many_runs() -> None:
     runs(1000)
     after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     assert after - before < 20_000  # kB
+
+
+def test_a_base_the_core_cannot_fold_runs_in_python() -> None:
+    """A base whose x link carries mass is no planar joint: auto runs python, compiled says why."""
+    import pinocchio as pin
+
+    robot = MobileManipulator.from_params("table2")
+    x_joint = robot.model.getJointId(robot.description.base_joints[0])
+    robot.model.inertias[x_joint] = pin.Inertia(1.0, np.zeros(3), np.eye(3) * 0.01)
+    reference = BezierReference.constant([0.0, 0.0, 0.1, 0.2, 0.3])
+    result = simulate(robot, RobustGPI(robot), reference, duration=0.05)
+    assert result.engine == "python"
+    with pytest.raises(ParameterError, match="base_joints"):
+        simulate(robot, RobustGPI(robot), reference, duration=0.05, engine="compiled")
