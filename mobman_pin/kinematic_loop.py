@@ -60,8 +60,8 @@ class KinematicLoop:
 
     def advance(self, q: np.ndarray, dt: float, h_ref: np.ndarray, hd_ref: np.ndarray
                 ) -> ReferenceSample:
-        """:meth:`step` with the path sample h*(t) (3,) [m], ḣ*(t) (3,) [m/s] given (the
-        simulator samples the path ahead, in chunks)."""
+        """:meth:`step` with the path sample h*(t) (3,) [m], ḣ*(t) (3,) [m/s] given, e.g. from
+        ``path.sample`` over many ticks (as the compiled engine's twin takes it)."""
         if self._p_ref is None:
             raise ParameterError("KinematicLoop", "not reset", "reset(p0) before step()")
         h, J = self.model.ee_position_and_jacobian(q)
