@@ -70,9 +70,7 @@ def robot_dynamics(robot: MobileManipulator) -> _core.RobotDynamics:
     configuration (eq 16 becomes a constant selection; see cpp/robot_dynamics.hpp).
     """
     require()
-    model = robot.model
-    wheels = [model.getJointId(w.joint) for w in robot.description.wheels]
-    folded = pin.buildReducedModel(model, wheels, pin.neutral(model)) if wheels else model
+    folded = _wheels_folded(robot)
     base = [folded.getJointId(n) for n in robot.description.base_joints]
     _check_base_chain(folded, base)
     data = folded.createData()
@@ -133,14 +131,19 @@ def robot_dynamics(robot: MobileManipulator) -> _core.RobotDynamics:
 def unsupported(robot: MobileManipulator) -> str:
     """Why the core cannot run ``robot`` ("" when it can): its base must be the chain that one
     planar joint replaces (every robot built by this package's registry is)."""
-    model = robot.model
-    wheels = [model.getJointId(w.joint) for w in robot.description.wheels]
-    folded = pin.buildReducedModel(model, wheels, pin.neutral(model)) if wheels else model
+    folded = _wheels_folded(robot)
     try:
         _check_base_chain(folded, [folded.getJointId(n) for n in robot.description.base_joints])
     except ParameterError as exc:
         return str(exc)
     return ""
+
+
+def _wheels_folded(robot: MobileManipulator) -> pin.Model:
+    """``robot``'s model with its wheel joints locked: their bodies join the chassis."""
+    model = robot.model
+    wheels = [model.getJointId(w.joint) for w in robot.description.wheels]
+    return pin.buildReducedModel(model, wheels, pin.neutral(model)) if wheels else model
 
 
 def _flip_to_positive(axis: np.ndarray) -> pin.SE3 | None:
