@@ -7,6 +7,30 @@ import pytest
 
 import mobman_pin as mm
 
+
+def rk4_energy_drift(robot: mm.MobileManipulator, q: np.ndarray, v: np.ndarray, dt: float,
+                     steps: int) -> float:
+    """Relative drift of K + P over ``steps`` RK4 steps of dt [s] of the unforced reduced
+    dynamics (eq 18 with tau = 0) from (q, v): what the energy tests bound."""
+    zero = np.zeros(robot.nv)
+
+    def f(q, v):
+        return robot.S(q) @ v, robot.forward_dynamics(q, v, zero)
+
+    def energy(q, v):
+        return robot.kinetic_energy(q, v) + robot.potential_energy(q)
+
+    e0 = energy(q, v)
+    for _ in range(steps):
+        k1q, k1v = f(q, v)
+        k2q, k2v = f(q + dt / 2 * k1q, v + dt / 2 * k1v)
+        k3q, k3v = f(q + dt / 2 * k2q, v + dt / 2 * k2v)
+        k4q, k4v = f(q + dt * k3q, v + dt * k3v)
+        q = q + dt / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
+        v = v + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+    return abs(energy(q, v) - e0) / abs(e0)
+
+
 ROBOT_IDS = ["table2", "table3", "table2-physical", "tiago-3dof"]
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import rk4_energy_drift
 
 import mobman_pin as mm
 
@@ -98,29 +99,11 @@ def test_wheel_torques_are_eq3_transposed(paper_robot, rng):
     assert tau[0] * v[0] + tau[1] * v[1] == pytest.approx(tau_l * omega_l + tau_r * omega_r)
 
 
-def _rk4_energy_drift(robot, q, v, dt, steps):
-    def f(q, v):
-        return robot.S(q) @ v, robot.forward_dynamics(q, v, np.zeros(5))
-
-    def energy(q, v):
-        return robot.kinetic_energy(q, v) + robot.potential_energy(q)
-
-    e0 = energy(q, v)
-    for _ in range(steps):
-        k1q, k1v = f(q, v)
-        k2q, k2v = f(q + dt / 2 * k1q, v + dt / 2 * k1v)
-        k3q, k3v = f(q + dt / 2 * k2q, v + dt / 2 * k2v)
-        k4q, k4v = f(q + dt * k3q, v + dt * k3v)
-        q = q + dt / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
-        v = v + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
-    return abs(energy(q, v) - e0) / abs(e0)
-
-
 def test_energy_is_conserved_without_input(robot, rng):
     """K + P along the unforced reduced dynamics (RK4, 1 ms, 2 s): relative drift < 1e-6."""
     q = robot.random_configuration(rng)
     v = np.array([0.4, 0.8, 1.0, -0.8, 1.2])
-    assert _rk4_energy_drift(robot, q, v, dt=1e-3, steps=2000) < 1e-6
+    assert rk4_energy_drift(robot, q, v, dt=1e-3, steps=2000) < 1e-6
 
 
 def test_kinetic_energy_is_half_vT_Dbar_v(robot, rng):

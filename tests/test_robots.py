@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import rk4_energy_drift
 
 import mobman_pin as mm
 from mobman_pin.cli import main
@@ -118,23 +119,7 @@ def test_energy_is_conserved_without_input(any_robot, rng, request):
     robot = any_robot
     dt, horizon = _ENERGY_STEP.get(request.node.callspec.params["any_robot"], (1e-3, 2.0))
     q, v = robot.home(), 0.3 * rng.normal(size=robot.nv)
-    zero = np.zeros(robot.nv)
-
-    def f(q, v):
-        return robot.S(q) @ v, robot.forward_dynamics(q, v, zero)
-
-    def energy(q, v):
-        return robot.kinetic_energy(q, v) + robot.potential_energy(q)
-
-    e0 = energy(q, v)
-    for _ in range(round(horizon / dt)):
-        k1q, k1v = f(q, v)
-        k2q, k2v = f(q + dt / 2 * k1q, v + dt / 2 * k1v)
-        k3q, k3v = f(q + dt / 2 * k2q, v + dt / 2 * k2v)
-        k4q, k4v = f(q + dt * k3q, v + dt * k3v)
-        q = q + dt / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
-        v = v + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
-    assert abs(energy(q, v) - e0) / abs(e0) < 1e-6
+    assert rk4_energy_drift(robot, q, v, dt, round(horizon / dt)) < 1e-6
 
 
 def test_bad_sizes_name_the_robots_sizes(registry):
