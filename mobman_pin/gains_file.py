@@ -2,7 +2,8 @@
 
 One table per controller (pd, gpi, bspline), each key a keyword argument of that controller's
 class (:func:`~mobman_pin.scenarios.controller_options`), each value a number (every axis) or
-five numbers, one per axis in the order linear, angular, q1, q2, q3::
+one number per axis in the order linear, angular, q1, ..., qn (five on the paper's robot, ten on
+TIAGo; :func:`check_gains` checks the count against the robot)::
 
     [pd]                       # eq 41
     kp = 400.0                 # [1/s^2], every axis
@@ -42,7 +43,8 @@ def _is_number(x: object) -> bool:
 
 
 def load_gains(path: str | Path) -> Gains:
-    """Read a gain file: controller name -> {gain: a number or a list of five numbers}.
+    """Read a gain file: controller name -> {gain: a number or a list of numbers, one per
+    axis} (the count is checked against a robot by :func:`check_gains`).
 
     Raises ParameterError naming the file, the controller and the key that is wrong.
     """
@@ -67,10 +69,11 @@ def load_gains(path: str | Path) -> Gains:
                 raise ParameterError(field, value, f"a gain of {name}: one of {', '.join(allowed)}",
                                      hint="weights files go with --weights" if key == "weights"
                                      else "")
-            if not (_is_number(value) or (isinstance(value, list) and len(value) == len(AXES)
+            if not (_is_number(value) or (isinstance(value, list) and len(value) > 2
                                           and all(_is_number(x) for x in value))):
-                raise ParameterError(field, value, f"a finite number or a list of {len(AXES)} "
-                                     f"of them ({', '.join(AXES)})")
+                raise ParameterError(field, value, "a finite number or a list of them, one per "
+                                     f"axis (linear, angular, q1 .. qn: {len(AXES)} on the "
+                                     "paper's robot)")
         gains[name] = dict(table)
     return gains
 

@@ -319,6 +319,37 @@ class MobileManipulator:
         return ("linear", "angular", *(f"q{k + 1}" for k in range(self._n)))
 
     @property
+    def axis_units(self) -> tuple[str, ...]:
+        """Units of the controlled positions (nv,): m (linear), rad (angular), then rad for a
+        revolute arm joint and m for a prismatic one."""
+        model, data = self.model, self.model.createData()
+        pin.forwardKinematics(model, data, pin.neutral(model))  # sets each joint's subspace S
+        angular = (np.abs(np.asarray(data.joints[model.getJointId(name)].S)[3:]).max()
+                   for name in self.arm_joints)  # S = [linear; angular], one column
+        return ("m", "rad", *("rad" if turns > 0 else "m" for turns in angular))
+
+    def digest(self) -> str:
+        """The first 16 hex digits of a SHA-256 over what the dynamics depend on: every joint's
+        type, placement and limits, every body's inertia, the end-effector frame and the
+        description (wheels, r, c, l_p, arm joints). Two robots with equal digests simulate
+        alike; a sweep stores it to notice a URDF or example-robot-data that changed."""
+        import hashlib
+
+        model, digest = self.model, hashlib.sha256()
+        for i in range(model.njoints):
+            digest.update(f"{model.names[i]}:{model.joints[i].shortname()}:".encode())
+            digest.update(model.jointPlacements[i].homogeneous.tobytes())
+            inertia = model.inertias[i]
+            digest.update(np.array([inertia.mass, *inertia.lever]).tobytes())
+            digest.update(np.asarray(inertia.inertia).tobytes())
+        for limits in (model.lowerPositionLimit, model.upperPositionLimit, model.velocityLimit,
+                       model.effortLimit):
+            digest.update(np.asarray(limits).tobytes())
+        digest.update(model.frames[self._ee].placement.homogeneous.tobytes())
+        digest.update(repr(self.description).encode())
+        return digest.hexdigest()[:16]
+
+    @property
     def position_limits(self) -> np.ndarray:
         """Arm joint position limits (n, 2): [lower, upper] [rad or m], from the URDF;
         ±inf for continuous joints."""

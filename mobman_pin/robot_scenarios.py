@@ -21,8 +21,8 @@ them. For any other robot the same scenarios are built by these documented rules
 - **Cartesian paths** (scenarios 3-4, eqs 45-46): the paper's path moved by ``h(q0) -
   h_paper(Q0)``, so it lies relative to the robot's start end-effector position as the paper's
   path lies relative to the paper's (1.1 m off its start in scenario 3, 0.4 m in scenario 4);
-- **plant mismatch**: every body's mass and inertia scaled by one factor drawn uniformly in
-  ±fraction (lengths kept: the URDF's geometry is the robot's).
+- **plant mismatch**: each body's mass and rotational inertia scaled by one factor of its own,
+  drawn uniformly in ±fraction (lengths kept: the URDF's geometry is the robot's).
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ from .references import AxisProfile, BezierReference, SinusoidalPath, axis_names
 
 __all__ = ["SCENARIO1_MOVE", "SCENARIO2_MOVES", "LIMIT_MARGIN", "PAPER_ROBOTS", "is_paper_robot",
            "arm_targets", "joint_reference", "disturbance_scales", "disturbance", "cartesian_path",
-           "perturb_robot"]
+           "mass_factors", "scale_masses", "perturb_robot"]
 
 #: Scenario 1: each arm joint moves once by this fraction of its span (1 s to 8 s).
 SCENARIO1_MOVE = 0.1
@@ -146,21 +146,37 @@ def cartesian_path(scenario: str, robot: MobileManipulator, q0: np.ndarray) -> S
     return dataclasses.replace(path, offset=tuple(np.add(path.offset, shift).tolist()))
 
 
-def perturb_robot(robot: MobileManipulator, fraction: float, seed: int) -> MobileManipulator:
-    """``robot`` with every body's mass and rotational inertia scaled by one factor drawn
-    uniformly in [1 - fraction, 1 + fraction] (centres of mass and lengths kept), from
-    ``seed``; deterministic. Its model is named ``NAME~FRACTION@SEED`` (a run's plant label)."""
+def mass_factors(robot: MobileManipulator, fraction: float, seed: int) -> np.ndarray:
+    """One factor per body of ``robot``'s Pinocchio model (njoints,), each uniform in
+    [1 - fraction, 1 + fraction], drawn from ``seed`` in the model's joint order; deterministic."""
     from .simulate import _seed
 
-    if not (isinstance(fraction, (int, float)) and 0 <= fraction < 1):
+    if isinstance(fraction, bool) or not isinstance(fraction, (int, float)) \
+            or not 0 <= fraction < 1:
         raise ParameterError("mismatch", fraction, "a fraction in [0, 1)")
     rng = np.random.default_rng(_seed(seed))
+    return np.array([1 + rng.uniform(-fraction, fraction) for _ in range(robot.model.njoints)])
+
+
+def scale_masses(robot: MobileManipulator, factors: np.ndarray, label: str) -> MobileManipulator:
+    """``robot`` with body i's mass and rotational inertia multiplied by ``factors[i]``
+    (centres of mass and lengths kept); its model is named ``NAME~LABEL``."""
+    factors = np.asarray(factors, dtype=float)
+    if factors.shape != (robot.model.njoints,) or not np.all(factors > 0):
+        raise ParameterError("factors", factors.tolist(), f"{robot.model.njoints} numbers > 0, "
+                             "one per body of the model")
     model = pin.Model(robot.model)
-    model.name = f"{robot.model.name}~{fraction:g}@{seed}"  # as perturb_params names a set
-    for i in range(model.njoints):
+    model.name = f"{robot.model.name}~{label}"
+    for i, factor in enumerate(factors):
         body = model.inertias[i]
-        factor = 1 + rng.uniform(-fraction, fraction)
         model.inertias[i] = pin.Inertia(body.mass * factor, body.lever,
                                         np.asarray(body.inertia) * factor)
     visuals = None if robot._visual_source is None else (lambda: robot.visual_model)
     return MobileManipulator(model, robot.description, urdf=robot.urdf, visual_model=visuals)
+
+
+def perturb_robot(robot: MobileManipulator, fraction: float, seed: int) -> MobileManipulator:
+    """``robot`` with every body's mass and rotational inertia scaled by its own factor of
+    :func:`mass_factors` (centres of mass and lengths kept), from ``seed``; deterministic. Its
+    model is named ``NAME~FRACTION@SEED`` (a run's plant label, as perturb_params names a set)."""
+    return scale_masses(robot, mass_factors(robot, fraction, seed), f"{fraction:g}@{seed}")

@@ -203,6 +203,7 @@ def run_scenario(name: str, *, controller: str | Controller = "bspline",
                  gains: Mapping[str, Any] | None = None,
                  progress: bool | None = None,
                  robot: str | Path | MobileManipulator | None = None,
+                 plant: MobileManipulator | None = None,
                  saturation: str | float | Sequence[float] | None = None,
                  engine: str = "auto") -> Result:
     """Run one of the paper's scenarios.
@@ -216,6 +217,9 @@ def run_scenario(name: str, *, controller: str | Controller = "bspline",
             within its limits, scaled disturbances, the path placed relative to its end
             effector; ``mismatch`` scales its masses and inertias), without ``params`` or
             ``plant_params``.
+        plant: with a ``robot`` other than the paper's, the simulated plant (the same arm joints,
+            e.g. one of :func:`~mobman_pin.robot_scenarios.scale_masses`' draws); default:
+            ``robot``, perturbed by ``mismatch``.
         controller: a built-in name or a Controller instance (which holds its own model).
         params: the controller's nominal parameters (default: the scenario's set).
         plant_params: the simulated plant's parameters (default: the nominal ones).
@@ -245,6 +249,10 @@ def run_scenario(name: str, *, controller: str | Controller = "bspline",
                                      f"{robot.params.name} carries its parameters)")
             params, robot = robot.params, None
     if robot is None:
+        if plant is not None:
+            raise ParameterError("plant", plant.model.name if isinstance(
+                plant, MobileManipulator) else plant, "None without robot (the paper's robot "
+                "takes plant_params)")
         nominal_params = _load(scenario.params if params is None else params, "params")
         plant = _load(nominal_params if plant_params is None else plant_params, "plant_params")
         if mismatch:
@@ -261,7 +269,15 @@ def run_scenario(name: str, *, controller: str | Controller = "bspline",
                 raise ParameterError(field, value, "None with a robot other than the paper's "
                                      "(use mismatch for a different plant)")
         nominal = robot
-        plant_model = robot_scenarios.perturb_robot(robot, mismatch, seed) if mismatch else robot
+        if plant is None:
+            plant = robot_scenarios.perturb_robot(robot, mismatch, seed) if mismatch else robot
+        elif mismatch:
+            raise ParameterError("mismatch", mismatch, "0 with plant (it is the plant)")
+        elif not isinstance(plant, MobileManipulator) or plant.axes != robot.axes \
+                or plant.arm_joints != robot.arm_joints:
+            raise ParameterError("plant", getattr(plant, "arm_joints", plant), "a "
+                                 f"MobileManipulator with robot's arm joints {robot.arm_joints}")
+        plant_model = plant
         q0 = robot.home()
         path = (robot_scenarios.cartesian_path(name, robot, q0)
                 if scenario.kind == "cartesian" else None)

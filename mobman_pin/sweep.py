@@ -3,11 +3,15 @@
 Each run ``k`` of a sweep with seed ``S`` draws, from ``SeedSequence(S, spawn_key=(k,))`` (the
 k-th child of ``SeedSequence(S).spawn``), three independent streams:
 
-- the plant: every mass, length and inertia within ±``uncertainty`` of nominal
-  (:func:`mobman_pin.scenarios.perturb_params`); the controllers keep the nominal model;
-- the disturbances of eqs 36-40 (disturbed scenarios only): each term's bias and amplitude
-  multiplied by its own factor in [1 - uncertainty, 1 + uncertainty], each phase uniform in
-  [0, 2 pi) rad (:func:`draw_disturbance`);
+- the plant: on the paper's robot every mass, length and inertia within ±``uncertainty`` of
+  nominal (:func:`mobman_pin.scenarios.perturb_params`); on another robot of the registry
+  (``robot``) each body's mass and rotational inertia scaled by its own factor in
+  [1 - uncertainty, 1 + uncertainty] (:func:`mobman_pin.robot_scenarios.mass_factors`); the
+  controllers keep the nominal model;
+- the disturbances of eqs 36-40 (disturbed scenarios only; on another robot, as scaled to it by
+  :func:`mobman_pin.robot_scenarios.disturbance`): each term's bias and amplitude multiplied by
+  its own factor in [1 - uncertainty, 1 + uncertainty], each phase uniform in [0, 2 pi) rad
+  (:func:`draw_disturbance`);
 - the measurement noise of :func:`mobman_pin.simulate.simulate` (standard deviation
   ``noise_std`` [m, rad], the same for every run).
 
@@ -49,7 +53,8 @@ The output folder::
 One process at a time writes a folder: the sweep holds an exclusive ``flock`` on the folder
 itself for its whole length (the kernel drops it when the process ends, even by SIGKILL, so a
 stale lock never blocks). Every stored row is checked before it is used: its file name, the
-settings digest, the schema (keys, their order and types), the seeds and draws recomputed from
+settings digest (with the robot's model digest, :meth:`~mobman_pin.model.MobileManipulator.digest`:
+a changed URDF or example-robot-data makes another sweep), the schema (keys, their order and types), the seeds and draws recomputed from
 the settings, and the fingerprint of the code that computed it; a row that fails is left out of
 ``rows.csv`` and computed again (:attr:`SweepResult.rejected` says which and why).
 
@@ -81,13 +86,15 @@ from ._io import atomic_open, atomic_write_text
 from .errors import DivergenceError, ParameterError
 
 __all__ = ["SweepSettings", "SweepResult", "SweepInterrupted", "RunDraw", "sweep", "replay",
-           "run_seeds", "draw_disturbance", "draw_run", "run_one", "read_rows", "summarise",
+           "run_seeds", "draw_disturbance", "draw_run", "sweep_robot", "axes", "axis_units",
+           "run_one", "read_rows", "summarise",
            "summary_markdown", "code_fingerprint", "source_fingerprint", "group_size",
            "ENGINES", "MAX_RUNS", "MAX_GROUP", "CONNECT_TIMEOUT", "configure_parser", "command",
            "configure_replay_parser", "replay_command"]
 
-#: The controlled axes, in the order of mobman_pin.controllers.base.AXES (not imported here so
-#: that ``mobman --help`` does not load the controllers).
+#: The controlled axes of the paper's robot, in the order of mobman_pin.controllers.base.AXES
+#: (not imported here so that ``mobman --help`` does not load the controllers); another robot's
+#: are its ``axes``.
 AXES = ("linear", "angular", "q1", "q2", "q3")
 #: Units of the error on each axis (p_ml in [m], the angles in [rad]).
 AXIS_UNITS = {"linear": "m", "angular": "rad", "q1": "rad", "q2": "rad", "q3": "rad"}
@@ -101,6 +108,8 @@ ENGINES = ("auto", "compiled", "python")
 MAX_RUNS = 1_000_000
 #: Most (run, controller) pairs in one Dask task (see :func:`group_size`).
 MAX_GROUP = 8
+#: Panels per line of errors.png (one per axis).
+_FIGURE_COLUMNS = 5
 #: Most worker processes of the local cluster, per CPU of this machine.
 _WORKERS_PER_CPU = 4
 #: How long to wait for an existing scheduler to answer [s].
@@ -154,10 +163,14 @@ class SweepSettings:
         duration: simulated time of each run [s].
         dt: control period [s].
         disturbance_scale: multiplies the nominal disturbances of eqs 36-40 [-].
-        params: the controllers' nominal parameter set (table2 or table3).
+        params: the paper's robot's nominal parameter set (table2 or table3); None with robot.
         engine: what run_scenario runs (one of :data:`ENGINES`).
         weights: SHA-256 (hex) of the initial weights file of the bspline controller, or None
             for the shipped ones.
+        robot: None (the paper's robot of ``params``), or another robot: a registry name
+            (:func:`mobman_pin.load_robot`) or the absolute path of its .toml/.urdf file.
+        robot_digest: the robot's :meth:`~mobman_pin.model.MobileManipulator.digest` when the
+            sweep started (None without robot); a worker whose robot differs refuses to run.
     """
 
     scenario: str
@@ -167,9 +180,11 @@ class SweepSettings:
     duration: float
     dt: float
     disturbance_scale: float
-    params: str
+    params: str | None
     engine: str = "auto"
     weights: str | None = None
+    robot: str | None = None
+    robot_digest: str | None = None
 
     def __post_init__(self) -> None:
         from .params import NAMED_PARAMS
@@ -190,28 +205,62 @@ class SweepSettings:
             raise ParameterError("dt", self.dt, f"<= duration = {self.duration} s")
         object.__setattr__(self, "disturbance_scale", _check_nonnegative(
             "disturbance_scale", self.disturbance_scale, "-"))
-        if self.params not in NAMED_PARAMS:
-            raise ParameterError("params", self.params, f"one of {', '.join(NAMED_PARAMS)}")
+        self._check_robot(NAMED_PARAMS)
         if self.engine not in ENGINES:
             raise ParameterError("engine", self.engine, f"one of {', '.join(ENGINES)}")
-        if self.weights is not None and not (
-                isinstance(self.weights, str) and len(self.weights) == 64
-                and all(ch in "0123456789abcdef" for ch in self.weights)):
+        if self.weights is not None and not _is_hex(self.weights, 64):
             raise ParameterError("weights", self.weights, "None or a SHA-256 in hex")
+
+    def _check_robot(self, named_params: Sequence[str]) -> None:
+        from .robot_scenarios import PAPER_ROBOTS
+
+        if self.robot is None:
+            if self.params not in named_params:
+                raise ParameterError("params", self.params, f"one of {', '.join(named_params)}")
+            if self.robot_digest is not None:
+                raise ParameterError("robot_digest", self.robot_digest, "None without robot")
+            return
+        if not isinstance(self.robot, str) or not self.robot or self.robot in PAPER_ROBOTS:
+            raise ParameterError("robot", self.robot, "None (the paper's robot of params) or "
+                                 "another robot: a registry name or a .toml/.urdf file")
+        if self.params is not None:
+            raise ParameterError("params", self.params, "None with robot (the robot is the "
+                                 "nominal model)")
+        if not _is_hex(self.robot_digest, 16):
+            raise ParameterError("robot_digest", self.robot_digest, "16 hex digits, the "
+                                 "robot's MobileManipulator.digest()")
 
     @classmethod
     def for_scenario(cls, scenario: str, *, seed: int = 0, uncertainty: float = 0.3,
                      noise_std: float = 0.0, duration: float | None = None, dt: float = 1e-3,
                      disturbance_scale: float = 1.0, engine: str = "auto",
-                     weights: str | None = None) -> SweepSettings:
-        """Settings for ``scenario``; ``duration=None`` is the scenario's own length [s]."""
+                     weights: str | None = None, robot: str | Path | None = None
+                     ) -> SweepSettings:
+        """Settings for ``scenario``; ``duration=None`` is the scenario's own length [s].
+        ``robot``: None or table2/table3 (the paper's robot of the scenario's parameter set or
+        of the one named), or another robot of the registry or a .toml/.urdf file (loaded
+        here, for its digest)."""
+        from .registry import load_robot
+        from .robot_scenarios import PAPER_ROBOTS
         from .scenarios import get_scenario
 
         spec = get_scenario(scenario)
+        params, robot_name, robot_digest = spec.params, None, None
+        if robot is not None and str(robot) in PAPER_ROBOTS:
+            params = str(robot)
+        elif robot is not None:
+            is_file = isinstance(robot, Path) or str(robot).endswith((".toml", ".urdf"))
+            robot_name = str(Path(robot).resolve()) if is_file else str(robot)
+            params, robot_digest = None, load_robot(robot_name).digest()
         return cls(scenario=scenario, seed=seed, uncertainty=uncertainty, noise_std=noise_std,
                    duration=spec.duration if duration is None else duration, dt=dt,
-                   disturbance_scale=disturbance_scale, params=spec.params, engine=engine,
-                   weights=weights)
+                   disturbance_scale=disturbance_scale, params=params, engine=engine,
+                   weights=weights, robot=robot_name, robot_digest=robot_digest)
+
+    @property
+    def label(self) -> str:
+        """The robot as a sweep's summary names it: the parameter set or the robot."""
+        return self.params if self.robot is None else self.robot
 
     def digest(self) -> str:
         """The first 16 hex digits of a SHA-256 of the settings: stored with every row."""
@@ -221,17 +270,29 @@ class SweepSettings:
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def to_dict(self) -> dict[str, Any]:
-        """The settings as a JSON-ready dict."""
-        return dataclasses.asdict(self)
+        """The settings as a JSON-ready dict (without robot and robot_digest on the paper's
+        robot, so that sweeps of the paper's robot keep their digest)."""
+        data = dataclasses.asdict(self)
+        if self.robot is None:
+            del data["robot"], data["robot_digest"]
+        return data
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> SweepSettings:
         """Settings from :meth:`to_dict` (validated again)."""
         names = [f.name for f in dataclasses.fields(cls)]
-        missing = [n for n in names if n not in data]
+        missing = [n for n in names if n not in data and n not in _ROBOT_FIELDS]
         if missing:
             raise ParameterError(missing[0], None, "a value", hint="the key is missing")
-        return cls(**{n: data[n] for n in names})
+        return cls(**{n: data.get(n) for n in names})
+
+
+_ROBOT_FIELDS = ("robot", "robot_digest")
+
+
+def _is_hex(value: object, length: int) -> bool:
+    return isinstance(value, str) and len(value) == length \
+        and all(ch in "0123456789abcdef" for ch in value)
 
 
 #: A ParameterError naming one of these, raised in a task, is wrong for every run.
@@ -265,20 +326,23 @@ def run_seeds(seed: int, run: int) -> tuple[int, int, int]:
     return plant, disturbance, noise
 
 
-def draw_disturbance(seed: int, spread: float, *, scale: float = 1.0):
-    """Eqs 36-40 with random amplitudes and phases: a :class:`SinusoidBank` of six terms.
+def draw_disturbance(seed: int, spread: float, *, scale: float = 1.0, nominal: Any = None):
+    """Eqs 36-40 with random amplitudes and phases: a :class:`SinusoidBank`.
 
-    Each term of :func:`~mobman_pin.disturbances.paper_disturbance` keeps its axis, onset [s]
-    and frequency [rad/s]; its bias and amplitude [N or N m] are multiplied by independent
-    factors uniform in [1 - spread, 1 + spread], its phase [rad] is uniform in [0, 2 pi).
-    Deterministic in ``seed``.
+    Each term of ``nominal`` (default: :func:`~mobman_pin.disturbances.paper_disturbance`
+    times ``scale``; for another robot, :func:`mobman_pin.robot_scenarios.disturbance`) keeps
+    its axis, onset [s] and frequency [rad/s]; its bias and amplitude [N or N m] are multiplied
+    by independent factors uniform in [1 - spread, 1 + spread], its phase [rad] is uniform in
+    [0, 2 pi). Deterministic in ``seed``.
     """
     from .disturbances import SinusoidBank, paper_disturbance
 
     spread = _check_fraction("uncertainty", spread)
+    if nominal is not None and scale != 1.0:
+        raise ParameterError("scale", scale, "1 with nominal (scale the nominal terms instead)")
     rng = np.random.default_rng(seed)
     terms = []
-    for term in paper_disturbance(scale).terms:
+    for term in (paper_disturbance(scale) if nominal is None else nominal).terms:
         bias_factor, amplitude_factor = 1.0 + rng.uniform(-spread, spread, size=2)
         terms.append(dataclasses.replace(term, bias=term.bias * bias_factor,
                                          amplitude=term.amplitude * amplitude_factor,
@@ -292,8 +356,11 @@ class RunDraw:
 
     Attributes:
         run: run index. seeds: (plant, disturbance, noise) integer seeds.
-        plant: the plant's parameters (a RobotParams). disturbance: a SinusoidBank, or None
-            for undisturbed scenarios. noise_seed: seed of the measurement noise.
+        plant: the plant: its parameters (a RobotParams) on the paper's robot; on another
+            robot, the factor of each body's mass and inertia (a tuple, one per joint of its
+            Pinocchio model, :func:`~mobman_pin.robot_scenarios.mass_factors`).
+        disturbance: a SinusoidBank, or None for undisturbed scenarios.
+        noise_seed: seed of the measurement noise.
     """
 
     run: int
@@ -306,14 +373,53 @@ class RunDraw:
 def draw_run(settings: SweepSettings, run: int) -> RunDraw:
     """The draws of run ``run``: the same for every controller."""
     from .params import load_params
+    from .robot_scenarios import mass_factors
     from .scenarios import get_scenario, perturb_params
 
     seeds = run_seeds(settings.seed, run)
-    plant = perturb_params(load_params(settings.params), settings.uncertainty, seeds[0])
-    disturbance = (draw_disturbance(seeds[1], settings.uncertainty,
-                                    scale=settings.disturbance_scale)
-                   if get_scenario(settings.scenario).disturbed else None)
+    disturbed = get_scenario(settings.scenario).disturbed
+    if settings.robot is None:
+        plant = perturb_params(load_params(settings.params), settings.uncertainty, seeds[0])
+        disturbance = (draw_disturbance(seeds[1], settings.uncertainty,
+                                        scale=settings.disturbance_scale) if disturbed else None)
+    else:
+        plant = tuple(mass_factors(sweep_robot(settings), settings.uncertainty,
+                                   seeds[0]).tolist())
+        disturbance = (draw_disturbance(seeds[1], settings.uncertainty,
+                                        nominal=_robot_disturbance(settings))
+                       if disturbed else None)
     return RunDraw(run, seeds, plant, disturbance, seeds[2])
+
+
+def sweep_robot(settings: SweepSettings):
+    """The nominal MobileManipulator of a sweep on another robot than the paper's (loaded once
+    per process); a ParameterError naming ``robot`` when its digest is not the settings' (the
+    URDF, its description or example-robot-data changed since the sweep started)."""
+    if settings.robot is None:
+        raise ParameterError("robot", None, "a robot other than the paper's")
+    return _load_robot(settings.robot, settings.robot_digest)
+
+
+@functools.lru_cache(maxsize=4)
+def _load_robot(name: str, digest: str):
+    from .registry import load_robot
+
+    robot = load_robot(name)
+    if robot.digest() != digest:
+        raise ParameterError("robot", name, f"the robot of model digest {digest} this sweep "
+                             "started with", hint=f"its model now has digest {robot.digest()}: "
+                             "its URDF, description or example-robot-data changed; sweep into "
+                             "a new folder")
+    return robot
+
+
+@functools.lru_cache(maxsize=4)
+def _robot_disturbance(settings: SweepSettings):
+    """Eqs 36-40 scaled to the sweep's robot at its start pose, before the random draw."""
+    from .robot_scenarios import disturbance
+
+    robot = sweep_robot(settings)
+    return disturbance(robot, robot.home(), settings.disturbance_scale)
 
 
 def file_sha256(path: str | Path) -> str:
@@ -348,13 +454,20 @@ def _simulate(settings: SweepSettings, draw: RunDraw, controller: str,
     """The run's Result (or raises DivergenceError): run_scenario with the drawn plant,
     disturbance and noise seed, on the settings' engine."""
     from .disturbances import NoDisturbance
+    from .robot_scenarios import scale_masses
     from .scenarios import run_scenario
 
-    return run_scenario(settings.scenario, controller=controller, params=settings.params,
-                        plant_params=draw.plant, seed=draw.noise_seed,
-                        duration=settings.duration, dt=settings.dt,
+    if settings.robot is None:
+        models: dict[str, Any] = {"params": settings.params, "plant_params": draw.plant}
+    else:
+        robot = sweep_robot(settings)
+        models = {"robot": robot, "plant": scale_masses(
+            robot, np.array(draw.plant), f"{settings.uncertainty:g}@run{draw.run}")}
+    return run_scenario(settings.scenario, controller=controller, **models,
+                        seed=draw.noise_seed, duration=settings.duration, dt=settings.dt,
                         noise_std=settings.noise_std,
-                        disturbance=draw.disturbance or NoDisturbance(), progress=False,
+                        disturbance=draw.disturbance or NoDisturbance(len(axes(settings))),
+                        progress=False,
                         gains=_gains(settings, controller, weights_file) or None,
                         engine=settings.engine)
 
@@ -402,18 +515,25 @@ def source_fingerprint() -> str:
 
 def _row_head(settings: SweepSettings, run: int, controller: str, draw: RunDraw
               ) -> dict[str, Any]:
-    """The first columns of a row: what the settings and the run id determine."""
+    """The first columns of a row: what the settings and the run id determine (with the
+    robot's name after the scenario's on a robot other than the paper's)."""
+    robot = {} if settings.robot is None else {"robot": settings.robot}
     return {"run": run, "seed": settings.seed, "controller": controller,
-            "scenario": settings.scenario, "uncertainty": settings.uncertainty,
+            "scenario": settings.scenario, **robot, "uncertainty": settings.uncertainty,
             "noise_std": settings.noise_std, "duration_s": settings.duration,
             "dt_s": settings.dt, "plant_seed": draw.seeds[0], "disturbance_seed": draw.seeds[1],
             "noise_seed": draw.seeds[2]}
 
 
-def _row_tail(draw: RunDraw) -> dict[str, Any]:
-    """The last columns of a row: the plant's and the disturbance's draws."""
-    tail: dict[str, Any] = {f"plant_{name}": getattr(draw.plant, name)
-                            for name in _DRAWN_FIELDS}
+def _row_tail(settings: SweepSettings, draw: RunDraw) -> dict[str, Any]:
+    """The last columns of a row: the plant's draws (``plant_FIELD`` on the paper's robot,
+    ``plant_factor_JOINT`` per body of another) and the disturbance's."""
+    if settings.robot is None:
+        tail: dict[str, Any] = {f"plant_{name}": getattr(draw.plant, name)
+                                for name in _DRAWN_FIELDS}
+    else:
+        names = sweep_robot(settings).model.names
+        tail = {f"plant_factor_{name}": factor for name, factor in zip(names, draw.plant)}
     if draw.disturbance is not None:
         for k, term in enumerate(draw.disturbance.terms):
             tail[f"dist{k}_bias"] = term.bias
@@ -426,10 +546,23 @@ def _metric_keys(settings: SweepSettings) -> tuple[str, ...]:
     """The metric columns of a row (floats, or None when the run diverged)."""
     from .scenarios import get_scenario
 
-    keys = [f"{kind}_{axis}" for kind in ("rms", "max", "effort") for axis in AXES]
+    keys = [f"{kind}_{axis}" for kind in ("rms", "max", "effort") for axis in axes(settings)]
     if get_scenario(settings.scenario).kind == "cartesian":
         keys += ["ee_rms", "ee_max"]
     return tuple(keys)
+
+
+def axes(settings: SweepSettings) -> tuple[str, ...]:
+    """The controlled axes of the sweep's robot: :data:`AXES`, or the robot's ``axes``."""
+    return AXES if settings.robot is None else sweep_robot(settings).axes
+
+
+def axis_units(settings: SweepSettings) -> dict[str, str]:
+    """Axis -> unit of its error (m for linear and prismatic joints, rad for the others)."""
+    if settings.robot is None:
+        return dict(AXIS_UNITS)
+    robot = sweep_robot(settings)
+    return dict(zip(robot.axes, robot.axis_units))
 
 
 def _metrics_row(settings: SweepSettings, result: Any) -> dict[str, Any]:
@@ -471,7 +604,7 @@ def run_one(settings: SweepSettings, run: int, controller: str, *,
     else:
         row.update(diverged=0, divergence_time_s=None, divergence_axis="", message="")
     row.update(_metrics_row(settings, result))
-    row.update(_row_tail(draw))
+    row.update(_row_tail(settings, draw))
     timing = {"run": run, "controller": controller,
               "wall_time_s": time.perf_counter() - started,
               "worker": f"{socket.gethostname()}:{os.getpid()}", "code": code_fingerprint()}
@@ -589,7 +722,7 @@ def _row_problem(data: Any, settings: SweepSettings, digest: str, run: int, cont
     row, timing = data["row"], data["timing"]
     if not isinstance(row, dict) or not isinstance(timing, dict):
         return "bad schema: row and timing must be objects"
-    head, tail = _row_head(settings, run, controller, draw), _row_tail(draw)
+    head, tail = _row_head(settings, run, controller, draw), _row_tail(settings, draw)
     metric_keys = _metric_keys(settings)
     keys = [*head, *_DIVERGENCE_KEYS, *metric_keys, *tail]
     if list(row) != keys:
@@ -705,25 +838,33 @@ def _percentiles(values: np.ndarray) -> tuple[float, float, float]:
     return (float(np.median(values)), float(np.percentile(values, 95)), float(values.max()))
 
 
-def summarise(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Per controller and axis: runs, diverged, median/95th percentile/worst of the RMS and
-    max error [m or rad] over runs that did not diverge, and the median effort RMS [N, N m]."""
+def _row_axes(rows: Sequence[dict[str, Any]]) -> tuple[str, ...]:
+    """The axes of the rows' metric columns (``rms_AXIS``)."""
+    return tuple(key[4:] for key in rows[0] if key.startswith("rms_")) if rows else AXES
+
+
+def summarise(rows: Sequence[dict[str, Any]], units: dict[str, str] | None = None
+              ) -> list[dict[str, Any]]:
+    """Per controller and axis (those of the rows): runs, diverged, median/95th percentile/worst
+    of the RMS and max error [m or rad] over runs that did not diverge, and the median effort
+    RMS [N, N m]. ``units``: axis -> unit (default :data:`AXIS_UNITS`; see :func:`axis_units`)."""
     from .controllers import CONTROLLERS
 
+    units = AXIS_UNITS if units is None else units
     controllers = list(dict.fromkeys(row["controller"] for row in rows))
     controllers.sort(key=lambda c: list(CONTROLLERS).index(c) if c in CONTROLLERS else 99)
     table = []
     for controller in controllers:
         mine = [row for row in rows if row["controller"] == controller]
         ok = [row for row in mine if not row["diverged"]]
-        for axis in AXES:
+        for axis in _row_axes(rows):
             rms = np.array([row[f"rms_{axis}"] for row in ok], dtype=float)
             mx = np.array([row[f"max_{axis}"] for row in ok], dtype=float)
             effort = np.array([row[f"effort_{axis}"] for row in ok], dtype=float)
             rms_med, rms_p95, rms_worst = _percentiles(rms)
             max_med, max_p95, max_worst = _percentiles(mx)
             table.append({
-                "controller": controller, "axis": axis, "unit": AXIS_UNITS[axis],
+                "controller": controller, "axis": axis, "unit": units.get(axis, ""),
                 "runs": len(mine), "diverged": len(mine) - len(ok),
                 "rms_median": rms_med, "rms_p95": rms_p95, "rms_worst": rms_worst,
                 "max_median": max_med, "max_p95": max_p95, "max_worst": max_worst,
@@ -743,7 +884,8 @@ def summary_markdown(summary: Sequence[dict[str, Any]], settings: SweepSettings 
             "max median", "max p95", "max worst"]
     lines = []
     if settings is not None:
-        lines += [f"{settings.scenario}: {summary[0]['runs'] if summary else 0} runs, plant "
+        lines += [f"{settings.scenario} on {settings.label}: "
+                  f"{summary[0]['runs'] if summary else 0} runs, plant "
                   f"±{settings.uncertainty:.0%}, noise {settings.noise_std:g}, duration "
                   f"{settings.duration:g} s, seed {settings.seed}", ""]
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -761,11 +903,16 @@ def _figure(rows: Sequence[dict[str, Any]], settings: SweepSettings, path: Path)
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    controllers = [s["controller"] for s in summarise(rows)][::len(AXES)]
-    fig = Figure(figsize=(14.0, 3.8), layout="constrained")
+    names, units = axes(settings), axis_units(settings)
+    controllers = list(dict.fromkeys(s["controller"] for s in summarise(rows)))
+    columns = min(len(names), _FIGURE_COLUMNS)
+    lines = math.ceil(len(names) / columns)
+    fig = Figure(figsize=(2.8 * columns, 0.4 + 3.4 * lines), layout="constrained")
     FigureCanvasAgg(fig)
-    panels = fig.subplots(1, len(AXES), squeeze=False)[0]
-    for ax, axis in zip(panels, AXES, strict=True):
+    panels = fig.subplots(lines, columns, squeeze=False).ravel()
+    for ax in panels[len(names):]:
+        ax.set_axis_off()
+    for ax, axis in zip(panels, names):
         data, labels = [], []
         for controller in controllers:
             values = np.array([row[f"rms_{axis}"] for row in rows
@@ -782,11 +929,12 @@ def _figure(rows: Sequence[dict[str, Any]], settings: SweepSettings, path: Path)
             ax.set_yscale("log")
         ax.set_title(axis, fontsize=10)
         ax.set_xlabel("controller", fontsize=9)
-        ax.set_ylabel(f"RMS error [{AXIS_UNITS[axis]}]", fontsize=9)
+        ax.set_ylabel(f"RMS error [{units[axis]}]", fontsize=9)
         ax.grid(True, alpha=0.3, which="both")
         ax.tick_params(labelsize=8)
     runs = len({row["run"] for row in rows})
-    fig.suptitle(f"{settings.scenario}: RMS tracking error over {runs} runs, plant parameters "
+    fig.suptitle(f"{settings.scenario} on {settings.label}: RMS tracking error over {runs} "
+                 f"runs, plant parameters "
                  f"and disturbance amplitudes ±{settings.uncertainty:.0%}, noise "
                  f"{settings.noise_std:g}, {settings.duration:g} s", fontsize=10)
     try:
@@ -805,7 +953,7 @@ def _write_outputs(out: Path, settings: SweepSettings,
     timings = [found[k][1] for k in keys]
     files = [atomic_write_text(out / "rows.csv", _csv_text(rows)),
              atomic_write_text(out / "timings.csv", _csv_text(timings))]
-    summary = summarise(rows)
+    summary = summarise(rows, axis_units(settings))
     if rows:
         files.append(atomic_write_text(out / "summary.csv", _csv_text(summary)))
         files.append(atomic_write_text(out / "summary.md", summary_markdown(summary, settings)))
@@ -996,8 +1144,8 @@ def sweep(scenario: str, *, controllers: str | Sequence[str] = ("pd", "gpi", "bs
           security: str | Path | None = None, connect_timeout: float = CONNECT_TIMEOUT,
           out_dir: str | Path, duration: float | None = None, dt: float = 1e-3,
           disturbance_scale: float = 1.0, engine: str = "auto",
-          weights: str | Path | None = None, retries: int = 2, group: int | None = None,
-          plots: bool = True,
+          weights: str | Path | None = None, robot: str | Path | None = None,
+          retries: int = 2, group: int | None = None, plots: bool = True,
           on_row: Callable[[dict[str, Any], dict[str, Any]], None] | None = None,
           on_start: Callable[[int], None] | None = None) -> SweepResult:
     """Run ``runs`` randomised runs of ``scenario`` with every controller on Dask.
@@ -1024,6 +1172,10 @@ def sweep(scenario: str, *, controllers: str | Sequence[str] = ("pd", "gpi", "bs
         weights: initial weights file (.npz) of the bspline controller (default: the
             shipped ones); its SHA-256 is part of the settings, and the workers must read
             the same file at the same path.
+        robot: None or table2/table3 (the paper's robot), or another robot of the registry
+            (``mobman robots``) or a .toml/.urdf robot file; the scenario carried over to it
+            (:mod:`mobman_pin.robot_scenarios`). Its model digest is part of the settings, and
+            the workers must load the same model.
         retries: how often Dask retries a task that raised (worker deaths are handled by the
             scheduler, see the module docstring).
         group: pairs per Dask task (default: :func:`group_size`).
@@ -1040,7 +1192,7 @@ def sweep(scenario: str, *, controllers: str | Sequence[str] = ("pd", "gpi", "bs
     settings = SweepSettings.for_scenario(
         scenario, seed=seed, uncertainty=uncertainty, noise_std=noise_std, duration=duration,
         dt=dt, disturbance_scale=disturbance_scale, engine=engine,
-        weights=None if weights_file is None else file_sha256(weights_file))
+        weights=None if weights_file is None else file_sha256(weights_file), robot=robot)
     names = _check_controllers(controllers)
     if weights_file is not None and "bspline" in names:
         from .controllers import BSplineNetwork
@@ -1345,6 +1497,9 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--weights", default=None, metavar="FILE",
                    help="initial weights of the bspline controller (.npz from mobman train; "
                         "default: the shipped ones)")
+    p.add_argument("--robot", default=None, metavar="NAME|FILE",
+                   help="the robot (default: the paper's robot of the scenario; see mobman "
+                        "robots, or a .toml/.urdf file)")
     p.add_argument("--out", required=True, help="the sweep's folder (resumable)")
     p.add_argument("--no-plot", action="store_true", help="write no figure")
 
@@ -1372,7 +1527,8 @@ def command(args: argparse.Namespace) -> int:
                        connect_timeout=args.connect_timeout, out_dir=args.out,
                        duration=args.duration, dt=args.dt,
                        disturbance_scale=args.disturbance_scale, engine=args.engine,
-                       weights=args.weights, plots=not args.no_plot, on_start=start,
+                       weights=args.weights, robot=args.robot, plots=not args.no_plot,
+                       on_start=start,
                        on_row=row_done)
     except SweepInterrupted as exc:
         if bar is not None:
@@ -1420,7 +1576,7 @@ def replay_command(args: argparse.Namespace) -> int:
     status = 0
     for new, old in pairs:
         state = "diverged: " + new["message"] if new["diverged"] else " ".join(
-            f"rms_{a}={new[f'rms_{a}']:.3e}" for a in AXES)
+            f"rms_{a}={new[f'rms_{a}']:.3e}" for a in _row_axes([new]))
         if old is None:
             verdict = "no stored row"
         else:

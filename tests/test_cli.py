@@ -110,16 +110,34 @@ def test_gains_file_per_axis_reaches_the_controller(tmp_path):
                                                            rel=1e-9)
 
 
+def test_a_gains_file_gives_one_gain_per_axis_of_any_robot(tmp_path):
+    """TIAGo has ten axes: under disturbance and 30 % mismatch, a stiffer torso lift (q1) in
+    the file tracks it ~9x better, and the other axes keep their errors."""
+    path = tmp_path / "tiago_gains.toml"
+    path.write_text("[pd]\nkp = [400, 400, 3600, 400, 400, 400, 400, 400, 400, 400]\n"
+                    "kd = [40, 40, 120, 40, 40, 40, 40, 40, 40, 40]\n", encoding="utf-8")
+    runs = {}
+    for name, extra in (("default", []), ("stiff", ["--gains", str(path)])):
+        out = tmp_path / name
+        assert cli.main(["run", "scenario2", "--robot", "tiago", "--controller", "pd",
+                         "--mismatch", "0.3", "--duration", "3", "--no-plot", "--out", str(out),
+                         *extra]) == 0
+        runs[name] = json.loads((out / "metrics.json").read_text())["axes"]
+    assert runs["stiff"]["q1"]["max"] < 0.2 * runs["default"]["q1"]["max"]
+    assert runs["stiff"]["q2"]["max"] == pytest.approx(runs["default"]["q2"]["max"], rel=1e-3)
+
+
 @pytest.mark.parametrize(("text", "needles"), [
     ("[pd]\nkq = 3\n", ["gains.toml: pd.kq", "one of kp, kd"]),
     ("[lqr]\nk = 1\n", ["gains.toml: [lqr]", "one of pd, gpi, bspline"]),
-    ("[gpi]\nomega = [20, 20]\n", ["gains.toml: gpi.omega", "a list of 5"]),
+    ("[gpi]\nomega = [20, 20]\n", ["gains.toml: gpi.omega", "one per axis"]),
+    ("[gpi]\nomega = [20, 20, 25, 25]\n", ["gains.toml: gpi.omega", "5 numbers"]),
     ("[gpi]\nomega = 'fast'\n", ["gains.toml: gpi.omega"]),
     ("[pd]\nkp = [400, 400, 400, -1, 400]\n", ["gains.toml: pd.kp[q2]", "> 0"]),
     ("[bspline]\nweights = 'w.npz'\n", ["gains.toml: bspline.weights", "--weights"]),
     ("[pd\n", ["gains", "a valid TOML file"]),
     ("pd = 3\n", ["gains.toml: pd", "a table"]),
-], ids=["unknown-gain", "unknown-controller", "wrong-length", "string", "negative-axis",
+], ids=["unknown-gain", "unknown-controller", "too-short", "wrong-length", "string", "negative-axis",
         "weights-in-gains", "broken-toml", "not-a-table"])
 def test_bad_gains_file_names_the_key(text, needles, tmp_path, capsys):
     path = tmp_path / "gains.toml"

@@ -47,6 +47,13 @@ def test_tiago_has_its_whole_arm(registry):
     tiago = registry["tiago"]
     assert tiago.arm_joints == ("torso_lift_joint", *(f"arm_{k}_joint" for k in range(1, 8)))
     assert tiago.nv == 10 and tiago.description.ee_frame == "arm_tool_link"
+    assert tiago.axis_units == ("m", "rad", "m", *["rad"] * 7)  # the torso lift is prismatic
+
+
+def test_revolute_arms_have_their_angles_in_radians(registry):
+    for name, robot in registry.items():
+        if name != "tiago":
+            assert robot.axis_units == ("m", *["rad"] * (robot.nv - 1)), name
 
 
 def test_paper_robot_through_the_registry_is_from_params(registry):
