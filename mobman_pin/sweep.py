@@ -53,8 +53,9 @@ The output folder::
 One process at a time writes a folder: the sweep holds an exclusive ``flock`` on the folder
 itself for its whole length (the kernel drops it when the process ends, even by SIGKILL, so a
 stale lock never blocks). Every stored row is checked before it is used: its file name, the
-settings digest (with the robot's model digest, :meth:`~mobman_pin.model.MobileManipulator.digest`:
-a changed URDF or example-robot-data makes another sweep), the schema (keys, their order and types), the seeds and draws recomputed from
+settings digest (which holds the robot's model digest,
+:meth:`~mobman_pin.model.MobileManipulator.digest`: a changed URDF or example-robot-data makes
+another sweep), the schema (keys, their order and types), the seeds and draws recomputed from
 the settings, and the fingerprint of the code that computed it; a row that fails is left out of
 ``rows.csv`` and computed again (:attr:`SweepResult.rejected` says which and why).
 

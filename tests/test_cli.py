@@ -137,8 +137,8 @@ def test_a_gains_file_gives_one_gain_per_axis_of_any_robot(tmp_path):
     ("[bspline]\nweights = 'w.npz'\n", ["gains.toml: bspline.weights", "--weights"]),
     ("[pd\n", ["gains", "a valid TOML file"]),
     ("pd = 3\n", ["gains.toml: pd", "a table"]),
-], ids=["unknown-gain", "unknown-controller", "too-short", "wrong-length", "string", "negative-axis",
-        "weights-in-gains", "broken-toml", "not-a-table"])
+], ids=["unknown-gain", "unknown-controller", "too-short", "wrong-length", "string",
+        "negative-axis", "weights-in-gains", "broken-toml", "not-a-table"])
 def test_bad_gains_file_names_the_key(text, needles, tmp_path, capsys):
     path = tmp_path / "gains.toml"
     path.write_text(text, encoding="utf-8")
