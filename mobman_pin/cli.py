@@ -261,7 +261,8 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plant-params", default=None,
                    help="the simulated plant's parameters (default: the same as --params)")
     p.add_argument("--mismatch", type=float, default=0.0,
-                   help="draw every plant mass, inertia and length within ±FRACTION of nominal")
+                   help="draw every plant mass, inertia and length within ±FRACTION of nominal "
+                        "(on a --robot other than the paper's: masses and inertias, per body)")
     p.add_argument("--seed", type=int, default=0, help="seed of the mismatch draw and noise")
     p.add_argument("--duration", type=float, default=None, help="simulated time [s]")
     p.add_argument("--dt", type=float, default=1e-3, help="control period [s]")
