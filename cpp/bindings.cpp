@@ -167,12 +167,15 @@ NB_MODULE(_core, m) {
 
   nb::class_<KinematicLoop>(m, "KinematicLoop")
       .def("__init__", [](KinematicLoop* self, const RobotDynamics& model, double kp,
-                          double epsilon, double lambda_max, const Eigen::VectorXd& p_ref,
-                          const Eigen::VectorXd& v_prev, bool has_prev) {
-             new (self) KinematicLoop(model, kp, epsilon, lambda_max,
+                          double epsilon, double lambda_max, double k0,
+                          const Eigen::VectorXd& centre, const Eigen::VectorXd& weight,
+                          const Eigen::VectorXd& p_ref, const Eigen::VectorXd& v_prev,
+                          bool has_prev) {
+             new (self) KinematicLoop(model, kp, epsilon, lambda_max, k0, centre, weight,
                                       KinematicLoopState{p_ref, v_prev, has_prev});
            },
-           "model"_a, "kp"_a, "epsilon"_a, "lambda_max"_a, "p_ref"_a, "v_prev"_a, "has_prev"_a)
+           "model"_a, "kp"_a, "epsilon"_a, "lambda_max"_a, "k0"_a, "centre"_a, "weight"_a,
+           "p_ref"_a, "v_prev"_a, "has_prev"_a)
       .def_prop_ro("state", [](const KinematicLoop& k) {
         return std::make_tuple(k.state().p_ref, k.state().v_prev, k.state().has_prev,
                                Eigen::VectorXd(k.h()), k.damped());

@@ -8,8 +8,10 @@
 namespace mobman {
 
 KinematicLoop::KinematicLoop(const RobotDynamics& model, double kp, double epsilon,
-                             double lambda_max, const KinematicLoopState& state)
-    : model_(model), kp_(kp), epsilon_(epsilon), lambda_max_(lambda_max), state_(state),
+                             double lambda_max, double k0, const VectorXd& centre,
+                             const VectorXd& weight, const KinematicLoopState& state)
+    : model_(model), kp_(kp), epsilon_(epsilon), lambda_max_(lambda_max), k0_(k0),
+      centre_(centre), weight_(weight), state_(state), gradient_(VectorXd::Zero(model.nv())),
       h_(Eigen::Vector3d::Zero()), J_(3, model.nv()), damped_(false) {}
 
 void KinematicLoop::step(const VectorXd& q, const Eigen::Vector3d& h_ref,
@@ -25,7 +27,12 @@ void KinematicLoop::step(const VectorXd& q, const Eigen::Vector3d& h_ref,
                              ? 0.0 : (1.0 - ratio * ratio) * lambda_max_ * lambda_max_;
   damped_ = sigma_min < epsilon_;
   const Eigen::Matrix3d inverse = (A + damping * Eigen::Matrix3d::Identity()).inverse();
-  const VectorXd v_ref = J_.transpose() * (inverse * (hd_ref - kp_ * (h_ - h_ref)));  // eq 42
+  VectorXd v_ref = J_.transpose() * (inverse * (hd_ref - kp_ * (h_ - h_ref)));  // eq 42
+  if (k0_ != 0.0) {  // joint centring in the null space of J
+    const Eigen::Index n = centre_.size();
+    gradient_.tail(n) = weight_.cwiseProduct(centre_ - q.tail(n));
+    v_ref += k0_ * (gradient_ - J_.transpose() * (inverse * (J_ * gradient_)));
+  }
   out.p = state_.p_ref;
   out.dp = v_ref;
   if (state_.has_prev) {

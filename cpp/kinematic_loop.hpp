@@ -1,6 +1,8 @@
 // The kinematic loop of eq 42 (mirrors mobman_pin/kinematic_loop.py): v* = J^+(q) (h*' - kp (h - h*))
 // with the damped pseudoinverse of mobman_pin/kinematics.py (exactly eq 8 outside the singular
-// region), p* integrated by forward Euler at the control period, p*'' a backward difference.
+// region), p* integrated by forward Euler at the control period, p*'' a backward difference;
+// with k0 > 0 plus the null-space joint centring k0 (I - J^+ J) grad w(q) (Siciliano et al.,
+// eq 3.55; grad w = weight (centre - q) on the arm joints, zero on u and omega).
 #pragma once
 
 #include "controller.hpp"
@@ -16,7 +18,9 @@ struct KinematicLoopState {
 
 class KinematicLoop {
  public:
+  // centre, weight: per arm joint (n), as mobman_pin.kinematic_loop.centring gives them.
   KinematicLoop(const RobotDynamics& model, double kp, double epsilon, double lambda_max,
+                double k0, const VectorXd& centre, const VectorXd& weight,
                 const KinematicLoopState& state);
 
   // The reference for this tick from the measured q and the path sample (h*, h*'); advances p*.
@@ -28,8 +32,10 @@ class KinematicLoop {
 
  private:
   RobotDynamics model_;
-  double kp_, epsilon_, lambda_max_;
+  double kp_, epsilon_, lambda_max_, k0_;
+  VectorXd centre_, weight_;
   KinematicLoopState state_;
+  VectorXd gradient_;  // grad w(q) (nv)
   Eigen::Vector3d h_;
   MatrixXd J_;
   bool damped_;

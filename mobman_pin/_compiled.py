@@ -228,7 +228,8 @@ def kinematic_loop(loop: KinematicLoop) -> _core.KinematicLoop:
     started = loop._v_prev is not None
     return _core.KinematicLoop(
         robot_dynamics(loop.model), kp=loop.kp, epsilon=loop.epsilon,
-        lambda_max=loop.lambda_max, p_ref=loop._p_ref,
+        lambda_max=loop.lambda_max, k0=loop.k0, centre=loop.centre, weight=loop.weight,
+        p_ref=loop._p_ref,
         v_prev=loop._v_prev if started else np.zeros(loop._p_ref.size), has_prev=started)
 
 

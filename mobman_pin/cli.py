@@ -89,7 +89,8 @@ def _run_one(args: argparse.Namespace, scenario: str, controller: str,
                         duration=args.duration if duration is None else duration, dt=args.dt,
                         substeps=args.substeps, noise_std=args.noise,
                         gains=_controller_gains(args, controller), robot=args.robot,
-                        saturation=_saturation(args.saturate), engine=args.engine)
+                        saturation=_saturation(args.saturate), engine=args.engine,
+                        null_space_gain=args.null_space_gain)
 
 
 def _saturation(text: str | None) -> str | float | None:
@@ -272,6 +273,9 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--saturate", default=None, metavar="urdf|LIMIT",
                    help="limit |tau|: urdf (the arm joints' effort limits of the robot's URDF) "
                         "or one number for every axis [N, N m]; default: no limit")
+    p.add_argument("--null-space-gain", type=float, default=0.0, metavar="K0",
+                   help="Cartesian scenarios: k0 of the kinematic loop's null-space joint "
+                        "centring (mobman_pin.kinematic_loop) [rad^2/s]; default 0, eq 42 alone")
     p.add_argument("--engine", default="auto", choices=("auto", "compiled", "python"),
                    help="auto: the compiled closed loop when every piece has a compiled twin, "
                         "else hybrid (compiled plant, your Python pieces); python: the "
@@ -282,8 +286,8 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
                    help="replace an output folder that mobman did not write")
     p.add_argument("--gains", default=None, metavar="FILE",
                    help="TOML file of controller gains: a table per controller ([pd] kp, kd; "
-                        "[gpi] and [bspline] omega, zeta, p), each a number or five, one per "
-                        "axis (see examples/gains.toml)")
+                        "[gpi] and [bspline] omega, zeta, p), each a number or one per axis "
+                        "(see examples/gains.toml)")
     p.add_argument("--weights", default=None, metavar="FILE",
                    help="initial weights of the bspline network, from mobman train "
                         "(default: the shipped ones)")

@@ -5,6 +5,14 @@ the measured q), J^-1 the damped pseudoinverse (exactly eq 8 away from singulari
 p* = ∫ v* dt integrated at the control period (forward Euler), starting at the measured p.
 ṗ* = v*, p̈* = (v*_k - v*_{k-1}) / T (a backward difference, used by the PD-like baseline; zero
 at the first tick).
+
+Redundancy (2 + n > 3: the base alone adds two): an optional null-space term (Liégeois's
+gradient projection) keeps the arm joints near the middle of their ranges without moving the end
+effector, v* = J^-1 (ḣ* - Kp (h - h*)) + k0 (I - J^-1 J) ∇w(q), with Siciliano et al.'s
+distance from the joint limits w(q) = -1/(2n) Σ_k ((q_k - q̄_k) / (q_k,max - q_k,min))²
+(*Robotics: Modelling, Planning and Control*, eq 3.55; q̄_k the middle of joint k's range; a
+joint without limits takes no part). ∇w is taken in the reduced velocity coordinates (zero on
+u and ω). k0 = 0 by default: the paper's eq 42 exactly.
 """
 
 from __future__ import annotations
@@ -19,7 +27,7 @@ from .kinematics import damped_pinv
 from .model import MobileManipulator
 from .references import CartesianReference
 
-__all__ = ["KinematicLoop"]
+__all__ = ["KinematicLoop", "centring"]
 
 
 class KinematicLoop:
@@ -31,15 +39,21 @@ class KinematicLoop:
         path: the Cartesian reference h*(t) with its derivatives.
         kp: k_p of eq 43 [1/s] (0.1 in the paper).
         epsilon, lambda_max: the damped pseudoinverse's singular region and damping.
+        k0: gain of the null-space joint centring (module docstring) [rad²/s or m²/s, as
+            ∇w has the units 1/q]; 0 (default) is eq 42 alone.
     """
 
     def __init__(self, model: MobileManipulator, path: CartesianReference, *, kp: float = 0.1,
-                 epsilon: float = 0.04, lambda_max: float = 0.04) -> None:
-        if not (isinstance(kp, (int, float)) and math.isfinite(kp) and kp >= 0):
-            raise ParameterError("kp", kp, "a finite number >= 0 [1/s]")
+                 epsilon: float = 0.04, lambda_max: float = 0.04, k0: float = 0.0) -> None:
+        for field, value, unit in (("kp", kp, "1/s"), ("k0", k0, "rad^2/s")):
+            if isinstance(value, bool) or not (isinstance(value, (int, float))
+                                               and math.isfinite(value) and value >= 0):
+                raise ParameterError(field, value, f"a finite number >= 0 [{unit}]")
         self.model = model
         self.path = path
         self.kp = float(kp)
+        self.k0 = float(k0)
+        self.centre, self.weight = centring(model)
         self.epsilon = epsilon
         self.lambda_max = lambda_max
         self._p_ref: np.ndarray | None = None
@@ -67,9 +81,24 @@ class KinematicLoop:
         h, J = self.model.ee_position_and_jacobian(q)
         inverse = damped_pinv(J, epsilon=self.epsilon, lambda_max=self.lambda_max)
         v_ref = inverse.matrix @ (hd_ref - self.kp * (h - h_ref))  # eq 42
+        if self.k0:
+            gradient = np.concatenate([[0.0, 0.0], self.weight * (self.centre - q[3:])])  # ∇w
+            v_ref += self.k0 * (gradient - inverse.matrix @ (J @ gradient))
         a_ref = np.zeros(v_ref.size) if self._v_prev is None else (v_ref - self._v_prev) / dt
         sample = ReferenceSample(self._p_ref.copy(), v_ref, a_ref)
         self._p_ref += dt * v_ref
         self._v_prev = v_ref
         self.h, self.h_ref, self.damped = h, h_ref, inverse.damped
         return sample
+
+
+def centring(model: MobileManipulator) -> tuple[np.ndarray, np.ndarray]:
+    """(q̄, weight) per arm joint (n,): the middle of its position range [rad or m] and
+    1 / (n (q_max - q_min)²), so that ∇w = weight (q̄ - q) (module docstring); a joint without
+    finite limits gets weight 0 (and q̄ = 0)."""
+    lower, upper = model.position_limits.T
+    bounded = np.isfinite(lower) & np.isfinite(upper) & (upper > lower)
+    lower, upper = np.where(bounded, lower, 0.0), np.where(bounded, upper, 1.0)
+    centre = np.where(bounded, 0.5 * (lower + upper), 0.0)
+    weight = np.where(bounded, 1.0 / (model.n_arm * (upper - lower) ** 2), 0.0)
+    return centre, weight

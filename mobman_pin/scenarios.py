@@ -205,7 +205,7 @@ def run_scenario(name: str, *, controller: str | Controller = "bspline",
                  robot: str | Path | MobileManipulator | None = None,
                  plant: MobileManipulator | None = None,
                  saturation: str | float | Sequence[float] | None = None,
-                 engine: str = "auto") -> Result:
+                 engine: str = "auto", null_space_gain: float = 0.0) -> Result:
     """Run one of the paper's scenarios.
 
     Args:
@@ -236,6 +236,9 @@ def run_scenario(name: str, *, controller: str | Controller = "bspline",
             or None.
         engine: ``"auto"`` (compiled when it can), ``"compiled"`` or ``"python"`` (see
             :func:`~mobman_pin.simulate.simulate`).
+        null_space_gain: k0 of the kinematic loop's null-space joint centring (Cartesian
+            scenarios; :class:`~mobman_pin.kinematic_loop.KinematicLoop`) [rad²/s]; 0 (default)
+            is eq 42 as the paper has it.
         gains: keyword arguments of a built-in controller (e.g. ``{"kp": [400, 400, 900,
             900, 900]}`` for pd, ``{"weights": "my.npz"}`` for bspline; see
             :func:`make_controller`); not allowed with a Controller instance.
@@ -290,7 +293,10 @@ def run_scenario(name: str, *, controller: str | Controller = "bspline",
                              "its own gains)")
     ctrl = (controller if isinstance(controller, Controller)
             else make_controller(controller, nominal, **(gains or {})))
-    reference = (KinematicLoop(nominal, path, kp=scenario.kp)
+    if null_space_gain and path is None:
+        raise ParameterError("null_space_gain", null_space_gain, "0 in a joint-space scenario "
+                             "(the kinematic loop of scenarios 3-4 has the null-space term)")
+    reference = (KinematicLoop(nominal, path, kp=scenario.kp, k0=null_space_gain)
                  if path is not None else joint_reference())
     if isinstance(saturation, str):
         if saturation != "urdf":

@@ -79,6 +79,13 @@ def test_any_robot_agrees(scenario: str, name: str) -> None:
                         noise_std=1e-4))
 
 
+@pytest.mark.parametrize("scenario, name", [("scenario3", "table2+panda"), ("scenario4", "tiago")])
+def test_null_space_centring_agrees(scenario: str, name: str) -> None:
+    """The kinematic loop's null-space joint centring (k0 > 0) on both engines, with noise."""
+    _assert_same(*_both(scenario, "bspline", duration=3.0, robot=name, null_space_gain=5.0,
+                        noise_std=1e-4, seed=2))
+
+
 def test_saturation_agrees() -> None:
     robot = MobileManipulator.from_params("table2")
     reference = BezierReference.from_endpoints([0, 0, 0, 0, 0], [1, 1, 0.5, 0.5, 0.5], t1=0.0,
