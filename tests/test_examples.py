@@ -59,8 +59,11 @@ def test_custom_controller_runs_beside_the_built_in_ones(tmp_path):
 
 def test_sweep_writes_rows_and_a_summary(tmp_path):
     out = _run("04_sweep.py", "--runs", "1", "--duration", "0.2", "--out", "sweep", cwd=tmp_path)
-    assert "pd" in out and "bspline" in out
+    assert "pd" in out and "bspline" in out and "on table2" in out
     assert (tmp_path / "sweep" / "rows.csv").is_file()
+    out = _run("04_sweep.py", "--runs", "1", "--duration", "0.2", "--robot", "tiago", "--out",
+               "tiago", cwd=tmp_path)
+    assert "on tiago" in out and "q8 [rad]" in out and "q1 [m]" in out
 
 
 def test_export_viewer_writes_a_self_contained_page(tmp_path):
