@@ -84,8 +84,11 @@ _AXIS_TEXT = {
 }
 
 
-def _joint_text(k: int) -> _AxisText:
-    """Labels of arm joint k (q_k, rad: a run does not record which joints are prismatic)."""
+def _joint_text(k: int, unit: str) -> _AxisText:
+    """Labels of arm joint k, revolute (``unit`` rad) or prismatic (m)."""
+    if unit == "m":
+        return _AxisText(1 + k, f"q{k}", "m", f"q{k}", f"dq{k} [m/s]", f"F_{k} [N]",
+                         "driving force", f"linear motion of manipulator joint {k}")
     return _AxisText(1 + k, f"q{k}", "rad", f"q{k}", f"dq{k} [rad/s]", f"tau_{k} [N m]",
                      "driving torque", f"angular motion of manipulator link {k}")
 
@@ -127,10 +130,13 @@ def _paper_figure(result: Result, what: str) -> int | None:
 # --------------------------------------------------------------------------- helpers
 
 
-def _check_axis(axis: str, axes: tuple[str, ...]) -> _AxisText:
+def _check_axis(axis: str, result: Result) -> _AxisText:
+    axes = result.axes
     if not isinstance(axis, str) or axis not in axes:
         raise ParameterError("axis", axis, f"one of {', '.join(axes)}")
-    return _AXIS_TEXT[axis] if axis in _AXIS_TEXT else _joint_text(axes.index(axis) - 1)
+    index = axes.index(axis)
+    return _AXIS_TEXT[axis] if axis in _AXIS_TEXT else _joint_text(index - 1,
+                                                                   result.axis_units[index])
 
 
 def _check_result(result: object) -> Result:
@@ -252,7 +258,7 @@ def axis_figure(result: Result, axis: str) -> Figure:
         axis: one of ``result.axes`` ("linear", "angular", "q1", ..., "qn").
     """
     result = _check_result(result)
-    text = _check_axis(axis, result.axes)
+    text = _check_axis(axis, result)
     i, t = text.index, result.t
     diagnostics = _diagnostic_columns(result, i)
     n = 3 + int(result.cartesian) + len(diagnostics)
@@ -294,8 +300,12 @@ def disturbance_figure(result: Result) -> Figure:
     size = len(result.axes)
     fig = _new_figure(_ROW_HEIGHT * math.ceil(size / 2) + 0.7)
     panels = _panel_grid(fig, size)
-    labels = _DISTURBANCE_LABELS + tuple(f"tau_d{k} [N m]" for k in range(1, size - 1))
-    names = ("Vibratory force",) + ("Vibratory torque",) * (size - 1)
+    prismatic = [unit == "m" for unit in result.axis_units[2:]]
+    labels = _DISTURBANCE_LABELS + tuple(f"{'F' if linear else 'tau'}_d{k} "
+                                         f"[{'N' if linear else 'N m'}]"
+                                         for k, linear in enumerate(prismatic, start=1))
+    names = ("Vibratory force", "Vibratory torque", *(
+        "Vibratory force" if linear else "Vibratory torque" for linear in prismatic))
     for k, (ax, label, word) in enumerate(zip(panels, labels, names, strict=True)):
         _line(ax, result.t, result.tau_d[:, k], color="tab:brown", linewidth=1.0)
         _panel(ax, k, f"{word} {label.split()[0]}", label)
@@ -406,7 +416,7 @@ def compare_figure(results: Sequence[Result], axis: str) -> Figure:
         axis: one of the runs' ``axes``.
     """
     results = _check_results(results)
-    text = _check_axis(axis, results[0].axes)
+    text = _check_axis(axis, results[0])
     i = text.index
     fig = _new_figure(_ROW_HEIGHT * 3 + 0.8)
     panels = _panel_grid(fig, 3, ncols=1)

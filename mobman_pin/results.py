@@ -36,7 +36,9 @@ def _state_names(axes: tuple[str, ...]) -> tuple[tuple[str, ...], tuple[str, ...
     return ("x", "y", "phi", *joints), ("u", "omega", *(f"d{j}" for j in joints))
 #: The labels of metrics.json (the rest are the running metrics).
 _META_KEYS = ("scenario", "controller", "params", "plant_params", "duration_s", "dt_s",
-              "wall_time_s", "engine", "real_time_factor")
+              "wall_time_s", "engine", "real_time_factor", "units")
+# Labels that runs saved by earlier versions may lack.
+_OPTIONAL_META_KEYS = ("engine", "real_time_factor", "units")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -131,7 +133,9 @@ class Result:
         adaptive "omega", "zeta", "P"); h, h_ref (N, 3) [m] for Cartesian runs, else None.
         scenario, controller, params (controller's nominal set), plant_params; dt, duration,
         wall_time_s [s]; since: start [s] of the second RMS window that :meth:`metrics`
-        reports (scenario 2: 10 s, when the disturbances start), or None.
+        reports (scenario 2: 10 s, when the disturbances start), or None; engine: which
+        engine ran; units: of each axis' position (nv,), "m" or "rad" (the plant's
+        ``axis_units``; None: m for linear, rad for the others, see :attr:`axis_units`).
     """
 
     scenario: str
@@ -155,6 +159,7 @@ class Result:
     running: dict[str, Any]
     since: float | None = None
     engine: str = "python"
+    units: tuple[str, ...] | None = None
 
     @staticmethod
     def recorder(capacity: int, *, cartesian: bool, diagnostics: tuple[str, ...],
@@ -172,6 +177,13 @@ class Result:
         the paper's robot)."""
         return axis_names(self.e.shape[1])
 
+    @property
+    def axis_units(self) -> tuple[str, ...]:
+        """Unit of each axis' position (nv,): "m" (linear, prismatic joints) or "rad"."""
+        if self.units is not None:
+            return tuple(self.units)
+        return ("m", *["rad"] * (self.e.shape[1] - 1))
+
     def metrics(self) -> dict[str, Any]:
         """The run's metrics, JSON-ready (the README's "Metrics" section lists them).
 
@@ -187,7 +199,7 @@ class Result:
                "duration_s": self.duration, "dt_s": self.dt,
                "wall_time_s": self.wall_time_s,
                "real_time_factor": self.duration / self.wall_time_s if self.wall_time_s else None,
-               "engine": self.engine, **self.running}
+               "engine": self.engine, "units": list(self.axis_units), **self.running}
         if self.since is not None and len(self.t) and self.t[-1] >= self.since:
             window = self.window_rms(self.since)
             out["rms_since_s"] = self.since
@@ -270,7 +282,7 @@ class Result:
         needed = ["t"] + [name for names in blocks.values() for name in names]
         lacking = [name for name in needed if name not in columns]
         absent = [key for key in _META_KEYS if key not in metrics
-                  and key not in ("engine", "real_time_factor")]
+                  and key not in _OPTIONAL_META_KEYS]
         if lacking or absent:
             raise bad(f"lacks {', '.join(lacking + absent)}")
         _check_loaded(metrics, columns, [*needed, *(n for n in _PATH_NAMES if n in columns)],
@@ -298,6 +310,7 @@ class Result:
             running={k: v for k, v in metrics.items() if k not in _META_KEYS
                      and k != "rms_since_s"},
             since=metrics.get("rms_since_s"), engine=str(metrics.get("engine", "python")),
+            units=None if metrics.get("units") is None else tuple(metrics["units"]),
         )
 
     def save(self, out_dir: str | Path, *, plots: bool = True, overwrite: bool = False
@@ -366,6 +379,11 @@ def _check_loaded(metrics: dict[str, Any], columns: dict[str, np.ndarray],
     ee = metrics.get("ee")
     if ee is not None and (not isinstance(ee, dict) or not all(map(_is_number, ee.values()))):
         raise bad("metrics.json: ee must map rms, max, final to numbers")
+    units = metrics.get("units")
+    if units is not None and (not isinstance(units, list) or len(units) != len(axes)
+                              or any(unit not in ("m", "rad") for unit in units)):
+        raise bad(f"metrics.json: units = {units!r:.60} is not a list of {len(axes)} units "
+                  "(m or rad)")
     since = metrics.get("rms_since_s")
     if since is not None and not _is_number(since):
         raise bad(f"metrics.json: rms_since_s = {since!r:.60} is not a finite number")
@@ -421,8 +439,8 @@ def summary_table(results: list[Result], *, since: float | None = None,
     recorded samples with t >= since (e.g. once the disturbances act). With ``ratio = (a, b)``
     and both controllers present, a last row "a / b" of their RMS ratios per axis."""
     axes = results[0].axes if results else AXES
-    head = ["controller", "plant"] + [f"{a} rms [{'m' if a == 'linear' else 'rad'}]"
-                                      for a in axes]
+    units = results[0].axis_units if results else ("m", *["rad"] * (len(AXES) - 1))
+    head = ["controller", "plant"] + [f"{a} rms [{unit}]" for a, unit in zip(axes, units)]
     cartesian = any(r.cartesian for r in results)
     if cartesian:
         head += ["ee rms [m]", "ee final [m]"]

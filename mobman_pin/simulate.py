@@ -194,7 +194,7 @@ def simulate(plant: MobileManipulator, controller: Controller,
     show = sys.stderr.isatty() if progress is None else progress
     bar = _progress_bar(n_ticks, show, f"{scenario}/{controller.name}")
     labels = dict(scenario=scenario, controller=controller.name, dt=dt, params=_label(controller),
-                  plant_params=_label(plant), engine=chosen)
+                  plant_params=_label(plant), engine=chosen, units=plant.axis_units)
     started = time.perf_counter()
     try:
         for k0 in range(0, n_ticks + 1, CHUNK_TICKS):

@@ -376,3 +376,23 @@ def test_cli_bad_robot_is_one_line_exit_2(capsys, argv, field):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and field in err
+
+
+def test_a_prismatic_joint_is_in_metres_in_results_tables_and_figures(tmp_path):
+    """TIAGo's torso lift (q1): metrics.json says m, the saved run loads with it, the compare
+    table and the figures label it in m, N and m/s; the revolute joints stay in rad."""
+    from mobman_pin.plots import axis_figure, disturbance_figure
+    from mobman_pin.results import Result, summary_table
+
+    result = mm.run_scenario("scenario2", robot="tiago", controller="pd", duration=0.2)
+    assert result.axis_units == ("m", "rad", "m", *["rad"] * 7)
+    assert result.metrics()["units"] == list(result.axis_units)
+    result.save(tmp_path / "run", plots=False)
+    assert Result.load(tmp_path / "run").axis_units == result.axis_units
+    table = summary_table([result])
+    assert "q1 rms [m]" in table and "q2 rms [rad]" in table
+    labels = {ax.get_ylabel() for ax in axis_figure(result, "q1").axes}
+    assert {"q1 [m]", "F_1 [N]"} <= labels  # (a joint-space run: no velocity panel)
+    assert "q2 [rad]" in {ax.get_ylabel() for ax in axis_figure(result, "q2").axes}
+    disturbance_labels = {ax.get_ylabel() for ax in disturbance_figure(result).axes}
+    assert {"F_d1 [N]", "tau_d2 [N m]"} <= disturbance_labels
