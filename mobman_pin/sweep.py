@@ -934,9 +934,9 @@ def _figure(rows: Sequence[dict[str, Any]], settings: SweepSettings, path: Path)
         ax.grid(True, alpha=0.3, which="both")
         ax.tick_params(labelsize=8)
     runs = len({row["run"] for row in rows})
+    drawn = "plant parameters" if settings.robot is None else "body masses and inertias"
     fig.suptitle(f"{settings.scenario} on {settings.label}: RMS tracking error over {runs} "
-                 f"runs, plant parameters "
-                 f"and disturbance amplitudes ±{settings.uncertainty:.0%}, noise "
+                 f"runs, {drawn} and disturbance amplitudes ±{settings.uncertainty:.0%}, noise "
                  f"{settings.noise_std:g}, {settings.duration:g} s", fontsize=10)
     try:
         with atomic_open(path, "wb") as handle:
