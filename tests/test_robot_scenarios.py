@@ -171,3 +171,23 @@ def test_results_and_figures_have_every_axis_of_the_robot(registry, tmp_path):
     assert "paper Fig" not in plots.axis_figure(result, "q1").get_suptitle()  # not the paper's
     with pytest.raises(mm.ParameterError, match="^axis = 'q9'"):
         plots.axis_figure(result, "q9")
+
+
+def test_a_given_plant_must_match_the_robot_and_excludes_mismatch():
+    """run_scenario(robot=, plant=): the plant is simulated, the robot controls; a plant of
+    other joints, a plant with mismatch, or a plant without robot is one ParameterError."""
+    from mobman_pin.errors import ParameterError
+    from mobman_pin.scenarios import run_scenario
+
+    panda, ur5 = mm.load_robot("table2+panda"), mm.load_robot("table2+ur5")
+    heavier = rs.scale_masses(panda, np.full(panda.model.njoints, 1.2), "x1.2")
+    nominal = run_scenario("scenario2", robot=panda, controller="pd", duration=0.5)
+    perturbed = run_scenario("scenario2", robot=panda, plant=heavier, controller="pd",
+                             duration=0.5)
+    assert perturbed.plant_params.endswith("~x1.2") and not np.allclose(perturbed.q, nominal.q)
+    for options, field in [({"robot": panda, "plant": ur5}, "plant"),
+                           ({"robot": panda, "plant": heavier, "mismatch": 0.1}, "mismatch"),
+                           ({"plant": heavier}, "plant")]:
+        with pytest.raises(ParameterError) as info:
+            run_scenario("scenario2", controller="pd", duration=0.1, **options)
+        assert info.value.field == field
