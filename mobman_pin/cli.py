@@ -82,15 +82,18 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 def _run_one(args: argparse.Namespace, scenario: str, controller: str,
              duration: float | None = None):
-    from .scenarios import run_scenario
+    from .scenarios import get_scenario, run_scenario
 
+    # demo runs a joint-space scenario too: its null-space gain is for the Cartesian one
+    null_space_gain = (args.null_space_gain if args.command != "demo"
+                       or get_scenario(scenario).kind == "cartesian" else 0.0)
     return run_scenario(scenario, controller=controller, params=args.params,
                         plant_params=args.plant_params, mismatch=args.mismatch, seed=args.seed,
                         duration=args.duration if duration is None else duration, dt=args.dt,
                         substeps=args.substeps, noise_std=args.noise,
                         gains=_controller_gains(args, controller), robot=args.robot,
                         saturation=_saturation(args.saturate), engine=args.engine,
-                        null_space_gain=args.null_space_gain)
+                        null_space_gain=null_space_gain)
 
 
 def _saturation(text: str | None) -> str | float | None:
@@ -274,8 +277,9 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
                    help="limit |tau|: urdf (the arm joints' effort limits of the robot's URDF) "
                         "or one number for every axis [N, N m]; default: no limit")
     p.add_argument("--null-space-gain", type=float, default=0.0, metavar="K0",
-                   help="Cartesian scenarios: k0 of the kinematic loop's null-space joint "
-                        "centring (mobman_pin.kinematic_loop) [rad^2/s]; default 0, eq 42 alone")
+                   help="Cartesian scenarios (demo: its scenario 3): k0 of the kinematic "
+                        "loop's null-space joint centring (mobman_pin.kinematic_loop) "
+                        "[rad^2/s]; default 0, eq 42 alone")
     p.add_argument("--engine", default="auto", choices=("auto", "compiled", "python"),
                    help="auto: the compiled closed loop when every piece has a compiled twin, "
                         "else hybrid (compiled plant, your Python pieces); python: the "

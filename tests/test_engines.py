@@ -2,12 +2,14 @@
 
 Every scenario with every built-in controller runs on both engines over the same inputs (10 s;
 full length in benchmarks/bench_engines.py), with model-plant mismatch, measurement noise,
-saturation and sub-steps; the compiled twins' pieces are compared one by one; the engine choice,
-the state written back, divergence, Ctrl-C and memory are checked.
+disturbances acting on every axis, saturation and sub-steps; the compiled twins' pieces are
+compared one by one; the engine choice, the state written back, divergence, Ctrl-C and memory
+are checked.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import resource
 import signal
 import threading
@@ -18,7 +20,7 @@ import pytest
 from mobman_pin import _compiled, load_robot
 from mobman_pin.controllers import AdaptiveGPI, PDLike, RobustGPI
 from mobman_pin.controllers.base import Controller, ControlOutput
-from mobman_pin.disturbances import FunctionDisturbance
+from mobman_pin.disturbances import FunctionDisturbance, SinusoidBank, paper_disturbance
 from mobman_pin.errors import DivergenceError, ParameterError
 from mobman_pin.model import MobileManipulator
 from mobman_pin.references import BezierReference
@@ -64,11 +66,21 @@ def test_scenarios_agree(scenario: str, controller: str) -> None:
     _assert_same(*_both(scenario, controller, duration=10.0))
 
 
+def _early_disturbance() -> SinusoidBank:
+    """Eqs 36-40 with every onset at a fifth of the paper's (2-3.6 s instead of 10-18 s), so
+    that a short run has every term acting (at every RK4 stage)."""
+    return SinusoidBank(tuple(dataclasses.replace(term, onset=term.onset / 5)
+                              for term in paper_disturbance().terms))
+
+
 @pytest.mark.parametrize("scenario", ["scenario2", "scenario4"])
-def test_mismatch_noise_substeps_agree(scenario: str) -> None:
-    """Perturbed plant, noisy measurements (both engines draw the same numbers), 3 sub-steps."""
-    _assert_same(*_both(scenario, "bspline", duration=10.0, mismatch=0.2, seed=3,
-                        noise_std=1e-4, substeps=3))
+def test_mismatch_noise_substeps_disturbance_agree(scenario: str) -> None:
+    """Perturbed plant, noisy measurements (both engines draw the same numbers), 3 sub-steps,
+    and all six disturbance terms acting."""
+    python, compiled = _both(scenario, "bspline", duration=5.0, mismatch=0.2, seed=3,
+                             noise_std=1e-4, substeps=3, disturbance=_early_disturbance())
+    assert np.all(np.abs(python.tau_d[-1]) > 0)  # every axis disturbed by the end
+    _assert_same(python, compiled)
 
 
 @pytest.mark.parametrize("scenario, name", [("scenario2", "tiago"), ("scenario3", "table2+panda"),

@@ -93,3 +93,12 @@ def test_off_by_default_and_bad_gains_are_refused(tmp_path, capsys):
                      "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "k0 = -2.0" in err[0] and not out.exists()
+
+
+def test_demo_gives_the_gain_to_its_cartesian_scenario_only(tmp_path):
+    """mobman demo runs scenario 2 (joint space) and scenario 3: --null-space-gain reaches the
+    latter and does not refuse the former."""
+    out = tmp_path / "demo"
+    assert cli.main(["demo", "--null-space-gain", "5", "--duration", "0.5",
+                     "--scenario3-duration", "0.5", "--no-plot", "--out", str(out)]) == 0
+    assert (out / "scenario3").is_dir() and (out / "scenario2").is_dir()
