@@ -24,8 +24,9 @@ from mobman_pin.sweep import (
 )
 
 ROBOT = "table2+panda"
+# 10.5 s: scenario 2's disturbances of the linear axis and q1 start at 10 s.
 SMALL = {"controllers": ("pd", "bspline"), "runs": 2, "uncertainty": 0.3, "seed": 5,
-         "noise_std": 1e-4, "duration": 0.3}
+         "noise_std": 1e-4, "duration": 10.5}
 
 
 @pytest.fixture(scope="module")
@@ -64,6 +65,7 @@ def test_a_row_equals_the_run_built_by_hand_from_its_draws(robot_sweep):
         plant=robot_scenarios.scale_masses(robot, factors, "by hand"), seed=row["noise_seed"],
         duration=SMALL["duration"], noise_std=SMALL["noise_std"],
         disturbance=draw_disturbance(row["disturbance_seed"], 0.3, nominal=nominal))
+    assert np.abs(result.tau_d[-1]).max() > 0  # the drawn disturbance acted
     for axis in robot.axes:
         assert result.metrics()["axes"][axis]["rms"] == pytest.approx(row[f"rms_{axis}"],
                                                                         rel=1e-12)
