@@ -188,7 +188,6 @@ class SweepSettings:
     robot_digest: str | None = None
 
     def __post_init__(self) -> None:
-        from .params import NAMED_PARAMS
         from .scenarios import get_scenario
 
         get_scenario(self.scenario)
@@ -206,18 +205,20 @@ class SweepSettings:
             raise ParameterError("dt", self.dt, f"<= duration = {self.duration} s")
         object.__setattr__(self, "disturbance_scale", _check_nonnegative(
             "disturbance_scale", self.disturbance_scale, "-"))
-        self._check_robot(NAMED_PARAMS)
+        self._check_robot()
         if self.engine not in ENGINES:
             raise ParameterError("engine", self.engine, f"one of {', '.join(ENGINES)}")
         if self.weights is not None and not _is_hex(self.weights, 64):
             raise ParameterError("weights", self.weights, "None or a SHA-256 in hex")
 
-    def _check_robot(self, named_params: Sequence[str]) -> None:
+    def _check_robot(self) -> None:
+        """params names the paper's robot, or robot and robot_digest another one."""
+        from .params import NAMED_PARAMS
         from .robot_scenarios import PAPER_ROBOTS
 
         if self.robot is None:
-            if self.params not in named_params:
-                raise ParameterError("params", self.params, f"one of {', '.join(named_params)}")
+            if self.params not in NAMED_PARAMS:
+                raise ParameterError("params", self.params, f"one of {', '.join(NAMED_PARAMS)}")
             if self.robot_digest is not None:
                 raise ParameterError("robot_digest", self.robot_digest, "None without robot")
             return
