@@ -69,7 +69,8 @@ def load_gains(path: str | Path) -> Gains:
                 raise ParameterError(field, value, f"a gain of {name}: one of {', '.join(allowed)}",
                                      hint="weights files go with --weights" if key == "weights"
                                      else "")
-            if not (_is_number(value) or (isinstance(value, list) and len(value) > 2
+            # a list: one per axis, at least linear, angular and q1
+            if not (_is_number(value) or (isinstance(value, list) and len(value) >= 3
                                           and all(_is_number(x) for x in value))):
                 raise ParameterError(field, value, "a finite number or a list of them, one per "
                                      f"axis (linear, angular, q1 .. qn: {len(AXES)} on the "

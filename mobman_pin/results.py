@@ -180,9 +180,7 @@ class Result:
     @property
     def axis_units(self) -> tuple[str, ...]:
         """Unit of each axis' position (nv,): "m" (linear, prismatic joints) or "rad"."""
-        if self.units is not None:
-            return tuple(self.units)
-        return ("m", *["rad"] * (self.e.shape[1] - 1))
+        return tuple(self.units) if self.units is not None else _revolute_units(self.e.shape[1])
 
     def metrics(self) -> dict[str, Any]:
         """The run's metrics, JSON-ready (the README's "Metrics" section lists them).
@@ -345,6 +343,11 @@ MAX_TIMESERIES_BYTES = 2_000_000_000
 MAX_METRICS_BYTES = 5_000_000
 
 
+def _revolute_units(nv: int) -> tuple[str, ...]:
+    """Units of nv axes when no joint is prismatic: m for linear, rad for the others."""
+    return ("m", *["rad"] * (nv - 1))
+
+
 def _is_number(value: object) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool) \
         and math.isfinite(value)
@@ -439,7 +442,7 @@ def summary_table(results: list[Result], *, since: float | None = None,
     recorded samples with t >= since (e.g. once the disturbances act). With ``ratio = (a, b)``
     and both controllers present, a last row "a / b" of their RMS ratios per axis."""
     axes = results[0].axes if results else AXES
-    units = results[0].axis_units if results else ("m", *["rad"] * (len(AXES) - 1))
+    units = results[0].axis_units if results else _revolute_units(len(AXES))
     head = ["controller", "plant"] + [f"{a} rms [{unit}]" for a, unit in zip(axes, units)]
     cartesian = any(r.cartesian for r in results)
     if cartesian:

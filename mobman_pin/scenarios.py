@@ -257,11 +257,13 @@ def run_scenario(name: str, *, controller: str | Controller = "bspline",
                 plant, MobileManipulator) else plant, "None without robot (the paper's robot "
                 "takes plant_params)")
         nominal_params = _load(scenario.params if params is None else params, "params")
-        plant = _load(nominal_params if plant_params is None else plant_params, "plant_params")
+        plant_set = _load(nominal_params if plant_params is None else plant_params,
+                          "plant_params")
         if mismatch:
-            plant = perturb_params(plant, mismatch, seed)
+            plant_set = perturb_params(plant_set, mismatch, seed)
         nominal = MobileManipulator.from_params(nominal_params)
-        plant_model = nominal if plant == nominal_params else MobileManipulator.from_params(plant)
+        plant_model = (nominal if plant_set == nominal_params
+                       else MobileManipulator.from_params(plant_set))
         q0: Any = scenario.q0
         path = scenario.path() if scenario.kind == "cartesian" else None
         joint_reference = scenario.joint_reference if scenario.kind == "joint" else None
@@ -272,15 +274,14 @@ def run_scenario(name: str, *, controller: str | Controller = "bspline",
                 raise ParameterError(field, value, "None with a robot other than the paper's "
                                      "(use mismatch for a different plant)")
         nominal = robot
-        if plant is None:
-            plant = robot_scenarios.perturb_robot(robot, mismatch, seed) if mismatch else robot
-        elif mismatch:
+        if plant is not None and mismatch:
             raise ParameterError("mismatch", mismatch, "0 with plant (it is the plant)")
-        elif not isinstance(plant, MobileManipulator) or plant.axes != robot.axes \
-                or plant.arm_joints != robot.arm_joints:
+        if plant is not None and not (isinstance(plant, MobileManipulator)
+                                      and plant.arm_joints == robot.arm_joints):
             raise ParameterError("plant", getattr(plant, "arm_joints", plant), "a "
                                  f"MobileManipulator with robot's arm joints {robot.arm_joints}")
-        plant_model = plant
+        plant_model = plant if plant is not None else (
+            robot_scenarios.perturb_robot(robot, mismatch, seed) if mismatch else robot)
         q0 = robot.home()
         path = (robot_scenarios.cartesian_path(name, robot, q0)
                 if scenario.kind == "cartesian" else None)
@@ -313,10 +314,10 @@ def run_scenario(name: str, *, controller: str | Controller = "bspline",
     except DivergenceError as exc:
         if robot is not None:
             raise
-        field, change = model_difference(plant, nominal_params)
+        field, change = model_difference(plant_set, nominal_params)
         if change > 0:  # name the likely cause in the message
             exc.args = (f"{exc.args[0].split('; ')[0]}; likely cause: the plant "
-                        f"({plant.name}, {plant.total_mass:.3g} kg) differs from the "
+                        f"({plant_set.name}, {plant_set.total_mass:.3g} kg) differs from the "
                         f"controller's nominal model ({nominal_params.name}, "
                         f"{nominal_params.total_mass:.3g} kg) by up to {change:.0%} (in "
                         f"{field}): give the controller the plant's parameters (--params) or "
