@@ -13,11 +13,11 @@ import timeit
 import numpy as np
 
 from mobman_pin.controllers import Measurement, ReferenceSample
-from mobman_pin.kinematic_loop import KinematicLoop
-from mobman_pin.model import MobileManipulator
-from mobman_pin.references import eq45_path
-from mobman_pin.scenarios import SCENARIOS, make_controller, run_scenario
-from mobman_pin.simulate import _rk4_stepper
+from mobman_pin.sim.kinematic_loop import KinematicLoop
+from mobman_pin.robot.model import MobileManipulator
+from mobman_pin.scenarios.references import eq45_path
+from mobman_pin.scenarios.paper import SCENARIOS, make_controller, run_scenario
+from mobman_pin.sim.loop import _rk4_stepper
 
 
 def median_us(fn, number: int = 2000, repeats: int = 9) -> float:

@@ -19,12 +19,12 @@ import time
 
 import numpy as np
 
-from mobman_pin import _compiled
+from mobman_pin.sim import compiled as _compiled
 from mobman_pin.controllers.base import Controller, ControlOutput
 from mobman_pin.controllers.gpi import RobustGPI
-from mobman_pin.model import MobileManipulator
-from mobman_pin.scenarios import SCENARIOS, get_scenario, run_scenario
-from mobman_pin.simulate import _PythonPlant
+from mobman_pin.robot.model import MobileManipulator
+from mobman_pin.scenarios.paper import SCENARIOS, get_scenario, run_scenario
+from mobman_pin.sim.loop import _PythonPlant
 
 CONTROLLERS = ("pd", "gpi", "bspline")
 
@@ -83,7 +83,7 @@ def scenarios(engines: list[str]) -> None:
 
 def robots() -> None:
     """Real-time factor of scenario 3 (first 60 s) with the adaptive controller per robot."""
-    from mobman_pin.registry import robots as registry
+    from mobman_pin.robot.registry import robots as registry
 
     print("\nrobot           n   scenario 3 (60 s), bspline, compiled")
     for record in registry():
@@ -119,7 +119,7 @@ def hybrid() -> None:
 
 
 def sweep(runs: int) -> None:
-    from mobman_pin.sweep import sweep as run_sweep
+    from mobman_pin.sweep.runner import sweep as run_sweep
 
     with tempfile.TemporaryDirectory() as folder:
         start = time.perf_counter()

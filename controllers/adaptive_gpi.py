@@ -21,7 +21,7 @@ The paper leaves the network open (READING-NOTES item 8); the reading implemente
   the outputs, convex combinations of the weights, stay positive (eq 30 stays Hurwitz) and
   the bandwidth stays bounded.
 
-Initial weights come from :mod:`mobman_pin.training` (offline training on Bézier references with
+Initial weights come from :mod:`mobman_pin.sim.training` (offline training on Bézier references with
 injected disturbances) or, by default, the constant nominal values.
 """
 
@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from mobman_pin.errors import ParameterError
-from mobman_pin.model import MobileManipulator
+from mobman_pin.robot.model import MobileManipulator
 
 from .base import per_axis
 from .bspline_network import BSplineNetwork
@@ -42,7 +42,7 @@ from .gpi import RobustGPI
 
 __all__ = ["AdaptiveGPI", "TRAINED_WEIGHTS"]
 
-#: Initial weights trained offline for the default gains (:mod:`mobman_pin.training` says how).
+#: Initial weights trained offline for the default gains (:mod:`mobman_pin.sim.training` says how).
 TRAINED_WEIGHTS = Path(str(importlib.resources.files("mobman_pin").joinpath("data",
                                                                          "bspline_table2.npz")))
 

@@ -6,7 +6,7 @@ tau = [F, tau_a, tau1, tau2, tau3] [N, N m] and named diagnostics (e.g. the adap
 zeta, P of every axis). It declares what it measures (:attr:`Controller.measures_velocity`);
 the simulator then gives it velocities or ``None``.
 
-Model-based controllers hold their own nominal :class:`~mobman_pin.model.MobileManipulator`,
+Model-based controllers hold their own nominal :class:`~mobman_pin.robot.model.MobileManipulator`,
 which may differ from the simulated plant (parametric uncertainty). With this package's input
 choice E_bar = S^T E is the identity (see :meth:`MobileManipulator.forward_dynamics`), so the
 paper's E_bar^-1 is the identity too.

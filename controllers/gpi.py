@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mobman_pin.model import MobileManipulator
+from mobman_pin.robot.model import MobileManipulator
 
 from .base import Controller, ControlOutput, Measurement, ReferenceSample, per_axis
 from .gains import gpi_gains

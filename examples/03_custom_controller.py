@@ -16,7 +16,7 @@ import numpy as np
 
 import mobman_pin as mm
 from mobman_pin.controllers import ControlOutput, Measurement, ReferenceSample
-from mobman_pin.results import summary_table
+from mobman_pin.results.result import summary_table
 
 
 class GravityPD(mm.Controller):

@@ -2,19 +2,19 @@
 
 The paper's coordinates throughout, for an arm of n joints (the paper's robot: n = 3):
 q = [x, y, phi, q1..qn], v = [u, omega, dq1..dqn], tau = [F, tau_a, tau1..taun] (see
-:mod:`mobman_pin.model`); robots by name: :func:`load_robot`, :func:`robots`.
+:mod:`mobman_pin.robot.model`); robots by name: :func:`load_robot`, :func:`robots`.
 """
 
-from . import viz  # light: meshcat is imported only when a viewer is used
-from .controllers import Controller, ControlOutput
-from .errors import (
+from mobman_pin import viz  # light: meshcat is imported only when a viewer is used
+from mobman_pin.controllers import Controller, ControlOutput
+from mobman_pin.errors import (
     DivergenceError,
     MobmanError,
     ParameterError,
     SingularConfigurationError,
     UrdfError,
 )
-from .kinematics import (
+from mobman_pin.robot.kinematics import (
     DampedPinv,
     damped_pinv,
     inverse_differential_kinematics,
@@ -22,13 +22,13 @@ from .kinematics import (
     paper_jacobian,
     pinv,
 )
-from .model import MobileManipulator, ReducedDynamics, RobotDescription, Wheel
-from .params import NAMED_PARAMS, TABLE2, TABLE3, RobotParams, load_params
-from .registry import RobotRecord, load_robot, robots
-from .results import Result
-from .scenarios import SCENARIOS, run_scenario
-from .simulate import simulate
-from .urdf import urdf_string, write_urdf
+from mobman_pin.robot.model import MobileManipulator, ReducedDynamics, RobotDescription, Wheel
+from mobman_pin.robot.params import NAMED_PARAMS, TABLE2, TABLE3, RobotParams, load_params
+from mobman_pin.robot.registry import RobotRecord, load_robot, robots
+from mobman_pin.results.result import Result
+from mobman_pin.scenarios.paper import SCENARIOS, run_scenario
+from mobman_pin.sim.loop import simulate
+from mobman_pin.robot.urdf import urdf_string, write_urdf
 
 __version__ = "0.1.0"
 

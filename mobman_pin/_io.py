@@ -16,7 +16,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import IO
 
-from .errors import ParameterError
+from mobman_pin.errors import ParameterError
 
 #: The file that marks a folder as written by :func:`atomic_folder` (a mobman result).
 FOLDER_MARK = ".mobman-result"

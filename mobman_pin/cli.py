@@ -13,15 +13,15 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
-from .errors import MobmanError, ParameterError
+from mobman_pin import __version__
+from mobman_pin.errors import MobmanError, ParameterError
 
 __all__ = ["main", "build_parser"]
 
 
 def _cmd_urdf(args: argparse.Namespace) -> int:
-    from .params import load_params
-    from .urdf import regenerate_committed, urdf_string, write_urdf
+    from mobman_pin.robot.params import load_params
+    from mobman_pin.robot.urdf import regenerate_committed, urdf_string, write_urdf
 
     if args.all:
         for path in regenerate_committed():
@@ -39,9 +39,9 @@ def _cmd_urdf(args: argparse.Namespace) -> int:
 def _load_robot(spec: str | None, mass_placement: str | None, robot: str | None = None):
     """The robot of ``--robot NAME|FILE`` (the registry) or of ``--params`` (the paper's robot;
     ``tiago`` is the registry's); both at once is an error."""
-    from .errors import ParameterError
-    from .model import MobileManipulator
-    from .registry import load_robot
+    from mobman_pin.errors import ParameterError
+    from mobman_pin.robot.model import MobileManipulator
+    from mobman_pin.robot.registry import load_robot
 
     if robot is not None:
         if spec is not None:
@@ -54,7 +54,7 @@ def _load_robot(spec: str | None, mass_placement: str | None, robot: str | None 
 
 
 def _cmd_robots(args: argparse.Namespace) -> int:
-    from .registry import robots
+    from mobman_pin.robot.registry import robots
 
     for record in robots():
         print(record.line())
@@ -62,7 +62,7 @@ def _cmd_robots(args: argparse.Namespace) -> int:
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
-    from .checks import self_check
+    from mobman_pin.robot.checks import self_check
 
     robot = _load_robot(args.params, args.mass_placement, args.robot)
     print(robot.summary())
@@ -82,7 +82,7 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 def _run_one(args: argparse.Namespace, scenario: str, controller: str,
              duration: float | None = None):
-    from .scenarios import get_scenario, run_scenario
+    from mobman_pin.scenarios.paper import get_scenario, run_scenario
 
     # demo runs a joint-space scenario too: its null-space gain is for the Cartesian one
     null_space_gain = (args.null_space_gain if args.command != "demo"
@@ -111,7 +111,7 @@ def _run_keeping_partial(args: argparse.Namespace, scenario: str, controller: st
     """:func:`_run_one`; when the run diverges, the time series up to the divergence (the
     error's ``result``) is saved to ``out`` with ``"diverged"`` in its metrics.json, and the
     error is raised again."""
-    from .errors import DivergenceError
+    from mobman_pin.errors import DivergenceError
 
     try:
         return _run_one(args, scenario, controller, duration)
@@ -136,7 +136,7 @@ def _controller_gains(args: argparse.Namespace, controller: str) -> dict:
 
 def _check_controller_options(args: argparse.Namespace, controllers: Sequence[str]) -> None:
     """Read --gains, check --weights, and build every controller once (fail fast)."""
-    from .gains_file import check_gains, load_gains
+    from mobman_pin.sim.gains_file import check_gains, load_gains
 
     if args.weights is not None:
         if "bspline" not in controllers:
@@ -151,9 +151,9 @@ def _check_controller_options(args: argparse.Namespace, controllers: Sequence[st
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from ._io import check_result_folder
-    from .results import summary_table
-    from .scenarios import get_scenario
+    from mobman_pin._io import check_result_folder
+    from mobman_pin.results.result import summary_table
+    from mobman_pin.scenarios.paper import get_scenario
 
     get_scenario(args.scenario)
     _check_controller_options(args, [args.controller])  # fail fast on a bad name or gain
@@ -171,10 +171,10 @@ def _compare(args: argparse.Namespace, scenario: str, out: Path, duration: float
              controllers: Sequence[str]) -> list[str]:
     """Run ``scenario`` with every controller, save each run and the overlays under ``out``,
     print the tables; returns the controllers whose run diverged (their partial runs kept)."""
-    from .errors import DivergenceError
-    from .plots import save_compare_figures
-    from .results import summary_table
-    from .scenarios import SCENARIOS
+    from mobman_pin.errors import DivergenceError
+    from mobman_pin.results.figures import save_compare_figures
+    from mobman_pin.results.result import summary_table
+    from mobman_pin.scenarios.paper import SCENARIOS
 
     results, diverged = [], []
     for name in controllers:
@@ -203,9 +203,9 @@ def _compare(args: argparse.Namespace, scenario: str, out: Path, duration: float
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from ._io import atomic_folder
-    from .controllers import CONTROLLERS
-    from .scenarios import get_scenario
+    from mobman_pin._io import atomic_folder
+    from mobman_pin.controllers import CONTROLLERS
+    from mobman_pin.scenarios.paper import get_scenario
 
     get_scenario(args.scenario)
     _check_controller_options(args, list(CONTROLLERS))
@@ -217,8 +217,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
-    from .controllers import CONTROLLERS
-    from .scenarios import SCENARIOS
+    from mobman_pin.controllers import CONTROLLERS
+    from mobman_pin.scenarios.paper import SCENARIOS
 
     print("scenarios:")
     for s in SCENARIOS.values():
@@ -232,8 +232,8 @@ def _cmd_list(args: argparse.Namespace) -> int:
 
 def _cmd_demo(args: argparse.Namespace) -> int:
     """The README's main job: scenario 2 compared across controllers, a shortened scenario 3."""
-    from ._io import atomic_folder
-    from .controllers import CONTROLLERS
+    from mobman_pin._io import atomic_folder
+    from mobman_pin.controllers import CONTROLLERS
 
     _check_controller_options(args, list(CONTROLLERS))
     out = Path(args.out or Path("runs") / "demo")
@@ -246,7 +246,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
-    from .training import train_offline
+    from mobman_pin.sim.training import train_offline
 
     path = train_offline(Path(args.out), robot=args.robot, params=args.params,
                          episodes=args.episodes, duration=args.duration, seed=args.seed)
@@ -257,7 +257,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
 def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot", default=None, metavar="NAME|FILE",
                    help="a robot of `mobman robots` or a robot's .toml/.urdf description: the "
-                        "scenario carried over to it (mobman_pin.robot_scenarios); default: the "
+                        "scenario carried over to it (mobman_pin.scenarios.carry_over); default: the "
                         "paper's robot of --params")
     p.add_argument("--params", default=None,
                    help="the controller's nominal model: table2, table3 or a TOML file "
@@ -278,7 +278,7 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
                         "or one number for every axis [N, N m]; default: no limit")
     p.add_argument("--null-space-gain", type=float, default=0.0, metavar="K0",
                    help="Cartesian scenarios (demo: its scenario 3): k0 of the kinematic "
-                        "loop's null-space joint centring (mobman_pin.kinematic_loop) "
+                        "loop's null-space joint centring (mobman_pin.sim.kinematic_loop) "
                         "[rad^2/s]; default 0, eq 42 alone")
     p.add_argument("--engine", default="auto", choices=("auto", "compiled", "python"),
                    help="auto: the compiled closed loop when every piece has a compiled twin, "
@@ -302,11 +302,11 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
 #: modules import their heavy dependencies (meshcat, dask) inside functions, so that building
 #: this parser stays fast.
 _PLUGINS: dict[str, tuple[str, str, str, str]] = {
-    "viz": ("mobman_pin.viz", "show a run in meshcat: replay, --live, --html",
+    "viz": ("mobman_pin.viz.viewer", "show a run in meshcat: replay, --live, --html",
             "configure_parser", "command"),
-    "sweep": ("mobman_pin.sweep", "Monte Carlo sweep on Dask: random plants, disturbances, "
+    "sweep": ("mobman_pin.sweep.runner", "Monte Carlo sweep on Dask: random plants, disturbances, "
               "noise; resumable", "configure_parser", "command"),
-    "replay": ("mobman_pin.sweep", "replay one run of a sweep exactly from its seed",
+    "replay": ("mobman_pin.sweep.runner", "replay one run of a sweep exactly from its seed",
                "configure_replay_parser", "replay_command"),
 }
 
@@ -389,7 +389,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("train", help="offline training of the B-Spline network's weights")
     p.add_argument("--robot", default=None, metavar="NAME|FILE",
                    help="a robot of `mobman robots` or a robot's .toml/.urdf description: the "
-                        "weights are for its axes (mobman_pin.training); default: the paper's "
+                        "weights are for its axes (mobman_pin.sim.training); default: the paper's "
                         "robot of --params")
     p.add_argument("--params", default=None,
                    help="the paper's robot trained on: table2 (default), table3 or a TOML file")

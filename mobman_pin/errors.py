@@ -41,7 +41,7 @@ class DivergenceError(MobmanError, RuntimeError):
         time: simulation time [s] at which the divergence was detected.
         axis: name of the first offending axis (e.g. ``"q2"``).
         value: the offending value.
-        result: the run up to the divergence (a :class:`~mobman_pin.results.Result`), when the
+        result: the run up to the divergence (a :class:`~mobman_pin.results.result.Result`), when the
             simulator had one.
     """
 
@@ -75,7 +75,7 @@ class SingularConfigurationError(MobmanError, ArithmeticError):
         self.tol = tol
         super().__init__(
             f"the Jacobian is singular here (smallest singular value {sigma_min:.3g} < {tol:.3g});"
-            " use the damped pseudoinverse (mobman_pin.kinematics.damped_pinv)"
+            " use the damped pseudoinverse (mobman_pin.robot.kinematics.damped_pinv)"
         )
 
 

@@ -14,7 +14,13 @@ import pkgutil
 import sys
 from pathlib import Path
 
-import pdoc
+# mujoco (the contact plant) loads its GL library at import: pdoc blocks the subprocess that
+# glfw runs to query its version unless told to allow it.
+import os
+
+os.environ.setdefault("PDOC_ALLOW_EXEC", "1")
+
+import pdoc  # noqa: E402
 
 import mobman_pin
 import mobman_pin.controllers
@@ -28,8 +34,8 @@ def public_modules() -> list[str]:
     names = ["mobman_pin"]
     for package in (mobman_pin, mobman_pin.controllers):
         folder = [str(Path(package.__file__).parent)]
-        names += [info.name for info in pkgutil.iter_modules(folder, package.__name__ + ".")
-                  if not info.name.rsplit(".", 1)[1].startswith("_")]
+        names += [info.name for info in pkgutil.walk_packages(folder, package.__name__ + ".")
+                  if not any(part.startswith("_") for part in info.name.split("."))]
     return names
 
 

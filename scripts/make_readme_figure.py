@@ -18,8 +18,8 @@ from matplotlib.figure import Figure
 
 from mobman_pin._io import atomic_open
 from mobman_pin.controllers import AXES
-from mobman_pin.plots import CONTROLLER_COLORS
-from mobman_pin.scenarios import run_scenario
+from mobman_pin.results.figures import CONTROLLER_COLORS
+from mobman_pin.scenarios.paper import run_scenario
 
 FIGURE = "docs/scenario2.png"
 UNITS = {"linear": "m", "angular": "rad", "q1": "rad", "q2": "rad", "q3": "rad"}

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 import mobman_pin as mm
-from mobman_pin.kinematic_loop import centring
+from mobman_pin.sim.kinematic_loop import centring
 
 ROBOTS = ("tiago", "table2+panda")
 GAINS = (0.0, 5.0)  # k0 [rad²/s]

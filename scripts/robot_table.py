@@ -20,7 +20,7 @@ import time
 import numpy as np
 
 import mobman_pin as mm
-from mobman_pin.scenarios import get_scenario
+from mobman_pin.scenarios.paper import get_scenario
 
 ROBOTS = ("tiago", "tiago-3dof", "table2+panda", "table2+ur5", "table2+kinova", "table2+xarm7")
 ENGINE = "compiled"

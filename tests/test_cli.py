@@ -14,8 +14,8 @@ import pytest
 from mobman_pin import __version__, cli
 from mobman_pin.controllers import BSplineNetwork
 from mobman_pin.controllers.adaptive_gpi import TRAINED_WEIGHTS
-from mobman_pin.gains_file import load_gains
-from mobman_pin.results import Result
+from mobman_pin.sim.gains_file import load_gains
+from mobman_pin.results.result import Result
 
 
 def _sha256(path) -> str:
@@ -225,7 +225,7 @@ def test_divergence_under_model_mismatch_names_the_likely_cause(tmp_path, capsys
 
 
 def test_a_diverged_run_keeps_its_time_series_flagged(tmp_path, capsys, monkeypatch):
-    from mobman_pin import scenarios
+    from mobman_pin.scenarios import paper as scenarios
     from mobman_pin.errors import DivergenceError
 
     real = scenarios.simulate

@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 import mobman_pin as mm
-from mobman_pin import _collada, viz
-from mobman_pin.robots import example_robot_data_dir
+from mobman_pin.viz import collada as _collada
+from mobman_pin.viz import viewer as viz
+from mobman_pin.robot.catalog import example_robot_data_dir
 
 C = "{http://www.collada.org/2005/11/COLLADASchema}"
 SOURCES = """<source id="{g}-pos"><float_array id="{g}-arr" count="9">0 0 0 1 0 0 0 1 0

@@ -146,7 +146,7 @@ def test_pd_like_is_eq41_with_the_bias_inside(robots, rng):
 def test_pd_like_with_exact_model_tracks_exactly(robots):
     """Computed torque with the true model: the error obeys ë + Kd ė + Kp e = 0, so from zero
     initial error it stays at round-off level."""
-    from mobman_pin.scenarios import run_scenario
+    from mobman_pin.scenarios.paper import run_scenario
 
     r = run_scenario("scenario1", controller="pd", duration=6.0, substeps=2, progress=False)
     assert max(a["max"] for a in r.metrics()["axes"].values()) < 1e-3
@@ -182,8 +182,8 @@ class _JointPD(Controller):
 
 
 def test_a_user_controller_plugs_in(robots):
-    from mobman_pin.references import BezierReference
-    from mobman_pin.simulate import simulate
+    from mobman_pin.scenarios.references import BezierReference
+    from mobman_pin.sim.loop import simulate
 
     ref = BezierReference.constant([0.1, 0.0, 0.0, 0.0, 0.0])
     result = simulate(robots["table2"], _JointPD(20.0, 2.0), ref, duration=0.5)
@@ -192,8 +192,8 @@ def test_a_user_controller_plugs_in(robots):
 
 
 def test_divergence_stops_the_run_naming_time_and_axis(robots):
-    from mobman_pin.references import BezierReference
-    from mobman_pin.simulate import simulate
+    from mobman_pin.scenarios.references import BezierReference
+    from mobman_pin.sim.loop import simulate
 
     ref = BezierReference.constant([0.0, 0.0, 0.0, 0.0, 0.0])
     with pytest.raises(mm.DivergenceError, match=r"t = 0\.0\d+ s: velocity of axis q\d") as info:

@@ -1,4 +1,4 @@
-"""Tests of mobman_pin.disturbances: eqs 36-40, the disturbance family, validation."""
+"""Tests of mobman_pin.scenarios.disturbances: eqs 36-40, the disturbance family, validation."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-import mobman_pin.disturbances as disturbances
-from mobman_pin.disturbances import (
+import mobman_pin.scenarios.disturbances as disturbances
+from mobman_pin.scenarios.disturbances import (
     Disturbance,
     FunctionDisturbance,
     NoDisturbance,
@@ -21,7 +21,7 @@ from mobman_pin.disturbances import (
     paper_disturbance,
 )
 from mobman_pin.errors import ParameterError
-from mobman_pin.references import AXES
+from mobman_pin.scenarios.references import AXES
 
 
 def eqs_36_to_40(t: float) -> list[float]:
@@ -287,7 +287,7 @@ def test_function_disturbance_custom_name_in_error() -> None:
 
 
 @pytest.mark.parametrize(
-    ("kwargs", "field"), [({"fn": 3.0}, "fn"), ({"fn": ramp, "name": 5}, "name")], ids=repr
+    ("kwargs", "field"), [({"fn": 3.0}, "fn"), ({"fn": ramp, "name": 5}, "name")], ids=["fn-not-callable", "name-not-str"]
 )
 def test_function_disturbance_rejects_bad_arguments(kwargs: dict, field: str) -> None:
     with pytest.raises(ParameterError) as info:

@@ -17,16 +17,18 @@ import threading
 import numpy as np
 import pytest
 
-from mobman_pin import _compiled, load_robot
+from mobman_pin import load_robot
+
+from mobman_pin.sim import compiled as _compiled
 from mobman_pin.controllers import AdaptiveGPI, PDLike, RobustGPI
 from mobman_pin.controllers.base import Controller, ControlOutput
-from mobman_pin.disturbances import FunctionDisturbance, SinusoidBank, paper_disturbance
+from mobman_pin.scenarios.disturbances import FunctionDisturbance, SinusoidBank, paper_disturbance
 from mobman_pin.errors import DivergenceError, ParameterError
-from mobman_pin.model import MobileManipulator
-from mobman_pin.references import BezierReference
-from mobman_pin.registry import robots
-from mobman_pin.scenarios import make_controller, run_scenario
-from mobman_pin.simulate import simulate
+from mobman_pin.robot.model import MobileManipulator
+from mobman_pin.scenarios.references import BezierReference
+from mobman_pin.robot.registry import robots
+from mobman_pin.scenarios.paper import make_controller, run_scenario
+from mobman_pin.sim.loop import simulate
 
 # No skip when the core is missing: a missing build must fail here, not pass quietly.
 _compiled.require()
@@ -126,7 +128,7 @@ def test_pieces_agree_with_their_python_twins(name: str) -> None:
 
 
 def test_plant_step_agrees_with_rk4_in_numpy() -> None:
-    from mobman_pin.simulate import _PythonPlant
+    from mobman_pin.sim.loop import _PythonPlant
 
     robot = MobileManipulator.from_params("table3")
     rng = np.random.default_rng(2)

@@ -9,10 +9,10 @@ from pathlib import Path
 
 import pytest
 
-from mobman_pin.gains_file import check_gains, load_gains
-from mobman_pin.model import MobileManipulator
-from mobman_pin.params import TABLE2, load_params, tomllib
-from mobman_pin.results import Result
+from mobman_pin.sim.gains_file import check_gains, load_gains
+from mobman_pin.robot.model import MobileManipulator
+from mobman_pin.robot.params import TABLE2, load_params, tomllib
+from mobman_pin.results.result import Result
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 SCRIPTS = sorted(EXAMPLES.glob("*.py"))

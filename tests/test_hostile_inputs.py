@@ -27,13 +27,13 @@ from hypothesis import strategies as st
 import mobman_pin as mm
 from mobman_pin import cli
 from mobman_pin.errors import DivergenceError, MobmanError, ParameterError, UrdfError
-from mobman_pin.kinematic_loop import KinematicLoop
-from mobman_pin.params import TABLE2, RobotParams, load_params
-from mobman_pin.references import SinusoidalPath
-from mobman_pin.scenarios import SCENARIOS, make_controller, run_scenario
-from mobman_pin.simulate import simulate
-from mobman_pin.urdf import ARM_JOINTS, BASE_JOINTS, EE_FRAME, WHEEL_JOINTS, urdf_string
-from mobman_pin.urdf_check import MAX_URDF_BYTES, build_model_from_xml, read_urdf_text
+from mobman_pin.sim.kinematic_loop import KinematicLoop
+from mobman_pin.robot.params import TABLE2, RobotParams, load_params
+from mobman_pin.scenarios.references import SinusoidalPath
+from mobman_pin.scenarios.paper import SCENARIOS, make_controller, run_scenario
+from mobman_pin.sim.loop import simulate
+from mobman_pin.robot.urdf import ARM_JOINTS, BASE_JOINTS, EE_FRAME, WHEEL_JOINTS, urdf_string
+from mobman_pin.robot.urdf_check import MAX_URDF_BYTES, build_model_from_xml, read_urdf_text
 
 # Each example builds a model and simulates at most 20 ms (about 20 ticks): well under a
 # second; the deadline catches anything that starts to loop or allocate without bound.
@@ -249,7 +249,7 @@ def test_toml_values_python_cannot_hold_as_floats_name_the_field(tmp_path, text,
 
 
 def test_an_oversized_toml_file_is_refused_before_it_is_read(tmp_path):
-    from mobman_pin.params import MAX_PARAMS_BYTES
+    from mobman_pin.robot.params import MAX_PARAMS_BYTES
 
     path = tmp_path / "big.toml"
     with open(path, "w", encoding="utf-8") as handle:
@@ -340,7 +340,7 @@ def _run_in_subprocess(code: str, timeout: float) -> subprocess.CompletedProcess
 def test_an_unbounded_tick_count_is_refused(duration, dt):
     proc = _run_in_subprocess(f"""
         from mobman_pin.errors import ParameterError
-        from mobman_pin.scenarios import run_scenario
+        from mobman_pin.scenarios.paper import run_scenario
         try:
             run_scenario("scenario1", controller="pd", duration={duration!r}, dt={dt!r},
                          progress=False)
@@ -523,8 +523,8 @@ URDF_KNOWN_BAD = {
 _BATTERY = """
 import json, sys
 import mobman_pin as mm
-from mobman_pin.urdf_check import build_model_from_xml
-from mobman_pin.model import MobileManipulator
+from mobman_pin.robot.urdf_check import build_model_from_xml
+from mobman_pin.robot.model import MobileManipulator
 cases = json.loads(sys.stdin.read())
 description = mm.RobotDescription(**DESCRIPTION)
 for name, text in cases.items():
@@ -608,8 +608,8 @@ def test_every_example_robot_data_description_uses_only_what_urdfdom_reads():
     transmissions, ros2_control, contact, ...) are ones urdfdom skips."""
     import xml.etree.ElementTree as ET
 
-    from mobman_pin import urdf_check
-    from mobman_pin.robots import example_robot_data_dir
+    from mobman_pin.robot import urdf_check
+    from mobman_pin.robot.catalog import example_robot_data_dir
 
     paths = sorted(example_robot_data_dir().rglob("*.urdf"))
     assert len(paths) > 30
@@ -686,7 +686,7 @@ def test_a_very_deep_chain_is_refused_not_a_crash(tmp_path):
     path.write_text(_chain(4000), encoding="utf-8")
     proc = _run_in_subprocess(f"""
         from mobman_pin.errors import UrdfError
-        from mobman_pin.urdf_check import build_model_from_xml, read_urdf_text
+        from mobman_pin.robot.urdf_check import build_model_from_xml, read_urdf_text
         try:
             build_model_from_xml(read_urdf_text({str(path)!r}))
             print("built")

@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mobman_pin.results import JointLimits, RunningMetrics
-from mobman_pin.scenarios import run_scenario
+from mobman_pin.results.result import JointLimits, RunningMetrics
+from mobman_pin.scenarios.paper import run_scenario
 
 
 def test_violation_counts_and_worst_excess() -> None:

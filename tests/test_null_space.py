@@ -9,9 +9,9 @@ import pytest
 import mobman_pin as mm
 from mobman_pin import cli
 from mobman_pin.errors import ParameterError
-from mobman_pin.kinematic_loop import KinematicLoop, centring
-from mobman_pin.kinematics import damped_pinv
-from mobman_pin.scenarios import get_scenario, run_scenario
+from mobman_pin.sim.kinematic_loop import KinematicLoop, centring
+from mobman_pin.robot.kinematics import damped_pinv
+from mobman_pin.scenarios.paper import get_scenario, run_scenario
 
 
 def _distance_from_limits(robot: mm.MobileManipulator, q: np.ndarray) -> np.ndarray:

@@ -11,7 +11,7 @@ import pytest
 import yourdfpy
 
 import mobman_pin as mm
-from mobman_pin.urdf import committed_urdf_path
+from mobman_pin.robot.urdf import committed_urdf_path
 
 
 def test_tables_hold_the_paper_values():

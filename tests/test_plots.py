@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from mobman_pin import plots
+from mobman_pin.results import figures as plots
 from mobman_pin.controllers.base import AXES
 from mobman_pin.errors import ParameterError
-from mobman_pin.results import Result
-from mobman_pin.scenarios import run_scenario
+from mobman_pin.results.result import Result
+from mobman_pin.scenarios.paper import run_scenario
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 AXIS_FILES = {f"axis_{axis}.png" for axis in AXES}

@@ -1,4 +1,4 @@
-"""Tests of mobman_pin.references: eq 35 (corrected), eq 34 segments and chains, eqs 45-46."""
+"""Tests of mobman_pin.scenarios.references: eq 35 (corrected), eq 34 segments and chains, eqs 45-46."""
 
 from __future__ import annotations
 
@@ -11,9 +11,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 from numpy.polynomial import Polynomial
 
-import mobman_pin.references as references
+import mobman_pin.scenarios.references as references
 from mobman_pin.errors import ParameterError
-from mobman_pin.references import (
+from mobman_pin.scenarios.references import (
     AXES,
     AxisProfile,
     BezierReference,

@@ -18,8 +18,8 @@ import pytest
 from mobman_pin import cli
 from mobman_pin._io import FOLDER_MARK, atomic_folder
 from mobman_pin.errors import ParameterError
-from mobman_pin.results import Result
-from mobman_pin.scenarios import run_scenario
+from mobman_pin.results.result import Result
+from mobman_pin.scenarios.paper import run_scenario
 
 
 @pytest.fixture(scope="module")
@@ -61,8 +61,8 @@ def test_a_folder_mobman_did_not_write_is_refused_unless_overwrite(runs, tmp_pat
 _KILLED_WRITER = textwrap.dedent("""
     import sys, time
     from pathlib import Path
-    from mobman_pin.results import Result
-    from mobman_pin.scenarios import run_scenario
+    from mobman_pin.results.result import Result
+    from mobman_pin.scenarios.paper import run_scenario
 
     result = run_scenario("scenario3", controller="gpi", duration=0.05, progress=False)
     original = Result._save_csv
@@ -235,8 +235,7 @@ def test_deeply_nested_metrics_are_refused(runs, tmp_path):
 
 
 def test_oversized_run_files_are_refused_before_they_are_read(runs, tmp_path, monkeypatch):
-    from mobman_pin import results
-
+    from mobman_pin.results import result as results
     folder = runs["scenario1"].save(tmp_path / "run", plots=False)[0].parent
     monkeypatch.setattr(results, "MAX_METRICS_BYTES", 100)
     with pytest.raises(ParameterError, match="metrics.json is .* bytes, more than the 100"):

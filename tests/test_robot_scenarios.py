@@ -1,4 +1,4 @@
-"""The paper's scenarios carried over to any robot (mobman_pin.robot_scenarios)."""
+"""The paper's scenarios carried over to any robot (mobman_pin.scenarios.carry_over)."""
 
 from __future__ import annotations
 
@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 import mobman_pin as mm
-from mobman_pin import robot_scenarios as rs
-from mobman_pin.disturbances import Sinusoid, SinusoidBank, paper_disturbance
-from mobman_pin.references import eq45_path, eq46_path
-from mobman_pin.registry import ROBOT_NAMES
-from mobman_pin.scenarios import Q0
+from mobman_pin.scenarios import carry_over as rs
+from mobman_pin.scenarios.disturbances import Sinusoid, SinusoidBank, paper_disturbance
+from mobman_pin.scenarios.references import eq45_path, eq46_path
+from mobman_pin.robot.registry import ROBOT_NAMES
+from mobman_pin.scenarios.paper import Q0
 
 OTHERS = [name for name in ROBOT_NAMES if name not in rs.PAPER_ROBOTS]
 
@@ -34,7 +34,7 @@ def test_joint_references_stay_inside_the_limits(registry, name, scenario):
 
 
 def test_base_profiles_are_the_papers(registry):
-    paper = mm.scenarios.SCENARIOS["scenario2"].joint_reference()
+    paper = mm.SCENARIOS["scenario2"].joint_reference()
     robot = registry["tiago"]
     ref = rs.joint_reference("scenario2", robot, robot.home())
     assert ref.axes[:2] == paper.axes[:2]
@@ -146,15 +146,15 @@ def test_cli_run_takes_a_robot(tmp_path, capsys):
 def test_the_adaptive_controller_builds_on_any_robot(registry):
     """The shipped weights were trained on the paper's robot: other robots start from the
     controller's default (they have more channels)."""
-    from mobman_pin.scenarios import make_controller
+    from mobman_pin.scenarios.paper import make_controller
 
     for name in OTHERS:
         make_controller("bspline", registry[name])
 
 
 def test_results_and_figures_have_every_axis_of_the_robot(registry, tmp_path):
-    from mobman_pin import plots
-    from mobman_pin.results import Result, summary_table
+    from mobman_pin.results import figures as plots
+    from mobman_pin.results.result import Result, summary_table
 
     robot = registry["tiago"]
     result = mm.run_scenario("scenario2", controller="pd", robot=robot, duration=0.3)
@@ -177,7 +177,7 @@ def test_a_given_plant_must_match_the_robot_and_excludes_mismatch():
     """run_scenario(robot=, plant=): the plant is simulated, the robot controls; a plant of
     other joints, a plant with mismatch, or a plant without robot is one ParameterError."""
     from mobman_pin.errors import ParameterError
-    from mobman_pin.scenarios import run_scenario
+    from mobman_pin.scenarios.paper import run_scenario
 
     panda, ur5 = mm.load_robot("table2+panda"), mm.load_robot("table2+ur5")
     heavier = rs.scale_masses(panda, np.full(panda.model.njoints, 1.2), "x1.2")

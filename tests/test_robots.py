@@ -10,10 +10,10 @@ from conftest import rk4_energy_drift
 
 import mobman_pin as mm
 from mobman_pin.cli import main
-from mobman_pin.compose import ArmSpec, on_paper_base, paper_base_urdf
-from mobman_pin.registry import ROBOT_NAMES
-from mobman_pin.robots import ARMS, arm_spec, example_robot_data_dir
-from mobman_pin.urdf_check import build_model_from_xml, read_urdf_text
+from mobman_pin.robot.compose import ArmSpec, on_paper_base, paper_base_urdf
+from mobman_pin.robot.registry import ROBOT_NAMES
+from mobman_pin.robot.catalog import ARMS, arm_spec, example_robot_data_dir
+from mobman_pin.robot.urdf_check import build_model_from_xml, read_urdf_text
 
 COMPOSED = [name for name in ROBOT_NAMES if "+" in name]
 
@@ -192,7 +192,7 @@ def test_a_home_outside_the_limits_is_refused():
 
 # -- composition ------------------------------------------------------------------------------
 def _fixed_arm(name: str) -> tuple[pin.Model, list[int]]:
-    """The arm alone, gripper locked, built here without mobman_pin.compose."""
+    """The arm alone, gripper locked, built here without mobman_pin.robot.compose."""
     path, joints, _ee, locked, _home = ARMS[name]
     model = pin.buildModelFromUrdf(str(example_robot_data_dir() / path))
     if locked:
@@ -249,7 +249,7 @@ def test_composition_equals_the_fixed_base_arm(registry, name, rng):
 
 def test_composed_visual_geometry_has_base_and_arm_meshes(registry):
     robot = registry["table2+ur5"]
-    geometry = mm.viz.visual_model(robot)
+    geometry = mm.viz.viewer.visual_model(robot)
     names = [g.name for g in geometry.geometryObjects]
     assert any(n.startswith("chassis") for n in names)
     assert sum(1 for g in geometry.geometryObjects if g.meshPath.endswith(".dae")) >= 6
@@ -271,7 +271,7 @@ def test_an_arm_with_a_floating_joint_is_refused(tmp_path):
 
 
 def test_a_missing_mount_frame_is_refused():
-    from mobman_pin.compose import compose
+    from mobman_pin.robot.compose import compose
 
     base = mm.load_robot("table2+ur5").description
     with pytest.raises(mm.UrdfError, match="mount frame 'deck'"):
@@ -381,8 +381,8 @@ def test_cli_bad_robot_is_one_line_exit_2(capsys, argv, field):
 def test_a_prismatic_joint_is_in_metres_in_results_tables_and_figures(tmp_path):
     """TIAGo's torso lift (q1): metrics.json says m, the saved run loads with it, the compare
     table and the figures label it in m, N and m/s; the revolute joints stay in rad."""
-    from mobman_pin.plots import axis_figure, disturbance_figure
-    from mobman_pin.results import Result, summary_table
+    from mobman_pin.results.figures import axis_figure, disturbance_figure
+    from mobman_pin.results.result import Result, summary_table
 
     result = mm.run_scenario("scenario2", robot="tiago", controller="pd", duration=0.2)
     assert result.axis_units == ("m", "rad", "m", *["rad"] * 7)

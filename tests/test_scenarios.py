@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import mobman_pin as mm
-from mobman_pin.scenarios import SCENARIOS, get_scenario, perturb_params, run_scenario
+from mobman_pin.scenarios.paper import SCENARIOS, get_scenario, perturb_params, run_scenario
 
 
 @pytest.mark.parametrize("controller", ["pd", "gpi", "bspline"])

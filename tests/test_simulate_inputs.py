@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 from mobman_pin.controllers.base import Controller, ControlOutput
-from mobman_pin.disturbances import Disturbance
+from mobman_pin.scenarios.disturbances import Disturbance
 from mobman_pin.errors import DivergenceError, ParameterError
-from mobman_pin.model import MobileManipulator
-from mobman_pin.references import BezierReference
-from mobman_pin.simulate import simulate
+from mobman_pin.robot.model import MobileManipulator
+from mobman_pin.scenarios.references import BezierReference
+from mobman_pin.sim.loop import simulate
 
 ROBOT = MobileManipulator.from_params("table2")
 REFERENCE = BezierReference.constant([0.0, 0.0, 0.1, 0.2, 0.3])

@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 
 from mobman_pin import cli
-from mobman_pin import sweep as sweep_module
+from mobman_pin.sweep import runner as sweep_module
 from mobman_pin.errors import ParameterError
-from mobman_pin.sweep import (
+from mobman_pin.sweep.runner import (
     SweepSettings,
     draw_run,
     read_rows,
@@ -155,8 +155,8 @@ def test_run_seeds_are_the_spawned_children_of_the_sweep_seed():
 
 
 def test_draws_are_within_the_uncertainty_and_differ_between_runs():
-    from mobman_pin.disturbances import paper_disturbance
-    from mobman_pin.params import TABLE2
+    from mobman_pin.scenarios.disturbances import paper_disturbance
+    from mobman_pin.robot.params import TABLE2
 
     settings = SweepSettings.for_scenario("scenario2", seed=3, uncertainty=0.3, duration=1.0)
     a, b = draw_run(settings, 0), draw_run(settings, 1)
@@ -175,9 +175,9 @@ def test_draws_are_within_the_uncertainty_and_differ_between_runs():
 def test_a_row_equals_the_run_built_by_hand_from_its_seeds():
     """What a row says ran is what ran: run_scenario with the drawn plant, the drawn
     disturbance (acting: 10.5 s passes the first onsets at 10 s) and the noise seed."""
-    from mobman_pin.params import load_params
-    from mobman_pin.scenarios import perturb_params, run_scenario
-    from mobman_pin.sweep import draw_disturbance, run_one
+    from mobman_pin.robot.params import load_params
+    from mobman_pin.scenarios.paper import perturb_params, run_scenario
+    from mobman_pin.sweep.runner import draw_disturbance, run_one
 
     settings = SweepSettings.for_scenario("scenario2", seed=3, uncertainty=0.3,
                                           noise_std=1e-4, duration=10.5)
@@ -390,10 +390,10 @@ def test_sweep_and_replay_commands_through_the_cli(dask_pair, tmp_path, capsys):
 def test_importing_the_plugin_loads_neither_dask_nor_matplotlib():
     """``mobman --help`` builds every plugin's parser: the module must stay light."""
     from mobman_pin.controllers.base import AXES
-    from mobman_pin.simulate import ENGINES
+    from mobman_pin.sim.loop import ENGINES
 
     assert sweep_module.AXES == AXES and sweep_module.ENGINES == ENGINES
-    code = ("import sys, mobman_pin.sweep; "
+    code = ("import sys, mobman_pin.sweep.runner; "
             "print(sorted(m for m in ('distributed', 'dask', 'matplotlib') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout
@@ -490,7 +490,7 @@ def test_a_stranger_cannot_run_code_on_the_local_cluster(tmp_path, monkeypatch):
     assert seen and all(v.startswith("refused") for v in seen.values()), seen
 
 
-_HOLD_LOCK = ("import sys, time; from pathlib import Path; from mobman_pin.sweep import _locked\n"
+_HOLD_LOCK = ("import sys, time; from pathlib import Path; from mobman_pin.sweep.runner import _locked\n"
               "with _locked(Path(sys.argv[1])):\n    print('locked', flush=True)\n"
               "    time.sleep(120)\n")
 

@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 
 import mobman_pin as mm
-from mobman_pin import cli, robot_scenarios
+from mobman_pin import cli
+from mobman_pin.scenarios import carry_over as robot_scenarios
 from mobman_pin.errors import ParameterError
-from mobman_pin.scenarios import run_scenario
-from mobman_pin.sweep import (
+from mobman_pin.scenarios.paper import run_scenario
+from mobman_pin.sweep.runner import (
     AXES,
     SweepSettings,
     draw_disturbance,

@@ -6,8 +6,8 @@ import numpy as np
 
 from mobman_pin.controllers import AdaptiveGPI, BSplineNetwork
 from mobman_pin.controllers.adaptive_gpi import TRAINED_WEIGHTS
-from mobman_pin.scenarios import make_controller
-from mobman_pin.training import train_offline
+from mobman_pin.scenarios.paper import make_controller
+from mobman_pin.sim.training import train_offline
 
 
 def test_training_is_deterministic_and_moves_the_weights(tmp_path, robots):

@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 
 import mobman_pin as mm
-from mobman_pin import cli, robot_scenarios
+from mobman_pin import cli
+from mobman_pin.scenarios import carry_over as robot_scenarios
 from mobman_pin.controllers import AdaptiveGPI, BSplineNetwork
-from mobman_pin.training import ARM_MOVE, random_episode, train_offline
+from mobman_pin.sim.training import ARM_MOVE, random_episode, train_offline
 
 
 @pytest.fixture(scope="module")

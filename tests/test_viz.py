@@ -24,11 +24,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mobman_pin import cli, viz
+from mobman_pin import cli
+
+from mobman_pin.viz import viewer as viz
 from mobman_pin.errors import ParameterError, UrdfError
-from mobman_pin.params import TABLE2
-from mobman_pin.results import Result
-from mobman_pin.scenarios import perturb_params, run_scenario
+from mobman_pin.robot.params import TABLE2
+from mobman_pin.results.result import Result
+from mobman_pin.scenarios.paper import perturb_params, run_scenario
 
 LINUX_PROC = Path("/proc/net/tcp").exists()
 needs_proc = pytest.mark.skipif(not LINUX_PROC, reason="reads sockets from Linux's /proc")
@@ -139,7 +141,7 @@ def test_which_hosts_count_as_this_machine_only(host, loopback):
 
 
 def test_importing_viz_loads_no_viewer_library():
-    code = ("import sys, mobman_pin.viz; print(sorted(m for m in sys.modules "
+    code = ("import sys, mobman_pin.viz.viewer; print(sorted(m for m in sys.modules "
             "if m.split('.')[0] in ('meshcat', 'zmq', 'tornado') or m == 'pinocchio.visualize'))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=60, check=True)
@@ -194,7 +196,7 @@ def _rss(pid: int) -> int:
 def test_a_client_that_never_reads_is_dropped_and_the_servers_memory_stays_bounded():
     import zmq
 
-    from mobman_pin._meshcat_server import MAX_PENDING_BYTES
+    from mobman_pin.viz.server import MAX_PENDING_BYTES
 
     with viz.MeshcatServer.start(port=0) as started, socket.socket() as client:
         client.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
@@ -251,7 +253,7 @@ def test_stop_ends_the_server_and_frees_its_port():
 
 _CHILD = textwrap.dedent("""
     import json, os, sys, time
-    from mobman_pin.viz import MeshcatServer
+    from mobman_pin.viz.viewer import MeshcatServer
     server = MeshcatServer.start(port=0)
     worker = os.fork() if "fork" in sys.argv else None  # a forked worker, still alive later
     if worker == 0:
@@ -400,11 +402,11 @@ def test_unknown_robot_label_is_a_clear_error(joint_run):
 
 
 def test_wheel_angles_are_the_integral_of_the_wheel_rates():
-    from mobman_pin.kinematic_loop import KinematicLoop
-    from mobman_pin.model import MobileManipulator
-    from mobman_pin.references import eq45_path
-    from mobman_pin.scenarios import SCENARIOS, make_controller
-    from mobman_pin.simulate import simulate
+    from mobman_pin.sim.kinematic_loop import KinematicLoop
+    from mobman_pin.robot.model import MobileManipulator
+    from mobman_pin.scenarios.references import eq45_path
+    from mobman_pin.scenarios.paper import SCENARIOS, make_controller
+    from mobman_pin.sim.loop import simulate
 
     robot = MobileManipulator.from_params("table2")  # scenario 3, every 1 ms tick recorded
     run = simulate(robot, make_controller("gpi", robot), KinematicLoop(robot, eq45_path()),
@@ -447,7 +449,7 @@ def test_animation_tracks_match_meshcats_own_recording():
     """The tracks built in one pass equal what meshcat's at_frame(...).set_transform records."""
     from meshcat.animation import Animation
 
-    from mobman_pin.model import MobileManipulator
+    from mobman_pin.robot.model import MobileManipulator
 
     rng = np.random.default_rng(7)
     scene = viz.RobotScene(MobileManipulator.from_params("table3"), viz._offline_viewer())
@@ -472,8 +474,8 @@ def test_animation_tracks_match_meshcats_own_recording():
 
 def _robot_with_mesh(filename: str, urdf_file: Path | None = None):
     """Table 2's robot with a mesh end effector; read from ``urdf_file`` if given."""
-    from mobman_pin.model import MobileManipulator
-    from mobman_pin.urdf import urdf_string
+    from mobman_pin.robot.model import MobileManipulator
+    from mobman_pin.robot.urdf import urdf_string
 
     paper = MobileManipulator.from_params("table2")
     sphere = '<geometry><sphere radius="0.03"/></geometry>'
@@ -490,7 +492,7 @@ def test_exported_pages_embed_only_meshes_of_known_roots(joint_run, tmp_path):
     """A mesh named by a URDF becomes bytes of the page: only this package's and
     example-robot-data's folders are read; anything else (directly, through '..' or a
     symbolic link) is refused with one line and no page."""
-    from mobman_pin.robots import example_robot_data_dir
+    from mobman_pin.robot.catalog import example_robot_data_dir
 
     secret = tmp_path / "secret.obj"
     secret.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
@@ -510,7 +512,7 @@ def test_exported_pages_embed_only_meshes_of_known_roots(joint_run, tmp_path):
 def test_a_urdf_files_own_folder_is_a_mesh_root(joint_run, tmp_path):
     import shutil
 
-    from mobman_pin.robots import example_robot_data_dir
+    from mobman_pin.robot.catalog import example_robot_data_dir
 
     robot_dir = tmp_path / "my_robot"
     (robot_dir / "meshes").mkdir(parents=True)
@@ -690,7 +692,7 @@ def test_browser_draws_tiago_with_its_meshes(tmp_path):
     """TIAGo's meshes (package://example-robot-data/...) are found and drawn: its black arm
     and orange base ring fill the centre of the picture."""
     _need_chromium()
-    from mobman_pin.registry import load_robot
+    from mobman_pin.robot.registry import load_robot
 
     tiago = load_robot("tiago")
     image = _picture(viz.export_pose_html(tiago.home(), tmp_path / "tiago.html", robot=tiago),

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import mobman_pin as mm
-from mobman_pin import viz
-from mobman_pin.results import Result
+from mobman_pin.viz import viewer as viz
+from mobman_pin.results.result import Result
 
 
 def _args(*argv: str) -> argparse.Namespace:

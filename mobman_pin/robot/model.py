@@ -32,10 +32,10 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
-from .errors import ParameterError, UrdfError
-from .params import RobotParams, load_params
-from .urdf import ARM_JOINTS, BASE_JOINTS, EE_FRAME, WHEEL_JOINTS, urdf_string
-from .urdf_check import build_model_from_xml
+from mobman_pin.errors import ParameterError, UrdfError
+from mobman_pin.robot.params import RobotParams, load_params
+from mobman_pin.robot.urdf import ARM_JOINTS, BASE_JOINTS, EE_FRAME, WHEEL_JOINTS, urdf_string
+from mobman_pin.robot.urdf_check import build_model_from_xml
 
 __all__ = ["RobotDescription", "Wheel", "ReducedDynamics", "MobileManipulator"]
 
@@ -230,7 +230,7 @@ class MobileManipulator:
         yaw) are added from a new ``world`` link to ``LINK`` (the URDF's root), which turns a
         fixed-base description into a mobile one. ``description.locked`` joints are locked.
         """
-        from .urdf_check import add_planar_base, read_urdf_text
+        from mobman_pin.robot.urdf_check import add_planar_base, read_urdf_text
 
         xml = read_urdf_text(urdf)
         if add_planar_base_at is not None:
@@ -244,8 +244,8 @@ class MobileManipulator:
     @classmethod
     def tiago(cls, *, whole_arm: bool = True) -> MobileManipulator:
         """PAL's TIAGo from example-robot-data with an x-y-yaw base: the whole arm (n = 8) or
-        the 3-joint arm (see :func:`mobman_pin.robots.tiago`)."""
-        from .robots import tiago
+        the 3-joint arm (see :func:`mobman_pin.robot.catalog.tiago`)."""
+        from mobman_pin.robot.catalog import tiago
 
         return tiago(whole_arm=whole_arm)
 

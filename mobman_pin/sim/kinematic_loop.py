@@ -21,11 +21,11 @@ import math
 
 import numpy as np
 
-from .controllers.base import ReferenceSample
-from .errors import ParameterError
-from .kinematics import damped_pinv
-from .model import MobileManipulator
-from .references import CartesianReference
+from mobman_pin.controllers.base import ReferenceSample
+from mobman_pin.errors import ParameterError
+from mobman_pin.robot.kinematics import damped_pinv
+from mobman_pin.robot.model import MobileManipulator
+from mobman_pin.scenarios.references import CartesianReference
 
 __all__ = ["KinematicLoop", "centring"]
 

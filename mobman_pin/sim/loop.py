@@ -34,9 +34,9 @@ from typing import Any
 
 import numpy as np
 
-from . import _compiled
-from .controllers.base import Controller, ControlOutput, Measurement, ReferenceSample
-from .disturbances import (
+from mobman_pin.sim import compiled as _compiled
+from mobman_pin.controllers.base import Controller, ControlOutput, Measurement, ReferenceSample
+from mobman_pin.scenarios.disturbances import (
     Disturbance,
     NoDisturbance,
     Sinusoid,
@@ -44,11 +44,11 @@ from .disturbances import (
     Step,
     SumDisturbance,
 )
-from .errors import DivergenceError, ParameterError
-from .kinematic_loop import KinematicLoop
-from .model import MobileManipulator
-from .references import BezierReference, JointReference, SinusoidalPath
-from .results import JointLimits, Result, RunningMetrics
+from mobman_pin.errors import DivergenceError, ParameterError
+from mobman_pin.sim.kinematic_loop import KinematicLoop
+from mobman_pin.robot.model import MobileManipulator
+from mobman_pin.scenarios.references import BezierReference, JointReference, SinusoidalPath
+from mobman_pin.results.result import JointLimits, Result, RunningMetrics
 
 __all__ = ["simulate", "ENGINES"]
 
@@ -117,7 +117,7 @@ def simulate(plant: MobileManipulator, controller: Controller,
              record_period: float = 0.01, velocity_limit: float = 100.0,
              progress: bool | None = None, scenario: str = "custom",
              engine: str = "auto") -> Result:
-    """Simulate a closed loop; returns a :class:`~mobman_pin.results.Result`.
+    """Simulate a closed loop; returns a :class:`~mobman_pin.results.result.Result`.
 
     Args:
         plant: the simulated robot (its parameters may differ from the controller's model).

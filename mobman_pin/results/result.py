@@ -18,10 +18,10 @@ from typing import Any
 
 import numpy as np
 
-from ._io import atomic_folder, atomic_open, atomic_write_text
-from .controllers.base import AXES
-from .errors import ParameterError
-from .references import axis_names
+from mobman_pin._io import atomic_folder, atomic_open, atomic_write_text
+from mobman_pin.controllers.base import AXES
+from mobman_pin.errors import ParameterError
+from mobman_pin.scenarios.references import axis_names
 
 __all__ = ["Result", "RunningMetrics", "JointLimits", "summary_table", "check_writable"]
 
@@ -323,7 +323,7 @@ class Result:
                        atomic_write_text(staging / "metrics.json",
                                          json.dumps(self.metrics(), indent=2) + "\n")]
             if plots:
-                from .plots import save_figures
+                from mobman_pin.results.figures import save_figures
 
                 written += save_figures(self, staging)
         return [out / path.relative_to(staging) for path in written]
@@ -360,7 +360,7 @@ def _check_loaded(metrics: dict[str, Any], columns: dict[str, np.ndarray],
     per-axis metrics that are not numbers, time stamps that are not finite, increasing and
     within the run's duration, non-finite states (NaN is allowed in diagnostics only: a tick
     where the controller reported none)."""
-    from .simulate import MAX_TICKS
+    from mobman_pin.sim.loop import MAX_TICKS
 
     for key in ("scenario", "controller", "params", "plant_params"):
         if not isinstance(metrics[key], str):

@@ -25,18 +25,18 @@ from typing import Any
 
 import numpy as np
 
-from . import robot_scenarios
-from .controllers import CONTROLLERS, AdaptiveGPI, Controller
-from .controllers.adaptive_gpi import TRAINED_WEIGHTS
-from .disturbances import Disturbance, paper_disturbance
-from .errors import DivergenceError, ParameterError
-from .kinematic_loop import KinematicLoop
-from .model import MobileManipulator
-from .params import RobotParams, load_params
-from .references import BezierReference, CartesianReference, JointReference, eq45_path, eq46_path
-from .registry import load_robot
-from .results import Result
-from .simulate import _seed, simulate
+from mobman_pin.scenarios import carry_over as robot_scenarios
+from mobman_pin.controllers import CONTROLLERS, AdaptiveGPI, Controller
+from mobman_pin.controllers.adaptive_gpi import TRAINED_WEIGHTS
+from mobman_pin.scenarios.disturbances import Disturbance, paper_disturbance
+from mobman_pin.errors import DivergenceError, ParameterError
+from mobman_pin.sim.kinematic_loop import KinematicLoop
+from mobman_pin.robot.model import MobileManipulator
+from mobman_pin.robot.params import RobotParams, load_params
+from mobman_pin.scenarios.references import BezierReference, CartesianReference, JointReference, eq45_path, eq46_path
+from mobman_pin.robot.registry import load_robot
+from mobman_pin.results.result import Result
+from mobman_pin.sim.loop import _seed, simulate
 
 __all__ = ["Scenario", "SCENARIOS", "get_scenario", "perturb_params", "make_controller",
            "controller_options", "model_difference", "run_scenario"]
@@ -213,12 +213,12 @@ def run_scenario(name: str, *, controller: str | Controller = "bspline",
         robot: a robot of the registry (:func:`mobman_pin.load_robot`: a name or a .toml/.urdf
             file) or a MobileManipulator; None: the paper's robot of ``params``. The paper's
             robot runs the paper's scenarios; any other robot the same scenarios carried over
-            by the rules of :mod:`mobman_pin.robot_scenarios` (start pose, joint profiles
+            by the rules of :mod:`mobman_pin.scenarios.carry_over` (start pose, joint profiles
             within its limits, scaled disturbances, the path placed relative to its end
             effector; ``mismatch`` scales its masses and inertias), without ``params`` or
             ``plant_params``.
         plant: with a ``robot`` other than the paper's, the simulated plant (the same arm joints,
-            e.g. one of :func:`~mobman_pin.robot_scenarios.scale_masses`' draws); default:
+            e.g. one of :func:`~mobman_pin.scenarios.carry_over.scale_masses`' draws); default:
             ``robot``, perturbed by ``mismatch``.
         controller: a built-in name or a Controller instance (which holds its own model).
         params: the controller's nominal parameters (default: the scenario's set).
@@ -232,12 +232,12 @@ def run_scenario(name: str, *, controller: str | Controller = "bspline",
         disturbance: replaces the scenario's disturbance (e.g. a sweep's random draw;
             ``NoDisturbance()`` to switch it off); None keeps the scenario's.
         saturation: ``"urdf"`` (|tau| of each arm joint within its URDF effort limit, the
-            base free), limits per axis [N, N m] (see :func:`~mobman_pin.simulate.simulate`),
+            base free), limits per axis [N, N m] (see :func:`~mobman_pin.sim.loop.simulate`),
             or None.
         engine: ``"auto"`` (compiled when it can), ``"compiled"`` or ``"python"`` (see
-            :func:`~mobman_pin.simulate.simulate`).
+            :func:`~mobman_pin.sim.loop.simulate`).
         null_space_gain: k0 of the kinematic loop's null-space joint centring (Cartesian
-            scenarios; :class:`~mobman_pin.kinematic_loop.KinematicLoop`) [rad²/s]; 0 (default)
+            scenarios; :class:`~mobman_pin.sim.kinematic_loop.KinematicLoop`) [rad²/s]; 0 (default)
             is eq 42 as the paper has it.
         gains: keyword arguments of a built-in controller (e.g. ``{"kp": [400, 400, 900,
             900, 900]}`` for pd, ``{"weights": "my.npz"}`` for bspline; see

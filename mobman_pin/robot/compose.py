@@ -17,11 +17,11 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .errors import UrdfError
-from .model import MobileManipulator, RobotDescription, Wheel
-from .params import load_params
-from .urdf import BASE_JOINTS, WHEEL_JOINTS, urdf_string
-from .urdf_check import build_model_from_xml, check_urdf, read_urdf_text
+from mobman_pin.errors import UrdfError
+from mobman_pin.robot.model import MobileManipulator, RobotDescription, Wheel
+from mobman_pin.robot.params import load_params
+from mobman_pin.robot.urdf import BASE_JOINTS, WHEEL_JOINTS, urdf_string
+from mobman_pin.robot.urdf_check import build_model_from_xml, check_urdf, read_urdf_text
 
 __all__ = ["ArmSpec", "paper_base_urdf", "compose", "on_paper_base", "PAPER_ARM_ROOT_JOINT"]
 

@@ -11,9 +11,9 @@ from __future__ import annotations
 import importlib.metadata
 from pathlib import Path
 
-from .compose import ArmSpec
-from .errors import ParameterError, UrdfError
-from .model import MobileManipulator, RobotDescription, Wheel
+from mobman_pin.robot.compose import ArmSpec
+from mobman_pin.errors import ParameterError, UrdfError
+from mobman_pin.robot.model import MobileManipulator, RobotDescription, Wheel
 
 __all__ = ["example_robot_data_dir", "tiago", "TIAGO_LOCKED", "TIAGO_ARM", "ARMS", "arm_spec"]
 

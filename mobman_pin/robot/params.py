@@ -32,7 +32,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Literal
 
-from .errors import ParameterError
+from mobman_pin.errors import ParameterError
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -3,7 +3,7 @@
 Python validates and prepares; C++ computes. This module turns the package's objects into their
 compiled twins and reads the state back after a run:
 
-- a :class:`~mobman_pin.model.MobileManipulator` becomes plain arrays (joint types, axes,
+- a :class:`~mobman_pin.robot.model.MobileManipulator` becomes plain arrays (joint types, axes,
   placements, inertias of its Pinocchio model with the wheels folded into the chassis), from
   which the core rebuilds a Pinocchio model with the header-only algorithms. No C++ object
   crosses the boundary and libpinocchio is not linked, so any ``pin`` works at run time;
@@ -21,16 +21,16 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .controllers.adaptive_gpi import AdaptiveGPI
-from .controllers.base import Controller
-from .controllers.gpi import RobustGPI
-from .controllers.pd import PDLike
-from .errors import ParameterError
-from .kinematic_loop import KinematicLoop
-from .model import MobileManipulator
+from mobman_pin.controllers.adaptive_gpi import AdaptiveGPI
+from mobman_pin.controllers.base import Controller
+from mobman_pin.controllers.gpi import RobustGPI
+from mobman_pin.controllers.pd import PDLike
+from mobman_pin.errors import ParameterError
+from mobman_pin.sim.kinematic_loop import KinematicLoop
+from mobman_pin.robot.model import MobileManipulator
 
 try:
-    from . import _core
+    from mobman_pin import _core
 except ImportError as exc:  # pragma: no cover - the build makes it; the message says how
     _core = None
     IMPORT_ERROR = str(exc)

@@ -1,14 +1,14 @@
 """Showing a run in meshcat: the robot drawn from its URDF visuals by Pinocchio's
 ``MeshcatVisualizer``, replayed as a meshcat animation, in a server that we start and stop.
 
-- :func:`animate` sends a :class:`~mobman_pin.results.Result` to a meshcat server as an
+- :func:`animate` sends a :class:`~mobman_pin.results.result.Result` to a meshcat server as an
   animation that the browser plays (real time at ``speed=1``, faster above), wheels turning, with
   the end effector's reference path h* and actual path h drawn as lines for Cartesian runs;
   :func:`live` shows a scenario while it is being simulated.
 - :func:`export_html` writes one self-contained HTML file (meshcat's static HTML with the
   animation) that any browser opens with no server; :func:`export_pose_html` one still pose.
 - ``mobman viz RESULT_DIR`` (:func:`configure_parser`, :func:`command`) does either for a folder
-  written by :meth:`Result.save <mobman_pin.results.Result.save>` (read by :meth:`Result.load`).
+  written by :meth:`Result.save <mobman_pin.results.result.Result.save>` (read by :meth:`Result.load`).
 
 The server (:class:`MeshcatServer`) is meshcat's own ZMQ-WebSocket bridge in a child process
 (``_meshcat_server.py``) with our binding: the web server listens on 127.0.0.1 only unless a
@@ -51,13 +51,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ._collada import viewer_geometry
-from ._io import atomic_write_text
-from .errors import MobmanError, ParameterError, UrdfError, ViewerError
+from mobman_pin.viz.collada import viewer_geometry
+from mobman_pin._io import atomic_write_text
+from mobman_pin.errors import MobmanError, ParameterError, UrdfError, ViewerError
 
 if TYPE_CHECKING:
-    from .model import MobileManipulator
-    from .results import Result
+    from mobman_pin.robot.model import MobileManipulator
+    from mobman_pin.results.result import Result
 
 __all__ = [
     "ViewerError", "MeshcatServer", "RobotScene", "open_viewer", "animate", "live",
@@ -87,7 +87,7 @@ _ACTUAL_COLOR = 0xD62728  # h: red
 _GROUND_COLOR = 0x9A9A9A
 _CLOCK = f"{_ROOT}/clock"  # an empty node whose x position is the simulated time shown [s]
 #: The page's time readout and path legend (run in the browser, exported or served).
-OVERLAY_SCRIPT = Path(__file__).with_name("data") / "viewer_overlay.js"
+OVERLAY_SCRIPT = Path(__file__).resolve().parents[1] / "data" / "viewer_overlay.js"
 _SPOKE_COLOR = 0xD0D0D0  # a light bar across each (black) wheel, so that turning shows
 #: Camera direction from the scene's centre (world x, y, z; looking at the robot's left front).
 _CAMERA_DIRECTION = np.array([1.0, -1.4, 1.3]) / np.linalg.norm([1.0, -1.4, 1.3])
@@ -156,17 +156,17 @@ def robot_for(result: Result) -> MobileManipulator:
     """The robot that a result simulated, rebuilt from its ``plant_params`` label.
 
     ``"table2"``, ``"table3"``: that set. A perturbed label ``"NAME~FRACTION@SEED"`` (written by
-    :func:`~mobman_pin.scenarios.perturb_params`) is drawn again from the same seed, so the drawn
+    :func:`~mobman_pin.scenarios.paper.perturb_params`) is drawn again from the same seed, so the drawn
     links match the recorded end-effector path; where that fails, NAME's nominal set. A robot
     of the registry (:func:`mobman_pin.load_robot`; its label is its model's name, e.g.
     ``tiago``, ``mobman_table2+ur5``) is loaded by name. Last, the scenario's nominal set. The
     first candidate with as many coordinates as the run's q is taken. A label is never read as
     a file name (a saved run is not trusted to name files to open).
     """
-    from .model import MobileManipulator
-    from .params import NAMED_PARAMS, load_params
-    from .registry import ROBOT_NAMES, load_robot
-    from .scenarios import SCENARIOS, perturb_params
+    from mobman_pin.robot.model import MobileManipulator
+    from mobman_pin.robot.params import NAMED_PARAMS, load_params
+    from mobman_pin.robot.registry import ROBOT_NAMES, load_robot
+    from mobman_pin.scenarios.paper import SCENARIOS, perturb_params
 
     label = str(result.plant_params)
     base, _, perturbation = label.partition("~")
@@ -230,9 +230,9 @@ def mesh_roots(robot: MobileManipulator | None = None) -> tuple[Path, ...]:
     each mesh's bytes to the browser (and an exported page embeds them), so a URDF naming
     ``/home/me/.ssh/id_rsa.obj`` must not make them part of a page."""
     own = None if robot is None else robot.urdf_folder
-    roots = ([Path(own).resolve()] if own is not None else []) + [Path(__file__).resolve().parent]
+    roots = ([Path(own).resolve()] if own is not None else []) + [Path(__file__).resolve().parents[1]]
     with contextlib.suppress(MobmanError):
-        from .robots import example_robot_data_dir
+        from mobman_pin.robot.catalog import example_robot_data_dir
 
         roots.append(example_robot_data_dir().resolve().parent)
     return tuple(roots)
@@ -243,7 +243,7 @@ def _package_dirs(robot: MobileManipulator) -> list[str]:
     example-robot-data's share folder (its URDFs name ``package://example-robot-data/...``)."""
     folders = [] if robot.urdf_folder is None else [str(robot.urdf_folder)]
     with contextlib.suppress(MobmanError):
-        from .robots import example_robot_data_dir
+        from mobman_pin.robot.catalog import example_robot_data_dir
 
         folders.append(str(example_robot_data_dir().parent.parent))
     return folders
@@ -634,7 +634,7 @@ class MeshcatServer:
         if host is not None and (not isinstance(host, str) or not host.strip()):
             raise ParameterError("host", host, "an address or host name, such as 127.0.0.1")
         address = LOOPBACK if host is None else host.strip()
-        launcher = Path(__file__).with_name("_meshcat_server.py")
+        launcher = Path(__file__).with_name("server.py")
         process = subprocess.Popen(
             [sys.executable, "-u", str(launcher), "--host", address, "--port", str(port),
              "--tries", str(tries)],
@@ -811,7 +811,7 @@ def animate(result: Result, *, robot: MobileManipulator | None = None, speed: fl
     """Replay a run in meshcat, as an animation that the browser plays.
 
     Args:
-        result: the run (from :func:`~mobman_pin.scenarios.run_scenario`, or
+        result: the run (from :func:`~mobman_pin.scenarios.paper.run_scenario`, or
             :meth:`Result.load`).
         robot: the robot to draw (default: :func:`robot_for` (result)).
         speed: playback speed [x real time] (2: twice as fast).
@@ -846,7 +846,7 @@ def export_pose_html(q: Sequence[float] | np.ndarray, path: str | Path, *,
                      wheel_angles: Sequence[float] | None = None) -> Path:
     """Write a self-contained HTML file of the robot (default: Table 2's) at the paper's
     q (3 + n,) = [x, y, phi, q1..qn] [m, rad]. Written atomically; returns the path."""
-    from .model import MobileManipulator
+    from mobman_pin.robot.model import MobileManipulator
 
     robot = MobileManipulator.from_params("table2") if robot is None else robot
     q = np.asarray(q, dtype=float)
@@ -877,10 +877,10 @@ def live(scenario: str, *, controller: str = "bspline", duration: float | None =
     """Simulate one of the paper's scenarios and show it while it runs; returns the Result.
 
     ``robot``: a robot of the registry (a name or a .toml/.urdf file) or a MobileManipulator,
-    which runs the scenario carried over to it (:mod:`mobman_pin.robot_scenarios`); None: the
+    which runs the scenario carried over to it (:mod:`mobman_pin.scenarios.carry_over`); None: the
     scenario's own robot (the paper's).
 
-    The simulator is :func:`~mobman_pin.scenarios.run_scenario`, unchanged: the controller is
+    The simulator is :func:`~mobman_pin.scenarios.paper.run_scenario`, unchanged: the controller is
     wrapped in an observer (a :class:`~mobman_pin.controllers.base.Controller` that calls the
     real one), which sees every tick's measured q and p and, every ``speed / fps`` simulated
     seconds, places the robot in the viewer, sleeping when the simulation runs ahead of
@@ -888,11 +888,11 @@ def live(scenario: str, *, controller: str = "bspline", duration: float | None =
     h* at once and h as it grows. At the end the whole run is loaded as an animation (press
     "play" in the viewer to see it again).
     """
-    from . import robot_scenarios
-    from .controllers.base import Controller
-    from .model import MobileManipulator
-    from .registry import load_robot
-    from .scenarios import get_scenario, make_controller, run_scenario
+    from mobman_pin.scenarios import carry_over as robot_scenarios
+    from mobman_pin.controllers.base import Controller
+    from mobman_pin.robot.model import MobileManipulator
+    from mobman_pin.robot.registry import load_robot
+    from mobman_pin.scenarios.paper import get_scenario, make_controller, run_scenario
 
     spec = get_scenario(scenario)
     speed = _check_positive("speed", speed, "(x real time)")
@@ -1065,7 +1065,7 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
 
 
 def _load(folder: str) -> Result:
-    from .results import Result
+    from mobman_pin.results.result import Result
 
     return Result.load(folder)
 
@@ -1082,7 +1082,7 @@ def command(args: argparse.Namespace) -> int:
                              "listens where it was started)")
     robot = None
     if args.robot is not None:  # before a server starts
-        from .registry import load_robot
+        from mobman_pin.robot.registry import load_robot
 
         robot = load_robot(args.robot)
     if args.live is None:
@@ -1098,9 +1098,9 @@ def command(args: argparse.Namespace) -> int:
             print(f"wrote {path}")
             return 0
     else:
-        from ._io import check_result_folder
-        from .controllers import CONTROLLERS
-        from .scenarios import get_scenario
+        from mobman_pin._io import check_result_folder
+        from mobman_pin.controllers import CONTROLLERS
+        from mobman_pin.scenarios.paper import get_scenario
 
         get_scenario(args.live)  # fail fast, before a server starts
         if args.controller not in CONTROLLERS:

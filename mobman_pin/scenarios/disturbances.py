@@ -2,7 +2,7 @@
 
 tau_d enters the reduced dynamics as D_bar v-dot + C_bar v + G_bar = E_bar tau - tau_d (eq 18),
 so a *positive* component opposes a positive actuator effort. It has ``size`` = 2 + n components
-in the order of :func:`mobman_pin.references.axis_names` (five, ``AXES``, for the paper's robot,
+in the order of :func:`mobman_pin.scenarios.references.axis_names` (five, ``AXES``, for the paper's robot,
 the default): a force [N] on the linear axis, then torques [N m] on the heading and on joints
 q1..qn (a force [N] on a prismatic joint). Every disturbance returns these values as given by
 the paper; applying the sign of eq 18 is the simulator's job.
@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from mobman_pin.errors import ParameterError
-from mobman_pin.references import (
+from mobman_pin.scenarios.references import (
     AXES,
     _as_float,
     _as_times,

@@ -10,8 +10,8 @@ import dataclasses
 
 import numpy as np
 
-from .kinematics import paper_jacobian
-from .model import MobileManipulator
+from mobman_pin.robot.kinematics import paper_jacobian
+from mobman_pin.robot.model import MobileManipulator
 
 __all__ = ["SelfCheck", "self_check"]
 

@@ -9,11 +9,11 @@ axis, of the size of eqs 36-40); the network learns online during each run and i
 carry over to the next run. The last weights are written with :meth:`BSplineNetwork.save`.
 
 Any robot of the registry trains the same way, the ranges carried over by the scenario rules
-of :mod:`mobman_pin.robot_scenarios`: the episodes start at ``robot.home()``; the base axes move
+of :mod:`mobman_pin.scenarios.carry_over`: the episodes start at ``robot.home()``; the base axes move
 as the paper's; arm joint k moves to ``home_k ± u`` :data:`ARM_MOVE` x its span (u uniform in
-[0, 1]), kept inside its position limits by :func:`~mobman_pin.robot_scenarios.arm_targets`;
+[0, 1]), kept inside its position limits by :func:`~mobman_pin.scenarios.carry_over.arm_targets`;
 each axis' disturbance sizes are the paper's axis' times the inertia ratio of
-:func:`~mobman_pin.robot_scenarios.disturbance_scales`. The weights have one channel per axis
+:func:`~mobman_pin.scenarios.carry_over.disturbance_scales`. The weights have one channel per axis
 (nv): a robot with another number of axes refuses them.
 
 The shipped ``mobman_pin/data/bspline_table2.npz`` was made by ``mobman train`` with the
@@ -30,22 +30,22 @@ from pathlib import Path
 
 import numpy as np
 
-from . import robot_scenarios
-from .controllers.adaptive_gpi import TRAINED_WEIGHTS, AdaptiveGPI
-from .disturbances import Sinusoid, SumDisturbance
-from .errors import ParameterError
-from .model import MobileManipulator
-from .params import RobotParams
-from .references import BezierReference
-from .scenarios import P0, Q0
-from .simulate import ENGINES, simulate
+from mobman_pin.scenarios import carry_over as robot_scenarios
+from mobman_pin.controllers.adaptive_gpi import TRAINED_WEIGHTS, AdaptiveGPI
+from mobman_pin.scenarios.disturbances import Sinusoid, SumDisturbance
+from mobman_pin.errors import ParameterError
+from mobman_pin.robot.model import MobileManipulator
+from mobman_pin.robot.params import RobotParams
+from mobman_pin.scenarios.references import BezierReference
+from mobman_pin.scenarios.paper import P0, Q0
+from mobman_pin.sim.loop import ENGINES, simulate
 
 __all__ = ["TRAINED_WEIGHTS", "ARM_MOVE", "train_offline", "random_episode"]
 
 #: Shortest and longest episode [s]: the first move starts in [0.5 s, 0.2 duration].
 MIN_EPISODE, MAX_EPISODE = 2.5, 3600.0
 #: Largest move of an arm joint of a robot other than the paper's, a fraction of its span
-#: (the largest move of scenario 2, :data:`~mobman_pin.robot_scenarios.SCENARIO2_MOVES`).
+#: (the largest move of scenario 2, :data:`~mobman_pin.scenarios.carry_over.SCENARIO2_MOVES`).
 ARM_MOVE = max(abs(f) for f in robot_scenarios.SCENARIO2_MOVES)
 
 # The paper's robot: end-value changes per axis [m, rad] and disturbance sizes per axis
@@ -110,11 +110,11 @@ def train_offline(out: str | Path, *, robot: str | Path | MobileManipulator | No
             file) or a MobileManipulator; None: the paper's robot of ``params``.
         params: the paper's parameter set (default table2); not with ``robot``.
         episodes: closed-loop runs; duration: length of each [s]; seed: of the random episodes.
-        dt: control period [s]; engine: of :func:`~mobman_pin.simulate.simulate`.
+        dt: control period [s]; engine: of :func:`~mobman_pin.sim.loop.simulate`.
 
     Deterministic in ``seed``. Returns the path written (atomically).
     """
-    from .registry import load_robot
+    from mobman_pin.robot.registry import load_robot
 
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ParameterError("episodes", episodes, "an integer >= 1")

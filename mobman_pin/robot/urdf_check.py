@@ -33,8 +33,8 @@ from xml.parsers import expat
 import numpy as np
 import pinocchio as pin
 
-from .errors import UrdfError
-from .params import MAX_MASS, MAX_MOMENT
+from mobman_pin.errors import UrdfError
+from mobman_pin.robot.params import MAX_MASS, MAX_MOMENT
 
 __all__ = ["MAX_URDF_BYTES", "read_urdf_text", "check_urdf", "build_model_from_xml",
            "add_planar_base"]

@@ -14,7 +14,7 @@ never imported, so nothing is shown, no global figure registry grows (nothing to
 figures can be drawn from several threads. Lines are decimated to at most ``MAX_POINTS``
 points by keeping each bucket's minimum and maximum, so peaks survive and a 25 000-sample
 run saves in a few seconds. PNGs are written atomically (a temporary file, then
-``os.replace``), like every file of :meth:`mobman_pin.results.Result.save`.
+``os.replace``), like every file of :meth:`mobman_pin.results.result.Result.save`.
 
 Symbols follow the paper: p_ml, p_ma (linear [m] and angular [rad] position of the mobile
 robot in its local frame), F_ml [N], tau_ma [N m], q1..q3 [rad], tau_1..tau_3 [N m].
@@ -32,11 +32,11 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from ._io import atomic_open
-from .controllers.base import AXES
-from .errors import ParameterError
-from .params import NAMED_PARAMS
-from .results import Result
+from mobman_pin._io import atomic_open
+from mobman_pin.controllers.base import AXES
+from mobman_pin.errors import ParameterError
+from mobman_pin.robot.params import NAMED_PARAMS
+from mobman_pin.results.result import Result
 
 __all__ = [
     "axis_figure", "disturbance_figure", "cartesian_figure", "compare_figure",
@@ -108,7 +108,7 @@ def paper_figure_number(scenario: str, controller: str, what: str) -> int | None
     """The paper's figure showing the same thing, or None.
 
     Args:
-        scenario, controller: as in :class:`~mobman_pin.results.Result`.
+        scenario, controller: as in :class:`~mobman_pin.results.result.Result`.
         what: an axis name of ``AXES``, ``"disturbances"`` or ``"cartesian"``.
     """
     if what == "disturbances":
@@ -141,7 +141,7 @@ def _check_axis(axis: str, result: Result) -> _AxisText:
 
 def _check_result(result: object) -> Result:
     if not isinstance(result, Result):
-        raise ParameterError("result", type(result).__name__, "a mobman_pin.results.Result")
+        raise ParameterError("result", type(result).__name__, "a mobman_pin.results.result.Result")
     if len(result.t) == 0:
         raise ParameterError("result", "0 samples", "a result with at least one sample")
     return result
@@ -254,7 +254,7 @@ def axis_figure(result: Result, axis: str) -> Figure:
     controller recorded them (absent for the PD-like controller). So 3 to 7 panels.
 
     Args:
-        result: a run's :class:`~mobman_pin.results.Result`.
+        result: a run's :class:`~mobman_pin.results.result.Result`.
         axis: one of ``result.axes`` ("linear", "angular", "q1", ..., "qn").
     """
     result = _check_result(result)

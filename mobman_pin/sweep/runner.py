@@ -4,15 +4,15 @@ Each run ``k`` of a sweep with seed ``S`` draws, from ``SeedSequence(S, spawn_ke
 k-th child of ``SeedSequence(S).spawn``), three independent streams:
 
 - the plant: on the paper's robot every mass, length and inertia within ±``uncertainty`` of
-  nominal (:func:`mobman_pin.scenarios.perturb_params`); on another robot of the registry
+  nominal (:func:`mobman_pin.scenarios.paper.perturb_params`); on another robot of the registry
   (``robot``) each body's mass and rotational inertia scaled by its own factor in
-  [1 - uncertainty, 1 + uncertainty] (:func:`mobman_pin.robot_scenarios.mass_factors`); the
+  [1 - uncertainty, 1 + uncertainty] (:func:`mobman_pin.scenarios.carry_over.mass_factors`); the
   controllers keep the nominal model;
 - the disturbances of eqs 36-40 (disturbed scenarios only; on another robot, as scaled to it by
-  :func:`mobman_pin.robot_scenarios.disturbance`): each term's bias and amplitude multiplied by
+  :func:`mobman_pin.scenarios.carry_over.disturbance`): each term's bias and amplitude multiplied by
   its own factor in [1 - uncertainty, 1 + uncertainty], each phase uniform in [0, 2 pi) rad
   (:func:`draw_disturbance`);
-- the measurement noise of :func:`mobman_pin.simulate.simulate` (standard deviation
+- the measurement noise of :func:`mobman_pin.sim.loop.simulate` (standard deviation
   ``noise_std`` [m, rad], the same for every run).
 
 Every controller of a run sees the same draws. The (run, controller) pairs are grouped into Dask
@@ -54,7 +54,7 @@ One process at a time writes a folder: the sweep holds an exclusive ``flock`` on
 itself for its whole length (the kernel drops it when the process ends, even by SIGKILL, so a
 stale lock never blocks). Every stored row is checked before it is used: its file name, the
 settings digest (which holds the robot's model digest,
-:meth:`~mobman_pin.model.MobileManipulator.digest`: a changed URDF or example-robot-data makes
+:meth:`~mobman_pin.robot.model.MobileManipulator.digest`: a changed URDF or example-robot-data makes
 another sweep), the schema (keys, their order and types), the seeds and draws recomputed from
 the settings, and the fingerprint of the code that computed it; a row that fails is left out of
 ``rows.csv`` and computed again (:attr:`SweepResult.rejected` says which and why).
@@ -83,8 +83,8 @@ from typing import Any
 
 import numpy as np
 
-from ._io import atomic_open, atomic_write_text
-from .errors import DivergenceError, ParameterError
+from mobman_pin._io import atomic_open, atomic_write_text
+from mobman_pin.errors import DivergenceError, ParameterError
 
 __all__ = ["SweepSettings", "SweepResult", "SweepInterrupted", "RunDraw", "sweep", "replay",
            "run_seeds", "draw_disturbance", "draw_run", "sweep_robot", "axes", "axis_units",
@@ -102,7 +102,7 @@ AXIS_UNITS = {"linear": "m", "angular": "rad", "q1": "rad", "q2": "rad", "q3": "
 # Plant fields drawn by perturb_params, in its order (lengths, masses, inertias).
 _DRAWN_FIELDS = ("c", "r", "l", "l_p", "l1", "l2", "l3", "a", "b", "m_p", "m_w", "m1", "m2",
                  "m3", "I_zp", "I_yw", "I_zw", "I_z1", "I_y2", "I_z2", "I_y3", "I_z3")
-#: The simulation engines a sweep can ask run_scenario for (mobman_pin.simulate.ENGINES, not
+#: The simulation engines a sweep can ask run_scenario for (mobman_pin.sim.loop.ENGINES, not
 #: imported here for the same reason as AXES).
 ENGINES = ("auto", "compiled", "python")
 #: Most runs in one sweep: run ids are six digits in the row files (r000000 .. r999999).
@@ -170,7 +170,7 @@ class SweepSettings:
             for the shipped ones.
         robot: None (the paper's robot of ``params``), or another robot: a registry name
             (:func:`mobman_pin.load_robot`) or the absolute path of its .toml/.urdf file.
-        robot_digest: the robot's :meth:`~mobman_pin.model.MobileManipulator.digest` when the
+        robot_digest: the robot's :meth:`~mobman_pin.robot.model.MobileManipulator.digest` when the
             sweep started (None without robot); a worker whose robot differs refuses to run.
     """
 
@@ -188,7 +188,7 @@ class SweepSettings:
     robot_digest: str | None = None
 
     def __post_init__(self) -> None:
-        from .scenarios import get_scenario
+        from mobman_pin.scenarios.paper import get_scenario
 
         get_scenario(self.scenario)
         object.__setattr__(self, "seed", _check_int("seed", self.seed, 0))
@@ -213,8 +213,8 @@ class SweepSettings:
 
     def _check_robot(self) -> None:
         """params names the paper's robot, or robot and robot_digest another one."""
-        from .params import NAMED_PARAMS
-        from .robot_scenarios import PAPER_ROBOTS
+        from mobman_pin.robot.params import NAMED_PARAMS
+        from mobman_pin.scenarios.carry_over import PAPER_ROBOTS
 
         if self.robot is None:
             if self.params not in NAMED_PARAMS:
@@ -242,9 +242,9 @@ class SweepSettings:
         ``robot``: None or table2/table3 (the paper's robot of the scenario's parameter set or
         of the one named), or another robot of the registry or a .toml/.urdf file (loaded
         here, for its digest)."""
-        from .registry import load_robot
-        from .robot_scenarios import PAPER_ROBOTS
-        from .scenarios import get_scenario
+        from mobman_pin.robot.registry import load_robot
+        from mobman_pin.scenarios.carry_over import PAPER_ROBOTS
+        from mobman_pin.scenarios.paper import get_scenario
 
         spec = get_scenario(scenario)
         params, robot_name, robot_digest = spec.params, None, None
@@ -302,7 +302,7 @@ _SETTINGS_FIELDS = frozenset(f.name for f in dataclasses.fields(SweepSettings))
 
 
 def _check_controllers(controllers: str | Sequence[str]) -> tuple[str, ...]:
-    from .controllers import CONTROLLERS
+    from mobman_pin.controllers import CONTROLLERS
 
     names = tuple(c.strip() for c in controllers.split(",")) if isinstance(controllers, str) \
         else tuple(controllers)
@@ -331,13 +331,13 @@ def run_seeds(seed: int, run: int) -> tuple[int, int, int]:
 def draw_disturbance(seed: int, spread: float, *, scale: float = 1.0, nominal: Any = None):
     """Eqs 36-40 with random amplitudes and phases: a :class:`SinusoidBank`.
 
-    Each term of ``nominal`` (default: :func:`~mobman_pin.disturbances.paper_disturbance`
-    times ``scale``; for another robot, :func:`mobman_pin.robot_scenarios.disturbance`) keeps
+    Each term of ``nominal`` (default: :func:`~mobman_pin.scenarios.disturbances.paper_disturbance`
+    times ``scale``; for another robot, :func:`mobman_pin.scenarios.carry_over.disturbance`) keeps
     its axis, onset [s] and frequency [rad/s]; its bias and amplitude [N or N m] are multiplied
     by independent factors uniform in [1 - spread, 1 + spread], its phase [rad] is uniform in
     [0, 2 pi). Deterministic in ``seed``.
     """
-    from .disturbances import SinusoidBank, paper_disturbance
+    from mobman_pin.scenarios.disturbances import SinusoidBank, paper_disturbance
 
     spread = _check_fraction("uncertainty", spread)
     if nominal is not None and scale != 1.0:
@@ -360,7 +360,7 @@ class RunDraw:
         run: run index. seeds: (plant, disturbance, noise) integer seeds.
         plant: the plant: its parameters (a RobotParams) on the paper's robot; on another
             robot, the factor of each body's mass and inertia (a tuple, one per joint of its
-            Pinocchio model, :func:`~mobman_pin.robot_scenarios.mass_factors`).
+            Pinocchio model, :func:`~mobman_pin.scenarios.carry_over.mass_factors`).
         disturbance: a SinusoidBank, or None for undisturbed scenarios.
         noise_seed: seed of the measurement noise.
     """
@@ -374,9 +374,9 @@ class RunDraw:
 
 def draw_run(settings: SweepSettings, run: int) -> RunDraw:
     """The draws of run ``run``: the same for every controller."""
-    from .params import load_params
-    from .robot_scenarios import mass_factors
-    from .scenarios import get_scenario, perturb_params
+    from mobman_pin.robot.params import load_params
+    from mobman_pin.scenarios.carry_over import mass_factors
+    from mobman_pin.scenarios.paper import get_scenario, perturb_params
 
     seeds = run_seeds(settings.seed, run)
     disturbed = get_scenario(settings.scenario).disturbed
@@ -404,7 +404,7 @@ def sweep_robot(settings: SweepSettings):
 
 @functools.lru_cache(maxsize=4)
 def _load_robot(name: str, digest: str):
-    from .registry import load_robot
+    from mobman_pin.robot.registry import load_robot
 
     robot = load_robot(name)
     if robot.digest() != digest:
@@ -418,7 +418,7 @@ def _load_robot(name: str, digest: str):
 @functools.lru_cache(maxsize=4)
 def _robot_disturbance(settings: SweepSettings):
     """Eqs 36-40 scaled to the sweep's robot at its start pose, before the random draw."""
-    from .robot_scenarios import disturbance
+    from mobman_pin.scenarios.carry_over import disturbance
 
     robot = sweep_robot(settings)
     return disturbance(robot, robot.home(), settings.disturbance_scale)
@@ -455,9 +455,9 @@ def _simulate(settings: SweepSettings, draw: RunDraw, controller: str,
               weights_file: str | None):
     """The run's Result (or raises DivergenceError): run_scenario with the drawn plant,
     disturbance and noise seed, on the settings' engine."""
-    from .disturbances import NoDisturbance
-    from .robot_scenarios import scale_masses
-    from .scenarios import run_scenario
+    from mobman_pin.scenarios.disturbances import NoDisturbance
+    from mobman_pin.scenarios.carry_over import scale_masses
+    from mobman_pin.scenarios.paper import run_scenario
 
     if settings.robot is None:
         models: dict[str, Any] = {"params": settings.params, "plant_params": draw.plant}
@@ -485,8 +485,13 @@ def code_fingerprint() -> str:
 
 #: Files that cannot change a row (the command line, figures, the viewer and its assets),
 #: left out of :func:`source_fingerprint` so that editing them does not invalidate sweeps.
-_PRESENTATION = frozenset({"cli.py", "plots.py", "viz.py", "_meshcat_server.py"})
+_PRESENTATION = frozenset({"cli.py", "results/figures.py", "viz"})
 _PRESENTATION_SUFFIXES = frozenset({".js", ".html", ".css"})
+
+
+def _presentation(relative: Path) -> bool:
+    """Whether a file (relative to its package folder) is presentation: it cannot change a row."""
+    return relative.as_posix() in _PRESENTATION or relative.parts[0] in _PRESENTATION
 
 
 def source_fingerprint() -> str:
@@ -497,17 +502,18 @@ def source_fingerprint() -> str:
     import hashlib
     import importlib.util
 
-    from . import controllers
+    from mobman_pin import controllers
 
     digest = hashlib.sha256()
-    here = Path(__file__).resolve().parent
+    here = Path(__file__).resolve().parents[1]
     files = []
-    for folder, pattern in ((here, "*.py"), (Path(controllers.__file__).resolve().parent,
-                                             "*.py"), (here / "data", "*")):
+    for folder, pattern in ((here, "**/*.py"), (Path(controllers.__file__).resolve().parent,
+                                                "*.py"), (here / "data", "*")):
         files += sorted(path for path in folder.glob(pattern) if path.is_file()
-                        and path.name not in _PRESENTATION and not path.name.startswith(".")
+                        and not _presentation(path.relative_to(folder))
+                        and not path.name.startswith(".")
                         and path.suffix not in _PRESENTATION_SUFFIXES)
-    core = importlib.util.find_spec(f"{__package__}._core")
+    core = importlib.util.find_spec("mobman_pin._core")
     if core is not None and core.origin:
         files.append(Path(core.origin))
     for path in files:
@@ -546,7 +552,7 @@ def _row_tail(settings: SweepSettings, draw: RunDraw) -> dict[str, Any]:
 
 def _metric_keys(settings: SweepSettings) -> tuple[str, ...]:
     """The metric columns of a row (floats, or None when the run diverged)."""
-    from .scenarios import get_scenario
+    from mobman_pin.scenarios.paper import get_scenario
 
     keys = [f"{kind}_{axis}" for kind in ("rms", "max", "effort") for axis in axes(settings)]
     if get_scenario(settings.scenario).kind == "cartesian":
@@ -677,7 +683,7 @@ def _load_folder(out: Path) -> _Folder | None:
 
 
 def _write_folder(out: Path, folder: _Folder) -> None:
-    from . import __version__
+    from mobman_pin import __version__
 
     atomic_write_text(out / _SETTINGS_FILE, json.dumps(
         {"format": _FORMAT, "mobman_pin": __version__, "settings": folder.settings.to_dict(),
@@ -762,7 +768,7 @@ def _scan_rows(out: Path, settings: SweepSettings, code: str | None
                ) -> tuple[dict[tuple[int, str], tuple[dict, dict]], list[tuple[str, str]]]:
     """The valid rows in ``out/rows`` as (run, controller) -> (row, timing), and the files
     that are not rows of this sweep as (file name, why)."""
-    from .controllers import CONTROLLERS
+    from mobman_pin.controllers import CONTROLLERS
 
     valid: dict[tuple[int, str], tuple[dict, dict]] = {}
     rejected: list[tuple[str, str]] = []
@@ -808,7 +814,7 @@ def read_rows(out_dir: str | Path) -> list[dict[str, Any]]:
 
 
 def _sorted_keys(found: dict[tuple[int, str], Any]) -> list[tuple[int, str]]:
-    from .controllers import CONTROLLERS
+    from mobman_pin.controllers import CONTROLLERS
 
     order = {name: i for i, name in enumerate(CONTROLLERS)}
     return sorted(found, key=lambda key: (key[0], order.get(key[1], len(order)), key[1]))
@@ -850,7 +856,7 @@ def summarise(rows: Sequence[dict[str, Any]], units: dict[str, str] | None = Non
     """Per controller and axis (those of the rows): runs, diverged, median/95th percentile/worst
     of the RMS and max error [m or rad] over runs that did not diverge, and the median effort
     RMS [N, N m]. ``units``: axis -> unit (default :data:`AXIS_UNITS`; see :func:`axis_units`)."""
-    from .controllers import CONTROLLERS
+    from mobman_pin.controllers import CONTROLLERS
 
     units = AXIS_UNITS if units is None else units
     controllers = list(dict.fromkeys(row["controller"] for row in rows))
@@ -1176,7 +1182,7 @@ def sweep(scenario: str, *, controllers: str | Sequence[str] = ("pd", "gpi", "bs
             the same file at the same path.
         robot: None or table2/table3 (the paper's robot), or another robot of the registry
             (``mobman robots``) or a .toml/.urdf robot file; the scenario carried over to it
-            (:mod:`mobman_pin.robot_scenarios`). Its model digest is part of the settings, and
+            (:mod:`mobman_pin.scenarios.carry_over`). Its model digest is part of the settings, and
             the workers must load the same model.
         retries: how often Dask retries a task that raised (worker deaths are handled by the
             scheduler, see the module docstring).
@@ -1197,11 +1203,11 @@ def sweep(scenario: str, *, controllers: str | Sequence[str] = ("pd", "gpi", "bs
         weights=None if weights_file is None else file_sha256(weights_file), robot=robot)
     names = _check_controllers(controllers)
     if weights_file is not None and "bspline" in names:
-        from .controllers import BSplineNetwork
+        from mobman_pin.controllers import BSplineNetwork
 
         BSplineNetwork.load(weights_file)  # a file that is not a network fails here, not in tasks
     tls = _security_from_file(security) if scheduler is not None else None
-    from .results import check_writable
+    from mobman_pin.results.result import check_writable
 
     out = Path(out_dir)
     created = [folder for folder in (out, *out.parents) if not folder.exists()]
@@ -1442,7 +1448,7 @@ def replay(out_dir: str | Path, run: int, *, controllers: Sequence[str] | None =
     found, _ = _scan_rows(out, settings, None)
     stored = {name: row for (r, name), (row, _) in found.items() if r == run}
     if controllers is None:
-        from .controllers import CONTROLLERS
+        from mobman_pin.controllers import CONTROLLERS
 
         names = tuple(n for n in CONTROLLERS if n in stored) or tuple(CONTROLLERS)
     else:

@@ -5,9 +5,9 @@ Registered names:
 - ``table2``, ``table3``: the paper's robot (:meth:`MobileManipulator.from_params`);
 - ``tiago``: PAL's TIAGo with its whole arm (torso lift and arm_1..arm_7, n = 8);
   ``tiago-3dof``: TIAGo with the 3-joint arm of the first versions of this package;
-- ``table2+ARM`` for every arm of :data:`mobman_pin.robots.ARMS` (panda, ur5, kinova, xarm7):
+- ``table2+ARM`` for every arm of :data:`mobman_pin.robot.catalog.ARMS` (panda, ur5, kinova, xarm7):
   the arm mounted on the paper's Table 2 base at the arm base point ``h_p``
-  (:func:`mobman_pin.compose.on_paper_base`).
+  (:func:`mobman_pin.robot.compose.on_paper_base`).
 
 ``load_robot`` also takes a path. ``FILE.toml`` describes a robot given by a URDF; ``FILE.urdf``
 reads ``FILE.toml`` beside it. The TOML keys (lengths in m)::
@@ -29,7 +29,7 @@ reads ``FILE.toml`` beside it. The TOML keys (lengths in m)::
     elbow = 0.5
 
 From Python, :meth:`MobileManipulator.from_urdf` takes the same description as a
-:class:`~mobman_pin.model.RobotDescription`.
+:class:`~mobman_pin.robot.model.RobotDescription`.
 """
 
 from __future__ import annotations
@@ -39,8 +39,8 @@ import math
 from collections.abc import Callable
 from pathlib import Path
 
-from .errors import ParameterError
-from .model import MobileManipulator, RobotDescription, Wheel
+from mobman_pin.errors import ParameterError
+from mobman_pin.robot.model import MobileManipulator, RobotDescription, Wheel
 
 __all__ = ["RobotRecord", "robots", "load_robot", "load_robot_toml", "ROBOT_NAMES"]
 
@@ -76,7 +76,7 @@ def _paper(name: str) -> Callable[[], MobileManipulator]:
 
 def _tiago(whole_arm: bool) -> Callable[[], MobileManipulator]:
     def build() -> MobileManipulator:
-        from .robots import tiago
+        from mobman_pin.robot.catalog import tiago
 
         return tiago(whole_arm=whole_arm)
 
@@ -85,8 +85,8 @@ def _tiago(whole_arm: bool) -> Callable[[], MobileManipulator]:
 
 def _composed(arm: str) -> Callable[[], MobileManipulator]:
     def build() -> MobileManipulator:
-        from .compose import on_paper_base
-        from .robots import arm_spec
+        from mobman_pin.robot.compose import on_paper_base
+        from mobman_pin.robot.catalog import arm_spec
 
         return on_paper_base(arm_spec(arm), "table2")
 
@@ -94,7 +94,7 @@ def _composed(arm: str) -> Callable[[], MobileManipulator]:
 
 
 def _builders() -> dict[str, tuple[Callable[[], MobileManipulator], str]]:
-    from .robots import ARMS
+    from mobman_pin.robot.catalog import ARMS
 
     table = {
         "table2": (_paper("table2"), "the paper's robot, Table 2 parameters (generated URDF)"),
@@ -185,7 +185,7 @@ def load_robot_toml(path: Path) -> MobileManipulator:
                              f"a key of the robot description: {', '.join(sorted(_TOML_KEYS))}")
     for key in ("arm_joints", "ee_frame", "left_wheels", "right_wheels", "r", "c"):
         if key not in data:
-            raise ParameterError(key, None, f"{_TOML_KEYS[key][1]} (see mobman_pin.registry)")
+            raise ParameterError(key, None, f"{_TOML_KEYS[key][1]} (see mobman_pin.robot.registry)")
     for key, value in data.items():
         kind, allowed = _TOML_KEYS[key]
         if not _valid(kind, value):

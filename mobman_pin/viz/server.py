@@ -1,4 +1,4 @@
-"""The meshcat server process that :mod:`mobman_pin.viz` starts (run as a script, not imported).
+"""The meshcat server process that :mod:`mobman_pin.viz.viewer` starts (run as a script, not imported).
 
 meshcat 0.3.2's ``ZMQWebSocketBridge`` calls ``app.listen(port)`` with no address, so its web
 server listens on every interface and hands the whole scene to any client (meshcat-python
@@ -41,7 +41,7 @@ from pathlib import Path
 #: Unsent bytes a browser may have queued before it is dropped as too slow (one message
 #: larger than this, such as a long animation, is still sent to a client with nothing queued).
 MAX_PENDING_BYTES = 64_000_000
-_OVERLAY = Path(__file__).with_name("data") / "viewer_overlay.js"
+_OVERLAY = Path(__file__).resolve().parents[1] / "data" / "viewer_overlay.js"
 
 
 def _emit(message: dict) -> None:

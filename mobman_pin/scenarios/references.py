@@ -67,7 +67,7 @@ def axis_names(size: int) -> tuple[str, ...]:
 
 
 # --------------------------------------------------------------------------- validation helpers
-# (shared, privately, with mobman_pin.disturbances)
+# (shared, privately, with mobman_pin.scenarios.disturbances)
 
 
 def axis_index(axis: str | int, size: int = _N_AXES) -> int:

@@ -12,8 +12,8 @@ import math
 
 import numpy as np
 
-from .errors import ParameterError, SingularConfigurationError
-from .params import RobotParams
+from mobman_pin.errors import ParameterError, SingularConfigurationError
+from mobman_pin.robot.params import RobotParams
 
 __all__ = ["paper_ee_position", "paper_jacobian", "pinv", "damped_pinv", "DampedPinv",
            "inverse_differential_kinematics"]

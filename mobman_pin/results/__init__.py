@@ -1,0 +1,1 @@
+"""Results of a run: the time series, metrics, figures and atomic saving."""

@@ -1,0 +1,1 @@
+"""Monte-Carlo sweeps: settings, per-run draws, storage, report, cluster."""
