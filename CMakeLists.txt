@@ -37,6 +37,7 @@ get_target_property(PINOCCHIO_DEFINITIONS pinocchio::pinocchio_headers
 
 nanobind_add_module(_core NOMINSIZE
     cpp/bindings.cpp
+    cpp/boundary.cpp
     cpp/robot_dynamics.cpp
     cpp/plant.cpp
     cpp/gpi.cpp

@@ -1,5 +1,9 @@
 // Python bindings of the compiled closed loop: thin, typed, keyword names as in the Python rooms.
-// Python (mobman_pin/_compiled.py) validates, builds these objects and reads their state back.
+// Python (mobman_pin/sim/compiled.py) validates, builds these objects and reads their state back.
+// Every array is a typed nanobind ndarray (float64, C-contiguous, CPU, of fixed rank); its
+// extents are checked against the model (cpp/boundary.hpp) before a pointer is read. Arrays the
+// core writes into (the state x, the chunk's outputs) are never converted: an int64, read-only
+// or non-contiguous one is a TypeError, not a copy that is written and dropped.
 #include <nanobind/eigen/dense.h>
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
@@ -7,9 +11,15 @@
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/vector.h>
 
+#include <cmath>
+#include <cstdint>
 #include <optional>
+#include <set>
+#include <string>
+#include <vector>
 
 #include "adaptive_gpi.hpp"
+#include "boundary.hpp"
 #include "closed_loop.hpp"
 #include "pd_like.hpp"
 
@@ -17,36 +27,138 @@ namespace nb = nanobind;
 using namespace nb::literals;
 using namespace mobman;
 
-using Array = nb::ndarray<double, nb::c_contig, nb::device::cpu>;
+// Read-only inputs (a float64 copy is made of any other numeric array) and written outputs.
+template <std::size_t Rank>
+using In = nb::ndarray<const double, nb::ndim<Rank>, nb::c_contig, nb::device::cpu>;
+template <std::size_t Rank>
+using Out = nb::ndarray<double, nb::ndim<Rank>, nb::c_contig, nb::device::cpu>;
+using IntIn = nb::ndarray<const std::int32_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+using Matrix3Row = Eigen::Matrix<double, 3, 3, Eigen::RowMajor>;
 
 namespace {
 
-double* data_or_null(const std::optional<Array>& a) {
-  return a.has_value() ? a->data() : nullptr;
+// The core's fixed sizes (the Python twins use the same): rows of the GPI state, of the
+// reference tables, of the noise table; the adaptive network's inputs and outputs.
+constexpr std::int64_t kGPIRows = 4;        // J, I_A, I_B, x and their integrands (gpi.hpp)
+constexpr std::int64_t kJointReference = 3;  // p*, p*', p*'' (closed_loop.hpp)
+constexpr std::int64_t kPathReference = 2;   // h*, h*' (closed_loop.hpp)
+constexpr std::int64_t kNoiseRows = 2;       // position, velocity noise (closed_loop.hpp)
+constexpr std::int64_t kSpace = 3;           // x, y, z [m]
+constexpr std::int64_t kRotation = 9;        // a 3x3 rotation, row-major
+constexpr std::int64_t kNetworkInputs = 2;   // e and e_f' (adaptive_gpi.hpp)
+constexpr std::int64_t kNetworkOutputs = 3;  // omega, zeta, P (adaptive_gpi.hpp)
+
+template <class A>
+std::vector<std::int64_t> shape_of(const A& a) {
+  std::vector<std::int64_t> shape;
+  for (std::size_t i = 0; i < a.ndim(); ++i) shape.push_back(static_cast<std::int64_t>(a.shape(i)));
+  return shape;
 }
 
-RobotSpec robot_spec(const Eigen::VectorXi& kinds, const RowMatrix& axes,
-                     const Eigen::VectorXi& parents, const RowMatrix& rotations,
-                     const RowMatrix& translations, const Eigen::VectorXd& masses,
-                     const RowMatrix& levers, const RowMatrix& inertias, int ee_parent,
+template <class A>
+void shape(const char* name, const A& a, std::initializer_list<std::int64_t> expected,
+           const char* why) {
+  require_shape(name, shape_of(a), expected, why);
+}
+
+Eigen::Map<const Eigen::VectorXd> vec(const In<1>& a) {
+  return {a.data(), static_cast<Eigen::Index>(a.shape(0))};
+}
+
+Eigen::Map<const RowMatrix> mat(const In<2>& a) {
+  return {a.data(), static_cast<Eigen::Index>(a.shape(0)), static_cast<Eigen::Index>(a.shape(1))};
+}
+
+void finite(const char* name, const double* data, std::int64_t size) {
+  require(all_finite(data, size), name, "an array with NaN or inf", "finite numbers");
+}
+
+void finite(const char* name, double value, const char* allowed = "a finite number") {
+  require(std::isfinite(value), name, std::to_string(value), allowed);
+}
+
+void positive(const char* name, double value) {
+  require(std::isfinite(value) && value > 0.0, name, std::to_string(value),
+          "a finite number > 0");
+}
+
+// The robot description, checked: every table n rows, every index inside the model. Joint i of
+// the spec is Pinocchio's joint i + 1; the planar base (joint 1) has q [x, y, cos, sin] and v
+// [vx, vy, omega], each other joint one coordinate: q index i + 3, v index i + 2.
+RobotSpec robot_spec(const IntIn& kinds, const In<2>& axes, const IntIn& parents,
+                     const In<2>& rotations, const In<2>& translations, const In<1>& masses,
+                     const In<2>& levers, const In<2>& inertias, int ee_parent,
                      const Eigen::Matrix3d& ee_rotation, const Eigen::Vector3d& ee_translation,
                      const Eigen::Vector3d& gravity, const std::vector<int>& arm_q,
-                     const std::vector<int>& arm_v, double l_p,
-                     const Eigen::MatrixXd& wheel_inertia) {
+                     const std::vector<int>& arm_v, double l_p, const In<2>& wheel_inertia) {
+  const std::int64_t n = static_cast<std::int64_t>(kinds.shape(0));
+  require(n >= 1, "kinds", "[]", "one kind per joint, the planar base first");
+  const char* per_joint = "one row per joint of the folded model";
+  shape("axes", axes, {n, kSpace}, per_joint);
+  shape("parents", parents, {n}, per_joint);
+  shape("rotations", rotations, {n, kRotation}, per_joint);
+  shape("translations", translations, {n, kSpace}, per_joint);
+  shape("masses", masses, {n}, per_joint);
+  shape("levers", levers, {n, kSpace}, per_joint);
+  shape("inertias", inertias, {n, kRotation}, per_joint);
+  finite("axes", axes.data(), n * kSpace);
+  finite("rotations", rotations.data(), n * kRotation);
+  finite("translations", translations.data(), n * kSpace);
+  finite("masses", masses.data(), n);
+  finite("levers", levers.data(), n * kSpace);
+  finite("inertias", inertias.data(), n * kRotation);
+  finite("ee_rotation", ee_rotation.data(), kRotation);
+  finite("ee_translation", ee_translation.data(), kSpace);
+  finite("gravity", gravity.data(), kSpace);
+  finite("l_p", l_p);
+  const int planar = static_cast<int>(JointSpec::Kind::planar);
+  const int revolute = static_cast<int>(JointSpec::Kind::revolute);
+  const int prismatic = static_cast<int>(JointSpec::Kind::prismatic);
+  for (std::int64_t i = 0; i < n; ++i) {
+    const int kind = kinds.data()[i], parent = parents.data()[i];
+    const std::string at = "[" + std::to_string(i) + "]";
+    if (i == 0) {
+      require(kind == planar && parent == 0, ("kinds" + at).c_str(),
+              std::to_string(kind) + " on parent " + std::to_string(parent),
+              "the planar base (kind 2) on the universe (parent 0)");
+    } else {
+      require(kind == revolute || kind == prismatic, ("kinds" + at).c_str(),
+              std::to_string(kind), "0 (revolute) or 1 (prismatic)");
+      require(parent >= 1 && parent <= i, ("parents" + at).c_str(), std::to_string(parent),
+              ("a joint before it, 1.." + std::to_string(i)).c_str());
+    }
+    require(masses.data()[i] >= 0.0, ("masses" + at).c_str(), std::to_string(masses.data()[i]),
+            ">= 0 [kg]");
+  }
+  require(ee_parent >= 0 && ee_parent <= n, "ee_parent", std::to_string(ee_parent),
+          ("a joint, 0.." + std::to_string(n)).c_str());
+  require(arm_q.size() == arm_v.size(), "arm_q", std::to_string(arm_q.size()) + " entries",
+          "one per entry of arm_v");
+  std::set<int> seen;
+  for (std::size_t i = 0; i < arm_v.size(); ++i) {
+    const int v = arm_v[i];
+    const std::string at = "[" + std::to_string(i) + "]";
+    require(v >= 3 && v < n + 2 && arm_q[i] == v + 1 && seen.insert(v).second,
+            ("arm_v" + at).c_str(), std::to_string(v) + " (arm_q " + std::to_string(arm_q[i]) + ")",
+            ("a distinct joint's v index in 3.." + std::to_string(n + 1) +
+             ", its q index one more").c_str());
+  }
+  const std::int64_t nv = 2 + static_cast<std::int64_t>(arm_v.size());
+  shape("wheel_inertia", wheel_inertia, {nv, nv}, "(nv, nv), nv = 2 + n arm joints");
+  finite("wheel_inertia", wheel_inertia.data(), nv * nv);
+
   RobotSpec spec;
-  for (int i = 0; i < kinds.size(); ++i) {
+  for (std::int64_t i = 0; i < n; ++i) {
     JointSpec j;
-    j.kind = static_cast<JointSpec::Kind>(kinds[i]);
-    j.axis = axes.row(i).transpose();
-    j.parent = parents[i];
-    j.rotation = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(
-        rotations.row(i).data());
-    j.translation = translations.row(i).transpose();
-    j.mass = masses[i];
-    j.lever = levers.row(i).transpose();
-    j.inertia = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(
-        inertias.row(i).data());
+    j.kind = static_cast<JointSpec::Kind>(kinds.data()[i]);
+    j.axis = Eigen::Map<const Eigen::Vector3d>(axes.data() + i * kSpace);
+    j.parent = parents.data()[i];
+    j.rotation = Eigen::Map<const Matrix3Row>(rotations.data() + i * kRotation);
+    j.translation = Eigen::Map<const Eigen::Vector3d>(translations.data() + i * kSpace);
+    j.mass = masses.data()[i];
+    j.lever = Eigen::Map<const Eigen::Vector3d>(levers.data() + i * kSpace);
+    j.inertia = Eigen::Map<const Matrix3Row>(inertias.data() + i * kRotation);
     spec.joints.push_back(j);
   }
   spec.ee_parent = ee_parent;
@@ -56,30 +168,96 @@ RobotSpec robot_spec(const Eigen::VectorXi& kinds, const RowMatrix& axes,
   spec.arm_q = arm_q;
   spec.arm_v = arm_v;
   spec.l_p = l_p;
-  spec.wheel_inertia = wheel_inertia;
+  spec.wheel_inertia = mat(wheel_inertia);
   return spec;
 }
 
-GPIState gpi_state(const Eigen::MatrixXd& states, const Eigen::MatrixXd& integrands,
+// The GPI's gains and state, checked against the model's nv.
+GPIState gpi_state(const RobotDynamics& model, const In<1>& omega, const In<1>& zeta,
+                   const In<1>& p, double dt, const In<2>& states, const In<2>& integrands,
                    bool started) {
-  return GPIState{states, integrands, started};
+  const std::int64_t nv = model.nv();
+  const char* per_axis = "one per axis of the model, nv = 2 + n arm joints";
+  shape("omega", omega, {nv}, per_axis);
+  shape("zeta", zeta, {nv}, per_axis);
+  shape("p", p, {nv}, per_axis);
+  positive("dt", dt);
+  shape("states", states, {kGPIRows, nv}, "rows J, I_A, I_B, x; one column per axis");
+  shape("integrands", integrands, {kGPIRows, nv}, "rows A e, J, B e, e; one column per axis");
+  return GPIState{mat(states), mat(integrands), started};
+}
+
+// The chunk's tables and outputs, checked against the plant, the controller and n.
+void check_chunk(Plant& plant, Controller& controller, KinematicLoop* kinematic_loop, double dt,
+                 int substeps, long k0, long n, long stride, const Eigen::VectorXd& saturation,
+                 const Out<1>& x, const In<3>& reference, const In<3>& tau_d,
+                 const std::optional<In<3>>& noise, const Out<2>& q, const Out<2>& v,
+                 const Out<2>& p, const Out<2>& p_ref, const Out<2>& tau, const Out<3>& diagnostics,
+                 const std::optional<Out<2>>& h, const std::optional<Out<2>>& h_ref,
+                 const std::optional<Out<2>>& ee_error) {
+  const std::int64_t nq = plant.robot().nq(), nv = plant.robot().nv();
+  require(controller.nv() == nv, "controller", "a model of nv " + std::to_string(controller.nv()),
+          ("the plant's nv = " + std::to_string(nv)).c_str());
+  if (kinematic_loop != nullptr) {
+    require(kinematic_loop->nv() == nv, "kinematic_loop",
+            "a model of nv " + std::to_string(kinematic_loop->nv()),
+            ("the plant's nv = " + std::to_string(nv)).c_str());
+  }
+  positive("dt", dt);
+  require(substeps >= 1, "substeps", std::to_string(substeps), "an integer >= 1");
+  require(k0 >= 0, "k0", std::to_string(k0), "a tick >= 0");
+  require(n >= 0, "n", std::to_string(n), "a number of ticks >= 0");
+  require(stride >= 1, "stride", std::to_string(stride), "an integer >= 1");
+  require(saturation.size() == 0 || saturation.size() == nv, "saturation",
+          std::to_string(saturation.size()) + " entries",
+          ("none or one per axis, nv = " + std::to_string(nv)).c_str());
+  shape("x", x, {nq + nv + 1}, "the plant state [q (nq), v (nv), p_ml]");
+  if (kinematic_loop != nullptr) {
+    shape("reference", reference, {n, kPathReference, kSpace}, "(n, 2, 3): h*, h*' per tick");
+  } else {
+    shape("reference", reference, {n, kJointReference, nv}, "(n, 3, nv): p*, p*', p*'' per tick");
+  }
+  const std::int64_t stages = 2 * static_cast<std::int64_t>(substeps) + 1;
+  shape("tau_d", tau_d, {n, stages, nv}, "(n, 2 substeps + 1, nv): at every RK4 stage");
+  if (noise.has_value()) shape("noise", *noise, {n, kNoiseRows, nv}, "(n, 2, nv) or None");
+  shape("q", q, {n, nq}, "(n, nq)");
+  shape("v", v, {n, nv}, "(n, nv)");
+  shape("p", p, {n, nv}, "(n, nv)");
+  shape("p_ref", p_ref, {n, nv}, "(n, nv)");
+  shape("tau", tau, {n, nv}, "(n, nv)");
+  shape("diagnostics", diagnostics, {n, controller.n_diagnostics(), nv},
+        "(n, the controller's diagnostics, nv)");
+  const char* cartesian = "(n, 3) for a run with a kinematic loop (None is allowed without)";
+  const std::optional<Out<2>>* path_outputs[] = {&h, &h_ref, &ee_error};
+  const char* names[] = {"h", "h_ref", "ee_error"};
+  for (int i = 0; i < 3; ++i) {
+    if (path_outputs[i]->has_value()) {
+      shape(names[i], **path_outputs[i], {n, kSpace}, cartesian);
+    } else {
+      require(kinematic_loop == nullptr, names[i], "None", cartesian);
+    }
+  }
+}
+
+template <class A>
+double* data_or_null(const std::optional<A>& a) {
+  return a.has_value() ? const_cast<double*>(a->data()) : nullptr;
 }
 
 }  // namespace
 
 NB_MODULE(_core, m) {
-  m.doc() = "The compiled closed loop of mobman_pin (see mobman_pin/_compiled.py).";
+  m.doc() = "The compiled closed loop of mobman_pin (see mobman_pin/sim/compiled.py).";
 
   nb::class_<RobotDynamics>(m, "RobotDynamics")
-      .def("__init__", [](RobotDynamics* self, const Eigen::VectorXi& kinds,
-                          const RowMatrix& axes, const Eigen::VectorXi& parents,
-                          const RowMatrix& rotations, const RowMatrix& translations,
-                          const Eigen::VectorXd& masses, const RowMatrix& levers,
-                          const RowMatrix& inertias, int ee_parent,
+      .def("__init__", [](RobotDynamics* self, const IntIn& kinds, const In<2>& axes,
+                          const IntIn& parents, const In<2>& rotations,
+                          const In<2>& translations, const In<1>& masses, const In<2>& levers,
+                          const In<2>& inertias, int ee_parent,
                           const Eigen::Matrix3d& ee_rotation,
                           const Eigen::Vector3d& ee_translation, const Eigen::Vector3d& gravity,
                           const std::vector<int>& arm_q, const std::vector<int>& arm_v,
-                          double l_p, const Eigen::MatrixXd& wheel_inertia) {
+                          double l_p, const In<2>& wheel_inertia) {
              new (self) RobotDynamics(robot_spec(kinds, axes, parents, rotations,
                                                  translations, masses, levers, inertias,
                                                  ee_parent, ee_rotation, ee_translation, gravity,
@@ -90,45 +268,60 @@ NB_MODULE(_core, m) {
            "gravity"_a, "arm_q"_a, "arm_v"_a, "l_p"_a, "wheel_inertia"_a)
       .def_prop_ro("nq", &RobotDynamics::nq)
       .def_prop_ro("nv", &RobotDynamics::nv)
-      .def("mass_and_bias", [](RobotDynamics& r, const Eigen::VectorXd& q,
-                               const Eigen::VectorXd& v) {
+      .def("mass_and_bias", [](RobotDynamics& r, const In<1>& q, const In<1>& v) {
+             shape("q", q, {r.nq()}, "(nq,) = [x, y, phi, q1..qn]");
+             shape("v", v, {r.nv()}, "(nv,) = [u, omega, dq1..dqn]");
              Eigen::MatrixXd D(r.nv(), r.nv());
              Eigen::VectorXd bias(r.nv());
-             r.mass_and_bias(q, v, D, bias);
+             r.mass_and_bias(vec(q), vec(v), D, bias);
              return std::make_tuple(D, bias);
            }, "q"_a, "v"_a)
-      .def("ee_position_and_jacobian", [](RobotDynamics& r, const Eigen::VectorXd& q) {
+      .def("ee_position_and_jacobian", [](RobotDynamics& r, const In<1>& q) {
+             shape("q", q, {r.nq()}, "(nq,) = [x, y, phi, q1..qn]");
              Eigen::Vector3d h;
-             Eigen::MatrixXd J(3, r.nv());
-             r.ee_position_and_jacobian(q, h, J);
+             Eigen::MatrixXd J(kSpace, r.nv());
+             r.ee_position_and_jacobian(vec(q), h, J);
              return std::make_tuple(Eigen::VectorXd(h), J);
            }, "q"_a);
 
   nb::class_<Plant>(m, "Plant")
       .def(nb::init<const RobotDynamics&>(), "robot"_a)
-      .def("advance", [](Plant& plant, Array x, const Eigen::VectorXd& tau, Array tau_d,
+      .def("advance", [](Plant& plant, Out<1> x, const In<1>& tau, const In<2>& tau_d,
                          int substeps, double h) {
+             const std::int64_t nv = plant.robot().nv();
+             shape("x", x, {plant.state_size()}, "the plant state [q (nq), v (nv), p_ml]");
+             shape("tau", tau, {nv}, "(nv,)");
+             require(substeps >= 1, "substeps", std::to_string(substeps), "an integer >= 1");
+             shape("tau_d", tau_d, {2 * static_cast<std::int64_t>(substeps) + 1, nv},
+                   "(2 substeps + 1, nv): at every RK4 stage");
+             finite("h", h);
              Eigen::Map<Eigen::VectorXd> state(x.data(), plant.state_size());
              Eigen::VectorXd xv = state;
-             plant.advance(xv, tau, tau_d.data(), substeps, h);
+             plant.advance(xv, vec(tau), tau_d.data(), substeps, h);
              state = xv;
-           }, "x"_a, "tau"_a, "tau_d"_a, "substeps"_a, "h"_a,
+           }, "x"_a.noconvert(), "tau"_a, "tau_d"_a, "substeps"_a, "h"_a,
            "Advance x (in place) by `substeps` RK4 steps of h under a held tau (eq 18).");
 
-  nb::class_<Controller>(m, "Controller").def_prop_ro("n_diagnostics",
-                                                     &Controller::n_diagnostics);
+  nb::class_<Controller>(m, "Controller")
+      .def_prop_ro("n_diagnostics", &Controller::n_diagnostics)
+      .def_prop_ro("nv", &Controller::nv);
 
   nb::class_<PDLike, Controller>(m, "PDLike")
-      .def(nb::init<const RobotDynamics&, const Eigen::VectorXd&, const Eigen::VectorXd&>(),
-           "model"_a, "kp"_a, "kd"_a);
+      .def("__init__", [](PDLike* self, const RobotDynamics& model, const In<1>& kp,
+                          const In<1>& kd) {
+             const char* per_axis = "one per axis of the model, nv = 2 + n arm joints";
+             shape("kp", kp, {model.nv()}, per_axis);
+             shape("kd", kd, {model.nv()}, per_axis);
+             new (self) PDLike(model, vec(kp), vec(kd));
+           }, "model"_a, "kp"_a, "kd"_a);
 
   nb::class_<RobustGPI, Controller>(m, "RobustGPI")
-      .def("__init__", [](RobustGPI* self, const RobotDynamics& model,
-                          const Eigen::VectorXd& omega, const Eigen::VectorXd& zeta,
-                          const Eigen::VectorXd& p, double dt, const Eigen::MatrixXd& states,
-                          const Eigen::MatrixXd& integrands, bool started) {
-             new (self) RobustGPI(model, omega, zeta, p, dt, gpi_state(states, integrands,
-                                                                       started));
+      .def("__init__", [](RobustGPI* self, const RobotDynamics& model, const In<1>& omega,
+                          const In<1>& zeta, const In<1>& p, double dt, const In<2>& states,
+                          const In<2>& integrands, bool started) {
+             const GPIState state = gpi_state(model, omega, zeta, p, dt, states, integrands,
+                                               started);
+             new (self) RobustGPI(model, vec(omega), vec(zeta), vec(p), dt, state);
            },
            "model"_a, "omega"_a, "zeta"_a, "p"_a, "dt"_a, "states"_a, "integrands"_a,
            "started"_a)
@@ -137,23 +330,56 @@ NB_MODULE(_core, m) {
       });
 
   nb::class_<AdaptiveGPI, RobustGPI>(m, "AdaptiveGPI")
-      .def("__init__", [](AdaptiveGPI* self, const RobotDynamics& model,
-                          const Eigen::VectorXd& omega, const Eigen::VectorXd& zeta,
-                          const Eigen::VectorXd& p, double dt, const Eigen::MatrixXd& states,
-                          const Eigen::MatrixXd& integrands, bool started,
-                          const Eigen::MatrixXd& inv_scale, double variation, double filter_time,
-                          const Eigen::VectorXd& filter, bool filter_started,
-                          int order, int n_intervals, double input_lo, double input_hi,
-                          const Eigen::MatrixXd& segments, const Eigen::VectorXd& output_lo,
-                          const Eigen::VectorXd& output_hi, double learning_rate,
-                          const RowMatrix& weights, int n_inputs, int n_outputs) {
-             const BSplineConfig config{static_cast<int>(omega.size()), n_inputs, n_outputs,
-                                        order, n_intervals, input_lo, input_hi, segments,
-                                        output_lo, output_hi, learning_rate};
-             new (self) AdaptiveGPI(model, omega, zeta, p, dt,
-                                    gpi_state(states, integrands, started), inv_scale,
-                                    variation, filter_time, BSplineNetwork(config, weights),
-                                    AdaptiveState{filter, filter_started});
+      .def("__init__", [](AdaptiveGPI* self, const RobotDynamics& model, const In<1>& omega,
+                          const In<1>& zeta, const In<1>& p, double dt, const In<2>& states,
+                          const In<2>& integrands, bool started, const In<2>& inv_scale,
+                          double variation, double filter_time, const In<1>& filter,
+                          bool filter_started, int order, int n_intervals, double input_lo,
+                          double input_hi, const In<2>& segments, const In<1>& output_lo,
+                          const In<1>& output_hi, double learning_rate, const In<2>& weights,
+                          int n_inputs, int n_outputs) {
+             const GPIState state = gpi_state(model, omega, zeta, p, dt, states, integrands,
+                                               started);
+             const std::int64_t nv = model.nv();
+             shape("inv_scale", inv_scale, {nv, kNetworkInputs}, "(nv, 2): 1/e_scale, "
+                   "1/e_dot_scale per axis");
+             finite("variation", variation);
+             positive("filter_time", filter_time);
+             shape("filter", filter, {nv}, "(nv,)");
+             require(n_inputs == kNetworkInputs, "n_inputs", std::to_string(n_inputs),
+                     "2 (e and e_f')");
+             require(n_outputs == kNetworkOutputs, "n_outputs", std::to_string(n_outputs),
+                     "3 (omega, zeta, P)");
+             require(order >= 1, "order", std::to_string(order), "an integer >= 1");
+             require(n_intervals >= 1, "n_intervals", std::to_string(n_intervals),
+                     "an integer >= 1");
+             shape("segments", segments, {order, order}, "(order, order)");
+             shape("output_lo", output_lo, {n_outputs}, "(n_outputs,)");
+             shape("output_hi", output_hi, {n_outputs}, "(n_outputs,)");
+             finite("input_lo", input_lo);
+             finite("input_hi", input_hi);
+             // knot units t = (x - lo) m / (hi - lo) (bspline_network.cpp): finite for |x| <= 1
+             const double scale = n_intervals / (input_hi - input_lo);
+             require(input_hi > input_lo && std::isfinite(scale) &&
+                         std::isfinite(input_lo * scale), "input_hi",
+                     std::to_string(input_hi), "> input_lo, a range of finite knot units");
+             finite("learning_rate", learning_rate);
+             std::int64_t basis = 1;  // (n_intervals + order - 1)^n_inputs weights per channel
+             for (int i = 0; i < n_inputs; ++i) {
+               basis = checked_product(basis, static_cast<std::int64_t>(n_intervals) + order - 1);
+             }
+             const std::int64_t rows = checked_product(nv, basis);
+             require(rows >= 0, "n_intervals", std::to_string(n_intervals),
+                     "a network whose weights can be counted");
+             shape("weights", weights, {rows, n_outputs},
+                   "(nv (n_intervals + order - 1)^n_inputs, n_outputs)");
+             const BSplineConfig config{static_cast<int>(nv), n_inputs, n_outputs, order,
+                                        n_intervals, input_lo, input_hi, mat(segments),
+                                        vec(output_lo), vec(output_hi), learning_rate};
+             new (self) AdaptiveGPI(model, vec(omega), vec(zeta), vec(p), dt, state,
+                                    mat(inv_scale), variation, filter_time,
+                                    BSplineNetwork(config, mat(weights)),
+                                    AdaptiveState{vec(filter), filter_started});
            },
            "model"_a, "omega"_a, "zeta"_a, "p"_a, "dt"_a, "states"_a, "integrands"_a,
            "started"_a, "inv_scale"_a, "variation"_a, "filter_time"_a, "filter"_a,
@@ -167,15 +393,21 @@ NB_MODULE(_core, m) {
 
   nb::class_<KinematicLoop>(m, "KinematicLoop")
       .def("__init__", [](KinematicLoop* self, const RobotDynamics& model, double kp,
-                          double epsilon, double lambda_max, double k0,
-                          const Eigen::VectorXd& centre, const Eigen::VectorXd& weight,
-                          const Eigen::VectorXd& p_ref, const Eigen::VectorXd& v_prev,
+                          double epsilon, double lambda_max, double k0, const In<1>& centre,
+                          const In<1>& weight, const In<1>& p_ref, const In<1>& v_prev,
                           bool has_prev) {
-             new (self) KinematicLoop(model, kp, epsilon, lambda_max, k0, centre, weight,
-                                      KinematicLoopState{p_ref, v_prev, has_prev});
+             const char* per_arm = "one per arm joint of the model";
+             shape("centre", centre, {model.n_arm()}, per_arm);
+             shape("weight", weight, {model.n_arm()}, per_arm);
+             shape("p_ref", p_ref, {model.nv()}, "(nv,)");
+             shape("v_prev", v_prev, {model.nv()}, "(nv,)");
+             new (self) KinematicLoop(model, kp, epsilon, lambda_max, k0, vec(centre),
+                                      vec(weight),
+                                      KinematicLoopState{vec(p_ref), vec(v_prev), has_prev});
            },
            "model"_a, "kp"_a, "epsilon"_a, "lambda_max"_a, "k0"_a, "centre"_a, "weight"_a,
            "p_ref"_a, "v_prev"_a, "has_prev"_a)
+      .def_prop_ro("nv", &KinematicLoop::nv)
       .def_prop_ro("state", [](const KinematicLoop& k) {
         return std::make_tuple(k.state().p_ref, k.state().v_prev, k.state().has_prev,
                                Eigen::VectorXd(k.h()), k.damped());
@@ -184,12 +416,16 @@ NB_MODULE(_core, m) {
   m.def("run_chunk",
         [](Plant& plant, Controller& controller, KinematicLoop* kinematic_loop, double dt,
            int substeps, long n_ticks, long stride, double velocity_limit,
-           const Eigen::VectorXd& saturation, long k0, long n, Array x, Array reference,
-           Array tau_d, std::optional<Array> noise, Array q, Array v, Array p, Array p_ref,
-           Array tau, Array diagnostics, std::optional<Array> h, std::optional<Array> h_ref,
-           std::optional<Array> ee_error) {
+           const Eigen::VectorXd& saturation, long k0, long n, Out<1> x, const In<3>& reference,
+           const In<3>& tau_d, std::optional<In<3>> noise, Out<2> q, Out<2> v, Out<2> p,
+           Out<2> p_ref, Out<2> tau, Out<3> diagnostics, std::optional<Out<2>> h,
+           std::optional<Out<2>> h_ref, std::optional<Out<2>> ee_error) {
+          check_chunk(plant, controller, kinematic_loop, dt, substeps, k0, n, stride, saturation,
+                      x, reference, tau_d, noise, q, v, p, p_ref, tau, diagnostics, h, h_ref,
+                      ee_error);
           const LoopSettings settings{dt, substeps, n_ticks, stride, velocity_limit, saturation};
-          const ChunkTables tables{reference.data(), tau_d.data(), data_or_null(noise)};
+          const ChunkTables tables{reference.data(), tau_d.data(),
+                                   noise.has_value() ? noise->data() : nullptr};
           const ChunkOutputs out{q.data(), v.data(), p.data(), p_ref.data(), tau.data(),
                                  diagnostics.data(), data_or_null(h), data_or_null(h_ref),
                                  data_or_null(ee_error)};
@@ -206,8 +442,10 @@ NB_MODULE(_core, m) {
                                  result.value);
         },
         "plant"_a, "controller"_a, "kinematic_loop"_a.none(), "dt"_a, "substeps"_a,
-        "n_ticks"_a, "stride"_a, "velocity_limit"_a, "saturation"_a, "k0"_a, "n"_a, "x"_a,
-        "reference"_a, "tau_d"_a, "noise"_a.none(), "q"_a, "v"_a, "p"_a, "p_ref"_a, "tau"_a,
-        "diagnostics"_a, "h"_a.none(), "h_ref"_a.none(), "ee_error"_a.none(),
+        "n_ticks"_a, "stride"_a, "velocity_limit"_a, "saturation"_a, "k0"_a, "n"_a,
+        "x"_a.noconvert(), "reference"_a, "tau_d"_a, "noise"_a.none(), "q"_a.noconvert(),
+        "v"_a.noconvert(), "p"_a.noconvert(), "p_ref"_a.noconvert(), "tau"_a.noconvert(),
+        "diagnostics"_a.noconvert(), "h"_a.noconvert().none(), "h_ref"_a.noconvert().none(),
+        "ee_error"_a.noconvert().none(),
         "Run ticks k0 .. k0 + n - 1 of a closed loop; returns (ticks, status, axis, value).");
 }

@@ -26,6 +26,9 @@ class Controller {
   virtual void compute(double t, const Measurement& m, const ReferenceSample& ref, VectorXd& tau,
                        Eigen::Ref<MatrixXd> diagnostics) = 0;
   virtual int n_diagnostics() const { return 0; }
+  // The size of tau and of the measured p and v it expects: its model's nv (2 + n arm joints),
+  // which must be the plant's (checked at the boundary, cpp/bindings.cpp).
+  virtual int nv() const = 0;
 };
 
 }  // namespace mobman

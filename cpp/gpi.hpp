@@ -27,6 +27,7 @@ class RobustGPI : public Controller {
   void compute(double t, const Measurement& m, const ReferenceSample& ref, VectorXd& tau,
                Eigen::Ref<MatrixXd> diagnostics) override;
   int n_diagnostics() const override { return 3; }  // omega, zeta, P
+  int nv() const override { return model_.nv(); }
   const GPIState& state() const { return state_; }
 
  protected:

@@ -29,6 +29,7 @@ class KinematicLoop {
   const Eigen::Vector3d& h() const { return h_; }  // h(q) of the last step [m]
   bool damped() const { return damped_; }
   const KinematicLoopState& state() const { return state_; }
+  int nv() const { return model_.nv(); }  // its model's: the plant's (checked at the boundary)
 
  private:
   RobotDynamics model_;

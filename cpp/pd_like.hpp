@@ -19,6 +19,7 @@ class PDLike : public Controller {
     tau.noalias() = D_bar_ * (ref.ddp - kp_.cwiseProduct(e) - kd_.cwiseProduct(e_dot));
     tau += bias_;
   }
+  int nv() const override { return model_.nv(); }
 
  private:
   RobotDynamics model_;
