@@ -1,0 +1,606 @@
+"""The contact plant: the same robot on MuJoCo, its wheels rolling on a ground plane by friction.
+
+The reduced plant (eq 18) is the dynamics the controllers were derived on: the wheels never
+slip. Here the robot is a free-floating rigid-body tree on a plane; the base moves only through
+the friction of its wheels, so a skid-steer base (four wheels, the paper's robot) slides its
+wheels sideways to turn, wheels can lose contact and spin, and the heading rate is not
+``(u_R - u_L) / 2c`` any more (issue 15).
+
+Building (:func:`build_spec`). The MuJoCo model is made from the robot's Pinocchio model, not
+from its URDF: every registered robot has one (composed robots have no URDF), locked joints are
+already merged, continuous joints made revolute, wheel inertias made axisymmetric, so the two
+plants carry the same bodies. The x, y, yaw joints become one free joint at the yaw joint's
+frame (the arm base point ``h_p``); every other joint a hinge or slide with the same axis,
+placement and inertia. MuJoCo's joint damping and friction are left at zero, as Pinocchio's
+RNEA (the reduced plant) ignores the URDF's. Contact geometry: a cylinder per driven wheel
+(radius r from the description, width from the URDF's wheel cylinder or 2 r / 3), the URDF's
+collision spheres on links fixed to the base as frictionless casters (condim 1, priority 1),
+and the ground plane; nothing else collides. Sites ``ee`` and ``chassis`` (the point O, x along
+the heading) are added, and a torque actuator on every wheel and arm joint.
+
+Coordinates (the package's, see :mod:`mobman_pin.robot.model`): q = [x, y, phi, q1..qn] with
+(x, y) the base origin ``h_p``, v = [u, omega, dq1..dqn] with u the velocity of O (l_p behind
+h_p) along the heading and omega the yaw rate, and the loop's state x = [q, v, p_ml], p_ml the
+integral of u. The controller's tau = [F, tau_a, tau1..taun] - tau_d goes to the wheels by the
+wheel-torque map of eq 3 transposed, each side's torque shared equally by its wheels.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import xml.etree.ElementTree as ET
+from typing import TYPE_CHECKING, Any
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from ..errors import DivergenceError, ParameterError, UrdfError
+
+if TYPE_CHECKING:
+    from ..robot.model import MobileManipulator
+
+__all__ = ["ContactPlant", "ContactStepper", "build_spec", "CONES", "SOLVERS", "INTEGRATORS"]
+
+#: The option spellings and MuJoCo's enums.
+CONES = {"pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL, "elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC}
+SOLVERS = {"newton": mujoco.mjtSolver.mjSOL_NEWTON, "cg": mujoco.mjtSolver.mjSOL_CG,
+           "pgs": mujoco.mjtSolver.mjSOL_PGS}
+INTEGRATORS = {"implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+               "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+               "euler": mujoco.mjtIntegrator.mjINT_EULER, "rk4": mujoco.mjtIntegrator.mjINT_RK4}
+#: MuJoCo's warnings that mean the state is no longer valid.
+_BAD = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
+        mujoco.mjtWarning.mjWARN_BADQPOS)
+#: Torsional and rolling friction of the wheel-ground pair (used with condim 4 and 6) [m].
+_TORSIONAL, _ROLLING = 0.005, 0.0001
+#: Stiffness [1/s^2 per rad] and damping [1/s] of the arm hold while settling, per unit inertia.
+_HOLD_KP, _HOLD_KD = 400.0, 40.0
+
+
+def _number(value: object) -> bool:
+    return (isinstance(value, (int, float)) and not isinstance(value, bool)
+            and math.isfinite(value))
+
+
+@dataclasses.dataclass(frozen=True)
+class ContactPlant:
+    """The contact plant kind: what the closed loop simulates when it is not eq 18.
+
+    Attributes:
+        robot: the simulated robot (None: the controllers' robot).
+        mismatch: a perturbation of it (None: none), as for the reduced plant.
+        friction: sliding friction coefficient of the wheel-ground contact [-] (>= 0).
+        condim: MuJoCo contact dimension of the wheels: 3 (sliding friction), 4 (and
+            torsional), 6 (and rolling).
+        cone: friction cone, ``"pyramidal"`` or ``"elliptic"``.
+        solver: MuJoCo's constraint solver, ``"newton"``, ``"cg"`` or ``"pgs"``.
+        integrator: ``"implicitfast"``, ``"implicit"``, ``"euler"`` or ``"rk4"``.
+        timestep: MuJoCo's step [s]; None: the loop's sub-step dt / substeps. A number must
+            divide the sub-step (each sub-step is that many MuJoCo steps, tau held).
+        settle_time: time the robot settles on the ground before t = 0, arm held, wheels
+            braked [s] (>= 0).
+        wheel_speed_limit: a wheel spinning faster than this has run away and the run stops
+            with a DivergenceError [rad/s].
+    """
+
+    robot: Any = None
+    mismatch: Any = None
+    friction: float = 0.8
+    condim: int = 3
+    cone: str = "pyramidal"
+    solver: str = "newton"
+    integrator: str = "implicitfast"
+    timestep: float | None = None
+    settle_time: float = 0.5
+    wheel_speed_limit: float = 5000.0
+
+    def __post_init__(self) -> None:
+        if not (_number(self.friction) and self.friction >= 0):
+            raise ParameterError("friction", self.friction, "a finite number >= 0 [-]")
+        if self.condim not in (3, 4, 6) or isinstance(self.condim, bool):
+            raise ParameterError("condim", self.condim, "3, 4 or 6")
+        for field, table in (("cone", CONES), ("solver", SOLVERS),
+                             ("integrator", INTEGRATORS)):
+            if getattr(self, field) not in table:
+                raise ParameterError(field, getattr(self, field), f"one of {', '.join(table)}")
+        if self.timestep is not None and not (_number(self.timestep) and self.timestep > 0):
+            raise ParameterError("timestep", self.timestep, "a finite number > 0 [s], or None "
+                                 "(the loop's sub-step)")
+        if not (_number(self.settle_time) and self.settle_time >= 0):
+            raise ParameterError("settle_time", self.settle_time, "a finite number >= 0 [s]")
+        if not (_number(self.wheel_speed_limit) and self.wheel_speed_limit > 0):
+            raise ParameterError("wheel_speed_limit", self.wheel_speed_limit,
+                                 "a finite number > 0 [rad/s]")
+
+    def settings(self) -> dict[str, Any]:
+        """The kind and its settings, as metrics.json records them."""
+        out: dict[str, Any] = {"kind": "contact"}
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            if field.name in ("robot", "mismatch"):
+                value = None if value is None else _describe(value)
+            out[field.name] = value
+        out["mujoco"] = mujoco.__version__
+        return out
+
+    def bind(self, model: MobileManipulator) -> ContactStepper:
+        """A stepper simulating ``model`` (the robot to simulate, mismatch already applied)."""
+        return ContactStepper(model, self)
+
+
+def _describe(value: object) -> str:
+    params = getattr(value, "params", None)
+    if params is not None:
+        return str(params.name)
+    pin_model = getattr(value, "model", None)
+    return str(getattr(pin_model, "name", value))
+
+
+# -- building the MuJoCo model -------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class _Layout:
+    """Where the package's pieces are in the built MuJoCo model (names, then filled indices)."""
+
+    arm_joints: tuple[str, ...]
+    wheel_joints: tuple[str, ...]
+    wheel_geoms: tuple[str, ...]
+    caster_geoms: tuple[str, ...]
+    base_offset: np.ndarray  # (3,) the yaw joint's frame at the origin of x, y [m]
+    base_yaw0: float         # its yaw at phi = 0 [rad]
+
+
+def _quat(rotation: np.ndarray) -> np.ndarray:
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(rotation, dtype=float).reshape(-1))
+    return quat
+
+
+def _axis_from(rotation_z_to: np.ndarray) -> np.ndarray:
+    """A rotation taking a local z axis (a cylinder's) onto ``rotation_z_to`` (unit)."""
+    z = np.array([0.0, 0.0, 1.0])
+    axis = np.cross(z, rotation_z_to)
+    s, c = np.linalg.norm(axis), float(z @ rotation_z_to)
+    if s < 1e-12:
+        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
+    k = axis / s
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    angle = math.atan2(s, c)
+    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
+
+
+def _set_inertia(body: Any, inertia: pin.Inertia, name: str) -> None:
+    """Pinocchio's body inertia (in the joint frame, about the centre of mass) on a MuJoCo body."""
+    I = np.asarray(inertia.inertia)
+    eig = np.linalg.eigvalsh(I)
+    if inertia.mass <= 0 or eig[0] <= 0 or eig[0] + eig[1] < eig[2] * (1 - 1e-9):
+        raise UrdfError(f"body {name!r} has mass {inertia.mass:g} kg and principal inertias "
+                        f"{eig.round(9).tolist()} kg m^2: MuJoCo needs a mass > 0 and inertias "
+                        "> 0 that satisfy the triangle inequality (fix the URDF's inertial)")
+    body.explicitinertial = True
+    body.mass = float(inertia.mass)
+    body.ipos = np.asarray(inertia.lever, dtype=float)
+    body.fullinertia = [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
+
+
+def _joint_axis(model: pin.Model, data: pin.Data, jid: int) -> tuple[str, np.ndarray]:
+    """("hinge" or "slide", unit axis in the joint's frame) of a 1-DOF Pinocchio joint."""
+    S = np.asarray(data.joints[jid].S).reshape(-1)  # [linear; angular]
+    if np.linalg.norm(S[3:]) > 1e-12:
+        return "hinge", S[3:] / np.linalg.norm(S[3:])
+    return "slide", S[:3] / np.linalg.norm(S[:3])
+
+
+def _urdf_collisions(urdf: str | None) -> dict[str, list[tuple[str, dict, np.ndarray]]]:
+    """URDF link name -> [(geometry tag, attributes, 4x4 origin)] of its collision elements
+    (visual elements where a link has no collision element: the width of a wheel)."""
+    if not urdf:
+        return {}
+    try:
+        root = ET.fromstring(urdf)
+    except ET.ParseError:
+        return {}
+    out: dict[str, list[tuple[str, dict, np.ndarray]]] = {}
+    for link in root.findall("link"):
+        items = link.findall("collision") or link.findall("visual")
+        for item in items:
+            geometry = item.find("geometry")
+            if geometry is None or len(geometry) == 0:
+                continue
+            origin = item.find("origin")
+            xyz = [float(s) for s in (origin.get("xyz", "0 0 0") if origin is not None
+                                      else "0 0 0").split()]
+            rpy = [float(s) for s in (origin.get("rpy", "0 0 0") if origin is not None
+                                      else "0 0 0").split()]
+            placement = pin.SE3(pin.rpy.rpyToMatrix(*rpy), np.array(xyz)).homogeneous
+            out.setdefault(link.get("name", ""), []).append(
+                (geometry[0].tag, dict(geometry[0].attrib), placement))
+    return out
+
+
+def build_spec(robot: MobileManipulator, plant: ContactPlant | None = None
+               ) -> tuple[mujoco.MjSpec, _Layout]:
+    """The MuJoCo model of ``robot`` on a ground plane (not compiled) and its layout.
+
+    Raises UrdfError when the robot cannot be a free-floating MuJoCo model (massive x, y base
+    links, a joint that is not 1-DOF, an inertia MuJoCo refuses).
+    """
+    plant = ContactPlant() if plant is None else plant
+    model, desc = robot.model, robot.description
+    data = model.createData()
+    pin.forwardKinematics(model, data, pin.neutral(model))
+    x_id, y_id, yaw_id = (model.getJointId(n) for n in desc.base_joints)
+    for jid in (x_id, y_id):
+        if model.inertias[jid].mass > 0:
+            raise UrdfError(f"base joint {model.names[jid]!r} carries {model.inertias[jid].mass:g}"
+                            " kg: the contact plant needs massless x, y base links (the mass "
+                            "belongs to the link after the yaw joint)")
+    base_pose = data.oMi[yaw_id]
+    base_yaw0 = math.atan2(base_pose.rotation[1, 0], base_pose.rotation[0, 0])
+
+    spec = mujoco.MjSpec()
+    spec.modelname = f"{model.name}_contact"
+    option = spec.option
+    option.timestep = plant.timestep or 1e-3
+    option.integrator = INTEGRATORS[plant.integrator]
+    option.cone = CONES[plant.cone]
+    option.solver = SOLVERS[plant.solver]
+    option.gravity = np.asarray(model.gravity.linear, dtype=float)
+    option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)  # we report, not reset
+    friction = [plant.friction, _TORSIONAL, _ROLLING]
+    spec.worldbody.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 1],
+                            friction=friction, condim=plant.condim, contype=0, conaffinity=1)
+    spec.worldbody.add_light(name="sun", pos=[0, 0, 5], dir=[0, 0, -1])
+    base = spec.worldbody.add_body(name="base", pos=base_pose.translation.copy(),
+                                   quat=_quat(base_pose.rotation))
+    base.add_freejoint(name="base_free")
+    _set_inertia(base, model.inertias[yaw_id], model.names[yaw_id])
+    bodies = {yaw_id: base}
+    for jid in range(yaw_id + 1, model.njoints):
+        parent = model.parents[jid]
+        if parent not in bodies:
+            raise UrdfError(f"joint {model.names[jid]!r} hangs off the base joints before the "
+                            "yaw joint: the contact plant needs every body after the yaw joint")
+        if model.joints[jid].nv != 1:
+            raise UrdfError(f"joint {model.names[jid]!r} has {model.joints[jid].nv} degrees of "
+                            "freedom: the contact plant takes 1-DOF joints")
+        placement = model.jointPlacements[jid]
+        body = bodies[parent].add_body(name=model.names[jid], pos=placement.translation.copy(),
+                                       quat=_quat(placement.rotation))
+        kind, axis = _joint_axis(model, data, jid)
+        body.add_joint(name=model.names[jid], axis=axis,
+                       type=(mujoco.mjtJoint.mjJNT_HINGE if kind == "hinge"
+                             else mujoco.mjtJoint.mjJNT_SLIDE),
+                       armature=float(model.armature[model.joints[jid].idx_v]))
+        _set_inertia(body, model.inertias[jid], model.names[jid])
+        bodies[jid] = body
+
+    collisions = _urdf_collisions(robot.urdf)
+    r = desc.wheel_radius
+    wheel_geoms = []
+    for wheel in desc.wheels:
+        jid = model.getJointId(wheel.joint)
+        _, axis = _joint_axis(model, data, jid)
+        width = _wheel_width(model, jid, collisions, r)
+        name = f"{wheel.joint}_tyre"
+        bodies[jid].add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                             size=[r, 0.5 * width, 0], quat=_quat(_axis_from(axis)),
+                             friction=friction, condim=plant.condim, contype=1, conaffinity=0,
+                             rgba=[0.1, 0.1, 0.1, 1])
+        wheel_geoms.append(name)
+    caster_geoms = []
+    for frame in model.frames:
+        if frame.parentJoint != yaw_id or frame.type != pin.FrameType.BODY:
+            continue
+        for tag, attrib, origin in collisions.get(frame.name, ()):
+            if tag != "sphere":
+                continue
+            placement = frame.placement.homogeneous @ origin
+            name = f"{frame.name}_caster{len(caster_geoms)}"
+            base.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                          size=[float(attrib["radius"]), 0, 0], pos=placement[:3, 3].copy(),
+                          condim=1, priority=1, contype=1, conaffinity=0,
+                          rgba=[0.5, 0.5, 0.5, 1])
+            caster_geoms.append(name)
+
+    for site, frame_name in (("ee", desc.ee_frame), ("chassis", desc.chassis_frame)):
+        if frame_name is None:  # O: l_p behind h_p, on the base's x axis
+            base.add_site(name=site, pos=[-desc.l_p, 0, 0])
+            continue
+        frame = model.frames[model.getFrameId(frame_name)]
+        parent_body = bodies.get(frame.parentJoint, base)
+        parent_body.add_site(name=site, pos=frame.placement.translation.copy(),
+                             quat=_quat(frame.placement.rotation))
+    for joint in (*(w.joint for w in desc.wheels), *desc.arm_joints):
+        spec.add_actuator(name=f"{joint}_motor", target=joint,
+                          trntype=mujoco.mjtTrn.mjTRN_JOINT)
+    layout = _Layout(desc.arm_joints, tuple(w.joint for w in desc.wheels), tuple(wheel_geoms),
+                     tuple(caster_geoms), base_pose.translation.copy(), base_yaw0)
+    return spec, layout
+
+
+def _wheel_width(model: pin.Model, jid: int, collisions: dict, r: float) -> float:
+    """The width of a wheel's cylinder in the URDF (collision, else visual), else 2 r / 3 [m]."""
+    for frame in model.frames:
+        if frame.parentJoint == jid and frame.type == pin.FrameType.BODY:
+            for tag, attrib, _ in collisions.get(frame.name, ()):
+                if tag == "cylinder" and "length" in attrib:
+                    return float(attrib["length"])
+    return 2.0 * r / 3.0
+
+
+# -- the stepper ---------------------------------------------------------------------------------
+def _index(addresses: list[int]) -> slice | np.ndarray:
+    """A slice when the addresses are consecutive (cheaper to read and write), else an array."""
+    if addresses and addresses == list(range(addresses[0], addresses[0] + len(addresses))):
+        return slice(addresses[0], addresses[0] + len(addresses))
+    return np.array(addresses, dtype=int)
+
+
+class ContactStepper:
+    """One robot on MuJoCo, stepped by the closed loop (the plant interface).
+
+    ``reset(x)`` settles the robot from the loop's start state x = [q (nq), v (nv), p_ml] and
+    writes the settled state back; ``advance(x, tau, tau_d, substeps, h)`` steps it and writes
+    the measured state into x; :attr:`extras` names the signals :meth:`write_extras` writes.
+    Attributes ``mj_model``, ``mj_data``: MuJoCo's model and data (read them, do not resize).
+    """
+
+    def __init__(self, robot: MobileManipulator, plant: ContactPlant | None = None) -> None:
+        self.robot = robot
+        self.plant = plant = ContactPlant() if plant is None else plant
+        self.spec, layout = build_spec(robot, plant)
+        self.mj_model = m = self.spec.compile()
+        self.mj_data = d = mujoco.MjData(m)
+        self.layout = layout
+        desc = robot.description
+        self.nq, self.nv = robot.nq, robot.nv
+        self._l_p = float(desc.l_p)
+        joints = [m.joint(n) for n in layout.arm_joints]
+        wheels = [m.joint(n) for n in layout.wheel_joints]
+        self._arm_q = _index([int(j.qposadr[0]) for j in joints])
+        self._arm_v = _index([int(j.dofadr[0]) for j in joints])
+        self._wheel_q = _index([int(j.qposadr[0]) for j in wheels])
+        self._wheel_v = _index([int(j.dofadr[0]) for j in wheels])
+        self._n_wheels = n_wheels = len(wheels)
+        self._wheel_bodies = np.array([int(j.bodyid[0]) for j in wheels], dtype=int)
+        self._wheel_axis = np.array([m.jnt_axis[j.id] for j in wheels]).reshape(-1, 3)
+        self._geom_wheel = np.full(m.ngeom, -1)
+        for k, name in enumerate(layout.wheel_geoms):
+            self._geom_wheel[m.geom(name).id] = k
+        self._low_geoms = [(m.geom(n).id, float(m.geom(n).size[0]))
+                           for n in (*layout.wheel_geoms, *layout.caster_geoms)]
+        # ctrl = A (tau - tau_d): wheels (eq 3 transposed, shared per side), then arm joints
+        n = robot.n_arm
+        self._A = np.zeros((m.nu, self.nv))
+        r, c = desc.wheel_radius, desc.half_track
+        sides = [side for side, _ in robot._wheel_side]
+        for k, (side, spin) in enumerate(robot._wheel_side):
+            share = spin / sides.count(side)
+            self._A[k, 0] = share * 0.5 * r
+            self._A[k, 1] = -share * side * 0.5 * r / c
+        self._A[n_wheels + np.arange(n), 2 + np.arange(n)] = 1.0
+        # v -> qvel for the wheels (their spin with no slip) and the arm
+        self._S_const = np.zeros((m.nv, self.nv))
+        self._S_const[self._wheel_v] = robot._S[robot._wheel_v]
+        self._S_const[self._arm_v, 2 + np.arange(n)] = 1.0
+        self._warnings = [d.warning[int(w)] for w in _BAD]
+        self._qpos, self._qvel, self._ctrl = d.qpos, d.qvel, d.ctrl  # views, cached
+        self._split = 1
+        self._h: float | None = None
+        self._phi = 0.0
+        self._u = 0.0
+        self.p_ml = 0.0
+        self.extras: tuple[str, ...] = (
+            "slip_lateral_O",
+            *(f"{kind}_{w}" for w in layout.wheel_joints
+              for kind in ("slip_lateral", "slip_longitudinal", "normal_force", "spin", "angle")),
+            "base_x", "base_y", "base_z", "base_qw", "base_qx", "base_qy", "base_qz")
+
+    # -- coordinates ----------------------------------------------------------------------------
+    def velocity_map(self, q: np.ndarray) -> np.ndarray:
+        """S (mj nv, nv): MuJoCo's qvel = S v for the package's v at q, no slip (eq 16 with
+        the free joint's world linear and local angular velocity)."""
+        S = self._S_const.copy()
+        phi = float(q[2])
+        cphi, sphi = math.cos(phi), math.sin(phi)
+        S[0, 0], S[0, 1] = cphi, -self._l_p * sphi
+        S[1, 0], S[1, 1] = sphi, self._l_p * cphi
+        S[5, 1] = 1.0  # the base's local z is the world's (the yaw joint's axis)
+        return S
+
+    def velocity_map_dot(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Ṡ v (mj nv,): the base point's acceleration at constant v [m/s^2]."""
+        phi, u, w = float(q[2]), float(v[0]), float(v[1])
+        cphi, sphi = math.cos(phi), math.sin(phi)
+        out = np.zeros(self.mj_model.nv)
+        out[0] = -sphi * u * w - self._l_p * cphi * w * w
+        out[1] = cphi * u * w - self._l_p * sphi * w * w
+        return out
+
+    def set_state(self, q: np.ndarray, v: np.ndarray | None = None, *, height: float = 0.0,
+                  wheel_angles: np.ndarray | None = None) -> None:
+        """MuJoCo's qpos, qvel for the package's q (nq,), v (nv,) with the base ``height`` [m]
+        above its place in the robot's model; runs mj_forward (no step)."""
+        m, d = self.mj_model, self.mj_data
+        q = np.asarray(q, dtype=float)
+        d.qpos[:] = m.qpos0
+        d.qpos[0:3] = self.layout.base_offset + np.array([q[0], q[1], height])
+        yaw = self.layout.base_yaw0 + float(q[2])
+        d.qpos[3:7] = [math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)]
+        d.qpos[self._arm_q] = q[3:]
+        if wheel_angles is not None:
+            d.qpos[self._wheel_q] = wheel_angles
+        d.qvel[:] = 0.0 if v is None else self.velocity_map(q) @ np.asarray(v, dtype=float)
+        self._phi = float(q[2])
+        mujoco.mj_forward(m, d)
+
+    def _measure(self, x: np.ndarray) -> float:
+        """x[:nq + nv] = [q, v] from MuJoCo's state in the package's coordinates; returns u."""
+        nq = self.nq
+        px, py, _, w, qx, qy, qz = self._qpos[:7].tolist()
+        vx, vy, _, wx, wy, wz = self._qvel[:6].tolist()
+        # the heading: the base's x axis in the ground plane; phi continuous across ±pi
+        hx, hy = 1.0 - 2.0 * (qy * qy + qz * qz), 2.0 * (qx * qy + w * qz)
+        yaw = math.atan2(hy, hx)
+        phi = self._phi + math.remainder(yaw - self.layout.base_yaw0 - self._phi, math.tau)
+        self._phi = phi
+        norm = math.hypot(hx, hy)
+        u = (vx * hx + vy * hy) / norm
+        offset = self.layout.base_offset
+        x[0], x[1], x[2] = px - offset[0], py - offset[1], phi
+        x[3:nq] = self._qpos[self._arm_q]
+        x[nq] = u
+        x[nq + 1] = (2.0 * (qx * qz - w * qy) * wx + 2.0 * (qy * qz + w * qx) * wy
+                     + (1.0 - 2.0 * (qx * qx + qy * qy)) * wz)  # the world's z of omega
+        x[nq + 2:nq + self.nv] = self._qvel[self._arm_v]
+        return u
+
+    def _forward_speed(self) -> float:
+        """u: the velocity of O (and of h_p) along the heading [m/s]."""
+        _, _, _, w, qx, qy, qz = self._qpos[:7].tolist()
+        hx, hy = 1.0 - 2.0 * (qy * qy + qz * qz), 2.0 * (qx * qy + w * qz)
+        vx, vy = self._qvel[:2].tolist()
+        return (vx * hx + vy * hy) / math.hypot(hx, hy)
+
+    # -- the plant interface --------------------------------------------------------------------
+    def reset(self, x: np.ndarray) -> None:
+        """Start from x = [q, v, p_ml] (nq + nv + 1,), in place: the robot put on the ground at
+        q, settled for ``settle_time`` with the arm held at q (its weight compensated) and the
+        wheels braked, then given v (no slip); x is written with the settled state (the
+        settling moves the base by micrometres)."""
+        m, d, nq, nv = self.mj_model, self.mj_data, self.nq, self.nv
+        q, v = np.array(x[:nq], dtype=float), np.array(x[nq:nq + nv], dtype=float)
+        mujoco.mj_resetData(m, d)
+        self.set_state(q)
+        lowest = min((d.geom_xpos[gid][2] - size for gid, size in self._low_geoms),
+                     default=0.0)
+        self.set_state(q, height=-lowest)
+        m.opt.timestep = self.plant.timestep or 1e-3
+        arm_ctrl = slice(self._n_wheels, None)
+        for _ in range(int(round(self.plant.settle_time / m.opt.timestep))):
+            d.ctrl[:] = 0.0
+            d.ctrl[arm_ctrl] = d.qfrc_bias[self._arm_v]
+            mujoco.mj_step(m, d)
+            d.qpos[self._arm_q] = q[3:]
+            d.qvel[self._arm_v] = 0.0
+            d.qvel[self._wheel_v] = 0.0
+            self._check(0.0)
+        self._measure(x)
+        d.qvel[:] = self.velocity_map(x[:nq]) @ v
+        d.time = 0.0
+        mujoco.mj_forward(m, d)
+        self._h = None  # the loop's step is set by the first advance
+        self.p_ml = float(x[nq + nv])
+        self._u = self._measure(x)
+
+    def _set_step(self, h: float) -> None:
+        timestep = self.plant.timestep
+        split = 1 if timestep is None else int(round(h / timestep))
+        if timestep is not None and (split < 1 or abs(split * timestep - h) > 1e-9 * h):
+            raise ParameterError("timestep", timestep, f"a divisor of the loop's sub-step "
+                                 f"h = {h:g} s (dt / substeps)")
+        self._split = split
+        self.mj_model.opt.timestep = h / split
+        self._h = h
+
+    def advance(self, x: np.ndarray, tau: np.ndarray, tau_d: np.ndarray, substeps: int,
+                h: float) -> None:
+        """``substeps`` sub-steps of h [s] with tau (nv,) held, in place on x (nq + nv + 1,);
+        tau_d (2 substeps + 1, nv): tau_d[2 j] acts on sub-step j (as tau - tau_d, eq 18).
+        p_ml integrates u by the trapezoidal rule over each sub-step.
+
+        Raises DivergenceError (time, joint, cause) on MuJoCo's bad-state warnings or a wheel
+        faster than ``wheel_speed_limit``.
+        """
+        if h != self._h:
+            self._set_step(h)
+        m, d, A, ctrl, split = self.mj_model, self.mj_data, self._A, self._ctrl, self._split
+        w0, w1, w2 = self._warnings
+        u = self._u
+        last = substeps - 1
+        for j in range(substeps):
+            np.dot(A, tau - tau_d[2 * j], out=ctrl)
+            mujoco.mj_step(m, d, split)
+            if w0.number or w1.number or w2.number:
+                self._check(d.time)
+            u_next = self._measure(x) if j == last else self._forward_speed()
+            self.p_ml += 0.5 * h * (u + u_next)
+            u = u_next
+        self._u = u
+        x[self.nq + self.nv] = self.p_ml
+        if self._n_wheels:  # (NaN shows in x and in MuJoCo's warnings of the next step)
+            spin = self._qvel[self._wheel_v].tolist()
+            limit = self.plant.wheel_speed_limit
+            if max(spin) > limit or min(spin) < -limit:
+                self._runaway(np.array(spin))
+
+    def _runaway(self, spin: np.ndarray) -> None:
+        bad = np.flatnonzero(~(np.abs(spin) <= self.plant.wheel_speed_limit))
+        k = int(bad[np.argmax(np.nan_to_num(np.abs(spin[bad]), nan=np.inf))])
+        raise DivergenceError(self.time, self.layout.wheel_joints[k], float(spin[k]),
+                              what="wheel spin rate", advice=(
+                                  f"the wheel ran away (beyond wheel_speed_limit = "
+                                  f"{self.plant.wheel_speed_limit:g} rad/s): it lost contact or"
+                                  " slipped under a torque beyond its traction; soften the "
+                                  "gains or give the motors a top speed"))
+
+    def _check(self, t: float) -> None:
+        """DivergenceError if MuJoCo flagged a non-finite or huge qpos, qvel or qacc."""
+        for warning, kind in zip(self._warnings, _BAD):
+            if warning.number:
+                dof = int(warning.lastinfo)
+                m = self.mj_model
+                joint = int(m.dof_jntid[dof]) if 0 <= dof < m.nv else 0
+                raise DivergenceError(t, m.joint(joint).name, float("nan"), what=f"MuJoCo "
+                                      f"state ({mujoco.mjtWarning(kind).name})", advice=(
+                                      "MuJoCo found a non-finite or huge value; reduce the "
+                                      "timestep or soften the gains"))
+
+    @property
+    def time(self) -> float:
+        """Simulated time since the end of the settling [s]."""
+        return float(self.mj_data.time)
+
+    # -- what the ideal plant cannot have -------------------------------------------------------
+    def write_extras(self, row: np.ndarray) -> None:
+        """The current values of :attr:`extras` into row (len(extras),): the lateral slip
+        velocity of O [m/s]; per wheel: the lateral and longitudinal slip velocity of its
+        contact point along the base's axes [m/s] (0 when rolling), its normal force [N], spin
+        rate [rad/s] and angle [rad]; the base pose x, y, z [m] and quaternion (w, x, y, z) of
+        the yaw joint's frame in the world (the viewer's replay)."""
+        m, d = self.mj_model, self.mj_data
+        qpos, qvel = self._qpos, self._qvel
+        w, qx, qy, qz = qpos[3:7].tolist()
+        hx, hy = 1.0 - 2.0 * (qy * qy + qz * qz), 2.0 * (qx * qy + w * qz)
+        norm = math.hypot(hx, hy)
+        heading = np.array([hx / norm, hy / norm, 0.0])
+        lateral = np.array([-heading[1], heading[0], 0.0])
+        omega = d.xmat[1].reshape(3, 3) @ qvel[3:6]  # body 1 is the base
+        row[0] = float(qvel[:3] @ lateral) - self._l_p * float(omega[2])
+        nw = self._n_wheels
+        normal = np.zeros(nw)
+        if d.ncon:
+            contact = d.contact
+            wheel = np.maximum(self._geom_wheel[contact.geom1], self._geom_wheel[contact.geom2])
+            force = np.zeros(6)
+            for i in np.flatnonzero(wheel >= 0):
+                mujoco.mj_contactForce(m, d, int(i), force)
+                normal[wheel[i]] += force[0]
+        # contact point velocities: wheel centre + wheel angular velocity x (-r towards ground)
+        bodies = self._wheel_bodies
+        rotation = d.xmat[bodies].reshape(-1, 3, 3)
+        axle = np.einsum("kij,kj->ki", rotation, self._wheel_axis)
+        down = axle[:, 2:3] * axle - np.array([0.0, 0.0, 1.0])
+        down /= np.linalg.norm(down, axis=1, keepdims=True)
+        r = self.robot.description.wheel_radius
+        velocity = np.zeros(6)
+        slip = np.zeros((nw, 3))
+        for k, body in enumerate(bodies):
+            mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, int(body), velocity, 0)
+            slip[k] = velocity[3:] + np.cross(velocity[:3], r * down[k])
+        block = row[1:1 + 5 * nw].reshape(nw, 5)
+        block[:, 0], block[:, 1], block[:, 2] = slip @ lateral, slip @ heading, normal
+        block[:, 3], block[:, 4] = qvel[self._wheel_v], qpos[self._wheel_q]
+        row[-7:] = qpos[:7]
