@@ -52,7 +52,7 @@ INTEGRATORS = {"implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
                "euler": mujoco.mjtIntegrator.mjINT_EULER, "rk4": mujoco.mjtIntegrator.mjINT_RK4}
 #: MuJoCo's warnings that mean the state is no longer valid.
 _BAD = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
-        mujoco.mjtWarning.mjWARN_BADQPOS)
+        mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADCTRL)
 #: Torsional and rolling friction of the wheel-ground pair (used with condim 4 and 6) [m].
 _TORSIONAL, _ROLLING = 0.005, 0.0001
 #: Stiffness [1/s^2 per rad] and damping [1/s] of the arm hold while settling, per unit inertia.
@@ -83,6 +83,9 @@ class ContactPlant:
             braked [s] (>= 0).
         wheel_speed_limit: a wheel spinning faster than this has run away and the run stops
             with a DivergenceError [rad/s].
+        tilt_limit: a base tilted further than this from upright has tipped over: the run
+            stops with a DivergenceError (while settling too: the robot cannot stand at q)
+            [rad], in (0, pi/2].
     """
 
     robot: Any = None
@@ -95,6 +98,7 @@ class ContactPlant:
     timestep: float | None = None
     settle_time: float = 0.5
     wheel_speed_limit: float = 5000.0
+    tilt_limit: float = 0.5
 
     def __post_init__(self) -> None:
         if not (_number(self.friction) and self.friction >= 0):
@@ -113,6 +117,8 @@ class ContactPlant:
         if not (_number(self.wheel_speed_limit) and self.wheel_speed_limit > 0):
             raise ParameterError("wheel_speed_limit", self.wheel_speed_limit,
                                  "a finite number > 0 [rad/s]")
+        if not (_number(self.tilt_limit) and 0 < self.tilt_limit <= math.pi / 2):
+            raise ParameterError("tilt_limit", self.tilt_limit, "a number in (0, pi/2] [rad]")
 
     def settings(self) -> dict[str, Any]:
         """The kind and its settings, as metrics.json records them."""
@@ -384,11 +390,12 @@ class ContactStepper:
         # v -> qvel for the wheels (their spin with no slip) and the arm
         self._S_const = np.zeros((m.nv, self.nv))
         self._S_const[self._wheel_v] = robot._S[robot._wheel_v]
-        self._S_const[self._arm_v, 2 + np.arange(n)] = 1.0
+        self._S_const[[int(j.dofadr[0]) for j in joints], 2 + np.arange(n)] = 1.0
         self._warnings = [d.warning[int(w)] for w in _BAD]
         self._qpos, self._qvel, self._ctrl = d.qpos, d.qvel, d.ctrl  # views, cached
         self._split = 1
         self._h: float | None = None
+        self._upright, self._upright_limit = 1.0, math.cos(plant.tilt_limit)
         self._phi = 0.0
         self._u = 0.0
         self.p_ml = 0.0
@@ -455,6 +462,7 @@ class ContactStepper:
         x[nq + 1] = (2.0 * (qx * qz - w * qy) * wx + 2.0 * (qy * qz + w * qx) * wy
                      + (1.0 - 2.0 * (qx * qx + qy * qy)) * wz)  # the world's z of omega
         x[nq + 2:nq + self.nv] = self._qvel[self._arm_v]
+        self._upright = 1.0 - 2.0 * (qx * qx + qy * qy)  # cos(tilt): the base's z up
         return u
 
     def _forward_speed(self) -> float:
@@ -488,6 +496,8 @@ class ContactStepper:
             d.qvel[self._wheel_v] = 0.0
             self._check(0.0)
         self._measure(x)
+        if self._upright < self._upright_limit:
+            self._tipped(0.0, settling=True)
         d.qvel[:] = self.velocity_map(x[:nq]) @ v
         d.time = 0.0
         mujoco.mj_forward(m, d)
@@ -517,19 +527,21 @@ class ContactStepper:
         if h != self._h:
             self._set_step(h)
         m, d, A, ctrl, split = self.mj_model, self.mj_data, self._A, self._ctrl, self._split
-        w0, w1, w2 = self._warnings
+        w0, w1, w2, w3 = self._warnings
         u = self._u
         last = substeps - 1
         for j in range(substeps):
             np.dot(A, tau - tau_d[2 * j], out=ctrl)
             mujoco.mj_step(m, d, split)
-            if w0.number or w1.number or w2.number:
+            if w0.number or w1.number or w2.number or w3.number:
                 self._check(d.time)
             u_next = self._measure(x) if j == last else self._forward_speed()
             self.p_ml += 0.5 * h * (u + u_next)
             u = u_next
         self._u = u
         x[self.nq + self.nv] = self.p_ml
+        if self._upright < self._upright_limit:
+            self._tipped(d.time)
         if self._n_wheels:  # (NaN shows in x and in MuJoCo's warnings of the next step)
             spin = self._qvel[self._wheel_v].tolist()
             limit = self.plant.wheel_speed_limit
@@ -545,6 +557,15 @@ class ContactStepper:
                                   f"{self.plant.wheel_speed_limit:g} rad/s): it lost contact or"
                                   " slipped under a torque beyond its traction; soften the "
                                   "gains or give the motors a top speed"))
+
+    def _tipped(self, t: float, settling: bool = False) -> None:
+        tilt = math.acos(max(-1.0, min(1.0, self._upright)))
+        com = self.mj_data.subtree_com[1]
+        raise DivergenceError(t, "base", tilt, what="base tilt [rad]" + (
+            " while settling" if settling else ""), advice=(
+            f"the robot tipped over (beyond tilt_limit = {self.plant.tilt_limit:g} rad; centre "
+            f"of mass at {np.round(com, 3).tolist()} m): it cannot stand at this pose, or it "
+            "was thrown by the torques"))
 
     def _check(self, t: float) -> None:
         """DivergenceError if MuJoCo flagged a non-finite or huge qpos, qvel or qacc."""

@@ -1,0 +1,262 @@
+"""The MuJoCo contact plant (issue 15): the same robot as the reduced plant, wheels on a ground.
+
+What is checked: the contact model's dynamics projected by S equal the reduced dynamics of eq 17
+at random states; driving straight agrees with the reduced plant; turning in place skids (a
+four-wheel base must slide its wheels sideways) and breaks away at a torque that rises with
+the friction; the robot settles with its weight on the wheels; a runaway wheel and bad options
+are reported as the package's errors.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+import mobman_pin as mm
+from mobman_pin.errors import DivergenceError, ParameterError
+from mobman_pin.robot.registry import ROBOT_NAMES
+from mobman_pin.sim.contact import ContactPlant, ContactStepper
+
+_ROBOTS: dict[str, mm.MobileManipulator] = {}
+
+
+def robot(name: str) -> mm.MobileManipulator:
+    if name not in _ROBOTS:
+        _ROBOTS[name] = mm.load_robot(name)
+    return _ROBOTS[name]
+
+
+def start(r: mm.MobileManipulator) -> np.ndarray:
+    """x = [q, v, p_ml] at the robot's home pose, at rest."""
+    return np.concatenate([r.home(), np.zeros(r.nv), [0.0]])
+
+
+def hold(r: mm.MobileManipulator, x: np.ndarray, F: float, tau_a: float,
+         q_arm: np.ndarray) -> np.ndarray:
+    """tau = [F, tau_a, arm held at q_arm]: gravity compensation and a PD scaled by D_bar's
+    diagonal (stable for every robot's arm at 1 ms)."""
+    q, v = x[:r.nq], x[r.nq:r.nq + r.nv]
+    D, bias = r.reduced_mass_and_bias(q, np.zeros(r.nv))
+    tau = np.zeros(r.nv)
+    tau[0], tau[1] = F, tau_a
+    tau[2:] = bias[2:] + np.diag(D)[2:] * (100.0 * (q_arm - q[3:]) - 20.0 * v[2:])
+    return tau
+
+
+def reduced_step(r: mm.MobileManipulator, x: np.ndarray, tau: np.ndarray, h: float
+                 ) -> np.ndarray:
+    """One RK4 step of the reduced plant (eq 18, q̇ = S v, ṗ_ml = u)."""
+    nq, nv, lp = r.nq, r.nv, r.description.l_p
+
+    def f(x):
+        q, v = x[:nq], x[nq:nq + nv]
+        c, s = math.cos(q[2]), math.sin(q[2])
+        return np.concatenate([[c * v[0] - lp * s * v[1], s * v[0] + lp * c * v[1], v[1]],
+                               v[2:], r.forward_dynamics(q, v, tau), [v[0]]])
+
+    k1 = f(x)
+    k2 = f(x + 0.5 * h * k1)
+    k3 = f(x + 0.5 * h * k2)
+    k4 = f(x + h * k3)
+    return x + h / 6.0 * (k1 + 2.0 * (k2 + k3) + k4)
+
+
+def run(stepper: ContactStepper, x: np.ndarray, F: float, tau_a: float, seconds: float,
+        reduced: bool = False) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+    """Both plants from the settled x under ``hold``; (contact x, reduced x or None, the
+    largest |extras| over the run)."""
+    r = stepper.robot
+    stepper.reset(x)
+    q_arm = x[3:r.nq].copy()
+    x_red = x.copy() if reduced else None
+    tau_d = np.zeros((3, r.nv))
+    row = np.zeros(len(stepper.extras))
+    peak = np.zeros(len(stepper.extras))
+    for k in range(int(round(seconds / 1e-3))):
+        stepper.advance(x, hold(r, x, F, tau_a, q_arm), tau_d, 1, 1e-3)
+        if x_red is not None:
+            x_red = reduced_step(r, x_red, hold(r, x_red, F, tau_a, q_arm), 1e-3)
+        if k % 10 == 0:
+            stepper.write_extras(row)
+            peak = np.maximum(peak, np.abs(row))
+    return x, x_red, peak
+
+
+@pytest.mark.parametrize("name", ["table2", "tiago", "table2+panda"])
+def test_projected_contact_dynamics_equal_the_reduced_dynamics(name):
+    """S^T M S = D_bar and S^T (M Ṡ v + bias) = C_bar v + G_bar (eq 17) at random states, the
+    robot lifted off the ground (no contact), wheels at random angles: 1e-10 relative."""
+    r = robot(name)
+    stepper = ContactStepper(r)
+    m, d = stepper.mj_model, stepper.mj_data
+    M = np.zeros((m.nv, m.nv))
+    rng = np.random.default_rng(15)
+    for _ in range(5):
+        q, v = r.random_configuration(rng), rng.normal(size=r.nv)
+        stepper.set_state(q, v, height=1.0,
+                          wheel_angles=rng.uniform(-np.pi, np.pi, len(r.description.wheels)))
+        mujoco.mj_fullM(m, d, M)
+        S = stepper.velocity_map(q)
+        D_bar, bias = r.reduced_mass_and_bias(q, v)
+        np.testing.assert_allclose(S.T @ M @ S, D_bar, rtol=0, atol=1e-10 * np.abs(D_bar).max())
+        projected = S.T @ (M @ stepper.velocity_map_dot(q, v) + d.qfrc_bias)
+        np.testing.assert_allclose(projected, bias, rtol=0, atol=1e-10 * np.abs(bias).max())
+
+
+#: Robots whose centre of mass at the home pose lies ahead of the front axle (the paper's base
+#: is small: its front axle is 2 cm ahead of the arm base point).
+TIPPING = ("table2+ur5", "table2+xarm7")
+
+
+@pytest.mark.parametrize("name", [n for n in ROBOT_NAMES if n not in TIPPING])
+def test_every_registered_robot_builds_and_settles_on_its_wheels(name):
+    """The contact model of every registered robot compiles and settles at rest, near its
+    start pose, with its whole weight on the wheels and casters."""
+    r = robot(name)
+    stepper = ContactStepper(r, ContactPlant(settle_time=0.3))
+    x = start(r)
+    stepper.reset(x)
+    m, d = stepper.mj_model, stepper.mj_data
+    assert np.abs(x[:3]).max() < 1e-3 and np.abs(x[3:r.nq] - r.home()[3:]).max() < 1e-12
+    np.testing.assert_array_equal(x[r.nq:], 0.0)
+    normal = 0.0
+    force = np.zeros(6)
+    for i in range(d.ncon):
+        mujoco.mj_contactForce(m, d, i, force)
+        normal += force[0]
+    weight = float(np.sum(m.body_mass)) * 9.81
+    assert normal == pytest.approx(weight, rel=0.02)
+    assert {m.geom(int(g)).name for g in d.contact.geom2} >= {
+        f"{w.joint}_tyre" for w in r.description.wheels}
+
+
+@pytest.mark.parametrize("name", TIPPING)
+def test_a_robot_that_cannot_stand_tips_over_while_settling(name):
+    """The UR5 and the xArm7 at home on the paper's base: the centre of mass is ahead of the
+    front wheels, the robot tips forward (the reduced plant cannot show it)."""
+    r = robot(name)
+    stepper = ContactStepper(r, ContactPlant(settle_time=0.5))
+    stepper.set_state(r.home())
+    front_axle = max(stepper.mj_data.xpos[b][0] for b in stepper._wheel_bodies)
+    assert stepper.mj_data.subtree_com[1][0] > front_axle
+    with pytest.raises(DivergenceError, match="tipped over") as info:
+        stepper.reset(start(r))
+    assert info.value.what == "base tilt [rad] while settling" and info.value.value > 0.5
+
+
+def test_straight_drive_matches_the_reduced_plant():
+    """F = 5 N on the paper's robot for 2 s, arm held: distance (p_ml) and x within 0.2 % of
+    the reduced plant's, no yaw, no wheel slip to speak of."""
+    r = robot("table2")
+    stepper = ContactStepper(r)
+    x, x_red, peak = run(stepper, start(r), 5.0, 0.0, 2.0, reduced=True)
+    assert x_red[-1] > 0.9  # about a metre travelled
+    assert x[-1] == pytest.approx(x_red[-1], rel=2e-3)
+    assert x[0] == pytest.approx(x_red[0], rel=2e-3)
+    assert abs(x[2]) < 1e-6 and abs(x[1]) < 1e-4
+    slip = dict(zip(stepper.extras, peak))
+    assert max(v for k, v in slip.items() if k.startswith("slip_")) < 0.01  # [m/s]
+
+
+def test_turning_in_place_skids():
+    """tau_a = 6 N m on the four-wheel base: the wheels slide sideways and the yaw rate stays
+    below the no-slip plant's."""
+    r = robot("table2")
+    stepper = ContactStepper(r)
+    x, x_red, peak = run(stepper, start(r), 0.0, 6.0, 1.0, reduced=True)
+    slip = dict(zip(stepper.extras, peak))
+    lateral = [slip[f"slip_lateral_{w.joint}"] for w in r.description.wheels]
+    assert min(lateral) > 0.01  # every wheel slides sideways [m/s]
+    omega, omega_ideal = x[r.nq + 1], x_red[r.nq + 1]
+    assert 0 < omega < 0.8 * omega_ideal
+
+
+def breakaway(friction: float) -> float:
+    """The smallest tau_a [N m] (bisection to 0.1 N m) that turns the paper's robot by more than
+    0.05 rad within 0.5 s from rest."""
+    r = robot("table2")
+    stepper = ContactStepper(r, ContactPlant(friction=friction, settle_time=0.2))
+    low, high = 0.0, 16.0
+    while high - low > 0.1:
+        mid = 0.5 * (low + high)
+        x, _, _ = run(stepper, start(r), 0.0, mid, 0.5)
+        low, high = (low, mid) if abs(x[2]) > 0.05 else (mid, high)
+    return high
+
+
+def test_breakaway_torque_rises_with_friction():
+    """Below the breakaway torque the base only creeps; it rises with the friction
+    coefficient (roughly in proportion: the lateral friction the wheels must overcome)."""
+    torques = [breakaway(mu) for mu in (0.3, 0.8, 1.5)]
+    assert torques[0] < torques[1] < torques[2]
+    assert torques[2] / torques[0] > 2.5
+
+
+def test_a_runaway_wheel_is_a_divergence_error():
+    """A wheel beyond wheel_speed_limit stops the run with the time and the wheel's name."""
+    r = robot("table2")
+    stepper = ContactStepper(r, ContactPlant(wheel_speed_limit=20.0, settle_time=0.1))
+    with pytest.raises(DivergenceError) as info:
+        run(stepper, start(r), 60.0, 0.0, 2.0)
+    error = info.value
+    assert error.what == "wheel spin rate" and error.axis.startswith("wheel_")
+    assert 0 < error.time < 2.0 and abs(error.value) > 20.0
+
+
+def test_a_bad_state_in_mujoco_is_a_divergence_error():
+    """MuJoCo's bad-qacc warning (no silent reset: autoreset is off) stops the run."""
+    r = robot("table2")
+    stepper = ContactStepper(r, ContactPlant(settle_time=0.0))
+    x = start(r)
+    stepper.reset(x)
+    tau = np.zeros(r.nv)
+    tau[4] = 1e12  # [N m] on the wrist: a qacc beyond MuJoCo's 1e10
+    with pytest.raises(DivergenceError) as info:
+        stepper.advance(x, tau, np.zeros((3, r.nv)), 1, 1e-3)
+    assert "mjWARN_BAD" in info.value.what
+
+
+@pytest.mark.parametrize("options, field", [
+    (dict(friction=-0.1), "friction"), (dict(friction=float("nan")), "friction"),
+    (dict(timestep=0.0), "timestep"), (dict(timestep=-1e-3), "timestep"),
+    (dict(condim=2), "condim"), (dict(cone="round"), "cone"), (dict(solver="lu"), "solver"),
+    (dict(integrator="leapfrog"), "integrator"), (dict(settle_time=-1.0), "settle_time"),
+    (dict(wheel_speed_limit=0.0), "wheel_speed_limit"), (dict(tilt_limit=2.0), "tilt_limit"),
+], ids=lambda value: value if isinstance(value, str) else None)
+def test_bad_options_get_one_line(options, field):
+    with pytest.raises(ParameterError) as info:
+        ContactPlant(**options)
+    assert info.value.field == field and "\n" not in str(info.value)
+
+
+def test_a_timestep_that_does_not_divide_the_step_is_refused():
+    r = robot("table2")
+    stepper = ContactStepper(r, ContactPlant(timestep=3e-4, settle_time=0.0))
+    x = start(r)
+    stepper.reset(x)
+    with pytest.raises(ParameterError, match="timestep"):
+        stepper.advance(x, np.zeros(r.nv), np.zeros((3, r.nv)), 1, 1e-3)
+
+
+def test_sub_steps_and_the_disturbance_act_as_tau_minus_tau_d():
+    """tau_d = -tau on the base axes with tau = 0 there drives the robot as tau does (the map
+    is the reduced plant's tau - tau_d), and two loop sub-steps of 0.5 ms equal one of 1 ms
+    split into two MuJoCo steps of ``timestep`` 0.5 ms (tau held): the same state."""
+    r = robot("table2")
+    plant = ContactPlant(timestep=5e-4)
+    pushed, disturbed = ContactStepper(r, plant), ContactStepper(r, plant)
+    x1, x2 = start(r), start(r)
+    pushed.reset(x1)
+    disturbed.reset(x2)
+    tau = r.reduced_mass_and_bias(x1[:r.nq], np.zeros(r.nv))[1]
+    tau[:2] = 5.0, 0.5
+    base = np.r_[1.0, 1.0, np.zeros(r.n_arm)]
+    for _ in range(300):
+        pushed.advance(x1, tau, np.zeros((5, r.nv)), 2, 5e-4)
+        disturbed.advance(x2, tau * (1 - base), np.tile(-tau * base, (3, 1)), 1, 1e-3)
+    assert x1[-1] > 0.01
+    np.testing.assert_allclose(x2[:-1], x1[:-1], rtol=0, atol=1e-12)
+    assert x2[-1] == pytest.approx(x1[-1], rel=1e-5)  # p_ml: trapezoids of 1 ms and 0.5 ms
