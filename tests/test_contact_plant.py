@@ -195,6 +195,17 @@ def test_breakaway_torque_rises_with_friction():
     assert torques[2] / torques[0] > 2.5
 
 
+def test_a_wheel_top_speed_caps_the_wheels_and_the_base():
+    """With wheel_top_speed = 10 rad/s a hard push drives the base at no more than 10 r."""
+    r = robot("table2")
+    stepper = ContactStepper(r, ContactPlant(wheel_top_speed=10.0, settle_time=0.1))
+    x, _, peak = run(stepper, start(r), 20.0, 0.0, 1.5)
+    spin = [v for k, v in zip(stepper.extras, peak) if k.startswith("spin_")]
+    assert max(spin) <= 10.0 and min(spin) > 9.0
+    u = x[r.nq]
+    assert 0.9 * 10.0 * r.description.wheel_radius < u <= 10.0 * r.description.wheel_radius
+
+
 def test_a_runaway_wheel_is_a_divergence_error():
     """A wheel beyond wheel_speed_limit stops the run with the time and the wheel's name."""
     r = robot("table2")
@@ -225,6 +236,7 @@ def test_a_bad_state_in_mujoco_is_a_divergence_error():
     (dict(condim=2), "condim"), (dict(cone="round"), "cone"), (dict(solver="lu"), "solver"),
     (dict(integrator="leapfrog"), "integrator"), (dict(settle_time=-1.0), "settle_time"),
     (dict(wheel_speed_limit=0.0), "wheel_speed_limit"), (dict(tilt_limit=2.0), "tilt_limit"),
+    (dict(wheel_top_speed=-1.0), "wheel_top_speed"),
 ], ids=lambda value: value if isinstance(value, str) else None)
 def test_bad_options_get_one_line(options, field):
     with pytest.raises(ParameterError) as info:

@@ -86,6 +86,10 @@ class ContactPlant:
         tilt_limit: a base tilted further than this from upright has tipped over: the run
             stops with a DivergenceError (while settling too: the robot cannot stand at q)
             [rad], in (0, pi/2].
+        wheel_top_speed: the wheel motors' top speed [rad/s], or None (ideal torque sources):
+            a motor's torque falls linearly to zero at this speed in its own direction
+            (braking is never limited), the simplest torque-speed line. The loop's motor
+            limits of issue 15 item 4 (for either plant) will supersede it.
     """
 
     robot: Any = None
@@ -99,6 +103,7 @@ class ContactPlant:
     settle_time: float = 0.5
     wheel_speed_limit: float = 5000.0
     tilt_limit: float = 0.5
+    wheel_top_speed: float | None = None
 
     def __post_init__(self) -> None:
         if not (_number(self.friction) and self.friction >= 0):
@@ -117,6 +122,10 @@ class ContactPlant:
         if not (_number(self.wheel_speed_limit) and self.wheel_speed_limit > 0):
             raise ParameterError("wheel_speed_limit", self.wheel_speed_limit,
                                  "a finite number > 0 [rad/s]")
+        if self.wheel_top_speed is not None and not (_number(self.wheel_top_speed)
+                                                     and self.wheel_top_speed > 0):
+            raise ParameterError("wheel_top_speed", self.wheel_top_speed,
+                                 "a finite number > 0 [rad/s], or None")
         if not (_number(self.tilt_limit) and 0 < self.tilt_limit <= math.pi / 2):
             raise ParameterError("tilt_limit", self.tilt_limit, "a number in (0, pi/2] [rad]")
 
@@ -529,9 +538,12 @@ class ContactStepper:
         m, d, A, ctrl, split = self.mj_model, self.mj_data, self._A, self._ctrl, self._split
         w0, w1, w2, w3 = self._warnings
         u = self._u
+        top_speed = self.plant.wheel_top_speed
         last = substeps - 1
         for j in range(substeps):
             np.dot(A, tau - tau_d[2 * j], out=ctrl)
+            if top_speed is not None:
+                self._limit_speed(top_speed)
             mujoco.mj_step(m, d, split)
             if w0.number or w1.number or w2.number or w3.number:
                 self._check(d.time)
@@ -547,6 +559,13 @@ class ContactStepper:
             limit = self.plant.wheel_speed_limit
             if max(spin) > limit or min(spin) < -limit:
                 self._runaway(np.array(spin))
+
+    def _limit_speed(self, top_speed: float) -> None:
+        """ctrl of each wheel scaled by clip(1 - sign(ctrl) spin / top_speed, 0, 1)."""
+        nw = self._n_wheels
+        torque = self._ctrl[:nw]
+        spin = self._qvel[self._wheel_v]
+        torque *= np.clip(1.0 - np.sign(torque) * spin / top_speed, 0.0, 1.0)
 
     def _runaway(self, spin: np.ndarray) -> None:
         bad = np.flatnonzero(~(np.abs(spin) <= self.plant.wheel_speed_limit))
