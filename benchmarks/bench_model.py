@@ -1,50 +1,98 @@
-"""Microseconds per call of the model's hot paths (median of repeats), with Pinocchio's own
-calls for scale. Run: python benchmarks/bench_model.py [--params table2] [--repeats 15]."""
+"""Microseconds per call of the model API beside the raw Pinocchio calls each one wraps, on the
+same model, in one run (issue 18, item 5: each within 3x of its raw calls).
+
+    python benchmarks/bench_model.py [--params table2] [--robot tiago] [--repeats 15]
+
+Each row times ``MobileManipulator.<method>`` and the Pinocchio calls it makes, called from
+Python with the arguments prepared (Pinocchio's configuration ``qp``, velocity ``S v``). The
+machine is shared and noisy: compare the ratios, which come from one run with the calls
+interleaved (each repeat times every case once, the median over repeats is shown).
+"""
 
 from __future__ import annotations
 
 import argparse
 import statistics
-import timeit
+import time
 
 import numpy as np
 import pinocchio as pin
 
 import mobman_pin as mm
 
+#: The target of issue 18, item 5: the model API within this factor of its raw calls.
+TARGET_RATIO = 3.0
 
-def median_us(fn, number: int, repeats: int) -> float:
-    times = timeit.repeat(fn, number=number, repeat=repeats)
-    return statistics.median(times) / number * 1e6
+
+def _time(fn, number: int) -> float:
+    start = time.perf_counter()
+    for _ in range(number):
+        fn()
+    return (time.perf_counter() - start) / number * 1e6
+
+
+def cases(robot: mm.MobileManipulator, rng: np.random.Generator) -> dict:
+    """name -> (the model API call, the raw Pinocchio calls it wraps, what the raw calls are)."""
+    q, v = robot.random_configuration(rng), rng.normal(size=robot.nv)
+    tau, tau_d = rng.normal(size=robot.nv), rng.normal(size=robot.nv)
+    qp, qdot = robot.pin_configuration(q), robot.S_full(q) @ v
+    model, data, ee = robot.model, robot.data, robot.model.getFrameId(robot.description.ee_frame)
+    lwa = pin.LOCAL_WORLD_ALIGNED
+
+    def raw_ee_position():
+        pin.forwardKinematics(model, data, qp)
+        return pin.updateFramePlacement(model, data, ee).translation.copy()
+
+    def raw_dynamics():
+        return pin.crba(model, data, qp), pin.rnea(model, data, qp, qdot, qdot)
+
+    def raw_reduced():
+        return (pin.crba(model, data, qp), pin.computeCoriolisMatrix(model, data, qp, qdot),
+                pin.computeGeneralizedGravity(model, data, qp))
+
+    return {
+        "ee_position": (lambda: robot.ee_position(q), raw_ee_position,
+                        "forwardKinematics + updateFramePlacement"),
+        "ee_jacobian": (lambda: robot.ee_jacobian(q),
+                        lambda: pin.computeFrameJacobian(model, data, qp, ee, lwa),
+                        "computeFrameJacobian"),
+        "forward_dynamics": (lambda: robot.forward_dynamics(q, v, tau, tau_d), raw_dynamics,
+                             "crba + rnea"),
+        "reduced_mass_and_bias": (lambda: robot.reduced_mass_and_bias(q, v), raw_dynamics,
+                                  "crba + rnea"),
+        "reduced_dynamics": (lambda: robot.reduced_dynamics(q, v), raw_reduced,
+                             "crba + coriolis + gravity"),
+        # S wraps no Pinocchio call: shown beside the cheapest one on the model
+        "S": (lambda: robot.S(q), lambda: pin.forwardKinematics(model, data, qp),
+              "forwardKinematics (no own call)"),
+    }
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--params", default="table2")
-    parser.add_argument("--repeats", type=int, default=15)
-    parser.add_argument("--number", type=int, default=2000)
+    parser.add_argument("--params", default="table2", help="parameter set of the paper's robot")
+    parser.add_argument("--robot", default=None, help="a registry robot instead (mm.load_robot)")
+    parser.add_argument("--repeats", type=int, default=41)
+    parser.add_argument("--number", type=int, default=300)
     args = parser.parse_args()
-    robot = mm.MobileManipulator.from_params(args.params)
-    rng = np.random.default_rng(0)
-    q, v, tau = robot.random_configuration(rng), rng.normal(size=5), rng.normal(size=5)
-    tau_d = rng.normal(size=5)
-    qp, qdot = robot.pin_configuration(q), robot.S_full(q) @ v
-    J = robot.ee_jacobian(q)
-    model, data = robot.model, robot.data
-    cases = {
-        "pinocchio crba (reference)": lambda: pin.crba(model, data, qp),
-        "pinocchio rnea (reference)": lambda: pin.rnea(model, data, qp, qdot, qdot),
-        "reduced_dynamics": lambda: robot.reduced_dynamics(q, v),
-        "forward_dynamics": lambda: robot.forward_dynamics(q, v, tau, tau_d),
-        "ee_jacobian": lambda: robot.ee_jacobian(q),
-        "ee_position": lambda: robot.ee_position(q),
-        "damped_pinv (3x5)": lambda: mm.damped_pinv(J),
-        "numpy.linalg.pinv (3x5, reference)": lambda: np.linalg.pinv(J),
-    }
-    print(f"robot: {args.params}, median of {args.repeats} x {args.number} calls")
-    print(f"{'call':40s} {'us/call':>8s}")
-    for name, fn in cases.items():
-        print(f"{name:40s} {median_us(fn, args.number, args.repeats):8.2f}")
+    robot = (mm.load_robot(args.robot) if args.robot
+             else mm.MobileManipulator.from_params(args.params))
+    table = cases(robot, np.random.default_rng(0))
+    times: dict[str, list[tuple[float, float]]] = {name: [] for name in table}
+    for _ in range(args.repeats):  # interleaved: every case once per repeat, short repeats
+        for name, (api, raw, _) in table.items():  # so that a load spike hits both sides
+            times[name].append((_time(api, args.number), _time(raw, args.number)))
+    label = args.robot or args.params
+    print(f"robot: {label} (Pinocchio nv = {robot.model.nv}), median of {args.repeats} x "
+          f"{args.number} calls")
+    print(f"{'model API':24s} {'us/call':>8s}   {'raw Pinocchio':40s} {'us/call':>8s} "
+          f"{'ratio':>6s}")
+    for name, (_, _, what) in table.items():
+        api_us = statistics.median(t[0] for t in times[name])
+        raw_us = statistics.median(t[1] for t in times[name])
+        ratio = statistics.median(t[0] / t[1] for t in times[name])
+        flag = "" if ratio <= TARGET_RATIO else f"  > {TARGET_RATIO:g}x"
+        print(f"{name:24s} {api_us:8.2f}   {what:40s} {raw_us:8.2f} {ratio:6.2f}{flag}")
 
 
 if __name__ == "__main__":

@@ -70,6 +70,14 @@ def test_input_matrix_is_identity_for_chassis_force_and_joint_torques(robot, rng
     np.testing.assert_allclose(dyn.E, np.eye(5), atol=1e-15)
 
 
+def test_input_matrix_does_not_depend_on_the_pose(robot, rng):
+    """E_bar is computed once (at phi = 0); S(q)^T E(q) at random poses is the same."""
+    for _ in range(10):
+        q = robot.random_configuration(rng)
+        np.testing.assert_allclose(robot.S_full(q).T @ robot.E_full(q),
+                                   robot.reduced_dynamics(q, np.zeros(5)).E, atol=1e-15)
+
+
 def test_chassis_point_O_has_no_lateral_velocity(robot, rng):
     """Pinocchio's frame velocity of O (chassis frame) along its own y axis is zero."""
     frame = "chassis" if robot.params is not None else "base_footprint"
@@ -84,7 +92,7 @@ def test_wheels_roll_without_slipping_along_heading(paper_robot, rng):
     """Forward speed of each wheel centre equals r times its spin (eq 3)."""
     q, v = paper_robot.random_configuration(rng), rng.normal(size=5)
     rates = paper_robot.wheel_rates(v)
-    for (name, _side), rate in zip(mm.urdf.WHEEL_JOINTS, rates):
+    for (name, _side), rate in zip(mm.robot.urdf.WHEEL_JOINTS, rates):
         link = name.replace("wheel_", "wheel_link_")
         forward = paper_robot.frame_velocity(q, v, link)[0]
         assert forward == pytest.approx(paper_robot.params.r * rate, abs=1e-12)

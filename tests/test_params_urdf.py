@@ -96,7 +96,7 @@ def test_yourdfpy_forward_kinematics_equals_pinocchio(name, robots, rng):
         q = robot.random_configuration(rng)
         wheels = rng.uniform(-3, 3, size=4)
         cfg = dict(zip(["base_x", "base_y", "base_yaw", "q1", "q2", "q3"], q))
-        cfg.update(zip([w for w, _ in mm.urdf.WHEEL_JOINTS], wheels))
+        cfg.update(zip([w for w, _ in mm.robot.urdf.WHEEL_JOINTS], wheels))
         urdf.update_cfg(cfg)
         ee = urdf.get_transform("end_effector", "world")[:3, 3]
         np.testing.assert_allclose(ee, robot.ee_position(q), atol=1e-12)

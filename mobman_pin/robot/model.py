@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -33,89 +33,20 @@ import pinocchio as pin
 from scipy.linalg import lapack
 
 from mobman_pin.errors import ParameterError, UrdfError
+from mobman_pin.robot._prepare import (
+    check_planar_base,
+    lock_joints,
+    make_axisymmetric,
+    revolute_arm,
+    spin_direction,
+)
+from mobman_pin.robot.description import RobotDescription, Wheel
 from mobman_pin.robot.params import RobotParams, load_params
+from mobman_pin.robot.projection import Projection
 from mobman_pin.robot.urdf import ARM_JOINTS, BASE_JOINTS, EE_FRAME, WHEEL_JOINTS, urdf_string
 from mobman_pin.robot.urdf_check import build_model_from_xml
 
 __all__ = ["RobotDescription", "Wheel", "ReducedDynamics", "MobileManipulator"]
-
-
-@dataclasses.dataclass(frozen=True)
-class Wheel:
-    """A wheel joint driven through the projection: spin rate ``(u - side * c * omega) / r``.
-
-    Attributes:
-        joint: joint name in the model. side: +1 for a left wheel, -1 for a right one.
-    """
-
-    joint: str
-    side: int
-
-
-@dataclasses.dataclass(frozen=True)
-class RobotDescription:
-    """Which joints of a model are the planar base, the arm and the wheels.
-
-    Attributes:
-        base_joints: the three 1-DOF joints giving x [m], y [m] (prismatic) and phi [rad]
-            (revolute about z), in that order; they place the point ``h_p``.
-        arm_joints: the n >= 1 one-DOF arm joints (revolute, continuous or prismatic), in the
-            order of q1..qn (the paper's robot: q1, q2, q3).
-        ee_frame: name of the end-effector frame.
-        l_p: distance from the no-lateral-slip point ``O`` forward to ``h_p`` [m].
-        wheels: wheel joints driven through the projection (may be empty).
-        wheel_radius: r [m]; half_track: c [m] (used for the wheels and by eq 3).
-        locked: joints to lock, by name, with their value [rad or m]; every other joint must be
-            a base, arm or wheel joint.
-        chassis_frame: a frame at the point ``O`` with x along the heading (the frame whose
-            lateral velocity the constraint keeps at zero), if the model has one.
-        home: a start pose of the arm, by joint name [rad or m] (joints not named: as in
-            :meth:`MobileManipulator.neutral`).
-    """
-
-    base_joints: tuple[str, str, str]
-    arm_joints: tuple[str, ...]
-    ee_frame: str
-    l_p: float
-    wheel_radius: float
-    half_track: float
-    wheels: tuple[Wheel, ...] = ()
-    locked: Mapping[str, float] = dataclasses.field(default_factory=dict)
-    chassis_frame: str | None = None
-    home: Mapping[str, float] = dataclasses.field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        for field, allowed in (("base_joints", "three joint names"),
-                               ("arm_joints", "one or more distinct joint names")):
-            value = getattr(self, field)
-            if (isinstance(value, str) or not isinstance(value, Sequence)
-                    or not all(isinstance(n, str) and n for n in value)
-                    or len(set(value)) != len(value)):
-                raise ParameterError(field, value, allowed)
-            object.__setattr__(self, field, tuple(value))
-        if len(self.base_joints) != 3:
-            raise ParameterError("base_joints", self.base_joints, "three joint names")
-        if not self.arm_joints:
-            raise ParameterError("arm_joints", self.arm_joints, "one or more joint names")
-        if not (isinstance(self.ee_frame, str) and self.ee_frame):
-            raise ParameterError("ee_frame", self.ee_frame, "a frame name")
-        if self.chassis_frame is not None and not isinstance(self.chassis_frame, str):
-            raise ParameterError("chassis_frame", self.chassis_frame, "a frame name or None")
-        for field in ("wheel_radius", "half_track"):
-            value = getattr(self, field)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ParameterError(field, value, "a finite number > 0 [m]")
-        if not (isinstance(self.l_p, (int, float)) and math.isfinite(self.l_p)):
-            raise ParameterError("l_p", self.l_p, "a finite number [m]")
-        for wheel in self.wheels:
-            if wheel.side not in (1, -1):
-                raise ParameterError(f"wheels[{wheel.joint}].side", wheel.side, "+1 or -1")
-        object.__setattr__(self, "locked", dict(self.locked))
-        object.__setattr__(self, "home", dict(self.home))
-        unknown = [name for name in self.home if name not in self.arm_joints]
-        if unknown:
-            raise ParameterError(f"home.{unknown[0]}", self.home[unknown[0]], "an arm joint: "
-                                 f"one of {', '.join(self.arm_joints)}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -150,7 +81,7 @@ class MobileManipulator:
         ``urdf`` (composed robots); called once, when :attr:`visual_model` is first read.
         ``urdf_folder``: the folder of the URDF file (its meshes are looked up there)."""
         # our own copy (the caller's model is untouched), continuous arm joints made revolute
-        self.model = model = _revolute_arm(pin.Model(model), description.arm_joints)
+        self.model = model = revolute_arm(pin.Model(model), description.arm_joints)
         self.data = model.createData()
         self.description = description
         self.params = params
@@ -162,17 +93,29 @@ class MobileManipulator:
         self._check_home(description)
         self._l_p = float(description.l_p)
         self._n = len(description.arm_joints)
-        self._S = np.zeros((model.nv, self.nv))  # the constant part of S_full
-        self._zeros_nv = np.zeros(model.nv)
-        for i, row in enumerate(self._arm_v):
-            self._S[row, 2 + i] = 1.0
-        self._S[self._base_v[2], 1] = 1.0
+        self._shape_q, self._shape_v, self._shape_D = (self.nq,), (self.nv,), (self.nv, self.nv)
         r, c = description.wheel_radius, description.half_track
-        for row, (side, spin) in zip(self._wheel_v, self._wheel_side):
-            self._S[row, 0] = spin / r
-            self._S[row, 1] = -spin * side * c / r
-        self._S0 = self.S_full(np.zeros(self.nq))  # S at phi = 0 (see _mass_and_bias)
-        self._S0T = np.ascontiguousarray(self._S0.T)
+        self._projection = projection = Projection(
+            model.nv, self._base_v, self._arm_v,
+            [(row, side, spin) for row, (side, spin) in zip(self._wheel_v, self._wheel_side)],
+            l_p=self._l_p, r=r, c=c)
+        self._S = projection.constant  # S_full without its phi-dependent entries
+        self._S0, self._S0T = projection.at_zero, projection.at_zero_T  # S at phi = 0
+        # D_bar = S0^T D S0 as one product on D's entries: vec(A D B) = (A kron B^T) vec(D)
+        # row-major, with A = S0^T, B = S0 (see _mass_and_bias)
+        self._S0_kron = np.kron(self._S0T, self._S0T)
+        self._E = np.zeros((model.nv, self.nv))  # E_full without its phi-dependent entries
+        self._E[self._base_v[2], 1] = 1.0
+        self._E[self._arm_v, range(2, self.nv)] = 1.0
+        # E_bar = S^T E: [cos, sin] . [cos, sin] = 1 for F, so it does not depend on the pose
+        # (a test checks it against S_full(q)^T E_full(q)); taken at phi = 0
+        self._E_bar = self._S0T.dot(self.E_full(np.zeros(self.nq)))
+        self._E_bar.flags.writeable = False
+        # scratch configurations, every entry read by a call written by that call: the base
+        # at the origin (the pose-free dynamics) and at the caller's pose (kinematics)
+        self._qp_origin = self._q_template.copy()
+        self._qp_pose = self._q_template.copy()
+        self._S_dot_v = np.zeros(model.nv)  # scratch Ṡ v at phi = 0: only the x, y entries
         self._check_inertia()
 
     def _check_inertia(self) -> None:
@@ -236,18 +179,10 @@ class MobileManipulator:
         if add_planar_base_at is not None:
             xml = add_planar_base(xml, add_planar_base_at, description.base_joints)
         full = build_model_from_xml(xml)
-        model = _lock_joints(full, description.locked)
+        model = lock_joints(full, description.locked)
         text = isinstance(urdf, str) and urdf.lstrip().startswith("<")
         return cls(model, description, urdf=xml,
                    urdf_folder=None if text else Path(urdf).resolve().parent)
-
-    @classmethod
-    def tiago(cls, *, whole_arm: bool = True) -> MobileManipulator:
-        """PAL's TIAGo from example-robot-data with an x-y-yaw base: the whole arm (n = 8) or
-        the 3-joint arm (see :func:`mobman_pin.robot.catalog.tiago`)."""
-        from mobman_pin.robot.catalog import tiago
-
-        return tiago(whole_arm=whole_arm)
 
     # -- indexing -----------------------------------------------------------------------------
     def _index(self, model: pin.Model, d: RobotDescription) -> None:
@@ -264,7 +199,7 @@ class MobileManipulator:
             if j.nq != 1 or j.nv != 1:
                 raise UrdfError(f"joint {name!r} must have one degree of freedom "
                                 f"(prismatic, revolute or continuous), it is {j.shortname()}")
-        _check_planar_base(model, [j.id for j in base], d.base_joints)
+        check_planar_base(model, [j.id for j in base], d.base_joints)
         wheels = [joint(w.joint, "wheel") for w in d.wheels]
         for j, w in zip(wheels, d.wheels):
             if j.nv != 1:
@@ -279,17 +214,17 @@ class MobileManipulator:
                 raise UrdfError(f"{field} {frame!r} is not a frame of the model")
         self._base_q = [j.idx_q for j in base]
         self._base_v = [j.idx_v for j in base]
-        self._arm_q = [j.idx_q for j in arm]
-        self._arm_v = [j.idx_v for j in arm]
-        self._paper_q = np.array(self._base_q + self._arm_q)
-        self._paper_v = np.array(self._base_v + self._arm_v)
+        self._arm_q = np.array([j.idx_q for j in arm])
+        self._arm_v = np.array([j.idx_v for j in arm])
+        self._paper_q = np.array([*self._base_q, *self._arm_q])
+        self._paper_v = np.array([*self._base_v, *self._arm_v])
         self._wheel_v = [j.idx_v for j in wheels]
         self._wheel_q = [(j.idx_q, j.nq) for j in wheels]
         self._q_template = pin.neutral(model)
-        self._wheel_side = [_spin_direction(model, w, base[2].id)
+        self._wheel_side = [spin_direction(model, w, base[2].id)
                             for w in d.wheels]
         for w in d.wheels:
-            _make_axisymmetric(model, w.joint)
+            make_axisymmetric(model, w.joint)
         self._ee = model.getFrameId(d.ee_frame)
 
     # -- coordinates --------------------------------------------------------------------------
@@ -412,13 +347,13 @@ class MobileManipulator:
 
     def _check(self, q: np.ndarray, v: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
         q = np.asarray(q, dtype=float)
-        if q.shape != (self.nq,):
+        if q.shape != self._shape_q:
             raise ParameterError("q", q.shape, f"shape ({self.nq},): [x, y, phi, "
                                  f"{_names('q', self._n)}]")
         if v is None:
             return (q,)
         v = np.asarray(v, dtype=float)
-        if v.shape != (self.nv,):
+        if v.shape != self._shape_v:
             raise ParameterError("v", v.shape, f"shape ({self.nv},): [u, omega, "
                                  f"{_names('dq', self._n)}]")
         return q, v
@@ -426,38 +361,26 @@ class MobileManipulator:
     # -- projection (eq 16) -------------------------------------------------------------------
     def S_full(self, q: np.ndarray) -> np.ndarray:
         """S(q) over all of Pinocchio's velocity coordinates, wheels included (model.nv, nv)."""
-        S = self._S.copy()
-        phi = float(q[2])
-        c, s = math.cos(phi), math.sin(phi)
-        ix, iy = self._base_v[0], self._base_v[1]
-        S[ix, 0], S[ix, 1] = c, -self._l_p * s
-        S[iy, 0], S[iy, 1] = s, self._l_p * c
-        return S
+        return self._projection.full(float(q[2]))
 
     def S(self, q: np.ndarray) -> np.ndarray:
         """The nonholonomic projection of eq 16, q̇ = S(q) v (nq, nv)."""
         (q,) = self._check(q)
-        return self.S_full(q)[self._paper_v]
+        return self._projection.paper(float(q[2]))
 
     def S_dot_full(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """dS/dt along v, over Pinocchio's velocity coordinates (model.nv, nv) [1/s]."""
-        Sd = np.zeros((self.model.nv, self.nv))
-        phi, w = float(q[2]), float(v[1])
-        c, s = math.cos(phi), math.sin(phi)
-        ix, iy = self._base_v[0], self._base_v[1]
-        Sd[ix, 0], Sd[ix, 1] = -s * w, -self._l_p * c * w
-        Sd[iy, 0], Sd[iy, 1] = c * w, -self._l_p * s * w
-        return Sd
+        return self._projection.dot_full(float(q[2]), float(v[1]))
 
     def S_dot(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """dS/dt along v (nq, nv) [1/s]."""
         q, v = self._check(q, v)
-        return self.S_dot_full(q, v)[self._paper_v]
+        return self._projection.dot_paper(float(q[2]), float(v[1]))
 
     def qdot(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """q̇ = S(q) v (nq,): [ẋ, ẏ, φ̇, q̇1, ..., q̇n] (eq 16)."""
         q, v = self._check(q, v)
-        return self.S(q) @ v
+        return self._projection.paper(float(q[2])) @ v
 
     def wheel_rates(self, v: np.ndarray) -> np.ndarray:
         """Spin rates of the wheels [rad/s] (n_wheels,), in ``description.wheels`` order."""
@@ -488,30 +411,31 @@ class MobileManipulator:
     def E_full(self, q: np.ndarray) -> np.ndarray:
         """Input matrix E (model.nv, nv): F along the heading and tau_a about z act on the base
         joints, tau1..n on the arm joints."""
-        E = np.zeros((self.model.nv, self.nv))
+        E = self._E.copy()
         phi = float(q[2])
         E[self._base_v[0], 0] = math.cos(phi)
         E[self._base_v[1], 0] = math.sin(phi)
-        E[self._base_v[2], 1] = 1.0
-        for k, row in enumerate(self._arm_v):
-            E[row, 2 + k] = 1.0
         return E
 
     # -- reduced dynamics (eqs 17-18) ---------------------------------------------------------
     def reduced_dynamics(self, q: np.ndarray, v: np.ndarray) -> ReducedDynamics:
-        """D_bar, C_bar, G_bar, E_bar of eq 17 at (q, v)."""
+        """D_bar, C_bar, G_bar, E_bar of eq 17 at (q, v), by the general formulas at the
+        caller's base pose (S^T D S, S^T D Ṡ + S^T C S, S^T G; E_bar = S^T E, which does
+        not depend on q, is computed once)."""
         q, v = self._check(q, v)
-        qp = self.pin_configuration(q)
-        S = self.S_full(q)
-        M = pin.crba(self.model, self.data, qp)
-        Cf = pin.computeCoriolisMatrix(self.model, self.data, qp, S @ v)
-        G = pin.computeGeneralizedGravity(self.model, self.data, qp)
+        qp = self._qp_pose
+        qp[self._paper_q] = q
+        phi, projection = float(q[2]), self._projection
+        S = projection.full(phi)
         St = S.T
+        M = pin.crba(self.model, self.data, qp)
+        Cf = pin.computeCoriolisMatrix(self.model, self.data, qp, S.dot(v))
+        G = pin.computeGeneralizedGravity(self.model, self.data, qp)
         return ReducedDynamics(
-            D=St @ M @ S,
-            C=St @ M @ self.S_dot_full(q, v) + St @ Cf @ S,
-            G=St @ G,
-            E=St @ self.E_full(q),
+            D=St.dot(M).dot(S),
+            C=St.dot(M.dot(projection.dot_full(phi, float(v[1]))) + Cf.dot(S)),
+            G=St.dot(G),
+            E=self._E_bar.copy(),
         )
 
     def bias(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -525,9 +449,10 @@ class MobileManipulator:
     def reduced_mass(self, q: np.ndarray) -> np.ndarray:
         """D_bar(q) = S^T D S (nv, nv) from one CRBA: what a positions-only controller needs."""
         (q,) = self._check(q)
-        qp = self._q_template.copy()
+        qp = self._qp_origin
         qp[self._arm_q] = q[3:]  # the base at the origin: see _mass_and_bias
-        return self._S0T @ pin.crba(self.model, self.data, qp) @ self._S0
+        M = pin.crba(self.model, self.data, qp)
+        return self._S0_kron.dot(M.ravel()).reshape(self._shape_D)
 
     def reduced_mass_and_bias(self, q: np.ndarray, v: np.ndarray
                               ) -> tuple[np.ndarray, np.ndarray]:
@@ -545,16 +470,19 @@ class MobileManipulator:
         D_bar and C_bar v + G_bar do not depend on the base pose (x, y, phi): v is expressed
         in the chassis frame and gravity is vertical (checked when the model is built; a test
         compares with the general formulas). So Pinocchio is evaluated with the base at the
-        origin, where S is the constant ``_S0``; only the arm joints are set.
+        origin, where S is the constant ``_S0``; only the arm joints are set, and Ṡ v has two
+        entries, [-l_p omega^2, u omega] in the x, y rows.
         """
-        qp = self._q_template.copy()
+        qp = self._qp_origin
         qp[self._arm_q] = q[3:]
         u, w = v[0], v[1]
-        S_dot_v = self._zeros_nv.copy()
+        S_dot_v = self._S_dot_v
         S_dot_v[self._base_v[0]] = -self._l_p * w * w
         S_dot_v[self._base_v[1]] = u * w
-        bias = self._S0T @ pin.rnea(self.model, self.data, qp, self._S0 @ v, S_dot_v)
-        return self._S0T @ pin.crba(self.model, self.data, qp) @ self._S0, bias
+        # ndarray.dot: half the cost of @ on arrays this small
+        bias = self._S0T.dot(pin.rnea(self.model, self.data, qp, self._S0.dot(v), S_dot_v))
+        M = pin.crba(self.model, self.data, qp)  # full and symmetric: ravel is D's entries
+        return self._S0_kron.dot(M.ravel()).reshape(self._shape_D), bias
 
     def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                          tau_d: np.ndarray | None = None) -> np.ndarray:
@@ -566,7 +494,7 @@ class MobileManipulator:
         """
         q, v = self._check(q, v)
         tau = np.asarray(tau, dtype=float)
-        if tau.shape != (self.nv,):
+        if tau.shape != self._shape_v:
             raise ParameterError("tau", tau.shape, f"shape ({self.nv},): [F, tau_a, "
                                  f"{_names('tau', self._n)}]")
         if tau_d is not None and np.shape(tau_d) != (self.nv,):
@@ -577,9 +505,7 @@ class MobileManipulator:
                           tau_d: np.ndarray | None) -> np.ndarray:
         """forward_dynamics without input checks (the simulator's inner loop)."""
         D_bar, bias = self._mass_and_bias(q, v)
-        rhs = tau - bias
-        if tau_d is not None:
-            rhs -= tau_d
+        rhs = tau - bias if tau_d is None else tau - tau_d - bias
         _, x, info = lapack.dposv(D_bar, rhs)
         if info != 0:
             raise ParameterError("q", np.asarray(q).tolist(), "a configuration where D_bar is "
@@ -603,28 +529,30 @@ class MobileManipulator:
     def ee_position(self, q: np.ndarray) -> np.ndarray:
         """End-effector position h(q) in the world frame (3,) [m]."""
         (q,) = self._check(q)
-        pin.forwardKinematics(self.model, self.data, self.pin_configuration(q))
+        qp = self._qp_pose
+        qp[self._paper_q] = q
+        pin.forwardKinematics(self.model, self.data, qp)
         return pin.updateFramePlacement(self.model, self.data, self._ee).translation.copy()
 
     def ee_jacobian(self, q: np.ndarray) -> np.ndarray:
         """J(q) of eq 6, ḣ = J v (3, nv), from Pinocchio's LOCAL_WORLD_ALIGNED frame Jacobian
         composed with S_full(q)."""
         (q,) = self._check(q)
-        qp = self._q_template.copy()
+        qp = self._qp_pose
         qp[self._paper_q] = q
         Jf = pin.computeFrameJacobian(self.model, self.data, qp, self._ee,
                                       pin.LOCAL_WORLD_ALIGNED)
-        return Jf[:3] @ self.S_full(q)
+        return Jf[:3].dot(self._projection.full_scratch(float(q[2])))
 
     def ee_position_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(h(q) (3,) [m], J(q) (3, nv)) with one forward-kinematics pass (the kinematic loop)."""
         (q,) = self._check(q)
-        qp = self._q_template.copy()
+        qp = self._qp_pose
         qp[self._paper_q] = q
         pin.computeJointJacobians(self.model, self.data, qp)
         h = pin.updateFramePlacement(self.model, self.data, self._ee).translation.copy()
         Jf = pin.getFrameJacobian(self.model, self.data, self._ee, pin.LOCAL_WORLD_ALIGNED)
-        return h, Jf[:3] @ self.S_full(q)
+        return h, Jf[:3].dot(self._projection.full_scratch(float(q[2])))
 
     def frame_velocity(self, q: np.ndarray, v: np.ndarray, frame: str) -> np.ndarray:
         """Linear velocity of a frame's origin, in that frame's axes (3,) [m/s]."""
@@ -676,132 +604,3 @@ def _given(limits: np.ndarray) -> np.ndarray:
     limits = np.asarray(limits, dtype=float).copy()
     limits[~(limits > 0) | ~np.isfinite(limits)] = np.inf
     return limits
-
-
-#: Pinocchio's unbounded revolute joints and the bounded joint with the same motion.
-_UNBOUNDED = {"JointModelRUBX": pin.JointModelRX, "JointModelRUBY": pin.JointModelRY,
-              "JointModelRUBZ": pin.JointModelRZ}
-
-
-def _revolute_arm(model: pin.Model, arm_joints: Sequence[str]) -> pin.Model:
-    """The model with each continuous arm joint (cos, sin coordinates) replaced by a revolute
-    joint of the same axis and infinite position limits; joint and frame indices, inertias and
-    the other limits are kept, so geometry built for either model fits both."""
-    ids = {model.getJointId(n) for n in arm_joints if model.existJointName(n)}
-    if not any(model.joints[i].nq == 2 for i in ids):
-        return model
-    new = pin.Model()
-    new.name, new.gravity = model.name, model.gravity
-    new.inertias[0] = model.inertias[0]
-    for jid in range(1, model.njoints):
-        joint = model.joints[jid]
-        iq, nq, iv, nv = joint.idx_q, joint.nq, joint.idx_v, joint.nv
-        lower, upper = model.lowerPositionLimit[iq:iq + nq], model.upperPositionLimit[iq:iq + nq]
-        if jid in ids and nq == 2:
-            shortname = joint.shortname()
-            if shortname in _UNBOUNDED:
-                joint = _UNBOUNDED[shortname]()
-            elif shortname == "JointModelRevoluteUnboundedUnaligned":
-                joint = pin.JointModelRevoluteUnaligned(joint.extract().axis)
-            else:
-                raise UrdfError(f"arm joint {model.names[jid]!r} ({shortname}) is not a revolute "
-                                "joint")
-            lower, upper = np.array([-np.inf]), np.array([np.inf])
-        new_id = new.addJoint(model.parents[jid], joint, model.jointPlacements[jid],
-                              model.names[jid], model.effortLimit[iv:iv + nv],
-                              model.velocityLimit[iv:iv + nv], lower, upper)
-        new.appendBodyToJoint(new_id, model.inertias[jid], pin.SE3.Identity())
-    for frame in list(model.frames)[1:]:
-        new.addFrame(pin.Frame(frame), False)
-    for field in ("armature", "rotorInertia", "rotorGearRatio", "damping", "friction"):
-        setattr(new, field, getattr(model, field).copy())
-    return new
-
-
-def _spin_direction(model: pin.Model, wheel: Wheel, yaw_joint: int) -> tuple[int, int]:
-    """(side, spin): the wheel's side, checked against its position in the base frame, and +1
-    if its joint axis points along the base's +y (positive spin rolls forward), -1 if along -y.
-    """
-    data = model.createData()
-    pin.forwardKinematics(model, data, pin.neutral(model))
-    jid = model.getJointId(wheel.joint)
-    base = data.oMi[yaw_joint]
-    local = base.inverse() * data.oMi[jid]
-    axis = local.rotation @ np.asarray(data.joints[jid].S).reshape(-1)[3:6]
-    if abs(abs(axis[1]) - 1.0) > 1e-6:
-        raise UrdfError(f"wheel joint {wheel.joint!r} must turn about the base's y axis; its "
-                        f"axis in the base frame is {axis.round(6).tolist()}")
-    if wheel.side * local.translation[1] <= 0:
-        raise UrdfError(f"wheel joint {wheel.joint!r} is declared side {wheel.side:+d} (+1 left)"
-                        f" but sits at y = {local.translation[1]:.4f} m in the base frame")
-    return wheel.side, (1 if axis[1] > 0 else -1)
-
-
-def _check_planar_base(model: pin.Model, ids: list[int], names: tuple[str, ...]) -> None:
-    """The base joints must translate along world x, y and turn about world z, and gravity
-    must be vertical: the reduced dynamics then do not depend on the base pose."""
-    data = model.createData()
-    pin.forwardKinematics(model, data, pin.neutral(model))
-    expected = ((np.array([1.0, 0, 0]), np.zeros(3)), (np.array([0, 1.0, 0]), np.zeros(3)),
-                (np.zeros(3), np.array([0, 0, 1.0])))
-    roles = ("prismatic along world x", "prismatic along world y", "revolute about world z")
-    for jid, name, (linear, angular), role in zip(ids, names, expected, roles):
-        motion = np.asarray(data.joints[jid].S).reshape(-1)
-        rotation = data.oMi[jid].rotation
-        world_linear, world_angular = rotation @ motion[:3], rotation @ motion[3:6]
-        if not (np.allclose(world_linear, linear, atol=1e-9)
-                and np.allclose(world_angular, angular, atol=1e-9)):
-            raise UrdfError(f"base joint {name!r} must be {role}; in the world frame it moves "
-                            f"with linear {world_linear.round(6).tolist()}, angular "
-                            f"{world_angular.round(6).tolist()}")
-    if np.abs(model.gravity.linear[:2]).max() > 0:
-        raise UrdfError(f"gravity {model.gravity.linear} must be vertical (along -z)")
-
-
-#: Largest asymmetry of a wheel about its axle that is smoothed away [kg m^2 and m].
-_WHEEL_ASYMMETRY_TOL = 1e-6
-
-
-def _make_axisymmetric(model: pin.Model, joint: str) -> None:
-    """Make a wheel's inertia exactly axisymmetric about its axle, in place.
-
-    The paper's state carries no wheel angles, so the dynamics must not depend on them; real
-    descriptions carry rounding noise (TIAGo's wheels: products of inertia of 4e-8 kg m^2),
-    which is averaged out. Larger asymmetries raise UrdfError.
-    """
-    jid = model.getJointId(joint)
-    data = model.createData()
-    pin.forwardKinematics(model, data, pin.neutral(model))
-    axis = np.asarray(data.joints[jid].S).reshape(-1)[3:6]
-    axis = axis / np.linalg.norm(axis)
-    body = model.inertias[jid]
-    inertia = np.asarray(body.inertia)
-    spin = float(axis @ inertia @ axis)
-    across = 0.5 * (np.trace(inertia) - spin)
-    outer = np.outer(axis, axis)
-    symmetric = spin * outer + across * (np.eye(3) - outer)
-    lever = np.asarray(body.lever)
-    on_axis = float(lever @ axis) * axis
-    if (np.abs(symmetric - inertia).max() > _WHEEL_ASYMMETRY_TOL
-            or np.abs(on_axis - lever).max() > _WHEEL_ASYMMETRY_TOL):
-        raise UrdfError(f"wheel {joint!r} is not axisymmetric about its axle (inertia "
-                        f"{inertia.round(8).tolist()}, centre of mass {lever.tolist()}): the "
-                        "dynamics would depend on the wheel angle")
-    model.inertias[jid] = pin.Inertia(body.mass, on_axis, symmetric)
-
-
-def _lock_joints(model: pin.Model, locked: Mapping[str, float]) -> pin.Model:
-    if not locked:
-        return model
-    q_ref = pin.neutral(model)
-    ids = []
-    for name, value in locked.items():
-        if not model.existJointName(name):
-            raise UrdfError(f"locked joint {name!r} is not in the model")
-        j = model.joints[model.getJointId(name)]
-        if j.nq == 2:  # continuous joint: (cos, sin)
-            q_ref[j.idx_q], q_ref[j.idx_q + 1] = math.cos(value), math.sin(value)
-        else:
-            q_ref[j.idx_q] = value
-        ids.append(model.getJointId(name))
-    return pin.buildReducedModel(model, sorted(ids), q_ref)
