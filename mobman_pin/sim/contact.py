@@ -386,19 +386,22 @@ class ContactStepper:
             self._geom_wheel[m.geom(name).id] = k
         self._low_geoms = [(m.geom(n).id, float(m.geom(n).size[0]))
                            for n in (*layout.wheel_geoms, *layout.caster_geoms)]
-        # ctrl = A (tau - tau_d): wheels (eq 3 transposed, shared per side), then arm joints
+        # the wheels' spin rates at no slip, W v (n_wheels, nv): (u - side c omega) spin / r
         n = robot.n_arm
+        W = np.column_stack([robot.wheel_rates(e) for e in np.eye(self.nv)]).reshape(
+            n_wheels, self.nv)
+        # ctrl = A (tau - tau_d): wheels (eq 3 transposed, shared per side), then arm joints
         self._A = np.zeros((m.nu, self.nv))
         r, c = desc.wheel_radius, desc.half_track
-        sides = [side for side, _ in robot._wheel_side]
-        for k, (side, spin) in enumerate(robot._wheel_side):
-            share = spin / sides.count(side)
+        sides = [wheel.side for wheel in desc.wheels]
+        for k, side in enumerate(sides):
+            share = math.copysign(1.0, W[k, 0]) / sides.count(side)  # spin direction / count
             self._A[k, 0] = share * 0.5 * r
             self._A[k, 1] = -share * side * 0.5 * r / c
         self._A[n_wheels + np.arange(n), 2 + np.arange(n)] = 1.0
         # v -> qvel for the wheels (their spin with no slip) and the arm
         self._S_const = np.zeros((m.nv, self.nv))
-        self._S_const[self._wheel_v] = robot._S[robot._wheel_v]
+        self._S_const[self._wheel_v] = W
         self._S_const[[int(j.dofadr[0]) for j in joints], 2 + np.arange(n)] = 1.0
         self._warnings = [d.warning[int(w)] for w in _BAD]
         self._qpos, self._qvel, self._ctrl = d.qpos, d.qvel, d.ctrl  # views, cached
