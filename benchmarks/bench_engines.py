@@ -119,7 +119,7 @@ def hybrid() -> None:
 
 
 def sweep(runs: int) -> None:
-    from mobman_pin.sweep.runner import sweep as run_sweep
+    from mobman_pin.sweep import sweep as run_sweep
 
     with tempfile.TemporaryDirectory() as folder:
         start = time.perf_counter()

@@ -2,7 +2,7 @@
 
 A "run" is one randomised draw simulated with every controller (pd, gpi, bspline); a "pair" is
 one (run, controller) task. Each configuration (worker count x pairs per
-Dask task, ``auto`` = :func:`mobman_pin.sweep.runner.group_size`) sweeps the same seeds into a fresh
+Dask task, ``auto`` = :func:`mobman_pin.sweep.group_size`) sweeps the same seeds into a fresh
 folder, so the work is identical. Reported per configuration:
 
 - total wall time [s] of ``sweep()`` (cluster start and shutdown included);
@@ -27,7 +27,7 @@ import statistics
 import tempfile
 import time
 
-from mobman_pin.sweep.runner import ENGINES, SweepSettings, group_size, run_one, sweep
+from mobman_pin.sweep import ENGINES, SweepSettings, group_size, run_one, sweep
 
 CONTROLLERS = ("pd", "gpi", "bspline")
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from mobman_pin.sweep.runner import summary_markdown, sweep
+from mobman_pin.sweep import summary_markdown, sweep
 
 
 def main(argv: list[str] | None = None) -> None:

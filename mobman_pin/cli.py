@@ -304,9 +304,9 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
 _PLUGINS: dict[str, tuple[str, str, str, str]] = {
     "viz": ("mobman_pin.viz.viewer", "show a run in meshcat: replay, --live, --html",
             "configure_parser", "command"),
-    "sweep": ("mobman_pin.sweep.runner", "Monte Carlo sweep on Dask: random plants, disturbances, "
+    "sweep": ("mobman_pin.sweep.cli", "Monte Carlo sweep on Dask: random plants, disturbances, "
               "noise; resumable", "configure_parser", "command"),
-    "replay": ("mobman_pin.sweep.runner", "replay one run of a sweep exactly from its seed",
+    "replay": ("mobman_pin.sweep.cli", "replay one run of a sweep exactly from its seed",
                "configure_replay_parser", "replay_command"),
 }
 

@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 
 from mobman_pin import cli
-from mobman_pin.sweep import runner as sweep_module
+from mobman_pin import sweep as sweep_module
 from mobman_pin.errors import ParameterError
-from mobman_pin.sweep.runner import (
+from mobman_pin.sweep import (
     SweepSettings,
     draw_run,
     read_rows,
@@ -26,6 +26,10 @@ from mobman_pin.sweep.runner import (
     run_seeds,
     sweep,
 )
+from mobman_pin.sweep import cluster as sweep_cluster
+from mobman_pin.sweep import settings as sweep_settings
+from mobman_pin.sweep.fingerprint import file_sha256
+from mobman_pin.sweep.storage import _locked
 
 # Tiny runs: scenario 2 for 0.3 s (the reference starts moving at 1 s, the plant's mismatch
 # acts from t = 0), three runs with the three controllers.
@@ -82,7 +86,7 @@ def _client(pair: dict[str, str]):
     from distributed import Client
 
     return Client(pair["scheduler"], timeout="30s", set_as_default=False,
-                  security=sweep_module._security_from_file(pair["security"]))
+                  security=sweep_cluster._security_from_file(pair["security"]))
 
 
 @pytest.fixture(scope="module")
@@ -177,7 +181,7 @@ def test_a_row_equals_the_run_built_by_hand_from_its_seeds():
     disturbance (acting: 10.5 s passes the first onsets at 10 s) and the noise seed."""
     from mobman_pin.robot.params import load_params
     from mobman_pin.scenarios.paper import perturb_params, run_scenario
-    from mobman_pin.sweep.runner import draw_disturbance, run_one
+    from mobman_pin.sweep import draw_disturbance, run_one
 
     settings = SweepSettings.for_scenario("scenario2", seed=3, uncertainty=0.3,
                                           noise_std=1e-4, duration=10.5)
@@ -187,7 +191,7 @@ def test_a_row_equals_the_run_built_by_hand_from_its_seeds():
                           seed=row["noise_seed"], duration=10.5, noise_std=1e-4,
                           disturbance=draw_disturbance(row["disturbance_seed"], 0.3))
     assert np.abs(result.tau_d[-1]).max() > 0
-    for axis in sweep_module.AXES:
+    for axis in sweep_settings.AXES:
         assert result.metrics()["axes"][axis]["rms"] == pytest.approx(row[f"rms_{axis}"],
                                                                         rel=1e-12)
 
@@ -392,8 +396,8 @@ def test_importing_the_plugin_loads_neither_dask_nor_matplotlib():
     from mobman_pin.controllers.base import AXES
     from mobman_pin.sim.loop import ENGINES
 
-    assert sweep_module.AXES == AXES and sweep_module.ENGINES == ENGINES
-    code = ("import sys, mobman_pin.sweep.runner; "
+    assert sweep_settings.AXES == AXES and sweep_module.ENGINES == ENGINES
+    code = ("import sys, mobman_pin.sweep.cli; "
             "print(sorted(m for m in ('distributed', 'dask', 'matplotlib') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout
@@ -465,8 +469,8 @@ def test_a_stranger_cannot_run_code_on_the_local_cluster(tmp_path, monkeypatch):
     from distributed import Client
 
     clusters = []
-    start = sweep_module._local_cluster
-    monkeypatch.setattr(sweep_module, "_local_cluster",
+    start = sweep_cluster._local_cluster
+    monkeypatch.setattr(sweep_cluster, "_local_cluster",
                         lambda workers: clusters.append(start(workers)) or clusters[-1])
     script = tmp_path / "stranger.py"
     script.write_text(_STRANGER)
@@ -490,7 +494,7 @@ def test_a_stranger_cannot_run_code_on_the_local_cluster(tmp_path, monkeypatch):
     assert seen and all(v.startswith("refused") for v in seen.values()), seen
 
 
-_HOLD_LOCK = ("import sys, time; from pathlib import Path; from mobman_pin.sweep.runner import _locked\n"
+_HOLD_LOCK = ("import sys, time; from pathlib import Path; from mobman_pin.sweep.storage import _locked\n"
               "with _locked(Path(sys.argv[1])):\n    print('locked', flush=True)\n"
               "    time.sleep(120)\n")
 
@@ -510,7 +514,7 @@ def test_a_locked_folder_is_refused_and_a_killed_holder_does_not_block(tmp_path,
         assert list(out.iterdir()) == []
         os.killpg(holder.pid, signal.SIGKILL)  # a holder killed without cleaning up
         holder.wait(10)
-        with sweep_module._locked(out):  # the kernel dropped its lock
+        with _locked(out):  # the kernel dropped its lock
             pass
     finally:
         _stop(holder)
@@ -773,7 +777,7 @@ def test_a_sweep_with_its_own_weights(local_sweep, dask_pair, tmp_path):
     network.save(weights)
     out = tmp_path / "sweep"
     r = sweep("scenario2", out_dir=out, weights=weights, **dask_pair, **SMALL)
-    assert r.failed == () and r.settings.weights == sweep_module.file_sha256(weights)
+    assert r.failed == () and r.settings.weights == file_sha256(weights)
     for new, old in zip(r.rows, local_sweep.rows):
         assert (new == old) is (new["controller"] != "bspline"), new["controller"]
     assert all(n == o for n, o in replay(out, 1, controllers=["bspline"]))

@@ -14,8 +14,7 @@ from mobman_pin import cli
 from mobman_pin.scenarios import carry_over as robot_scenarios
 from mobman_pin.errors import ParameterError
 from mobman_pin.scenarios.paper import run_scenario
-from mobman_pin.sweep.runner import (
-    AXES,
+from mobman_pin.sweep import (
     SweepSettings,
     draw_disturbance,
     draw_run,
@@ -23,6 +22,7 @@ from mobman_pin.sweep.runner import (
     run_one,
     sweep,
 )
+from mobman_pin.sweep.settings import AXES
 
 ROBOT = "table2+panda"
 # 10.5 s: scenario 2's disturbances of the linear axis and q1 start at 10 s.

@@ -1,0 +1,177 @@
+"""Where a sweep's tasks run: a local Dask cluster of worker processes authenticated and
+encrypted with throw-away TLS certificates, or an existing scheduler (with the TLS settings of
+the Dask configuration or of a ``security`` file); and quiet logs while a sweep stops after
+Ctrl-C. Dask is imported inside the functions."""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+from mobman_pin.errors import ParameterError
+from mobman_pin.sweep.settings import _FILE_BYTES
+
+__all__ = ["CONNECT_TIMEOUT"]
+
+#: Most worker processes of the local cluster, per CPU of this machine.
+_WORKERS_PER_CPU = 4
+#: How long to wait for an existing scheduler to answer [s].
+CONNECT_TIMEOUT = 20.0
+# Run in every worker process of the local cluster as it starts: Ctrl-C in the terminal
+# reaches the whole process group, and the main process alone handles it (it cancels the
+# tasks and closes the cluster), so the workers print no KeyboardInterrupt tracebacks.
+_WORKER_IGNORES_SIGINT = "import signal; signal.signal(signal.SIGINT, signal.SIG_IGN)"
+
+
+def _security_from_file(path: str | Path | None):
+    """A :class:`distributed.security.Security` from the Dask configuration, with the YAML
+    file ``path`` (Dask's configuration format: ``distributed.comm.tls.*``) merged over it."""
+    import dask
+    import yaml
+    from distributed.security import Security
+
+    if path is None:
+        return Security()
+    file = Path(path)
+    try:
+        if file.stat().st_size > _FILE_BYTES:
+            raise ValueError(f"larger than {_FILE_BYTES} bytes")
+        loaded = yaml.safe_load(file.read_text(encoding="utf-8"))
+        if not isinstance(loaded, dict):
+            raise ValueError("not a mapping of Dask configuration keys")
+        with dask.config.set(dask.config.merge(dask.config.config, loaded)):
+            return Security()
+    except (OSError, ValueError, TypeError, yaml.YAMLError) as exc:
+        raise ParameterError("security", str(path), "a Dask configuration YAML file with "
+                             "distributed.comm.tls settings", hint=str(exc)) from None
+
+
+def _connect(scheduler: str, security, timeout: float):
+    """A Client of ``scheduler``, or ParameterError after ``timeout`` [s] without an answer.
+
+    distributed's own connect waits for the scheduler's handshake with no deadline, so a port
+    that accepts and never answers would hang it: the handshake is tried first under one.
+    """
+    import asyncio
+
+    from distributed import Client
+    from distributed.comm import connect
+
+    allowed = "the address of a running Dask scheduler, e.g. tls://127.0.0.1:8786"
+    args = security.get_connection_args("client")
+    if scheduler.startswith("tls://") and args["ssl_context"] is None:
+        raise ParameterError("scheduler", scheduler, allowed, hint="tls:// needs the client's "
+                             "certificates: distributed.comm.tls.ca-file, .client.cert and "
+                             ".client.key in the Dask configuration or --security FILE")
+
+    async def handshake() -> None:
+        comm = await asyncio.wait_for(connect(scheduler, timeout=timeout, **args), timeout)
+        await comm.close()
+
+    try:
+        asyncio.run(handshake())
+        return Client(scheduler, security=security, timeout=timeout, set_as_default=False)
+    except asyncio.TimeoutError:
+        raise ParameterError("scheduler", scheduler, allowed,
+                             hint=f"no answer within {timeout:g} s") from None
+    except (OSError, ValueError, TypeError) as exc:
+        raise ParameterError("scheduler", scheduler, allowed, hint=str(exc)) from None
+
+
+def _local_cluster(workers: int):
+    """A LocalCluster of ``workers`` processes on 127.0.0.1, TLS with throw-away certificates."""
+    import dask
+    from distributed import LocalCluster
+    from distributed.security import Security
+
+    # No dashboard, and the scheduler's and workers' small HTTP servers on free local ports
+    # with no routes (they would tell any local process about the cluster). The nannies'
+    # default MALLOC_TRIM_THRESHOLD_=65536 makes every small numpy allocation trim the heap:
+    # ~35 % slower runs here, for no gain (a run holds a few MB), so the workers keep glibc's.
+    with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+                          "distributed.scheduler.http.routes": [],
+                          "distributed.worker.http.routes": []}):
+        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                            host="127.0.0.1", protocol="tls://", security=Security.temporary(),
+                            dashboard_address=None, scheduler_port=0,
+                            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                            worker_dashboard_address="127.0.0.1:0",
+                            preload=[_WORKER_IGNORES_SIGINT])
+
+
+def _open_client(workers: int | None, scheduler: str | None, security, connect_timeout: float):
+    """(client, cluster or None): a LocalCluster of processes, or a client of ``scheduler``."""
+    try:
+        from distributed import Client
+    except ImportError:  # pragma: no cover - depends on the environment
+        raise ParameterError("scheduler", scheduler, "an installed Dask distributed",
+                             hint="pip install 'dask[distributed]>=2024.1'") from None
+    if scheduler is not None:
+        return _connect(scheduler, security, connect_timeout), None
+    cluster = _local_cluster(workers or 2)
+    try:
+        return Client(cluster, set_as_default=False), cluster
+    except BaseException:
+        cluster.close()
+        raise
+
+
+@contextlib.contextmanager
+def _quiet_logging(quiet: bool = True) -> Iterator[None]:
+    """Dask's and Tornado's loggers in this process at CRITICAL (when ``quiet``)."""
+    import logging
+
+    logs = [logging.getLogger(name) for name in ("distributed", "tornado")] if quiet else []
+    levels = [log.level for log in logs]
+    for log in logs:
+        log.setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        for log, level in zip(logs, levels):
+            log.setLevel(level)
+
+
+@contextlib.contextmanager
+def _quiet_after_sigint() -> Iterator[None]:
+    """In the main thread: Ctrl-C (SIGINT) raises KeyboardInterrupt as usual, and first mutes
+    Dask's and Tornado's loggers here until the block ends; what they log while a sweep stops
+    (results no longer wanted, calls cut short) is noise."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    with contextlib.ExitStack() as stack:
+        def interrupt(signum: int, frame: Any) -> None:
+            stack.enter_context(_quiet_logging())
+            raise KeyboardInterrupt
+
+        previous = signal.signal(signal.SIGINT, interrupt)
+        try:
+            yield
+        finally:
+            signal.signal(signal.SIGINT, previous)
+
+
+def _close(client, cluster, interrupted: bool) -> None:
+    """Close the client and the local cluster; after Ctrl-C quietly: the scheduler would log
+    each result it no longer holds, the workers each task they drop, the nannies each worker
+    they have to kill."""
+    with _quiet_logging(interrupted):
+        if interrupted and cluster is not None:
+            with contextlib.suppress(Exception):
+                client.run(_silence_logging)
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _silence_logging() -> None:
+    """Run on each worker of the local cluster as it is closed after Ctrl-C."""
+    import logging
+
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)

@@ -1,0 +1,149 @@
+"""One row of a sweep: :func:`run_one` simulates a (run, controller) pair with the run's draws
+and returns its row (what the settings and seeds determine, the divergence, the metrics, the
+draws: always these keys in this order) and its timing (wall time, worker, code)."""
+
+from __future__ import annotations
+
+import os
+import socket
+import time
+from typing import Any
+
+import numpy as np
+
+from mobman_pin.errors import DivergenceError, ParameterError
+from mobman_pin.sweep.draws import RunDraw, axes, draw_run, sweep_robot
+from mobman_pin.sweep.fingerprint import code_fingerprint, file_sha256
+from mobman_pin.sweep.settings import SweepSettings
+
+__all__ = ["run_one"]
+
+# Plant fields drawn by perturb_params, in its order (lengths, masses, inertias).
+_DRAWN_FIELDS = ("c", "r", "l", "l_p", "l1", "l2", "l3", "a", "b", "m_p", "m_w", "m1", "m2",
+                 "m3", "I_zp", "I_yw", "I_zw", "I_z1", "I_y2", "I_z2", "I_y3", "I_z3")
+_DIVERGENCE_KEYS = ("diverged", "divergence_time_s", "divergence_axis", "message")
+_TIMING_KEYS = ("run", "controller", "wall_time_s", "worker", "code")
+
+
+def _gains(settings: SweepSettings, controller: str, weights_file: str | None
+           ) -> dict[str, Any]:
+    """run_scenario's ``gains`` for ``controller``: the sweep's initial weights for bspline,
+    checked against the digest in the settings (a worker may see another file there)."""
+    if controller != "bspline" or settings.weights is None:
+        return {}
+    if weights_file is None:
+        raise ParameterError("weights", None, f"the weights file of this sweep (SHA-256 "
+                             f"{settings.weights[:12]}...)")
+    if file_sha256(weights_file) != settings.weights:
+        raise ParameterError("weights", weights_file, f"the file of SHA-256 "
+                             f"{settings.weights[:12]}... this sweep was started with",
+                             hint="the file has changed since")
+    return {"weights": weights_file}
+
+
+def _simulate(settings: SweepSettings, draw: RunDraw, controller: str,
+              weights_file: str | None):
+    """The run's Result (or raises DivergenceError): run_scenario with the drawn plant,
+    disturbance and noise seed, on the settings' engine."""
+    from mobman_pin.scenarios.disturbances import NoDisturbance
+    from mobman_pin.scenarios.carry_over import scale_masses
+    from mobman_pin.scenarios.paper import run_scenario
+
+    if settings.robot is None:
+        models: dict[str, Any] = {"params": settings.params, "plant_params": draw.plant}
+    else:
+        robot = sweep_robot(settings)
+        models = {"robot": robot, "plant": scale_masses(
+            robot, np.array(draw.plant), f"{settings.uncertainty:g}@run{draw.run}")}
+    return run_scenario(settings.scenario, controller=controller, **models,
+                        seed=draw.noise_seed, duration=settings.duration, dt=settings.dt,
+                        noise_std=settings.noise_std,
+                        disturbance=draw.disturbance or NoDisturbance(len(axes(settings))),
+                        progress=False,
+                        gains=_gains(settings, controller, weights_file) or None,
+                        engine=settings.engine)
+
+
+def _row_head(settings: SweepSettings, run: int, controller: str, draw: RunDraw
+              ) -> dict[str, Any]:
+    """The first columns of a row: what the settings and the run id determine (with the
+    robot's name after the scenario's on a robot other than the paper's)."""
+    robot = {} if settings.robot is None else {"robot": settings.robot}
+    return {"run": run, "seed": settings.seed, "controller": controller,
+            "scenario": settings.scenario, **robot, "uncertainty": settings.uncertainty,
+            "noise_std": settings.noise_std, "duration_s": settings.duration,
+            "dt_s": settings.dt, "plant_seed": draw.seeds[0], "disturbance_seed": draw.seeds[1],
+            "noise_seed": draw.seeds[2]}
+
+
+def _row_tail(settings: SweepSettings, draw: RunDraw) -> dict[str, Any]:
+    """The last columns of a row: the plant's draws (``plant_FIELD`` on the paper's robot,
+    ``plant_factor_JOINT`` per body of another) and the disturbance's."""
+    if settings.robot is None:
+        tail: dict[str, Any] = {f"plant_{name}": getattr(draw.plant, name)
+                                for name in _DRAWN_FIELDS}
+    else:
+        names = sweep_robot(settings).model.names
+        tail = {f"plant_factor_{name}": factor for name, factor in zip(names, draw.plant)}
+    if draw.disturbance is not None:
+        for k, term in enumerate(draw.disturbance.terms):
+            tail[f"dist{k}_bias"] = term.bias
+            tail[f"dist{k}_amplitude"] = term.amplitude
+            tail[f"dist{k}_phase"] = term.phase
+    return tail
+
+
+def _metric_keys(settings: SweepSettings) -> tuple[str, ...]:
+    """The metric columns of a row (floats, or None when the run diverged)."""
+    from mobman_pin.scenarios.paper import get_scenario
+
+    keys = [f"{kind}_{axis}" for kind in ("rms", "max", "effort") for axis in axes(settings)]
+    if get_scenario(settings.scenario).kind == "cartesian":
+        keys += ["ee_rms", "ee_max"]
+    return tuple(keys)
+
+
+def _metrics_row(settings: SweepSettings, result: Any) -> dict[str, Any]:
+    """The metric columns of a run's Result (None: the run diverged)."""
+    metrics = result.metrics() if result is not None else None
+    ee = {} if metrics is None else metrics.get("ee", {})
+    row: dict[str, Any] = {}
+    for key in _metric_keys(settings):
+        kind, axis = key.split("_", 1)
+        if metrics is None:
+            row[key] = None
+        elif kind == "ee":
+            row[key] = ee.get(axis)
+        else:
+            row[key] = metrics["axes"][axis]["effort_rms" if kind == "effort" else kind]
+    return row
+
+
+def run_one(settings: SweepSettings, run: int, controller: str, *,
+            weights_file: str | None = None, keep_result: bool = False
+            ) -> tuple[dict[str, Any], dict[str, Any], Any]:
+    """Simulate one (run, controller) pair: (row, timing, Result or None).
+
+    The row holds only deterministic values (seeds, draws, metrics, divergence); the timing
+    holds the wall time [s] and where it ran. The Result is returned with ``keep_result``
+    (None when the run diverged). ``weights_file``: the file whose SHA-256 is
+    ``settings.weights`` (needed by bspline when it is set).
+    """
+    code_fingerprint()  # of the code this process has just imported
+    started = time.perf_counter()
+    draw = draw_run(settings, run)
+    row = _row_head(settings, run, controller, draw)
+    result = None
+    try:
+        result = _simulate(settings, draw, controller, weights_file)
+    except DivergenceError as exc:
+        row.update(diverged=1, divergence_time_s=float(exc.time), divergence_axis=exc.axis,
+                   message=str(exc))
+    else:
+        row.update(diverged=0, divergence_time_s=None, divergence_axis="", message="")
+    row.update(_metrics_row(settings, result))
+    row.update(_row_tail(settings, draw))
+    timing = {"run": run, "controller": controller,
+              "wall_time_s": time.perf_counter() - started,
+              "worker": f"{socket.gethostname()}:{os.getpid()}", "code": code_fingerprint()}
+    return row, timing, (result if keep_result else None)
