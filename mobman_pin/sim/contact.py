@@ -405,6 +405,7 @@ class ContactStepper:
         self._S_const[[int(j.dofadr[0]) for j in joints], 2 + np.arange(n)] = 1.0
         self._warnings = [d.warning[int(w)] for w in _BAD]
         self._qpos, self._qvel, self._ctrl = d.qpos, d.qvel, d.ctrl  # views, cached
+        self._net = np.zeros(self.nv)  # tau - tau_d of a sub-step
         self._split = 1
         self._h: float | None = None
         self._upright, self._upright_limit = 1.0, math.cos(plant.tilt_limit)
@@ -539,12 +540,14 @@ class ContactStepper:
         if h != self._h:
             self._set_step(h)
         m, d, A, ctrl, split = self.mj_model, self.mj_data, self._A, self._ctrl, self._split
+        net = self._net
         w0, w1, w2, w3 = self._warnings
         u = self._u
         top_speed = self.plant.wheel_top_speed
         last = substeps - 1
         for j in range(substeps):
-            np.dot(A, tau - tau_d[2 * j], out=ctrl)
+            np.subtract(tau, tau_d[2 * j], out=net)
+            np.dot(A, net, out=ctrl)
             if top_speed is not None:
                 self._limit_speed(top_speed)
             mujoco.mj_step(m, d, split)
