@@ -302,7 +302,7 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
 #: modules import their heavy dependencies (meshcat, dask) inside functions, so that building
 #: this parser stays fast.
 _PLUGINS: dict[str, tuple[str, str, str, str]] = {
-    "viz": ("mobman_pin.viz.viewer", "show a run in meshcat: replay, --live, --html",
+    "viz": ("mobman_pin.viz.cli", "show a run in meshcat: replay, --live, --html",
             "configure_parser", "command"),
     "sweep": ("mobman_pin.sweep.cli", "Monte Carlo sweep on Dask: random plants, disturbances, "
               "noise; resumable", "configure_parser", "command"),

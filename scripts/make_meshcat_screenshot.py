@@ -4,7 +4,7 @@ Scenario 3 (the Cartesian path of eq 45, Table 2's robot) with the B-spline adap
 controller for the first 20 s, while the end effector, which starts 1.1 m off the path, joins
 it: the robot at t = 20 s, the reference path h* (green) and the end effector's path h (red).
 The picture is what headless Chromium draws from the self-contained HTML that
-:func:`mobman_pin.viz.viewer.export_html` writes (no server).
+:func:`mobman_pin.viz.export_html` writes (no server).
 
     python scripts/make_meshcat_screenshot.py            # writes docs/meshcat.png
     python scripts/make_meshcat_screenshot.py --html docs/meshcat.html   # also keeps the page
@@ -19,7 +19,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from mobman_pin.viz import viewer as viz
+from mobman_pin import viz
 from mobman_pin.scenarios.paper import run_scenario
 
 ROOT = Path(__file__).resolve().parent.parent

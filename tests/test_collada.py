@@ -9,7 +9,8 @@ import pytest
 
 import mobman_pin as mm
 from mobman_pin.viz import collada as _collada
-from mobman_pin.viz import viewer as viz
+from mobman_pin import viz
+from mobman_pin.viz import scene as viz_scene
 from mobman_pin.robot.catalog import example_robot_data_dir
 
 C = "{http://www.collada.org/2005/11/COLLADASchema}"
@@ -96,5 +97,5 @@ def test_browser_draws_the_ur5_joint_housings(tmp_path, monkeypatch):
         return int((arm.max(axis=2) < 60).sum())
 
     fixed = dark_pixels("fixed")
-    monkeypatch.setattr(viz, "viewer_geometry", lambda geometry, folder: geometry)
+    monkeypatch.setattr(viz_scene, "viewer_geometry", lambda geometry, folder: geometry)
     assert fixed > 2 * dark_pixels("as_meshcat_draws_it")

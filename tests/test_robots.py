@@ -249,7 +249,7 @@ def test_composition_equals_the_fixed_base_arm(registry, name, rng):
 
 def test_composed_visual_geometry_has_base_and_arm_meshes(registry):
     robot = registry["table2+ur5"]
-    geometry = mm.viz.viewer.visual_model(robot)
+    geometry = mm.viz.scene.visual_model(robot)
     names = [g.name for g in geometry.geometryObjects]
     assert any(n.startswith("chassis") for n in names)
     assert sum(1 for g in geometry.geometryObjects if g.meshPath.endswith(".dae")) >= 6

@@ -26,7 +26,13 @@ import pytest
 
 from mobman_pin import cli
 
-from mobman_pin.viz import viewer as viz
+from mobman_pin import viz
+from mobman_pin.viz import cli as viz_cli
+from mobman_pin.viz import export as viz_export
+from mobman_pin.viz import scene as viz_scene
+from mobman_pin.viz import screenshots as viz_screenshots
+from mobman_pin.viz import server_process as viz_server
+from mobman_pin.viz import window as viz_window
 from mobman_pin.errors import ParameterError, UrdfError
 from mobman_pin.robot.params import TABLE2
 from mobman_pin.results.result import Result
@@ -125,7 +131,7 @@ def test_server_listens_on_loopback_only(server):
 
 @needs_proc
 def test_explicit_host_is_used_and_a_non_loopback_one_warns(monkeypatch, capsys):
-    monkeypatch.setattr(viz, "_is_loopback", lambda host: False)  # bind stays on 127.0.0.2
+    monkeypatch.setattr(viz_server, "_is_loopback", lambda host: False)  # bind stays on 127.0.0.2
     with viz.MeshcatServer.start(host="127.0.0.2", port=0) as started:
         assert {ip for ip, _ in listening_addresses(started.pid)} == {"127.0.0.2"}
     warning = capsys.readouterr().err
@@ -137,11 +143,11 @@ def test_explicit_host_is_used_and_a_non_loopback_one_warns(monkeypatch, capsys)
     ("0.0.0.0", False), ("::", False), ("192.168.1.5", False), ("example.org", False),
 ])
 def test_which_hosts_count_as_this_machine_only(host, loopback):
-    assert viz._is_loopback(host) is loopback
+    assert viz_server._is_loopback(host) is loopback
 
 
 def test_importing_viz_loads_no_viewer_library():
-    code = ("import sys, mobman_pin.viz.viewer; print(sorted(m for m in sys.modules "
+    code = ("import sys, mobman_pin.viz.cli; print(sorted(m for m in sys.modules "
             "if m.split('.')[0] in ('meshcat', 'zmq', 'tornado') or m == 'pinocchio.visualize'))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=60, check=True)
@@ -253,7 +259,7 @@ def test_stop_ends_the_server_and_frees_its_port():
 
 _CHILD = textwrap.dedent("""
     import json, os, sys, time
-    from mobman_pin.viz.viewer import MeshcatServer
+    from mobman_pin.viz import MeshcatServer
     server = MeshcatServer.start(port=0)
     worker = os.fork() if "fork" in sys.argv else None  # a forked worker, still alive later
     if worker == 0:
@@ -336,10 +342,10 @@ def test_a_running_server_is_reused(server, joint_run):
     assert "MeshCat.Viewer" in again.static_html()
     try:  # this process's own server: started once, then reused
         first, second = viz.open_viewer(port=0), viz.open_viewer(port=0)
-        assert first.url() == second.url() == viz._DEFAULT_SERVER.web_url
+        assert first.url() == second.url() == viz_window._DEFAULT_SERVER.web_url
     finally:
-        if viz._DEFAULT_SERVER is not None:
-            viz._DEFAULT_SERVER.stop()
+        if viz_window._DEFAULT_SERVER is not None:
+            viz_window._DEFAULT_SERVER.stop()
 
 
 # -- runs read back, robots rebuilt, wheels -----------------------------------------------------
@@ -425,7 +431,7 @@ def test_animation_covers_the_run_at_the_asked_speed(cartesian_run):
     from meshcat.servers.tree import walk
 
     for speed, fps in ((1.0, 30), (2.0, 30), (1.0, 10)):
-        viewer = viz._offline_viewer()
+        viewer = viz_window._offline_viewer()
         scene = viz.RobotScene(viz.robot_for(cartesian_run), viewer)
         scene.show(cartesian_run, speed=speed, fps=fps)
         tree = viewer.window._bridge.tree
@@ -452,7 +458,7 @@ def test_animation_tracks_match_meshcats_own_recording():
     from mobman_pin.robot.model import MobileManipulator
 
     rng = np.random.default_rng(7)
-    scene = viz.RobotScene(MobileManipulator.from_params("table3"), viz._offline_viewer())
+    scene = viz.RobotScene(MobileManipulator.from_params("table3"), viz_window._offline_viewer())
     qs, wheels, keys = rng.normal(size=(20, 6)), rng.normal(size=(20, 4)), np.arange(20.0)
     reference = Animation(default_framerate=30)
     for key, q, w in zip(keys.tolist(), qs, wheels):
@@ -551,13 +557,13 @@ def _args(*argv: str):
     import argparse
 
     parser = argparse.ArgumentParser(prog="mobman viz")
-    viz.configure_parser(parser)
+    viz_cli.configure_parser(parser)
     return parser.parse_args(list(argv))
 
 
 def test_cli_writes_html_without_a_server(joint_run, tmp_path):
     joint_run.save(tmp_path / "run", plots=False)
-    assert viz.command(_args(str(tmp_path / "run"), "--html", str(tmp_path / "a.html"))) == 0
+    assert viz_cli.command(_args(str(tmp_path / "run"), "--html", str(tmp_path / "a.html"))) == 0
     html = (tmp_path / "a.html").read_text()
     # meshcat's viewer and every command of the scene inline: nothing to fetch from a server
     assert "MeshCat.Viewer" in html and html.count("data:application/octet-binary;base64") > 10
@@ -571,19 +577,19 @@ def test_cli_writes_html_without_a_server(joint_run, tmp_path):
 ])
 def test_cli_refuses_bad_input(argv, field):
     with pytest.raises(ParameterError) as error:
-        viz.command(_args(*argv))
+        viz_cli.command(_args(*argv))
     assert error.value.field == field
 
 
 def test_cli_reuses_a_running_server_and_leaves_it_running(server, joint_run, tmp_path):
     joint_run.save(tmp_path, plots=False)
-    assert viz.command(_args(str(tmp_path), "--zmq-url", server.zmq_url)) == 0
+    assert viz_cli.command(_args(str(tmp_path), "--zmq-url", server.zmq_url)) == 0
     assert server.running  # not ours to stop
 
 
 def test_cli_live_shows_saves_and_stops(tmp_path, capsys):
     out = tmp_path / "live"
-    status = viz.command(_args(str(out), "--live", "scenario3", "--controller", "gpi",
+    status = viz_cli.command(_args(str(out), "--live", "scenario3", "--controller", "gpi",
                                "--duration", "0.6", "--speed", "4", "--port", "0",
                                "--serve-for", "0.2"))
     assert status == 0
@@ -649,7 +655,7 @@ def _overlay(page) -> tuple[float | None, bool]:
 
     url = page if isinstance(page, str) else Path(page).resolve().as_uri()
     with tempfile.TemporaryDirectory() as profile:
-        dom = subprocess.run([viz.find_chromium(), *viz.CHROMIUM_FLAGS,
+        dom = subprocess.run([viz.find_chromium(), *viz_screenshots.CHROMIUM_FLAGS,
                               f"--user-data-dir={profile}", "--virtual-time-budget=2000",
                               "--dump-dom", url], capture_output=True, text=True,
                              timeout=120).stdout
@@ -673,8 +679,9 @@ def test_pages_show_the_time_and_a_legend_of_the_paths(joint_run, cartesian_run,
 
 
 def test_the_overlay_legend_uses_the_path_colours():
-    script = viz.OVERLAY_SCRIPT.read_text()
-    assert f"#{viz._REFERENCE_COLOR:06x}" in script and f"#{viz._ACTUAL_COLOR:06x}" in script
+    script = viz_export.OVERLAY_SCRIPT.read_text()
+    assert f"#{viz_scene._REFERENCE_COLOR:06x}" in script
+    assert f"#{viz_scene._ACTUAL_COLOR:06x}" in script
 
 
 @pytest.mark.parametrize("label, columns, expected", [

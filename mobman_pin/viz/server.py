@@ -1,4 +1,5 @@
-"""The meshcat server process that :mod:`mobman_pin.viz.viewer` starts (run as a script, not imported).
+"""The meshcat server process that :class:`~mobman_pin.viz.server_process.MeshcatServer` starts
+(run as a script, by path, not imported).
 
 meshcat 0.3.2's ``ZMQWebSocketBridge`` calls ``app.listen(port)`` with no address, so its web
 server listens on every interface and hands the whole scene to any client (meshcat-python

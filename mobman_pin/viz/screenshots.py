@@ -1,0 +1,59 @@
+"""A browser's picture of a page: :func:`screenshot` of an exported page or of a server's URL,
+as headless Chromium (:func:`find_chromium`) draws it."""
+
+from __future__ import annotations
+
+import contextlib
+import re
+import subprocess
+import tempfile
+from pathlib import Path
+
+from mobman_pin.errors import ViewerError
+
+__all__ = ["screenshot", "find_chromium", "CHROMIUM_FLAGS"]
+
+#: Headless Chromium's flags: software WebGL, and none of its own network traffic.
+CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
+                  "--no-first-run", "--disable-background-networking",
+                  "--disable-component-update", "--disable-sync", "--hide-scrollbars")
+
+
+def find_chromium() -> str | None:
+    """Path of a Chromium executable (``chromium``, ``chromium-browser``), or None."""
+    import shutil
+
+    for name in ("chromium", "chromium-browser", "/usr/bin/chromium"):
+        found = shutil.which(name)
+        if found:
+            return found
+    return None
+
+
+def screenshot(page: str | Path, png: str | Path, *, size: tuple[int, int] = (800, 600),
+               budget_ms: int = 3000, timeout: float = 60.0) -> Path:
+    """A PNG of a page (an HTML file, or the URL of a server) as headless Chromium draws it
+    after ``budget_ms`` of virtual time (a fresh profile each time; meshcat's ``get_image``
+    is not used: it hangs headless). Raises ViewerError when Chromium is missing or fails."""
+
+    chromium = find_chromium()
+    if chromium is None:
+        raise ViewerError("Chromium is not installed: apt-get install -y chromium")
+    url = str(page) if re.match(r"^[a-z]+://", str(page)) else Path(page).resolve().as_uri()
+    png = Path(png).resolve()
+    png.parent.mkdir(parents=True, exist_ok=True)
+    with contextlib.suppress(FileNotFoundError):
+        png.unlink()
+    with tempfile.TemporaryDirectory(prefix="mobman-chromium-") as profile:
+        try:
+            done = subprocess.run(
+                [chromium, *CHROMIUM_FLAGS, f"--user-data-dir={profile}",
+                 f"--virtual-time-budget={int(budget_ms)}",
+                 f"--window-size={int(size[0])},{int(size[1])}", f"--screenshot={png}", url],
+                stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=timeout)
+        except subprocess.TimeoutExpired:
+            raise ViewerError(f"Chromium took more than {timeout:g} s to draw {url}") from None
+    if done.returncode != 0 or not png.is_file():
+        raise ViewerError(f"Chromium failed to draw {url} (exit status {done.returncode}): "
+                          f"{done.stderr.strip()[-500:]}")
+    return png
