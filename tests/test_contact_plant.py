@@ -147,6 +147,95 @@ def test_a_robot_that_cannot_stand_tips_over_while_settling(name):
     assert info.value.what == "base tilt [rad] while settling" and info.value.value > 0.5
 
 
+_USER_URDF = """<?xml version="1.0"?>
+<robot name="user_bot">
+  <link name="base_footprint"/>
+  <link name="base_link">
+    <inertial><origin xyz="0.05 0 0.15"/><mass value="12"/>
+      <inertia ixx="0.2" iyy="0.3" izz="0.3" ixy="0" ixz="0" iyz="0"/></inertial>
+  </link>
+  <joint name="footprint" type="fixed"><parent link="base_footprint"/><child link="base_link"/>
+  </joint>
+  <link name="caster_link">
+    <collision><geometry><sphere radius="0.03"/></geometry></collision>
+  </link>
+  <joint name="caster" type="fixed"><parent link="base_link"/><child link="caster_link"/>
+    <origin xyz="0.3 0 0.03"/></joint>
+  WHEELS
+  <link name="upper">
+    <inertial><origin xyz="0 0 0.1"/><mass value="1.5"/>
+      <inertia ixx="0.01" iyy="0.01" izz="0.004" ixy="0" ixz="0" iyz="0"/></inertial>
+  </link>
+  <joint name="shoulder" type="revolute"><parent link="base_link"/><child link="upper"/>
+    <origin xyz="0.1 0 0.35"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="50" velocity="3"/></joint>
+  <link name="fore">
+    <inertial><origin xyz="0.15 0 0"/><mass value="1.0"/>
+      <inertia ixx="0.002" iyy="0.008" izz="0.008" ixy="0" ixz="0" iyz="0"/></inertial>
+  </link>
+  <joint name="elbow" type="revolute"><parent link="upper"/><child link="fore"/>
+    <origin xyz="0 0 0.2"/><axis xyz="0 1 0"/>
+    <limit lower="-2" upper="2" effort="30" velocity="3"/></joint>
+  <link name="tool"/>
+  <joint name="tool_joint" type="fixed"><parent link="fore"/><child link="tool"/>
+    <origin xyz="0.3 0 0"/></joint>
+</robot>
+"""
+_USER_WHEEL = """
+  <link name="wheel_NAME">
+    <inertial><mass value="0.8"/><inertia ixx="0.003" iyy="0.004" izz="0.003" ixy="0" ixz="0"
+      iyz="0"/></inertial>
+    <collision><origin rpy="1.5708 0 0"/><geometry><cylinder radius="0.1" length="0.05"/>
+    </geometry></collision>
+  </link>
+  <joint name="wheel_NAME_joint" type="continuous"><parent link="base_link"/>
+    <child link="wheel_NAME"/><origin xyz="0 Y 0.1"/><axis xyz="0 1 0"/></joint>"""
+_USER_TOML = """arm_joints = ["shoulder", "elbow"]
+ee_frame = "tool"
+left_wheels = ["wheel_left_joint"]
+right_wheels = ["wheel_right_joint"]
+r = 0.1
+c = 0.22
+planar_base_at = "base_footprint"
+chassis_frame = "base_footprint"
+"""
+
+
+def test_a_users_urdf_and_toml_robot(tmp_path):
+    """A robot of the user's own (URDF + TOML: two drive wheels, a caster sphere, two arm
+    joints): its contact model has the reduced dynamics, a frictionless caster, and settles
+    on its wheels and caster."""
+    wheels = "".join(_USER_WHEEL.replace("NAME", name).replace("Y", y)
+                     for name, y in (("left", "0.22"), ("right", "-0.22")))
+    (tmp_path / "user_bot.urdf").write_text(_USER_URDF.replace("WHEELS", wheels))
+    (tmp_path / "user_bot.toml").write_text(_USER_TOML)
+    r = mm.load_robot(tmp_path / "user_bot.toml")
+    stepper = ContactStepper(r)
+    m, d = stepper.mj_model, stepper.mj_data
+    assert stepper.layout.caster_geoms == ("caster_link_caster0",)
+    assert m.geom_condim[m.geom("caster_link_caster0").id] == 1
+    assert m.geom_size[m.geom("wheel_left_joint_tyre").id][1] == pytest.approx(0.025)
+    q, v = r.home(), np.array([0.3, -0.4, 0.5, -0.2])
+    stepper.set_state(q, v, height=0.5)
+    M = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, M)
+    S = stepper.velocity_map(q)
+    D_bar, bias = r.reduced_mass_and_bias(q, v)
+    np.testing.assert_allclose(S.T @ M @ S, D_bar, rtol=0, atol=1e-10 * np.abs(D_bar).max())
+    np.testing.assert_allclose(S.T @ (M @ stepper.velocity_map_dot(q, v) + d.qfrc_bias), bias,
+                               rtol=0, atol=1e-10 * np.abs(bias).max())
+    x = start(r)
+    stepper.reset(x)
+    force, normal = np.zeros(6), {}
+    for i in range(d.ncon):
+        mujoco.mj_contactForce(m, d, i, force)
+        name = m.geom(int(d.contact.geom2[i])).name
+        normal[name] = normal.get(name, 0.0) + force[0]
+    assert set(normal) == {"caster_link_caster0", "wheel_left_joint_tyre",
+                           "wheel_right_joint_tyre"}
+    assert sum(normal.values()) == pytest.approx(float(np.sum(m.body_mass)) * 9.81, rel=0.02)
+
+
 def test_straight_drive_matches_the_reduced_plant():
     """F = 5 N on the paper's robot for 2 s, arm held: distance (p_ml) and x within 0.2 % of
     the reduced plant's, no yaw, no wheel slip to speak of."""
