@@ -16,7 +16,8 @@ from mobman_pin.controllers import Measurement, ReferenceSample
 from mobman_pin.sim.kinematic_loop import KinematicLoop
 from mobman_pin.robot.model import MobileManipulator
 from mobman_pin.scenarios.references import eq45_path
-from mobman_pin.scenarios.paper import SCENARIOS, make_controller, run_scenario
+from mobman_pin.scenarios.paper import SCENARIOS
+from mobman_pin.sim.run import make_controller, run_scenario
 from mobman_pin.sim.loop import _rk4_stepper
 
 

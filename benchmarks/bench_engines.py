@@ -19,12 +19,14 @@ import time
 
 import numpy as np
 
+from mobman_pin import Integration
 from mobman_pin.sim import compiled as _compiled
 from mobman_pin.controllers.base import Controller, ControlOutput
 from mobman_pin.controllers.gpi import RobustGPI
 from mobman_pin.robot.model import MobileManipulator
-from mobman_pin.scenarios.paper import SCENARIOS, get_scenario, run_scenario
-from mobman_pin.sim.loop import _PythonPlant
+from mobman_pin.scenarios.paper import SCENARIOS, get_scenario
+from mobman_pin.sim.run import run_scenario
+from mobman_pin.sim.plant import PythonPlant as _PythonPlant
 
 CONTROLLERS = ("pd", "gpi", "bspline")
 
@@ -74,7 +76,8 @@ def scenarios(engines: list[str]) -> None:
         for ctrl in CONTROLLERS:
             cells = []
             for engine in engines:
-                result = run_scenario(name, controller=ctrl, engine=engine)
+                result = run_scenario(name, controller=ctrl,
+                                      integration=Integration(engine=engine))
                 factor = result.duration / result.wall_time_s
                 cells.append(f"{result.wall_time_s:6.2f} s {factor:5.0f}x")
             row = "  ".join(f"{c:>16}" for c in cells)
@@ -113,7 +116,8 @@ def hybrid() -> None:
     print("\na user's controller (scenario 2, 40 s):")
     for make in (lambda: _UserGPI(robot), _JointPD):
         for engine in ("python", "auto"):
-            result = run_scenario("scenario2", controller=make(), engine=engine)
+            result = run_scenario("scenario2", controller=make(),
+                                  integration=Integration(engine=engine))
             print(f"  {type(make()).__name__:<9} {result.engine:<8} {result.wall_time_s:6.2f} s"
                   f"  {result.duration / result.wall_time_s:5.1f}x real time")
 

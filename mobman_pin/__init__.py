@@ -5,6 +5,7 @@ q = [x, y, phi, q1..qn], v = [u, omega, dq1..dqn], tau = [F, tau_a, tau1..taun] 
 :mod:`mobman_pin.robot.model`); robots by name: :func:`load_robot`, :func:`robots`.
 """
 
+from mobman_pin._version import __version__
 from mobman_pin import viz  # light: meshcat is imported only when a viewer is used
 from mobman_pin.controllers import Controller, ControlOutput
 from mobman_pin.errors import (
@@ -26,11 +27,13 @@ from mobman_pin.robot.model import MobileManipulator, ReducedDynamics, RobotDesc
 from mobman_pin.robot.params import NAMED_PARAMS, TABLE2, TABLE3, RobotParams, load_params
 from mobman_pin.robot.registry import RobotRecord, load_robot, robots
 from mobman_pin.results.result import Result
-from mobman_pin.scenarios.paper import SCENARIOS, run_scenario
+from mobman_pin.scenarios.paper import SCENARIOS
 from mobman_pin.sim.loop import simulate
+from mobman_pin.sim.options import Actuation, Integration, Sensing
+from mobman_pin.sim.plant import Mismatch, Plant, ReducedPlant
+from mobman_pin.sim.run import run_scenario
 from mobman_pin.robot.urdf import urdf_string, write_urdf
 
-__version__ = "0.1.0"
 
 __all__ = [
     "MobileManipulator", "RobotDescription", "Wheel", "ReducedDynamics",
@@ -39,7 +42,8 @@ __all__ = [
     "urdf_string", "write_urdf",
     "paper_jacobian", "paper_ee_position", "pinv", "damped_pinv", "DampedPinv",
     "inverse_differential_kinematics",
-    "run_scenario", "simulate", "SCENARIOS", "Controller", "ControlOutput", "Result",
+    "run_scenario", "simulate", "SCENARIOS", "Mismatch", "Plant", "ReducedPlant", "Sensing",
+    "Actuation", "Integration", "Controller", "ControlOutput", "Result",
     "MobmanError", "ParameterError", "UrdfError", "DivergenceError",
     "SingularConfigurationError", "viz",
 ]

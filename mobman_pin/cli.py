@@ -5,6 +5,7 @@ line (``mobman: error: ...``) with exit status 2, never as a traceback."""
 from __future__ import annotations
 
 import argparse
+import re
 import dataclasses
 import os
 import sys
@@ -13,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mobman_pin import __version__
+from mobman_pin._version import __version__
 from mobman_pin.errors import MobmanError, ParameterError
 
 __all__ = ["main", "build_parser"]
@@ -36,21 +37,20 @@ def _cmd_urdf(args: argparse.Namespace) -> int:
     return 0
 
 
-def _load_robot(spec: str | None, mass_placement: str | None, robot: str | None = None):
-    """The robot of ``--robot NAME|FILE`` (the registry) or of ``--params`` (the paper's robot;
-    ``tiago`` is the registry's); both at once is an error."""
+def _load_robot(spec: str | None, mass_placement: str | None = None):
+    """The robot of ``--robot NAME|FILE`` (default table2); ``--mass-placement`` rebuilds the
+    paper's robot with its link masses placed otherwise."""
     from mobman_pin.errors import ParameterError
     from mobman_pin.robot.model import MobileManipulator
     from mobman_pin.robot.registry import load_robot
 
-    if robot is not None:
-        if spec is not None:
-            raise ParameterError("params", spec, "no --params with --robot (the robot carries "
-                                 "its parameters)")
-        return load_robot(robot)
-    if spec == "tiago":
-        return load_robot("tiago")
-    return MobileManipulator.from_params(spec or "table2", mass_placement=mass_placement)
+    robot = load_robot(spec or "table2")
+    if mass_placement is None:
+        return robot
+    if robot.params is None:
+        raise ParameterError("mass-placement", mass_placement, "only with the paper's robot "
+                             "(a parameter set)")
+    return MobileManipulator.from_params(robot.params, mass_placement=mass_placement)
 
 
 def _cmd_robots(args: argparse.Namespace) -> int:
@@ -64,7 +64,7 @@ def _cmd_robots(args: argparse.Namespace) -> int:
 def _cmd_info(args: argparse.Namespace) -> int:
     from mobman_pin.robot.checks import self_check
 
-    robot = _load_robot(args.params, args.mass_placement, args.robot)
+    robot = _load_robot(args.robot, args.mass_placement)
     print(robot.summary())
     q = robot.random_configuration(np.random.default_rng(args.seed))
     np.set_printoptions(precision=4, suppress=True)
@@ -82,18 +82,43 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 def _run_one(args: argparse.Namespace, scenario: str, controller: str,
              duration: float | None = None):
-    from mobman_pin.scenarios.paper import get_scenario, run_scenario
+    from mobman_pin.scenarios.paper import get_scenario
+    from mobman_pin.sim.options import Actuation, Integration, Sensing
+    from mobman_pin.sim.run import run_scenario
 
     # demo runs a joint-space scenario too: its null-space gain is for the Cartesian one
     null_space_gain = (args.null_space_gain if args.command != "demo"
                        or get_scenario(scenario).kind == "cartesian" else 0.0)
-    return run_scenario(scenario, controller=controller, params=args.params,
-                        plant_params=args.plant_params, mismatch=args.mismatch, seed=args.seed,
-                        duration=args.duration if duration is None else duration, dt=args.dt,
-                        substeps=args.substeps, noise_std=args.noise,
-                        gains=_controller_gains(args, controller), robot=args.robot,
-                        saturation=_saturation(args.saturate), engine=args.engine,
+    return run_scenario(scenario, robot=args.robot, plant=_plant(args), controller=controller,
+                        seed=args.seed, duration=args.duration if duration is None else duration,
+                        gains=_controller_gains(args, controller),
+                        sensing=Sensing(noise_std=args.noise),
+                        actuation=Actuation(saturation=_saturation(args.saturate)),
+                        integration=Integration(dt=args.dt, substeps=args.substeps,
+                                                engine=args.engine),
                         null_space_gain=null_space_gain)
+
+
+def _default_out(args: argparse.Namespace, name: str) -> Path:
+    """runs/NAME, and the robot's name when one is given (runs/scenario3-bspline-tiago), so
+    runs of two robots never share a folder by default."""
+    if args.robot is None:
+        return Path("runs") / name
+    robot = Path(args.robot).stem if args.robot.endswith((".toml", ".urdf")) else args.robot
+    return Path("runs") / f"{name}-{re.sub(r'[^A-Za-z0-9_.+-]', '_', robot)}"
+
+
+def _plant(args: argparse.Namespace):
+    """--plant KIND|ROBOT and --mismatch as one plant (mobman_pin.sim.plant)."""
+    import dataclasses
+
+    from mobman_pin.sim.plant import PLANT_KINDS, Mismatch, ReducedPlant, resolve_plant
+
+    mismatch = Mismatch(args.mismatch, args.seed) if args.mismatch else None
+    if args.plant is None or args.plant in PLANT_KINDS:
+        kind = resolve_plant(args.plant)
+        return kind if mismatch is None else dataclasses.replace(kind, mismatch=mismatch)
+    return ReducedPlant(robot=args.plant, mismatch=mismatch)
 
 
 def _saturation(text: str | None) -> str | float | None:
@@ -146,7 +171,7 @@ def _check_controller_options(args: argparse.Namespace, controllers: Sequence[st
                                  "an existing .npz file written by mobman train")
     args.controller_gains = {} if args.gains is None else load_gains(args.gains)
     check_gains({name: _controller_gains(args, name) for name in controllers},
-                _load_robot(None, None, args.robot) if args.robot else _load_robot("table2", None),
+                _load_robot(args.robot),
                 source=Path(args.gains).name if args.gains else "gains")
 
 
@@ -157,7 +182,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     get_scenario(args.scenario)
     _check_controller_options(args, [args.controller])  # fail fast on a bad name or gain
-    out = check_result_folder(args.out or Path("runs") / f"{args.scenario}-{args.controller}",
+    out = check_result_folder(args.out or _default_out(args, f"{args.scenario}-{args.controller}"),
                               overwrite=args.overwrite)  # creates nothing before the run
     result = _run_keeping_partial(args, args.scenario, args.controller, out)
     paths = result.save(out, plots=not args.no_plot, overwrite=args.overwrite)
@@ -209,7 +234,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
     get_scenario(args.scenario)
     _check_controller_options(args, list(CONTROLLERS))
-    out = Path(args.out or Path("runs") / f"compare-{args.scenario}")
+    out = Path(args.out or _default_out(args, f"compare-{args.scenario}"))
     with atomic_folder(out, overwrite=args.overwrite) as staging:  # swapped in whole at the end
         diverged = _compare(args, args.scenario, staging, args.duration, list(CONTROLLERS))
     print(f"\nwrote results and figures to {out}")
@@ -236,7 +261,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     from mobman_pin.controllers import CONTROLLERS
 
     _check_controller_options(args, list(CONTROLLERS))
-    out = Path(args.out or Path("runs") / "demo")
+    out = Path(args.out or _default_out(args, "demo"))
     with atomic_folder(out, overwrite=args.overwrite) as staging:  # swapped in whole at the end
         diverged = _compare(args, "scenario2", staging / "scenario2", None, list(CONTROLLERS))
         diverged += _compare(args, "scenario3", staging / "scenario3", args.scenario3_duration,
@@ -248,25 +273,27 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 def _cmd_train(args: argparse.Namespace) -> int:
     from mobman_pin.sim.training import train_offline
 
-    path = train_offline(Path(args.out), robot=args.robot, params=args.params,
+    path = train_offline(Path(args.out), robot=args.robot,
                          episodes=args.episodes, duration=args.duration, seed=args.seed)
     print(f"wrote {path}")
     return 0
 
 
 def _add_run_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--robot", default=None, metavar="NAME|FILE",
-                   help="a robot of `mobman robots` or a robot's .toml/.urdf description: the "
-                        "scenario carried over to it (mobman_pin.scenarios.carry_over); default: the "
-                        "paper's robot of --params")
-    p.add_argument("--params", default=None,
-                   help="the controller's nominal model: table2, table3 or a TOML file "
-                        "(default: the scenario's)")
-    p.add_argument("--plant-params", default=None,
-                   help="the simulated plant's parameters (default: the same as --params)")
+    p.add_argument("--robot", "--params", dest="robot", default=None, metavar="NAME|FILE",
+                   help="what the controllers model: a robot of `mobman robots` (table2, "
+                        "table3, tiago, table2+panda, ...) or a .toml (robot description or "
+                        "parameter set) / .urdf file; the paper's robot runs the paper's "
+                        "scenarios, any other the same carried over; default: the scenario's "
+                        "parameter set (--params is the same option)")
+    p.add_argument("--plant", "--plant-params", dest="plant", default=None,
+                   metavar="KIND|NAME|FILE",
+                   help="what is simulated: a plant kind (reduced: eq 18, the default) or "
+                        "another robot of the same joints, on the reduced plant (default: the "
+                        "robot itself; --plant-params is the same option)")
     p.add_argument("--mismatch", type=float, default=0.0,
                    help="draw every plant mass, inertia and length within ±FRACTION of nominal "
-                        "(on a --robot other than the paper's: masses and inertias, per body)")
+                        "(on a robot other than the paper's: masses and inertias, per body)")
     p.add_argument("--seed", type=int, default=0, help="seed of the mismatch draw and noise")
     p.add_argument("--duration", type=float, default=None, help="simulated time [s]")
     p.add_argument("--dt", type=float, default=1e-3, help="control period [s]")
@@ -348,10 +375,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_urdf)
 
     p = add("info", help="model sizes, masses and a dynamics/Jacobian self-check")
-    p.add_argument("--params", default=None,
-                   help="table2 (default), table3, a TOML file, or tiago")
-    p.add_argument("--robot", default=None, metavar="NAME|FILE",
-                   help="a robot of `mobman robots`, or a robot's .toml/.urdf description")
+    p.add_argument("--robot", "--params", dest="robot", default=None, metavar="NAME|FILE",
+                   help="a robot of `mobman robots` (table2, table3, tiago, ...) or a .toml "
+                        "(robot description or parameter set) / .urdf file; default: table2 "
+                        "(--params is the same option)")
     p.add_argument("--mass-placement", choices=["paper", "physical"], default=None,
                    help="link masses at the tips (paper, eq 14) or mid-link (physical); "
                         "default: the parameter set's")
@@ -387,12 +414,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_demo)
 
     p = add("train", help="offline training of the B-Spline network's weights")
-    p.add_argument("--robot", default=None, metavar="NAME|FILE",
-                   help="a robot of `mobman robots` or a robot's .toml/.urdf description: the "
-                        "weights are for its axes (mobman_pin.sim.training); default: the paper's "
-                        "robot of --params")
-    p.add_argument("--params", default=None,
-                   help="the paper's robot trained on: table2 (default), table3 or a TOML file")
+    p.add_argument("--robot", "--params", dest="robot", default=None, metavar="NAME|FILE",
+                   help="a robot of `mobman robots` (table2, table3, tiago, ...) or a .toml "
+                        "(robot description or parameter set) / .urdf file; default: table2 "
+                        "(--params is the same option)")
     p.add_argument("--episodes", type=int, default=12,
                    help="closed-loop runs, each with a random Bézier reference and random "
                         "disturbances; the weights carry over from one to the next")

@@ -20,7 +20,7 @@ import tempfile
 from pathlib import Path
 
 from mobman_pin import viz
-from mobman_pin.scenarios.paper import run_scenario
+from mobman_pin.sim.run import run_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIO, CONTROLLER, DURATION = "scenario3", "bspline", 20.0  # [s]

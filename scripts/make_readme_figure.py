@@ -19,7 +19,7 @@ from matplotlib.figure import Figure
 from mobman_pin._io import atomic_open
 from mobman_pin.controllers import AXES
 from mobman_pin.results.figures import CONTROLLER_COLORS
-from mobman_pin.scenarios.paper import run_scenario
+from mobman_pin.sim.run import run_scenario
 
 FIGURE = "docs/scenario2.png"
 UNITS = {"linear": "m", "angular": "rad", "q1": "rad", "q2": "rad", "q3": "rad"}

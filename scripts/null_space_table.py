@@ -31,8 +31,8 @@ def main() -> None:
     for name in ROBOTS:
         robot = mm.load_robot(name)
         for k0 in GAINS:
-            run = mm.run_scenario("scenario3", robot=robot, duration=DURATION,
-                                  null_space_gain=k0, engine="compiled")
+            run = mm.run_scenario("scenario3", robot=robot, duration=DURATION, null_space_gain=k0,
+                                  integration=mm.Integration(engine="compiled"))
             w = distance_from_limits(robot, run.q)
             final = run.metrics()["ee"]["final"] * 1e3
             print(f"| {name} | {k0:g} | {w[0]:.4g} | {w[-1]:.4g} | {w.min():.4g} | {final:.3f} |")

@@ -28,8 +28,8 @@ ENGINE = "compiled"
 
 def cartesian(robot: str, duration: float | None) -> tuple[float, float]:
     """(final, initial) end-effector error |h - h*| of scenario 3 [m]."""
-    result = mm.run_scenario("scenario3", robot=robot, duration=duration, engine=ENGINE,
-                             progress=False)
+    result = mm.run_scenario("scenario3", robot=robot, duration=duration, progress=False,
+                             integration=mm.Integration(engine=ENGINE))
     assert result.h is not None and result.h_ref is not None  # a Cartesian run
     return (result.metrics()["ee"]["final"],
             float(np.linalg.norm(result.h[0] - result.h_ref[0])))
@@ -39,8 +39,9 @@ def ratios(robot: str) -> dict[str, float]:
     """PD-like / adaptive RMS tracking error per axis, scenario 2, 20 % mismatch, seed 1."""
     rms = {}
     for controller in ("pd", "bspline"):
-        result = mm.run_scenario("scenario2", controller=controller, robot=robot,
-                                 mismatch=0.2, seed=1, engine=ENGINE, progress=False)
+        result = mm.run_scenario("scenario2", controller=controller, robot=robot, seed=1,
+                                 progress=False, plant=mm.Mismatch(0.2, 1),
+                                 integration=mm.Integration(engine=ENGINE))
         rms[controller] = {a: m["rms"] for a, m in result.metrics()["axes"].items()}
     return {a: rms["pd"][a] / rms["bspline"][a] for a in rms["pd"]}
 

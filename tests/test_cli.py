@@ -217,7 +217,7 @@ def test_divergence_under_model_mismatch_names_the_likely_cause(tmp_path, capsys
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert err.startswith("mobman: error: simulation diverged at t = ")
     assert "likely cause: the plant (table3, 30.8 kg) differs from the controller's nominal " \
-           "model (table2, 9.94 kg) by up to" in err and "--params" in err
+           "model (table2, 9.94 kg) by up to" in err and "--robot" in err
     partial = Result.load(out)  # the time series up to the divergence, flagged
     flag = partial.metrics()["diverged"]
     assert flag["axis"] in err and partial.t[-1] <= flag["t_s"]
@@ -225,8 +225,8 @@ def test_divergence_under_model_mismatch_names_the_likely_cause(tmp_path, capsys
 
 
 def test_a_diverged_run_keeps_its_time_series_flagged(tmp_path, capsys, monkeypatch):
-    from mobman_pin.scenarios import paper as scenarios
     from mobman_pin.errors import DivergenceError
+    from mobman_pin.sim import run as scenarios
 
     real = scenarios.simulate
 

@@ -146,9 +146,10 @@ def test_pd_like_is_eq41_with_the_bias_inside(robots, rng):
 def test_pd_like_with_exact_model_tracks_exactly(robots):
     """Computed torque with the true model: the error obeys ë + Kd ė + Kp e = 0, so from zero
     initial error it stays at round-off level."""
-    from mobman_pin.scenarios.paper import run_scenario
+    from mobman_pin.sim.run import run_scenario
 
-    r = run_scenario("scenario1", controller="pd", duration=6.0, substeps=2, progress=False)
+    r = run_scenario("scenario1", controller="pd", duration=6.0, progress=False,
+                     integration=mm.Integration(substeps=2))
     assert max(a["max"] for a in r.metrics()["axes"].values()) < 1e-3
 
 

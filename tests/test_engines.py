@@ -17,7 +17,7 @@ import threading
 import numpy as np
 import pytest
 
-from mobman_pin import load_robot
+from mobman_pin import Actuation, Integration, Mismatch, Sensing, load_robot
 
 from mobman_pin.sim import compiled as _compiled
 from mobman_pin.controllers import AdaptiveGPI, PDLike, RobustGPI
@@ -27,7 +27,7 @@ from mobman_pin.errors import DivergenceError, ParameterError
 from mobman_pin.robot.model import MobileManipulator
 from mobman_pin.scenarios.references import BezierReference
 from mobman_pin.robot.registry import robots
-from mobman_pin.scenarios.paper import make_controller, run_scenario
+from mobman_pin.sim.run import make_controller, run_scenario
 from mobman_pin.sim.loop import simulate
 
 # No skip when the core is missing: a missing build must fail here, not pass quietly.
@@ -57,9 +57,10 @@ def _assert_same(python, compiled) -> None:
             assert abs(value - compiled.running["axes"][axis][key]) <= RTOL * scale, (axis, key)
 
 
-def _both(name: str, controller: str, **options):
-    return (run_scenario(name, controller=controller, engine="python", **options),
-            run_scenario(name, controller=controller, engine="compiled", **options))
+def _both(name: str, controller: str, integration: Integration = Integration(), **options):
+    return tuple(run_scenario(name, controller=controller, **options,
+                              integration=dataclasses.replace(integration, engine=engine))
+                 for engine in ("python", "compiled"))
 
 
 @pytest.mark.parametrize("controller", ["pd", "gpi", "bspline"])
@@ -79,8 +80,9 @@ def _early_disturbance() -> SinusoidBank:
 def test_mismatch_noise_substeps_disturbance_agree(scenario: str) -> None:
     """Perturbed plant, noisy measurements (both engines draw the same numbers), 3 sub-steps,
     and all six disturbance terms acting."""
-    python, compiled = _both(scenario, "bspline", duration=5.0, mismatch=0.2, seed=3,
-                             noise_std=1e-4, substeps=3, disturbance=_early_disturbance())
+    python, compiled = _both(scenario, "bspline", duration=5.0, seed=3,
+                             disturbance=_early_disturbance(), plant=Mismatch(0.2, 3),
+                             sensing=Sensing(noise_std=1e-4), integration=Integration(substeps=3))
     assert np.all(np.abs(python.tau_d[-1]) > 0)  # every axis disturbed by the end
     _assert_same(python, compiled)
 
@@ -89,23 +91,24 @@ def test_mismatch_noise_substeps_disturbance_agree(scenario: str) -> None:
                                             ("scenario1", "table2+kinova")])
 def test_any_robot_agrees(scenario: str, name: str) -> None:
     """The engines agree on robots of other sizes (n = 8, 7, 6), with mismatch and noise."""
-    _assert_same(*_both(scenario, "bspline", duration=3.0, robot=name, mismatch=0.2, seed=1,
-                        noise_std=1e-4))
+    _assert_same(*_both(scenario, "bspline", duration=3.0, robot=name, seed=1,
+                        plant=Mismatch(0.2, 1), sensing=Sensing(noise_std=1e-4)))
 
 
 @pytest.mark.parametrize("scenario, name", [("scenario3", "table2+panda"), ("scenario4", "tiago")])
 def test_null_space_centring_agrees(scenario: str, name: str) -> None:
     """The kinematic loop's null-space joint centring (k0 > 0) on both engines, with noise."""
-    _assert_same(*_both(scenario, "bspline", duration=3.0, robot=name, null_space_gain=5.0,
-                        noise_std=1e-4, seed=2))
+    _assert_same(*_both(scenario, "bspline", duration=3.0, robot=name, null_space_gain=5.0, seed=2,
+                        sensing=Sensing(noise_std=1e-4)))
 
 
 def test_saturation_agrees() -> None:
     robot = MobileManipulator.from_params("table2")
     reference = BezierReference.from_endpoints([0, 0, 0, 0, 0], [1, 1, 0.5, 0.5, 0.5], t1=0.0,
                                                t2=2.0)
-    runs = [simulate(robot, PDLike(robot), reference, duration=3.0, saturation=[5, 2, 1, 3, 1],
-                     engine=engine) for engine in ("python", "compiled")]
+    runs = [simulate(robot, PDLike(robot), reference, duration=3.0,
+                     actuation=Actuation(saturation=[5, 2, 1, 3, 1]),
+                     integration=Integration(engine=engine)) for engine in ("python", "compiled")]
     assert np.abs(runs[0].tau).max(axis=0) == pytest.approx([5, 2, 1, 3, 1])  # it saturated
     _assert_same(*runs)
 
@@ -128,7 +131,7 @@ def test_pieces_agree_with_their_python_twins(name: str) -> None:
 
 
 def test_plant_step_agrees_with_rk4_in_numpy() -> None:
-    from mobman_pin.sim.loop import _PythonPlant
+    from mobman_pin.sim.plant import PythonPlant as _PythonPlant
 
     robot = MobileManipulator.from_params("table3")
     rng = np.random.default_rng(2)
@@ -146,7 +149,8 @@ def test_state_written_back(kind: type) -> None:
     robot = MobileManipulator.from_params("table2")
     ctrls = [kind(robot), kind(robot)]
     for ctrl, engine in zip(ctrls, ("python", "compiled")):
-        run_scenario("scenario2", controller=ctrl, duration=12.0, engine=engine)
+        run_scenario("scenario2", controller=ctrl, duration=12.0,
+                     integration=Integration(engine=engine))
     assert _relative(ctrls[0].states, ctrls[1].states) < RTOL
     assert _relative(ctrls[0].integrands, ctrls[1].integrands) < RTOL
     if kind is AdaptiveGPI:
@@ -174,15 +178,18 @@ def test_auto_rules() -> None:
     assert run_scenario("scenario1", controller="gpi", duration=0.05,
                         disturbance=user_disturbance).engine == "hybrid"
     with pytest.raises(ParameterError, match="_MyGPI runs in Python only"):
-        run_scenario("scenario1", controller=_MyGPI(robot), duration=0.05, engine="compiled")
+        run_scenario("scenario1", controller=_MyGPI(robot), duration=0.05,
+                     integration=Integration(engine="compiled"))
     with pytest.raises(ParameterError, match="engine"):
-        run_scenario("scenario1", controller="gpi", duration=0.05, engine="fast")
+        run_scenario("scenario1", controller="gpi", duration=0.05,
+                     integration=Integration(engine="fast"))
 
 
 def test_hybrid_equals_python() -> None:
     """The hybrid path (compiled plant, the user's controller in Python) changes nothing else."""
     robot = MobileManipulator.from_params("table2")
-    runs = [run_scenario("scenario2", controller=_MyGPI(robot), duration=3.0, engine=engine)
+    runs = [run_scenario("scenario2", controller=_MyGPI(robot), duration=3.0,
+                         integration=Integration(engine=engine))
             for engine in ("python", "auto")]
     assert runs[1].engine == "hybrid"
     assert _relative(runs[0].tau, runs[1].tau) < RTOL and _relative(runs[0].q, runs[1].q) < RTOL
@@ -194,7 +201,8 @@ def test_divergence_is_the_same_error() -> None:
         robot = MobileManipulator.from_params("table2")
         ctrl = PDLike(robot, kp=4e6, kd=4e3)  # kd T = 4 > 2: unstable at 1 ms
         with pytest.raises(DivergenceError) as info:
-            run_scenario("scenario2", controller=ctrl, duration=5.0, engine=engine)
+            run_scenario("scenario2", controller=ctrl, duration=5.0,
+                         integration=Integration(engine=engine))
         errors.append(info.value)
     a, b = errors
     assert (a.time, a.axis) == (b.time, b.axis)
@@ -209,7 +217,8 @@ def test_ctrl_c_stops_a_compiled_run() -> None:
     timer.start()
     try:
         with pytest.raises(KeyboardInterrupt):
-            run_scenario("scenario4", controller="bspline", duration=3000.0, engine="compiled")
+            run_scenario("scenario4", controller="bspline", duration=3000.0,
+                         integration=Integration(engine="compiled"))
     finally:
         timer.cancel()
 
@@ -222,7 +231,7 @@ def test_memory_flat_over_many_runs() -> None:
     def runs(n: int) -> None:
         for _ in range(n):
             simulate(robot, make_controller("bspline", robot), reference, duration=0.02,
-                     engine="compiled")
+                     integration=Integration(engine="compiled"))
 
     runs(100)
     before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
@@ -242,4 +251,5 @@ def test_a_base_the_core_cannot_fold_runs_in_python() -> None:
     result = simulate(robot, RobustGPI(robot), reference, duration=0.05)
     assert result.engine == "python"
     with pytest.raises(ParameterError, match="base_joints"):
-        simulate(robot, RobustGPI(robot), reference, duration=0.05, engine="compiled")
+        simulate(robot, RobustGPI(robot), reference, duration=0.05,
+                 integration=Integration(engine="compiled"))

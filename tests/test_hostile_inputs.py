@@ -30,7 +30,8 @@ from mobman_pin.errors import DivergenceError, MobmanError, ParameterError, Urdf
 from mobman_pin.sim.kinematic_loop import KinematicLoop
 from mobman_pin.robot.params import TABLE2, RobotParams, load_params
 from mobman_pin.scenarios.references import SinusoidalPath
-from mobman_pin.scenarios.paper import SCENARIOS, make_controller, run_scenario
+from mobman_pin.scenarios.paper import SCENARIOS
+from mobman_pin.sim.run import make_controller, run_scenario
 from mobman_pin.sim.loop import simulate
 from mobman_pin.robot.urdf import ARM_JOINTS, BASE_JOINTS, EE_FRAME, WHEEL_JOINTS, urdf_string
 from mobman_pin.robot.urdf_check import MAX_URDF_BYTES, build_model_from_xml, read_urdf_text
@@ -73,8 +74,8 @@ def names_field(exc: MobmanError, fields: set[str]) -> bool:
 def _tiny_run(params: RobotParams, controller: str) -> None:
     """Either completes a 20 ms run with finite output or raises the project's own error."""
     try:
-        result = run_scenario("scenario1", controller=controller, params=params,
-                              duration=0.02, progress=False)
+        result = run_scenario("scenario1", controller=controller, duration=0.02, progress=False,
+                              robot=params)
     except MobmanError:
         return
     assert np.isfinite(result.q).all() and np.isfinite(result.tau).all()
@@ -266,7 +267,7 @@ SETTING_ALIASES = {"disturbance_scale": {"disturbance_scale", "scale"},
                    "noise_std": {"noise_std"}, "mismatch": {"mismatch"},
                    "duration": {"duration"}, "dt": {"dt"}, "seed": {"seed"},
                    "substeps": {"substeps"}, "controller": {"controller"},
-                   "name": {"scenario"}}
+                   "name": {"scenario"}, "mismatch.seed": {"mismatch.seed"}}
 bad_times = st.sampled_from([0.0, -0.01, math.nan, math.inf, -math.inf, "0.01", None, True,
                              [0.01]])
 
@@ -290,7 +291,11 @@ def test_scenario_settings_run_or_name_the_setting(name, controller, duration, d
                           noise_std=noise_std, seed=seed, disturbance_scale=disturbance_scale,
                           substeps=substeps)
     try:
-        result = run_scenario(name, progress=False, **given_settings)
+        result = run_scenario(name, progress=False, controller=controller, duration=duration,
+                              seed=seed, disturbance_scale=disturbance_scale,
+                              plant=mm.Mismatch(mismatch, seed),
+                              sensing=mm.Sensing(noise_std=noise_std),
+                              integration=mm.Integration(dt=dt, substeps=substeps))
     except DivergenceError:
         return  # a legitimate outcome of a valid setting (a large mismatch)
     except ParameterError as exc:
@@ -325,9 +330,11 @@ def test_mobman_run_writes_whole_files_or_none(scenario, controller, duration, d
 @pytest.mark.parametrize("seed", [-1, 1.5], ids=["negative", "float"])
 def test_a_bad_seed_names_the_field(seed):
     with pytest.raises(ParameterError) as info:
-        run_scenario("scenario1", controller="pd", duration=0.01, seed=seed, mismatch=0.1,
-                     progress=False)
+        run_scenario("scenario1", controller="pd", duration=0.01, seed=seed, progress=False)
     assert info.value.field == "seed"
+    with pytest.raises(ParameterError) as info:
+        mm.Mismatch(0.1, seed)
+    assert info.value.field == "mismatch.seed"
 
 
 def _run_in_subprocess(code: str, timeout: float) -> subprocess.CompletedProcess:
@@ -340,10 +347,11 @@ def _run_in_subprocess(code: str, timeout: float) -> subprocess.CompletedProcess
 def test_an_unbounded_tick_count_is_refused(duration, dt):
     proc = _run_in_subprocess(f"""
         from mobman_pin.errors import ParameterError
-        from mobman_pin.scenarios.paper import run_scenario
+        from mobman_pin.sim.options import Integration
+        from mobman_pin.sim.run import run_scenario
         try:
-            run_scenario("scenario1", controller="pd", duration={duration!r}, dt={dt!r},
-                         progress=False)
+            run_scenario("scenario1", controller="pd", duration={duration!r},
+                         integration=Integration(dt={dt!r}), progress=False)
         except ParameterError as exc:
             print("ParameterError", exc.field)
         """, timeout=10)

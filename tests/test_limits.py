@@ -6,8 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from mobman_pin import Actuation, Integration, Sensing
 from mobman_pin.results.result import JointLimits, RunningMetrics
-from mobman_pin.scenarios.paper import run_scenario
+from mobman_pin.sim.run import run_scenario
 
 
 def test_violation_counts_and_worst_excess() -> None:
@@ -27,9 +28,10 @@ def test_violation_counts_and_worst_excess() -> None:
 @pytest.mark.parametrize("engine", ["python", "compiled"])
 def test_saturate_urdf_keeps_efforts_within_the_limits(engine: str) -> None:
     free = run_scenario("scenario2", controller="pd", robot="tiago", duration=0.5,
-                        noise_std=0.05, engine=engine)
+                        sensing=Sensing(noise_std=0.05), integration=Integration(engine=engine))
     held = run_scenario("scenario2", controller="pd", robot="tiago", duration=0.5,
-                        noise_std=0.05, saturation="urdf", engine=engine)
+                        sensing=Sensing(noise_std=0.05), actuation=Actuation(saturation="urdf"),
+                        integration=Integration(engine=engine))
     from mobman_pin import load_robot
 
     effort = load_robot("tiago").effort_limits

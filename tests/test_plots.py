@@ -19,7 +19,7 @@ from mobman_pin.results import figures as plots
 from mobman_pin.controllers.base import AXES
 from mobman_pin.errors import ParameterError
 from mobman_pin.results.result import Result
-from mobman_pin.scenarios.paper import run_scenario
+from mobman_pin.sim.run import run_scenario
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 AXIS_FILES = {f"axis_{axis}.png" for axis in AXES}

@@ -19,7 +19,7 @@ from mobman_pin import cli
 from mobman_pin._io import FOLDER_MARK, atomic_folder
 from mobman_pin.errors import ParameterError
 from mobman_pin.results.result import Result
-from mobman_pin.scenarios.paper import run_scenario
+from mobman_pin.sim.run import run_scenario
 
 
 @pytest.fixture(scope="module")
@@ -62,7 +62,7 @@ _KILLED_WRITER = textwrap.dedent("""
     import sys, time
     from pathlib import Path
     from mobman_pin.results.result import Result
-    from mobman_pin.scenarios.paper import run_scenario
+    from mobman_pin.sim.run import run_scenario
 
     result = run_scenario("scenario3", controller="gpi", duration=0.05, progress=False)
     original = Result._save_csv

@@ -94,8 +94,8 @@ def test_perturbed_robot_scales_masses_within_the_fraction(registry):
     assert np.any(np.abs(changed[moving] / masses[moving] - 1) > 0.05)
     np.testing.assert_array_equal(changed, [i.mass for i in again.model.inertias])
     assert plant.model.name == "mobman_table2+panda~0.2@7"
-    assert mm.viz.robot_for(mm.run_scenario("scenario1", controller="pd", robot=robot,
-                                            mismatch=0.2, seed=7, duration=0.05)
+    assert mm.viz.robot_for(mm.run_scenario("scenario1", controller="pd", robot=robot, seed=7,
+                                            duration=0.05, plant=mm.Mismatch(0.2, 7))
                             ).model.name == robot.model.name  # the viewer finds the robot
     q = robot.home()
     np.testing.assert_array_equal(robot.ee_position(q), plant.ee_position(q))  # lengths kept
@@ -116,7 +116,7 @@ def test_disturbances_for_any_size():
 
 def test_the_paper_robot_by_name_runs_the_papers_scenario():
     by_name = mm.run_scenario("scenario2", controller="pd", robot="table3", duration=0.3)
-    by_params = mm.run_scenario("scenario2", controller="pd", params="table3", duration=0.3)
+    by_params = mm.run_scenario("scenario2", controller="pd", duration=0.3, robot="table3")
     np.testing.assert_array_equal(by_name.tau, by_params.tau)
 
 
@@ -127,9 +127,13 @@ def test_a_robot_scenario_runs_and_tracks(registry):
     np.testing.assert_allclose(result.p[-1], result.p_ref[-1], atol=1e-3)
 
 
-def test_robot_scenarios_refuse_paper_parameters(registry):
-    with pytest.raises(mm.ParameterError, match="^params = 'table2'"):
-        mm.run_scenario("scenario1", robot=registry["tiago"], params="table2")
+@pytest.mark.parametrize("old", [{"params": "table2"}, {"plant_params": "table3"},
+                                 {"mismatch": 0.1}, {"dt": 1e-3}, {"engine": "python"},
+                                 {"noise_std": 0.0}, {"saturation": "urdf"}], ids=str)
+def test_the_old_keywords_are_gone(old):
+    """One way to say it: robot=, plant= and the option objects (sim/options.py)."""
+    with pytest.raises(TypeError, match=next(iter(old))):
+        mm.run_scenario("scenario1", duration=0.01, **old)
 
 
 def test_cli_run_takes_a_robot(tmp_path, capsys):
@@ -146,7 +150,7 @@ def test_cli_run_takes_a_robot(tmp_path, capsys):
 def test_the_adaptive_controller_builds_on_any_robot(registry):
     """The shipped weights were trained on the paper's robot: other robots start from the
     controller's default (they have more channels)."""
-    from mobman_pin.scenarios.paper import make_controller
+    from mobman_pin.sim.run import make_controller
 
     for name in OTHERS:
         make_controller("bspline", registry[name])
@@ -177,7 +181,7 @@ def test_a_given_plant_must_match_the_robot_and_excludes_mismatch():
     """run_scenario(robot=, plant=): the plant is simulated, the robot controls; a plant of
     other joints, a plant with mismatch, or a plant without robot is one ParameterError."""
     from mobman_pin.errors import ParameterError
-    from mobman_pin.scenarios.paper import run_scenario
+    from mobman_pin.sim.run import run_scenario
 
     panda, ur5 = mm.load_robot("table2+panda"), mm.load_robot("table2+ur5")
     heavier = rs.scale_masses(panda, np.full(panda.model.njoints, 1.2), "x1.2")
@@ -186,7 +190,7 @@ def test_a_given_plant_must_match_the_robot_and_excludes_mismatch():
                              duration=0.5)
     assert perturbed.plant_params.endswith("~x1.2") and not np.allclose(perturbed.q, nominal.q)
     for options, field in [({"robot": panda, "plant": ur5}, "plant"),
-                           ({"robot": panda, "plant": heavier, "mismatch": 0.1}, "mismatch"),
+                           ({"robot": panda, "plant": mm.ReducedPlant(robot=ur5)}, "plant"),
                            ({"plant": heavier}, "plant")]:
         with pytest.raises(ParameterError) as info:
             run_scenario("scenario2", controller="pd", duration=0.1, **options)

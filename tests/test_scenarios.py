@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 import mobman_pin as mm
-from mobman_pin.scenarios.paper import SCENARIOS, get_scenario, perturb_params, run_scenario
+from mobman_pin.scenarios.paper import SCENARIOS, get_scenario, perturb_params
+from mobman_pin.sim.run import run_scenario
 
 
 @pytest.mark.parametrize("controller", ["pd", "gpi", "bspline"])
@@ -72,4 +73,4 @@ def test_bad_scenario_and_controller_names():
     with pytest.raises(mm.ParameterError, match="pd, gpi, bspline"):
         run_scenario("scenario1", controller="lqr", duration=0.1)
     with pytest.raises(mm.ParameterError, match=r"\[0, 1\)"):
-        run_scenario("scenario1", mismatch=1.5, duration=0.1)
+        run_scenario("scenario1", duration=0.1, plant=mm.Mismatch(1.5, 0))

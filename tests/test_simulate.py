@@ -11,15 +11,16 @@ import mobman_pin as mm
 from mobman_pin.controllers import PDLike, RobustGPI
 from mobman_pin.scenarios.disturbances import paper_disturbance
 from mobman_pin.scenarios.references import BezierReference
-from mobman_pin.scenarios.paper import SCENARIOS, run_scenario
+from mobman_pin.scenarios.paper import SCENARIOS
+from mobman_pin.sim.run import run_scenario
 from mobman_pin.sim.loop import simulate
 
 
 def _final_state(robot, substeps):
     ref = SCENARIOS["scenario1"].joint_reference()
-    r = simulate(robot, RobustGPI(robot), ref, duration=3.0, substeps=substeps,
-                 q0=SCENARIOS["scenario1"].q0, disturbance=paper_disturbance(),
-                 record_period=3.0)
+    r = simulate(robot, RobustGPI(robot), ref, duration=3.0, q0=SCENARIOS["scenario1"].q0,
+                 disturbance=paper_disturbance(),
+                 integration=mm.Integration(substeps=substeps, record_period=3.0))
     return np.concatenate([r.q[-1], r.v[-1]])
 
 
@@ -87,23 +88,26 @@ def test_noise_and_saturation_options(robots):
     ref = BezierReference.constant([0.0, 0.0, 0.0, np.pi / 6, -np.pi / 3])
     q0 = SCENARIOS["scenario1"].q0
     clean = simulate(robot, PDLike(robot), ref, duration=0.5, q0=q0)
-    noisy = simulate(robot, PDLike(robot), ref, duration=0.5, q0=q0, noise_std=1e-3, seed=1)
-    again = simulate(robot, PDLike(robot), ref, duration=0.5, q0=q0, noise_std=1e-3, seed=1)
+    noisy = simulate(robot, PDLike(robot), ref, duration=0.5, q0=q0, seed=1,
+                     sensing=mm.Sensing(noise_std=1e-3))
+    again = simulate(robot, PDLike(robot), ref, duration=0.5, q0=q0, seed=1,
+                     sensing=mm.Sensing(noise_std=1e-3))
     np.testing.assert_array_equal(noisy.tau, again.tau)  # seeded
     assert np.abs(noisy.tau - clean.tau).max() > 0.1
-    capped = simulate(robot, PDLike(robot), ref, duration=0.5, q0=q0, noise_std=1e-3, seed=1,
-                      saturation=0.5)
+    capped = simulate(robot, PDLike(robot), ref, duration=0.5, q0=q0, seed=1,
+                      sensing=mm.Sensing(noise_std=1e-3), actuation=mm.Actuation(saturation=0.5))
     assert np.abs(capped.tau).max() <= 0.5 + 1e-12
 
 
 @pytest.mark.parametrize("kwargs, field", [
     pytest.param({"duration": 0.0}, "duration", id="zero-duration"),
     pytest.param({"duration": float("nan")}, "duration", id="nan-duration"),
-    pytest.param({"dt": -1e-3}, "dt", id="negative-period"),
-    pytest.param({"dt": 2.0, "duration": 1.0}, "dt", id="period-longer-than-duration"),
-    pytest.param({"substeps": 0}, "substeps", id="zero-substeps"),
+    pytest.param({"integration": mm.Integration(dt=-1e-3)}, "dt", id="negative-period"),
+    pytest.param({"integration": mm.Integration(dt=2.0), "duration": 1.0}, "dt",
+                 id="period-longer-than-duration"),
+    pytest.param({"integration": mm.Integration(substeps=0)}, "substeps", id="zero-substeps"),
     pytest.param({"q0": [0, 0]}, "q0", id="short-q0"),
-    pytest.param({"noise_std": -1.0}, "noise_std", id="negative-noise"),
+    pytest.param({"sensing": mm.Sensing(noise_std=-1.0)}, "noise_std", id="negative-noise"),
 ])
 def test_bad_simulation_inputs(robots, kwargs, field):
     robot = robots["table2"]

@@ -12,6 +12,7 @@ from mobman_pin.errors import DivergenceError, ParameterError
 from mobman_pin.robot.model import MobileManipulator
 from mobman_pin.scenarios.references import BezierReference
 from mobman_pin.sim.loop import simulate
+from mobman_pin.sim.options import Integration
 
 ROBOT = MobileManipulator.from_params("table2")
 REFERENCE = BezierReference.constant([0.0, 0.0, 0.1, 0.2, 0.3])
@@ -35,7 +36,7 @@ def _run(controller, **options):
 
 @pytest.mark.parametrize("engine", ["python", "auto"])
 def test_a_bare_array_is_taken_as_tau(engine: str) -> None:
-    result = _run(_Returns(np.zeros(5)), engine=engine)
+    result = _run(_Returns(np.zeros(5)), integration=Integration(engine=engine))
     assert result.engine == ("python" if engine == "python" else "hybrid")
     assert np.all(result.tau == 0)
 
@@ -85,10 +86,11 @@ def test_a_user_disturbance_of_the_wrong_shape_is_refused(shape) -> None:
 
 
 @pytest.mark.parametrize("field, options", [
-    ("velocity_limit", {"velocity_limit": float("nan")}),
-    ("velocity_limit", {"velocity_limit": -1.0}),
-    ("substeps", {"substeps": 100_000_000}),
-    ("engine", {"engine": "gpu"}),
+    ("velocity_limit", {"integration": Integration(velocity_limit=float("nan"))}),
+    ("velocity_limit", {"integration": Integration(velocity_limit=-1.0)}),
+    ("substeps", {"integration": Integration(substeps=100_000_000)}),
+    ("engine", {"integration": Integration(engine="gpu")}),
+    ("sensing", {"sensing": 1e-3}),
     ("disturbance", {"disturbance": lambda t: np.zeros(5)}),
 ])
 def test_bad_settings_name_the_field(field: str, options: dict) -> None:

@@ -15,6 +15,7 @@ import time
 import numpy as np
 import pytest
 
+from mobman_pin import Sensing
 from mobman_pin import cli
 from mobman_pin import sweep as sweep_module
 from mobman_pin.errors import ParameterError
@@ -180,16 +181,17 @@ def test_a_row_equals_the_run_built_by_hand_from_its_seeds():
     """What a row says ran is what ran: run_scenario with the drawn plant, the drawn
     disturbance (acting: 10.5 s passes the first onsets at 10 s) and the noise seed."""
     from mobman_pin.robot.params import load_params
-    from mobman_pin.scenarios.paper import perturb_params, run_scenario
+    from mobman_pin.scenarios.paper import perturb_params
+    from mobman_pin.sim.run import run_scenario
     from mobman_pin.sweep import draw_disturbance, run_one
 
     settings = SweepSettings.for_scenario("scenario2", seed=3, uncertainty=0.3,
                                           noise_std=1e-4, duration=10.5)
     row, _, _ = run_one(settings, 2, "gpi")
     plant = perturb_params(load_params("table2"), 0.3, row["plant_seed"])
-    result = run_scenario("scenario2", controller="gpi", plant_params=plant,
-                          seed=row["noise_seed"], duration=10.5, noise_std=1e-4,
-                          disturbance=draw_disturbance(row["disturbance_seed"], 0.3))
+    result = run_scenario("scenario2", controller="gpi", seed=row["noise_seed"], duration=10.5,
+                          disturbance=draw_disturbance(row["disturbance_seed"], 0.3), plant=plant,
+                          sensing=Sensing(noise_std=1e-4))
     assert np.abs(result.tau_d[-1]).max() > 0
     for axis in sweep_settings.AXES:
         assert result.metrics()["axes"][axis]["rms"] == pytest.approx(row[f"rms_{axis}"],

@@ -13,7 +13,7 @@ import mobman_pin as mm
 from mobman_pin import cli
 from mobman_pin.scenarios import carry_over as robot_scenarios
 from mobman_pin.errors import ParameterError
-from mobman_pin.scenarios.paper import run_scenario
+from mobman_pin.sim.run import run_scenario
 from mobman_pin.sweep import (
     SweepSettings,
     draw_disturbance,
@@ -61,11 +61,11 @@ def test_a_row_equals_the_run_built_by_hand_from_its_draws(robot_sweep):
     robot = mm.load_robot(ROBOT)
     factors = np.array([row[f"plant_factor_{name}"] for name in robot.model.names])
     nominal = robot_scenarios.disturbance(robot, robot.home())
-    result = run_scenario(
-        "scenario2", controller="pd", robot=robot,
-        plant=robot_scenarios.scale_masses(robot, factors, "by hand"), seed=row["noise_seed"],
-        duration=SMALL["duration"], noise_std=SMALL["noise_std"],
-        disturbance=draw_disturbance(row["disturbance_seed"], 0.3, nominal=nominal))
+    result = run_scenario("scenario2", controller="pd", robot=robot,
+                          plant=robot_scenarios.scale_masses(robot, factors, "by hand"),
+                          seed=row["noise_seed"], duration=SMALL["duration"],
+                          disturbance=draw_disturbance(row["disturbance_seed"], 0.3, nominal=nominal),
+                          sensing=mm.Sensing(noise_std=SMALL["noise_std"]))
     assert np.abs(result.tau_d[-1]).max() > 0  # the drawn disturbance acted
     for axis in robot.axes:
         assert result.metrics()["axes"][axis]["rms"] == pytest.approx(row[f"rms_{axis}"],

@@ -6,7 +6,7 @@ import numpy as np
 
 from mobman_pin.controllers import AdaptiveGPI, BSplineNetwork
 from mobman_pin.controllers.adaptive_gpi import TRAINED_WEIGHTS
-from mobman_pin.scenarios.paper import make_controller
+from mobman_pin.sim.run import make_controller
 from mobman_pin.sim.training import train_offline
 
 

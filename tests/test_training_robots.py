@@ -79,9 +79,11 @@ def test_the_paper_robot_trains_on_the_paper_episodes(robots):
     np.testing.assert_array_equal(draw[0][1].sample(ts), draw[1][1].sample(ts))
 
 
-def test_robot_and_params_together_are_refused(tmp_path, capsys):
-    assert cli.main(["train", "--robot", "tiago", "--params", "table3", "--out",
-                     str(tmp_path / "w.npz")]) == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "params" in err
+def test_params_is_a_spelling_of_robot(tmp_path, capsys):
+    """--params and --robot are one option (the paper's sets are robots of the registry): a
+    bad name through either is one line naming the robot."""
+    for flag in ("--robot", "--params"):
+        assert cli.main(["train", flag, "nope", "--out", str(tmp_path / "w.npz")]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and "robot = 'nope'" in err
     assert not list(tmp_path.iterdir())

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from mobman_pin import Integration
 from mobman_pin import cli
 
 from mobman_pin import viz
@@ -36,7 +37,8 @@ from mobman_pin.viz import window as viz_window
 from mobman_pin.errors import ParameterError, UrdfError
 from mobman_pin.robot.params import TABLE2
 from mobman_pin.results.result import Result
-from mobman_pin.scenarios.paper import perturb_params, run_scenario
+from mobman_pin.scenarios.paper import perturb_params
+from mobman_pin.sim.run import run_scenario
 
 LINUX_PROC = Path("/proc/net/tcp").exists()
 needs_proc = pytest.mark.skipif(not LINUX_PROC, reason="reads sockets from Linux's /proc")
@@ -386,7 +388,7 @@ def test_load_result_refuses_what_is_not_a_run(tmp_path, make, hint):
     ("unknown-set", "scenario4", "table3"),
 ], ids=["nominal", "perturbed", "scenario-fallback"])
 def test_robot_is_rebuilt_from_the_plant_label(joint_run, label, scenario, expected):
-    robot = viz.robot_for(dataclasses.replace(joint_run, plant_params=label, scenario=scenario))
+    robot = viz.robot_for(dataclasses.replace(joint_run, plant_params=label, scenario=scenario, robot=None))
     if isinstance(expected, str):
         assert robot.params.name == expected
     else:
@@ -397,13 +399,13 @@ def test_a_robot_label_is_never_read_as_a_file(joint_run, tmp_path, monkeypatch)
     monkeypatch.chdir(tmp_path)
     Path("evil.toml").write_text('base = "table3"\n')
     for label in ("evil.toml", "./evil.toml", str(tmp_path / "evil.toml") + "~0.1@1"):
-        robot = viz.robot_for(dataclasses.replace(joint_run, plant_params=label))
+        robot = viz.robot_for(dataclasses.replace(joint_run, plant_params=label, robot=None))
         assert robot.params.name == "table2"  # the scenario's set, not the file's table3
 
 
 def test_unknown_robot_label_is_a_clear_error(joint_run):
     with pytest.raises(ParameterError, match="robot=") as error:
-        viz.robot_for(dataclasses.replace(joint_run, plant_params="nope", scenario="custom"))
+        viz.robot_for(dataclasses.replace(joint_run, plant_params="nope", scenario="custom", robot=None))
     assert error.value.field == "plant_params"
 
 
@@ -411,12 +413,14 @@ def test_wheel_angles_are_the_integral_of_the_wheel_rates():
     from mobman_pin.sim.kinematic_loop import KinematicLoop
     from mobman_pin.robot.model import MobileManipulator
     from mobman_pin.scenarios.references import eq45_path
-    from mobman_pin.scenarios.paper import SCENARIOS, make_controller
+    from mobman_pin.scenarios.paper import SCENARIOS
+    from mobman_pin.sim.run import make_controller
     from mobman_pin.sim.loop import simulate
 
     robot = MobileManipulator.from_params("table2")  # scenario 3, every 1 ms tick recorded
     run = simulate(robot, make_controller("gpi", robot), KinematicLoop(robot, eq45_path()),
-                   duration=1.0, q0=SCENARIOS["scenario3"].q0, record_period=1e-3)
+                   duration=1.0, q0=SCENARIOS["scenario3"].q0,
+                   integration=Integration(record_period=1e-3))
     angles = viz.wheel_angles(robot, run.p)
     rates = np.array([robot.wheel_rates(v) for v in run.v])
     steps = np.diff(run.t)[:, None]
@@ -689,8 +693,8 @@ def test_the_overlay_legend_uses_the_path_colours():
     ("mobman_table2+ur5", 9, "mobman_table2+ur5"),
 ])
 def test_registered_robots_are_rebuilt_from_their_label(joint_run, label, columns, expected):
-    run = dataclasses.replace(joint_run, plant_params=label, q=np.zeros((len(joint_run.t),
-                                                                          columns)))
+    run = dataclasses.replace(joint_run, plant_params=label, robot=None,
+                              q=np.zeros((len(joint_run.t), columns)))
     robot = viz.robot_for(run)
     assert robot.nq == columns and robot.model.name == expected.removesuffix("-3dof")
 

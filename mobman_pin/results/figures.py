@@ -26,6 +26,7 @@ import dataclasses
 import math
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -36,7 +37,9 @@ from mobman_pin._io import atomic_open
 from mobman_pin.controllers.base import AXES
 from mobman_pin.errors import ParameterError
 from mobman_pin.robot.params import NAMED_PARAMS
-from mobman_pin.results.result import Result
+
+if TYPE_CHECKING:  # the figures read a result; the result module saves them (no circle)
+    from mobman_pin.results.result import Result
 
 __all__ = [
     "axis_figure", "disturbance_figure", "cartesian_figure", "compare_figure",
@@ -139,8 +142,13 @@ def _check_axis(axis: str, result: Result) -> _AxisText:
                                                                    result.axis_units[index])
 
 
+#: What the figures read of a result.
+_RESULT_FIELDS = ("t", "q", "e", "p", "p_ref", "tau", "tau_d", "diagnostics", "h", "h_ref",
+                  "axes", "axis_units", "metrics", "scenario", "controller")
+
+
 def _check_result(result: object) -> Result:
-    if not isinstance(result, Result):
+    if not all(hasattr(result, name) for name in _RESULT_FIELDS):
         raise ParameterError("result", type(result).__name__, "a mobman_pin.results.result.Result")
     if len(result.t) == 0:
         raise ParameterError("result", "0 samples", "a result with at least one sample")

@@ -36,9 +36,13 @@ def _state_names(axes: tuple[str, ...]) -> tuple[tuple[str, ...], tuple[str, ...
     return ("x", "y", "phi", *joints), ("u", "omega", *(f"d{j}" for j in joints))
 #: The labels of metrics.json (the rest are the running metrics).
 _META_KEYS = ("scenario", "controller", "params", "plant_params", "duration_s", "dt_s",
-              "wall_time_s", "engine", "real_time_factor", "units")
+              "wall_time_s", "engine", "real_time_factor", "units", "robot", "robot_digest",
+              "plant")
 # Labels that runs saved by earlier versions may lack.
-_OPTIONAL_META_KEYS = ("engine", "real_time_factor", "units")
+_OPTIONAL_META_KEYS = ("engine", "real_time_factor", "units", "robot", "robot_digest", "plant")
+#: Most control periods one run may take (~28 h of simulated time at 1 ms): the simulator's
+#: bound, and what a loaded run may claim.
+MAX_TICKS = 100_000_000
 
 
 @dataclasses.dataclass(frozen=True)
@@ -135,7 +139,12 @@ class Result:
         wall_time_s [s]; since: start [s] of the second RMS window that :meth:`metrics`
         reports (scenario 2: 10 s, when the disturbances start), or None; engine: which
         engine ran; units: of each axis' position (nv,), "m" or "rad" (the plant's
-        ``axis_units``; None: m for linear, rad for the others, see :attr:`axis_units`).
+        ``axis_units``; None: m for linear, rad for the others, see :attr:`axis_units`);
+        robot: what the controllers modelled, as the run was asked for it (a registered name
+        or a file path, see :func:`~mobman_pin.robot.registry.load_robot`), robot_digest: its
+        model's digest (``MobileManipulator.digest``); plant: what was simulated (``kind``
+        and its settings, e.g. ``{"kind": "reduced", "mismatch": {"fraction": 0.2,
+        "seed": 3}}``). None where a run did not say (:func:`simulate` of a robot object).
     """
 
     scenario: str
@@ -160,6 +169,9 @@ class Result:
     since: float | None = None
     engine: str = "python"
     units: tuple[str, ...] | None = None
+    robot: str | None = None
+    robot_digest: str | None = None
+    plant: dict[str, Any] | None = None
 
     @staticmethod
     def recorder(capacity: int, *, cartesian: bool, diagnostics: tuple[str, ...],
@@ -197,7 +209,8 @@ class Result:
                "duration_s": self.duration, "dt_s": self.dt,
                "wall_time_s": self.wall_time_s,
                "real_time_factor": self.duration / self.wall_time_s if self.wall_time_s else None,
-               "engine": self.engine, "units": list(self.axis_units), **self.running}
+               "engine": self.engine, "units": list(self.axis_units), "robot": self.robot,
+               "robot_digest": self.robot_digest, "plant": self.plant, **self.running}
         if self.since is not None and len(self.t) and self.t[-1] >= self.since:
             window = self.window_rms(self.since)
             out["rms_since_s"] = self.since
@@ -309,6 +322,8 @@ class Result:
                      and k != "rms_since_s"},
             since=metrics.get("rms_since_s"), engine=str(metrics.get("engine", "python")),
             units=None if metrics.get("units") is None else tuple(metrics["units"]),
+            robot=metrics.get("robot"), robot_digest=metrics.get("robot_digest"),
+            plant=metrics.get("plant"),
         )
 
     def save(self, out_dir: str | Path, *, plots: bool = True, overwrite: bool = False
@@ -360,11 +375,15 @@ def _check_loaded(metrics: dict[str, Any], columns: dict[str, np.ndarray],
     per-axis metrics that are not numbers, time stamps that are not finite, increasing and
     within the run's duration, non-finite states (NaN is allowed in diagnostics only: a tick
     where the controller reported none)."""
-    from mobman_pin.sim.loop import MAX_TICKS
-
     for key in ("scenario", "controller", "params", "plant_params"):
         if not isinstance(metrics[key], str):
             raise bad(f"metrics.json: {key} = {metrics[key]!r:.60} is not a string")
+    for key in ("robot", "robot_digest"):
+        if metrics.get(key) is not None and not isinstance(metrics[key], str):
+            raise bad(f"metrics.json: {key} = {metrics[key]!r:.60} is not a string")
+    if metrics.get("plant") is not None and not (
+            isinstance(metrics["plant"], dict) and isinstance(metrics["plant"].get("kind"), str)):
+        raise bad(f"metrics.json: plant = {metrics['plant']!r:.60} is not a plant's settings")
     for key in ("dt_s", "duration_s", "wall_time_s"):
         value = metrics[key]
         if not _is_number(value) or value < 0 or (value == 0 and key != "wall_time_s"):

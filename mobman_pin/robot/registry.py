@@ -38,11 +38,14 @@ import dataclasses
 import math
 from collections.abc import Callable
 from pathlib import Path
+from typing import Union
 
 from mobman_pin.errors import ParameterError
 from mobman_pin.robot.model import MobileManipulator, RobotDescription, Wheel
+from mobman_pin.robot.params import MAX_PARAMS_BYTES, NAMED_PARAMS, RobotParams
 
-__all__ = ["RobotRecord", "robots", "load_robot", "load_robot_toml", "ROBOT_NAMES"]
+__all__ = ["RobotRecord", "RobotSpec", "robots", "load_robot", "load_robot_toml", "robot_label",
+           "is_parameter_file", "ROBOT_NAMES"]
 
 try:
     import tomllib
@@ -112,17 +115,59 @@ def _builders() -> dict[str, tuple[Callable[[], MobileManipulator], str]]:
 ROBOT_NAMES: tuple[str, ...] = tuple(_builders())
 
 
-def load_robot(name: str | Path) -> MobileManipulator:
-    """The registered robot ``name`` (see the module docstring), or the robot a ``.toml`` or
-    ``.urdf`` file describes. Raises ParameterError naming the field for a bad name."""
-    text = str(name)
+#: What names a robot wherever one is asked for (``robot=``, ``plant=``, ``--robot``).
+RobotSpec = Union[str, Path, RobotParams, MobileManipulator]
+
+
+def load_robot(spec: RobotSpec) -> MobileManipulator:
+    """The robot ``spec`` names: a registered name (``table2``, ``tiago``, ``table2+panda``, see
+    :func:`robots`; ``table2:physical`` for a parameter set's other mass placement), a ``.toml``
+    file (a robot description or the paper's parameter set: each is recognised by its keys),
+    a ``.urdf`` file with its ``.toml`` description beside it, a :class:`RobotParams`, or a
+    :class:`MobileManipulator` (returned as it is). Raises ParameterError naming the field."""
+    if isinstance(spec, MobileManipulator):
+        return spec
+    if isinstance(spec, RobotParams):
+        return MobileManipulator.from_params(spec)
+    if not isinstance(spec, (str, Path)):
+        raise ParameterError("robot", type(spec).__name__, "a registered name, a .toml/.urdf "
+                             "file, a RobotParams or a MobileManipulator")
+    text = str(spec)
+    if text.endswith(".toml") and is_parameter_file(Path(text)):
+        return MobileManipulator.from_params(Path(text))
     if text.endswith((".toml", ".urdf")):
         return load_robot_toml(Path(text))
     builders = _builders()
+    head, colon, _placement = text.partition(":")
+    if colon and head in NAMED_PARAMS:
+        return MobileManipulator.from_params(text)
     if text not in builders:
         raise ParameterError("robot", text, f"one of {', '.join(builders)}, or a .toml/.urdf "
                              "file", hint="see `mobman robots`")
     return builders[text][0]()
+
+
+def robot_label(spec: RobotSpec) -> str:
+    """How a result records the robot ``spec`` names: the registered name or the file path as
+    given, a parameter set's name, else the model's name."""
+    if isinstance(spec, (str, Path)):
+        return str(spec)
+    if isinstance(spec, RobotParams):
+        return spec.name
+    return spec.params.name if spec.params is not None else spec.model.name
+
+
+def is_parameter_file(path: Path) -> bool:
+    """True when a ``.toml`` file holds the paper's parameter set (the fields of
+    :class:`RobotParams`, at top level or under ``[robot]``) rather than a robot description
+    (which has ``arm_joints``). An unreadable file is left to the loader's own message."""
+    try:
+        if not path.is_file() or path.stat().st_size > MAX_PARAMS_BYTES:
+            return False
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (ValueError, UnicodeDecodeError, RecursionError, OSError):
+        return False
+    return "arm_joints" not in data
 
 
 def robots() -> list[RobotRecord]:

@@ -33,9 +33,11 @@ import math
 import numpy as np
 import pinocchio as pin
 
-from mobman_pin.scenarios.disturbances import Sinusoid, SinusoidBank, paper_disturbance
+from mobman_pin._values import check_seed
 from mobman_pin.errors import ParameterError
 from mobman_pin.robot.model import MobileManipulator
+from mobman_pin.scenarios.disturbances import Sinusoid, SinusoidBank, paper_disturbance
+from mobman_pin.scenarios.paper import Q0, get_scenario
 from mobman_pin.scenarios.references import AxisProfile, BezierReference, SinusoidalPath, axis_names
 
 __all__ = ["SCENARIO1_MOVE", "SCENARIO2_MOVES", "LIMIT_MARGIN", "PAPER_ROBOTS", "is_paper_robot",
@@ -80,8 +82,6 @@ def arm_targets(robot: MobileManipulator, q0: np.ndarray, fraction: float) -> np
 
 def joint_reference(scenario: str, robot: MobileManipulator, q0: np.ndarray) -> BezierReference:
     """The Bézier reference of scenario 1 or 2 for ``robot`` starting at ``q0`` (nq,)."""
-    from mobman_pin.scenarios.paper import get_scenario
-
     q0 = np.asarray(q0, dtype=float)
     if q0.shape != (robot.nq,) or q0[2] != 0.0:
         raise ParameterError("q0", q0.tolist(), f"shape ({robot.nq},) with phi = 0 (the paper's "
@@ -109,8 +109,6 @@ def disturbance_scales(robot: MobileManipulator, q0: np.ndarray
                        ) -> tuple[np.ndarray, np.ndarray]:
     """Per axis of ``robot`` (nv,): the paper's axis whose disturbance it takes, and the factor
     ``D_bar_jj(robot, q0) / D_bar_jj(paper, Q0)`` that scales it (module docstring)."""
-    from mobman_pin.scenarios.paper import Q0
-
     inertia = np.diag(robot.reduced_mass(np.asarray(q0, dtype=float)))
     reference = np.diag(_paper_robot("table2").reduced_mass(np.array(Q0)))
     axes = np.arange(robot.nv)
@@ -135,8 +133,6 @@ def disturbance(robot: MobileManipulator, q0: np.ndarray, scale: float = 1.0) ->
 
 def cartesian_path(scenario: str, robot: MobileManipulator, q0: np.ndarray) -> SinusoidalPath:
     """The eq 45 (scenario3) or eq 46 (scenario4) path moved by h(q0) - h_paper(Q0)."""
-    from mobman_pin.scenarios.paper import Q0, get_scenario
-
     spec = get_scenario(scenario)
     if spec.kind != "cartesian":
         raise ParameterError("scenario", scenario, "scenario3 or scenario4 (Cartesian)")
@@ -149,12 +145,10 @@ def cartesian_path(scenario: str, robot: MobileManipulator, q0: np.ndarray) -> S
 def mass_factors(robot: MobileManipulator, fraction: float, seed: int) -> np.ndarray:
     """One factor per body of ``robot``'s Pinocchio model (njoints,), each uniform in
     [1 - fraction, 1 + fraction], drawn from ``seed`` in the model's joint order; deterministic."""
-    from mobman_pin.sim.loop import _seed
-
     if isinstance(fraction, bool) or not isinstance(fraction, (int, float)) \
             or not 0 <= fraction < 1:
         raise ParameterError("mismatch", fraction, "a fraction in [0, 1)")
-    rng = np.random.default_rng(_seed(seed))
+    rng = np.random.default_rng(check_seed(seed))
     return np.array([1 + rng.uniform(-fraction, fraction) for _ in range(robot.model.njoints)])
 
 

@@ -1,7 +1,7 @@
 """Gain files: the built-in controllers' gains from a TOML file (``mobman run --gains FILE``).
 
 One table per controller (pd, gpi, bspline), each key a keyword argument of that controller's
-class (:func:`~mobman_pin.scenarios.paper.controller_options`), each value a number (every axis) or
+class (:func:`~mobman_pin.sim.run.controller_options`), each value a number (every axis) or
 one number per axis in the order linear, angular, q1, ..., qn (five on the paper's robot, ten on
 TIAGo; :func:`check_gains` checks the count against the robot)::
 
@@ -31,7 +31,7 @@ else:  # pragma: no cover
 from mobman_pin.controllers import AXES, CONTROLLERS
 from mobman_pin.errors import ParameterError
 from mobman_pin.robot.model import MobileManipulator
-from mobman_pin.scenarios.paper import controller_options, make_controller
+from mobman_pin.sim.run import controller_options, make_controller
 
 __all__ = ["load_gains", "check_gains"]
 

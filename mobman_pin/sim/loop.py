@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from mobman_pin._values import check_positive, check_seed
 from mobman_pin.sim import compiled as _compiled
 from mobman_pin.controllers.base import Controller, ControlOutput, Measurement, ReferenceSample
 from mobman_pin.scenarios.disturbances import (
@@ -48,14 +49,13 @@ from mobman_pin.errors import DivergenceError, ParameterError
 from mobman_pin.sim.kinematic_loop import KinematicLoop
 from mobman_pin.robot.model import MobileManipulator
 from mobman_pin.scenarios.references import BezierReference, JointReference, SinusoidalPath
-from mobman_pin.results.result import JointLimits, Result, RunningMetrics
+from mobman_pin.results.result import MAX_TICKS, JointLimits, Result, RunningMetrics
+from mobman_pin.sim.options import ENGINES, Actuation, Integration, Sensing
+from mobman_pin.robot.registry import load_robot
+from mobman_pin.sim.plant import Plant, ReducedPlant
 
 __all__ = ["simulate", "ENGINES"]
 
-#: The engine choices of :func:`simulate`.
-ENGINES = ("auto", "compiled", "python")
-#: Most control periods one run may take (~28 h of simulated time at 1 ms).
-MAX_TICKS = 100_000_000
 #: Most plant RK4 steps (ticks x substeps) one run may take.
 MAX_PLANT_STEPS = 400_000_000
 #: Shortest control period [s].
@@ -64,20 +64,6 @@ MIN_DT = 1e-6
 CHUNK_TICKS = 2000
 
 _BUILTIN_DISTURBANCES = (NoDisturbance, Sinusoid, Step, SinusoidBank)
-
-
-def _seed(seed: object) -> int:
-    """A seed for numpy's generators: an integer >= 0."""
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ParameterError("seed", seed, "an integer >= 0")
-    return int(seed)
-
-
-def _positive(name: str, value: float, unit: str = "[s]") -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-            or value <= 0:
-        raise ParameterError(name, value, f"a finite number > 0 {unit}")
-    return float(value)
 
 
 def _vector(name: str, value: float | Sequence[float] | np.ndarray, size: int,
@@ -107,41 +93,45 @@ def _saturation(value: float | Sequence[float] | np.ndarray, size: int) -> np.nd
     return array
 
 
-def simulate(plant: MobileManipulator, controller: Controller,
-             reference: JointReference | KinematicLoop, *, duration: float, dt: float = 1e-3,
-             substeps: int = 1, q0: Sequence[float] | np.ndarray | None = None,
+def simulate(plant: MobileManipulator | Plant, controller: Controller,
+             reference: JointReference | KinematicLoop, *, duration: float,
+             q0: Sequence[float] | np.ndarray | None = None,
              v0: Sequence[float] | np.ndarray | None = None,
-             disturbance: Disturbance | None = None,
-             noise_std: float | Sequence[float] = 0.0,
-             saturation: float | Sequence[float] | None = None, seed: int = 0,
-             record_period: float = 0.01, velocity_limit: float = 100.0,
-             progress: bool | None = None, scenario: str = "custom",
-             engine: str = "auto") -> Result:
+             disturbance: Disturbance | None = None, seed: int = 0,
+             sensing: Sensing | None = None, actuation: Actuation | None = None,
+             integration: Integration | None = None, progress: bool | None = None,
+             scenario: str = "custom") -> Result:
     """Simulate a closed loop; returns a :class:`~mobman_pin.results.result.Result`.
 
     Args:
-        plant: the simulated robot (its parameters may differ from the controller's model).
+        plant: the simulated robot on the reduced plant (its parameters may differ from the
+            controller's model), or a plant kind of :mod:`mobman_pin.sim.plant` (its ``robot``
+            None: the controller's model).
         controller: any :class:`~mobman_pin.controllers.base.Controller`.
         reference: a joint-space reference p*(t), or a :class:`KinematicLoop` (eq 42).
-        duration: simulated time [s]; dt: control period [s] (<= duration).
-        substeps: RK4 sub-steps of the plant per control period.
+        duration: simulated time [s] (>= the control period).
         q0, v0: initial configuration (nq,) and velocity (nv,) (default zero).
         disturbance: tau_d(t) (nv,) [N, N m] acting on the plant (eq 18).
-        noise_std: standard deviation of Gaussian noise on every measured position (and
-            velocity), a number or nv [m, rad (/s)].
-        saturation: symmetric limits |tau_i| <= saturation_i [N, N m] (inf: none), or None;
-            ``[inf, inf, *plant.effort_limits]`` applies the URDF's effort limits.
         seed: seed of the measurement noise.
-        record_period: time between recorded samples [s] (metrics use every tick).
-        velocity_limit: |v_i| beyond which the run counts as diverged [m/s, rad/s].
+        sensing: :class:`~mobman_pin.sim.options.Sensing` (noise); default none.
+        actuation: :class:`~mobman_pin.sim.options.Actuation` (limits); default none;
+            ``saturation=[inf, inf, *plant.effort_limits]`` applies the URDF's effort limits.
+        integration: :class:`~mobman_pin.sim.options.Integration` (dt 1 ms, RK4 sub-steps,
+            engine, record period, divergence bound); the result's ``engine`` says which ran
+            (``"compiled"``, ``"hybrid"`` or ``"python"``, see the module docstring).
         progress: show a progress bar; default: only when standard error is a terminal.
         scenario: label stored in the result.
-        engine: ``"auto"``, ``"compiled"`` or ``"python"`` (see the module docstring); the
-            result's ``engine`` says which ran (``"compiled"``, ``"hybrid"`` or ``"python"``).
     """
+    kind, plant = _plant_kind(plant, controller)
+    sensing = _option(sensing, Sensing, "sensing")
+    actuation = _option(actuation, Actuation, "actuation")
+    integration = _option(integration, Integration, "integration")
+    dt, substeps, engine = integration.dt, integration.substeps, integration.engine
+    record_period, velocity_limit = integration.record_period, integration.velocity_limit
+    noise_std, saturation = sensing.noise_std, actuation.saturation
     nq, nv = plant.nq, plant.nv
-    duration = _positive("duration", duration)
-    dt = _positive("dt", dt)
+    duration = check_positive("duration", duration)
+    dt = check_positive("dt", dt)
     if dt > duration:
         raise ParameterError("dt", dt, f"<= duration = {duration} s")
     if dt < MIN_DT:
@@ -156,10 +146,13 @@ def simulate(plant: MobileManipulator, controller: Controller,
         raise ParameterError("substeps", substeps, f"<= {MAX_PLANT_STEPS // n_ticks} for "
                              f"{n_ticks} control periods (at most {MAX_PLANT_STEPS:.0e} plant "
                              "steps a run)")
-    record_period = _positive("record_period", record_period)
-    velocity_limit = _positive("velocity_limit", velocity_limit, "[m/s, rad/s]")
+    record_period = check_positive("record_period", record_period)
+    velocity_limit = check_positive("velocity_limit", velocity_limit, "[m/s, rad/s]")
     q = _vector("q0", np.zeros(nq) if q0 is None else q0, nq)
     v = _vector("v0", np.zeros(nv) if v0 is None else v0, nv)
+    if (np.abs(v) > velocity_limit).any():  # such a run has diverged before its first tick
+        raise ParameterError("v0", v.tolist(), f"|v0_i| <= velocity_limit = {velocity_limit:g} "
+                             "[m/s, rad/s]")
     noise = _vector("noise_std", noise_std, nv, minimum=0.0)
     limits = None if saturation is None else _saturation(saturation, nv)
     if not isinstance(controller, Controller):
@@ -171,9 +164,10 @@ def simulate(plant: MobileManipulator, controller: Controller,
     if disturbance is not None and not isinstance(disturbance, Disturbance):
         raise ParameterError("disturbance", type(disturbance).__name__,
                              "a Disturbance (FunctionDisturbance wraps a function) or None")
-    chosen = _choose_engine(engine, plant, controller, reference, disturbance)
+    _check_pairing(plant, controller, reference)
+    chosen = _choose_engine(engine, kind, plant, controller, reference, disturbance)
 
-    rng = np.random.default_rng(_seed(seed))
+    rng = np.random.default_rng(check_seed(seed))
     stride = max(1, int(round(record_period / dt)))
     controller.reset(dt)
     if cartesian:
@@ -184,9 +178,10 @@ def simulate(plant: MobileManipulator, controller: Controller,
     if chosen == "compiled":
         loop: _PythonLoop | _CompiledLoop = _CompiledLoop(plant, controller, reference)
     else:
-        stepper = (_compiled.plant(plant).advance if chosen == "hybrid"
-                   else _PythonPlant(plant).advance)
-        loop = _PythonLoop(plant, controller, reference, stepper)
+        stepper = kind.stepper(plant, chosen)
+        if hasattr(stepper, "reset"):
+            stepper.reset(x)
+        loop = _PythonLoop(plant, controller, reference, stepper.advance)
     recorder = Result.recorder(n_ticks // stride + 1, cartesian=cartesian,
                                diagnostics=controller.diagnostics, nq=nq, nv=nv)
     metrics = RunningMetrics(cartesian=cartesian, size=nv, limits=JointLimits(
@@ -194,7 +189,8 @@ def simulate(plant: MobileManipulator, controller: Controller,
     show = sys.stderr.isatty() if progress is None else progress
     bar = _progress_bar(n_ticks, show, f"{scenario}/{controller.name}")
     labels = dict(scenario=scenario, controller=controller.name, dt=dt, params=_label(controller),
-                  plant_params=_label(plant), engine=chosen, units=plant.axis_units)
+                  plant_params=_label(plant), engine=chosen, units=plant.axis_units,
+                  plant=kind.settings())
     started = time.perf_counter()
     try:
         for k0 in range(0, n_ticks + 1, CHUNK_TICKS):
@@ -219,6 +215,46 @@ def simulate(plant: MobileManipulator, controller: Controller,
         loop.finish()
     return recorder.finish(duration=n_ticks * dt, wall_time_s=time.perf_counter() - started,
                            running=metrics, **labels)
+
+
+def _plant_kind(plant: MobileManipulator | Plant, controller: Controller
+                ) -> tuple[Plant, MobileManipulator]:
+    """The plant kind and the robot it simulates (a kind without a robot simulates the
+    controller's model, with its mismatch drawn)."""
+    if isinstance(plant, MobileManipulator):
+        return ReducedPlant(), plant
+    if not isinstance(plant, Plant):
+        raise ParameterError("plant", type(plant).__name__, "a MobileManipulator or a plant "
+                             "kind of mobman_pin.sim.plant (ReducedPlant, ContactPlant)")
+    model = getattr(controller, "model", None)
+    if isinstance(model, MobileManipulator):
+        return plant, plant.model(model)
+    if plant.robot is None:
+        raise ParameterError("plant.robot", None, "a robot, for a controller without a model")
+    return plant, plant.model(load_robot(plant.robot))
+
+
+def _option(value: object, kind: type, field: str):
+    """An option object (``kind()`` when None), or ParameterError naming ``field``."""
+    if value is None:
+        return kind()
+    if not isinstance(value, kind):
+        raise ParameterError(field, type(value).__name__, f"a {kind.__name__}(...) or None")
+    return value
+
+
+def _check_pairing(plant: MobileManipulator, controller: Controller,
+                   reference: JointReference | KinematicLoop) -> None:
+    """The controller's model and the kinematic loop's are given the plant's measurements
+    (nq, nv): a model of another size is refused here, before either engine starts, with the
+    same line on both (model-plant mismatch of parameters is fine: sizes must agree)."""
+    for field, owner in (("controller.model", controller), ("reference.model", reference)):
+        model = getattr(owner, "model", None)
+        if isinstance(model, MobileManipulator) and (model.nq, model.nv) != (plant.nq, plant.nv):
+            raise ParameterError(field, f"{_label(owner)} (nv = {model.nv}, axes "
+                                 f"{', '.join(model.axes)})", f"a model of the plant's size, "
+                                 f"nv = {plant.nv} ({_label(plant)}, axes "
+                                 f"{', '.join(plant.axes)})")
 
 
 # -- the engine choice -------------------------------------------------------------------------
@@ -246,13 +282,19 @@ def _builtin_disturbance(disturbance: Disturbance) -> bool:
     return type(disturbance) in _BUILTIN_DISTURBANCES
 
 
-def _choose_engine(engine: str, plant: MobileManipulator, controller: Controller,
+def _choose_engine(engine: str, kind: Plant, plant: MobileManipulator, controller: Controller,
                    reference: JointReference | KinematicLoop, disturbance: Disturbance | None
                    ) -> str:
     """``"compiled"``, ``"hybrid"`` or ``"python"`` for the requested ``engine``."""
     if engine not in ENGINES:
         raise ParameterError("engine", engine, f"one of {', '.join(ENGINES)}")
     if engine == "python" or (engine == "auto" and not _compiled.available()):
+        return "python"
+    if not kind.compiled:
+        if engine == "compiled":
+            raise ParameterError("engine", "compiled", "a plant the compiled core can run",
+                                 hint=f"the {kind.kind} plant runs in the Python loop: use "
+                                 "engine='auto' or 'python'")
         return "python"
     _compiled.require()
     why = _compiled.unsupported(plant)
@@ -323,7 +365,12 @@ def _sampled(source: Any, ts: np.ndarray, shape: tuple[int, ...], field: str
     """(value, first, second derivative) at ``ts``: the built-ins vectorised, a user's own
     reference called once per tick, each value checked."""
     if type(source) in (BezierReference, SinusoidalPath):
-        return source.sample(ts)
+        parts = source.sample(ts)
+        if any(np.shape(part) != (ts.size, *shape) for part in parts):
+            raise ParameterError(field, f"{type(source).__name__} of shape "
+                                 f"{np.shape(parts[0])[1:]}", f"values of shape {shape}, one "
+                                 "per axis of the plant")
+        return parts
     rows = [_checked_triple(source.evaluate(t), shape, field, t) for t in ts.tolist()]
     return tuple(np.array(part) for part in zip(*rows))  # type: ignore[return-value]
 
@@ -388,35 +435,6 @@ class _Chunk:
         self.h = self.h_ref = self.ee_error = None
         if cartesian:
             self.h, self.h_ref, self.ee_error = (np.zeros((n, 3)) for _ in range(3))
-
-
-class _PythonPlant:
-    """The plant's RK4 step in numpy (the reference the compiled ``Plant`` is tested against)."""
-
-    def __init__(self, plant: MobileManipulator) -> None:
-        self.fd = plant._forward_dynamics  # inputs were checked by simulate()
-        self.lp = plant.description.l_p
-        self.nq, self.nv = plant.nq, plant.nv
-
-    def f(self, x: np.ndarray, tau: np.ndarray, tau_d: np.ndarray) -> np.ndarray:
-        """dx/dt: q̇ = S(q) v (eq 16), v̇ of eq 18, ṗ_ml = u."""
-        nq, nv = self.nq, self.nv
-        q, v = x[:nq], x[nq:nq + nv]
-        c, s = math.cos(q[2]), math.sin(q[2])
-        u, w = v[0], v[1]
-        return np.concatenate([[c * u - self.lp * s * w, s * u + self.lp * c * w, w],
-                               v[2:], self.fd(q, v, tau, tau_d), [u]])
-
-    def advance(self, x: np.ndarray, tau: np.ndarray, tau_d: np.ndarray, substeps: int,
-                h: float) -> None:
-        """``substeps`` RK4 steps of h, in place; tau_d (2 substeps + 1, nv) at t + m h / 2."""
-        for j in range(substeps):
-            d0, d_mid, d1 = tau_d[2 * j], tau_d[2 * j + 1], tau_d[2 * j + 2]
-            k1 = self.f(x, tau, d0)
-            k2 = self.f(x + (0.5 * h) * k1, tau, d_mid)
-            k3 = self.f(x + (0.5 * h) * k2, tau, d_mid)
-            k4 = self.f(x + h * k3, tau, d1)
-            x += (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
 
 
 class _PythonLoop:
@@ -503,10 +521,10 @@ class _CompiledLoop:
             velocity_limit: float, limits: np.ndarray | None, sample: _Sample, out: _Chunk
             ) -> tuple[int, int, int, float]:
         substeps = sample.tau_d.shape[1] // 2
-        return _compiled._core.run_chunk(
+        return _compiled.run_chunk(
             self.core_plant, self.core_controller, self.core_loop, dt=self.controller.dt,
             substeps=substeps, n_ticks=n_ticks, stride=stride, velocity_limit=velocity_limit,
-            saturation=np.zeros(0) if limits is None else limits, k0=k0, n=n, x=x,
+            saturation=limits, k0=k0, n=n, x=x,
             reference=sample.reference, tau_d=sample.tau_d, noise=sample.noise, q=out.q,
             v=out.v, p=out.p, p_ref=out.p_ref, tau=out.tau, diagnostics=out.diagnostics,
             h=out.h, h_ref=out.h_ref, ee_error=out.ee_error)

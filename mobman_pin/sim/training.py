@@ -30,12 +30,12 @@ from pathlib import Path
 
 import numpy as np
 
+from mobman_pin.sim.options import Integration
 from mobman_pin.scenarios import carry_over as robot_scenarios
 from mobman_pin.controllers.adaptive_gpi import TRAINED_WEIGHTS, AdaptiveGPI
 from mobman_pin.scenarios.disturbances import Sinusoid, SumDisturbance
 from mobman_pin.errors import ParameterError
 from mobman_pin.robot.model import MobileManipulator
-from mobman_pin.robot.params import RobotParams
 from mobman_pin.scenarios.references import BezierReference
 from mobman_pin.scenarios.paper import P0, Q0
 from mobman_pin.sim.loop import ENGINES, simulate
@@ -99,16 +99,15 @@ def random_episode(rng: np.random.Generator, duration: float,
 
 
 def train_offline(out: str | Path, *, robot: str | Path | MobileManipulator | None = None,
-                  params: str | Path | RobotParams | None = None, episodes: int = 12,
+                  episodes: int = 12,
                   duration: float = 20.0, seed: int = 0, dt: float = 1e-3,
                   engine: str = "auto") -> Path:
     """Train the adaptive controller's network on random episodes; write its weights to ``out``.
 
     Args:
         out: the .npz file to write (its folder must exist).
-        robot: a robot of the registry (:func:`mobman_pin.load_robot`: a name or a .toml/.urdf
-            file) or a MobileManipulator; None: the paper's robot of ``params``.
-        params: the paper's parameter set (default table2); not with ``robot``.
+        robot: any robot of :func:`mobman_pin.load_robot` (a name, a .toml/.urdf file, a
+            RobotParams or a MobileManipulator); None: the paper's robot, Table 2.
         episodes: closed-loop runs; duration: length of each [s]; seed: of the random episodes.
         dt: control period [s]; engine: of :func:`~mobman_pin.sim.loop.simulate`.
 
@@ -124,13 +123,7 @@ def train_offline(out: str | Path, *, robot: str | Path | MobileManipulator | No
                              f"{MAX_EPISODE:g}] s (two moves per axis must fit)")
     if engine not in ENGINES:
         raise ParameterError("engine", engine, f"one of {', '.join(ENGINES)}")
-    if robot is not None and params is not None:
-        raise ParameterError("params", params, "None with robot (the robot carries its "
-                             "parameters)")
-    if robot is None:
-        model = MobileManipulator.from_params(params or "table2")
-    else:
-        model = robot if isinstance(robot, MobileManipulator) else load_robot(robot)
+    model = load_robot("table2" if robot is None else robot)
     rng = np.random.default_rng(seed)
     out = Path(out)
     if not out.absolute().parent.is_dir():  # before the training, not after it
@@ -142,8 +135,8 @@ def train_offline(out: str | Path, *, robot: str | Path | MobileManipulator | No
         for episode in range(episodes):
             controller = AdaptiveGPI(model, weights=weights)
             reference, disturbance = random_episode(rng, duration, model)
-            simulate(model, controller, reference, duration=duration, dt=dt, q0=q0,
-                     disturbance=disturbance, record_period=duration, progress=False,
-                     scenario=f"training-{episode}", engine=engine)
+            simulate(model, controller, reference, duration=duration, q0=q0,
+                     disturbance=disturbance, progress=False, scenario=f"training-{episode}",
+                     integration=Integration(dt=dt, engine=engine, record_period=duration))
             weights = controller.network.save(Path(scratch) / f"episode{episode}.npz")
         return controller.network.save(out)

@@ -45,23 +45,23 @@ def _simulate(settings: SweepSettings, draw: RunDraw, controller: str,
               weights_file: str | None):
     """The run's Result (or raises DivergenceError): run_scenario with the drawn plant,
     disturbance and noise seed, on the settings' engine."""
-    from mobman_pin.scenarios.disturbances import NoDisturbance
     from mobman_pin.scenarios.carry_over import scale_masses
-    from mobman_pin.scenarios.paper import run_scenario
+    from mobman_pin.scenarios.disturbances import NoDisturbance
+    from mobman_pin.sim.options import Integration, Sensing
+    from mobman_pin.sim.run import run_scenario
 
     if settings.robot is None:
-        models: dict[str, Any] = {"params": settings.params, "plant_params": draw.plant}
+        models: dict[str, Any] = {"robot": settings.params, "plant": draw.plant}
     else:
         robot = sweep_robot(settings)
         models = {"robot": robot, "plant": scale_masses(
             robot, np.array(draw.plant), f"{settings.uncertainty:g}@run{draw.run}")}
     return run_scenario(settings.scenario, controller=controller, **models,
-                        seed=draw.noise_seed, duration=settings.duration, dt=settings.dt,
-                        noise_std=settings.noise_std,
+                        seed=draw.noise_seed, duration=settings.duration,
                         disturbance=draw.disturbance or NoDisturbance(len(axes(settings))),
-                        progress=False,
-                        gains=_gains(settings, controller, weights_file) or None,
-                        engine=settings.engine)
+                        progress=False, gains=_gains(settings, controller, weights_file) or None,
+                        sensing=Sensing(noise_std=settings.noise_std),
+                        integration=Integration(dt=settings.dt, engine=settings.engine))
 
 
 def _row_head(settings: SweepSettings, run: int, controller: str, draw: RunDraw

@@ -75,7 +75,7 @@ def _load_folder(out: Path) -> _Folder | None:
 
 
 def _write_folder(out: Path, folder: _Folder) -> None:
-    from mobman_pin import __version__
+    from mobman_pin._version import __version__
 
     atomic_write_text(out / _SETTINGS_FILE, json.dumps(
         {"format": _FORMAT, "mobman_pin": __version__, "settings": folder.settings.to_dict(),

@@ -37,7 +37,7 @@ def animate(result: Result, *, robot: MobileManipulator | None = None, speed: fl
     """Replay a run in meshcat, as an animation that the browser plays.
 
     Args:
-        result: the run (from :func:`~mobman_pin.scenarios.paper.run_scenario`, or
+        result: the run (from :func:`~mobman_pin.sim.run.run_scenario`, or
             :meth:`Result.load`).
         robot: the robot to draw (default: :func:`robot_for` (result)).
         speed: playback speed [x real time] (2: twice as fast).
@@ -67,7 +67,7 @@ def live(scenario: str, *, controller: str = "bspline", duration: float | None =
     which runs the scenario carried over to it (:mod:`mobman_pin.scenarios.carry_over`); None: the
     scenario's own robot (the paper's).
 
-    The simulator is :func:`~mobman_pin.scenarios.paper.run_scenario`, unchanged: the controller is
+    The simulator is :func:`~mobman_pin.sim.run.run_scenario`, unchanged: the controller is
     wrapped in an observer (a :class:`~mobman_pin.controllers.base.Controller` that calls the
     real one), which sees every tick's measured q and p and, every ``speed / fps`` simulated
     seconds, places the robot in the viewer, sleeping when the simulation runs ahead of
@@ -79,7 +79,8 @@ def live(scenario: str, *, controller: str = "bspline", duration: float | None =
     from mobman_pin.controllers.base import Controller
     from mobman_pin.robot.model import MobileManipulator
     from mobman_pin.robot.registry import load_robot
-    from mobman_pin.scenarios.paper import get_scenario, make_controller, run_scenario
+    from mobman_pin.scenarios.paper import get_scenario
+    from mobman_pin.sim.run import make_controller, run_scenario
 
     spec = get_scenario(scenario)
     speed = _check_positive("speed", speed, "(x real time)")

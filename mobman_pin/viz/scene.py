@@ -47,7 +47,13 @@ _MIN_RADIUS = 0.75
 
 
 def robot_for(result: Result) -> MobileManipulator:
-    """The robot that a result simulated, rebuilt from its ``plant_params`` label.
+    """The robot that a result simulated.
+
+    A run of :func:`~mobman_pin.sim.run.run_scenario` records its robot (``result.robot``: the
+    registered name or the file path it was asked for, and its model's digest) and its plant
+    (another robot, a mismatch draw): the simulated robot is rebuilt from those, and a robot
+    file that is missing or changed since the run is one ParameterError naming it. Older runs
+    and runs of :func:`~mobman_pin.sim.loop.simulate` carry only labels, read as follows.
 
     ``"table2"``, ``"table3"``: that set. A perturbed label ``"NAME~FRACTION@SEED"`` (written by
     :func:`~mobman_pin.scenarios.paper.perturb_params`) is drawn again from the same seed, so the drawn
@@ -62,6 +68,8 @@ def robot_for(result: Result) -> MobileManipulator:
     from mobman_pin.robot.registry import ROBOT_NAMES, load_robot
     from mobman_pin.scenarios.paper import SCENARIOS, perturb_params
 
+    if result.robot is not None and _loadable(result.robot):
+        return _recorded_robot(result)
     label = str(result.plant_params)
     base, _, perturbation = label.partition("~")
     candidates: list[Callable[[], MobileManipulator]] = []
@@ -129,6 +137,39 @@ def mesh_roots(robot: MobileManipulator | None = None) -> tuple[Path, ...]:
 
         roots.append(example_robot_data_dir().resolve().parent)
     return tuple(roots)
+
+
+def _loadable(label: str) -> bool:
+    """Whether a recorded robot label names what :func:`~mobman_pin.robot.registry.load_robot`
+    loads (a registered name, a parameter set, a robot file); a robot given as an object is
+    recorded by its model's name, which is not."""
+    from mobman_pin.robot.params import NAMED_PARAMS
+    from mobman_pin.robot.registry import ROBOT_NAMES
+
+    return (label in ROBOT_NAMES or label.partition(":")[0] in NAMED_PARAMS
+            or label.endswith((".toml", ".urdf")))
+
+
+def _recorded_robot(result: Result) -> MobileManipulator:
+    """The simulated robot of a run that recorded its robot and plant (see :func:`robot_for`)."""
+    from mobman_pin.robot.registry import load_robot
+    from mobman_pin.sim.plant import Mismatch
+
+    robot = load_robot(str(result.robot))
+    if result.robot_digest is not None and robot.digest() != result.robot_digest:
+        raise ParameterError("robot", result.robot, f"the robot the run was made with (model "
+                             f"digest {result.robot_digest})", hint=f"it has changed since: its "
+                             f"digest is now {robot.digest()}; run the scenario again")
+    plant = result.plant or {}
+    if isinstance(plant.get("robot"), str):
+        robot = load_robot(plant["robot"])
+    mismatch = plant.get("mismatch")
+    if isinstance(mismatch, dict):
+        robot = Mismatch(mismatch.get("fraction"), mismatch.get("seed")).apply(robot)
+    if robot.nq != np.shape(result.q)[1]:
+        raise ParameterError("robot", result.robot, f"a robot of {np.shape(result.q)[1]} "
+                             f"coordinates, as the run's q (it has {robot.nq})")
+    return robot
 
 
 def _package_dirs(robot: MobileManipulator) -> list[str]:

@@ -1,0 +1,179 @@
+"""One call to run a scenario: which robot the controllers model, which plant is simulated.
+
+``run_scenario(name, robot=..., plant=...)`` is the one path for every robot: the paper's
+robot (``table2``, ``table3``, a parameter file) runs the paper's scenarios exactly
+(:mod:`mobman_pin.scenarios.paper`); any other robot the same scenarios carried over by the
+rules of :mod:`mobman_pin.scenarios.carry_over`. ``plant=`` says what is simulated
+(:mod:`mobman_pin.sim.plant`): default the robot itself; options come grouped
+(:mod:`mobman_pin.sim.options`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from mobman_pin.controllers import CONTROLLERS, AdaptiveGPI, Controller
+from mobman_pin.controllers.adaptive_gpi import TRAINED_WEIGHTS
+from mobman_pin.errors import DivergenceError, ParameterError
+from mobman_pin.results.result import Result
+from mobman_pin.robot.model import MobileManipulator
+from mobman_pin.robot.registry import RobotSpec, load_robot, robot_label
+from mobman_pin.scenarios import carry_over
+from mobman_pin.scenarios.disturbances import Disturbance
+from mobman_pin.scenarios.paper import get_scenario, model_difference
+from mobman_pin.sim.kinematic_loop import KinematicLoop
+from mobman_pin.sim.loop import simulate
+from mobman_pin.sim.options import Actuation, Integration, Sensing
+from mobman_pin.sim.plant import PlantSpec, resolve_plant
+
+__all__ = ["run_scenario", "make_controller", "controller_options"]
+
+
+def make_controller(name: str, model: MobileManipulator, **gains: Any) -> Controller:
+    """A built-in controller by name (pd, gpi, bspline) on a nominal model.
+
+    ``gains`` are the controller class's keyword arguments (:func:`controller_options` lists
+    them); an unknown one raises ParameterError naming it. Unless ``weights`` or the nominal
+    omega, zeta, p are given, ``bspline`` on the paper's robot starts from the shipped
+    offline-trained weights (:data:`~mobman_pin.controllers.adaptive_gpi.TRAINED_WEIGHTS`),
+    which were trained for the default omega, zeta, p; on any other robot from the
+    controller's own default.
+    """
+    if name not in CONTROLLERS:
+        raise ParameterError("controller", name, f"one of {', '.join(CONTROLLERS)}")
+    allowed = controller_options(name)
+    for key in gains:
+        if key not in allowed:
+            raise ParameterError(f"{name}.{key}", gains[key],
+                                 f"a gain of {name}: one of {', '.join(allowed)}")
+    if (name == AdaptiveGPI.name and carry_over.is_paper_robot(model)
+            and not {"weights", "omega", "zeta", "p"} & gains.keys()):
+        gains = {**gains, "weights": TRAINED_WEIGHTS}  # trained on the paper's robot only
+    return CONTROLLERS[name](model, **gains)
+
+
+def controller_options(name: str) -> tuple[str, ...]:
+    """The keyword arguments of a built-in controller's constructor (its gains, and
+    ``weights`` for bspline), e.g. ``("kp", "kd")`` for pd."""
+    if name not in CONTROLLERS:
+        raise ParameterError("controller", name, f"one of {', '.join(CONTROLLERS)}")
+    parameters = inspect.signature(CONTROLLERS[name].__init__).parameters.values()
+    return tuple(p.name for p in parameters if p.kind is inspect.Parameter.KEYWORD_ONLY)
+
+
+def run_scenario(name: str, *, robot: RobotSpec | None = None, plant: PlantSpec = None,
+                 controller: str | Controller = "bspline",
+                 gains: Mapping[str, Any] | None = None, duration: float | None = None,
+                 seed: int = 0, disturbance: Disturbance | None = None,
+                 disturbance_scale: float = 1.0, sensing: Sensing | None = None,
+                 actuation: Actuation | None = None, integration: Integration | None = None,
+                 null_space_gain: float = 0.0, progress: bool | None = None) -> Result:
+    """Run one of the paper's scenarios.
+
+    Args:
+        name: scenario1 .. scenario4.
+        robot: what the controllers model: a registered name (``table2``, ``table3``,
+            ``tiago``, ``table2+panda``, ...), a ``.toml`` (robot description or parameter
+            set) or ``.urdf`` file, a RobotParams or a MobileManipulator
+            (:func:`~mobman_pin.robot.registry.load_robot`); None: the scenario's parameter
+            set (Table 2; Table 3 for scenario 4). The paper's robot runs the paper's
+            scenarios; any other robot the same scenarios carried over.
+        plant: what is simulated (:mod:`mobman_pin.sim.plant`): None, the robot itself;
+            another robot of the same joints; ``Mismatch(fraction, seed)``; or a plant kind
+            (``ReducedPlant(...)``, the contact plant).
+        controller: a built-in name (pd, gpi, bspline) or a Controller instance (which holds
+            its own model).
+        gains: keyword arguments of a built-in controller (e.g. ``{"kp": [400, 400, 900,
+            900, 900]}`` for pd, ``{"weights": "my.npz"}`` for bspline; see
+            :func:`make_controller`); not allowed with a Controller instance.
+        duration: shorten or extend the run [s] (default: the scenario's).
+        seed: seed of the measurement noise.
+        disturbance: replaces the scenario's disturbance (e.g. a sweep's random draw;
+            ``NoDisturbance()`` to switch it off); None keeps the scenario's.
+        disturbance_scale: multiplies the scenario's disturbances (eqs 36-40).
+        sensing, actuation, integration: the run's options (:mod:`mobman_pin.sim.options`);
+            ``Actuation(saturation="urdf")`` keeps each arm joint within its URDF effort
+            limit, the base free.
+        null_space_gain: k0 of the kinematic loop's null-space joint centring (Cartesian
+            scenarios; :class:`~mobman_pin.sim.kinematic_loop.KinematicLoop`) [rad²/s]; 0
+            (default) is eq 42 as the paper has it.
+
+    The result records the robot (``robot``: the name or path as given, ``robot_digest``) and
+    the plant (``plant``: kind and settings), so that viewing and replaying it needs nothing
+    more.
+    """
+    scenario = get_scenario(name)
+    spec = scenario.params if robot is None else robot
+    nominal = load_robot(spec)
+    kind = resolve_plant(plant)
+    plant_model = kind.model(nominal)
+    paper = carry_over.is_paper_robot(nominal)
+    if paper:
+        q0: Any = scenario.q0
+        path = scenario.path() if scenario.kind == "cartesian" else None
+        joint_reference = scenario.joint_reference if scenario.kind == "joint" else None
+        scenario_disturbance = scenario.disturbance(disturbance_scale)
+    else:
+        q0 = nominal.home()
+        path = (carry_over.cartesian_path(name, nominal, q0)
+                if scenario.kind == "cartesian" else None)
+        joint_reference = (lambda: carry_over.joint_reference(name, nominal, q0)) \
+            if scenario.kind == "joint" else None
+        scenario_disturbance = (carry_over.disturbance(nominal, q0, disturbance_scale)
+                                if scenario.disturbed else None)
+    if gains and isinstance(controller, Controller):
+        raise ParameterError("gains", dict(gains), "None with a Controller instance (it holds "
+                             "its own gains)")
+    ctrl = (controller if isinstance(controller, Controller)
+            else make_controller(controller, nominal, **(gains or {})))
+    if null_space_gain and path is None:
+        raise ParameterError("null_space_gain", null_space_gain, "0 in a joint-space scenario "
+                             "(the kinematic loop of scenarios 3-4 has the null-space term)")
+    reference = (KinematicLoop(nominal, path, kp=scenario.kp, k0=null_space_gain)
+                 if path is not None else joint_reference())
+    actuation = _urdf_limits(actuation, plant_model)
+    try:
+        result = simulate(dataclasses.replace(kind, robot=plant_model, mismatch=None), ctrl,
+                          reference,
+                          duration=scenario.duration if duration is None else duration,
+                          q0=q0, disturbance=(scenario_disturbance if disturbance is None
+                                              else disturbance),
+                          seed=seed, sensing=sensing, actuation=actuation,
+                          integration=integration, progress=progress, scenario=name)
+    except DivergenceError as exc:
+        if paper and plant_model.params is not None:
+            _name_likely_cause(exc, plant_model, nominal)
+        raise
+    return dataclasses.replace(result, since=scenario.since, robot=robot_label(spec),
+                               robot_digest=nominal.digest(), plant=kind.settings())
+
+
+def _urdf_limits(actuation: Actuation | None, plant: MobileManipulator) -> Actuation | None:
+    """``Actuation(saturation="urdf")`` as numbers: each arm joint within its URDF effort
+    limit, the base axes free."""
+    if actuation is None or not isinstance(actuation.saturation, str):
+        return actuation
+    if actuation.saturation != "urdf":
+        raise ParameterError("saturation", actuation.saturation,
+                             "urdf, a number or one per axis")
+    return dataclasses.replace(actuation, saturation=np.concatenate(
+        [[np.inf, np.inf], plant.effort_limits]))
+
+
+def _name_likely_cause(exc: DivergenceError, plant: MobileManipulator,
+                       nominal: MobileManipulator) -> None:
+    """Add to a divergence's message the parameter in which the plant differs most from the
+    controllers' model, when it does."""
+    field, change = model_difference(plant.params, nominal.params)
+    if change > 0:
+        exc.args = (f"{exc.args[0].split('; ')[0]}; likely cause: the plant "
+                    f"({plant.params.name}, {plant.params.total_mass:.3g} kg) differs from the "
+                    f"controller's nominal model ({nominal.params.name}, "
+                    f"{nominal.params.total_mass:.3g} kg) by up to {change:.0%} (in {field}): "
+                    "give the controller the plant's parameters (--robot) or reduce the "
+                    "mismatch",)
