@@ -23,19 +23,26 @@ RECORD = ROOT / "docs" / "figures.json"
 #: What each figure is computed from: glob patterns relative to the repository's root. New
 #: modules of the package count by default (a stale figure is the worse mistake).
 INPUTS: dict[str, tuple[str, ...]] = {
-    "docs/scenario2.png": ("scripts/make_readme_figure.py", "mobman_pin/*.py",
+    "docs/scenario2.png": ("scripts/make_readme_figure.py", "mobman_pin/**/*.py",
                            "mobman_pin/data/*.npz", "controllers/*.py", "cpp/*",
                            "CMakeLists.txt"),
 }
-#: Modules that draw or compute nothing of a README figure: the exports, file writing, error
-#: messages, input checks, saved runs (results.py: saving, loading, tables), the command line,
-#: the viewer (_collada: its meshes), sweeps, self-checks, gain files, offline training (its
-#: output, the weights, counts) and the package's own figures (the README's are drawn by their
-#: scripts, with plots.CONTROLLER_COLORS only). Often edited, they would make a fresh figure
-#: look stale.
-EXCLUDED = frozenset(f"mobman_pin/{name}.py" for name in (
-    "__init__", "_io", "errors", "urdf_check", "results", "cli", "viz", "_meshcat_server",
-    "_collada", "sweep", "checks", "gains_file", "training", "plots"))
+#: What draws or computes nothing of a README figure: the exports, file writing, error
+#: messages, input checks, saved runs (results/result.py: saving, loading, tables), the command
+#: line, the viewer, sweeps, self-checks, gain files, offline training (its output, the
+#: weights, counts), the contact plant (the figure is of the reduced one) and the package's
+#: own figures (the README's are drawn by their scripts, with figures.CONTROLLER_COLORS only).
+#: Often edited, they would make a fresh figure look stale. Files, or folders ending in "/".
+EXCLUDED = frozenset(f"mobman_pin/{name}" for name in (
+    "__init__.py", "_io.py", "_version.py", "errors.py", "cli.py", "robot/urdf_check.py",
+    "robot/checks.py", "results/result.py", "results/figures.py", "sim/gains_file.py",
+    "sim/training.py", "sim/contact.py", "sim/contact_loop.py", "sim/simulator.py",
+    "viz/", "sweep/", "bench/", "envs/"))
+
+
+def _excluded(relative: str) -> bool:
+    return relative in EXCLUDED or any(relative.startswith(folder) for folder in EXCLUDED
+                                       if folder.endswith("/"))
 
 
 def _without_docstrings(source: str) -> str:
@@ -52,7 +59,7 @@ def _without_docstrings(source: str) -> str:
 def files(figure: str) -> list[Path]:
     """The input files of ``figure`` (a key of :data:`INPUTS`), sorted."""
     found = {path for pattern in INPUTS[figure] for path in ROOT.glob(pattern)
-             if path.is_file() and path.relative_to(ROOT).as_posix() not in EXCLUDED}
+             if path.is_file() and not _excluded(path.relative_to(ROOT).as_posix())}
     return sorted(found)
 
 

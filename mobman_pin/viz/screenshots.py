@@ -31,10 +31,13 @@ def find_chromium() -> str | None:
 
 
 def screenshot(page: str | Path, png: str | Path, *, size: tuple[int, int] = (800, 600),
-               budget_ms: int = 3000, timeout: float = 60.0) -> Path:
+               budget_ms: int = 3000, timeout: float = 600.0) -> Path:
     """A PNG of a page (an HTML file, or the URL of a server) as headless Chromium draws it
     after ``budget_ms`` of virtual time (a fresh profile each time; meshcat's ``get_image``
-    is not used: it hangs headless). Raises ViewerError when Chromium is missing or fails."""
+    is not used: it hangs headless). What is drawn depends on the virtual-time budget, not on
+    the machine's load; ``timeout`` [s] of wall time only stops a browser that hangs (generous:
+    a loaded 2-core machine once took more than 60 s to start Chromium and draw a page).
+    Raises ViewerError when Chromium is missing or fails."""
 
     chromium = find_chromium()
     if chromium is None:
