@@ -28,6 +28,7 @@ injected disturbances) or, by default, the constant nominal values.
 from __future__ import annotations
 
 import importlib.resources
+import math
 from pathlib import Path
 
 import numpy as np
@@ -71,18 +72,32 @@ class AdaptiveGPI(RobustGPI):
                  filter_time: float = 0.02,
                  weights: str | Path | None = None) -> None:
         super().__init__(model, omega=omega, zeta=zeta, p=p)
-        if not (isinstance(variation, (int, float)) and 0 <= variation <= 0.5):
+        self.e_scale, self.e_dot_scale = e_scale, e_dot_scale
+        self.variation, self.learning_rate, self.filter_time = variation, learning_rate, filter_time
+        self.weights_file = None if weights is None else Path(weights)
+        self._read_settings()
+        self.network = self._new_network()
+
+    def _read_settings(self) -> None:
+        """Validate the public settings and derive what the loop uses from them: at
+        construction and again when a run starts (:meth:`reset`), so a setting changed between
+        runs means the same on every engine."""
+        nv = self.model.nv
+        self.e_scale = per_axis("e_scale", self.e_scale, nv)
+        self.e_dot_scale = per_axis("e_dot_scale", self.e_dot_scale, nv)
+        variation = self.variation
+        if isinstance(variation, bool) or not (isinstance(variation, (int, float))
+                                               and 0 <= variation <= 0.5):
             raise ParameterError("variation", variation, "a number in [0, 0.5]")
         self.variation = float(variation)
-        self._nominal = np.stack([self.omega, self.zeta, self.p], axis=1)  # (5, 3)
-        self._inv_scale = np.stack([1 / per_axis("e_scale", e_scale, model.nv),
-                                    1 / per_axis("e_dot_scale", e_dot_scale, model.nv)], axis=1)
-        self.learning_rate = learning_rate
-        if not (isinstance(filter_time, (int, float)) and filter_time > 0):
-            raise ParameterError("filter_time", filter_time, "a number > 0 [s]")
+        filter_time = self.filter_time
+        if isinstance(filter_time, bool) or not (isinstance(filter_time, (int, float))
+                                                 and math.isfinite(filter_time)
+                                                 and filter_time > 0):
+            raise ParameterError("filter_time", filter_time, "a finite number > 0 [s]")
         self.filter_time = float(filter_time)
-        self.weights_file = None if weights is None else Path(weights)
-        self.network = self._new_network()
+        self._nominal = np.stack([self.omega, self.zeta, self.p], axis=1)  # (nv, 3)
+        self._inv_scale = np.stack([1 / self.e_scale, 1 / self.e_dot_scale], axis=1)  # (nv, 2)
 
     def _new_network(self) -> BSplineNetwork:
         if self.weights_file is not None:
@@ -101,7 +116,8 @@ class AdaptiveGPI(RobustGPI):
                               learning_rate=self.learning_rate)
 
     def reset(self, dt: float) -> None:
-        super().reset(dt)
+        super().reset(dt)  # reads omega, zeta, p
+        self._read_settings()
         if dt >= 2 * self.filter_time:
             raise ParameterError("dt", dt, f"< 2 filter_time = {2 * self.filter_time} s")
         self.network = self._new_network()

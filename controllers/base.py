@@ -93,13 +93,18 @@ def per_axis(name: str, value: float | np.ndarray, size: int = len(AXES), *,
 
     ``size`` is the robot's number of controlled axes, ``model.nv`` (five for the paper's robot,
     whose axes are named in :data:`AXES`)."""
-    array = np.asarray(value, dtype=float)
-    if array.ndim == 0:
-        array = np.full(size, float(array))
     names = AXES if size == len(AXES) else ("linear", "angular",
                                            *(f"q{i}" for i in range(1, size - 1)))
+    try:  # real numbers only: a string, a complex number or a ragged list is refused
+        given = np.asarray(value)
+    except (TypeError, ValueError, OverflowError):
+        given = np.empty((0, 0), dtype=object)
+    array = given.astype(float) if given.dtype.kind in "biuf" else np.empty(0)
+    if array.ndim == 0:
+        array = np.full(size, float(array))
     if array.shape != (size,):
-        raise ParameterError(name, np.shape(value), f"a number or {size} numbers, one per axis "
+        shown = given.shape if given.dtype.kind in "biuf" else f"{type(value).__name__} value"
+        raise ParameterError(name, shown, f"a number or {size} numbers, one per axis "
                              f"({', '.join(names)})")
     for axis, x in zip(names, array):
         if not np.isfinite(x) or (positive and x <= 0):

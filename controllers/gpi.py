@@ -67,12 +67,17 @@ class RobustGPI(Controller):
         self.omega = per_axis("omega", omega, model.nv)
         self.zeta = per_axis("zeta", zeta, model.nv)
         self.p = per_axis("p", p, model.nv)
-        # omega, zeta, P > 0 (checked above) make eq 30, hence eq 28, Hurwitz.
-        self._betas = gpi_gains(self.omega, self.zeta, self.p)
         self.dt = 0.0
 
     def reset(self, dt: float) -> None:
+        """Clear the state; the gains are read here, when a run starts (not at construction),
+        so ``ctrl.omega = ...`` between runs means the same on every engine."""
         super().reset(dt)
+        self.omega = per_axis("omega", self.omega, self.model.nv)
+        self.zeta = per_axis("zeta", self.zeta, self.model.nv)
+        self.p = per_axis("p", self.p, self.model.nv)
+        # omega, zeta, P > 0 (checked above) make eq 30, hence eq 28, Hurwitz.
+        self._betas = gpi_gains(self.omega, self.zeta, self.p)
         n = self.omega.size
         #: rows J, I_A, I_B, x (one column per axis), all zero at the start
         self.states = np.zeros((4, n))

@@ -35,6 +35,13 @@ class PDLike(Controller):
         self.kp = per_axis("kp", kp, model.nv)
         self.kd = per_axis("kd", kd, model.nv)
 
+    def reset(self, dt: float) -> None:
+        """The gains are read here, when a run starts (not at construction), so ``ctrl.kp =
+        ...`` between runs means the same on every engine, or is refused on every engine."""
+        super().reset(dt)
+        self.kp = per_axis("kp", self.kp, self.model.nv)
+        self.kd = per_axis("kd", self.kd, self.model.nv)
+
     def compute(self, t: float, measurement: Measurement, reference: ReferenceSample
                 ) -> ControlOutput:
         v = measurement.v

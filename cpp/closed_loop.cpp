@@ -1,5 +1,6 @@
 #include "closed_loop.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace mobman {
@@ -46,7 +47,11 @@ ChunkResult run_chunk(Plant& plant, Controller& controller, KinematicLoop* kinem
       ref.ddp = Eigen::Map<const VectorXd>(row + 2 * nv, nv);
     }
     controller.compute(t, Measurement{p_meas, q_meas, v_meas}, ref, tau, diagnostics);
-    if (saturate) tau = tau.cwiseMax(-settings.saturation).cwiseMin(settings.saturation);
+    for (int a = 0; a < nv && saturate; ++a) {  // NaN stays NaN (as numpy's minimum, maximum)
+      if (!std::isnan(tau[a])) {
+        tau[a] = std::min(std::max(tau[a], -settings.saturation[a]), settings.saturation[a]);
+      }
+    }
     for (int a = 0; a < nv; ++a) {
       if (!std::isfinite(tau[a])) return {i, ChunkStatus::bad_input, a, tau[a]};
     }

@@ -18,6 +18,8 @@ compiled twins and reads the state back after a run:
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pinocchio as pin
 
@@ -37,8 +39,8 @@ except ImportError as exc:  # pragma: no cover - the build makes it; the message
 else:
     IMPORT_ERROR = ""
 
-__all__ = ["available", "robot_dynamics", "plant", "controller", "kinematic_loop", "write_back",
-           "COMPILED_CONTROLLERS"]
+__all__ = ["available", "robot_dynamics", "robot_arrays", "plant", "Plant", "controller",
+           "kinematic_loop", "run_chunk", "write_back", "COMPILED_CONTROLLERS"]
 
 #: The controllers with a compiled twin (matched by exact type).
 COMPILED_CONTROLLERS = (PDLike, RobustGPI, AdaptiveGPI)
@@ -61,7 +63,14 @@ _REVOLUTE, _PRISMATIC, _PLANAR = 0, 1, 2
 
 
 def robot_dynamics(robot: MobileManipulator) -> _core.RobotDynamics:
-    """The compiled twin of ``robot``'s reduced dynamics and end-effector kinematics.
+    """The compiled twin of ``robot``'s reduced dynamics and end-effector kinematics (built
+    from :func:`robot_arrays`)."""
+    require()
+    return _core.RobotDynamics(**robot_arrays(robot))
+
+
+def robot_arrays(robot: MobileManipulator) -> dict[str, Any]:
+    """The arrays the core rebuilds ``robot``'s model from (``_core.RobotDynamics``'s keywords).
 
     The model is ``robot``'s with the wheels folded into the chassis and the x, y, yaw base
     joints (which place h_p) replaced by one planar joint placed at the no-slip point O, l_p
@@ -69,7 +78,6 @@ def robot_dynamics(robot: MobileManipulator) -> _core.RobotDynamics:
     robot is the same, and the base's velocity in its own frame is [u, 0, omega] at every
     configuration (eq 16 becomes a constant selection; see cpp/robot_dynamics.hpp).
     """
-    require()
     folded = _wheels_folded(robot)
     base = [folded.getJointId(n) for n in robot.description.base_joints]
     _check_base_chain(folded, base)
@@ -114,7 +122,7 @@ def robot_dynamics(robot: MobileManipulator) -> _core.RobotDynamics:
     ee_placement = to_old.get(ee.parentJoint, identity) * ee.placement
     # planar: q [x_O, y_O, cos, sin], v [vx, vy, omega]; every other joint one coordinate
     arm = [new_id[folded.getJointId(n)] for n in robot.description.arm_joints]
-    return _core.RobotDynamics(
+    return dict(
         kinds=np.array(kinds, dtype=np.int32), axes=np.array(axes),
         parents=np.array(parents, dtype=np.int32),
         rotations=np.array([p.rotation.reshape(-1) for p in placements]),
@@ -124,8 +132,7 @@ def robot_dynamics(robot: MobileManipulator) -> _core.RobotDynamics:
         ee_parent=new_id[ee.parentJoint], ee_rotation=ee_placement.rotation,
         ee_translation=ee_placement.translation, gravity=np.asarray(folded.gravity.linear),
         arm_q=[2 + j for j in arm], arm_v=[1 + j for j in arm],
-        l_p=float(robot.description.l_p), wheel_inertia=_wheel_spin_inertia(robot),
-    )
+        l_p=float(robot.description.l_p), wheel_inertia=_wheel_spin_inertia(robot))
 
 
 def unsupported(robot: MobileManipulator) -> str:
@@ -185,52 +192,180 @@ def _wheel_spin_inertia(robot: MobileManipulator) -> np.ndarray:
     return term
 
 
-def plant(robot: MobileManipulator) -> _core.Plant:
+# -- the checked boundary (issue 19) ------------------------------------------------------------
+# Every call into the core goes through this section: each array is checked against the model it
+# is for (nq, nv, n arm joints, 2 substeps + 1 RK4 stages, the chunk's n ticks), with one
+# ParameterError line naming the field, before the core sees it. The core checks the same again
+# (cpp/boundary.hpp), so that a direct caller of mobman_pin._core gets a ValueError, never a
+# read outside an array.
+
+#: Rows of the GPI's state and integrand tables (J, I_A, I_B, x; controllers/gpi.py).
+GPI_ROWS = 4
+#: The adaptive network's inputs (e, e_f') and outputs (omega, zeta, P) per axis.
+NETWORK_INPUTS, NETWORK_OUTPUTS = 2, 3
+
+
+def _shown(value: object) -> str:
+    """A wrong array, for an error line: its type, dtype and shape."""
+    if isinstance(value, np.ndarray):
+        order = "" if value.flags.c_contiguous else ", not C-contiguous"
+        written = "" if value.flags.writeable else ", read-only"
+        return f"{value.dtype} array of shape {value.shape}{order}{written}"
+    return type(value).__name__
+
+
+def _read(field: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
+    """``value`` as the core reads it: real numbers of exactly ``shape``, as float64 C order."""
+    try:
+        array = np.asarray(value)
+    except (TypeError, ValueError, OverflowError):
+        array = np.empty(0, dtype=object)
+    if array.dtype.kind not in "biuf" or array.shape != shape:
+        raise ParameterError(field, _shown(value), f"real numbers of shape {shape}")
+    return np.ascontiguousarray(array, dtype=np.float64)
+
+
+def _written(field: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
+    """An array the core writes into in place: already float64, C order, writable, ``shape``
+    (a converted copy would be written and dropped)."""
+    if not (isinstance(value, np.ndarray) and value.dtype == np.float64 and value.shape == shape
+            and value.flags.c_contiguous and value.flags.writeable):
+        raise ParameterError(field, _shown(value),
+                             f"a writable C-contiguous float64 array of shape {shape}")
+    return value
+
+
+def _period(field: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) \
+            or not np.isfinite(value) or value <= 0:
+        raise ParameterError(field, value, "a finite number > 0 [s]")
+    return float(value)
+
+
+def _count(field: str, value: object, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise ParameterError(field, value, f"an integer >= {minimum}")
+    return int(value)
+
+
+class Plant:
+    """The compiled plant (eq 18 by RK4) of a robot, its inputs checked against the robot."""
+
+    def __init__(self, robot: MobileManipulator) -> None:
+        self.core = _core.Plant(robot_dynamics(robot))
+        self.nq, self.nv = robot.nq, robot.nv
+
+    def advance(self, x: np.ndarray, tau: np.ndarray, tau_d: np.ndarray, substeps: int,
+                h: float) -> None:
+        """``substeps`` RK4 steps of h [s] on x (nq + nv + 1,) in place, tau (nv,) held,
+        tau_d (2 substeps + 1, nv) at t + m h / 2."""
+        substeps = _count("substeps", substeps, 1)
+        self.core.advance(_written("x", x, (self.nq + self.nv + 1,)),
+                          _read("tau", tau, (self.nv,)),
+                          _read("tau_d", tau_d, (2 * substeps + 1, self.nv)), substeps,
+                          _period("h", h))
+
+
+def plant(robot: MobileManipulator) -> Plant:
     """The compiled plant (eq 18 by RK4) of ``robot``."""
-    return _core.Plant(robot_dynamics(robot))
+    require()
+    return Plant(robot)
 
 
 def controller(ctrl: Controller) -> _core.Controller:
-    """The compiled twin of a built-in controller, in the state ``ctrl`` is in (after reset)."""
+    """The compiled twin of a built-in controller, in the state ``ctrl`` is in after ``reset``
+    (which reads its gains): every array checked against ``ctrl.model``."""
     require()
     kind = type(ctrl)
     if kind not in COMPILED_CONTROLLERS:
         raise ParameterError("controller", kind.__name__,
                              f"one of {', '.join(c.__name__ for c in COMPILED_CONTROLLERS)} "
                              "(exact type) for the compiled engine")
+    nv = ctrl.model.nv
     model = robot_dynamics(ctrl.model)
     if kind is PDLike:
-        return _core.PDLike(model, kp=ctrl.kp, kd=ctrl.kd)
-    gpi = dict(model=model, omega=ctrl.omega, zeta=ctrl.zeta, p=ctrl.p, dt=ctrl.dt,
-               states=ctrl.states, integrands=ctrl.integrands, started=ctrl.started)
+        return _core.PDLike(model, kp=_read("kp", ctrl.kp, (nv,)), kd=_read("kd", ctrl.kd, (nv,)))
+    gpi = dict(model=model, omega=_read("omega", ctrl.omega, (nv,)),
+               zeta=_read("zeta", ctrl.zeta, (nv,)), p=_read("p", ctrl.p, (nv,)),
+               dt=_period("dt", ctrl.dt), states=_read("states", ctrl.states, (GPI_ROWS, nv)),
+               integrands=_read("integrands", ctrl.integrands, (GPI_ROWS, nv)),
+               started=bool(ctrl.started))
     if kind is RobustGPI:
         return _core.RobustGPI(**gpi)
     net = ctrl.network
+    if (net.n_channels, net.n_inputs, net.n_outputs) != (nv, NETWORK_INPUTS, NETWORK_OUTPUTS):
+        raise ParameterError("network", f"{net.n_channels} channels, {net.n_inputs} inputs, "
+                             f"{net.n_outputs} outputs", f"{nv} channels (one per axis), "
+                             f"{NETWORK_INPUTS} inputs, {NETWORK_OUTPUTS} outputs")
     bounds = net.output_bounds
     if bounds is None:
         bounds = np.tile([-np.inf, np.inf], (net.n_outputs, 1))
+    bounds = _read("output_bounds", bounds, (net.n_outputs, 2))
     started = ctrl._filter is not None
     return _core.AdaptiveGPI(
-        **gpi, inv_scale=ctrl._inv_scale, variation=ctrl.variation,
-        filter_time=ctrl.filter_time,
-        filter=ctrl._filter if started else np.zeros(ctrl.model.nv), filter_started=started,
-        order=net.order, n_intervals=net.n_intervals, input_lo=net.input_range[0],
-        input_hi=net.input_range[1], segments=net._segments, output_lo=bounds[:, 0],
-        output_hi=bounds[:, 1], learning_rate=net.learning_rate,
-        weights=net.weights.reshape(-1, net.n_outputs), n_inputs=net.n_inputs,
-        n_outputs=net.n_outputs,
+        **gpi, inv_scale=_read("inv_scale", ctrl._inv_scale, (nv, NETWORK_INPUTS)),
+        variation=float(ctrl.variation), filter_time=_period("filter_time", ctrl.filter_time),
+        filter=_read("filter", ctrl._filter, (nv,)) if started else np.zeros(nv),
+        filter_started=started, order=net.order, n_intervals=net.n_intervals,
+        input_lo=net.input_range[0], input_hi=net.input_range[1],
+        segments=_read("segments", net._segments, (net.order, net.order)),
+        output_lo=bounds[:, 0].copy(), output_hi=bounds[:, 1].copy(),
+        learning_rate=net.learning_rate,
+        weights=_read("weights", net.weights, (nv, net.n_basis, net.n_outputs)).reshape(
+            -1, net.n_outputs),
+        n_inputs=net.n_inputs, n_outputs=net.n_outputs,
     )
 
 
 def kinematic_loop(loop: KinematicLoop) -> _core.KinematicLoop:
     """The compiled twin of eq 42's loop, in the state ``loop`` is in (after reset)."""
     require()
+    if loop._p_ref is None:
+        raise ParameterError("KinematicLoop", "not reset", "reset(p0) before a run")
+    nv, n = loop.model.nv, loop.model.n_arm
     started = loop._v_prev is not None
     return _core.KinematicLoop(
-        robot_dynamics(loop.model), kp=loop.kp, epsilon=loop.epsilon,
-        lambda_max=loop.lambda_max, k0=loop.k0, centre=loop.centre, weight=loop.weight,
-        p_ref=loop._p_ref,
-        v_prev=loop._v_prev if started else np.zeros(loop._p_ref.size), has_prev=started)
+        robot_dynamics(loop.model), kp=float(loop.kp), epsilon=float(loop.epsilon),
+        lambda_max=float(loop.lambda_max), k0=float(loop.k0),
+        centre=_read("centre", loop.centre, (n,)), weight=_read("weight", loop.weight, (n,)),
+        p_ref=_read("p_ref", loop._p_ref, (nv,)),
+        v_prev=_read("v_prev", loop._v_prev, (nv,)) if started else np.zeros(nv),
+        has_prev=started)
+
+
+def run_chunk(plant: Plant, core_ctrl: _core.Controller, core_loop: _core.KinematicLoop | None,
+              *, dt: float, substeps: int, n_ticks: int, stride: int, velocity_limit: float,
+              saturation: np.ndarray | None, k0: int, n: int, x: np.ndarray,
+              reference: np.ndarray, tau_d: np.ndarray, noise: np.ndarray | None,
+              q: np.ndarray, v: np.ndarray, p: np.ndarray, p_ref: np.ndarray, tau: np.ndarray,
+              diagnostics: np.ndarray, h: np.ndarray | None, h_ref: np.ndarray | None,
+              ee_error: np.ndarray | None) -> tuple[int, int, int, float]:
+    """Ticks k0 .. k0 + n - 1 of the compiled loop (``cpp/closed_loop.cpp``); every table and
+    output checked against the plant (nq, nv), the controller and n first. Returns (ticks done,
+    status, axis, value)."""
+    nq, nv = plant.nq, plant.nv
+    for field, twin in (("controller", core_ctrl), ("reference", core_loop)):
+        if twin is not None and twin.nv != nv:
+            raise ParameterError(f"{field}.model", f"a model of nv = {twin.nv}",
+                                 f"the plant's size, nv = {nv}")
+    substeps, n, k0 = _count("substeps", substeps, 1), _count("n", n, 0), _count("k0", k0, 0)
+    stride, n_ticks = _count("stride", stride, 1), _count("n_ticks", n_ticks, 0)
+    cartesian = core_loop is not None
+    path = (n, 3)
+    return _core.run_chunk(
+        plant.core, core_ctrl, core_loop, dt=_period("dt", dt), substeps=substeps,
+        n_ticks=n_ticks, stride=stride, velocity_limit=float(velocity_limit),
+        saturation=np.zeros(0) if saturation is None else _read("saturation", saturation, (nv,)),
+        k0=k0, n=n, x=_written("x", x, (nq + nv + 1,)),
+        reference=_read("reference", reference, (n, 2, 3) if cartesian else (n, 3, nv)),
+        tau_d=_read("tau_d", tau_d, (n, 2 * substeps + 1, nv)),
+        noise=None if noise is None else _read("noise", noise, (n, 2, nv)),
+        q=_written("q", q, (n, nq)), v=_written("v", v, (n, nv)), p=_written("p", p, (n, nv)),
+        p_ref=_written("p_ref", p_ref, (n, nv)), tau=_written("tau", tau, (n, nv)),
+        diagnostics=_written("diagnostics", diagnostics, (n, core_ctrl.n_diagnostics, nv)),
+        h=_written("h", h, path) if cartesian else None,
+        h_ref=_written("h_ref", h_ref, path) if cartesian else None,
+        ee_error=_written("ee_error", ee_error, path) if cartesian else None)
 
 
 def write_back(ctrl: Controller, core_ctrl: _core.Controller, loop: KinematicLoop | None,
