@@ -25,7 +25,8 @@ from mobman_pin.errors import DivergenceError, ParameterError
 from mobman_pin.robot.model import MobileManipulator
 from mobman_pin.scenarios.references import BezierReference
 from mobman_pin.sim import compiled
-from mobman_pin.sim.loop import simulate
+from mobman_pin.sim.loop import simulate as _simulate
+from mobman_pin.sim.options import Actuation, Integration, Sensing
 
 # No skip when the core is missing: a missing build must fail here, not pass quietly.
 compiled.require()
@@ -48,6 +49,14 @@ TARGET = [0.0, 0.0, 0.27, 0.27, 0.27]
 @pytest.fixture(scope="module")
 def panda() -> MobileManipulator:
     return load_robot("table2+panda")
+
+
+def simulate(plant, controller, reference, *, engine: str = "auto", substeps: int = 1,
+             noise_std=0.0, saturation=None, **options):
+    """:func:`~mobman_pin.sim.loop.simulate` with the options this file varies as keywords."""
+    return _simulate(plant, controller, reference, sensing=Sensing(noise_std=noise_std),
+                     actuation=Actuation(saturation=saturation),
+                     integration=Integration(engine=engine, substeps=substeps), **options)
 
 
 def _relative(a: np.ndarray, b: np.ndarray) -> float:
