@@ -1,6 +1,6 @@
 """The B-Spline neural-network adaptive GPI controller (eqs 32-33 on top of eqs 23-31).
 
-The paper leaves the network open (READING-NOTES item 8); the reading implemented here:
+The paper leaves the network open (docs/conventions.md, reading 8); the reading implemented here:
 
 - one network per axis (five, batched in one :class:`BSplineNetwork`), two inputs: the
   normalised tracking error x1 = e / e_scale and its normalised derivative x2 = ė_f / ė_scale,

@@ -5,7 +5,7 @@ One :class:`BSplineNetwork` holds ``n_channels`` independent networks (default 5
 error and its reconstructed derivative, both scaled by the caller into the input range) to
 ``n_outputs`` outputs (default 3: the control parameters ω, ζ, P of eq 30).
 
-Choices the paper leaves open (READING-NOTES item 8), made here:
+Choices the paper leaves open (docs/conventions.md, reading 8), made here:
 
 - Univariate basis: B-splines of ``order`` k (degree k - 1; default 3, quadratic) on a *uniform*
   knot vector with ``n_intervals`` m intervals over the input range [lo, hi] (default [-1, 1]),
@@ -18,7 +18,7 @@ Choices the paper leaves open (READING-NOTES item 8), made here:
 - ``e_n`` of eq 33 is given by the caller, per channel and output (target minus output).
 
 Symbols: ``a`` is the basis vector and ``W`` the weights of eq 32 (the paper's ``w``, renamed to
-keep it apart from the auxiliary control ``w`` of eq 25, READING-NOTES item 10).
+keep it apart from the auxiliary control ``w`` of eq 25, docs/conventions.md, reading 10).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """GPI gains from the pole placement of eqs 29-31, and Hurwitz checks of the closed loop (eq 28).
 
 The closed-loop tracking error of axis i obeys eq 28 (with ``B2 ë`` in place of the misprinted
-second ``B2 ė``, READING-NOTES item 2), whose characteristic polynomial is
+second ``B2 ė``, docs/conventions.md, reading 2), whose characteristic polynomial is
 
     s^5 + β4 s^4 + β3 s^3 + β2 s^2 + β1 s + β0.
 
@@ -12,7 +12,8 @@ Eq 30 places its roots at the roots of
 i.e. a double pair at ``-ζω ± ω sqrt(ζ^2 - 1)`` and one real root at ``-P``. Units: ω and P in
 [rad/s] (the roots are in [1/s]), ζ dimensionless; βk is in [1/s^(5-k)].
 
-Eq 31 checked (READING-NOTES item 7): expanding eq 30 symbolically gives, with b = 2ζω, c = ω^2,
+Eq 31 checked (docs/conventions.md, reading 7): expanding eq 30 symbolically gives, with
+b = 2ζω, c = ω^2,
 
     β4 = 2b + P                      = 4ζω + P
     β3 = b^2 + 2c + 2bP              = 2ω^2 + 4ζ^2ω^2 + 4Pζω

@@ -2,8 +2,8 @@
 
 tau = E_bar^-1 [ D_bar(q) (p̈* - Kp e - Kd ė) + C_bar(q, q̇) v + G_bar(q) ], e = p - p*,
 ė = v - ṗ*. Eq 41 as printed adds C̄v + Ḡ outside E_bar^-1; it belongs inside
-(READING-NOTES item 6: dimensionally the bracket is a generalized force). It measures positions
-and velocities and relies on its nominal model for D_bar, C_bar, G_bar.
+(docs/conventions.md, reading 6: dimensionally the bracket is a generalized force). It measures
+positions and velocities and relies on its nominal model for D_bar, C_bar, G_bar.
 """
 
 from __future__ import annotations

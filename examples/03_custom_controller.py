@@ -38,7 +38,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=20.0, help="simulated time [s]")
     args = parser.parse_args(argv)
-    model = mm.MobileManipulator.from_params("table2")
+    model = mm.load_robot("table2")  # the controller's nominal model
     runs = [mm.run_scenario("scenario2", controller=GravityPD(model), duration=args.duration)]
     runs += [mm.run_scenario("scenario2", controller=name, duration=args.duration)
              for name in ("pd", "bspline")]

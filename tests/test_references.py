@@ -29,7 +29,7 @@ from mobman_pin.scenarios.references import (
 
 H = 1e-5  # finite-difference step [s] or [-]
 
-# The corrected eq 35, coefficients of tau^0 .. tau^10 (READING-NOTES item 1).
+# The corrected eq 35, coefficients of tau^0 .. tau^10 (docs/conventions.md, reading 1).
 CORRECTED = Polynomial([0, 0, 0, 0, 0, 252, -1050, 1800, -1575, 700, -126])
 
 

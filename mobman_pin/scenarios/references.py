@@ -9,7 +9,8 @@ Cartesian references are end-effector positions h* = [x*, y*, z*] in the world f
 Eq 35, as printed, is wrong. It writes B(tau) = sum_k delta_k tau^k with n = 6 and all-positive
 coefficients delta_1..delta_6 = 252, 1050, 1800, 1575, 700, 126, which gives B(1) = 5503 instead
 of 1, so the profile of eq 34 would overshoot its target 5503-fold. This module implements the
-reading of READING-NOTES item 1, the smooth step used throughout the GPI-control literature:
+reading of docs/conventions.md, reading 1, the smooth step used throughout the GPI-control
+literature:
 
     B(tau) = tau^5 (252 - 1050 tau + 1800 tau^2 - 1575 tau^3 + 700 tau^4 - 126 tau^5),
 
