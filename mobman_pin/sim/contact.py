@@ -30,16 +30,17 @@ from __future__ import annotations
 import dataclasses
 import math
 import xml.etree.ElementTree as ET
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import mujoco
 import numpy as np
 import pinocchio as pin
 
-from ..errors import DivergenceError, ParameterError, UrdfError
+from mobman_pin.errors import DivergenceError, ParameterError, UrdfError
+from mobman_pin.sim.plant import Plant
 
 if TYPE_CHECKING:
-    from ..robot.model import MobileManipulator
+    from mobman_pin.robot.model import MobileManipulator
 
 __all__ = ["ContactPlant", "ContactStepper", "build_spec", "CONES", "SOLVERS", "INTEGRATORS"]
 
@@ -65,12 +66,15 @@ def _number(value: object) -> bool:
 
 
 @dataclasses.dataclass(frozen=True)
-class ContactPlant:
-    """The contact plant kind: what the closed loop simulates when it is not eq 18.
+class ContactPlant(Plant):
+    """The contact plant kind: the robot on MuJoCo, its wheels on a ground plane (issue 15).
+
+    The Python loop steps it (engine ``"python"``), or, when every piece has a compiled twin,
+    the compiled controller with MuJoCo stepped from Python (``"hybrid"``,
+    :mod:`mobman_pin.sim.contact_loop`); the compiled engine keeps the reduced plant.
 
     Attributes:
-        robot: the simulated robot (None: the controllers' robot).
-        mismatch: a perturbation of it (None: none), as for the reduced plant.
+        robot, mismatch: as for every plant kind (:class:`~mobman_pin.sim.plant.Plant`).
         friction: sliding friction coefficient of the wheel-ground contact [-] (>= 0).
         condim: MuJoCo contact dimension of the wheels: 3 (sliding friction), 4 (and
             torsional), 6 (and rolling).
@@ -92,8 +96,10 @@ class ContactPlant:
             limits of issue 15 item 4 (for either plant) will supersede it.
     """
 
-    robot: Any = None
-    mismatch: Any = None
+    kind: ClassVar[str] = "contact"
+    #: The compiled controller can drive it (sim/contact_loop.py), the plant staying MuJoCo.
+    compiled_controller: ClassVar[bool] = True
+
     friction: float = 0.8
     condim: int = 3
     cone: str = "pyramidal"
@@ -106,6 +112,7 @@ class ContactPlant:
     wheel_top_speed: float | None = None
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         if not (_number(self.friction) and self.friction >= 0):
             raise ParameterError("friction", self.friction, "a finite number >= 0 [-]")
         if self.condim not in (3, 4, 6) or isinstance(self.condim, bool):
@@ -130,27 +137,18 @@ class ContactPlant:
             raise ParameterError("tilt_limit", self.tilt_limit, "a number in (0, pi/2] [rad]")
 
     def settings(self) -> dict[str, Any]:
-        """The kind and its settings, as metrics.json records them."""
-        out: dict[str, Any] = {"kind": "contact"}
+        """The kind and its settings, as metrics.json records them (and MuJoCo's version)."""
+        out = super().settings()
         for field in dataclasses.fields(self):
-            value = getattr(self, field.name)
-            if field.name in ("robot", "mismatch"):
-                value = None if value is None else _describe(value)
-            out[field.name] = value
+            if field.name not in ("robot", "mismatch"):
+                out[field.name] = getattr(self, field.name)
         out["mujoco"] = mujoco.__version__
         return out
 
-    def bind(self, model: MobileManipulator) -> ContactStepper:
-        """A stepper simulating ``model`` (the robot to simulate, mismatch already applied)."""
-        return ContactStepper(model, self)
-
-
-def _describe(value: object) -> str:
-    params = getattr(value, "params", None)
-    if params is not None:
-        return str(params.name)
-    pin_model = getattr(value, "model", None)
-    return str(getattr(pin_model, "name", value))
+    def stepper(self, robot: MobileManipulator, engine: str) -> ContactStepper:
+        """The stepper simulating ``robot`` (the simulated robot, mismatch drawn), for either
+        engine (the loop picks the controller's side)."""
+        return ContactStepper(robot, self)
 
 
 # -- building the MuJoCo model -------------------------------------------------------------------

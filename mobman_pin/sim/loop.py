@@ -53,6 +53,7 @@ from mobman_pin.results.result import MAX_TICKS, JointLimits, Result, RunningMet
 from mobman_pin.sim.options import ENGINES, Actuation, Integration, Sensing
 from mobman_pin.robot.registry import load_robot
 from mobman_pin.sim.plant import Plant, ReducedPlant
+from mobman_pin.sim.realism import Realism, realism_pieces
 
 __all__ = ["simulate", "ENGINES"]
 
@@ -166,6 +167,9 @@ def simulate(plant: MobileManipulator | Plant, controller: Controller,
                              "a Disturbance (FunctionDisturbance wraps a function) or None")
     _check_pairing(plant, controller, reference)
     chosen = _choose_engine(engine, kind, plant, controller, reference, disturbance)
+    realism = realism_pieces(sensing, actuation)  # delay, odometry, lag, motor limits
+    if realism:
+        chosen = _realism_engine(engine, chosen, kind, realism, sensing.delay, n_ticks)
 
     rng = np.random.default_rng(check_seed(seed))
     stride = max(1, int(round(record_period / dt)))
@@ -174,14 +178,22 @@ def simulate(plant: MobileManipulator | Plant, controller: Controller,
         reference.reset(np.concatenate([[0.0], q[2:]]))
     x = np.concatenate([q, v, [0.0]])  # the plant state [q, v, p_ml]
     tables = _Tables(reference, disturbance, noise if noise.any() else None, rng, dt, substeps,
-                     nv, path_ahead=chosen == "compiled")
+                     nv, path_ahead=chosen == "compiled" or (chosen == "hybrid"
+                                                             and not kind.compiled))
     if chosen == "compiled":
         loop: _PythonLoop | _CompiledLoop = _CompiledLoop(plant, controller, reference)
     else:
         stepper = kind.stepper(plant, chosen)
         if hasattr(stepper, "reset"):
             stepper.reset(x)
-        loop = _PythonLoop(plant, controller, reference, stepper.advance)
+        if chosen == "hybrid" and not kind.compiled:  # the controller compiled, not the plant
+            from mobman_pin.sim.contact_loop import ContactCompiledLoop
+
+            loop = ContactCompiledLoop(plant, controller, reference, stepper)
+        else:
+            loop = _PythonLoop(plant, controller, reference, stepper.advance)
+            if realism:
+                loop.realism = Realism(plant, stepper, sensing, actuation, dt, n_ticks)
     recorder = Result.recorder(n_ticks // stride + 1, cartesian=cartesian,
                                diagnostics=controller.diagnostics, nq=nq, nv=nv)
     metrics = RunningMetrics(cartesian=cartesian, size=nv, limits=JointLimits(
@@ -190,7 +202,10 @@ def simulate(plant: MobileManipulator | Plant, controller: Controller,
     bar = _progress_bar(n_ticks, show, f"{scenario}/{controller.name}")
     labels = dict(scenario=scenario, controller=controller.name, dt=dt, params=_label(controller),
                   plant_params=_label(plant), engine=chosen, units=plant.axis_units,
-                  plant=kind.settings())
+                  plant=kind.settings(), sensing=sensing.settings(),
+                  actuation=actuation.settings())
+    if isinstance(loop, _PythonLoop) and loop.realism is not None:
+        labels.update(loop.realism.settings())  # the motor lines as resolved
     started = time.perf_counter()
     try:
         for k0 in range(0, n_ticks + 1, CHUNK_TICKS):
@@ -206,7 +221,7 @@ def simulate(plant: MobileManipulator | Plant, controller: Controller,
                                           wall_time_s=time.perf_counter() - started,
                                           running=metrics, **labels)
                 _raise_stop(status, k, dt, x, plant, axis, value, velocity_limit, controller,
-                            partial)
+                            partial, getattr(loop, "error", None))
             if bar is not None:
                 bar.update(n)
     finally:
@@ -295,6 +310,12 @@ def _choose_engine(engine: str, kind: Plant, plant: MobileManipulator, controlle
             raise ParameterError("engine", "compiled", "a plant the compiled core can run",
                                  hint=f"the {kind.kind} plant runs in the Python loop: use "
                                  "engine='auto' or 'python'")
+        # its controller compiled, the plant stepped from Python (sim/contact_loop.py)
+        model = getattr(controller, "model", None)
+        if getattr(kind, "compiled_controller", False) and isinstance(model, MobileManipulator) \
+                and not (_python_pieces(controller, reference, disturbance)
+                         or _compiled.unsupported(plant) or _compiled.unsupported(model)):
+            return "hybrid"
         return "python"
     _compiled.require()
     why = _compiled.unsupported(plant)
@@ -313,6 +334,25 @@ def _choose_engine(engine: str, kind: Plant, plant: MobileManipulator, controlle
                              hint=f"{', '.join(pieces)} runs in Python only: use engine='auto' "
                              "(hybrid: compiled plant, your piece in Python) or 'python'")
     return "hybrid" if pieces else "compiled"
+
+
+def _realism_engine(engine: str, chosen: str, kind: Plant, pieces: list[str], delay: int,
+                    n_ticks: int) -> str:
+    """The engine when a realism option is on (they act in the Python loop only): the
+    compiled engine's run becomes hybrid (Python loop, compiled plant), the contact plant's
+    Python loop; ``engine="compiled"`` is refused naming the options."""
+    if engine == "compiled":
+        raise ParameterError("engine", "compiled", "options that all have a compiled twin",
+                             hint=f"{', '.join(pieces)} acts in the Python loop only: use "
+                             "engine='auto' (hybrid: the compiled plant) or 'python'")
+    if delay >= n_ticks:
+        raise ParameterError("delay", delay, f"< {n_ticks} control periods (the run's "
+                             "duration / dt)")
+    if chosen == "compiled":
+        return "hybrid"
+    if chosen == "hybrid" and not kind.compiled:  # the compiled controller's loop has none
+        return "python"
+    return chosen
 
 
 # -- tables sampled ahead ------------------------------------------------------------------------
@@ -446,6 +486,9 @@ class _PythonLoop:
                  advance: Callable[[np.ndarray, np.ndarray, np.ndarray, int, float], None]):
         self.plant, self.controller, self.reference = plant, controller, reference
         self.advance = advance
+        self.error: DivergenceError | None = None  # the plant's own, when it raised one
+        #: Sensing and actuation between controller and plant (sim/realism.py), or None.
+        self.realism: Realism | None = None
 
     def run(self, x: np.ndarray, k0: int, n: int, n_ticks: int, stride: int,
             velocity_limit: float, limits: np.ndarray | None, sample: _Sample, out: _Chunk
@@ -458,18 +501,21 @@ class _PythonLoop:
         cartesian = isinstance(reference, KinematicLoop)
         p_index = np.r_[nq + nv, 2:nq]  # p = [p_ml, phi, q1..qn] (eq 21) in x
         diagnostic_names = list(enumerate(controller.diagnostics))
+        realism = self.realism
         for i in range(n):
             k = k0 + i
             t = k * dt
             out.q[i], out.v[i], out.p[i] = x[:nq], x[nq:nq + nv], x[p_index]
             q, v, p = out.q[i], out.v[i], out.p[i]  # rows of the output: x moves on
             p_meas, q_meas, v_meas = p, q, v
+            if realism is not None:  # odometry, delay
+                p_meas, q_meas, v_meas = realism.measure(k, x, p, q, v)
             if sample.noise is not None:  # the same noise on phi in p and in q
                 n_p, n_v = sample.noise[i]
-                p_meas = p + n_p
-                q_meas = q.copy()
+                p_meas = p_meas + n_p
+                q_meas = q_meas.copy()
                 q_meas[2:] += n_p[1:]
-                v_meas = v + n_v
+                v_meas = v_meas + n_v
             if cartesian:  # the public step(), which a user's subclass may override
                 ref = reference.step(t, q_meas, dt)
                 out.h_ref[i] = reference.h_ref
@@ -487,6 +533,8 @@ class _PythonLoop:
                 bad = np.flatnonzero(~np.isfinite(tau))
                 if bad.size:
                     return i, _BAD_INPUT, int(bad[0]), float(tau[bad[0]])
+            if realism is not None:  # lag, motor lines: tau is what reaches the plant
+                tau = realism.actuate(tau, x)
             out.p_ref[i], out.tau[i] = ref.p, tau
             if k % stride == 0:  # diagnostics are recorded only
                 for j, name in diagnostic_names:
@@ -494,7 +542,11 @@ class _PythonLoop:
                         out.diagnostics[i, j] = diagnostics[name]
             if k == n_ticks:
                 return i + 1, _OK, 0, 0.0
-            self.advance(x, tau, sample.tau_d[i], substeps, dt / substeps)
+            try:
+                self.advance(x, tau, sample.tau_d[i], substeps, dt / substeps)
+            except DivergenceError as error:  # the plant's own finding (contact plant)
+                self.error = error
+                return i + 1, _DIVERGED, 0, 0.0
             slow_enough = np.abs(x[nq:nq + nv]).max() <= velocity_limit  # False for NaN
             # a finite sum means finite entries (the exact check only when it overflows)
             if not (slow_enough and (math.isfinite(x.sum()) or np.isfinite(x).all())):
@@ -587,13 +639,14 @@ def _take(chunk: _Chunk, sample: _Sample, done: int, k0: int, dt: float, stride:
 
 def _raise_stop(status: int, k: int, dt: float, x: np.ndarray, plant: MobileManipulator,
                 axis: int, value: float, velocity_limit: float, controller: Controller,
-                partial: Result) -> None:
-    """The DivergenceError of a run stopped at tick k, carrying the run up to there."""
+                partial: Result, error: DivergenceError | None = None) -> None:
+    """The DivergenceError of a run stopped at tick k (the plant's own, when its stepper
+    raised one: a runaway wheel, MuJoCo's bad state), carrying the run up to there."""
     axes = plant.axes
-    if status == _BAD_INPUT:
+    if error is None and status == _BAD_INPUT:
         error = DivergenceError(k * dt, axes[axis], value, what="control input",
                                 advice=f"{controller.name}.compute() returned it at tick {k}")
-    else:
+    elif error is None:
         error = _divergence(k * dt, x, plant.nq, axes, velocity_limit)
     error.result = partial
     raise error

@@ -173,8 +173,16 @@ class ReducedPlant(Plant):
 #: Every way to say what is simulated.
 PlantSpec = Union[None, RobotSpec, Mismatch, Plant]
 
-#: The plant kinds by name (``--plant``); the contact plant registers itself here.
-PLANT_KINDS: dict[str, Callable[..., Plant]] = {"reduced": ReducedPlant}
+def _contact_plant(**options: Any) -> Plant:
+    """The MuJoCo contact plant (:mod:`mobman_pin.sim.contact`; mujoco imported when asked)."""
+    from mobman_pin.sim.contact import ContactPlant
+
+    return ContactPlant(**options)
+
+
+#: The plant kinds by name (``--plant``): a plant kind from its keyword options.
+PLANT_KINDS: dict[str, Callable[..., Plant]] = {"reduced": ReducedPlant,
+                                                "contact": _contact_plant}
 
 
 def resolve_plant(plant: PlantSpec) -> Plant:
