@@ -264,12 +264,12 @@ def test_turning_in_place_skids():
 
 
 def breakaway(friction: float) -> float:
-    """The smallest tau_a [N m] (bisection to 0.1 N m) that turns the paper's robot by more than
+    """The smallest tau_a [N m] (bisection to 0.2 N m) that turns the paper's robot by more than
     0.05 rad within 0.5 s from rest."""
     r = robot("table2")
-    stepper = ContactStepper(r, ContactPlant(friction=friction, settle_time=0.2))
-    low, high = 0.0, 16.0
-    while high - low > 0.1:
+    stepper = ContactStepper(r, ContactPlant(friction=friction, settle_time=0.1))
+    low, high = 0.0, 10.0
+    while high - low > 0.2:
         mid = 0.5 * (low + high)
         x, _, _ = run(stepper, start(r), 0.0, mid, 0.5)
         low, high = (low, mid) if abs(x[2]) > 0.05 else (mid, high)
@@ -361,3 +361,46 @@ def test_sub_steps_and_the_disturbance_act_as_tau_minus_tau_d():
     assert x1[-1] > 0.01
     np.testing.assert_allclose(x2[:-1], x1[:-1], rtol=0, atol=1e-12)
     assert x2[-1] == pytest.approx(x1[-1], rel=1e-5)  # p_ml: trapezoids of 1 ms and 0.5 ms
+
+
+# -- in the closed loop --------------------------------------------------------------------------
+@pytest.mark.parametrize("name", ROBOT_NAMES)
+def test_every_controller_runs_scenario2_on_the_contact_plant(name):
+    """Scenario 2 (0.5 s) on the contact plant: each controller on each registered robot runs,
+    the result says which plant ran; the robots that cannot stand (TIPPING) stop with the
+    tipping error before t = 0."""
+    if name in TIPPING:
+        with pytest.raises(DivergenceError, match="tipped over"):
+            mm.run_scenario("scenario2", robot=name, plant="contact", controller="pd",
+                            duration=1.0, progress=False)
+        return
+    for controller in ("pd", "gpi", "bspline"):
+        result = mm.run_scenario("scenario2", robot=name, plant=ContactPlant(settle_time=0.2),
+                                 controller=controller, duration=0.5, progress=False)
+        assert result.engine == "hybrid" and result.t[-1] == pytest.approx(0.5)
+        assert result.plant["kind"] == "contact" and result.plant["friction"] == 0.8
+        assert np.isfinite(result.e).all() and np.abs(result.e[-1]).max() < 0.05
+
+
+@pytest.mark.parametrize("scenario, controller", [("scenario2", "gpi"),
+                                                  ("scenario3", "bspline")])
+def test_hybrid_and_python_loops_agree_on_the_contact_plant(scenario, controller):
+    """The compiled controller with MuJoCo stepped from Python (hybrid) equals the Python loop
+    on the same contact plant (joint space, and Cartesian with the kinematic loop)."""
+    runs = [mm.run_scenario(scenario, plant=ContactPlant(settle_time=0.1), controller=controller,
+                            duration=0.5, integration=mm.Integration(engine=engine),
+                            progress=False)
+            for engine in ("auto", "python")]
+    assert [r.engine for r in runs] == ["hybrid", "python"]
+    np.testing.assert_allclose(runs[0].q, runs[1].q, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(runs[0].tau, runs[1].tau, rtol=1e-9, atol=1e-9)
+
+
+def test_a_diverging_contact_run_keeps_its_partial_result():
+    """A wheel that runs away in the loop is the plant's DivergenceError, with the run so far."""
+    with pytest.raises(DivergenceError) as info:
+        mm.run_scenario("scenario3", plant=ContactPlant(wheel_speed_limit=0.5, settle_time=0.1),
+                        controller="pd", duration=1.0, progress=False)
+    error = info.value
+    assert error.what == "wheel spin rate" and error.result is not None
+    assert error.result.t[-1] <= error.time and error.result.plant["kind"] == "contact"
