@@ -133,6 +133,56 @@ def sweep(runs: int) -> None:
           f"{wall:.0f} s ({wall / 60:.1f} min)")
 
 
+def simulator_step(robots: tuple[str, ...] = ("table2", "table2+panda"), number: int = 500,
+                   repeats: int = 60) -> None:
+    """µs per control period of ``Simulator.step`` called from Python on the compiled plant
+    (tau checked, plant stepped, divergence checked, observation built) against the compiled
+    plant's bare ``advance`` (``_core.Plant``, no Python between ticks); issue 17's target is
+    at most 3x. Interleaved blocks of ``number`` ticks over the same trajectory (from the
+    scenarios' q0, tau = 0), CPU time of this thread (shared machines), medians of blocks."""
+    from mobman_pin import Simulator
+    from mobman_pin._core import Plant as _CorePlant
+
+    print("\nsteppable simulator, one control period (1 ms, 1 RK4 step)   [µs]   x bare")
+    for name in robots:
+        sim = Simulator(name, integration=Integration(engine="compiled"))
+        q0 = sim.model.home()
+        checked = _compiled.plant(sim.model).advance
+        bare = _CorePlant(_compiled.robot_dynamics(sim.model)).advance
+        tau, tau_d = np.zeros(sim.nv), np.zeros((3, sim.nv))
+        x0 = np.concatenate([q0, np.zeros(sim.nv + 1)])
+        times: dict[str, list[float]] = {"step": [], "checked": [], "bare": []}
+        for _ in range(repeats):
+            times["step"].append(_steps_cpu(sim, q0, tau, number))
+            times["checked"].append(_advances_cpu(checked, x0, tau, tau_d, number))
+            times["bare"].append(_advances_cpu(bare, x0, tau, tau_d, number))
+        us = {key: statistics.median(value) / number * 1e6 for key, value in times.items()}
+        for key, label in (("step", "Simulator.step"),
+                           ("checked", "compiled plant advance, checked (sim/compiled.py)"),
+                           ("bare", "compiled plant advance, bare (_core.Plant)")):
+            print(f"  {name:<13} {label:<50} {us[key]:6.2f}  {us[key] / us['bare']:5.2f}")
+
+
+def _steps_cpu(sim, q0: np.ndarray, tau: np.ndarray, number: int) -> float:
+    """CPU time [s] of ``number`` Simulator.step calls from a reset at q0."""
+    sim.reset(q0)
+    step = sim.step
+    start = time.thread_time()
+    for _ in range(number):
+        step(tau)
+    return time.thread_time() - start
+
+
+def _advances_cpu(advance, x0: np.ndarray, tau: np.ndarray, tau_d: np.ndarray,
+                  number: int) -> float:
+    """CPU time [s] of ``number`` plant advances (1 ms, one RK4 step) from x0."""
+    x = x0.copy()
+    start = time.thread_time()
+    for _ in range(number):
+        advance(x, tau, tau_d, 1, 1e-3)
+    return time.thread_time() - start
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--python", action="store_true", help="also time the python engine")
@@ -143,6 +193,7 @@ def main() -> None:
     args = parser.parse_args()
     _compiled.require()
     pieces()
+    simulator_step()
     if not args.no_scenarios:
         scenarios(["compiled", "python"] if args.python else ["compiled"])
     if args.robots:

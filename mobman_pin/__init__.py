@@ -32,6 +32,7 @@ from mobman_pin.sim.loop import simulate
 from mobman_pin.sim.options import Actuation, Integration, Sensing
 from mobman_pin.sim.plant import Mismatch, Plant, ReducedPlant
 from mobman_pin.sim.run import run_scenario
+from mobman_pin.sim.simulator import Simulator
 from mobman_pin.robot.urdf import urdf_string, write_urdf
 
 
@@ -43,7 +44,7 @@ __all__ = [
     "paper_jacobian", "paper_ee_position", "pinv", "damped_pinv", "DampedPinv",
     "inverse_differential_kinematics",
     "run_scenario", "simulate", "SCENARIOS", "Mismatch", "Plant", "ReducedPlant", "Sensing",
-    "Actuation", "Integration", "Controller", "ControlOutput", "Result",
+    "Actuation", "Integration", "Simulator", "Controller", "ControlOutput", "Result",
     "MobmanError", "ParameterError", "UrdfError", "DivergenceError",
     "SingularConfigurationError", "viz",
 ]

@@ -1,0 +1,328 @@
+"""The steppable simulator: the plant alone, stepped one control period at a time from Python.
+
+``Simulator`` is the plant side of :func:`~mobman_pin.sim.loop.simulate` without the loop: the
+caller computes tau (a controller of their own, a policy, a replayed record), ``step(tau)``
+holds it for one control period (zero-order hold) while the plant integrates ``substeps`` RK4
+sub-steps, and returns what the sensors see. Both share the plant (:mod:`mobman_pin.sim.plant`:
+``plant.stepper(model, engine)``), its disturbance table (tau_d at t + m h / 2, m = 0 ..
+2 substeps, h = dt / substeps) and its noise draws, so a tau sequence replayed here gives the
+closed loop's states to rounding (tests/test_simulator.py: 1e-12).
+
+Coordinates are the package's (:mod:`mobman_pin.robot.model`): the state is
+x = [q (nq), v (nv), p_ml] with q = [x, y, phi, q1..qn] [m, rad], v = [u, omega, dq1..dqn]
+[m/s, rad/s] and p_ml = ∫ u dt [m]; the measured positions are p = [p_ml, phi, q1..qn] (eq 21);
+tau = [F, tau_a, tau1..taun] [N, N m].
+
+Engines: ``"python"``, the numpy plant (:class:`~mobman_pin.sim.plant.PythonPlant`);
+``"compiled"``, the compiled plant (``mobman_pin._core.Plant``) stepped from Python, which the
+loop calls ``"hybrid"`` (:attr:`Simulator.engine` says so); ``"auto"``, the compiled plant when
+the build has it and it can run the robot and the plant kind, else the numpy one.
+
+The loop's private helpers (:mod:`mobman_pin.sim.loop`) check the options and sample the
+disturbance here too, so the two cannot drift apart.
+
+Example::
+
+    sim = mm.Simulator("table2", integration=mm.Integration(dt=1e-3))
+    obs = sim.reset(q0=[0, 0, 0, 0, 0.5, -1.0])
+    for _ in range(1000):  # 1 s
+        obs = sim.step(np.zeros(sim.nv))  # tau [N, N m]
+    obs.measurement.p, obs.state, sim.time  # p (nv,) [m, rad], x (nq + nv + 1,), 1.0 [s]
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from mobman_pin._values import check_positive, check_seed
+from mobman_pin.controllers.base import Measurement
+from mobman_pin.errors import DivergenceError, ParameterError
+from mobman_pin.robot.model import MobileManipulator
+from mobman_pin.robot.registry import RobotSpec, load_robot
+from mobman_pin.scenarios.disturbances import Disturbance
+from mobman_pin.sim import compiled as _compiled
+from mobman_pin.sim import loop as _loop
+from mobman_pin.sim.options import ENGINES, Actuation, Integration, Sensing
+from mobman_pin.sim.plant import PlantSpec, resolve_plant
+from mobman_pin.sim.run import _urdf_limits
+
+__all__ = ["Simulator", "Observation"]
+
+_FLOAT64 = np.dtype(np.float64)
+_new = tuple.__new__
+
+
+class Observation(NamedTuple):
+    """What one :meth:`Simulator.reset` or :meth:`Simulator.step` returns: arrays of the
+    caller's own (none shared with the simulator or with each other), a change to them is no
+    change to the simulation.
+
+    Attributes:
+        measurement: what the sensors see, noise included (:class:`~mobman_pin.controllers.
+            base.Measurement`: p (nv,) [m, rad], q (nq,) [m, rad], v (nv,) [m/s, rad/s]);
+            ready to hand to ``Controller.compute``.
+        state: the true state x = [q, v, p_ml] (nq + nv + 1,).
+        time: the simulated time t [s] of both.
+    """
+
+    measurement: Measurement
+    state: np.ndarray
+    time: float
+
+
+class Simulator:
+    """A plant stepped one control period at a time (the module docstring says how).
+
+    Args:
+        robot: the robot in whose coordinates tau and the measurements are (any spelling of
+            :func:`~mobman_pin.robot.registry.load_robot`: a name such as ``"table2"``, a file,
+            a RobotParams, a MobileManipulator).
+        plant: what is simulated (:mod:`mobman_pin.sim.plant`): None, the robot itself on the
+            reduced plant; another robot of the same joints; ``Mismatch(fraction, seed)``; a
+            plant kind.
+        integration: :class:`~mobman_pin.sim.options.Integration`: control period ``dt`` [s],
+            RK4 ``substeps`` per period, ``engine`` and the divergence bound ``velocity_limit``
+            [m/s, rad/s] (``record_period`` is unused: the simulator records nothing).
+        sensing: :class:`~mobman_pin.sim.options.Sensing`: ``noise_std`` on the measurements
+            (default none), drawn from the reset's seed in the closed loop's order; its other
+            fields must keep their defaults.
+        actuation: :class:`~mobman_pin.sim.options.Actuation`: tau within ``saturation``
+            before the plant (default no limit; ``"urdf"``: the arm's URDF effort limits, the
+            base free); its other fields must keep their defaults.
+        disturbance: tau_d(t) (nv,) [N, N m] acting on the plant (eq 18), or None.
+        seed: seed of the measurement noise at the first :meth:`reset` (an integer >= 0).
+
+    Attributes (read-only):
+        model: the simulated MobileManipulator (the plant's robot, mismatch drawn).
+        nq, nv: sizes of q and of v (and tau).
+        dt: the control period [s]. engine: ``"hybrid"`` (compiled plant) or ``"python"``.
+
+    Raises ParameterError naming the field for a bad option or input, DivergenceError when the
+    state becomes non-finite or a velocity exceeds ``velocity_limit`` (after which only
+    :meth:`reset` is allowed).
+    """
+
+    def __init__(self, robot: RobotSpec, plant: PlantSpec = None, *,
+                 integration: Integration | None = None, sensing: Sensing | None = None,
+                 actuation: Actuation | None = None, disturbance: Disturbance | None = None,
+                 seed: int = 0) -> None:
+        kind = resolve_plant(plant)
+        self._model = model = kind.model(load_robot(robot))
+        integration = _loop._option(integration, Integration, "integration")
+        sensing = _only(_loop._option(sensing, Sensing, "sensing"), "sensing", "noise_std")
+        actuation = _urdf_limits(_only(_loop._option(actuation, Actuation, "actuation"),
+                                       "actuation", "saturation"), model)
+        self._nq, self._nv = nq, nv = model.nq, model.nv
+        self._dt = dt = check_positive("dt", integration.dt)
+        if dt < _loop.MIN_DT:
+            raise ParameterError("dt", dt, f">= {_loop.MIN_DT:g} s")
+        substeps = integration.substeps
+        if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
+            raise ParameterError("substeps", substeps, "an integer >= 1")
+        self._substeps, self._h = substeps, dt / substeps
+        self._velocity_limit = check_positive("velocity_limit", integration.velocity_limit,
+                                             "[m/s, rad/s]")
+        noise = _loop._vector("noise_std", sensing.noise_std, nv, minimum=0.0)
+        self._noise_std = noise if noise.any() else None
+        self._limits = (None if actuation.saturation is None
+                        else _loop._saturation(actuation.saturation, nv))
+        if disturbance is not None and not isinstance(disturbance, Disturbance):
+            raise ParameterError("disturbance", type(disturbance).__name__,
+                                 "a Disturbance (FunctionDisturbance wraps a function) or None")
+        self._disturbance = disturbance
+        self._seed = check_seed(seed)
+        self._engine = _choose_engine(integration.engine, kind, model)
+        self._stepper = kind.stepper(model, self._engine)
+        self._advance = self._stepper.advance
+        self._stages = np.arange(2 * substeps + 1) * (0.5 * dt / substeps)  # as the loop's
+        self._shape, self._v_slice = (nv,), slice(nq, nq + nv)
+        self._q, self._v, self._p = slice(0, nq), slice(nq, nq + nv), slice(nq + nv, nq + 2 * nv)
+        self._s = slice(nq + 2 * nv, None)
+        # x -> [q, v, p, x] with p = [p_ml, phi, q1..qn] (eq 21)
+        self._gather = np.r_[0:nq + nv, nq + nv, 2:nq, 0:nq + nv + 1]
+        self._rng: np.random.Generator | None = None
+        self._x = np.zeros(nq + nv + 1)
+        self._k = -1  # ticks done; -1: not reset, -2: diverged
+        self._k0 = 0  # first tick of the tables below
+        self._tau_d = self._noise = np.empty((0,))
+
+    @property
+    def model(self) -> MobileManipulator:
+        """The simulated robot (the plant's, mismatch drawn)."""
+        return self._model
+
+    @property
+    def nq(self) -> int:
+        """Size of q."""
+        return self._nq
+
+    @property
+    def nv(self) -> int:
+        """Size of v and of tau."""
+        return self._nv
+
+    @property
+    def dt(self) -> float:
+        """The control period [s]: tau is held for it."""
+        return self._dt
+
+    @property
+    def engine(self) -> str:
+        """``"hybrid"`` (the compiled plant stepped from Python) or ``"python"`` (numpy)."""
+        return self._engine
+
+    # -- the interface -----------------------------------------------------------------------
+    def reset(self, q0: Sequence[float] | np.ndarray | None = None,
+              v0: Sequence[float] | np.ndarray | None = None, *, seed: int | None = None
+              ) -> Observation:
+        """Start again at t = 0 from q0 (nq,) [m, rad] and v0 (nv,) [m/s, rad/s] (default
+        zero), p_ml = 0; returns the first observation.
+
+        ``seed`` restarts the noise generator (one seed, one trajectory); None keeps the
+        generator going (the constructor's seed at the first reset), as Gymnasium does.
+        """
+        q = _loop._vector("q0", np.zeros(self._nq) if q0 is None else q0, self._nq)
+        v = _loop._vector("v0", np.zeros(self._nv) if v0 is None else v0, self._nv)
+        if (np.abs(v) > self._velocity_limit).any():
+            raise ParameterError("v0", v.tolist(), f"|v0_i| <= velocity_limit = "
+                                 f"{self._velocity_limit:g} [m/s, rad/s]")
+        if seed is not None or self._rng is None:
+            self._rng = np.random.default_rng(self._seed if seed is None else check_seed(seed))
+        self._k = -1  # until the new start is complete
+        x = np.concatenate([q, v, [0.0]])
+        if hasattr(self._stepper, "reset"):
+            self._stepper.reset(x)  # a contact plant settles and writes x back
+        self._x = x
+        self._sample(0)
+        self._k = 0
+        return self._observe()
+
+    def step(self, tau: np.ndarray | Sequence[float]) -> Observation:
+        """Hold tau (nv,) [N, N m] for one control period; returns the observation at its end.
+
+        Raises ParameterError for a tau of another shape, not real or not finite, or a step
+        before :meth:`reset`; DivergenceError when the plant diverges.
+        """
+        k = self._k
+        if k < 0:
+            raise ParameterError("Simulator.step", "before reset()" if k == -1 else
+                                 "after a divergence", "a call of reset(q0, v0) first")
+        if not (type(tau) is np.ndarray and tau.dtype is _FLOAT64 and tau.shape == self._shape):
+            tau = self._checked_tau(tau)
+        values = tau.tolist()  # (Python's sum of a few floats is cheaper than numpy's)
+        if not math.isfinite(sum(values)) and not all(map(math.isfinite, values)):
+            raise ParameterError("tau", values, f"{self._nv} finite numbers [N, N m]")
+        if self._limits is not None:
+            tau = np.minimum(np.maximum(tau, -self._limits), self._limits)
+        x = self._x
+        try:
+            self._advance(x, tau, self._tau_d[k - self._k0], self._substeps, self._h)
+        except DivergenceError:  # a plant that sees its own (the contact plant's MuJoCo)
+            self._k = -2
+            raise
+        self._k = k = k + 1
+        # diverged: a velocity beyond the limit or a non-finite entry, as the loop checks it
+        # (a finite sum means finite entries; the exact check only when it overflows)
+        values = x.tolist()
+        if not (max(map(abs, values[self._v_slice])) <= self._velocity_limit
+                and (math.isfinite(sum(values)) or all(map(math.isfinite, values)))):
+            self._k = -2
+            raise _loop._divergence(k * self._dt, x, self._nq, self._model.axes,
+                                    self._velocity_limit)
+        if k - self._k0 == _loop.CHUNK_TICKS:
+            self._sample(k)
+        return self._observe()
+
+    @property
+    def state(self) -> np.ndarray:
+        """The true state x = [q, v, p_ml] (nq + nv + 1,), a copy."""
+        self._require_reset("Simulator.state")
+        return self._x.copy()
+
+    @property
+    def time(self) -> float:
+        """The simulated time t = k dt [s] after k steps."""
+        self._require_reset("Simulator.time")
+        return self._k * self._dt
+
+    # -- inside --------------------------------------------------------------------------------
+    def _require_reset(self, field: str) -> None:
+        if self._k == -1:
+            raise ParameterError(field, "before reset()", "a call of reset(q0, v0) first")
+
+    def _checked_tau(self, tau: Any) -> np.ndarray:
+        """tau as float64 (nv,), or ParameterError naming it."""
+        try:
+            array = np.asarray(tau)
+        except (TypeError, ValueError):  # ragged
+            array = np.empty(0, dtype=object)
+        if array.dtype.kind not in "iuf" or array.shape != (self._nv,):
+            shown = (f"{array.dtype} array of shape {array.shape}"
+                     if isinstance(tau, np.ndarray) else f"{type(tau).__name__} of shape "
+                     f"{array.shape if array.dtype != object else 'ragged'}")
+            raise ParameterError("tau", shown, f"real numbers of shape ({self._nv},) [N, N m]")
+        return array.astype(np.float64)
+
+    def _sample(self, k0: int) -> None:
+        """The disturbance (at every RK4 stage) and the noise of ticks k0 .. k0 + CHUNK_TICKS
+        - 1: the arrays the closed loop samples for its chunk starting there
+        (:class:`~mobman_pin.sim.loop._Tables`), drawn in the same order."""
+        n = _loop.CHUNK_TICKS
+        ts = np.arange(k0, k0 + n) * self._dt
+        stages = (ts[:, None] + self._stages).reshape(-1)
+        if self._disturbance is None:
+            tau_d = np.zeros((stages.size, self._nv))
+        else:
+            tau_d = _loop._sampled_disturbance(self._disturbance, stages, self._nv)
+        self._tau_d = tau_d.reshape(n, self._stages.size, self._nv)
+        if self._noise_std is not None:
+            self._noise = self._rng.standard_normal((n, 2, self._nv)) * self._noise_std
+        self._k0 = k0
+
+    def _observe(self) -> Observation:
+        """The observation of the current tick."""
+        # one gather, four disjoint views: q, v, p (the measurement), then the state
+        out = self._x[self._gather]
+        q, v, p, state = out[self._q], out[self._v], out[self._p], out[self._s]
+        if self._noise_std is not None:  # the same noise on phi in p and in q, as the loop
+            n_p, n_v = self._noise[self._k - self._k0]
+            p += n_p
+            q[2:] += n_p[1:]
+            v += n_v
+        # (tuple.__new__: the NamedTuples without their Python-level constructors)
+        return _new(Observation, (_new(Measurement, (p, q, v)), state, self._k * self._dt))
+
+
+def _only(option: Any, field: str, kept: str) -> Any:
+    """``option`` when every field but ``kept`` has its default, else ParameterError naming
+    the first that has not (the Simulator applies noise and saturation; the loop's other
+    sensing and actuation options are not in it)."""
+    default = type(option)()
+    for name in (f.name for f in dataclasses.fields(option) if f.name != kept):
+        value = getattr(option, name)
+        if value is not getattr(default, name) and value != getattr(default, name):
+            raise ParameterError(f"{field}.{name}", value, f"its default "
+                                 f"{getattr(default, name)!r} in the Simulator",
+                                 hint=f"it applies {field}.{kept} only; simulate() has the rest")
+    return option
+
+
+def _choose_engine(engine: str, kind: Any, model: MobileManipulator) -> str:
+    """``"hybrid"`` (the compiled plant) or ``"python"`` for the requested ``engine``."""
+    if engine not in ENGINES:
+        raise ParameterError("engine", engine, f"one of {', '.join(ENGINES)}")
+    if engine == "python" or (engine == "auto" and not _compiled.available()):
+        return "python"
+    why = (f"the {kind.kind} plant runs in Python" if not kind.compiled
+           else _compiled.unsupported(model) if _compiled.available() else "")
+    if engine == "compiled":
+        _compiled.require()
+        if why:
+            raise ParameterError("engine", "compiled", "a plant the compiled core can run",
+                                 hint=f"{why}: use engine='auto' or 'python'")
+    return "python" if why else "hybrid"
