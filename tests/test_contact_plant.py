@@ -263,6 +263,30 @@ def test_turning_in_place_skids():
     assert 0 < omega < 0.8 * omega_ideal
 
 
+def test_the_extras_and_their_summary():
+    """The recorded extras while turning: the normal forces are MuJoCo's contact forces, the
+    summary has the slip of O and each wheel's slip, contact fraction and spin."""
+    r = robot("table2")
+    stepper = ContactStepper(r, ContactPlant(settle_time=0.1))
+    run(stepper, start(r), 0.0, 6.0, 0.5)
+    m, d = stepper.mj_model, stepper.mj_data
+    row = np.zeros(len(stepper.extras))
+    stepper.write_extras(row)
+    expected, force = np.zeros(len(r.description.wheels)), np.zeros(6)
+    for i in range(d.ncon):
+        mujoco.mj_contactForce(m, d, i, force)
+        expected[stepper._geom_wheel[d.contact.geom2[i]]] += force[0]
+    normal = [row[stepper.extras.index(f"normal_force_{w.joint}")] for w in r.description.wheels]
+    np.testing.assert_allclose(normal, expected, rtol=1e-12, atol=1e-9)
+    t, values = stepper.recorded()
+    assert len(t) == 50 and t[-1] == pytest.approx(0.5) and values.shape == (50, len(row))
+    summary = stepper.summary()
+    assert summary["slip_lateral_O"]["rms"] > 0.01
+    wheels = summary["wheels"]
+    assert set(wheels) == {w.joint for w in r.description.wheels}
+    assert all(0 <= w["contact_fraction"] <= 1 and w["spin_max"] > 0 for w in wheels.values())
+
+
 def breakaway(friction: float) -> float:
     """The smallest tau_a [N m] (bisection to 0.2 N m) that turns the paper's robot by more than
     0.05 rad within 0.5 s from rest."""

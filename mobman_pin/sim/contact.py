@@ -404,8 +404,15 @@ class ContactStepper:
         self._warnings = [d.warning[int(w)] for w in _BAD]
         self._qpos, self._qvel, self._ctrl = d.qpos, d.qvel, d.ctrl  # views, cached
         self._net = np.zeros(self.nv)  # tau - tau_d of a sub-step
+        self._velocity = np.zeros((n_wheels, 6))  # the wheels' velocities (write_extras)
+        pyramid = plant.cone == "pyramidal" and plant.condim > 1
+        self._normal_rows = np.arange(2 * (plant.condim - 1) if pyramid else 1)
         self._split = 1
         self._h: float | None = None
+        #: Control periods between two samples of the extras (:meth:`recorded`, :meth:`summary`).
+        self.record_every = 10
+        self._ticks, self._n_records = 0, 0
+        self._records = np.zeros((0, 1 + len(layout.wheel_joints) * 5 + 8))
         self._upright, self._upright_limit = 1.0, math.cos(plant.tilt_limit)
         self._phi = 0.0
         self._u = 0.0
@@ -515,6 +522,7 @@ class ContactStepper:
         self._h = None  # the loop's step is set by the first advance
         self.p_ml = float(x[nq + nv])
         self._u = self._measure(x)
+        self._ticks, self._n_records = 0, 0
 
     def _set_step(self, h: float) -> None:
         timestep = self.plant.timestep
@@ -558,6 +566,9 @@ class ContactStepper:
         x[self.nq + self.nv] = self.p_ml
         if self._upright < self._upright_limit:
             self._tipped(d.time)
+        self._ticks += 1
+        if self._ticks % self.record_every == 0:
+            self._record()
         if self._n_wheels:  # (NaN shows in x and in MuJoCo's warnings of the next step)
             spin = self._qvel[self._wheel_v].tolist()
             limit = self.plant.wheel_speed_limit
@@ -608,6 +619,45 @@ class ContactStepper:
         return float(self.mj_data.time)
 
     # -- what the ideal plant cannot have -------------------------------------------------------
+    def _record(self) -> None:
+        if self._n_records == len(self._records):
+            grown = np.zeros((max(64, 2 * len(self._records)), self._records.shape[1]))
+            grown[:self._n_records] = self._records
+            self._records = grown
+        row = self._records[self._n_records]
+        row[0] = self.mj_data.time
+        self.write_extras(row[1:])
+        self._n_records += 1
+
+    def recorded(self) -> tuple[np.ndarray, np.ndarray]:
+        """(t (N,) [s], values (N, len(extras))): the extras every ``record_every`` control
+        periods since the last reset (after the advance that ends at t)."""
+        rows = self._records[:self._n_records]
+        return rows[:, 0].copy(), rows[:, 1:].copy()
+
+    def summary(self) -> dict[str, Any]:
+        """What the ideal plant cannot have, over the recorded samples (JSON-ready): the
+        lateral slip velocity of O (rms, max [m/s]); per wheel the rms lateral and
+        longitudinal slip velocity of its contact point [m/s], its contact fraction (share of
+        samples with a normal force > 0) and its largest spin rate [rad/s]."""
+        t, values = self.recorded()
+        out: dict[str, Any] = {"samples": int(len(t)),
+                               "period_s": self.record_every * (self._h or 0.0)}
+        if not len(t):
+            return out
+        column = {name: values[:, j] for j, name in enumerate(self.extras)}
+        slip = column["slip_lateral_O"]
+        out["slip_lateral_O"] = {"rms": float(np.sqrt(np.mean(slip ** 2))),
+                                 "max": float(np.abs(slip).max())}
+        out["wheels"] = {w: {
+            "slip_lateral_rms": float(np.sqrt(np.mean(column[f"slip_lateral_{w}"] ** 2))),
+            "slip_longitudinal_rms": float(np.sqrt(np.mean(
+                column[f"slip_longitudinal_{w}"] ** 2))),
+            "contact_fraction": float(np.mean(column[f"normal_force_{w}"] > 0)),
+            "spin_max": float(np.abs(column[f"spin_{w}"]).max())}
+            for w in self.layout.wheel_joints}
+        return out
+
     def write_extras(self, row: np.ndarray) -> None:
         """The current values of :attr:`extras` into row (len(extras),): the lateral slip
         velocity of O [m/s]; per wheel: the lateral and longitudinal slip velocity of its
@@ -625,25 +675,27 @@ class ContactStepper:
         row[0] = float(qvel[:3] @ lateral) - self._l_p * float(omega[2])
         nw = self._n_wheels
         normal = np.zeros(nw)
-        if d.ncon:
+        if d.ncon:  # normal forces from the solver's rows (mj_contactForce costs ~50x more)
             contact = d.contact
             wheel = np.maximum(self._geom_wheel[contact.geom1], self._geom_wheel[contact.geom2])
-            force = np.zeros(6)
-            for i in np.flatnonzero(wheel >= 0):
-                mujoco.mj_contactForce(m, d, int(i), force)
-                normal[wheel[i]] += force[0]
+            on = (wheel >= 0) & (contact.efc_address >= 0)
+            if on.any():  # every tyre contact has the wheels' condim: a pyramid sums to normal
+                rows = self._normal_rows
+                forces = d.efc_force[contact.efc_address[on][:, None] + rows].sum(axis=1)
+                normal = np.bincount(wheel[on], weights=forces, minlength=nw)
         # contact point velocities: wheel centre + wheel angular velocity x (-r towards ground)
         bodies = self._wheel_bodies
         rotation = d.xmat[bodies].reshape(-1, 3, 3)
         axle = np.einsum("kij,kj->ki", rotation, self._wheel_axis)
         down = axle[:, 2:3] * axle - np.array([0.0, 0.0, 1.0])
         down /= np.linalg.norm(down, axis=1, keepdims=True)
-        r = self.robot.description.wheel_radius
-        velocity = np.zeros(6)
-        slip = np.zeros((nw, 3))
-        for k, body in enumerate(bodies):
-            mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, int(body), velocity, 0)
-            slip[k] = velocity[3:] + np.cross(velocity[:3], r * down[k])
+        arm = self.robot.description.wheel_radius * down  # centre to contact point (nw, 3)
+        velocity = self._velocity  # (nw, 6): angular, linear at the centre, world axes
+        for k, body in enumerate(bodies.tolist()):
+            mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, body, velocity[k], 0)
+        w = velocity[:, :3]
+        slip = velocity[:, 3:] + (w[:, [1, 2, 0]] * arm[:, [2, 0, 1]]
+                                  - w[:, [2, 0, 1]] * arm[:, [1, 2, 0]])  # v + w x arm
         block = row[1:1 + 5 * nw].reshape(nw, 5)
         block[:, 0], block[:, 1], block[:, 2] = slip @ lateral, slip @ heading, normal
         block[:, 3], block[:, 4] = qvel[self._wheel_v], qpos[self._wheel_q]

@@ -10,6 +10,10 @@ stays free of a MuJoCo build dependency) and the same controller code as the com
 ``mujoco.rollout`` does not fit: it steps open-loop control sequences, and the controller needs
 each tick's measurement.
 
+The core is called through :func:`mobman_pin.sim.compiled.run_chunk` (every array checked
+against the model, issue 19) on each chunk's first tick; the other ticks pass rows of the same
+checked arrays to ``_core.run_chunk`` directly (the checks cost as much as the tick).
+
 The loop has the interface of the closed loop's engines (``run`` over a chunk of tables
 sampled ahead, ``finish``), so :func:`~mobman_pin.sim.loop.simulate` can choose it when every
 piece has a compiled twin and the plant is the contact plant.
@@ -46,7 +50,8 @@ class ContactCompiledLoop:
     def __init__(self, robot: Any, controller: Any, reference: Any, stepper: Any) -> None:
         self.controller = controller
         self.reference = reference if isinstance(reference, KinematicLoop) else None
-        self.core_plant = _compiled.plant(robot).core  # sizes only: never advanced
+        self.core_plant_checked = _compiled.plant(robot)  # sizes only: never advanced
+        self.core_plant = self.core_plant_checked.core
         self.core_controller = _compiled.controller(controller)
         self.core_loop = (None if self.reference is None
                           else _compiled.kinematic_loop(self.reference))
@@ -70,15 +75,25 @@ class ContactCompiledLoop:
         for i in range(n):
             k = k0 + i
             rows = slice(i, i + 1)
-            done, status, axis, value = run_chunk(
-                plant, controller, loop, dt=dt, substeps=substeps, n_ticks=k, stride=stride,
-                velocity_limit=velocity_limit, saturation=saturation, k0=k, n=1, x=x,
-                reference=sample.reference[rows], tau_d=sample.tau_d[rows],
-                noise=None if noise is None else noise[rows], q=out.q[rows], v=out.v[rows],
-                p=out.p[rows], p_ref=out.p_ref[rows], tau=out.tau[rows],
-                diagnostics=out.diagnostics[rows], h=out.h[rows] if cartesian else None,
-                h_ref=out.h_ref[rows] if cartesian else None,
-                ee_error=out.ee_error[rows] if cartesian else None)
+            if i == 0:  # the chunk's tables and outputs checked once (sim/compiled.py) ...
+                done, status, axis, value = _compiled.run_chunk(
+                    self.core_plant_checked, controller, loop, dt=dt, substeps=substeps,
+                    n_ticks=k, stride=stride, velocity_limit=velocity_limit,
+                    saturation=limits, k0=k, n=1, x=x, reference=sample.reference[rows],
+                    tau_d=sample.tau_d[rows], noise=None if noise is None else noise[rows],
+                    q=out.q[rows], v=out.v[rows], p=out.p[rows], p_ref=out.p_ref[rows],
+                    tau=out.tau[rows], diagnostics=out.diagnostics[rows],
+                    h=out.h[rows] if cartesian else None,
+                    h_ref=out.h_ref[rows] if cartesian else None,
+                    ee_error=out.ee_error[rows] if cartesian else None)
+            else:  # ... then rows of those same arrays, positionally: the cheapest call
+                done, status, axis, value = run_chunk(
+                    plant, controller, loop, dt, substeps, k, stride, velocity_limit,
+                    saturation, k, 1, x, sample.reference[rows], sample.tau_d[rows],
+                    None if noise is None else noise[rows], out.q[rows], out.v[rows],
+                    out.p[rows], out.p_ref[rows], out.tau[rows], out.diagnostics[rows],
+                    out.h[rows] if cartesian else None, out.h_ref[rows] if cartesian else None,
+                    out.ee_error[rows] if cartesian else None)
             if status != _OK:
                 return i + done, status, axis, value
             if k == n_ticks:
