@@ -224,7 +224,7 @@ def test_ctrl_c_stops_a_compiled_run() -> None:
 
 
 def test_memory_flat_over_many_runs() -> None:
-    """RSS does not grow over 1000 short compiled runs (no leak across the boundary)."""
+    """RSS does not grow over 300 short compiled runs (no leak across the boundary)."""
     robot = MobileManipulator.from_params("table2")
     reference = BezierReference.from_endpoints([0, 0, 0, 0, 0], [0.1] * 5, t1=0.0, t2=0.05)
 
@@ -233,11 +233,11 @@ def test_memory_flat_over_many_runs() -> None:
             simulate(robot, make_controller("bspline", robot), reference, duration=0.02,
                      integration=Integration(engine="compiled"))
 
-    runs(100)
+    runs(50)
     before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    runs(1000)
+    runs(300)
     after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    assert after - before < 20_000  # kB
+    assert after - before < 6_000  # kB: 20 kB a run would show, as over 1000 runs at 20 MB
 
 
 def test_a_base_the_core_cannot_fold_runs_in_python() -> None:

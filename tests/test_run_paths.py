@@ -100,7 +100,7 @@ def test_both_toml_formats_are_robots():
     described = [p for p in descriptions if "arm_joints" in p.read_text()]
     assert described, "examples/ has a robot-description TOML"
     robot = mm.load_robot(described[0])
-    assert robot.params is None and robot.n >= 1
+    assert robot.params is None and len(robot.arm_joints) >= 1
     for path in (ROOT / "examples" / "my_robot.toml", described[0]):
         assert cli.main(["info", "--robot", str(path)]) == 0
 
