@@ -115,9 +115,17 @@ def _plant(args: argparse.Namespace):
     from mobman_pin.sim.plant import PLANT_KINDS, Mismatch, ReducedPlant, resolve_plant
 
     mismatch = Mismatch(args.mismatch, args.seed) if args.mismatch else None
+    friction = getattr(args, "friction", None)
     if args.plant is None or args.plant in PLANT_KINDS:
         kind = resolve_plant(args.plant)
+        if friction is not None:  # --friction: the contact plant's wheel-ground friction
+            if kind.kind != "contact":
+                raise ParameterError("friction", friction, "with --plant contact (the "
+                                     f"{kind.kind} plant has no friction)")
+            kind = dataclasses.replace(kind, friction=friction)
         return kind if mismatch is None else dataclasses.replace(kind, mismatch=mismatch)
+    if friction is not None:
+        raise ParameterError("friction", friction, "with --plant contact")
     return ReducedPlant(robot=args.plant, mismatch=mismatch)
 
 
@@ -288,9 +296,13 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
                         "parameter set (--params is the same option)")
     p.add_argument("--plant", "--plant-params", dest="plant", default=None,
                    metavar="KIND|NAME|FILE",
-                   help="what is simulated: a plant kind (reduced: eq 18, the default) or "
+                   help="what is simulated: a plant kind (reduced: eq 18, the default; "
+                        "contact: MuJoCo wheel-ground contact, the wheels may slip) or "
                         "another robot of the same joints, on the reduced plant (default: the "
                         "robot itself; --plant-params is the same option)")
+    p.add_argument("--friction", type=float, default=None, metavar="MU",
+                   help="with --plant contact: the wheel-ground friction coefficient "
+                        "(default 0.8)")
     p.add_argument("--mismatch", type=float, default=0.0,
                    help="draw every plant mass, inertia and length within ±FRACTION of nominal "
                         "(on a robot other than the paper's: masses and inertias, per body)")
