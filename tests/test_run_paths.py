@@ -125,3 +125,18 @@ def test_params_and_plant_params_are_spellings_of_robot_and_plant(tmp_path):
     ra, rb = mm.Result.load(a), mm.Result.load(b)
     np.testing.assert_array_equal(ra.q, rb.q)
     assert ra.plant == {"kind": "reduced", "robot": "table3"} and ra.plant_params == "table3"
+
+
+def test_the_heading_rate_and_the_adaptive_bandwidth_are_told_apart(tmp_path):
+    """timeseries.csv: the base's heading rate is ``dphi`` (omega = dphi/dt), the adaptive
+    GPI's bandwidth per axis ``omega_q2`` ...; a run saved with the old ``omega`` column loads."""
+    run = mm.run_scenario("scenario1", controller="bspline", duration=0.05, progress=False)
+    run.save(tmp_path / "run", plots=False)
+    header = (tmp_path / "run" / "timeseries.csv").read_text().splitlines()[0].split(",")
+    assert "dphi" in header and "omega" not in header and "omega_q2" in header
+    csv = tmp_path / "run" / "timeseries.csv"
+    csv.write_text(csv.read_text().replace("dphi,", "omega,", 1))
+    old = mm.Result.load(tmp_path / "run")
+    np.testing.assert_array_equal(old.v, mm.Result.load(tmp_path / "run").v)
+    np.testing.assert_allclose(old.v[:, 1], run.v[:, 1], rtol=1e-12, atol=1e-15)
+    assert set(old.diagnostics) == {"omega", "zeta", "P"}

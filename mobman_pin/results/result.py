@@ -26,20 +26,25 @@ from mobman_pin.scenarios.references import axis_names
 __all__ = ["Result", "RunningMetrics", "JointLimits", "summary_table", "check_writable"]
 
 _Q_NAMES = ("x", "y", "phi", "q1", "q2", "q3")
-_V_NAMES = ("u", "omega", "dq1", "dq2", "dq3")
+#: v's columns: the base's heading rate is ``dphi`` (omega = dphi/dt, eq 16), so that it is
+#: never confused with the adaptive GPI's bandwidth omega (``omega_q2``: that of axis q2).
+_V_NAMES = ("u", "dphi", "dq1", "dq2", "dq3")
+#: The heading rate's column in runs saved before it was renamed.
+_OLD_HEADING_RATE = "omega"
 
 
 def _state_names(axes: tuple[str, ...]) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """Column names of q (nq,) and v (nv,) for a run with these axes (``_Q_NAMES``,
     ``_V_NAMES`` for the paper's robot)."""
     joints = axes[2:]
-    return ("x", "y", "phi", *joints), ("u", "omega", *(f"d{j}" for j in joints))
+    return ("x", "y", "phi", *joints), ("u", "dphi", *(f"d{j}" for j in joints))
 #: The labels of metrics.json (the rest are the running metrics).
 _META_KEYS = ("scenario", "controller", "params", "plant_params", "duration_s", "dt_s",
               "wall_time_s", "engine", "real_time_factor", "units", "robot", "robot_digest",
-              "plant")
+              "plant", "sensing", "actuation")
 # Labels that runs saved by earlier versions may lack.
-_OPTIONAL_META_KEYS = ("engine", "real_time_factor", "units", "robot", "robot_digest", "plant")
+_OPTIONAL_META_KEYS = ("engine", "real_time_factor", "units", "robot", "robot_digest", "plant",
+                       "sensing", "actuation")
 #: Most control periods one run may take (~28 h of simulated time at 1 ms): the simulator's
 #: bound, and what a loaded run may claim.
 MAX_TICKS = 100_000_000
@@ -145,6 +150,9 @@ class Result:
         model's digest (``MobileManipulator.digest``); plant: what was simulated (``kind``
         and its settings, e.g. ``{"kind": "reduced", "mismatch": {"fraction": 0.2,
         "seed": 3}}``). None where a run did not say (:func:`simulate` of a robot object).
+        sensing, actuation: the run's options (:mod:`mobman_pin.sim.options`: noise, delay,
+        base pose source; saturation, lag, motor lines as resolved), None in runs saved
+        before they were recorded.
     """
 
     scenario: str
@@ -172,6 +180,8 @@ class Result:
     robot: str | None = None
     robot_digest: str | None = None
     plant: dict[str, Any] | None = None
+    sensing: dict[str, Any] | None = None
+    actuation: dict[str, Any] | None = None
 
     @staticmethod
     def recorder(capacity: int, *, cartesian: bool, diagnostics: tuple[str, ...],
@@ -210,7 +220,8 @@ class Result:
                "wall_time_s": self.wall_time_s,
                "real_time_factor": self.duration / self.wall_time_s if self.wall_time_s else None,
                "engine": self.engine, "units": list(self.axis_units), "robot": self.robot,
-               "robot_digest": self.robot_digest, "plant": self.plant, **self.running}
+               "robot_digest": self.robot_digest, "plant": self.plant,
+               "sensing": self.sensing, "actuation": self.actuation, **self.running}
         if self.since is not None and len(self.t) and self.t[-1] >= self.since:
             window = self.window_rms(self.since)
             out["rms_since_s"] = self.since
@@ -282,6 +293,9 @@ class Result:
         if data.shape[1] != len(header):
             raise bad(f"timeseries.csv has {len(header)} names but {data.shape[1]} columns")
         columns = dict(zip(header, data.T))
+        if "dphi" not in columns and _OLD_HEADING_RATE in columns:
+            columns["dphi"] = columns.pop(_OLD_HEADING_RATE)
+            header = ["dphi" if name == _OLD_HEADING_RATE else name for name in header]
         n_arm = 1  # the arm joints q1..qn: as many as the error columns e_q1, e_q2, ...
         while f"e_q{n_arm + 1}" in columns:
             n_arm += 1
@@ -323,7 +337,8 @@ class Result:
             since=metrics.get("rms_since_s"), engine=str(metrics.get("engine", "python")),
             units=None if metrics.get("units") is None else tuple(metrics["units"]),
             robot=metrics.get("robot"), robot_digest=metrics.get("robot_digest"),
-            plant=metrics.get("plant"),
+            plant=metrics.get("plant"), sensing=metrics.get("sensing"),
+            actuation=metrics.get("actuation"),
         )
 
     def save(self, out_dir: str | Path, *, plots: bool = True, overwrite: bool = False
@@ -384,6 +399,9 @@ def _check_loaded(metrics: dict[str, Any], columns: dict[str, np.ndarray],
     if metrics.get("plant") is not None and not (
             isinstance(metrics["plant"], dict) and isinstance(metrics["plant"].get("kind"), str)):
         raise bad(f"metrics.json: plant = {metrics['plant']!r:.60} is not a plant's settings")
+    for key in ("sensing", "actuation"):
+        if metrics.get(key) is not None and not isinstance(metrics[key], dict):
+            raise bad(f"metrics.json: {key} = {metrics[key]!r:.60} is not the run's options")
     for key in ("dt_s", "duration_s", "wall_time_s"):
         value = metrics[key]
         if not _is_number(value) or value < 0 or (value == 0 and key != "wall_time_s"):

@@ -304,8 +304,12 @@ class MobileManipulator:
         return _given(self.model.effortLimit[self._arm_v])
 
     def neutral(self) -> np.ndarray:
-        """q (nq,): base at the origin heading along x, arm joints at 0 clipped into their
-        position limits (the paper's robot: q = 0, the arm stretched forward)."""
+        """q (nq,) in the paper's coordinates q = [x, y, phi, q1..qn] (eq 12): base at the
+        origin heading along x, arm joints at 0 clipped into their position limits (the
+        paper's robot: q = 0, the arm stretched forward). Not Pinocchio's configuration
+        (``pin.neutral(robot.model)``, of size ``model.nq``, with the wheel angles and the
+        yaw as cos/sin where joints are continuous): :meth:`pin_configuration` maps one to
+        the other."""
         q = np.zeros(self.nq)
         limits = self.position_limits
         q[3:] = np.clip(0.0, limits[:, 0], limits[:, 1])
