@@ -50,4 +50,13 @@ target_include_directories(_core PRIVATE ${PINOCCHIO_INCLUDE_DIRS})
 target_compile_definitions(_core PRIVATE ${PINOCCHIO_DEFINITIONS})
 target_link_libraries(_core PRIVATE Eigen3::Eigen Boost::headers)
 target_compile_options(_core PRIVATE -O3)
+# The checked build of the boundary tests (scripts/sanitizer_check.sh, issue 19): AddressSanitizer
+# and UndefinedBehaviorSanitizer, any finding fatal, in a build folder of its own (never the
+# installed core).
+option(MOBMAN_SANITIZE "build the core with -fsanitize=address,undefined" OFF)
+if(MOBMAN_SANITIZE)
+  target_compile_options(_core PRIVATE -O1 -g -fno-omit-frame-pointer
+                         -fsanitize=address,undefined -fno-sanitize-recover=all)
+  target_link_options(_core PRIVATE -fsanitize=address,undefined)
+endif()
 install(TARGETS _core LIBRARY DESTINATION mobman_pin)

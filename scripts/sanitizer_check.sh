@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# The compiled core under AddressSanitizer and UndefinedBehaviorSanitizer (issue 19): builds
+# mobman_pin._core with -fsanitize=address,undefined (CMake option MOBMAN_SANITIZE) in a build
+# folder of its own, then runs the boundary fuzz and the engine-equivalence tests with that core
+# in place of the installed one. Any finding (a read outside an array, a use after free,
+# undefined behaviour) stops the run with a report and a non-zero exit.
+#
+#   scripts/sanitizer_check.sh [pytest arguments]   # default: the tests below
+#
+# Not part of .ci/run: the sanitized build alone takes a few minutes on two cores (README,
+# "Security"). Needs the build requirements in the environment (pyproject.toml, build-system).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+build=build/sanitize
+python=${PYTHON:-python3}
+
+cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DMOBMAN_SANITIZE=ON \
+      -DPython_EXECUTABLE="$(command -v "$python")" >/dev/null
+cmake --build "$build"
+core=$(ls "$build"/_core*.so)
+
+# Python itself is not instrumented: the sanitizer runtime is preloaded, and a sitecustomize
+# puts the sanitized core in sys.modules before mobman_pin imports its own.
+boot=$(mktemp -d)
+trap 'rm -rf "$boot"' EXIT
+cat >"$boot/sitecustomize.py" <<PY
+import importlib.machinery, importlib.util, sys
+_loader = importlib.machinery.ExtensionFileLoader("mobman_pin._core", "$PWD/$core")
+_spec = importlib.util.spec_from_loader("mobman_pin._core", _loader)
+_module = importlib.util.module_from_spec(_spec)
+_loader.exec_module(_module)
+sys.modules["mobman_pin._core"] = _module
+PY
+
+if [ "$#" -eq 0 ]; then
+    set -- tests/test_core_boundary.py \
+        "tests/test_engines.py::test_scenarios_agree" \
+        "tests/test_engines.py::test_saturation_agrees" \
+        "tests/test_engines.py::test_pieces_agree_with_their_python_twins" \
+        "tests/test_engines.py::test_plant_step_agrees_with_rk4_in_numpy" \
+        "tests/test_engines.py::test_state_written_back" \
+        "tests/test_engines.py::test_divergence_is_the_same_error"
+fi
+export LD_PRELOAD="$(c++ -print-file-name=libasan.so)"
+# Python's own allocations are never freed at exit: leak reports would be noise
+export ASAN_OPTIONS=detect_leaks=0:abort_on_error=1:halt_on_error=1
+export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+export PYTHONPATH="$boot${PYTHONPATH:+:$PYTHONPATH}"
+"$python" -c "import mobman_pin._core as core, sys; assert '$build' in core.__file__, core.__file__"
+"$python" -m pytest -q -p no:cacheprovider "$@"
+echo "sanitizer check: clean (AddressSanitizer, UndefinedBehaviorSanitizer; $core)"
