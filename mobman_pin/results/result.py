@@ -186,8 +186,22 @@ class Result:
     @staticmethod
     def recorder(capacity: int, *, cartesian: bool, diagnostics: tuple[str, ...],
                  nq: int = len(_Q_NAMES), nv: int = len(AXES)) -> _Recorder:
-        """A preallocated recorder for ``capacity`` samples (used by the simulator)."""
+        """A recorder of at most ``capacity`` samples (used by the simulator): it holds what is
+        recorded, chunk by chunk, never ``capacity`` rows ahead; a capacity whose record
+        would exceed :data:`MAX_RECORD_BYTES` is refused (ParameterError naming
+        ``record_period``)."""
+        need = capacity * _row_floats(cartesian, diagnostics, nq, nv) * _FLOAT_BYTES
+        if need > MAX_RECORD_BYTES:
+            raise ParameterError("record_period", f"{capacity} samples ({need / 2**30:.3g} GiB)",
+                                 f"a record of at most {MAX_RECORD_BYTES / 2**30:.3g} GiB "
+                                 "(a longer record period, or a shorter run)")
         return _Recorder(capacity, cartesian, diagnostics, nq, nv)
+
+    @staticmethod
+    def record_samples(*, cartesian: bool, diagnostics: tuple[str, ...], nq: int, nv: int
+                       ) -> int:
+        """The most samples one record may hold (:data:`MAX_RECORD_BYTES`)."""
+        return MAX_RECORD_BYTES // (_row_floats(cartesian, diagnostics, nq, nv) * _FLOAT_BYTES)
 
     @property
     def cartesian(self) -> bool:
@@ -438,37 +452,60 @@ def _check_loaded(metrics: dict[str, Any], columns: dict[str, np.ndarray],
                   f"duration {duration:g} s (they run from {t[0]:g} to {t[-1]:g} s)")
 
 
+#: Largest record one run may hold in memory [bytes]: its timeseries.csv ("%.9g" and a comma:
+#: at most 17 characters a number, 8 bytes in memory) then stays within MAX_TIMESERIES_BYTES,
+#: so every run that is accepted can be saved and read back.
+MAX_RECORD_BYTES = MAX_TIMESERIES_BYTES * 8 // 17
+_FLOAT_BYTES = 8  # float64
+
+
+def _row_floats(cartesian: bool, diagnostics: tuple[str, ...], nq: int, nv: int) -> int:
+    """Numbers of one recorded sample: t, q (nq), v, p, p*, e, tau, tau_d (nv each), each
+    diagnostic (nv), h and h* (3 each) of a Cartesian run."""
+    return 1 + nq + 6 * nv + len(diagnostics) * nv + (6 if cartesian else 0)
+
+
 class _Recorder:
+    """The record of a run, kept as the blocks each chunk of the loop records (a chunk that
+    records no sample adds none): memory by what is recorded, joined once at the end."""
+
     def __init__(self, capacity: int, cartesian: bool, diagnostics: tuple[str, ...], nq: int,
                  nv: int) -> None:
-        self.n = 0
-        self.arrays = {name: np.zeros((capacity, size)) for name, size in
-                       (("t", 1), ("q", nq), ("v", nv), ("p", nv), ("p_ref", nv), ("e", nv),
-                        ("tau", nv), ("tau_d", nv))}
-        self.diag = {name: np.full((capacity, nv), np.nan) for name in diagnostics}
-        self.cartesian = cartesian
+        self.n, self.capacity = 0, capacity
+        self.sizes = {"t": 1, "q": nq, "v": nv, "p": nv, "p_ref": nv, "e": nv, "tau": nv,
+                      "tau_d": nv}
         if cartesian:
-            self.arrays["h"] = np.zeros((capacity, 3))
-            self.arrays["h_ref"] = np.zeros((capacity, 3))
+            self.sizes.update(h=3, h_ref=3)
+        self.blocks: dict[str, list[np.ndarray]] = {name: [] for name in self.sizes}
+        self.diag: dict[str, list[np.ndarray]] = {name: [] for name in diagnostics}
+        self.nv = nv
+        self.cartesian = cartesian
 
     def add_rows(self, *, diagnostics: Mapping[str, np.ndarray], **values: Any) -> None:
         """Append m samples: each value (m, size) (``t`` (m,)), None for an absent one."""
         m = len(values["t"])
-        rows = slice(self.n, self.n + m)
+        if m == 0:
+            return
+        if self.n + m > self.capacity:
+            raise ParameterError("samples", self.n + m, f"at most the {self.capacity} samples "
+                                 "this recorder was made for")
         for name, value in values.items():
             if value is not None:
-                self.arrays[name][rows] = np.reshape(value, (m, -1))
-        for name, value in diagnostics.items():
-            if name in self.diag:
-                self.diag[name][rows] = value
+                self.blocks[name].append(np.array(value, dtype=float).reshape(m, self.sizes[name]))
+        for name in self.diag:
+            value = diagnostics.get(name)
+            self.diag[name].append(np.full((m, self.nv), np.nan) if value is None
+                                   else np.array(value, dtype=float).reshape(m, self.nv))
         self.n += m
 
+    def _joined(self, blocks: list[np.ndarray], size: int) -> np.ndarray:
+        return np.concatenate(blocks) if blocks else np.zeros((0, size))
+
     def finish(self, *, running: RunningMetrics, **meta: Any) -> Result:
-        n = self.n
-        a = {name: array[:n] for name, array in self.arrays.items()}
+        a = {name: self._joined(self.blocks[name], size) for name, size in self.sizes.items()}
         return Result(t=a["t"][:, 0], q=a["q"], v=a["v"], p=a["p"], p_ref=a["p_ref"], e=a["e"],
                       tau=a["tau"], tau_d=a["tau_d"],
-                      diagnostics={k: v[:n] for k, v in self.diag.items()},
+                      diagnostics={k: self._joined(v, self.nv) for k, v in self.diag.items()},
                       h=a.get("h"), h_ref=a.get("h_ref"), running=running.as_dict(), **meta)
 
 

@@ -49,7 +49,13 @@ from mobman_pin.errors import DivergenceError, ParameterError
 from mobman_pin.sim.kinematic_loop import KinematicLoop
 from mobman_pin.robot.model import MobileManipulator
 from mobman_pin.scenarios.references import BezierReference, JointReference, SinusoidalPath
-from mobman_pin.results.result import MAX_TICKS, JointLimits, Result, RunningMetrics
+from mobman_pin.results.result import (
+    MAX_RECORD_BYTES,
+    MAX_TICKS,
+    JointLimits,
+    Result,
+    RunningMetrics,
+)
 from mobman_pin.sim.options import ENGINES, Actuation, Integration, Sensing
 from mobman_pin.robot.registry import load_robot
 from mobman_pin.sim.plant import Plant, ReducedPlant
@@ -173,6 +179,8 @@ def simulate(plant: MobileManipulator | Plant, controller: Controller,
 
     rng = np.random.default_rng(check_seed(seed))
     stride = max(1, int(round(record_period / dt)))
+    _check_record(n_ticks // stride + 1, record_period, n_ticks * dt, cartesian,
+                  controller.diagnostics, nq, nv)
     controller.reset(dt)
     if cartesian:
         reference.reset(np.concatenate([[0.0], q[2:]]))
@@ -256,6 +264,19 @@ def _option(value: object, kind: type, field: str):
     if not isinstance(value, kind):
         raise ParameterError(field, type(value).__name__, f"a {kind.__name__}(...) or None")
     return value
+
+
+def _check_record(samples: int, record_period: float, duration: float, cartesian: bool,
+                  diagnostics: tuple[str, ...], nq: int, nv: int) -> None:
+    """The record is kept in memory, chunk by chunk as it is taken: a run whose record would
+    exceed :data:`~mobman_pin.results.result.MAX_RECORD_BYTES` is refused before it starts,
+    with the record period that fits."""
+    most = Result.record_samples(cartesian=cartesian, diagnostics=diagnostics, nq=nq, nv=nv)
+    if samples > most:
+        raise ParameterError("record_period", record_period, f">= {duration / (most - 1):.3g} s "
+                             f"for a {duration:g} s run (its record would hold {samples} "
+                             f"samples; at most {most}, {MAX_RECORD_BYTES / 2**30:.2g} GiB, are "
+                             "kept)")
 
 
 def _check_pairing(plant: MobileManipulator, controller: Controller,
