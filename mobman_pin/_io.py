@@ -20,6 +20,8 @@ from mobman_pin.errors import ParameterError
 
 #: The file that marks a folder as written by :func:`atomic_folder` (a mobman result).
 FOLDER_MARK = ".mobman-result"
+#: The file that makes a folder a sweep's (mobman_pin.sweep): a run never writes into one.
+SWEEP_SETTINGS = "sweep.json"
 # Staging and retired folders: ".NAME.mobman-PID-XXXX" beside the target.
 _STAGING = ".{name}.mobman-"
 
@@ -79,6 +81,9 @@ def check_result_folder(path: str | Path, *, overwrite: bool = False) -> Path:
             raise ParameterError("out", str(out), allowed, hint=(
                 "it is a symbolic link" if out.is_symlink() else "it exists and is not a folder"))
         _check_not_above_cwd_or_home(out)
+        if (out / SWEEP_SETTINGS).is_file():  # never replaced by a run, --overwrite or not
+            raise ParameterError("out", str(out), allowed, hint=f"it holds a sweep "
+                                 f"({SWEEP_SETTINGS}); choose another folder")
         ours = (out / FOLDER_MARK).is_file()
         if not ours and any(out.iterdir()):
             if not overwrite:

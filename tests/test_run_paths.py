@@ -140,3 +140,22 @@ def test_the_heading_rate_and_the_adaptive_bandwidth_are_told_apart(tmp_path):
     np.testing.assert_array_equal(old.v, mm.Result.load(tmp_path / "run").v)
     np.testing.assert_allclose(old.v[:, 1], run.v[:, 1], rtol=1e-12, atol=1e-15)
     assert set(old.diagnostics) == {"omega", "zeta", "P"}
+
+
+def test_a_run_and_a_sweep_never_share_a_folder(tmp_path):
+    """A run never replaces a sweep's folder (not even with --overwrite), a sweep never writes
+    into a run's."""
+    from mobman_pin.sweep import sweep
+
+    run_folder, sweep_folder = tmp_path / "run", tmp_path / "sweep"
+    assert cli.main(["run", "scenario1", "--controller", "pd", "--duration", "0.02",
+                     "--no-plot", "--out", str(run_folder)]) == 0
+    with pytest.raises(mm.ParameterError, match="holds a run"):
+        sweep("scenario1", controllers=["pd"], runs=1, duration=0.02, out_dir=run_folder,
+              workers=1)
+    sweep_folder.mkdir()
+    (sweep_folder / "sweep.json").write_text("{}")
+    for flags in ([], ["--overwrite"]):
+        assert cli.main(["run", "scenario1", "--controller", "pd", "--duration", "0.02",
+                         "--no-plot", "--out", str(sweep_folder), *flags]) == 2
+    assert (sweep_folder / "sweep.json").read_text() == "{}"

@@ -16,7 +16,7 @@ from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
-from mobman_pin._io import atomic_write_text
+from mobman_pin._io import FOLDER_MARK, atomic_write_text
 from mobman_pin.errors import ParameterError
 from mobman_pin.sweep.cluster import (
     _WORKERS_PER_CPU,
@@ -223,6 +223,10 @@ def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...], ru
                   on_row: Callable[[dict, dict], None] | None,
                   on_start: Callable[[int], None] | None) -> SweepResult:
     """:func:`sweep` once the folder is locked."""
+    if (out / FOLDER_MARK).is_file():  # a run's folder: a sweep never mixes into it
+        raise ParameterError("out_dir", str(out), "an empty folder or one holding the same "
+                             "sweep", hint="it holds a run (mobman run/compare/demo); choose "
+                             "another folder")
     previous = _load_folder(out)
     if previous is not None and previous.settings != settings:
         diff = [f"{k}: {getattr(previous.settings, k)!r} there, {getattr(settings, k)!r} asked"

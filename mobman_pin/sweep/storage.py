@@ -14,7 +14,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from mobman_pin._io import atomic_write_text
+from mobman_pin._io import SWEEP_SETTINGS, atomic_write_text
 from mobman_pin.errors import ParameterError
 from mobman_pin.sweep.draws import RunDraw, draw_run
 from mobman_pin.sweep.rows import (
@@ -29,7 +29,7 @@ from mobman_pin.sweep.settings import _FILE_BYTES, MAX_RUNS, SweepSettings
 __all__ = ["read_rows"]
 
 _FORMAT = 2
-_SETTINGS_FILE = "sweep.json"
+_SETTINGS_FILE = SWEEP_SETTINGS
 _ROWS_DIR = "rows"
 
 
