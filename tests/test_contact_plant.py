@@ -403,6 +403,9 @@ def test_every_controller_runs_scenario2_on_the_contact_plant(name):
                                  controller=controller, duration=0.5, progress=False)
         assert result.engine == "hybrid" and result.t[-1] == pytest.approx(0.5)
         assert result.plant["kind"] == "contact" and result.plant["friction"] == 0.8
+        measured = result.plant["measured"]  # what metrics.json says the plant measured
+        assert measured["samples"] == 50 and set(measured["wheels"]) == {
+            w.joint for w in robot(name).description.wheels}
         assert np.isfinite(result.e).all() and np.abs(result.e[-1]).max() < 0.05
 
 

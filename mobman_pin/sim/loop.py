@@ -227,7 +227,7 @@ def simulate(plant: MobileManipulator | Plant, controller: Controller,
                 k = k0 + done
                 partial = recorder.finish(duration=max(k - 1, 0) * dt,
                                           wall_time_s=time.perf_counter() - started,
-                                          running=metrics, **labels)
+                                          running=metrics, **_measured(labels, loop))
                 _raise_stop(status, k, dt, x, plant, axis, value, velocity_limit, controller,
                             partial, getattr(loop, "error", None))
             if bar is not None:
@@ -237,7 +237,19 @@ def simulate(plant: MobileManipulator | Plant, controller: Controller,
             bar.close()
         loop.finish()
     return recorder.finish(duration=n_ticks * dt, wall_time_s=time.perf_counter() - started,
-                           running=metrics, **labels)
+                           running=metrics, **_measured(labels, loop))
+
+
+def _measured(labels: dict[str, Any], loop: Any) -> dict[str, Any]:
+    """``labels`` with what the plant measured that the ideal plant cannot have, when its
+    stepper keeps a summary (the contact plant's slip, contact and spin: ``plant["measured"]``
+    in metrics.json)."""
+    stepper = getattr(loop, "stepper", None) or getattr(getattr(loop, "advance", None),
+                                                        "__self__", None)
+    summary = getattr(stepper, "summary", None)
+    if summary is None:
+        return labels
+    return {**labels, "plant": {**labels["plant"], "measured": summary()}}
 
 
 def _plant_kind(plant: MobileManipulator | Plant, controller: Controller

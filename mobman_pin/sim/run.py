@@ -149,8 +149,10 @@ def run_scenario(name: str, *, robot: RobotSpec | None = None, plant: PlantSpec 
         if paper and plant_model.params is not None:
             _name_likely_cause(exc, plant_model, nominal)
         raise
+    measured = (result.plant or {}).get("measured")  # the contact plant's slip, contact
     return dataclasses.replace(result, since=scenario.since, robot=robot_label(spec),
-                               robot_digest=nominal.digest(), plant=kind.settings())
+                               robot_digest=nominal.digest(), plant=kind.settings() if
+                               measured is None else {**kind.settings(), "measured": measured})
 
 
 def _urdf_limits(actuation: Actuation | None, plant: MobileManipulator) -> Actuation | None:
