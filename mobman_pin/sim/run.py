@@ -26,12 +26,13 @@ from mobman_pin.robot.registry import RobotSpec, load_robot, robot_label
 from mobman_pin.scenarios import carry_over
 from mobman_pin.scenarios.disturbances import Disturbance
 from mobman_pin.scenarios.paper import get_scenario, model_difference
+from mobman_pin.scenarios.references import CartesianReference, JointReference
 from mobman_pin.sim.kinematic_loop import KinematicLoop
 from mobman_pin.sim.loop import simulate
 from mobman_pin.sim.options import Actuation, Integration, Sensing
 from mobman_pin.sim.plant import PlantSpec, resolve_plant
 
-__all__ = ["run_scenario", "make_controller", "controller_options"]
+__all__ = ["run_scenario", "make_controller", "controller_options", "scenario_inputs"]
 
 
 def make_controller(name: str, model: MobileManipulator, **gains: Any) -> Controller:
@@ -113,19 +114,8 @@ def run_scenario(name: str, *, robot: RobotSpec | None = None, plant: PlantSpec 
     kind = resolve_plant(plant)
     plant_model = kind.model(nominal)
     paper = carry_over.is_paper_robot(nominal)
-    if paper:
-        q0: Any = scenario.q0
-        path = scenario.path() if scenario.kind == "cartesian" else None
-        joint_reference = scenario.joint_reference if scenario.kind == "joint" else None
-        scenario_disturbance = scenario.disturbance(disturbance_scale)
-    else:
-        q0 = nominal.home()
-        path = (carry_over.cartesian_path(name, nominal, q0)
-                if scenario.kind == "cartesian" else None)
-        joint_reference = (lambda: carry_over.joint_reference(name, nominal, q0)) \
-            if scenario.kind == "joint" else None
-        scenario_disturbance = (carry_over.disturbance(nominal, q0, disturbance_scale)
-                                if scenario.disturbed else None)
+    q0, target, scenario_disturbance = scenario_inputs(name, nominal, disturbance_scale)
+    path = target if scenario.kind == "cartesian" else None
     if gains and isinstance(controller, Controller):
         raise ParameterError("gains", dict(gains), "None with a Controller instance (it holds "
                              "its own gains)")
@@ -135,7 +125,7 @@ def run_scenario(name: str, *, robot: RobotSpec | None = None, plant: PlantSpec 
         raise ParameterError("null_space_gain", null_space_gain, "0 in a joint-space scenario "
                              "(the kinematic loop of scenarios 3-4 has the null-space term)")
     reference = (KinematicLoop(nominal, path, kp=scenario.kp, k0=null_space_gain)
-                 if path is not None else joint_reference())
+                 if path is not None else target)
     actuation = _urdf_limits(actuation, plant_model)
     try:
         result = simulate(dataclasses.replace(kind, robot=plant_model, mismatch=None), ctrl,
@@ -153,6 +143,29 @@ def run_scenario(name: str, *, robot: RobotSpec | None = None, plant: PlantSpec 
     return dataclasses.replace(result, since=scenario.since, robot=robot_label(spec),
                                robot_digest=nominal.digest(), plant=kind.settings() if
                                measured is None else {**kind.settings(), "measured": measured})
+
+
+def scenario_inputs(name: str, robot: MobileManipulator, disturbance_scale: float = 1.0
+                    ) -> tuple[Any, JointReference | CartesianReference, Disturbance | None]:
+    """What scenario ``name`` gives ``robot`` (the controllers' model): (q0 (nq,) [m, rad],
+    the reference, the disturbance or None).
+
+    The paper's robot gets the paper's scenario (:mod:`mobman_pin.scenarios.paper`: its q0,
+    eqs 34-35 or 45-46, eqs 36-40 times ``disturbance_scale``); any other robot the same
+    carried over from its home configuration (:mod:`mobman_pin.scenarios.carry_over`). The
+    reference is a joint reference p*(t) in scenarios 1-2 and the Cartesian path h*(t) in
+    scenarios 3-4 (which the kinematic loop of eq 42 turns into a joint reference).
+    """
+    scenario = get_scenario(name)
+    if carry_over.is_paper_robot(robot):
+        return (scenario.q0,
+                scenario.path() if scenario.kind == "cartesian" else scenario.joint_reference(),
+                scenario.disturbance(disturbance_scale))
+    q0 = robot.home()
+    reference = (carry_over.cartesian_path(name, robot, q0) if scenario.kind == "cartesian"
+                 else carry_over.joint_reference(name, robot, q0))
+    return q0, reference, (carry_over.disturbance(robot, q0, disturbance_scale)
+                           if scenario.disturbed else None)
 
 
 def _urdf_limits(actuation: Actuation | None, plant: MobileManipulator) -> Actuation | None:
