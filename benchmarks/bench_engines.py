@@ -5,6 +5,10 @@ scenario x controller at full length (python engine optional: it takes minutes).
     python benchmarks/bench_engines.py --python        # also the python engine, same runs
     python benchmarks/bench_engines.py --hybrid        # a user's controller: python vs hybrid
     python benchmarks/bench_engines.py --sweep-runs 1000   # + a scenario 2 sweep of 3 x N runs
+    python benchmarks/bench_engines.py --no-contact    # without the contact plant's table
+
+The contact plant's table (benchmarks/bench_contact.py): µs per tick of the MuJoCo plant beside
+the reduced plant's compiled tick, per controller.
 
 Times are medians of repeats on this machine; compare ratios within one run (shared machines
 are noisy). The README's speed table comes from this script.
@@ -190,9 +194,15 @@ def main() -> None:
     parser.add_argument("--sweep-runs", type=int, default=0, help="runs of the sweep timing")
     parser.add_argument("--no-scenarios", action="store_true", help="skip the full-length runs")
     parser.add_argument("--robots", action="store_true", help="scenario 3 on every robot")
+    parser.add_argument("--no-contact", action="store_true",
+                        help="skip the contact plant's table (bench_contact.py)")
     args = parser.parse_args()
     _compiled.require()
     pieces()
+    if not args.no_contact:
+        from bench_contact import contact  # this folder: the contact plant beside the reduced
+
+        contact(repeats=1)
     simulator_step()
     if not args.no_scenarios:
         scenarios(["compiled", "python"] if args.python else ["compiled"])
