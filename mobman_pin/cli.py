@@ -83,7 +83,7 @@ def _cmd_info(args: argparse.Namespace) -> int:
 def _run_one(args: argparse.Namespace, scenario: str, controller: str,
              duration: float | None = None):
     from mobman_pin.scenarios.paper import get_scenario
-    from mobman_pin.sim.options import Actuation, Integration, Sensing
+    from mobman_pin.sim.options import Integration
     from mobman_pin.sim.run import run_scenario
 
     # demo runs a joint-space scenario too: its null-space gain is for the Cartesian one
@@ -92,8 +92,7 @@ def _run_one(args: argparse.Namespace, scenario: str, controller: str,
     return run_scenario(scenario, robot=args.robot, plant=_plant(args), controller=controller,
                         seed=args.seed, duration=args.duration if duration is None else duration,
                         gains=_controller_gains(args, controller),
-                        sensing=Sensing(noise_std=args.noise),
-                        actuation=Actuation(saturation=_saturation(args.saturate)),
+                        sensing=_sensing(args), actuation=_actuation(args),
                         integration=Integration(dt=args.dt, substeps=args.substeps,
                                                 engine=args.engine),
                         null_space_gain=null_space_gain)
@@ -127,6 +126,23 @@ def _plant(args: argparse.Namespace):
     if friction is not None:
         raise ParameterError("friction", friction, "with --plant contact")
     return ReducedPlant(robot=args.plant, mismatch=mismatch)
+
+
+def _sensing(args: argparse.Namespace):
+    """--noise, --delay, --sensing as a Sensing (mobman_pin.sim.options)."""
+    from mobman_pin.sim.options import Sensing
+
+    return Sensing(noise_std=args.noise, delay=getattr(args, "delay", 0),
+                   base=getattr(args, "sensing", "truth"))
+
+
+def _actuation(args: argparse.Namespace):
+    """--saturate, --actuator-lag, --motor-limits as an Actuation (mobman_pin.sim.options)."""
+    from mobman_pin.sim.options import Actuation
+
+    return Actuation(saturation=_saturation(args.saturate),
+                     lag=getattr(args, "actuator_lag", 0.0),
+                     motor_limits=getattr(args, "motor_limits", None))
 
 
 def _saturation(text: str | None) -> str | float | None:
@@ -315,6 +331,21 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--saturate", default=None, metavar="urdf|LIMIT",
                    help="limit |tau|: urdf (the arm joints' effort limits of the robot's URDF) "
                         "or one number for every axis [N, N m]; default: no limit")
+    p.add_argument("--delay", type=int, default=0, metavar="K",
+                   help="measurement delay: the controller is given the measurement of K "
+                        "control periods ago (default 0)")
+    p.add_argument("--sensing", default="truth", choices=("truth", "odometry"),
+                   help="where the base pose comes from: truth (the plant's state, default) or "
+                        "odometry (dead reckoning from the wheel encoders: drifts on the "
+                        "contact plant when the wheels slip)")
+    p.add_argument("--actuator-lag", type=float, default=0.0, metavar="SECONDS",
+                   help="time constant of a first-order lag between the controller's tau and "
+                        "the motors' torque [s] (default 0: none)")
+    p.add_argument("--motor-limits", default=None, metavar="urdf|FILE",
+                   help="each motor's torque-speed line (stall torque, top speed): urdf (the "
+                        "joints' URDF effort and velocity limits) or a TOML file of [torque] "
+                        "and [speed] tables by joint name, `wheels` for every wheel motor (a "
+                        "motor not named keeps its URDF limits); default: ideal torque sources")
     p.add_argument("--null-space-gain", type=float, default=0.0, metavar="K0",
                    help="Cartesian scenarios (demo: its scenario 3): k0 of the kinematic "
                         "loop's null-space joint centring (mobman_pin.sim.kinematic_loop) "

@@ -59,7 +59,7 @@ from mobman_pin.results.result import (
 from mobman_pin.sim.options import ENGINES, Actuation, Integration, Sensing
 from mobman_pin.robot.registry import load_robot
 from mobman_pin.sim.plant import Plant, ReducedPlant
-from mobman_pin.sim.realism import Realism, realism_pieces
+from mobman_pin.sim.realism import Realism, RealismCompiledLoop, realism_engine, realism_pieces
 
 __all__ = ["simulate", "ENGINES"]
 
@@ -174,8 +174,10 @@ def simulate(plant: MobileManipulator | Plant, controller: Controller,
     _check_pairing(plant, controller, reference)
     chosen = _choose_engine(engine, kind, plant, controller, reference, disturbance)
     realism = realism_pieces(sensing, actuation)  # delay, odometry, lag, motor limits
+    compiled_controller = False
     if realism:
-        chosen = _realism_engine(engine, chosen, kind, realism, sensing.delay, n_ticks)
+        chosen, compiled_controller = realism_engine(engine, chosen, kind.compiled, realism,
+                                                     sensing.delay, n_ticks)
 
     rng = np.random.default_rng(check_seed(seed))
     stride = max(1, int(round(record_period / dt)))
@@ -188,6 +190,8 @@ def simulate(plant: MobileManipulator | Plant, controller: Controller,
     tables = _Tables(reference, disturbance, noise if noise.any() else None, rng, dt, substeps,
                      nv, path_ahead=chosen == "compiled" or (chosen == "hybrid"
                                                              and not kind.compiled))
+    if compiled_controller:  # the core's kinematic loop reads the path sampled ahead
+        tables.path_ahead = True
     if chosen == "compiled":
         loop: _PythonLoop | _CompiledLoop = _CompiledLoop(plant, controller, reference)
     else:
@@ -200,8 +204,9 @@ def simulate(plant: MobileManipulator | Plant, controller: Controller,
             loop = ContactCompiledLoop(plant, controller, reference, stepper)
         else:
             loop = _PythonLoop(plant, controller, reference, stepper.advance)
-            if realism:
-                loop.realism = Realism(plant, stepper, sensing, actuation, dt, n_ticks)
+    if realism:  # sensing and actuation between controller and plant (sim/realism.py)
+        loop = _realism_loop(plant, controller, reference, stepper, Realism(
+            plant, stepper, sensing, actuation, dt, n_ticks), compiled_controller)
     recorder = Result.recorder(n_ticks // stride + 1, cartesian=cartesian,
                                diagnostics=controller.diagnostics, nq=nq, nv=nv)
     metrics = RunningMetrics(cartesian=cartesian, size=nv, limits=JointLimits(
@@ -212,7 +217,7 @@ def simulate(plant: MobileManipulator | Plant, controller: Controller,
                   plant_params=_label(plant), engine=chosen, units=plant.axis_units,
                   plant=kind.settings(), sensing=sensing.settings(),
                   actuation=actuation.settings())
-    if isinstance(loop, _PythonLoop) and loop.realism is not None:
+    if realism:
         labels.update(loop.realism.settings())  # the motor lines as resolved
     started = time.perf_counter()
     try:
@@ -369,23 +374,15 @@ def _choose_engine(engine: str, kind: Plant, plant: MobileManipulator, controlle
     return "hybrid" if pieces else "compiled"
 
 
-def _realism_engine(engine: str, chosen: str, kind: Plant, pieces: list[str], delay: int,
-                    n_ticks: int) -> str:
-    """The engine when a realism option is on (they act in the Python loop only): the
-    compiled engine's run becomes hybrid (Python loop, compiled plant), the contact plant's
-    Python loop; ``engine="compiled"`` is refused naming the options."""
-    if engine == "compiled":
-        raise ParameterError("engine", "compiled", "options that all have a compiled twin",
-                             hint=f"{', '.join(pieces)} acts in the Python loop only: use "
-                             "engine='auto' (hybrid: the compiled plant) or 'python'")
-    if delay >= n_ticks:
-        raise ParameterError("delay", delay, f"< {n_ticks} control periods (the run's "
-                             "duration / dt)")
-    if chosen == "compiled":
-        return "hybrid"
-    if chosen == "hybrid" and not kind.compiled:  # the compiled controller's loop has none
-        return "python"
-    return chosen
+def _realism_loop(plant: MobileManipulator, controller: Controller,
+                  reference: JointReference | KinematicLoop, stepper: Any, realism: Realism,
+                  compiled_controller: bool) -> Any:
+    """The loop of a run with realism: the compiled controller's, or the Python loop's."""
+    if compiled_controller:
+        return RealismCompiledLoop(plant, controller, reference, stepper, realism)
+    loop = _PythonLoop(plant, controller, reference, stepper.advance)
+    loop.realism = realism
+    return loop
 
 
 # -- tables sampled ahead ------------------------------------------------------------------------

@@ -1,28 +1,47 @@
 """Options of a run, grouped by what they are about (rather than more keywords).
 
 - :class:`Sensing`: what the controller measures (noise on every measured position and
-  velocity);
-- :class:`Actuation`: what reaches the plant of the controller's tau (symmetric limits);
+  velocity, a delay of whole control periods, the base pose from wheel odometry);
+- :class:`Actuation`: what reaches the plant of the controller's tau (symmetric limits, a
+  first-order lag, the motors' torque-speed lines, :class:`MotorLimits`);
 - :class:`Integration`: how the loop runs (control period, plant sub-steps, engine, record
   period, divergence bound).
 
 Each is a frozen value with the defaults of the paper's scenarios, so ``Sensing()``,
 ``Actuation()`` and ``Integration()`` leave a run as the paper has it. The sizes (one value
-per axis) are checked against the plant by :func:`~mobman_pin.sim.loop.simulate`.
+per axis) are checked against the plant by :func:`~mobman_pin.sim.loop.simulate`; the rest
+when the value is made. The delay, odometry, lag and motor limits (issue 15) act in the
+Python loop (:mod:`mobman_pin.sim.realism`): with any of them on, ``engine="auto"`` runs it
+(hybrid: the compiled plant) and ``engine="compiled"`` is refused.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
-from typing import Union
+import math
+import sys
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any, Union
 
-__all__ = ["Sensing", "Actuation", "Integration", "ENGINES"]
+from mobman_pin.errors import ParameterError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = ["Sensing", "Actuation", "Integration", "MotorLimits", "ENGINES", "BASE_SENSING"]
 
 #: The engine choices (see :mod:`mobman_pin.sim.loop`).
 ENGINES = ("auto", "compiled", "python")
 
 Numbers = Union[float, Sequence[float]]
+
+#: Where the measured base pose comes from (``Sensing.base``, ``--sensing``).
+BASE_SENSING = ("truth", "odometry")
+#: Largest measurement delay [control periods] (the ring buffer is that long).
+MAX_DELAY = 1_000_000
 
 
 @dataclasses.dataclass(frozen=True)
@@ -32,10 +51,126 @@ class Sensing:
     Attributes:
         noise_std: standard deviation of the Gaussian noise on every measured position (and
             velocity), one number or one per axis (nv) [m, rad (/s)]; drawn from the run's
-            seed.
+            seed, added when the controller is given the measurement (after the delay).
+        delay: the controller at tick k is given the measurement of tick k - delay (before
+            the first delay ticks: the one at t = 0) [control periods], an integer >= 0 below
+            the run's number of ticks.
+        base: where the base pose (x, y, phi, p_ml) and rates (u, omega) come from:
+            ``"truth"`` (the plant's state) or ``"odometry"`` (dead reckoning from the wheel
+            encoders from the true start pose; on the reduced plant equal to the truth to
+            integration error, on the contact plant it drifts when the wheels slip).
     """
 
     noise_std: Numbers = 0.0
+    delay: int = 0
+    base: str = "truth"
+
+    def __post_init__(self) -> None:
+        if isinstance(self.delay, bool) or not isinstance(self.delay, int) \
+                or not 0 <= self.delay <= MAX_DELAY:
+            raise ParameterError("delay", self.delay, f"an integer in [0, {MAX_DELAY}] "
+                                 "[control periods]")
+        if self.base not in BASE_SENSING:
+            raise ParameterError("sensing", self.base, f"one of {', '.join(BASE_SENSING)}")
+
+    def settings(self) -> dict[str, Any]:
+        """What a result records (metrics.json ``sensing``)."""
+        return {"noise_std": _plain(self.noise_std), "delay": self.delay, "base": self.base}
+
+
+@dataclasses.dataclass(frozen=True)
+class MotorLimits:
+    """Each motor's torque-speed line: a stall torque and a top speed (a DC motor at its
+    current and supply-voltage limits). At rate w [rad/s or m/s] the motor gives a torque
+    within tau_max * [max(-1, -1 - w/w_max), min(1, 1 - w/w_max)]: the full torque at rest,
+    none in the direction of motion at the top speed, braking beyond it (braking at most
+    tau_max). The arm's motors drive their joints; each wheel has its motor, and the base's
+    [F, tau_a] reach the wheels by the wheel-torque map of eq 3 (each side's torque shared by
+    its wheels), each wheel's torque is clipped on its own line at its own spin rate, and the
+    clipped wheel torques map back to [F, tau_a] (their power-dual, the wheel rates of eq 3).
+
+    Attributes:
+        torque: stall torque by joint name [N m, or N for a prismatic joint]; the key
+            ``"wheels"`` for every wheel motor (a wheel joint's own name for one wheel).
+        speed: top speed by joint name [rad/s or m/s], keys as for ``torque``.
+
+    A motor not named takes its joint's URDF ``effort`` and ``velocity`` limits (none where
+    the URDF has none, e.g. the paper's continuous wheel joints); ``inf`` removes a limit. So
+    ``MotorLimits()`` is the URDF's lines (``Actuation(motor_limits="urdf")``). The line is
+    applied once per control period at the rates of the tick's start: it is resolved when the
+    motor's time constant J w_max / tau_max is well above dt.
+    """
+
+    torque: Mapping[str, float] = dataclasses.field(default_factory=dict)
+    speed: Mapping[str, float] = dataclasses.field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for field in ("torque", "speed"):
+            value = getattr(self, field)
+            if not isinstance(value, Mapping):
+                raise ParameterError(f"motor_limits.{field}", value, "a table of joint name "
+                                     "(or wheels) to a number")
+            for name, number in value.items():
+                if not isinstance(name, str) or isinstance(number, bool) \
+                        or not isinstance(number, (int, float)) or math.isnan(number) \
+                        or number <= 0:
+                    raise ParameterError(f"motor_limits.{field}.{name}", number,
+                                         "a number > 0 (inf: no limit) [N m, N; rad/s, m/s]")
+            # frozen: a sorted tuple of pairs, read back as a mapping
+            object.__setattr__(self, field, _Frozen(sorted((k, float(v))
+                                                           for k, v in value.items())))
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> MotorLimits:
+        """Read a motor-limit file: tables ``[torque]`` and ``[speed]`` of joint name (or
+        ``wheels``) to a number, e.g. ``[torque]\nwheels = 20.0\nq1 = 50.0\n[speed]\n
+        wheels = 30.0``; a motor not named keeps its URDF limits."""
+        path = Path(path)
+        try:
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+            raise ParameterError("motor_limits", str(path), "a readable TOML file of [torque] "
+                                 "and [speed] tables", hint=str(exc)[:160]) from None
+        unknown = sorted(set(data) - {"torque", "speed"})
+        if unknown:
+            raise ParameterError("motor_limits", str(path), "a TOML file of [torque] and "
+                                 "[speed] tables only", hint=f"unknown: {', '.join(unknown)}")
+        return cls(torque=data.get("torque", {}), speed=data.get("speed", {}))
+
+
+class _Frozen(tuple):
+    """A sorted tuple of (name, number) pairs that reads like a mapping (hashable)."""
+
+    def items(self):
+        return iter(self)
+
+    def keys(self):
+        return [k for k, _ in self]
+
+    def get(self, key: str, default: Any = None) -> Any:
+        return dict(tuple(self)).get(key, default)
+
+    def __getitem__(self, key: Any) -> Any:
+        if isinstance(key, str):
+            return dict(tuple(self))[key]
+        return tuple.__getitem__(self, key)
+
+    def __contains__(self, key: object) -> bool:
+        return any(k == key for k, _ in self)
+
+
+def _plain(value: Any) -> Any:
+    """A JSON-ready copy of an option value: numbers, lists, strings; inf as None."""
+    if isinstance(value, (str, type(None))):
+        return value
+    try:
+        import numpy as np
+
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return str(value)
+    plain = [None if math.isinf(x) else x for x in array.reshape(-1).tolist()]
+    return plain[0] if array.ndim == 0 else plain
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,9 +181,40 @@ class Actuation:
         saturation: symmetric limits |tau_i| <= saturation_i [N, N m] (inf: no limit), one
             number or one per axis; ``"urdf"`` (in :func:`~mobman_pin.sim.run.run_scenario`):
             each arm joint within its URDF effort limit, the base free; None: no limit.
+            Applied to the controller's tau, before the lag and the motors.
+        lag: time constant T of a first-order lag between the command and the torque,
+            T dtau/dt = tau_cmd - tau, from zero torque at t = 0 [s]; 0: none. Integrated
+            exactly over each control period (the command held); the plant gets the
+            period's mean torque.
+        motor_limits: the motors' torque-speed lines: None (ideal torque sources),
+            ``"urdf"`` (each joint's URDF effort and velocity limits), a :class:`MotorLimits`
+            or the path of its TOML file (:meth:`MotorLimits.from_toml`).
     """
 
     saturation: Union[None, str, Numbers] = None
+    lag: float = 0.0
+    motor_limits: Union[None, str, Path, MotorLimits] = None
+
+    def __post_init__(self) -> None:
+        if isinstance(self.lag, bool) or not isinstance(self.lag, (int, float)) \
+                or not math.isfinite(self.lag) or self.lag < 0:
+            raise ParameterError("actuator_lag", self.lag, "a finite number >= 0 [s] (0: none)")
+        limits = self.motor_limits
+        if isinstance(limits, Path) or (isinstance(limits, str) and limits != "urdf"):
+            object.__setattr__(self, "motor_limits", MotorLimits.from_toml(limits))
+        elif limits == "urdf":
+            object.__setattr__(self, "motor_limits", MotorLimits())
+        elif limits is not None and not isinstance(limits, MotorLimits):
+            raise ParameterError("motor_limits", limits, "None, urdf, a MotorLimits or the "
+                                 "path of a TOML file")
+
+    def settings(self) -> dict[str, Any]:
+        """What a result records (metrics.json ``actuation``; the motor lines as resolved
+        against the robot are added by the loop)."""
+        limits = self.motor_limits
+        return {"saturation": _plain(self.saturation), "lag": float(self.lag),
+                "motor_limits": None if limits is None else {
+                    "torque": dict(limits.torque), "speed": dict(limits.speed)}}
 
 
 @dataclasses.dataclass(frozen=True)
