@@ -21,6 +21,7 @@ piece has a compiled twin and the plant is the contact plant.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -103,9 +104,9 @@ class ContactCompiledLoop:
             except DivergenceError as error:
                 self.error = error
                 return i + 1, _DIVERGED, 0, 0.0
-            # (False for NaN; MuJoCo's bad positions are the stepper's to report)
-            if not all(-velocity_limit <= value <= velocity_limit
-                       for value in x[nq:nq + nv].tolist()):
+            velocity = x[nq:nq + nv].tolist()  # (MuJoCo's bad positions: the stepper's)
+            if not (max(map(abs, velocity)) <= velocity_limit
+                    and math.isfinite(sum(velocity))):
                 return i + 1, _DIVERGED, 0, 0.0
         return n, _OK, 0, 0.0
 
