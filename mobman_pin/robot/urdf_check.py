@@ -34,7 +34,7 @@ import numpy as np
 import pinocchio as pin
 
 from mobman_pin.errors import UrdfError
-from mobman_pin.robot.params import MAX_MASS, MAX_MOMENT
+from mobman_pin.robot.params import MAX_LENGTH, MAX_MASS, MAX_MOMENT
 
 __all__ = ["MAX_URDF_BYTES", "read_urdf_text", "check_urdf", "build_model_from_xml",
            "add_planar_base"]
@@ -127,7 +127,8 @@ def _check_size(text: str) -> None:
         raise UrdfError(f"URDF text is larger than the {MAX_URDF_BYTES} bytes accepted")
 
 
-def _numbers(element: ET.Element, attribute: str, count: int, where: str) -> list[float]:
+def _numbers(element: ET.Element, attribute: str, count: int, where: str,
+             bound: float = math.inf) -> list[float]:
     raw = element.get(attribute)
     if raw is None:
         return [0.0] * count
@@ -145,6 +146,9 @@ def _numbers(element: ET.Element, attribute: str, count: int, where: str) -> lis
         values.append(value)
     if len(values) != count or not all(math.isfinite(x) for x in values):
         raise UrdfError(f"{where}: {attribute}={raw!r} must be {count} finite numbers")
+    if any(abs(x) > bound for x in values):
+        raise UrdfError(f"{where}: {attribute}={raw!r} must be within +-{bound:g} (beyond it "
+                        "the dynamics overflow)")
     return values
 
 
@@ -208,7 +212,7 @@ def check_urdf(text: str) -> ET.Element:
         parent_of[ends["child"]] = ends["parent"]
         origin = joint.find("origin")
         if origin is not None:
-            _numbers(origin, "xyz", 3, f"joint {name!r} <origin>")
+            _numbers(origin, "xyz", 3, f"joint {name!r} <origin>", bound=MAX_LENGTH)
             _numbers(origin, "rpy", 3, f"joint {name!r} <origin>")
         limit = joint.find("limit")
         if limit is not None:
@@ -338,7 +342,7 @@ def _check_inertial(link: ET.Element, name: str) -> None:
         raise UrdfError(f"{where} <mass value={mass}> must be in [0, {MAX_MASS:g}] kg")
     origin = inertial.find("origin")
     if origin is not None:
-        _numbers(origin, "xyz", 3, f"{where} <origin>")
+        _numbers(origin, "xyz", 3, f"{where} <origin>", bound=MAX_LENGTH)
         _numbers(origin, "rpy", 3, f"{where} <origin>")
     inertia = inertial.find("inertia")
     if inertia is None:

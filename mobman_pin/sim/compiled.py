@@ -30,6 +30,7 @@ from mobman_pin.controllers.pd import PDLike
 from mobman_pin.errors import ParameterError
 from mobman_pin.sim.kinematic_loop import KinematicLoop
 from mobman_pin.robot.model import MobileManipulator
+from mobman_pin.robot.params import MAX_LENGTH
 
 try:
     from mobman_pin import _core
@@ -81,6 +82,7 @@ def robot_arrays(robot: MobileManipulator) -> dict[str, Any]:
     folded = _wheels_folded(robot)
     base = [folded.getJointId(n) for n in robot.description.base_joints]
     _check_base_chain(folded, base)
+    _check_lengths(folded)
     data = folded.createData()
     pin.forwardKinematics(folded, data, pin.neutral(folded))
     yaw = base[2]
@@ -141,6 +143,7 @@ def unsupported(robot: MobileManipulator) -> str:
     folded = _wheels_folded(robot)
     try:
         _check_base_chain(folded, [folded.getJointId(n) for n in robot.description.base_joints])
+        _check_lengths(folded)
     except ParameterError as exc:
         return str(exc)
     return ""
@@ -175,6 +178,20 @@ def _check_base_chain(model: pin.Model, base: list[int]) -> None:
         raise ParameterError("base_joints", tuple(model.names[j] for j in base),
                              "a chain of the first three joints, x and y links massless, no "
                              "rotation between them (for the compiled engine)")
+
+
+def _check_lengths(model: pin.Model) -> None:
+    """Joint placements and centres of mass within MAX_LENGTH of their joints (as urdf_check
+    takes URDFs): the core rebuilds the model with the base joint moved and evaluates CRBA in
+    the world frame, where an offset of 1e300 m overflows to NaN although the Python model's
+    arithmetic may still run."""
+    for j in range(1, model.njoints):
+        for what, length in (("placement", model.jointPlacements[j].translation),
+                             ("centre of mass", model.inertias[j].lever)):
+            size = float(np.abs(np.asarray(length)).max())
+            if not size <= MAX_LENGTH:
+                raise ParameterError(f"joints[{model.names[j]}]", f"a {what} {size:g} m away",
+                                     f"within {MAX_LENGTH:g} m (for the compiled engine)")
 
 
 def _wheel_spin_inertia(robot: MobileManipulator) -> np.ndarray:

@@ -1,0 +1,57 @@
+"""Lengths the dynamics cannot hold (issue 19, item 4): a joint origin or a centre of mass of
+1e300 m is refused by the URDF check, and by the compiled engine for a model changed by hand
+(the Python engine runs it, or stops with a DivergenceError; never NaN at t = 0 on one engine
+only, never a LinAlgError traceback)."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from mobman_pin.controllers import RobustGPI
+from mobman_pin.errors import ParameterError, UrdfError
+from mobman_pin.robot.model import MobileManipulator
+from mobman_pin.robot.params import MAX_LENGTH, TABLE2
+from mobman_pin.robot.urdf import urdf_string
+from mobman_pin.robot.urdf_check import check_urdf
+from mobman_pin.scenarios.references import BezierReference
+from mobman_pin.sim.loop import simulate
+from mobman_pin.sim.options import Integration
+
+HUGE = 1e300  # [m]
+
+
+def _urdf_with(path: str, value: str) -> str:
+    """The paper robot's URDF with the first ``path`` element's xyz set to ``value``."""
+    root = ET.fromstring(urdf_string(TABLE2))
+    root.find(path).set("xyz", value)
+    return ET.tostring(root, encoding="unicode")
+
+
+@pytest.mark.parametrize("path", ["joint[@type='revolute']/origin", "link/inertial/origin"],
+                         ids=["joint-origin", "inertial-origin"])
+def test_a_urdf_length_beyond_the_limit_is_refused(path: str) -> None:
+    """Accepted by the check, then NaN at t = 0 on the compiled engine or a LinAlgError."""
+    check_urdf(_urdf_with(path, f"{MAX_LENGTH} 0 0"))  # the limit itself is fine
+    with pytest.raises(UrdfError, match=r"xyz='1e\+300 0 0' must be within \+-1000"):
+        check_urdf(_urdf_with(path, f"{HUGE} 0 0"))
+
+
+def _run(robot: MobileManipulator, engine: str):
+    return simulate(robot, RobustGPI(robot), BezierReference.constant([0, 0, 0.1, 0.2, 0.3]),
+                    duration=0.02, integration=Integration(engine=engine))
+
+
+def test_a_base_offset_beyond_the_limit_runs_in_python_and_is_refused_compiled() -> None:
+    """A base-joint origin offset of 1e300 m (set on the model by hand): the compiled engine
+    gave NaN at t = 0 where the Python engine runs; now auto runs Python, compiled says why."""
+    robot = MobileManipulator.from_params("table2")
+    x_joint = robot.model.getJointId(robot.description.base_joints[0])
+    robot.model.jointPlacements[x_joint] = pin.SE3(np.eye(3), np.array([HUGE, 0.0, 0.0]))
+    result = _run(robot, "auto")
+    assert result.engine == "python" and np.isfinite(result.q).all()
+    with pytest.raises(ParameterError, match="placement 1e\\+300 m away"):
+        _run(robot, "compiled")
