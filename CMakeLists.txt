@@ -39,6 +39,8 @@ nanobind_add_module(_core NOMINSIZE
     cpp/bindings.cpp
     cpp/boundary.cpp
     cpp/robot_dynamics.cpp
+    cpp/paper_dynamics.cpp
+    cpp/generated_dynamics.cpp
     cpp/plant.cpp
     cpp/gpi.cpp
     cpp/bspline_network.cpp

@@ -137,6 +137,85 @@ def sweep(runs: int) -> None:
           f"{wall:.0f} s ({wall / 60:.1f} min)")
 
 
+def routes(repeats: int = 7) -> None:
+    """The paper robot's generated reduced dynamics (cpp/generated_dynamics.*, issue 18 item 1)
+    against the Pinocchio route (CRBA + RNEA), measured in one run: µs per call of D_bar and
+    C_bar v + G_bar (from Python: both include the same binding overhead; two states
+    alternate so that no evaluation is reused), µs per RK4 plant step inside C++ (1000 steps
+    in one call), and every scenario x controller at full length (µs per tick, real-time
+    factor); the routes interleaved, medians of repeats (the pieces) or the best of two runs.
+    Times are CPU time of this thread (the closed loop runs in it), which a loaded machine
+    disturbs far less than wall time; the scenarios' wall time is printed beside."""
+    from mobman_pin._core import Plant as _CorePlant
+
+    robot = MobileManipulator.from_params("table2")
+    rng = np.random.default_rng(0)
+    qs = [robot.random_configuration(rng) for _ in range(2)]
+    vs = [rng.normal(size=5) for _ in range(2)]
+    cores = {route: _compiled.robot_dynamics(robot, generated=route == "generated")
+             for route in ("generated", "pinocchio")}
+    steps = 1000
+    x0 = np.concatenate([robot.home(), np.zeros(robot.nv + 1)])
+    tau, tau_d = rng.normal(size=5), np.zeros((2 * steps + 1, 5))
+    cells: dict[str, dict[str, float]] = {route: {} for route in cores}
+    for route, core in cores.items():
+        plant = _CorePlant(core)
+
+        def both(core=core):
+            core.mass_and_bias(qs[0], vs[0])
+            core.mass_and_bias(qs[1], vs[1])
+
+        def mass(core=core):
+            core.reduced_mass(qs[0])
+            core.reduced_mass(qs[1])
+
+        def rk4(plant=plant):
+            plant.advance(x0.copy(), tau, tau_d, steps, 1e-3)
+
+        cells[route]["D_bar, C_bar v + G_bar (call from Python)"] = _cpu_us(
+            both, repeats, 1000) / 2
+        cells[route]["D_bar alone (call from Python)"] = _cpu_us(mass, repeats, 1000) / 2
+        cells[route]["plant RK4 step, in C++"] = _cpu_us(rk4, repeats, 5) / steps
+    print("\nreduced dynamics of the paper's robot          generated [µs]  pinocchio [µs]  "
+          "ratio")
+    for piece, generated in cells["generated"].items():
+        pinocchio = cells["pinocchio"][piece]
+        print(f"  {piece:<44} {generated:10.2f}  {pinocchio:14.2f}  {pinocchio / generated:5.2f}")
+    print("\n(CPU time)            generated route:             pinocchio route:")
+    print("scenario   controller [s]  CPU [s] µs/tick x real  wall [s]   CPU [s] µs/tick x real  "
+          "wall [s]   speed-up")
+    for name in SCENARIOS:
+        duration = get_scenario(name).duration
+        for ctrl in CONTROLLERS:
+            cpu, wall = {}, {}
+            for route in ("generated", "pinocchio", "generated", "pinocchio"):
+                _compiled.GENERATED_DYNAMICS = route == "generated"
+                try:
+                    start = time.thread_time()
+                    result = run_scenario(name, controller=ctrl)
+                    spent = time.thread_time() - start
+                finally:
+                    _compiled.GENERATED_DYNAMICS = True
+                cpu[route] = min(cpu.get(route, np.inf), spent)
+                wall[route] = min(wall.get(route, np.inf), result.wall_time_s)
+            ticks = round(duration * 1000)
+            row = "  ".join(f"{cpu[r]:8.2f} {cpu[r] / ticks * 1e6:7.2f} {duration / cpu[r]:6.0f}"
+                            f"  {wall[r]:8.2f}" for r in ("generated", "pinocchio"))
+            print(f"{name:<10} {ctrl:<7} {duration:5.0f}  {row}   "
+                  f"{cpu['pinocchio'] / cpu['generated']:8.2f}")
+
+
+def _cpu_us(fn, repeats: int, number: int) -> float:
+    """Median over ``repeats`` of the CPU time of this thread per call [µs]."""
+    times = []
+    for _ in range(repeats):
+        start = time.thread_time()
+        for _ in range(number):
+            fn()
+        times.append((time.thread_time() - start) / number)
+    return statistics.median(times) * 1e6
+
+
 def simulator_step(robots: tuple[str, ...] = ("table2", "table2+panda"), number: int = 500,
                    repeats: int = 60) -> None:
     """µs per control period of ``Simulator.step`` called from Python on the compiled plant
@@ -194,10 +273,15 @@ def main() -> None:
     parser.add_argument("--sweep-runs", type=int, default=0, help="runs of the sweep timing")
     parser.add_argument("--no-scenarios", action="store_true", help="skip the full-length runs")
     parser.add_argument("--robots", action="store_true", help="scenario 3 on every robot")
+    parser.add_argument("--routes", action="store_true",
+                        help="only the generated against the Pinocchio reduced dynamics")
     parser.add_argument("--no-contact", action="store_true",
                         help="skip the contact plant's table (bench_contact.py)")
     args = parser.parse_args()
     _compiled.require()
+    routes()
+    if args.routes:
+        return
     pieces()
     if not args.no_contact:
         from bench_contact import contact  # this folder: the contact plant beside the reduced

@@ -11,6 +11,7 @@
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/vector.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <optional>
@@ -276,6 +277,21 @@ NB_MODULE(_core, m) {
              r.mass_and_bias(vec(q), vec(v), D, bias);
              return std::make_tuple(D, bias);
            }, "q"_a, "v"_a)
+      // the paper robot's generated dynamics (cpp/paper_dynamics.hpp), P from
+      // mobman_pin.robot.paper_parameters (issue 18)
+      .def("use_generated", [](RobotDynamics& r, const In<1>& P) {
+             shape("P", P, {PaperDynamics::kParameters}, "(kParameters,): paper_parameters()");
+             PaperDynamics::Parameters parameters;
+             std::copy(P.data(), P.data() + PaperDynamics::kParameters, parameters.begin());
+             r.use_generated(parameters);
+           }, "P"_a)
+      .def_prop_ro("generated", &RobotDynamics::generated)
+      .def("reduced_mass", [](RobotDynamics& r, const In<1>& q) {
+             shape("q", q, {r.nq()}, "(nq,) = [x, y, phi, q1..qn]");
+             Eigen::MatrixXd D(r.nv(), r.nv());
+             r.reduced_mass(vec(q), D);
+             return D;
+           }, "q"_a)
       .def("ee_position_and_jacobian", [](RobotDynamics& r, const In<1>& q) {
              shape("q", q, {r.nq()}, "(nq,) = [x, y, phi, q1..qn]");
              Eigen::Vector3d h;

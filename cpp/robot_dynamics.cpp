@@ -106,14 +106,25 @@ RobotDynamics::RobotDynamics(const RobotSpec& spec)
       l_p_(spec.l_p) {}
 
 RobotDynamics::RobotDynamics(const RobotDynamics& other)
-    : impl_(std::make_unique<Impl>(*other.impl_)), n_arm_(other.n_arm_), l_p_(other.l_p_) {
+    : impl_(std::make_unique<Impl>(*other.impl_)), n_arm_(other.n_arm_), l_p_(other.l_p_),
+      paper_(other.paper_) {
   impl_->data = pinocchio::Data(impl_->model);  // scratch of its own
 }
 
 RobotDynamics::~RobotDynamics() = default;
 
+void RobotDynamics::use_generated(const PaperDynamics::Parameters& P) {
+  if (n_arm_ != PaperDynamics::kArmJoints) {
+    throw std::invalid_argument("the generated dynamics are for an arm of " +
+                                std::to_string(PaperDynamics::kArmJoints) + " joints, not " +
+                                std::to_string(n_arm_));
+  }
+  paper_.emplace(P);
+}
+
 void RobotDynamics::mass_and_bias(const VectorXd& q, const VectorXd& v, MatrixXd& D_bar,
                                   VectorXd& bias) {
+  if (paper_) return paper_->mass_and_bias(q, v, D_bar, bias);
   Impl& m = *impl_;
   m.arm_only(q);
   for (int a = 0; a < nv(); ++a) m.v_pin[m.selection[a]] = v[a];  // S v
@@ -124,6 +135,7 @@ void RobotDynamics::mass_and_bias(const VectorXd& q, const VectorXd& v, MatrixXd
 }
 
 void RobotDynamics::reduced_mass(const VectorXd& q, MatrixXd& D_bar) {
+  if (paper_) return paper_->reduced_mass(q, D_bar);
   Impl& m = *impl_;
   m.arm_only(q);
   // CRBA fills the upper triangle of D

@@ -10,7 +10,10 @@
 
 #include <Eigen/Core>
 #include <memory>
+#include <optional>
 #include <vector>
+
+#include "paper_dynamics.hpp"
 
 namespace mobman {
 
@@ -63,11 +66,19 @@ class RobotDynamics {
   void ee_position_and_jacobian(const VectorXd& q, Vector3d& h, MatrixXd& J);
   Vector3d ee_position(const VectorXd& q);
 
+  // The paper robot's generated reduced dynamics (cpp/paper_dynamics.hpp) for mass_and_bias
+  // and reduced_mass from now on, with the robot's numbers P; the kinematics stay Pinocchio's.
+  // Python decides when the robot has the paper's topology (mobman_pin/robot/
+  // paper_parameters.py); here the arm must have kArmJoints joints.
+  void use_generated(const PaperDynamics::Parameters& P);
+  bool generated() const { return paper_.has_value(); }
+
  private:
   struct Impl;  // Pinocchio's model and data live in robot_dynamics.cpp only
   std::unique_ptr<Impl> impl_;
   int n_arm_;
   double l_p_;
+  std::optional<PaperDynamics> paper_;  // set: the generated route (use_generated)
 };
 
 }  // namespace mobman

@@ -195,7 +195,11 @@ def test_hybrid_equals_python() -> None:
     assert _relative(runs[0].tau, runs[1].tau) < RTOL and _relative(runs[0].q, runs[1].q) < RTOL
 
 
-def test_divergence_is_the_same_error() -> None:
+def test_divergence_is_the_same_error(monkeypatch) -> None:
+    # an unstable loop grows any rounding difference as e^(lambda t): the generated dynamics
+    # (equal to Pinocchio's to ~1e-15, tests/test_generated_dynamics.py) reach 1e-7 by the
+    # divergence, so the error is compared on the route the python engine takes, Pinocchio's
+    monkeypatch.setattr(_compiled, "GENERATED_DYNAMICS", False)
     errors = []
     for engine in ("python", "compiled"):
         robot = MobileManipulator.from_params("table2")

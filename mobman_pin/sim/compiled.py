@@ -31,6 +31,7 @@ from mobman_pin.errors import ParameterError
 from mobman_pin.sim.kinematic_loop import KinematicLoop
 from mobman_pin.robot.model import MobileManipulator
 from mobman_pin.robot.params import MAX_LENGTH
+from mobman_pin.robot.paper_parameters import paper_parameters
 
 try:
     from mobman_pin import _core
@@ -63,11 +64,24 @@ def require() -> None:
 _REVOLUTE, _PRISMATIC, _PLANAR = 0, 1, 2
 
 
-def robot_dynamics(robot: MobileManipulator) -> _core.RobotDynamics:
+#: Whether a robot of the paper's topology gets the generated reduced dynamics
+#: (cpp/generated_dynamics.*, issue 18); False runs the Pinocchio route everywhere (benchmarks).
+GENERATED_DYNAMICS = True
+
+
+def robot_dynamics(robot: MobileManipulator, *, generated: bool | None = None
+                   ) -> _core.RobotDynamics:
     """The compiled twin of ``robot``'s reduced dynamics and end-effector kinematics (built
-    from :func:`robot_arrays`)."""
+    from :func:`robot_arrays`). A robot of the paper's topology
+    (:func:`~mobman_pin.robot.paper_parameters.paper_parameters`) gets the generated D_bar and
+    C_bar v + G_bar, unless ``generated`` (default :data:`GENERATED_DYNAMICS`) is False."""
     require()
-    return _core.RobotDynamics(**robot_arrays(robot))
+    core = _core.RobotDynamics(**robot_arrays(robot))
+    P = paper_parameters(robot) if (GENERATED_DYNAMICS if generated is None else generated) \
+        else None
+    if P is not None:
+        core.use_generated(P)
+    return core
 
 
 def robot_arrays(robot: MobileManipulator) -> dict[str, Any]:
