@@ -29,7 +29,7 @@ def _run(script: str, *args: str, cwd: Path) -> str:
 def test_the_examples_are_there_and_documented():
     names = [path.name for path in SCRIPTS]
     assert names == ["01_load_robot.py", "02_run_and_plot.py", "03_custom_controller.py",
-                     "04_sweep.py", "05_export_viewer.py"]
+                     "04_sweep.py", "05_export_viewer.py", "06_gym_random_policy.py"]
     for path in SCRIPTS:
         doc = path.read_text(encoding="utf-8").split('"""')[1]
         assert f"python examples/{path.name}" in doc, path.name
@@ -70,6 +70,17 @@ def test_export_viewer_writes_a_self_contained_page(tmp_path):
     out = _run("05_export_viewer.py", "--duration", "0.3", "--out", "page.html", cwd=tmp_path)
     page = (tmp_path / "page.html").read_text(encoding="utf-8")
     assert "wrote" in out and "<html" in page.lower() and "meshcat" in page.lower()
+
+
+def test_gym_policies_run_and_the_trained_linear_one_beats_random(tmp_path):
+    out = _run("06_gym_random_policy.py", "--duration", "0.5", "--candidates", "2",
+               cwd=tmp_path)
+    lines = out.splitlines()
+    assert "observation (20,), action (5,)" in lines[0]
+    returns = {line[:24].strip(): float(line[24:36]) for line in lines[2:5]}
+    assert list(returns) == ["random", "linear (best of 2)", "eq 41 (gains 400, 40)"]
+    assert returns["linear (best of 2)"] > returns["random"]
+    assert "truncated at 0.500 s" in lines[4] and lines[5].startswith("best linear gains")
 
 
 def test_my_robot_toml_sets_what_it_says():

@@ -1,0 +1,46 @@
+"""Gymnasium environments on the steppable simulator (:mod:`mobman_pin.sim.simulator`).
+
+Importing this package registers them with Gymnasium::
+
+    import gymnasium
+    import mobman_pin.envs  # registers mobman/Tracking-v0
+
+    env = gymnasium.make("mobman/Tracking-v0", robot="table2", scenario="scenario2")
+
+``gymnasium.make("mobman_pin.envs:mobman/Tracking-v0", ...)`` imports it for you (Gymnasium's
+``module:id`` form). N environments in one: ``gymnasium.make_vec("mobman/Tracking-v0",
+num_envs=N, vectorization_mode="sync", ...)`` (a :class:`gymnasium.vector.SyncVectorEnv`: the N
+simulators stepped one after the other, each on its own compiled plant; no batched step yet).
+
+The package also declares a ``gymnasium.envs`` entry point (``pyproject.toml``), which
+Gymnasium 0.26-0.29 loaded on ``import gymnasium``; Gymnasium 1.x dropped that plugin
+loading, so there the import (or the ``module:id`` form) is what registers the environment.
+
+Gymnasium is an optional dependency (``pip install mobman_pin[gym]``): the rest of the package
+never imports this one.
+"""
+
+from __future__ import annotations
+
+try:
+    import gymnasium as _gymnasium
+except ImportError as _error:  # pragma: no cover - exercised without the extra only
+    raise ImportError("mobman_pin.envs needs Gymnasium: pip install 'mobman_pin[gym]' "
+                      "(or pip install 'gymnasium>=1.0')") from _error
+
+from mobman_pin.envs.tracking import TrackingEnv
+
+__all__ = ["TrackingEnv", "TRACKING_ID", "register_envs"]
+
+#: The id of :class:`~mobman_pin.envs.tracking.TrackingEnv` in Gymnasium's registry.
+TRACKING_ID = "mobman/Tracking-v0"
+
+
+def register_envs() -> None:
+    """Register the package's environments with Gymnasium (once; the import does it; also the
+    target of the ``gymnasium.envs`` entry point)."""
+    if TRACKING_ID not in _gymnasium.registry:
+        _gymnasium.register(id=TRACKING_ID, entry_point="mobman_pin.envs.tracking:TrackingEnv")
+
+
+register_envs()
