@@ -25,10 +25,11 @@ TARGET_RATIO = 3.0
 
 
 def _time(fn, number: int) -> float:
-    start = time.perf_counter()
+    """CPU time of this thread per call [µs] (a loaded machine disturbs it less than wall)."""
+    start = time.thread_time()
     for _ in range(number):
         fn()
-    return (time.perf_counter() - start) / number * 1e6
+    return (time.thread_time() - start) / number * 1e6
 
 
 def cases(robot: mm.MobileManipulator, rng: np.random.Generator) -> dict:
