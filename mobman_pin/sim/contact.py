@@ -412,7 +412,10 @@ class ContactStepper:
         #: Control periods between two samples of the extras (:meth:`recorded`, :meth:`summary`).
         self.record_every = 10
         self._ticks, self._n_records = 0, 0
-        self._records = np.zeros((0, 1 + len(layout.wheel_joints) * 5 + 8))
+        a = 1 + m.nq
+        self._raw = (a, a + m.nv, a + m.nv + m.nu, a + 2 * m.nv + m.nu)  # column ends
+        self._records = np.zeros((0, self._raw[-1]))
+        self._computed: np.ndarray | None = None
         self._upright, self._upright_limit = 1.0, math.cos(plant.tilt_limit)
         self._phi = 0.0
         self._u = 0.0
@@ -522,7 +525,7 @@ class ContactStepper:
         self._h = None  # the loop's step is set by the first advance
         self.p_ml = float(x[nq + nv])
         self._u = self._measure(x)
-        self._ticks, self._n_records = 0, 0
+        self._ticks, self._n_records, self._computed = 0, 0, None
 
     def _set_step(self, h: float) -> None:
         timestep = self.plant.timestep
@@ -620,20 +623,35 @@ class ContactStepper:
 
     # -- what the ideal plant cannot have -------------------------------------------------------
     def _record(self) -> None:
+        """The raw state (time, qpos, qvel, ctrl, warm start) into the record: a few copies;
+        the extras are computed from it when asked (:meth:`recorded`), off the hot path."""
         if self._n_records == len(self._records):
             grown = np.zeros((max(64, 2 * len(self._records)), self._records.shape[1]))
             grown[:self._n_records] = self._records
             self._records = grown
-        row = self._records[self._n_records]
-        row[0] = self.mj_data.time
-        self.write_extras(row[1:])
+        row, d, (a, b, c, e) = self._records[self._n_records], self.mj_data, self._raw
+        row[0] = d.time
+        row[1:a], row[a:b], row[b:c], row[c:e] = d.qpos, d.qvel, d.ctrl, d.qacc_warmstart
         self._n_records += 1
 
     def recorded(self) -> tuple[np.ndarray, np.ndarray]:
         """(t (N,) [s], values (N, len(extras))): the extras every ``record_every`` control
-        periods since the last reset (after the advance that ends at t)."""
-        rows = self._records[:self._n_records]
-        return rows[:, 0].copy(), rows[:, 1:].copy()
+        periods since the last reset, at the state after the advance that ends at t (each
+        sample's forces by mj_forward of that state, on a scratch MjData)."""
+        n = self._n_records
+        if self._computed is None or len(self._computed) != n:
+            m = self.mj_model
+            scratch = mujoco.MjData(m)
+            values = np.zeros((n, len(self.extras)))
+            a, b, c, e = self._raw
+            for row, out in zip(self._records[:n], values):
+                scratch.time = row[0]
+                scratch.qpos[:], scratch.qvel[:], scratch.ctrl[:] = row[1:a], row[a:b], row[b:c]
+                scratch.qacc_warmstart[:] = row[c:e]
+                mujoco.mj_forward(m, scratch)
+                self.write_extras(out, scratch)
+            self._computed = values
+        return self._records[:n, 0].copy(), self._computed.copy()
 
     def summary(self) -> dict[str, Any]:
         """What the ideal plant cannot have, over the recorded samples (JSON-ready): the
@@ -658,14 +676,16 @@ class ContactStepper:
             for w in self.layout.wheel_joints}
         return out
 
-    def write_extras(self, row: np.ndarray) -> None:
-        """The current values of :attr:`extras` into row (len(extras),): the lateral slip
+    def write_extras(self, row: np.ndarray, data: mujoco.MjData | None = None) -> None:
+        """The current values of :attr:`extras` into row (len(extras),) (of ``data``, default
+        the plant's own: its normal forces are then the last step's): the lateral slip
         velocity of O [m/s]; per wheel: the lateral and longitudinal slip velocity of its
         contact point along the base's axes [m/s] (0 when rolling), its normal force [N], spin
         rate [rad/s] and angle [rad]; the base pose x, y, z [m] and quaternion (w, x, y, z) of
         the yaw joint's frame in the world (the viewer's replay)."""
-        m, d = self.mj_model, self.mj_data
-        qpos, qvel = self._qpos, self._qvel
+        m = self.mj_model
+        d = self.mj_data if data is None else data
+        qpos, qvel = (self._qpos, self._qvel) if data is None else (d.qpos, d.qvel)
         w, qx, qy, qz = qpos[3:7].tolist()
         hx, hy = 1.0 - 2.0 * (qy * qy + qz * qz), 2.0 * (qx * qy + w * qz)
         norm = math.hypot(hx, hy)
