@@ -186,18 +186,20 @@ class Lag:
         return command + gap * self.mean
 
 
-def _line(tau: np.ndarray, rate: np.ndarray, stall: np.ndarray, top: np.ndarray) -> np.ndarray:
+def _line(tau: list[float], rate: list[float], stall: list[float], inverse_top: list[float]
+          ) -> list[float]:
     """tau clipped to each motor's band tau_max [clip(-1 - w/w_max), clip(1 - w/w_max)]
     (clip to [-1, 1]); a motor without a torque limit drives freely below its top speed and
-    not at all beyond it (no braking is forced)."""
-    ratio = rate / top
-    finite = np.isfinite(stall)
-    scale = np.where(finite, stall, 1.0)
-    hi = np.where(finite, scale * np.clip(1.0 - ratio, -1.0, 1.0),
-                  np.where(ratio < 1.0, np.inf, 0.0))
-    lo = np.where(finite, scale * np.clip(-1.0 - ratio, -1.0, 1.0),
-                  np.where(ratio > -1.0, -np.inf, 0.0))
-    return np.minimum(np.maximum(tau, lo), hi)
+    not at all beyond it (no braking is forced). Plain floats: a few motors, every tick."""
+    out = []
+    for t, w, s, k in zip(tau, rate, stall, inverse_top):
+        r = w * k  # w / w_max (0 without a top speed)
+        if s == math.inf:
+            hi, lo = (math.inf if r < 1.0 else 0.0), (-math.inf if r > -1.0 else 0.0)
+        else:
+            hi, lo = s * min(1.0, max(-1.0, 1.0 - r)), s * min(1.0, max(-1.0, -1.0 - r))
+        out.append(min(max(t, lo), hi))
+    return out
 
 
 class MotorLines:
@@ -248,17 +250,20 @@ class MotorLines:
         self.from_wheels = W.T
         self.joints = arm
         self.wheels = wheels
+        # the lines as plain floats (the per-tick clip)
+        self._arm = (self.arm_stall.tolist(), (1.0 / self.arm_top).tolist())
+        self._wheel = (self.wheel_stall.tolist(), (1.0 / self.wheel_top).tolist())
 
     def clip(self, tau: np.ndarray, v: np.ndarray, wheel_rates: np.ndarray | None
              ) -> np.ndarray:
         """tau (nv,) within the lines at the plant's rates v (nv,) and wheel spin rates."""
         out = tau.copy()
         if self.arm_on:
-            out[2:] = _line(out[2:], v[2:], self.arm_stall, self.arm_top)
+            out[2:] = _line(out[2:].tolist(), v[2:].tolist(), *self._arm)
         if self.wheels_on and wheel_rates is not None:
-            wheel = _line(self.to_wheels @ out[:2], wheel_rates, self.wheel_stall,
-                          self.wheel_top)
-            out[:2] = self.from_wheels @ wheel
+            wheel = _line((self.to_wheels @ out[:2]).tolist(), wheel_rates.tolist(),
+                          *self._wheel)
+            out[:2] = self.from_wheels @ np.array(wheel)
         return out
 
     def settings(self) -> dict[str, Any]:
