@@ -26,7 +26,6 @@ from __future__ import annotations
 import math
 import numbers
 import os
-import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -34,8 +33,14 @@ from numpy.polynomial import polynomial as _poly
 from numpy.typing import ArrayLike
 
 from mobman_pin._io import atomic_open
+from mobman_pin._reading import load_npz
 from mobman_pin.errors import ParameterError
 
+#: Largest weights file read [bytes]: the paper's network is 5 channels x 49 basis functions
+#: x 3 outputs x 8 bytes (6 kB); one of 100 channels, 2 inputs on 100 intervals of order 3,
+#: 3 outputs is 100 x 102**2 x 3 x 8 bytes (25 MB). A file, or the arrays it expands to,
+#: beyond this is refused unread.
+MAX_WEIGHTS_BYTES = 64_000_000
 __all__ = ["BSplineNetwork"]
 
 
@@ -364,13 +369,8 @@ class BSplineNetwork:
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> BSplineNetwork:
         """Read a network written by :meth:`save`; inconsistent contents raise ParameterError."""
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                fields = {key: data[key] for key in data.files}
-        except (OSError, ValueError, zipfile.BadZipFile) as exc:
-            raise ParameterError(
-                "path", str(path), "a .npz file written by BSplineNetwork.save", hint=str(exc)
-            ) from None
+        # headers, dtypes and sizes checked before any array is loaded (issue 19)
+        fields = load_npz(path, field="path", limit=MAX_WEIGHTS_BYTES)
         for key in ("order", "n_intervals", "n_inputs", "input_range", "output_bounds",
                     "learning_rate", "weights"):
             if key not in fields:

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from mobman_pin._io import atomic_folder, atomic_open, atomic_write_text
+from mobman_pin._reading import is_regular_file, load_json
 from mobman_pin.controllers.base import AXES
 from mobman_pin.errors import ParameterError
 from mobman_pin.scenarios.references import axis_names
@@ -286,11 +287,13 @@ class Result:
         if missing:
             raise bad(f"{' and '.join(missing)} missing")
         for path, limit in ((csv, MAX_TIMESERIES_BYTES), (meta, MAX_METRICS_BYTES)):
+            if not is_regular_file(path):  # a FIFO or device is never opened (issue 19)
+                raise bad(f"{path.name} is not a regular file")
             if path.stat().st_size > limit:
                 raise bad(f"{path.name} is {path.stat().st_size} bytes, more than the {limit} "
                           "read")
         try:
-            metrics = json.loads(meta.read_text(encoding="utf-8"))
+            metrics = load_json(meta, field="metrics.json", limit=MAX_METRICS_BYTES, nan=True)
             with csv.open(encoding="utf-8") as handle:
                 header = handle.readline().strip().split(",")
             with warnings.catch_warnings():

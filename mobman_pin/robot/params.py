@@ -32,12 +32,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Literal
 
+from mobman_pin._reading import load_toml
 from mobman_pin.errors import ParameterError
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - exercised on Python 3.10 only
-    import tomli as tomllib
 
 __all__ = ["RobotParams", "TABLE2", "TABLE3", "NAMED_PARAMS", "load_params", "MassPlacement"]
 
@@ -331,11 +327,8 @@ def _load_toml(path: Path) -> RobotParams:
         if not path.is_file():
             raise ParameterError("params", str(path), _PARAMS_ALLOWED,
                                  hint="no such file" if not path.exists() else "not a file")
-        size = path.stat().st_size
-        if size > MAX_PARAMS_BYTES:
-            raise ParameterError("params", str(path), f"a TOML file of at most "
-                                 f"{MAX_PARAMS_BYTES} bytes", hint=f"it has {size}")
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        # bounded (issue 19); a field's too big integer is named by the field's own check
+        data = load_toml(path, field="params", limit=MAX_PARAMS_BYTES, int64=False)
     except (ValueError, UnicodeDecodeError, RecursionError, OSError) as exc:
         if isinstance(exc, ParameterError):
             raise

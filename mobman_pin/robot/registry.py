@@ -40,18 +40,13 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Union
 
+from mobman_pin._reading import load_toml
 from mobman_pin.errors import ParameterError
 from mobman_pin.robot.model import MobileManipulator, RobotDescription, Wheel
 from mobman_pin.robot.params import MAX_PARAMS_BYTES, NAMED_PARAMS, RobotParams
 
 __all__ = ["RobotRecord", "RobotSpec", "robots", "load_robot", "load_robot_toml", "robot_label",
            "is_parameter_file", "ROBOT_NAMES"]
-
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python < 3.11
-    import tomli as tomllib  # type: ignore[no-redef]
-
 
 @dataclasses.dataclass(frozen=True)
 class RobotRecord:
@@ -162,10 +157,8 @@ def is_parameter_file(path: Path) -> bool:
     :class:`RobotParams`, at top level or under ``[robot]``) rather than a robot description
     (which has ``arm_joints``). An unreadable file is left to the loader's own message."""
     try:
-        if not path.is_file() or path.stat().st_size > MAX_PARAMS_BYTES:
-            return False
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (ValueError, UnicodeDecodeError, RecursionError, OSError):
+        data = load_toml(path, field="robot", limit=MAX_PARAMS_BYTES)
+    except ParameterError:
         return False
     return "arm_joints" not in data
 
@@ -220,10 +213,7 @@ def load_robot_toml(path: Path) -> MobileManipulator:
     if not toml.is_file():
         raise ParameterError("robot", str(path), "a registered name or a robot file with its "
                              f"TOML description (missing: {toml})")
-    try:
-        data = tomllib.loads(toml.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ParameterError("robot", str(toml), "a valid TOML file", hint=str(exc)) from None
+    data = load_toml(toml, field="robot", limit=MAX_PARAMS_BYTES)  # bounded (issue 19)
     unknown = sorted(set(data) - set(_TOML_KEYS))
     if unknown:
         raise ParameterError(unknown[0], data[unknown[0]],

@@ -19,18 +19,14 @@ A controller without a table keeps its defaults. Weights files are not gains: gi
 from __future__ import annotations
 
 import math
-import sys
 from pathlib import Path
 from typing import Any
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
-
+from mobman_pin._reading import load_toml
 from mobman_pin.controllers import AXES, CONTROLLERS
 from mobman_pin.errors import ParameterError
 from mobman_pin.robot.model import MobileManipulator
+from mobman_pin.robot.params import MAX_PARAMS_BYTES
 from mobman_pin.sim.run import controller_options, make_controller
 
 __all__ = ["load_gains", "check_gains"]
@@ -49,12 +45,7 @@ def load_gains(path: str | Path) -> Gains:
     Raises ParameterError naming the file, the controller and the key that is wrong.
     """
     path = Path(path)
-    if not path.is_file():
-        raise ParameterError("gains", str(path), "an existing TOML file")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ParameterError("gains", str(path), "a valid TOML file", hint=str(exc)) from None
+    data = load_toml(path, field="gains", limit=MAX_PARAMS_BYTES)  # bounded (issue 19)
     gains: Gains = {}
     for name, table in data.items():
         if name not in CONTROLLERS:

@@ -19,17 +19,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, Union
 
 from mobman_pin.errors import ParameterError
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 __all__ = ["Sensing", "Actuation", "Integration", "MotorLimits", "ENGINES", "BASE_SENSING"]
 
@@ -125,12 +119,10 @@ class MotorLimits:
         """Read a motor-limit file: tables ``[torque]`` and ``[speed]`` of joint name (or
         ``wheels``) to a number, e.g. ``[torque]\nwheels = 20.0\nq1 = 50.0\n[speed]\n
         wheels = 30.0``; a motor not named keeps its URDF limits."""
-        path = Path(path)
-        try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-            raise ParameterError("motor_limits", str(path), "a readable TOML file of [torque] "
-                                 "and [speed] tables", hint=str(exc)[:160]) from None
+        from mobman_pin._reading import load_toml
+        from mobman_pin.robot.params import MAX_PARAMS_BYTES
+
+        data = load_toml(Path(path), field="motor_limits", limit=MAX_PARAMS_BYTES)
         unknown = sorted(set(data) - {"torque", "speed"})
         if unknown:
             raise ParameterError("motor_limits", str(path), "a TOML file of [torque] and "

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from mobman_pin._io import SWEEP_SETTINGS, atomic_write_text
+from mobman_pin._reading import load_json
 from mobman_pin.errors import ParameterError
 from mobman_pin.sweep.draws import RunDraw, draw_run
 from mobman_pin.sweep.rows import (
@@ -56,9 +57,7 @@ def _load_folder(out: Path) -> _Folder | None:
         return None
     allowed = f"a sweep folder with a readable {_SETTINGS_FILE} of format {_FORMAT}"
     try:
-        if path.stat().st_size > _FILE_BYTES:
-            raise ValueError(f"larger than {_FILE_BYTES} bytes")
-        data = json.loads(path.read_text(encoding="utf-8"))
+        data = load_json(path, field=_SETTINGS_FILE, limit=_FILE_BYTES)  # bounded (issue 19)
         if data.get("format") != _FORMAT:
             raise ValueError(f"format {data.get('format')!r}: written by another version of "
                              "mobman_pin; sweep into a new folder")
@@ -178,9 +177,8 @@ def _scan_rows(out: Path, settings: SweepSettings, code: str | None
             rejected.append((path.name, f"unknown controller {controller}"))
             continue
         try:
-            if path.stat().st_size > _FILE_BYTES:
-                raise ValueError(f"larger than {_FILE_BYTES} bytes")
-            data = json.loads(path.read_text(encoding="utf-8"))
+            # a FIFO, a device or a row over the cap is refused unread (issue 19)
+            data = load_json(path, field=path.name, limit=_FILE_BYTES)
         except (OSError, ValueError) as exc:
             rejected.append((path.name, f"unreadable: {exc}"))
             continue
