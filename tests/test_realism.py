@@ -147,6 +147,8 @@ def test_the_torque_speed_line_holds_under_a_hard_push():
                   integration=Integration(record_period=1e-3))
     top = np.array([1.5, 2.0, 2.0])
     stall = np.array([5.0, 10.0, 5.0])
+    constants = result.metrics()["actuation"]["motor_limits"]["time_constant_s"]
+    assert min(constants["joints"] + constants["wheels"]) > 10 * 1e-3  # resolved at 1 ms
     # pushed to the top speed and not beyond it (by less than 1 %: the motor brakes the
     # loads that the other joints and the base put on it, on its line beyond top speed)
     arm_rates = result.v[:, 2:]

@@ -266,6 +266,25 @@ class MotorLines:
             out[:2] = self.from_wheels @ np.array(wheel)
         return out
 
+    def time_constants(self, robot: MobileManipulator, q: np.ndarray) -> dict[str, Any]:
+        """Each motor's time constant J w_max / tau_max at q [s] (None: no line), J the
+        joint's diagonal of D_bar(q) (a wheel: the stiffer of the base's common and
+        differential modes in wheel space, r^2 D_uu / n and r^2 D_ww / (c^2 n)). The line is
+        resolved when it is well above the control period; below it the clip chatters."""
+        D = np.diag(robot.reduced_dynamics(q, np.zeros(robot.nv)).D)
+        desc = robot.description
+        r, c, n = desc.wheel_radius, desc.half_track, max(len(self.wheels), 1)
+        wheel_inertia = r * r * min(D[0], D[1] / (c * c)) / n
+
+        def constants(inertia: np.ndarray, stall: np.ndarray, top: np.ndarray) -> list:
+            both = np.isfinite(stall) & np.isfinite(top)
+            return [float(j * w / t) if ok else None
+                    for j, w, t, ok in zip(inertia, top, stall, both)]
+
+        return {"joints": constants(D[2:], self.arm_stall, self.arm_top),
+                "wheels": constants(np.full(len(self.wheels), wheel_inertia),
+                                    self.wheel_stall, self.wheel_top)}
+
     def settings(self) -> dict[str, Any]:
         """The resolved lines (None: no limit), as metrics.json records them."""
         def plain(values: np.ndarray) -> list[float | None]:
@@ -300,6 +319,7 @@ class Realism:
         needs_wheels = self.odometry is not None or (self.lines is not None
                                                      and self.lines.wheels_on)
         self.encoders = Encoders(robot, stepper) if needs_wheels else None
+        self.robot = robot
         self.sensing_on = self.odometry is not None or self.delay > 0
         self._ring = np.zeros((self.delay + 1, robot.nq + robot.nv + 1))
         self._first: np.ndarray | None = None
@@ -359,6 +379,9 @@ class Realism:
         if self.lag is not None:
             tau = self.lag.step(tau)
         if self.lines is not None:
+            if "time_constant_s" not in self._settings["actuation"]["motor_limits"]:
+                self._settings["actuation"]["motor_limits"]["time_constant_s"] = \
+                    self.lines.time_constants(self.robot, x[:self.nq])  # at the start
             tau = self.lines.clip(tau, x[self.nq:self.nq + self.nv], self._rates)
         return tau
 
@@ -394,7 +417,7 @@ class RealismCompiledLoop:
         self.core_controller = compiled.controller(controller)
         self.core_loop = (None if self.reference is None
                           else compiled.kinematic_loop(self.reference))
-        self.advance = stepper.advance
+        self.stepper, self.advance = stepper, stepper.advance
         self.error: Any = None  # the plant's own DivergenceError, when it raised one
 
     def run(self, x: np.ndarray, k0: int, n: int, n_ticks: int, stride: int,
