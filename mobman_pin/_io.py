@@ -8,10 +8,13 @@ folder that mixes two runs. Nothing here creates a missing parent folder of a fi
 from __future__ import annotations
 
 import contextlib
+import ctypes
+import errno
 import glob
 import os
+import secrets
 import shutil
-import tempfile
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO
@@ -30,7 +33,7 @@ _STAGING = ".{name}.mobman-"
 def atomic_open(path: Path, mode: str = "w") -> Iterator[IO]:
     """Open a temporary file beside ``path``; on success it replaces ``path``. The folder
     must exist (a missing one is refused, not created)."""
-    path = Path(path)
+    path = _through_link(Path(path))
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
         raise ParameterError("path", str(path), "a file in an existing folder",
@@ -38,8 +41,7 @@ def atomic_open(path: Path, mode: str = "w") -> Iterator[IO]:
     if path.is_dir():
         raise ParameterError("path", str(path), "a file name", hint="it is a folder")
     try:
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
-        os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual permissions
+        fd, tmp = _new_file(folder, f".{path.name}.", ".tmp")
     except OSError as exc:
         raise ParameterError("path", str(path), "a writable location", hint=str(exc)) from None
     try:
@@ -57,10 +59,70 @@ def atomic_open(path: Path, mode: str = "w") -> Iterator[IO]:
         raise
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
+def _through_link(path: Path) -> Path:
+    """The file a write to ``path`` replaces: a symbolic link's target (the link itself is
+    never replaced, issue 19), which must be a regular file or not exist yet."""
+    if not path.is_symlink():
+        return path
+    target = Path(os.path.realpath(path))
+    if target.exists() and not target.is_file():
+        raise ParameterError("path", str(path), "a file, or a link to a regular file",
+                             hint=f"it links to {str(target)!r}, which is not a regular file")
+    return target
+
+
+# Files and folders are created with explicit modes, 0o666 and 0o777 less the process's umask
+# as the kernel applies it: the umask is never read by changing it (os.umask sets it), which
+# would let another thread's file come out world-writable for an instant (issue 19).
+def _new_file(folder: Path, prefix: str, suffix: str) -> tuple[int, str]:
+    """A new file of a random name in ``folder``, opened for writing: (fd, path)."""
+    for _ in range(_TRIES):
+        name = os.path.join(folder, f"{prefix}{secrets.token_hex(_NAME_BYTES)}{suffix}")
+        try:
+            return os.open(name, os.O_WRONLY | os.O_CREAT | os.O_EXCL | _CLOEXEC, 0o666), name
+        except FileExistsError:
+            continue
+    raise FileExistsError(f"no free temporary name in {folder}")
+
+
+def _new_folder(parent: Path, prefix: str) -> Path:
+    """A new empty folder of a random name in ``parent``."""
+    for _ in range(_TRIES):
+        name = parent / f"{prefix}{secrets.token_hex(_NAME_BYTES)}"
+        try:
+            os.mkdir(name, 0o777)
+            return name
+        except FileExistsError:
+            continue
+    raise FileExistsError(f"no free temporary name in {parent}")
+
+
+_TRIES, _NAME_BYTES = 100, 8  # random names: 16 hex digits, a clash is retried
+_CLOEXEC = getattr(os, "O_CLOEXEC", 0)
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap two folders atomically (Linux renameat2 RENAME_EXCHANGE): True when done, False
+    where the system has no such call (then two renames, see :func:`atomic_folder`)."""
+    renameat2 = getattr(_libc(), "renameat2", None) if sys.platform == "linux" else None
+    if renameat2 is None:
+        return False
+    if renameat2(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE) == 0:
+        return True
+    error = ctypes.get_errno()
+    if error in (errno.ENOSYS, errno.EINVAL, errno.EOPNOTSUPP):  # kernel or filesystem lacks it
+        return False
+    raise OSError(error, os.strerror(error), str(b))
+
+
+_AT_FDCWD, _RENAME_EXCHANGE = -100, 2  # <fcntl.h>, <linux/fs.h>
+
+
+def _libc():
+    try:
+        return ctypes.CDLL(None, use_errno=True)
+    except OSError:
+        return None
 
 
 def atomic_write_text(path: Path, text: str) -> Path:
@@ -128,8 +190,11 @@ def atomic_folder(path: str | Path, *, overwrite: bool = False) -> Iterator[Path
 
     ``path`` is checked by :func:`check_result_folder`. A writer killed outright leaves its
     staging folder behind, under a hidden name carrying its process id: the next write
-    beside it removes it. Between the two renames of a replacement there is an instant with
-    no folder at ``path`` (POSIX has no portable exchange of two folders), never a mixed one.
+    beside it removes it. A replacement is one atomic exchange of the two folders where the
+    system has one (Linux's renameat2), so a kill at any instant leaves the old run or the
+    new one at ``path``; elsewhere it is two renames, and a kill between them leaves the old
+    run moved aside, which the next write beside it puts back before anything is removed:
+    never a mixed folder, never both runs lost.
     """
     out = check_result_folder(path, overwrite=overwrite)
     parent = out.absolute().parent
@@ -137,8 +202,7 @@ def atomic_folder(path: str | Path, *, overwrite: bool = False) -> Iterator[Path
     try:
         parent.mkdir(parents=True, exist_ok=True)
         _remove_stale(parent, out.name)
-        staging = Path(tempfile.mkdtemp(dir=parent, prefix=_prefix(out.name)))
-        os.chmod(staging, 0o777 & ~_umask())
+        staging = _new_folder(parent, _prefix(out.name))
     except OSError as exc:
         raise ParameterError("out", str(out), "a folder that can be created and written",
                              hint=str(exc)) from None
@@ -146,10 +210,14 @@ def atomic_folder(path: str | Path, *, overwrite: bool = False) -> Iterator[Path
         yield staging
         (staging / FOLDER_MARK).write_text("written by mobman_pin\n", encoding="utf-8")
         if out.is_dir():
-            retired = Path(tempfile.mkdtemp(dir=parent, prefix=_prefix(out.name)))
-            os.replace(out, retired / "old")
-            os.replace(staging, out)
-            shutil.rmtree(retired, ignore_errors=True)
+            if not _exchange(staging, out):  # staging holds the old run now
+                # two renames: a kill between them leaves the old run in retired/old, which
+                # the next write beside it puts back (_remove_stale), never deletes
+                retired = _new_folder(parent, _prefix(out.name))
+                os.replace(out, retired / _RETIRED)
+                os.replace(staging, out)
+                staging = retired
+            shutil.rmtree(staging, ignore_errors=True)
         else:
             os.replace(staging, out)
     except BaseException:
@@ -160,15 +228,22 @@ def atomic_folder(path: str | Path, *, overwrite: bool = False) -> Iterator[Path
         raise
 
 
+_RETIRED = "old"  # the old run inside a retired folder, between the two renames
+
+
 def _prefix(name: str) -> str:
     return _STAGING.format(name=name) + f"{os.getpid()}-"
 
 
 def _remove_stale(parent: Path, name: str) -> None:
-    """Remove the staging folders of writers to ``parent / name`` that no longer run."""
+    """Remove the staging folders of writers to ``parent / name`` that no longer run; an old
+    run a writer had moved aside when it was killed goes back to ``parent / name`` first."""
     for entry in parent.glob(_STAGING.format(name=glob.escape(name)) + "*"):
         pid = entry.name[len(_STAGING.format(name=name)):].split("-", 1)[0]
         if pid.isdigit() and not _alive(int(pid)):
+            old = entry / _RETIRED
+            if old.is_dir() and not (parent / name).exists():
+                os.replace(old, parent / name)
             shutil.rmtree(entry, ignore_errors=True)
 
 
