@@ -1,7 +1,9 @@
 """Actuator and sensing realism between the controller and the plant (issue 15, item 4).
 
-The Python loop (:class:`~mobman_pin.sim.loop._PythonLoop`) calls :meth:`Realism.measure`
-once per tick before the controller and :meth:`Realism.actuate` once per tick on its tau:
+The loop calls :meth:`Realism.measured_state` once per tick before the controller and
+:meth:`Realism.actuate` once per tick on its tau: the Python loop (:class:`~mobman_pin.sim.
+loop._PythonLoop`, the reference) or, when every piece has a compiled twin,
+:class:`RealismCompiledLoop` (the compiled controller and plant, equal to it to rounding):
 
 - sensing (plant -> controller): the base pose from wheel odometry (dead reckoning of the
   encoders, :class:`Odometry`) instead of the plant's state, then a delay of k control
@@ -12,7 +14,7 @@ once per tick before the controller and :meth:`Realism.actuate` once per tick on
   torque-speed line at the rates of the tick's start (:class:`MotorLines`).
 
 Encoders (:class:`Encoders`): the contact plant's stepper gives the wheels' measured angles and
-spin rates (``encoders()``, else its ``angle_*`` / ``spin_*`` extras); the reduced plant has no
+spin rates (its MuJoCo wheel hinges' qpos and qvel); the reduced plant has no
 wheel state, its wheels roll without slip, so their angles are those of eq 3 integrated:
 theta = W [p_ml, phi - phi_0] with W the wheel-rate map (:meth:`MobileManipulator.
 wheel_rates`), and odometry there equals the truth to the dead reckoning's integration error.
