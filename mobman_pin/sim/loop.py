@@ -241,6 +241,7 @@ def simulate(plant: MobileManipulator | Plant, controller: Controller,
         if bar is not None:
             bar.close()
         loop.finish()
+    _check_metrics(metrics, n_ticks * dt)
     return recorder.finish(duration=n_ticks * dt, wall_time_s=time.perf_counter() - started,
                            running=metrics, **_measured(labels, loop))
 
@@ -665,6 +666,18 @@ def _take(chunk: _Chunk, sample: _Sample, done: int, k0: int, dt: float, stride:
                       tau_d=sample.tau_d[rows, 0], diagnostics=diagnostics,
                       h=None if chunk.h is None else chunk.h[rows],
                       h_ref=None if chunk.h_ref is None else chunk.h_ref[rows])
+
+
+def _check_metrics(metrics: RunningMetrics, t: float) -> None:
+    """A metric that overflowed float64 (sum of tau^2 with g = 1e300 [m/s^2]) is a divergence,
+    never an Infinity in metrics.json (issue 19); the error carries no partial result, whose
+    metrics would hold it."""
+    for axis, values in metrics.as_dict()["axes"].items():
+        for key, value in values.items():
+            if not math.isfinite(value):
+                raise DivergenceError(t, axis, value, what=f"metric {key}",
+                                      advice="the run's numbers overflow float64: check the "
+                                      "robot's parameters (gravity, masses) and the gains")
 
 
 def _raise_stop(status: int, k: int, dt: float, x: np.ndarray, plant: MobileManipulator,
