@@ -58,6 +58,7 @@ from mobman_pin.results.result import (
 )
 from mobman_pin.sim.options import ENGINES, Actuation, Integration, Sensing
 from mobman_pin.robot.registry import load_robot
+from mobman_pin.sim.contact_loop import ContactCompiledLoop
 from mobman_pin.sim.plant import Plant, ReducedPlant
 from mobman_pin.sim.realism import Realism, RealismCompiledLoop, realism_engine, realism_pieces
 
@@ -192,6 +193,7 @@ def simulate(plant: MobileManipulator | Plant, controller: Controller,
                                                              and not kind.compiled))
     if compiled_controller:  # the core's kinematic loop reads the path sampled ahead
         tables.path_ahead = True
+    stepper = None  # (the compiled engine's plant is inside the core)
     if chosen == "compiled":
         loop: _PythonLoop | _CompiledLoop = _CompiledLoop(plant, controller, reference)
     else:
@@ -199,8 +201,6 @@ def simulate(plant: MobileManipulator | Plant, controller: Controller,
         if hasattr(stepper, "reset"):
             stepper.reset(x)
         if chosen == "hybrid" and not kind.compiled:  # the controller compiled, not the plant
-            from mobman_pin.sim.contact_loop import ContactCompiledLoop
-
             loop = ContactCompiledLoop(plant, controller, reference, stepper)
         else:
             loop = _PythonLoop(plant, controller, reference, stepper.advance)
@@ -219,6 +219,7 @@ def simulate(plant: MobileManipulator | Plant, controller: Controller,
                   actuation=actuation.settings())
     if realism:
         labels.update(loop.realism.settings())  # the motor lines as resolved
+    summary = getattr(stepper, "summary", None)  # the contact plant's slip and contact
     started = time.perf_counter()
     try:
         for k0 in range(0, n_ticks + 1, CHUNK_TICKS):
@@ -232,7 +233,7 @@ def simulate(plant: MobileManipulator | Plant, controller: Controller,
                 k = k0 + done
                 partial = recorder.finish(duration=max(k - 1, 0) * dt,
                                           wall_time_s=time.perf_counter() - started,
-                                          running=metrics, **_measured(labels, loop))
+                                          running=metrics, **_measured(labels, summary))
                 _raise_stop(status, k, dt, x, plant, axis, value, velocity_limit, controller,
                             partial, getattr(loop, "error", None))
             if bar is not None:
@@ -243,19 +244,14 @@ def simulate(plant: MobileManipulator | Plant, controller: Controller,
         loop.finish()
     _check_metrics(metrics, n_ticks * dt)
     return recorder.finish(duration=n_ticks * dt, wall_time_s=time.perf_counter() - started,
-                           running=metrics, **_measured(labels, loop))
+                           running=metrics, **_measured(labels, summary))
 
 
-def _measured(labels: dict[str, Any], loop: Any) -> dict[str, Any]:
-    """``labels`` with what the plant measured that the ideal plant cannot have, when its
-    stepper keeps a summary (the contact plant's slip, contact and spin: ``plant["measured"]``
-    in metrics.json)."""
-    stepper = getattr(loop, "stepper", None) or getattr(getattr(loop, "advance", None),
-                                                        "__self__", None)
-    summary = getattr(stepper, "summary", None)
-    if summary is None:
-        return labels
-    return {**labels, "plant": {**labels["plant"], "measured": summary()}}
+def _measured(labels: dict[str, Any], summary: Callable[[], dict] | None) -> dict[str, Any]:
+    """``labels`` with the plant's own measurements (the contact plant's slip: ``plant``'s
+    ``measured`` in metrics.json), when its stepper keeps a ``summary``."""
+    return labels if summary is None else {**labels, "plant": {**labels["plant"],
+                                                               "measured": summary()}}
 
 
 def _plant_kind(plant: MobileManipulator | Plant, controller: Controller

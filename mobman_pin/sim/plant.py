@@ -18,6 +18,7 @@ state x = [q (nq), v (nv), p_ml] in the paper's coordinates (eq 21).
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import math
 from collections.abc import Callable
 from typing import Any, ClassVar, Union
@@ -174,10 +175,9 @@ class ReducedPlant(Plant):
 PlantSpec = Union[None, RobotSpec, Mismatch, Plant]
 
 def _contact_plant(**options: Any) -> Plant:
-    """The MuJoCo contact plant (:mod:`mobman_pin.sim.contact`; mujoco imported when asked)."""
-    from mobman_pin.sim.contact import ContactPlant
-
-    return ContactPlant(**options)
+    """The MuJoCo contact plant (:mod:`mobman_pin.sim.contact`, a plant kind built on this
+    module: looked up by name when asked, so mujoco is imported only then)."""
+    return importlib.import_module("mobman_pin.sim.contact").ContactPlant(**options)
 
 
 #: The plant kinds by name (``--plant``): a plant kind from its keyword options.
