@@ -34,6 +34,25 @@ class GravityPD(mm.Controller):
         return ControlOutput(self.kp * (r.p - m.p) + self.kd * (r.dp - m.v) + gravity)
 
 
+class JointPD(mm.Controller):
+    """tau = kp (p* - p) + kd (dp* - v) on every axis: no model, no integral action.
+
+    Named by file, it enters a sweep or the bench beside the built-ins (no ``robot`` argument:
+    it is built as ``JointPD(**kwargs)``)::
+
+        mobman bench --suite quick --controller examples/03_custom_controller.py:JointPD
+    """
+
+    name = "joint-pd"
+    measures_velocity = True
+
+    def __init__(self, *, kp: float = 50.0, kd: float = 5.0):
+        self.kp, self.kd = kp, kd  # [N/m, N m/rad], [N s/m, N m s/rad]
+
+    def compute(self, t: float, m: Measurement, r: ReferenceSample) -> ControlOutput:
+        return ControlOutput(self.kp * (r.p - m.p) + self.kd * (r.dp - m.v))
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=20.0, help="simulated time [s]")

@@ -89,6 +89,14 @@ def _run_one(args: argparse.Namespace, scenario: str, controller: str,
     # demo runs a joint-space scenario too: its null-space gain is for the Cartesian one
     null_space_gain = (args.null_space_gain if args.command != "demo"
                        or get_scenario(scenario).kind == "cartesian" else 0.0)
+    user = getattr(args, "user_controllers", {}).get(controller)
+    if user is not None:  # your own: a fresh instance per run, its errors named
+        from mobman_pin.robot.registry import load_robot
+        from mobman_pin.sim.user_controllers import guarded
+
+        nominal = load_robot(args.robot or get_scenario(scenario).params)
+        with guarded(user):
+            return _run_user(args, scenario, user.build(nominal), duration, null_space_gain)
     return run_scenario(scenario, robot=args.robot, plant=_plant(args), controller=controller,
                         seed=args.seed, duration=args.duration if duration is None else duration,
                         gains=_controller_gains(args, controller),
@@ -96,6 +104,45 @@ def _run_one(args: argparse.Namespace, scenario: str, controller: str,
                         integration=Integration(dt=args.dt, substeps=args.substeps,
                                                 engine=args.engine),
                         null_space_gain=null_space_gain)
+
+
+def _run_user(args: argparse.Namespace, scenario: str, controller, duration: float | None,
+              null_space_gain: float):
+    """:func:`_run_one` for a user controller's instance (its arguments are its own)."""
+    from mobman_pin.sim.options import Integration
+    from mobman_pin.sim.run import run_scenario
+
+    return run_scenario(scenario, robot=args.robot, plant=_plant(args), controller=controller,
+                        seed=args.seed, duration=args.duration if duration is None else duration,
+                        sensing=_sensing(args), actuation=_actuation(args),
+                        integration=Integration(dt=args.dt, substeps=args.substeps,
+                                                engine=args.engine),
+                        null_space_gain=null_space_gain)
+
+
+def _user_controllers(args: argparse.Namespace, specs: Sequence[str]) -> dict:
+    """spec -> UserController for ``module:Class`` / ``file.py:Class`` controllers, each
+    built once now on the nominal model (fail fast), with --controller-args."""
+    if not specs:
+        return {}
+    from mobman_pin.robot.registry import load_robot
+    from mobman_pin.scenarios.paper import get_scenario
+    from mobman_pin.sim import user_controllers as uc
+
+    tables = uc.load_controller_args(getattr(args, "controller_args", None))
+    nominal = load_robot(args.robot or get_scenario(args.scenario).params)
+    users = {spec: uc.user_controller(spec, uc.args_for(spec, tables), robot=nominal)
+             for spec in specs}
+    names = [user.name for user in users.values()]
+    if len(set(names)) != len(names) or set(names) & {"pd", "gpi", "bspline"}:
+        raise ParameterError("controllers", names, "distinct names")
+    return users
+
+
+def _shown(args: argparse.Namespace, controller: str) -> str:
+    """A controller's name in folders and tables: a user controller's ``name``."""
+    user = getattr(args, "user_controllers", {}).get(controller)
+    return controller if user is None else user.name
 
 
 def _default_out(args: argparse.Namespace, name: str) -> Path:
@@ -186,7 +233,10 @@ def _controller_gains(args: argparse.Namespace, controller: str) -> dict:
 def _check_controller_options(args: argparse.Namespace, controllers: Sequence[str]) -> None:
     """Read --gains, check --weights, and build every controller once (fail fast)."""
     from mobman_pin.sim.gains_file import check_gains, load_gains
+    from mobman_pin.sim.user_controllers import is_spec
 
+    args.user_controllers = _user_controllers(args, [c for c in controllers if is_spec(c)])
+    controllers = [c for c in controllers if not is_spec(c)]
     if args.weights is not None:
         if "bspline" not in controllers:
             raise ParameterError("weights", args.weights, "only with the bspline controller")
@@ -206,7 +256,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     get_scenario(args.scenario)
     _check_controller_options(args, [args.controller])  # fail fast on a bad name or gain
-    out = check_result_folder(args.out or _default_out(args, f"{args.scenario}-{args.controller}"),
+    out = check_result_folder(args.out or _default_out(
+        args, f"{args.scenario}-{_shown(args, args.controller)}"),
                               overwrite=args.overwrite)  # creates nothing before the run
     result = _run_keeping_partial(args, args.scenario, args.controller, out)
     paths = result.save(out, plots=not args.no_plot, overwrite=args.overwrite)
@@ -228,12 +279,13 @@ def _compare(args: argparse.Namespace, scenario: str, out: Path, duration: float
     results, diverged = [], []
     for name in controllers:
         try:
-            result = _run_keeping_partial(args, scenario, name, out / name, duration)
+            result = _run_keeping_partial(args, scenario, name, out / _shown(args, name),
+                                          duration)
         except DivergenceError as exc:
             print(f"mobman: {name} diverged: {exc}", file=sys.stderr)
             diverged.append(name)
             continue
-        result.save(out / name, plots=not args.no_plot)
+        result.save(out / _shown(args, name), plots=not args.no_plot)
         results.append(result)
     if not results:
         return diverged
@@ -257,10 +309,11 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from mobman_pin.scenarios.paper import get_scenario
 
     get_scenario(args.scenario)
-    _check_controller_options(args, list(CONTROLLERS))
+    controllers = [c.strip() for c in (args.controllers or ",".join(CONTROLLERS)).split(",")]
+    _check_controller_options(args, controllers)
     out = Path(args.out or _default_out(args, f"compare-{args.scenario}"))
     with atomic_folder(out, overwrite=args.overwrite) as staging:  # swapped in whole at the end
-        diverged = _compare(args, args.scenario, staging, args.duration, list(CONTROLLERS))
+        diverged = _compare(args, args.scenario, staging, args.duration, controllers)
     print(f"\nwrote results and figures to {out}")
     return 2 if diverged else 0
 
@@ -367,6 +420,13 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
                         "(default: the shipped ones)")
 
 
+def _add_controller_args_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--controller-args", default=None, metavar="FILE",
+                   help="TOML file of your controllers' keyword arguments, a table per class "
+                        "([JointPD] kp = 80.0); a class whose constructor takes `robot` is "
+                        "given the nominal model too")
+
+
 #: Subcommands implemented in other modules: name -> (module, help, configure, command), the
 #: names of the module's ``configure(parser)`` and ``command(args) -> int`` functions. The
 #: modules import their heavy dependencies (meshcat, dask) inside functions, so that building
@@ -440,13 +500,20 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = add("run", help="run one scenario with one controller")
     p.add_argument("scenario", help="scenario1 .. scenario4 (see mobman list)")
-    p.add_argument("--controller", default="bspline", help="pd, gpi or bspline")
+    p.add_argument("--controller", default="bspline",
+                   help="pd, gpi, bspline, or your own: module:Class or path/to/file.py:Class "
+                        "(a mobman_pin.Controller subclass)")
     _add_run_options(p)
+    _add_controller_args_option(p)
     p.set_defaults(func=_cmd_run)
 
     p = add("compare", help="run one scenario with every controller")
     p.add_argument("scenario", help="scenario1 .. scenario4")
     _add_run_options(p)
+    p.add_argument("--controllers", default=None,
+                   help="comma-separated controllers: built-in names or your own, module:Class "
+                        "or path/to/file.py:Class (default: pd,gpi,bspline)")
+    _add_controller_args_option(p)
     p.set_defaults(func=_cmd_compare)
 
     p = add("demo", help="the README's main job: scenario 2 compared across "

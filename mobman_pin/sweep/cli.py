@@ -25,7 +25,11 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
     """Options of ``mobman sweep``."""
     p.add_argument("scenario", help="scenario1 .. scenario4 (see mobman list)")
     p.add_argument("--controllers", default="pd,gpi,bspline",
-                   help="comma-separated controller names (default: pd,gpi,bspline)")
+                   help="comma-separated controllers: built-in names or your own, "
+                        "module:Class or path/to/file.py:Class (default: pd,gpi,bspline)")
+    p.add_argument("--controller-args", default=None, metavar="FILE",
+                   help="TOML file of your controllers' keyword arguments, a table per class "
+                        "([JointPD] kp = 80.0)")
     p.add_argument("--runs", type=int, required=True,
                    help=f"number of randomised runs, 1 .. {MAX_RUNS}")
     p.add_argument("--uncertainty", type=float, default=0.3,
@@ -86,6 +90,7 @@ def command(args: argparse.Namespace) -> int:
                        duration=args.duration, dt=args.dt,
                        disturbance_scale=args.disturbance_scale, engine=args.engine,
                        weights=args.weights, robot=args.robot, plots=not args.no_plot,
+                       controller_args=args.controller_args,
                        on_start=start,
                        on_row=row_done)
     except SweepInterrupted as exc:

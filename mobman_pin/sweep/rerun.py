@@ -21,7 +21,9 @@ def replay(out_dir: str | Path, run: int, *, controllers: Sequence[str] | None =
     """Recompute run ``run`` of the sweep in ``out_dir`` here, from its seed.
 
     Returns (new row, valid stored row or None) per controller (default: every controller
-    with a stored row for this run, else every built-in controller). ``weights``: the bspline
+    with a stored row for this run, else every built-in controller; a user controller of the
+    folder given by spec is loaded again from its file, checked against its digest; one given
+    as a factory cannot be replayed here). ``weights``: the bspline
     weights file when the sweep used one (default: the path stored in sweep.json). With
     ``save``, each run's full Result is also saved under ``save/CONTROLLER`` (time series,
     metrics, figures).
@@ -34,18 +36,21 @@ def replay(out_dir: str | Path, run: int, *, controllers: Sequence[str] | None =
         raise ParameterError("run", run, f"a run of this sweep, 0 .. {folder.runs - 1}")
     settings = folder.settings
     weights_file = folder.weights_file if weights is None else str(Path(weights).resolve())
-    found, _ = _scan_rows(out, settings, None)
+    found, _ = _scan_rows(out, settings, None, folder.users)
     stored = {name: row for (r, name), (row, _) in found.items() if r == run}
     if controllers is None:
         from mobman_pin.controllers import CONTROLLERS
 
-        names = tuple(n for n in CONTROLLERS if n in stored) or tuple(CONTROLLERS)
+        names = (tuple(n for n in CONTROLLERS if n in stored)
+                 + tuple(u.name for u in folder.users if u.name in stored)) or tuple(CONTROLLERS)
     else:
-        names = _check_controllers(controllers)
+        mine = [n for n in controllers if folder.user(n) is None]
+        names = tuple(controllers) if not mine else (_check_controllers(mine) and
+                                                     tuple(controllers))
     pairs = []
     for name in names:
         row, _, result = run_one(settings, run, name, weights_file=weights_file,
-                                 keep_result=save is not None)
+                                 keep_result=save is not None, user=folder.user(name))
         if save is not None and result is not None:
             result.save(Path(save) / name)
         pairs.append((row, stored.get(name)))

@@ -42,9 +42,11 @@ def _gains(settings: SweepSettings, controller: str, weights_file: str | None
 
 
 def _simulate(settings: SweepSettings, draw: RunDraw, controller: str,
-              weights_file: str | None):
+              weights_file: str | None, user: Any = None):
     """The run's Result (or raises DivergenceError): run_scenario with the drawn plant,
-    disturbance and noise seed, on the settings' engine."""
+    disturbance and noise seed, on the settings' engine; ``user`` (a
+    :class:`~mobman_pin.sim.user_controllers.UserController`) builds a fresh instance on the
+    nominal model."""
     from mobman_pin.scenarios.carry_over import scale_masses
     from mobman_pin.scenarios.disturbances import NoDisturbance
     from mobman_pin.sim.options import Integration, Sensing
@@ -56,6 +58,18 @@ def _simulate(settings: SweepSettings, draw: RunDraw, controller: str,
         robot = sweep_robot(settings)
         models = {"robot": robot, "plant": scale_masses(
             robot, np.array(draw.plant), f"{settings.uncertainty:g}@run{draw.run}")}
+    if user is not None:
+        from mobman_pin.robot.registry import load_robot
+        from mobman_pin.sim.user_controllers import guarded
+
+        nominal = load_robot(settings.params) if settings.robot is None else models["robot"]
+        with guarded(user):
+            return run_scenario(settings.scenario, controller=user.build(nominal), **models,
+                                seed=draw.noise_seed, duration=settings.duration,
+                                disturbance=draw.disturbance or NoDisturbance(
+                                    len(axes(settings))), progress=False,
+                                sensing=Sensing(noise_std=settings.noise_std),
+                                integration=Integration(dt=settings.dt, engine=settings.engine))
     return run_scenario(settings.scenario, controller=controller, **models,
                         seed=draw.noise_seed, duration=settings.duration,
                         disturbance=draw.disturbance or NoDisturbance(len(axes(settings))),
@@ -64,12 +78,16 @@ def _simulate(settings: SweepSettings, draw: RunDraw, controller: str,
                         integration=Integration(dt=settings.dt, engine=settings.engine))
 
 
-def _row_head(settings: SweepSettings, run: int, controller: str, draw: RunDraw
-              ) -> dict[str, Any]:
+def _row_head(settings: SweepSettings, run: int, controller: str, draw: RunDraw,
+              user: Any = None) -> dict[str, Any]:
     """The first columns of a row: what the settings and the run id determine (with the
-    robot's name after the scenario's on a robot other than the paper's)."""
+    robot's name after the scenario's on a robot other than the paper's, and a user
+    controller's source, file digest and arguments after its name)."""
     robot = {} if settings.robot is None else {"robot": settings.robot}
-    return {"run": run, "seed": settings.seed, "controller": controller,
+    code = {} if user is None else {"controller_spec": user.spec,
+                                    "controller_digest": user.digest,
+                                    "controller_args": user.args}
+    return {"run": run, "seed": settings.seed, "controller": controller, **code,
             "scenario": settings.scenario, **robot, "uncertainty": settings.uncertainty,
             "noise_std": settings.noise_std, "duration_s": settings.duration,
             "dt_s": settings.dt, "plant_seed": draw.seeds[0], "disturbance_seed": draw.seeds[1],
@@ -120,22 +138,24 @@ def _metrics_row(settings: SweepSettings, result: Any) -> dict[str, Any]:
 
 
 def run_one(settings: SweepSettings, run: int, controller: str, *,
-            weights_file: str | None = None, keep_result: bool = False
+            weights_file: str | None = None, keep_result: bool = False, user: Any = None
             ) -> tuple[dict[str, Any], dict[str, Any], Any]:
     """Simulate one (run, controller) pair: (row, timing, Result or None).
 
     The row holds only deterministic values (seeds, draws, metrics, divergence); the timing
     holds the wall time [s] and where it ran. The Result is returned with ``keep_result``
     (None when the run diverged). ``weights_file``: the file whose SHA-256 is
-    ``settings.weights`` (needed by bspline when it is set).
+    ``settings.weights`` (needed by bspline when it is set). ``user``: the
+    :class:`~mobman_pin.sim.user_controllers.UserController` named ``controller`` (None: a
+    built-in).
     """
     code_fingerprint()  # of the code this process has just imported
     started = time.perf_counter()
     draw = draw_run(settings, run)
-    row = _row_head(settings, run, controller, draw)
+    row = _row_head(settings, run, controller, draw, user)
     result = None
     try:
-        result = _simulate(settings, draw, controller, weights_file)
+        result = _simulate(settings, draw, controller, weights_file, user)
     except DivergenceError as exc:
         row.update(diverged=1, divergence_time_s=float(exc.time), divergence_axis=exc.axis,
                    message=str(exc))

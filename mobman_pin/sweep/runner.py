@@ -12,7 +12,7 @@ import math
 import os
 import time
 import uuid
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -133,21 +133,28 @@ def _check_options(runs: int, workers: int | None, scheduler: str | None, retrie
         raise ParameterError("group", group, f"an integer in [1, {MAX_GROUP}]")
 
 
-def sweep(scenario: str, *, controllers: str | Sequence[str] = ("pd", "gpi", "bspline"),
+def sweep(scenario: str, *, controllers: str | Sequence[Any] = ("pd", "gpi", "bspline"),
           runs: int, uncertainty: float = 0.3, noise_std: float = 0.0, seed: int = 0,
           workers: int | None = None, scheduler: str | None = None,
           security: str | Path | None = None, connect_timeout: float = CONNECT_TIMEOUT,
           out_dir: str | Path, duration: float | None = None, dt: float = 1e-3,
           disturbance_scale: float = 1.0, engine: str = "auto",
           weights: str | Path | None = None, robot: str | Path | None = None,
+          controller_args: str | Path | Mapping[str, Mapping[str, Any]] | None = None,
           retries: int = 2, group: int | None = None, plots: bool = True,
           on_row: Callable[[dict[str, Any], dict[str, Any]], None] | None = None,
-          on_start: Callable[[int], None] | None = None) -> SweepResult:
+          on_start: Callable[[int], None] | None = None, client: Any = None) -> SweepResult:
     """Run ``runs`` randomised runs of ``scenario`` with every controller on Dask.
 
     Args:
         scenario: scenario1 .. scenario4.
-        controllers: names (a sequence or "pd,gpi,bspline").
+        controllers: a sequence (or "pd,gpi,bspline") of built-in names, user controllers
+            named ``module:Class`` or ``path/to/file.py:Class``
+            (:mod:`mobman_pin.sim.user_controllers`), Controller instances (each run gets a
+            deep copy) or factories (callables returning a fresh Controller, called once per
+            run; shipped to the workers with cloudpickle, as Dask does). A user controller's
+            name, source file digest and arguments are stored in sweep.json and its rows: a
+            changed file is another sweep.
         runs: number of runs, 1 .. :data:`~mobman_pin.sweep.settings.MAX_RUNS` (indices
             0 .. runs-1; a later call with more runs extends).
         uncertainty: plant masses, lengths, inertias and disturbance amplitudes within
@@ -171,24 +178,31 @@ def sweep(scenario: str, *, controllers: str | Sequence[str] = ("pd", "gpi", "bs
             (``mobman robots``) or a .toml/.urdf robot file; the scenario carried over to it
             (:mod:`mobman_pin.scenarios.carry_over`). Its model digest is part of the settings, and
             the workers must load the same model.
+        controller_args: keyword arguments of the ``module:Class`` controllers: a TOML file
+            or a mapping, one table per class (``[JointPD] kp = 80``).
         retries: how often Dask retries a task that raised (worker deaths are handled by the
             scheduler, see :mod:`mobman_pin.sweep`).
         group: pairs per Dask task (default: :func:`group_size`).
         plots: write errors.png.
         on_row: called in this process with (row, timing) after each row is written.
         on_start: called with the number of pairs to compute, before the first is submitted.
+        client: an open :class:`distributed.Client` to run on, left open (several sweeps on
+            one cluster, as the bench does), or a callable returning one, called only when
+            there is something to compute; not with ``workers`` or ``scheduler``.
 
     Raises:
         SweepInterrupted: on Ctrl-C, after the outputs are written.
     """
     started = time.perf_counter()
     _check_options(runs, workers, scheduler, retries, connect_timeout, group)
+    if client is not None and (workers is not None or scheduler is not None):
+        raise ParameterError("client", type(client).__name__, "None with workers or scheduler")
     weights_file = None if weights is None else str(Path(weights).resolve())
     settings = SweepSettings.for_scenario(
         scenario, seed=seed, uncertainty=uncertainty, noise_std=noise_std, duration=duration,
         dt=dt, disturbance_scale=disturbance_scale, engine=engine,
         weights=None if weights_file is None else file_sha256(weights_file), robot=robot)
-    names = _check_controllers(controllers)
+    names, users = _resolve_controllers(controllers, controller_args, settings)
     if weights_file is not None and "bspline" in names:
         from mobman_pin.controllers import BSplineNetwork
 
@@ -206,22 +220,90 @@ def sweep(scenario: str, *, controllers: str | Sequence[str] = ("pd", "gpi", "bs
     with _locked(out):
         try:
             check_writable(out)  # in the lock: its probe file is the same for every process
-            return _sweep_locked(out, settings, names, runs, weights_file, started,
+            return _sweep_locked(out, settings, names, users, runs, weights_file, started,
                                  workers=workers, scheduler=scheduler, security=tls,
                                  connect_timeout=float(connect_timeout), retries=retries,
-                                 group=group, plots=plots, on_row=on_row, on_start=on_start)
+                                 group=group, plots=plots, on_row=on_row, on_start=on_start,
+                                 given_client=client)
         finally:
             with contextlib.suppress(OSError):  # folders still empty: a sweep that never ran
                 for folder in created:
                     folder.rmdir()
 
 
-def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...], runs: int,
+def _resolve_controllers(controllers: Any, controller_args: Any, settings: SweepSettings
+                         ) -> tuple[tuple[str, ...], tuple[Any, ...]]:
+    """The controllers' names, and the user controllers among them (built once here on the
+    nominal model: a constructor that raises fails before any run)."""
+    from mobman_pin.sim import user_controllers as uc
+
+    given = (tuple(c.strip() for c in controllers.split(",")) if isinstance(controllers, str)
+             else tuple(controllers) if isinstance(controllers, (list, tuple)) else (controllers,))
+    builtin = [c for c in given if isinstance(c, str) and not uc.is_spec(c)]
+    if builtin or not given:
+        _check_controllers(builtin or given)
+    tables = (uc.load_controller_args(controller_args)
+              if controller_args is None or isinstance(controller_args, (str, Path))
+              else {k: dict(v) for k, v in controller_args.items()})
+    names: list[str] = []
+    users: list[Any] = []
+    nominal = None
+    for item in given:
+        if isinstance(item, str) and not uc.is_spec(item):
+            names.append(item)
+            continue
+        if nominal is None:
+            from mobman_pin.robot.registry import load_robot
+            from mobman_pin.sweep.draws import sweep_robot
+
+            nominal = (load_robot(settings.params) if settings.robot is None
+                       else sweep_robot(settings))
+        user = (uc.user_controller(item, uc.args_for(item, tables), robot=nominal)
+                if isinstance(item, str) else uc.user_controller(item, robot=nominal))
+        if user.kind == "factory":
+            _check_picklable(user)
+        names.append(user.name)
+        users.append(user)
+    if len(set(names)) != len(names):
+        raise ParameterError("controllers", names, "distinct names (two user controllers of "
+                             "one name: set a distinct `name` on their classes)")
+    return tuple(names), tuple(users)
+
+
+def _check_picklable(user: Any) -> None:
+    """A factory that cannot cross to a Dask worker is refused here, naming it."""
+    import cloudpickle
+
+    try:
+        cloudpickle.dumps(user)
+    except Exception as exc:
+        raise ParameterError("controllers", user.spec, "a factory Dask can ship to its "
+                             "workers (picklable with cloudpickle)",
+                             hint=f"{type(exc).__name__}: {exc}") from None
+
+
+def _merged_users(out: Path, previous: Any, users: tuple[Any, ...]) -> tuple[Any, ...]:
+    """The folder's user controllers with those asked; one that differs from the stored one of
+    its name (another file, digest or arguments) is another sweep: refused."""
+    stored = () if previous is None else previous.users
+    for user in users:
+        old = next((u for u in stored if u.name == user.name), None)
+        if old is not None and old != user:
+            diff = [f"{k}: {v!r} there, {user.record()[k]!r} asked"
+                    for k, v in old.record().items() if user.record()[k] != v]
+            raise ParameterError("out_dir", str(out), "an empty folder or one holding the same "
+                                 "sweep", hint=f"controller {user.name}: " + "; ".join(diff))
+    return (*stored, *(u for u in users if all(u.name != o.name for o in stored)))
+
+
+def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...],
+                  users: tuple[Any, ...], runs: int,
                   weights_file: str | None, started: float, *, workers: int | None,
                   scheduler: str | None, security, connect_timeout: float, retries: int,
                   group: int | None, plots: bool,
                   on_row: Callable[[dict, dict], None] | None,
-                  on_start: Callable[[int], None] | None) -> SweepResult:
+                  on_start: Callable[[int], None] | None, given_client: Any = None
+                  ) -> SweepResult:
     """:func:`sweep` once the folder is locked."""
     if (out / FOLDER_MARK).is_file():  # a run's folder: a sweep never mixes into it
         raise ParameterError("out_dir", str(out), "an empty folder or one holding the same "
@@ -234,14 +316,18 @@ def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...], ru
                 if getattr(previous.settings, k) != getattr(settings, k)]
         raise ParameterError("out_dir", str(out), "an empty folder or one holding the same "
                              "sweep", hint="; ".join(diff))
+    folder_users = _merged_users(out, previous, users)
     code = source_fingerprint()  # the workers import the files as they are now
-    found, rejected = _scan_rows(out, settings, code)
+    found, rejected = _scan_rows(out, settings, code, folder_users)
     asked = set(names)
     skipped = sum(1 for run, name in found if run < runs and name in asked)
     total = runs * len(names) - skipped
-    folder = _Folder(settings, max(runs, previous.runs if previous else 0), weights_file)
+    folder = _Folder(settings, max(runs, previous.runs if previous else 0), weights_file,
+                     folder_users)
     client = cluster = None
-    if total:
+    if total and given_client is not None:
+        client = given_client() if callable(given_client) else given_client
+    elif total:
         client, cluster = _open_client(workers, scheduler, security, connect_timeout)
     failed: list[tuple[int, str, str]] = []
     interrupted = False
@@ -271,11 +357,12 @@ def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...], ru
                 todo = ((run, name) for run in range(runs) for name in names
                         if (run, name) not in found)
                 failed = _compute(out, settings, todo, total, client, code, retries, group,
-                                  weights_file, found, prepare, on_row)
+                                  weights_file, found, prepare, on_row,
+                                  {u.name: u for u in users})
         except KeyboardInterrupt:
             interrupted = True
         finally:
-            if client is not None:
+            if client is not None and given_client is None:
                 _close(client, cluster, interrupted)
             if written:
                 rows, summary, files = _write_outputs(out, settings, found, plots=plots)
@@ -295,16 +382,19 @@ def _groups(pairs: Iterable[tuple[int, str]], size: int) -> Iterator[list[tuple[
         yield chunk
 
 
-def _task(settings: SweepSettings, pairs: Sequence[tuple[int, str]], weights_file: str | None
+def _task(settings: SweepSettings, pairs: Sequence[tuple[int, str]], weights_file: str | None,
+          users: Mapping[str, Any] | None = None
           ) -> tuple[list[tuple[dict, dict]], list[tuple[int, str, str, Any, str, str]]]:
     """What a Dask worker runs: a group of (run, controller) pairs, in order. Returns the
     (row, timing) of each pair, and (run, controller, field, value, allowed, message) of each
     ParameterError that refused one (returned, not raised: the error would not survive
-    pickling, and a retry would refuse it again)."""
+    pickling, and a retry would refuse it again). ``users``: the user controllers by name
+    (each run builds a fresh instance)."""
     done, refused = [], []
     for run, controller in pairs:
         try:
-            row, timing, _ = run_one(settings, run, controller, weights_file=weights_file)
+            row, timing, _ = run_one(settings, run, controller, weights_file=weights_file,
+                                     user=(users or {}).get(controller))
         except ParameterError as exc:
             refused.append((run, controller, exc.field, exc.value, exc.allowed, str(exc)))
             continue
@@ -315,7 +405,8 @@ def _task(settings: SweepSettings, pairs: Sequence[tuple[int, str]], weights_fil
 def _compute(out: Path, settings: SweepSettings, todo: Iterable[tuple[int, str]], total: int,
              client, code: str, retries: int, group: int | None, weights_file: str | None,
              found: dict[tuple[int, str], tuple[dict, dict]], prepare: Callable[[], None],
-             on_row: Callable[[dict, dict], None] | None) -> list[tuple[int, str, str]]:
+             on_row: Callable[[dict, dict], None] | None,
+             users: Mapping[str, Any] | None = None) -> list[tuple[int, str, str]]:
     """Compute the pairs ``todo`` (``total`` of them) on ``client``: tasks of ``group`` pairs,
     at most two per worker thread in flight. Each row is written as its task ends (after
     ``prepare()``) and added to ``found``; returns the failed pairs. A pair refused for
@@ -334,7 +425,8 @@ def _compute(out: Path, settings: SweepSettings, todo: Iterable[tuple[int, str]]
         pairs = next(groups, None)
         if pairs is not None:
             run, name = pairs[0]
-            future = client.submit(_task, settings, pairs, weights_file, retries=retries,
+            mine = {name: users[name] for _, name in pairs if users and name in users}
+            future = client.submit(_task, settings, pairs, weights_file, mine, retries=retries,
                                    key=f"mobman-{token}-{run}-{name}-{len(pairs)}", pure=False)
             pending[future] = pairs
             running.add(future)
@@ -350,7 +442,7 @@ def _compute(out: Path, settings: SweepSettings, todo: Iterable[tuple[int, str]]
             results, refused = [], []
         future.release()  # not on Ctrl-C: closing the client releases every future quietly
         for run, name, field, value, allowed, message in refused:
-            if field in _SETTINGS_FIELDS:  # wrong for every run: stop here
+            if field in _SETTINGS_FIELDS or field == "controller":  # wrong for every run: stop
                 error = ParameterError(field, value, allowed)
                 error.args = (message,)  # with the worker's hint
                 raise error

@@ -38,16 +38,24 @@ def _row_path(out: Path, run: int, controller: str) -> Path:
     return out / _ROWS_DIR / f"r{run:06d}-{controller}.json"
 
 
-_ROW_NAME = re.compile(r"r(\d{6})-([A-Za-z0-9_]+)\.json")
+_ROW_NAME = re.compile(r"r(\d{6})-([A-Za-z0-9_][A-Za-z0-9_.+-]*)\.json")
 
 
 @dataclasses.dataclass(frozen=True)
 class _Folder:
-    """What ``sweep.json`` holds: the settings, the most runs asked so far, the weights file."""
+    """What ``sweep.json`` holds: the settings, the most runs asked so far, the weights file,
+    and the user controllers by name (:class:`~mobman_pin.sim.user_controllers.UserController`:
+    which file, of which SHA-256, with which arguments; one of another file or arguments under
+    the same name is another sweep)."""
 
     settings: SweepSettings
     runs: int
     weights_file: str | None
+    users: tuple[Any, ...] = ()
+
+    def user(self, name: str) -> Any:
+        """The stored user controller called ``name``, or None."""
+        return next((u for u in self.users if u.name == name), None)
 
 
 def _load_folder(out: Path) -> _Folder | None:
@@ -65,12 +73,21 @@ def _load_folder(out: Path) -> _Folder | None:
         if data.get("digest") != settings.digest():
             raise ValueError("its settings do not match their digest (edited by hand?)")
         runs, weights_file = data["runs"], data["weights_file"]
+        users = _users_from(data.get("controllers", {}))
         if isinstance(runs, bool) or not isinstance(runs, int) or not 1 <= runs <= MAX_RUNS \
                 or not (weights_file is None or isinstance(weights_file, str)):
             raise ValueError("runs or weights_file has the wrong type")
     except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
         raise ParameterError("out_dir", str(out), allowed, hint=str(exc)) from None
-    return _Folder(settings, runs, weights_file)
+    return _Folder(settings, runs, weights_file, users)
+
+
+def _users_from(records: Any) -> tuple[Any, ...]:
+    from mobman_pin.sim.user_controllers import UserController
+
+    if not isinstance(records, dict):
+        raise ValueError("controllers must be an object")
+    return tuple(UserController.from_record(name, record) for name, record in records.items())
 
 
 def _write_folder(out: Path, folder: _Folder) -> None:
@@ -79,7 +96,9 @@ def _write_folder(out: Path, folder: _Folder) -> None:
     atomic_write_text(out / _SETTINGS_FILE, json.dumps(
         {"format": _FORMAT, "mobman_pin": __version__, "settings": folder.settings.to_dict(),
          "digest": folder.settings.digest(), "runs": folder.runs,
-         "weights_file": folder.weights_file}, indent=2) + "\n")
+         "weights_file": folder.weights_file,
+         **({"controllers": {u.name: u.record() for u in folder.users}} if folder.users
+            else {})}, indent=2) + "\n")
 
 
 @contextlib.contextmanager
@@ -110,9 +129,10 @@ def _is_finite_float(value: Any) -> bool:
 
 
 def _row_problem(data: Any, settings: SweepSettings, digest: str, run: int, controller: str,
-                 draw: RunDraw, code: str | None) -> str | None:
+                 draw: RunDraw, code: str | None, user: Any = None) -> str | None:
     """Why the stored row file ``data`` of (run, controller) is not a row of this sweep, or
-    None. ``code``: the code fingerprint rows must have (None: any)."""
+    None. ``code``: the code fingerprint rows must have (None: any); ``user``: the user
+    controller called ``controller`` (None: a built-in)."""
     if not isinstance(data, dict) or list(data) != ["format", "settings", "row", "timing"] \
             or data["format"] != _FORMAT:
         return f"not a row file of format {_FORMAT}"
@@ -121,7 +141,8 @@ def _row_problem(data: Any, settings: SweepSettings, digest: str, run: int, cont
     row, timing = data["row"], data["timing"]
     if not isinstance(row, dict) or not isinstance(timing, dict):
         return "bad schema: row and timing must be objects"
-    head, tail = _row_head(settings, run, controller, draw), _row_tail(settings, draw)
+    head = _row_head(settings, run, controller, draw, user)
+    tail = _row_tail(settings, draw)
     metric_keys = _metric_keys(settings)
     keys = [*head, *_DIVERGENCE_KEYS, *metric_keys, *tail]
     if list(row) != keys:
@@ -155,10 +176,11 @@ def _row_problem(data: Any, settings: SweepSettings, digest: str, run: int, cont
     return None
 
 
-def _scan_rows(out: Path, settings: SweepSettings, code: str | None
+def _scan_rows(out: Path, settings: SweepSettings, code: str | None, users: tuple = ()
                ) -> tuple[dict[tuple[int, str], tuple[dict, dict]], list[tuple[str, str]]]:
     """The valid rows in ``out/rows`` as (run, controller) -> (row, timing), and the files
-    that are not rows of this sweep as (file name, why)."""
+    that are not rows of this sweep as (file name, why). ``users``: the folder's user
+    controllers (:attr:`_Folder.users`)."""
     from mobman_pin.controllers import CONTROLLERS
 
     valid: dict[tuple[int, str], tuple[dict, dict]] = {}
@@ -173,7 +195,8 @@ def _scan_rows(out: Path, settings: SweepSettings, code: str | None
         if match is None:
             continue  # not a row file's name: not ours
         run, controller = int(match[1]), match[2]
-        if controller not in CONTROLLERS:
+        user = next((u for u in users if u.name == controller), None)
+        if controller not in CONTROLLERS and user is None:
             rejected.append((path.name, f"unknown controller {controller}"))
             continue
         try:
@@ -184,7 +207,7 @@ def _scan_rows(out: Path, settings: SweepSettings, code: str | None
             continue
         if draw is None or draw.run != run:  # files are sorted by run
             draw = draw_run(settings, run)
-        problem = _row_problem(data, settings, digest, run, controller, draw, code)
+        problem = _row_problem(data, settings, digest, run, controller, draw, code, user)
         if problem is None:
             valid[(run, controller)] = (data["row"], data["timing"])
         else:
@@ -199,7 +222,7 @@ def read_rows(out_dir: str | Path) -> list[dict[str, Any]]:
     folder = _load_folder(out)
     if folder is None:
         raise ParameterError("out_dir", str(out), f"a sweep folder (with {_SETTINGS_FILE})")
-    found, _ = _scan_rows(out, folder.settings, None)
+    found, _ = _scan_rows(out, folder.settings, None, folder.users)
     return [found[key][0] for key in _sorted_keys(found)]
 
 
