@@ -431,3 +431,24 @@ def test_a_diverging_contact_run_keeps_its_partial_result():
     error = info.value
     assert error.what == "wheel spin rate" and error.result is not None
     assert error.result.t[-1] <= error.time and error.result.plant["kind"] == "contact"
+
+
+def test_the_command_line_runs_the_contact_plant(tmp_path, capsys):
+    """mobman run --plant contact --friction MU: metrics.json says which plant ran and what it
+    measured; --friction without the contact plant is one line."""
+    import json
+
+    from mobman_pin import cli
+
+    out = tmp_path / "run"
+    assert cli.main(["run", "scenario2", "--controller", "pd", "--plant", "contact",
+                     "--friction", "0.5", "--duration", "0.2", "--no-plot",
+                     "--out", str(out)]) == 0
+    plant = json.loads((out / "metrics.json").read_text())["plant"]
+    assert plant["kind"] == "contact" and plant["friction"] == 0.5
+    assert plant["measured"]["samples"] == 20
+    capsys.readouterr()
+    assert cli.main(["run", "scenario2", "--friction", "0.5", "--duration", "0.2",
+                     "--no-plot", "--out", str(tmp_path / "other")]) != 0
+    error = capsys.readouterr().err.strip()
+    assert "friction" in error and "--plant contact" in error and "\n" not in error
