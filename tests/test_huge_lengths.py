@@ -1,7 +1,8 @@
-"""Lengths the dynamics cannot hold (issue 19, item 4): a joint origin or a centre of mass of
+"""URDFs the model cannot hold (issue 19, items 4 and 7): a joint origin or a centre of mass of
 1e300 m is refused by the URDF check, and by the compiled engine for a model changed by hand
 (the Python engine runs it, or stops with a DivergenceError; never NaN at t = 0 on one engine
-only, never a LinAlgError traceback)."""
+only, never a LinAlgError traceback); a <mimic> joint that would move is refused, not simulated
+as an independent joint."""
 
 from __future__ import annotations
 
@@ -55,3 +56,14 @@ def test_a_base_offset_beyond_the_limit_runs_in_python_and_is_refused_compiled()
     assert result.engine == "python" and np.isfinite(result.q).all()
     with pytest.raises(ParameterError, match="placement 1e\\+300 m away"):
         _run(robot, "compiled")
+
+
+def test_a_mimic_joint_that_would_move_is_refused() -> None:
+    """A URDF `<mimic>` joint was accepted and simulated as independent (issue 19, item 7)."""
+    robot = MobileManipulator.from_params("table2")
+    root = ET.fromstring(urdf_string(TABLE2))
+    follower = next(j for j in root.findall("joint")
+                    if j.get("name") == robot.description.arm_joints[1])
+    ET.SubElement(follower, "mimic", joint=robot.description.arm_joints[0])
+    with pytest.raises(UrdfError, match="mimic joints are not modelled"):
+        MobileManipulator.from_urdf(ET.tostring(root, encoding="unicode"), robot.description)

@@ -64,6 +64,21 @@ class ReducedDynamics:
     E: np.ndarray
 
 
+
+def _refuse_moving_mimics(xml: str, description: RobotDescription) -> None:
+    """A ``<mimic>`` joint couples two joints, which this model does not: one that is simulated
+    (an arm or wheel joint, or the joint it mimics) would move independently, so it is refused
+    (issue 19); a pair of locked joints stays where it is locked, as the URDF has it."""
+    from mobman_pin.robot.urdf_check import mimic_pairs
+
+    moving = set(description.arm_joints) | {wheel.joint for wheel in description.wheels}
+    for follower, leader in mimic_pairs(xml):
+        if {follower, leader} & moving:
+            raise UrdfError(f"joint {follower!r} <mimic joint={leader!r}>: mimic joints are not "
+                            "modelled (the pair would move independently); lock both "
+                            "(RobotDescription.locked) or remove the <mimic>")
+
+
 class MobileManipulator:
     """A Pinocchio model of a wheeled mobile manipulator in the paper's coordinates.
 
@@ -179,6 +194,7 @@ class MobileManipulator:
         if add_planar_base_at is not None:
             xml = add_planar_base(xml, add_planar_base_at, description.base_joints)
         full = build_model_from_xml(xml)
+        _refuse_moving_mimics(xml, description)
         model = lock_joints(full, description.locked)
         text = isinstance(urdf, str) and urdf.lstrip().startswith("<")
         return cls(model, description, urdf=xml,

@@ -370,6 +370,13 @@ def _check_inertial(link: ET.Element, name: str) -> None:
                         "inequality")
 
 
+def mimic_pairs(text: str) -> list[tuple[str, str]]:
+    """(follower, leader) of every ``<mimic>`` joint of a checked URDF."""
+    root = ET.fromstring(text)
+    return [(joint.get("name", ""), joint.find("mimic").get("joint", ""))
+            for joint in root.findall("joint") if joint.find("mimic") is not None]
+
+
 def build_model_from_xml(text: str) -> pin.Model:
     """A Pinocchio model (kinematics and dynamics only, no geometry) from checked URDF text."""
     _check_size(text)
