@@ -67,3 +67,25 @@ def test_a_mimic_joint_that_would_move_is_refused() -> None:
     ET.SubElement(follower, "mimic", joint=robot.description.arm_joints[0])
     with pytest.raises(UrdfError, match="mimic joints are not modelled"):
         MobileManipulator.from_urdf(ET.tostring(root, encoding="unicode"), robot.description)
+
+
+@pytest.mark.parametrize("r, c, field", [(0.3, 0.5, "r"), (0.1, 0.5, "c")])
+def test_a_description_whose_wheels_disagree_with_its_urdf_is_refused(tmp_path, r, c, field
+                                                                     ) -> None:
+    """r = 0.3, c = 0.5 against the URDF's 0.1 / 0.2 wheels was accepted (issue 19, item 7)."""
+    import re
+    from pathlib import Path
+
+    from mobman_pin import load_robot
+
+    examples = Path(__file__).parent.parent / "examples"
+    urdf = tmp_path / "my_robot_description.urdf"  # the name the description gives
+    urdf.write_text((examples / "my_robot_description.urdf").read_text())
+    text = (examples / "my_robot_description.toml").read_text()
+    (tmp_path / "my_robot_description.toml").write_text(text)
+    assert load_robot(str(urdf)).description.wheel_radius == pytest.approx(0.1)  # as shipped
+    text = re.sub(r"(?m)^r = [0-9.]+", f"r = {r}", re.sub(r"(?m)^c = [0-9.]+", f"c = {c}", text))
+    (tmp_path / "my_robot_description.toml").write_text(text)
+    with pytest.raises(ParameterError) as info:
+        load_robot(str(urdf))
+    assert info.value.field == field

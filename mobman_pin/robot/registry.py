@@ -238,5 +238,49 @@ def load_robot_toml(path: Path) -> MobileManipulator:
         locked=data.get("locked", {}), chassis_frame=data.get("chassis_frame"),
         home=data.get("home", {}),
     )
-    return MobileManipulator.from_urdf(urdf, description,
-                                       add_planar_base_at=data.get("planar_base_at"))
+    robot = MobileManipulator.from_urdf(urdf, description,
+                                        add_planar_base_at=data.get("planar_base_at"))
+    _check_wheels(robot, toml)
+    return robot
+
+
+#: How far a description's r and c may be from its URDF's wheels (relative): values rounded
+#: to two significant digits still match; 0.3 m against a 0.1 m wheel does not.
+WHEEL_MATCH = 0.05
+
+
+def _check_wheels(robot: MobileManipulator, toml: Path) -> None:
+    """The description's wheel radius r and half track c against its URDF's wheels (issue 19):
+    r against each wheel link's cylinder (or sphere) radius, c against each wheel joint's
+    distance from the base's x axis at the neutral configuration; one line when they
+    disagree, nothing where the URDF gives no wheel geometry."""
+    import xml.etree.ElementTree as ET
+
+    import numpy as np
+    import pinocchio as pin
+
+    d = robot.description
+    root = ET.fromstring(robot.urdf)
+    child = {j.get("name"): j.find("child").get("link") for j in root.findall("joint")
+             if j.find("child") is not None}
+    links = {link.get("name"): link for link in root.findall("link")}
+    model, data = robot.model, robot.model.createData()
+    pin.forwardKinematics(model, data, pin.neutral(model))
+    base = data.oMi[model.getJointId(d.base_joints[2])]
+    for wheel in d.wheels:
+        link = links.get(child.get(wheel.joint, ""))
+        shapes = [] if link is None else [
+            shape for tag in ("collision", "visual") for element in link.findall(tag)
+            for shape in element.findall("geometry/*") if shape.tag in ("cylinder", "sphere")]
+        if shapes:
+            radius = float(shapes[0].get("radius", "nan"))
+            if not abs(d.wheel_radius - radius) <= WHEEL_MATCH * radius:
+                raise ParameterError("r", d.wheel_radius, f"the URDF's wheel radius {radius:g} m "
+                                     f"({wheel.joint}'s {shapes[0].tag}), within "
+                                     f"{WHEEL_MATCH:.0%}", hint=str(toml))
+        offset = base.actInv(data.oMi[model.getJointId(wheel.joint)]).translation
+        track = float(np.abs(offset[1]))
+        if not abs(d.half_track - track) <= WHEEL_MATCH * track:
+            raise ParameterError("c", d.half_track, f"the URDF's half track {track:g} m "
+                                 f"({wheel.joint} from the base's x axis), within "
+                                 f"{WHEEL_MATCH:.0%}", hint=str(toml))
