@@ -15,8 +15,9 @@ static HTML) and replaces only the binding:
   :func:`_allowed_hosts`); any other gets 403, which closes the DNS-rebinding route (a page of
   ``evil.example`` whose name is made to resolve to 127.0.0.1);
 - the page carries our overlay (``data/viewer_overlay.js``: time readout, path legend);
-- each browser's queue of unsent scene data is bounded (``--max-pending`` bytes): a client
-  that does not read is dropped instead of growing this process's memory.
+- each browser's queue of unsent scene data is bounded (``--max-pending`` bytes), and so is
+  the sum over all browsers (``--max-total-pending``): a client that does not read is dropped
+  instead of growing this process's memory.
 
 It prints one JSON line on standard output, ``{"web_url", "zmq_url", "port"}`` or
 ``{"error", "field"}``, and then nothing more. It stops on SIGTERM, on SIGINT and when its
@@ -42,6 +43,10 @@ from pathlib import Path
 #: Unsent bytes a browser may have queued before it is dropped as too slow (one message
 #: larger than this, such as a long animation, is still sent to a client with nothing queued).
 MAX_PENDING_BYTES = 64_000_000
+#: Unsent bytes all browsers together may have queued (issue 19: 60 clients that never read
+#: grew the server from 62 to 340 MB, each within its own cap): a client whose next message
+#: would pass it is dropped, as one past its own cap is.
+MAX_TOTAL_PENDING_BYTES = 2 * MAX_PENDING_BYTES
 _OVERLAY = Path(__file__).resolve().parents[1] / "data" / "viewer_overlay.js"
 
 
@@ -92,7 +97,8 @@ class _PortsBusy(Exception):
     pass
 
 
-def _make_bridge(host: str, port: int, tries: int, max_pending: int = MAX_PENDING_BYTES):
+def _make_bridge(host: str, port: int, tries: int, max_pending: int = MAX_PENDING_BYTES,
+                 max_total: int = MAX_TOTAL_PENDING_BYTES):
     import tornado.httpserver
     import tornado.ioloop
     import tornado.web
@@ -137,17 +143,20 @@ def _make_bridge(host: str, port: int, tries: int, max_pending: int = MAX_PENDIN
             if self.ws_connection is None or self.ws_connection.is_closing():
                 return done
             size = len(message)
-            if self.pending and self.pending + size > max_pending:
+            if self.pending and (self.pending + size > max_pending
+                                 or self.bridge.pending_total + size > max_total):
                 self.bridge.websocket_pool.discard(self)
                 self.close(1008, "too slow: the scene is sent faster than it is read")
                 return done
             self.pending += size
+            self.bridge.pending_total += size
             future = super().write_message(message, binary=binary)
             future.add_done_callback(lambda _: self._sent(size))
             return future
 
         def _sent(self, size: int) -> None:
             self.pending -= size
+            self.bridge.pending_total -= size
 
         def on_close(self) -> None:
             self.bridge.websocket_pool.discard(self)
@@ -171,6 +180,7 @@ def _make_bridge(host: str, port: int, tries: int, max_pending: int = MAX_PENDIN
         def __init__(self) -> None:  # noqa: D107 -- replaces the parent's on purpose
             self.host = host
             self.websocket_pool = set()
+            self.pending_total = 0  # unsent bytes of every client (BoundedWebSocket)
             self.app = self.make_app()
             self.ioloop = tornado.ioloop.IOLoop.current()
             self.private = tempfile.mkdtemp(prefix="mobman-meshcat-")  # mode 0700
@@ -207,9 +217,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--port", type=int, default=7000)
     parser.add_argument("--tries", type=int, default=1)
     parser.add_argument("--max-pending", type=int, default=MAX_PENDING_BYTES)
+    parser.add_argument("--max-total-pending", type=int, default=MAX_TOTAL_PENDING_BYTES)
     args = parser.parse_args(argv)
     try:
-        bridge = _make_bridge(args.host, args.port, args.tries, args.max_pending)
+        bridge = _make_bridge(args.host, args.port, args.tries, args.max_pending,
+                              args.max_total_pending)
     except _PortsBusy as exc:
         _emit({"error": str(exc), "field": "port"})
         return 1
