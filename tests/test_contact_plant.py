@@ -279,7 +279,7 @@ def test_the_extras_and_their_summary():
     normal = [row[stepper.extras.index(f"normal_force_{w.joint}")] for w in r.description.wheels]
     np.testing.assert_allclose(normal, expected, rtol=1e-12, atol=1e-9)
     t, values = stepper.recorded()
-    assert len(t) == 50 and t[-1] == pytest.approx(0.5) and values.shape == (50, len(row))
+    assert len(t) == 10 and t[-1] == pytest.approx(0.5) and values.shape == (10, len(row))
     summary = stepper.summary()
     assert summary["slip_lateral_O"]["rms"] > 0.01
     wheels = summary["wheels"]
@@ -349,7 +349,7 @@ def test_a_bad_state_in_mujoco_is_a_divergence_error():
     (dict(condim=2), "condim"), (dict(cone="round"), "cone"), (dict(solver="lu"), "solver"),
     (dict(integrator="leapfrog"), "integrator"), (dict(settle_time=-1.0), "settle_time"),
     (dict(wheel_speed_limit=0.0), "wheel_speed_limit"), (dict(tilt_limit=2.0), "tilt_limit"),
-    (dict(wheel_top_speed=-1.0), "wheel_top_speed"),
+    (dict(wheel_top_speed=-1.0), "wheel_top_speed"), (dict(record_period=0.0), "record_period"),
 ], ids=lambda value: value if isinstance(value, str) else None)
 def test_bad_options_get_one_line(options, field):
     with pytest.raises(ParameterError) as info:
@@ -404,7 +404,7 @@ def test_every_controller_runs_scenario2_on_the_contact_plant(name):
         assert result.engine == "hybrid" and result.t[-1] == pytest.approx(0.5)
         assert result.plant["kind"] == "contact" and result.plant["friction"] == 0.8
         measured = result.plant["measured"]  # what metrics.json says the plant measured
-        assert measured["samples"] == 50 and set(measured["wheels"]) == {
+        assert measured["samples"] == 10 and set(measured["wheels"]) == {
             w.joint for w in robot(name).description.wheels}
         assert np.isfinite(result.e).all() and np.abs(result.e[-1]).max() < 0.05
 
@@ -446,7 +446,7 @@ def test_the_command_line_runs_the_contact_plant(tmp_path, capsys):
                      "--out", str(out)]) == 0
     plant = json.loads((out / "metrics.json").read_text())["plant"]
     assert plant["kind"] == "contact" and plant["friction"] == 0.5
-    assert plant["measured"]["samples"] == 20
+    assert plant["measured"]["samples"] == 4
     capsys.readouterr()
     assert cli.main(["run", "scenario2", "--friction", "0.5", "--duration", "0.2",
                      "--no-plot", "--out", str(tmp_path / "other")]) != 0

@@ -74,6 +74,9 @@ class ContactPlant(Plant):
             a motor's torque falls linearly to zero at this speed in its own direction
             (braking is never limited), the simplest torque-speed line. The loop's motor
             limits of issue 15 item 4 (for either plant) will supersede it.
+        record_period: time between two samples of what the ideal plant cannot have (slip,
+            contact, spin: ``metrics.json`` plant.measured, :meth:`ContactStepper.recorded`)
+            [s]; each sample costs an mj_forward when the run ends.
     """
 
     kind: ClassVar[str] = "contact"
@@ -90,6 +93,7 @@ class ContactPlant(Plant):
     wheel_speed_limit: float = 5000.0
     tilt_limit: float = 0.5
     wheel_top_speed: float | None = None
+    record_period: float = 0.05
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -113,6 +117,8 @@ class ContactPlant(Plant):
                                                      and self.wheel_top_speed > 0):
             raise ParameterError("wheel_top_speed", self.wheel_top_speed,
                                  "a finite number > 0 [rad/s], or None")
+        if not (_number(self.record_period) and self.record_period > 0):
+            raise ParameterError("record_period", self.record_period, "a finite number > 0 [s]")
         if not (_number(self.tilt_limit) and 0 < self.tilt_limit <= math.pi / 2):
             raise ParameterError("tilt_limit", self.tilt_limit, "a number in (0, pi/2] [rad]")
 
@@ -197,8 +203,9 @@ class ContactStepper:
         self._normal_rows = np.arange(2 * (plant.condim - 1) if pyramid else 1)
         self._split = 1
         self._h: float | None = None
-        #: Control periods between two samples of the extras (:meth:`recorded`, :meth:`summary`).
-        self.record_every = 10
+        #: Control periods between two samples of the extras (:meth:`recorded`, :meth:`summary`):
+        #: ``plant.record_period`` in control periods, set by the first advance.
+        self.record_every = 1
         self._ticks, self._n_records = 0, 0
         a = 1 + m.nq
         self._raw = (a, a + m.nv, a + m.nv + m.nu, a + 2 * m.nv + m.nu)  # column ends
@@ -336,6 +343,7 @@ class ContactStepper:
         """
         if h != self._h:
             self._set_step(h)
+            self.record_every = max(1, round(self.plant.record_period / (substeps * h)))
         m, d, A, ctrl, split = self.mj_model, self.mj_data, self._A, self._ctrl, self._split
         net = self._net
         w0, w1, w2, w3 = self._warnings
@@ -423,9 +431,9 @@ class ContactStepper:
         self._n_records += 1
 
     def recorded(self) -> tuple[np.ndarray, np.ndarray]:
-        """(t (N,) [s], values (N, len(extras))): the extras every ``record_every`` control
-        periods since the last reset, at the state after the advance that ends at t (each
-        sample's forces by mj_forward of that state, on a scratch MjData)."""
+        """(t (N,) [s], values (N, len(extras))): the extras every ``record_period`` (in control
+        periods: ``record_every``) since the last reset, at the state after the advance that
+        ends at t (each sample's forces by mj_forward of that state, on a scratch MjData)."""
         n = self._n_records
         if self._computed is None or len(self._computed) != n:
             m = self.mj_model
@@ -448,7 +456,7 @@ class ContactStepper:
         samples with a normal force > 0) and its largest spin rate [rad/s]."""
         t, values = self.recorded()
         out: dict[str, Any] = {"samples": int(len(t)),
-                               "period_s": self.record_every * (self._h or 0.0)}
+                               "period_s": self.plant.record_period}
         if not len(t):
             return out
         column = {name: values[:, j] for j, name in enumerate(self.extras)}
