@@ -41,7 +41,9 @@ if [ "$#" -eq 0 ]; then
         "tests/test_engines.py::test_state_written_back" \
         "tests/test_engines.py::test_divergence_is_the_same_error"
 fi
-export LD_PRELOAD="$(c++ -print-file-name=libasan.so)"
+# libstdc++ too: Python does not link it, and ASan's __cxa_throw interceptor needs the real one
+# loaded first (else any C++ exception, e.g. Pinocchio's Python iterators, aborts the run)
+export LD_PRELOAD="$(c++ -print-file-name=libasan.so) $(c++ -print-file-name=libstdc++.so)"
 # Python's own allocations are never freed at exit: leak reports would be noise
 export ASAN_OPTIONS=detect_leaks=0:abort_on_error=1:halt_on_error=1
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
