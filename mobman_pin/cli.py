@@ -438,6 +438,9 @@ _PLUGINS: dict[str, tuple[str, str, str, str]] = {
               "noise; resumable", "configure_parser", "command"),
     "replay": ("mobman_pin.sweep.cli", "replay one run of a sweep exactly from its seed",
                "configure_replay_parser", "replay_command"),
+    "bench": ("mobman_pin.bench.cli", "the benchmark: a frozen task suite, scores and a "
+              "leaderboard ranking your controllers beside the built-ins", "configure_parser",
+              "command"),
 }
 
 

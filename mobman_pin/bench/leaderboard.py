@@ -1,0 +1,113 @@
+"""The leaderboard: ``leaderboard.json`` and ``leaderboard.md`` from the task scores
+(:mod:`mobman_pin.bench.scoring`). Deterministic: the same rows give byte-identical files (no
+wall times, no dates, no absolute paths; floats to :data:`DIGITS` significant digits); the
+suite's name and version and the package's version are in both."""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from mobman_pin.bench.scoring import BASELINE, DIVERGED_RATIO, FLOOR, VERSION, aggregate
+
+__all__ = ["FORMAT", "DIGITS", "build_leaderboard", "to_json", "to_markdown"]
+
+#: Version of the leaderboard files' layout.
+FORMAT = 1
+#: Significant digits of every number in the files.
+DIGITS = 6
+
+
+def _rounded(value: Any) -> Any:
+    if isinstance(value, float):
+        return float(f"{value:.{DIGITS - 1}e}") if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _rounded(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_rounded(v) for v in value]
+    return value
+
+
+def build_leaderboard(suite: Any, entries: Sequence[Mapping[str, Any]],
+                tasks: Mapping[str, Mapping[str, Mapping[str, Any]]]) -> dict[str, Any]:
+    """The leaderboard as a JSON-ready dict.
+
+    Args:
+        suite: the :class:`~mobman_pin.bench.suite.Suite`.
+        entries: per controller: ``name`` and, for a user controller, ``spec`` (its
+            ``module:Class`` or file name, no folder), ``digest`` and ``args``.
+        tasks: task name -> controller -> its scores (:func:`~.scoring.task_scores`).
+    """
+    from mobman_pin._version import __version__
+
+    ranking = []
+    for entry in entries:
+        name = entry["name"]
+        ratios = [tasks[task.name][name]["ratio"] for task in suite.tasks]
+        statuses = [tasks[task.name][name]["status"] for task in suite.tasks]
+        ranking.append({**entry, "aggregate": aggregate(ratios),
+                        "tasks_diverged": statuses.count("diverged"),
+                        "tasks_incomplete": statuses.count("incomplete")})
+    ranking.sort(key=lambda e: (e["aggregate"] is None, e["aggregate"] or 0.0, e["name"]))
+    for rank, entry in enumerate(ranking, 1):
+        entry["rank"] = rank if entry["aggregate"] is not None else None
+    return _rounded({
+        "format": FORMAT, "mobman_pin": __version__,
+        "suite": {**suite.to_dict()},
+        "scoring": {"version": VERSION, "baseline": BASELINE, "floor": FLOOR,
+                    "diverged_ratio": DIVERGED_RATIO,
+                    "aggregate": "geometric mean over tasks of the task error / the "
+                                 "baseline's (docs/bench.md)"},
+        "ranking": ranking,
+        "tasks": {task.name: {"description": task.describe(),
+                              "controllers": dict(tasks[task.name])} for task in suite.tasks},
+    })
+
+
+def to_json(board: Mapping[str, Any]) -> str:
+    return json.dumps(board, indent=2, sort_keys=False, allow_nan=False) + "\n"
+
+
+def _fmt(value: Any) -> str:
+    return "—" if value is None else f"{value:.3g}"
+
+
+def to_markdown(board: Mapping[str, Any]) -> str:
+    """The ranking, then one table per task."""
+    suite = board["suite"]
+    lines = [f"# mobman bench: suite {suite['name']} v{suite['version']} "
+             f"(mobman_pin {board['mobman_pin']}, scoring v{board['scoring']['version']})", "",
+             "Aggregate: geometric mean over the tasks of each task's error divided by the "
+             f"PD-like baseline's ({BASELINE} = 1; lower is better; a diverged task counts "
+             f"{DIVERGED_RATIO:g}). See docs/bench.md.", "",
+             "| rank | controller | aggregate | tasks diverged | source |", "|---|---|---|---|---|"]
+    for entry in board["ranking"]:
+        source = entry.get("spec", "built-in")
+        if entry.get("digest"):
+            source += f" (sha256 {entry['digest'][:12]})"
+        lines.append(f"| {entry['rank'] or '—'} | {entry['name']} | {_fmt(entry['aggregate'])}"
+                     f" | {entry['tasks_diverged']} | {source} |")
+    for name, task in board["tasks"].items():
+        controllers = task["controllers"]
+        axes = next((list(s["rms"]) for s in controllers.values() if "rms" in s), [])
+        cartesian = any("ee_rms" in s for s in controllers.values())
+        lines += ["", f"## {name}: {task['description']}", ""]
+        head = ["controller", "ratio", "status"] + (["EE RMS [m]", "EE worst [m]"]
+                                                    if cartesian else [])
+        head += [f"RMS {a}" for a in axes] + [f"worst {a}" for a in axes] + ["effort (mean)"]
+        lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for controller, s in controllers.items():
+            status = s["status"] + (f" {s['diverged']}/{s['draws']}" if s["diverged"] else "")
+            cells = [controller, _fmt(s["ratio"]), status]
+            if cartesian:
+                cells += [_fmt(s.get("ee_rms")), _fmt(s.get("ee_worst"))]
+            cells += [_fmt(s.get("rms", {}).get(a)) for a in axes]
+            cells += [_fmt(s.get("worst", {}).get(a)) for a in axes]
+            effort = s.get("effort")
+            cells.append(_fmt(sum(effort.values()) / len(effort)) if effort else "—")
+            lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", "Errors in m (linear, prismatic joints) or rad (angles); effort: RMS of tau "
+              "[N, N m] averaged over the axes and draws.", ""]
+    return "\n".join(lines)
