@@ -452,3 +452,27 @@ def test_the_command_line_runs_the_contact_plant(tmp_path, capsys):
                      "--no-plot", "--out", str(tmp_path / "other")]) != 0
     error = capsys.readouterr().err.strip()
     assert "friction" in error and "--plant contact" in error and "\n" not in error
+
+
+def test_a_sweep_runs_on_the_contact_plant_with_a_friction_per_run():
+    """A sweep's settings with friction: each run draws its own within ±uncertainty, the run
+    is the drawn robot on the contact plant; without friction the settings (and their digest)
+    are a reduced-plant sweep's as before."""
+    from mobman_pin.sweep.draws import draw_run
+    from mobman_pin.sweep.rows import _simulate, run_friction
+    from mobman_pin.sweep.settings import SweepSettings
+
+    reduced = SweepSettings.for_scenario("scenario2", uncertainty=0.2, duration=0.3)
+    assert "friction" not in reduced.to_dict()
+    contact = SweepSettings.for_scenario("scenario2", uncertainty=0.2, duration=0.3,
+                                         friction=0.8)
+    assert SweepSettings.from_dict(contact.to_dict()) == contact
+    assert contact.digest() != reduced.digest()
+    frictions = [run_friction(contact, k) for k in range(20)]
+    assert all(0.64 <= mu <= 0.96 for mu in frictions) and len(set(frictions)) == 20
+    assert frictions == [run_friction(contact, k) for k in range(20)]  # deterministic
+    result = _simulate(contact, draw_run(contact, 3), "pd", None)
+    assert result.plant["kind"] == "contact"
+    assert result.plant["friction"] == pytest.approx(run_friction(contact, 3))
+    with pytest.raises(ParameterError, match="friction"):
+        SweepSettings.for_scenario("scenario2", friction=-1.0)

@@ -62,6 +62,12 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot", default=None, metavar="NAME|FILE",
                    help="the robot (default: the paper's robot of the scenario; see mobman "
                         "robots, or a .toml/.urdf file)")
+    p.add_argument("--plant", default="reduced", choices=("reduced", "contact"),
+                   help="what is simulated: reduced (eq 18, default) or contact (MuJoCo "
+                        "wheel-ground contact, each run drawing its friction)")
+    p.add_argument("--friction", type=float, default=None, metavar="MU",
+                   help="with --plant contact: the nominal wheel-ground friction (default 0.8; "
+                        "each run draws within ±uncertainty)")
     p.add_argument("--out", required=True, help="the sweep's folder (resumable)")
     p.add_argument("--no-plot", action="store_true", help="write no figure")
 
@@ -82,6 +88,12 @@ def command(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.update(1)
 
+    if args.friction is not None and args.plant != "contact":
+        print(f"mobman: friction = {args.friction!r} is not allowed: expected with --plant "
+              "contact (the reduced plant has no friction)", file=sys.stderr)
+        return 2
+    friction = None if args.plant == "reduced" else (
+        0.8 if args.friction is None else args.friction)
     try:
         result = sweep(args.scenario, controllers=args.controllers, runs=args.runs,
                        uncertainty=args.uncertainty, noise_std=args.noise, seed=args.seed,
@@ -90,7 +102,7 @@ def command(args: argparse.Namespace) -> int:
                        duration=args.duration, dt=args.dt,
                        disturbance_scale=args.disturbance_scale, engine=args.engine,
                        weights=args.weights, robot=args.robot, plots=not args.no_plot,
-                       controller_args=args.controller_args,
+                       controller_args=args.controller_args, friction=friction,
                        on_start=start,
                        on_row=row_done)
     except SweepInterrupted as exc:

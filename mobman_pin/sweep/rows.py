@@ -41,6 +41,15 @@ def _gains(settings: SweepSettings, controller: str, weights_file: str | None
     return {"weights": weights_file}
 
 
+def run_friction(settings: SweepSettings, run: int) -> float:
+    """Run ``run``'s wheel-ground friction: the nominal times U(1 - u, 1 + u), u the
+    uncertainty, from a stream of its own (the sweep's seed and 15, spawn key (run,)), so the
+    other draws are those of the same sweep on the reduced plant."""
+    rng = np.random.default_rng(np.random.SeedSequence([settings.seed, 15], spawn_key=(run,)))
+    u = settings.uncertainty
+    return float(settings.friction * rng.uniform(1.0 - u, 1.0 + u))
+
+
 def _simulate(settings: SweepSettings, draw: RunDraw, controller: str,
               weights_file: str | None, user: Any = None):
     """The run's Result (or raises DivergenceError): run_scenario with the drawn plant,
@@ -58,6 +67,11 @@ def _simulate(settings: SweepSettings, draw: RunDraw, controller: str,
         robot = sweep_robot(settings)
         models = {"robot": robot, "plant": scale_masses(
             robot, np.array(draw.plant), f"{settings.uncertainty:g}@run{draw.run}")}
+    if settings.friction is not None:  # the drawn robot on the MuJoCo contact plant
+        from mobman_pin.sim.contact import ContactPlant
+
+        models["plant"] = ContactPlant(robot=models["plant"],
+                                       friction=run_friction(settings, draw.run))
     if user is not None:
         from mobman_pin.robot.registry import load_robot
         from mobman_pin.sim.user_controllers import guarded

@@ -141,6 +141,7 @@ def sweep(scenario: str, *, controllers: str | Sequence[Any] = ("pd", "gpi", "bs
           disturbance_scale: float = 1.0, engine: str = "auto",
           weights: str | Path | None = None, robot: str | Path | None = None,
           controller_args: str | Path | Mapping[str, Mapping[str, Any]] | None = None,
+          friction: float | None = None,
           retries: int = 2, group: int | None = None, plots: bool = True,
           on_row: Callable[[dict[str, Any], dict[str, Any]], None] | None = None,
           on_start: Callable[[int], None] | None = None, client: Any = None) -> SweepResult:
@@ -180,6 +181,9 @@ def sweep(scenario: str, *, controllers: str | Sequence[Any] = ("pd", "gpi", "bs
             the workers must load the same model.
         controller_args: keyword arguments of the ``module:Class`` controllers: a TOML file
             or a mapping, one table per class (``[JointPD] kp = 80``).
+        friction: None (the reduced plant), or run on the MuJoCo contact plant
+            (:mod:`mobman_pin.sim.contact`) with this nominal wheel-ground friction, each run
+            drawing its own within ±uncertainty; part of the settings.
         retries: how often Dask retries a task that raised (worker deaths are handled by the
             scheduler, see :mod:`mobman_pin.sweep`).
         group: pairs per Dask task (default: :func:`group_size`).
@@ -201,7 +205,8 @@ def sweep(scenario: str, *, controllers: str | Sequence[Any] = ("pd", "gpi", "bs
     settings = SweepSettings.for_scenario(
         scenario, seed=seed, uncertainty=uncertainty, noise_std=noise_std, duration=duration,
         dt=dt, disturbance_scale=disturbance_scale, engine=engine,
-        weights=None if weights_file is None else file_sha256(weights_file), robot=robot)
+        weights=None if weights_file is None else file_sha256(weights_file), robot=robot,
+        friction=friction)
     names, users = _resolve_controllers(controllers, controller_args, settings)
     if weights_file is not None and "bspline" in names:
         from mobman_pin.controllers import BSplineNetwork

@@ -75,6 +75,9 @@ class SweepSettings:
             (:func:`mobman_pin.load_robot`) or the absolute path of its .toml/.urdf file.
         robot_digest: the robot's :meth:`~mobman_pin.robot.model.MobileManipulator.digest` when the
             sweep started (None without robot); a worker whose robot differs refuses to run.
+        friction: None (the reduced plant, eq 18) or the MuJoCo contact plant's nominal
+            wheel-ground friction; each run draws its own within ±uncertainty
+            (:func:`~mobman_pin.sweep.rows.run_friction`).
     """
 
     scenario: str
@@ -89,6 +92,7 @@ class SweepSettings:
     weights: str | None = None
     robot: str | None = None
     robot_digest: str | None = None
+    friction: float | None = None
 
     def __post_init__(self) -> None:
         from mobman_pin.scenarios.paper import get_scenario
@@ -113,6 +117,12 @@ class SweepSettings:
             raise ParameterError("engine", self.engine, f"one of {', '.join(ENGINES)}")
         if self.weights is not None and not _is_hex(self.weights, 64):
             raise ParameterError("weights", self.weights, "None or a SHA-256 in hex")
+        if self.friction is not None:  # the contact plant (mobman_pin.sim.contact)
+            if isinstance(self.friction, bool) or not isinstance(self.friction, (int, float)) \
+                    or not (math.isfinite(self.friction) and self.friction >= 0):
+                raise ParameterError("friction", self.friction, "None (the reduced plant) or "
+                                     "a finite number >= 0: the contact plant's nominal friction")
+            object.__setattr__(self, "friction", float(self.friction))
 
     def _check_robot(self) -> None:
         """params names the paper's robot, or robot and robot_digest another one."""
@@ -139,8 +149,8 @@ class SweepSettings:
     def for_scenario(cls, scenario: str, *, seed: int = 0, uncertainty: float = 0.3,
                      noise_std: float = 0.0, duration: float | None = None, dt: float = 1e-3,
                      disturbance_scale: float = 1.0, engine: str = "auto",
-                     weights: str | None = None, robot: str | Path | None = None
-                     ) -> SweepSettings:
+                     weights: str | None = None, robot: str | Path | None = None,
+                     friction: float | None = None) -> SweepSettings:
         """Settings for ``scenario``; ``duration=None`` is the scenario's own length [s].
         ``robot``: None or table2/table3 (the paper's robot of the scenario's parameter set or
         of the one named), or another robot of the registry or a .toml/.urdf file (loaded
@@ -160,7 +170,8 @@ class SweepSettings:
         return cls(scenario=scenario, seed=seed, uncertainty=uncertainty, noise_std=noise_std,
                    duration=spec.duration if duration is None else duration, dt=dt,
                    disturbance_scale=disturbance_scale, params=params, engine=engine,
-                   weights=weights, robot=robot_name, robot_digest=robot_digest)
+                   weights=weights, robot=robot_name, robot_digest=robot_digest,
+                   friction=friction)
 
     @property
     def label(self) -> str:
@@ -176,10 +187,12 @@ class SweepSettings:
 
     def to_dict(self) -> dict[str, Any]:
         """The settings as a JSON-ready dict (without robot and robot_digest on the paper's
-        robot, so that sweeps of the paper's robot keep their digest)."""
+        robot, nor friction on the reduced plant, so that older sweeps keep their digest)."""
         data = dataclasses.asdict(self)
         if self.robot is None:
             del data["robot"], data["robot_digest"]
+        if self.friction is None:
+            del data["friction"]
         return data
 
     @classmethod
@@ -192,7 +205,7 @@ class SweepSettings:
         return cls(**{n: data.get(n) for n in names})
 
 
-_ROBOT_FIELDS = ("robot", "robot_digest")
+_ROBOT_FIELDS = ("robot", "robot_digest", "friction")  # (optional in sweep.json)
 
 
 def _is_hex(value: object, length: int) -> bool:
