@@ -57,7 +57,8 @@ target_compile_options(_core PRIVATE -O3)
 # installed core).
 option(MOBMAN_SANITIZE "build the core with -fsanitize=address,undefined" OFF)
 if(MOBMAN_SANITIZE)
-  target_compile_options(_core PRIVATE -O1 -g -fno-omit-frame-pointer
+  # -O0: Pinocchio's templates under ASan take ~12 CPU minutes a file at -O1, ~a third at -O0
+  target_compile_options(_core PRIVATE -O0 -g -fno-omit-frame-pointer
                          -fsanitize=address,undefined -fno-sanitize-recover=all)
   target_link_options(_core PRIVATE -fsanitize=address,undefined)
 endif()

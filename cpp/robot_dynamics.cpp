@@ -45,6 +45,27 @@ constexpr int kBaseForward = 0, kBaseTurn = 2;
 
 }  // namespace
 
+// Pinocchio's model of a spec (its indices checked at the boundary, cpp/bindings.cpp).
+pinocchio::Model build_model(const RobotSpec& spec) {
+  if (spec.joints.empty() || spec.joints[0].kind != JointSpec::Kind::planar) {
+    throw std::invalid_argument("the first joint must be the planar base");
+  }
+  pinocchio::Model model;
+  for (std::size_t i = 0; i < spec.joints.size(); ++i) {
+    const JointSpec& j = spec.joints[i];
+    const pinocchio::SE3 placement(j.rotation, j.translation);
+    const auto id = model.addJoint(j.parent, joint_model(j), placement,
+                                   "joint" + std::to_string(i + 1));
+    model.appendBodyToJoint(id, pinocchio::Inertia(j.mass, j.lever, j.inertia),
+                            pinocchio::SE3::Identity());
+  }
+  model.addFrame(pinocchio::Frame("end_effector", spec.ee_parent,
+                                  pinocchio::SE3(spec.ee_rotation, spec.ee_translation),
+                                  pinocchio::OP_FRAME));
+  model.gravity.linear(spec.gravity);
+  return model;
+}
+
 struct RobotDynamics::Impl {
   pinocchio::Model model;
   pinocchio::Data data;
@@ -56,24 +77,12 @@ struct RobotDynamics::Impl {
   pinocchio::FrameIndex ee;
   pinocchio::Data::Matrix6x frame_jacobian;
 
-  explicit Impl(const RobotSpec& spec) : arm_q(spec.arm_q), l_p(spec.l_p),
-                                         wheel_inertia(spec.wheel_inertia) {
-    if (spec.joints.empty() || spec.joints[0].kind != JointSpec::Kind::planar) {
-      throw std::invalid_argument("the first joint must be the planar base");
-    }
-    for (std::size_t i = 0; i < spec.joints.size(); ++i) {
-      const JointSpec& j = spec.joints[i];
-      const pinocchio::SE3 placement(j.rotation, j.translation);
-      const auto id = model.addJoint(j.parent, joint_model(j), placement,
-                                     "joint" + std::to_string(i + 1));
-      model.appendBodyToJoint(id, pinocchio::Inertia(j.mass, j.lever, j.inertia),
-                              pinocchio::SE3::Identity());
-    }
-    ee = model.addFrame(pinocchio::Frame("end_effector", spec.ee_parent,
-                                         pinocchio::SE3(spec.ee_rotation, spec.ee_translation),
-                                         pinocchio::OP_FRAME));
-    model.gravity.linear(spec.gravity);
-    data = pinocchio::Data(model);
+  // pinocchio::Data is built in place from the model, never copied or assigned: its
+  // Eigen::LLT members hold an indeterminate ComputationInfo until computed, and copying one
+  // reads it (undefined behaviour; UndefinedBehaviorSanitizer found it, issue 19).
+  explicit Impl(const RobotSpec& spec)
+      : model(build_model(spec)), data(model), arm_q(spec.arm_q), l_p(spec.l_p),
+        wheel_inertia(spec.wheel_inertia), ee(model.getFrameId("end_effector")) {
     selection = {kBaseForward, kBaseTurn};  // eq 16 at O: u along the heading, omega
     selection.insert(selection.end(), spec.arm_v.begin(), spec.arm_v.end());
     q_pin = pinocchio::neutral(model);
@@ -81,6 +90,13 @@ struct RobotDynamics::Impl {
     a_pin = VectorXd::Zero(model.nv);  // S_dot v = 0: S is constant in the base's frame
     frame_jacobian = pinocchio::Data::Matrix6x::Zero(6, model.nv);
   }
+
+  // A copy gets scratch data of its own, built from the model (as above).
+  Impl(const Impl& other)
+      : model(other.model), data(model), arm_q(other.arm_q), selection(other.selection),
+        l_p(other.l_p), wheel_inertia(other.wheel_inertia), q_pin(other.q_pin),
+        v_pin(other.v_pin), a_pin(other.a_pin), ee(other.ee),
+        frame_jacobian(other.frame_jacobian) {}
 
   // Pinocchio's configuration with the base at the origin and the arm at q[3:].
   void arm_only(const VectorXd& q) {
@@ -107,9 +123,7 @@ RobotDynamics::RobotDynamics(const RobotSpec& spec)
 
 RobotDynamics::RobotDynamics(const RobotDynamics& other)
     : impl_(std::make_unique<Impl>(*other.impl_)), n_arm_(other.n_arm_), l_p_(other.l_p_),
-      paper_(other.paper_) {
-  impl_->data = pinocchio::Data(impl_->model);  // scratch of its own
-}
+      paper_(other.paper_) {}
 
 RobotDynamics::~RobotDynamics() = default;
 
