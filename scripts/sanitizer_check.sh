@@ -49,5 +49,7 @@ export ASAN_OPTIONS=detect_leaks=0:abort_on_error=1:halt_on_error=1
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 export PYTHONPATH="$boot${PYTHONPATH:+:$PYTHONPATH}"
 "$python" -c "import mobman_pin._core as core, sys; assert '$build' in core.__file__, core.__file__"
-"$python" -m pytest -q -p no:cacheprovider "$@"
+# -s: a sanitizer's report goes to standard error as the process aborts, which pytest's capture
+# would swallow; -n 0: one process, so the report is this one's
+"$python" -m pytest -q -s -n 0 -p no:cacheprovider "$@"
 echo "sanitizer check: clean (AddressSanitizer, UndefinedBehaviorSanitizer; $core)"
