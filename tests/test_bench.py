@@ -4,6 +4,7 @@ rows built by hand, and the frozen suites (mobman_pin.bench)."""
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -18,10 +19,12 @@ from mobman_pin.bench import (
     Suite,
     Task,
     aggregate,
+    bench,
     get_suite,
     task_scores,
 )
 from mobman_pin.cli import main
+from mobman_pin.controllers import Controller, ControlOutput
 from mobman_pin.errors import ParameterError
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "03_custom_controller.py"
@@ -146,3 +149,26 @@ def test_a_bad_entry_is_one_line_and_leaves_no_folder(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "has no class NoSuchClass" in err and "JointPD" in err
     assert not out.exists()
+
+
+class Lazy(Controller):
+    """A PD at a tenth of the gains: a factory's controller, built fresh for every run."""
+
+    name = "lazy"
+    measures_velocity = True
+
+    def __init__(self, *, kp: float = 5.0):
+        self.kp = kp  # [N/m, N m/rad]
+
+    def compute(self, t, m, r):
+        return ControlOutput(self.kp * (r.p - m.p) + 0.1 * self.kp * (r.dp - m.v))
+
+
+def test_bench_takes_a_factory_from_python(tmp_path):
+    suite = Suite("one", "test-1", (Task("s1-table2", "scenario1", runs=1, duration=0.5),))
+    result = bench(suite, controllers=[functools.partial(Lazy, kp=4.0)], out_dir=tmp_path,
+                   built_ins=("pd",))
+    entries = {entry["name"]: entry for entry in result.board["ranking"]}
+    assert set(entries) == {"pd", "lazy"} and result.failed == ()
+    assert entries["lazy"]["spec"].endswith("test_bench:Lazy")  # a factory: module:qualname
+    assert entries["lazy"]["args"] == {"kp": 4.0} and entries["lazy"]["aggregate"] > 1

@@ -104,9 +104,12 @@ class _cluster:
         return self.opened[0]
 
     def restart(self) -> None:
-        """New worker processes: they import the code as it is now."""
+        """A new cluster at the next task: its workers import the code as it is now."""
         if self.opened is not None:
-            self.opened[0].restart()
+            from mobman_pin.sweep.cluster import _close
+
+            opened, self.opened = self.opened, None
+            _close(*opened, interrupted=False)
 
     def __exit__(self, kind, value, tb) -> None:
         if self.opened is not None:
