@@ -17,7 +17,8 @@ ROOT = Path(__file__).resolve().parents[1]
 MAX_LINES = 700
 #: The layers, lowest first: a module may import its own layer or a lower one only.
 LAYERS = (
-    ("mobman_pin._version", "mobman_pin.errors", "mobman_pin._io", "mobman_pin._values"),
+    ("mobman_pin._version", "mobman_pin.errors", "mobman_pin._io", "mobman_pin._values",
+     "mobman_pin._reading"),
     ("mobman_pin.robot",),
     ("mobman_pin.controllers",),
     ("mobman_pin.scenarios",),

@@ -39,11 +39,6 @@ from mobman_pin.sim import compiled as _compiled
 from mobman_pin.controllers.base import Controller, ControlOutput, Measurement, ReferenceSample
 from mobman_pin.scenarios.disturbances import (
     Disturbance,
-    NoDisturbance,
-    Sinusoid,
-    SinusoidBank,
-    Step,
-    SumDisturbance,
 )
 from mobman_pin.errors import DivergenceError, ParameterError
 from mobman_pin.sim.kinematic_loop import KinematicLoop
@@ -60,6 +55,7 @@ from mobman_pin.sim.options import ENGINES, Actuation, Integration, Sensing
 from mobman_pin.robot.registry import load_robot
 from mobman_pin.sim.contact_loop import ContactCompiledLoop
 from mobman_pin.sim.plant import Plant, ReducedPlant
+from mobman_pin.sim.tables import Sample, Tables, builtin_disturbance, describe
 from mobman_pin.sim.realism import Realism, RealismCompiledLoop, realism_engine, realism_pieces
 
 __all__ = ["simulate", "ENGINES"]
@@ -71,7 +67,6 @@ MIN_DT = 1e-6
 #: Ticks per chunk: tables sampled ahead, metrics and record taken, Ctrl-C seen, between chunks.
 CHUNK_TICKS = 2000
 
-_BUILTIN_DISTURBANCES = (NoDisturbance, Sinusoid, Step, SinusoidBank)
 
 
 def _vector(name: str, value: float | Sequence[float] | np.ndarray, size: int,
@@ -188,7 +183,7 @@ def simulate(plant: MobileManipulator | Plant, controller: Controller,
     if cartesian:
         reference.reset(np.concatenate([[0.0], q[2:]]))
     x = np.concatenate([q, v, [0.0]])  # the plant state [q, v, p_ml]
-    tables = _Tables(reference, disturbance, noise if noise.any() else None, rng, dt, substeps,
+    tables = Tables(reference, disturbance, noise if noise.any() else None, rng, dt, substeps,
                      nv, path_ahead=chosen == "compiled" or (chosen == "hybrid"
                                                              and not kind.compiled))
     if compiled_controller:  # the core's kinematic loop reads the path sampled ahead
@@ -321,15 +316,9 @@ def _python_pieces(controller: Controller, reference: JointReference | Kinematic
             pieces.append(f"path {type(reference.path).__name__}")
     elif type(reference) is not BezierReference:
         pieces.append(f"reference {type(reference).__name__}")
-    if disturbance is not None and not _builtin_disturbance(disturbance):
+    if disturbance is not None and not builtin_disturbance(disturbance):
         pieces.append(f"disturbance {type(disturbance).__name__}")
     return pieces
-
-
-def _builtin_disturbance(disturbance: Disturbance) -> bool:
-    if type(disturbance) is SumDisturbance:
-        return all(_builtin_disturbance(term) for term in disturbance.terms)
-    return type(disturbance) in _BUILTIN_DISTURBANCES
 
 
 def _choose_engine(engine: str, kind: Plant, plant: MobileManipulator, controller: Controller,
@@ -382,112 +371,6 @@ def _realism_loop(plant: MobileManipulator, controller: Controller,
     return loop
 
 
-# -- tables sampled ahead ------------------------------------------------------------------------
-class _Sample:
-    """The inputs of one chunk of n ticks (row-major, as the compiled loop reads them; the
-    Python loop's kinematic loop evaluates its own path)."""
-
-    def __init__(self, reference: np.ndarray, tau_d: np.ndarray, noise: np.ndarray | None):
-        self.reference = reference  # joint: (n, 3, nv) p*, ṗ*, p̈*; Cartesian: (n, 2, 3) h*, ḣ*
-        self.tau_d = tau_d          # (n, 2 substeps + 1, nv) at t_k + m h / 2
-        self.noise = noise          # (n, 2, nv) position then velocity noise, or None
-
-
-class _Tables:
-    """Samples the reference, the disturbance and the noise of each chunk, ahead of the loop."""
-
-    def __init__(self, reference: JointReference | KinematicLoop,
-                 disturbance: Disturbance | None, noise_std: np.ndarray | None,
-                 rng: np.random.Generator, dt: float, substeps: int, nv: int, *,
-                 path_ahead: bool) -> None:
-        self.reference, self.disturbance, self.noise_std = reference, disturbance, noise_std
-        self.path_ahead = path_ahead  # the Python loop's kinematic loop evaluates its own path
-        self.rng, self.dt, self.substeps, self.nv = rng, dt, substeps, nv
-        self.stage_offsets = np.arange(2 * substeps + 1) * (0.5 * dt / substeps)
-
-    def chunk(self, k0: int, n: int) -> _Sample:
-        ts = np.arange(k0, k0 + n) * self.dt
-        if isinstance(self.reference, KinematicLoop):
-            if self.path_ahead:
-                h_ref, hd_ref, _ = _sampled(self.reference.path, ts, (3,), "path")
-                reference = np.stack([h_ref, hd_ref], axis=1)
-            else:
-                reference = np.zeros((n, 2, 3))
-        else:
-            reference = np.stack(_sampled(self.reference, ts, (self.nv,), "reference"), axis=1)
-        stages = (ts[:, None] + self.stage_offsets).reshape(-1)
-        if self.disturbance is None:
-            tau_d = np.zeros((stages.size, self.nv))
-        else:
-            tau_d = _sampled_disturbance(self.disturbance, stages, self.nv)
-        noise = None
-        if self.noise_std is not None:  # the same draws, in the same order, as tick by tick
-            noise = self.rng.standard_normal((n, 2, self.nv)) * self.noise_std
-        return _Sample(np.ascontiguousarray(reference),
-                       tau_d.reshape(n, self.stage_offsets.size, self.nv), noise)
-
-
-def _sampled(source: Any, ts: np.ndarray, shape: tuple[int, ...], field: str
-             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(value, first, second derivative) at ``ts``: the built-ins vectorised, a user's own
-    reference called once per tick, each value checked."""
-    if type(source) in (BezierReference, SinusoidalPath):
-        parts = source.sample(ts)
-        if any(np.shape(part) != (ts.size, *shape) for part in parts):
-            raise ParameterError(field, f"{type(source).__name__} of shape "
-                                 f"{np.shape(parts[0])[1:]}", f"values of shape {shape}, one "
-                                 "per axis of the plant")
-        return parts
-    rows = [_checked_triple(source.evaluate(t), shape, field, t) for t in ts.tolist()]
-    return tuple(np.array(part) for part in zip(*rows))  # type: ignore[return-value]
-
-
-def _checked_triple(value: Any, shape: tuple[int, ...], field: str, t: float
-                    ) -> tuple[np.ndarray, ...]:
-    try:
-        parts = tuple(np.asarray(part, dtype=float) for part in value)
-    except (TypeError, ValueError):
-        parts = ()
-    if len(parts) != 3 or any(p.shape != shape or not np.isfinite(p).all() for p in parts):
-        raise ParameterError(f"{field}.evaluate({t:g})", _describe(value),
-                             f"three finite arrays of shape {shape} (value, rate, acceleration)")
-    return parts
-
-
-def _sampled_disturbance(disturbance: Disturbance, ts: np.ndarray, nv: int) -> np.ndarray:
-    """tau_d at ``ts`` (N, nv): built-ins vectorised, a user's own called at every time."""
-    if _builtin_disturbance(disturbance):
-        table = np.asarray(disturbance.sample(ts), dtype=float)
-        if table.shape == (ts.size, nv) and np.isfinite(table).all():
-            return table
-        raise ParameterError("disturbance", f"{type(disturbance).__name__} of shape "
-                             f"{table.shape[1:]}", f"finite values of shape ({nv},): one per axis "
-                             "of the plant")
-    table = np.empty((ts.size, nv))
-    for i, t in enumerate(ts.tolist()):
-        value = disturbance(t)
-        try:
-            row = np.asarray(value, dtype=float)
-        except (TypeError, ValueError):
-            row = np.empty(0)
-        if row.shape != (nv,) or not np.isfinite(row).all():
-            raise ParameterError(f"disturbance({t:g})", _describe(value),
-                                 f"finite values of shape ({nv},) [N, N m], one per axis")
-        table[i] = row
-    return table
-
-
-def _describe(value: Any) -> str:
-    """A short account of a wrong value: its type and shape."""
-    if isinstance(value, ControlOutput):
-        return f"ControlOutput with tau {_describe(value.tau)}"
-    try:
-        shape = np.shape(value) if isinstance(value, (np.ndarray, list, tuple)) else None
-    except ValueError:  # ragged
-        shape = "ragged"
-    return f"{type(value).__name__} of shape {shape}" if shape is not None else repr(value)[:80]
-
-
 # -- the loops -----------------------------------------------------------------------------------
 _OK, _BAD_INPUT, _DIVERGED = 0, 1, 2
 
@@ -518,7 +401,7 @@ class _PythonLoop:
         self.realism: Realism | None = None
 
     def run(self, x: np.ndarray, k0: int, n: int, n_ticks: int, stride: int,
-            velocity_limit: float, limits: np.ndarray | None, sample: _Sample, out: _Chunk
+            velocity_limit: float, limits: np.ndarray | None, sample: Sample, out: _Chunk
             ) -> tuple[int, int, int, float]:
         """Ticks k0 .. k0 + n - 1; returns (ticks done, status, axis, value) like the core."""
         plant, controller, reference = self.plant, self.controller, self.reference
@@ -597,7 +480,7 @@ class _CompiledLoop:
                           else _compiled.kinematic_loop(self.reference))
 
     def run(self, x: np.ndarray, k0: int, n: int, n_ticks: int, stride: int,
-            velocity_limit: float, limits: np.ndarray | None, sample: _Sample, out: _Chunk
+            velocity_limit: float, limits: np.ndarray | None, sample: Sample, out: _Chunk
             ) -> tuple[int, int, int, float]:
         substeps = sample.tau_d.shape[1] // 2
         return _compiled.run_chunk(
@@ -637,7 +520,7 @@ def _control_input(controller: Controller, t: float, k: int, measurement: Measur
     except (TypeError, ValueError):
         tau = None
     if tau is None or tau.shape != (nv,):
-        raise ParameterError(_where(controller, t, k), _describe(output),
+        raise ParameterError(_where(controller, t, k), describe(output),
                              f"ControlOutput(tau) or an array tau of shape ({nv},) [N, N m]")
     return tau, diagnostics
 
@@ -646,7 +529,7 @@ def _where(controller: Controller, t: float, k: int) -> str:
     return f"{controller.name}.compute() at tick {k} (t = {t:g} s)"
 
 
-def _take(chunk: _Chunk, sample: _Sample, done: int, k0: int, dt: float, stride: int,
+def _take(chunk: _Chunk, sample: Sample, done: int, k0: int, dt: float, stride: int,
           metrics: RunningMetrics, recorder: Any, controller: Controller) -> None:
     """Metrics of every tick the loop completed, and the record at the record period."""
     if done == 0:

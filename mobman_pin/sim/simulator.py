@@ -47,6 +47,7 @@ from mobman_pin.robot.registry import RobotSpec, load_robot
 from mobman_pin.scenarios.disturbances import Disturbance
 from mobman_pin.sim import compiled as _compiled
 from mobman_pin.sim import loop as _loop
+from mobman_pin.sim.tables import sampled_disturbance
 from mobman_pin.sim.options import ENGINES, Actuation, Integration, Sensing
 from mobman_pin.sim.plant import PlantSpec, resolve_plant
 from mobman_pin.sim.run import _urdf_limits
@@ -271,14 +272,14 @@ class Simulator:
     def _sample(self, k0: int) -> None:
         """The disturbance (at every RK4 stage) and the noise of ticks k0 .. k0 + CHUNK_TICKS
         - 1: the arrays the closed loop samples for its chunk starting there
-        (:class:`~mobman_pin.sim.loop._Tables`), drawn in the same order."""
+        (:class:`~mobman_pin.sim.tables.Tables`), drawn in the same order."""
         n = _loop.CHUNK_TICKS
         ts = np.arange(k0, k0 + n) * self._dt
         stages = (ts[:, None] + self._stages).reshape(-1)
         if self._disturbance is None:
             tau_d = np.zeros((stages.size, self._nv))
         else:
-            tau_d = _loop._sampled_disturbance(self._disturbance, stages, self._nv)
+            tau_d = sampled_disturbance(self._disturbance, stages, self._nv)
         self._tau_d = tau_d.reshape(n, self._stages.size, self._nv)
         if self._noise_std is not None:
             self._noise = self._rng.standard_normal((n, 2, self._nv)) * self._noise_std
