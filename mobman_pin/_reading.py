@@ -40,8 +40,9 @@ __all__ = ["MAX_DEPTH", "is_regular_file", "read_bytes", "read_text", "load_json
 
 #: Deepest nesting of arrays and tables accepted in JSON and TOML (a sweep row is 4 deep).
 MAX_DEPTH = 32
-#: The integers accepted in JSON and TOML: what an int64 holds.
-_INT_MAX = 2**63 - 1
+#: The integers accepted in JSON and TOML: what 64 bits hold (a sweep row's seeds are numpy's
+#: uint64 draws, up to 2**64 - 1; anything longer is refused).
+_INT_MAX = 2**64 - 1
 _READ_BLOCK = 1 << 16  # [bytes]
 
 
@@ -134,7 +135,7 @@ def _checked_values(data: Any, field: str, name: str, finite: bool = True,
         elif isinstance(value, bool):
             continue
         elif int64 and isinstance(value, int) and abs(value) > _INT_MAX:
-            raise ParameterError(field, name, f"integers within +-{_INT_MAX} (int64)",
+            raise ParameterError(field, name, f"integers within +-{_INT_MAX} (64 bits)",
                                  hint=f"one has {len(str(abs(value)))} digits")
         elif finite and isinstance(value, float) and not math.isfinite(value):
             raise ParameterError(field, name, "finite numbers", hint=f"one is {value}")

@@ -70,7 +70,7 @@ def test_a_deep_sweep_json_is_one_line(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize("text, match", [
-    ("[pd]\nkp = " + "9" * 30 + "\n", "int64"),
+    ("[pd]\nkp = " + "9" * 30 + "\n", "64 bits"),
     ("[pd]\nkp = " + "9" * 5000 + "\n", "valid TOML"),
     ("[pd]\nkp = " + "[" * 5000 + "]" * 5000 + "\n", "nested"),
     ("[pd]\nkp = inf\n", "finite"),
@@ -168,3 +168,16 @@ def test_complex_weights_are_refused_not_cast(tmp_path: Path) -> None:
     with pytest.raises(ParameterError, match="complex"):
         BSplineNetwork.load(path)
     assert BSplineNetwork.load(saved).weights.shape == network.weights.shape  # a valid one loads
+
+
+def test_a_sweep_rows_uint64_seeds_are_read(tmp_path: Path) -> None:
+    """A row's seeds are numpy's uint64 draws (20 digits): read, not refused as big integers
+    (an int64 bound refused every row, so no sweep resumed)."""
+    from mobman_pin._reading import load_json
+
+    path = tmp_path / "row.json"
+    path.write_text('{"plant_seed": 18446744073709551615, "noise_seed": 13464360262196971257}')
+    assert load_json(path, field="row", limit=1 << 20)["plant_seed"] == 2**64 - 1
+    path.write_text('{"plant_seed": 18446744073709551616}')
+    with pytest.raises(ParameterError, match="row"):
+        load_json(path, field="row", limit=1 << 20)
