@@ -190,7 +190,7 @@ GPIState gpi_state(const RobotDynamics& model, const In<1>& omega, const In<1>& 
 
 // The chunk's tables and outputs, checked against the plant, the controller and n.
 void check_chunk(Plant& plant, Controller& controller, KinematicLoop* kinematic_loop, double dt,
-                 int substeps, long k0, long n, long stride, const Eigen::VectorXd& saturation,
+                 int substeps, long k0, long n, long stride, const In<1>& saturation,
                  const Out<1>& x, const In<3>& reference, const In<3>& tau_d,
                  const std::optional<In<3>>& noise, const Out<2>& q, const Out<2>& v,
                  const Out<2>& p, const Out<2>& p_ref, const Out<2>& tau, const Out<3>& diagnostics,
@@ -209,8 +209,8 @@ void check_chunk(Plant& plant, Controller& controller, KinematicLoop* kinematic_
   require(k0 >= 0, "k0", std::to_string(k0), "a tick >= 0");
   require(n >= 0, "n", std::to_string(n), "a number of ticks >= 0");
   require(stride >= 1, "stride", std::to_string(stride), "an integer >= 1");
-  require(saturation.size() == 0 || saturation.size() == nv, "saturation",
-          std::to_string(saturation.size()) + " entries",
+  const std::int64_t limits = static_cast<std::int64_t>(saturation.shape(0));
+  require(limits == 0 || limits == nv, "saturation", std::to_string(limits) + " entries",
           ("none or one per axis, nv = " + std::to_string(nv)).c_str());
   shape("x", x, {nq + nv + 1}, "the plant state [q (nq), v (nv), p_ml]");
   if (kinematic_loop != nullptr) {
@@ -432,14 +432,17 @@ NB_MODULE(_core, m) {
   m.def("run_chunk",
         [](Plant& plant, Controller& controller, KinematicLoop* kinematic_loop, double dt,
            int substeps, long n_ticks, long stride, double velocity_limit,
-           const Eigen::VectorXd& saturation, long k0, long n, Out<1> x, const In<3>& reference,
+           const In<1>& saturation, long k0, long n, Out<1> x, const In<3>& reference,
            const In<3>& tau_d, std::optional<In<3>> noise, Out<2> q, Out<2> v, Out<2> p,
            Out<2> p_ref, Out<2> tau, Out<3> diagnostics, std::optional<Out<2>> h,
            std::optional<Out<2>> h_ref, std::optional<Out<2>> ee_error) {
           check_chunk(plant, controller, kinematic_loop, dt, substeps, k0, n, stride, saturation,
                       x, reference, tau_d, noise, q, v, p, p_ref, tau, diagnostics, h, h_ref,
                       ee_error);
-          const LoopSettings settings{dt, substeps, n_ticks, stride, velocity_limit, saturation};
+          // (an ndarray, not an Eigen caster: that one memcpy's from a null pointer when empty,
+          // undefined behaviour UndefinedBehaviorSanitizer reports)
+          const LoopSettings settings{dt, substeps, n_ticks, stride, velocity_limit,
+                                      Eigen::VectorXd(vec(saturation))};
           const ChunkTables tables{reference.data(), tau_d.data(),
                                    noise.has_value() ? noise->data() : nullptr};
           const ChunkOutputs out{q.data(), v.data(), p.data(), p_ref.data(), tau.data(),
