@@ -599,7 +599,7 @@ def test_stored_rows_that_do_not_belong_are_left_out_and_recomputed(local_sweep,
                                                               "missing max_q2"),
                          ("r000001-pd.json", "plant_m1 = "), ("r000002-pd.json", "other code"),
                          ("r000001-bspline.json", "diverged = True"),
-                         ("r000002-gpi.json", "larger than")]:
+                         ("r000002-gpi.json", "at most 1048576 bytes")]:
         line = next(line for line in captured.err.splitlines() if name in line)
         assert reason in line, line
     assert read_rows(out) == list(local_sweep.rows)
@@ -719,7 +719,7 @@ def test_a_weights_file_that_is_not_a_network_is_refused_before_anything_runs(tm
     with pytest.raises(ParameterError) as info:
         sweep("scenario1", out_dir=tmp_path / "out", controllers="bspline", runs=1,
               duration=0.05, weights=weights)
-    assert ".npz file written by BSplineNetwork.save" in str(info.value)
+    assert "weights.npz" in str(info.value) and ".npz file" in str(info.value)
     assert not (tmp_path / "out").exists()
 
 
