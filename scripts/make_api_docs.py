@@ -39,10 +39,22 @@ def public_modules() -> list[str]:
     return names
 
 
+def private_modules() -> list[str]:
+    """The package's private submodules (a part starting with an underscore), which pdoc would
+    otherwise render as pages of their package."""
+    names = []
+    for package in (mobman_pin, mobman_pin.controllers):
+        folder = [str(Path(package.__file__).parent)]
+        names += [info.name for info in pkgutil.walk_packages(folder, package.__name__ + ".")
+                  if any(part.startswith("_") for part in info.name.split("."))]
+    return names
+
+
 def build(out: Path) -> list[Path]:
     """Write the reference into ``out``; returns the module pages."""
     pdoc.render.configure(docformat="google", footer_text="mobman_pin API reference")
-    pdoc.pdoc(*public_modules(), output_directory=out)
+    pdoc.pdoc(*public_modules(), *(f"!{name}" for name in private_modules()),
+              output_directory=out)
     return sorted(out.rglob("*.html"))
 
 
