@@ -57,7 +57,8 @@ target_compile_options(_core PRIVATE -O3)
 # installed core).
 option(MOBMAN_SANITIZE "build the core with -fsanitize=address,undefined" OFF)
 if(MOBMAN_SANITIZE)
-  # -O0: Pinocchio's templates under ASan take ~12 CPU minutes a file at -O1, ~a third at -O0
+  # -O0: under ASan, Pinocchio's templates took ~12 CPU minutes one file at -O1; at -O0 the
+  # whole core builds in ~5 CPU minutes
   target_compile_options(_core PRIVATE -O0 -g -fno-omit-frame-pointer
                          -fsanitize=address,undefined -fno-sanitize-recover=all)
   target_link_options(_core PRIVATE -fsanitize=address,undefined)
