@@ -11,7 +11,12 @@ import pytest
 
 from mobman_pin.sim.gains_file import check_gains, load_gains
 from mobman_pin.robot.model import MobileManipulator
-from mobman_pin.robot.params import TABLE2, load_params, tomllib
+from mobman_pin.robot.params import TABLE2, load_params
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python < 3.11
+    import tomli as tomllib  # type: ignore[no-redef]
 from mobman_pin.results.result import Result
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
