@@ -215,3 +215,23 @@ def test_an_instance_gives_each_run_a_fresh_copy():
     assert a is not instance and b is not a and a.ticks == 0 and user.name == "stateful"
     with pytest.raises(ParameterError, match="none for a Controller instance"):
         uc.user_controller(instance, {"kp": 1.0})
+
+
+def test_an_instance_of_a_class_from_a_file_crosses_to_a_process_that_never_loaded_it(
+        controller_file):
+    """Dask pickles task arguments with plain pickle first: the factory travels as cloudpickle
+    bytes, the file's class by value, so a worker needs neither the file nor its module."""
+    import pickle
+    import subprocess
+    import sys
+
+    cls = uc.load_class(f"{controller_file}:Damped")[0]
+    user = uc.user_controller(cls(mm.load_robot("table2"), kp=70.0))
+    assert user.spec == f"{controller_file}:Damped" and user.kind == "factory"
+    blob = pickle.dumps(user)
+    controller_file.unlink()  # the other process cannot load it
+    check = ("import pickle, sys; user = pickle.loads(sys.stdin.buffer.read()); "
+             "built = user.build(None); print(type(built).__name__, built.kp)")
+    out = subprocess.run([sys.executable, "-c", check], input=blob, capture_output=True,
+                         check=True, timeout=120).stdout.decode().split()
+    assert out == ["Damped", "70.0"]

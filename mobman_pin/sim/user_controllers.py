@@ -149,7 +149,26 @@ def load_class(spec: str) -> tuple[type, str, str]:
     return cls, source, digest
 
 
+class _Shipped:
+    """A factory as cloudpickle bytes: Dask pickles task arguments with plain pickle first,
+    which would send a class of a file loaded here by reference (a module the workers cannot
+    import); cloudpickle sends it by value (:func:`_load_file` registers those modules)."""
+
+    def __init__(self, factory: Callable[..., Any]) -> None:
+        import cloudpickle
+
+        self.takes_robot = _takes_robot(factory)
+        self.blob = cloudpickle.dumps(factory)
+
+    def __call__(self, **kwargs: Any) -> Any:
+        import cloudpickle
+
+        return cloudpickle.loads(self.blob)(**kwargs)
+
+
 def _takes_robot(factory: Callable[..., Any]) -> bool:
+    if isinstance(factory, _Shipped):
+        return factory.takes_robot
     try:
         return "robot" in inspect.signature(factory).parameters
     except (TypeError, ValueError):
@@ -294,13 +313,23 @@ def user_controller(given: Any, kwargs: Mapping[str, Any] | None = None, *,
     cls = type(sample)
     args = ("null" if not isinstance(given, functools.partial)
             else _json_args(_qualified(given), given.keywords))
+    try:
+        shipped: Callable[..., Any] = _Shipped(factory)
+    except Exception as exc:
+        raise ParameterError("controllers", _qualified(what), "a factory Dask can ship to its "
+                             "workers (picklable with cloudpickle)",
+                             hint=f"{type(exc).__name__}: {exc}") from None
     return UserController(_label(cls), _qualified(what), cls.__name__, _class_digest(cls),
-                          args, "factory", factory)
+                          args, "factory", shipped)
 
 
 def _qualified(obj: Any) -> str:
+    """``module:qualname`` of a factory or class (a file loaded here: ``path.py:qualname``)."""
     target = obj.func if isinstance(obj, functools.partial) else obj
     module = getattr(target, "__module__", None) or "?"
+    loaded = sys.modules.get(module)
+    if module.startswith("_mobman_user_") and getattr(loaded, "__file__", None):
+        module = loaded.__file__
     return f"{module}:{getattr(target, '__qualname__', type(target).__name__)}"
 
 
