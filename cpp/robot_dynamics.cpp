@@ -2,6 +2,8 @@
 // arrays of a RobotSpec: no libpinocchio is linked, so any `pin` wheel works at run time.
 #include "robot_dynamics.hpp"
 
+#include "joint_collection.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <pinocchio/multibody.hpp>
@@ -19,7 +21,7 @@ namespace mobman {
 namespace {
 
 // The joint model of a spec: an axis-aligned type where the axis is +x, +y or +z.
-pinocchio::JointModel joint_model(const JointSpec& j) {
+PinJointModel joint_model(const JointSpec& j) {
   if (j.kind == JointSpec::Kind::planar) return pinocchio::JointModelPlanar();
   const bool prismatic = j.kind == JointSpec::Kind::prismatic;
   for (int k = 0; k < 3; ++k) {
@@ -46,11 +48,11 @@ constexpr int kBaseForward = 0, kBaseTurn = 2;
 }  // namespace
 
 // Pinocchio's model of a spec (its indices checked at the boundary, cpp/bindings.cpp).
-pinocchio::Model build_model(const RobotSpec& spec) {
+PinModel build_model(const RobotSpec& spec) {
   if (spec.joints.empty() || spec.joints[0].kind != JointSpec::Kind::planar) {
     throw std::invalid_argument("the first joint must be the planar base");
   }
-  pinocchio::Model model;
+  PinModel model;
   for (std::size_t i = 0; i < spec.joints.size(); ++i) {
     const JointSpec& j = spec.joints[i];
     const pinocchio::SE3 placement(j.rotation, j.translation);
@@ -67,15 +69,15 @@ pinocchio::Model build_model(const RobotSpec& spec) {
 }
 
 struct RobotDynamics::Impl {
-  pinocchio::Model model;
-  pinocchio::Data data;
+  PinModel model;
+  PinData data;
   std::vector<int> arm_q;
   std::vector<int> selection;  // Pinocchio v index of each paper velocity: S is a selection
   double l_p;
   MatrixXd wheel_inertia;
   VectorXd q_pin, v_pin, a_pin;
   pinocchio::FrameIndex ee;
-  pinocchio::Data::Matrix6x frame_jacobian;
+  PinData::Matrix6x frame_jacobian;
 
   // pinocchio::Data is built in place from the model, never copied or assigned: its
   // Eigen::LLT members hold an indeterminate ComputationInfo until computed, and copying one
@@ -88,7 +90,7 @@ struct RobotDynamics::Impl {
     q_pin = pinocchio::neutral(model);
     v_pin = VectorXd::Zero(model.nv);
     a_pin = VectorXd::Zero(model.nv);  // S_dot v = 0: S is constant in the base's frame
-    frame_jacobian = pinocchio::Data::Matrix6x::Zero(6, model.nv);
+    frame_jacobian = PinData::Matrix6x::Zero(6, model.nv);
   }
 
   // A copy gets scratch data of its own, built from the model (as above).
