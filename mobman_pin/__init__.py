@@ -29,7 +29,7 @@ from mobman_pin.robot.registry import RobotRecord, load_robot, robots
 from mobman_pin.results.result import Result
 from mobman_pin.scenarios.paper import SCENARIOS
 from mobman_pin.sim.loop import simulate
-from mobman_pin.sim.options import Actuation, Integration, Sensing
+from mobman_pin.sim.options import Actuation, Integration, MotorLimits, Sensing
 from mobman_pin.sim.plant import Mismatch, Plant, ReducedPlant
 from mobman_pin.sim.run import run_scenario
 from mobman_pin.sim.simulator import Simulator
@@ -44,7 +44,7 @@ __all__ = [
     "paper_jacobian", "paper_ee_position", "pinv", "damped_pinv", "DampedPinv",
     "inverse_differential_kinematics",
     "run_scenario", "simulate", "SCENARIOS", "Mismatch", "Plant", "ReducedPlant", "Sensing",
-    "Actuation", "Integration", "Simulator", "Controller", "ControlOutput", "Result",
+    "Actuation", "Integration", "MotorLimits", "Simulator", "Controller", "ControlOutput", "Result",
     "MobmanError", "ParameterError", "UrdfError", "DivergenceError",
     "SingularConfigurationError", "viz",
 ]
