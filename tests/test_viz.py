@@ -715,3 +715,31 @@ def test_browser_draws_tiago_with_its_meshes(tmp_path):
               & (centre[..., 2] < 60)).sum()
     assert dark > 3000 and orange > 300, (dark, orange)  # measured: 4840, 739
 
+
+
+def test_a_chromium_that_hangs_is_stopped_and_the_page_drawn_again(tmp_path, monkeypatch):
+    """Headless Chromium sometimes never ends its virtual-time budget (it once hung for 8 min
+    on an idle machine): the try is killed after its timeout and the page drawn again."""
+    from mobman_pin.viz import screenshots
+
+    marker = tmp_path / "tried"
+    fake = tmp_path / "chromium"
+    fake.write_text(f"""#!{sys.executable}
+import pathlib, sys, time
+marker = pathlib.Path({str(marker)!r})
+if not marker.exists():
+    marker.write_text("1")
+    time.sleep(600)  # the hang
+out = next(a.split("=", 1)[1] for a in sys.argv if a.startswith("--screenshot="))
+pathlib.Path(out).write_bytes(b"png")
+""")
+    fake.chmod(0o755)
+    monkeypatch.setattr(screenshots, "find_chromium", lambda: str(fake))
+    page = tmp_path / "page.html"
+    page.write_text("<html></html>")
+    started = time.monotonic()
+    png = screenshots.screenshot(page, tmp_path / "shot.png", timeout=2.0, attempts=2)
+    assert png.read_bytes() == b"png" and time.monotonic() - started < 30
+    fake.write_text(fake.read_text().replace("if not marker.exists():", "if True:"))
+    with pytest.raises(viz.ViewerError, match="2 times"):  # a browser that always hangs
+        screenshots.screenshot(page, tmp_path / "again.png", timeout=1.0, attempts=2)
