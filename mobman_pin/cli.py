@@ -16,6 +16,7 @@ import numpy as np
 
 from mobman_pin._version import __version__
 from mobman_pin.errors import MobmanError, ParameterError
+from mobman_pin.sim.user_controllers import add_controller_args_option
 
 __all__ = ["main", "build_parser"]
 
@@ -420,13 +421,6 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
                         "(default: the shipped ones)")
 
 
-def _add_controller_args_option(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--controller-args", default=None, metavar="FILE",
-                   help="TOML file of your controllers' keyword arguments, a table per class "
-                        "([JointPD] kp = 80.0); a class whose constructor takes `robot` is "
-                        "given the nominal model too")
-
-
 #: Subcommands implemented in other modules: name -> (module, help, configure, command), the
 #: names of the module's ``configure(parser)`` and ``command(args) -> int`` functions. The
 #: modules import their heavy dependencies (meshcat, dask) inside functions, so that building
@@ -507,7 +501,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="pd, gpi, bspline, or your own: module:Class or path/to/file.py:Class "
                         "(a mobman_pin.Controller subclass)")
     _add_run_options(p)
-    _add_controller_args_option(p)
+    add_controller_args_option(p)
     p.set_defaults(func=_cmd_run)
 
     p = add("compare", help="run one scenario with every controller")
@@ -516,7 +510,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--controllers", default=None,
                    help="comma-separated controllers: built-in names or your own, module:Class "
                         "or path/to/file.py:Class (default: pd,gpi,bspline)")
-    _add_controller_args_option(p)
+    add_controller_args_option(p)
     p.set_defaults(func=_cmd_compare)
 
     p = add("demo", help="the README's main job: scenario 2 compared across "

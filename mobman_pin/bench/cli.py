@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from mobman_pin.sim.user_controllers import add_controller_args_option
+
 __all__ = ["configure_parser", "command"]
 
 
@@ -18,9 +20,7 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
                    help="a controller to enter: module:Class or path/to/file.py:Class (a "
                         "mobman_pin.Controller subclass); repeat for more; the built-ins pd, "
                         "gpi and bspline are always ranked")
-    p.add_argument("--controller-args", default=None, metavar="FILE",
-                   help="TOML file of the entered controllers' keyword arguments, a table per "
-                        "class ([JointPD] kp = 80.0)")
+    add_controller_args_option(p)
     p.add_argument("--workers", type=int, default=None,
                    help="worker processes of the local Dask cluster (default 2)")
     p.add_argument("--out", required=True, help="the bench's folder (resumable)")

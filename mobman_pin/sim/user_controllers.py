@@ -44,7 +44,8 @@ from typing import Any
 
 from mobman_pin.errors import MobmanError, ParameterError
 
-__all__ = ["UserController", "is_spec", "parse_spec", "load_class", "user_controller",
+__all__ = ["add_controller_args_option",
+           "UserController", "is_spec", "parse_spec", "load_class", "user_controller",
            "load_controller_args", "guarded"]
 
 _SPEC_FORM = "module:Class or path/to/file.py:Class"
@@ -402,3 +403,12 @@ def _file_digest(filename: str) -> str:
 
 def _same_file(filename: str, user: UserController) -> bool:
     return _file_digest(filename) == user.digest
+
+
+def add_controller_args_option(parser: Any) -> None:
+    """``--controller-args FILE`` on a command line (run, compare, sweep, bench): the TOML file
+    of the user controllers' keyword arguments, one table per class."""
+    parser.add_argument("--controller-args", default=None, metavar="FILE",
+                        help="TOML file of your controllers' keyword arguments, a table per "
+                             "class ([JointPD] kp = 80.0); a class whose constructor takes "
+                             "`robot` is given the nominal model too")

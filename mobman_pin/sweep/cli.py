@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from mobman_pin.sim.user_controllers import add_controller_args_option
 from mobman_pin.sweep.cluster import CONNECT_TIMEOUT
 from mobman_pin.sweep.fingerprint import code_fingerprint
 from mobman_pin.sweep.report import _row_axes
@@ -27,9 +28,7 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controllers", default="pd,gpi,bspline",
                    help="comma-separated controllers: built-in names or your own, "
                         "module:Class or path/to/file.py:Class (default: pd,gpi,bspline)")
-    p.add_argument("--controller-args", default=None, metavar="FILE",
-                   help="TOML file of your controllers' keyword arguments, a table per class "
-                        "([JointPD] kp = 80.0)")
+    add_controller_args_option(p)
     p.add_argument("--runs", type=int, required=True,
                    help=f"number of randomised runs, 1 .. {MAX_RUNS}")
     p.add_argument("--uncertainty", type=float, default=0.3,
