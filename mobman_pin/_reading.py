@@ -52,9 +52,9 @@ def read_bytes(path: str | os.PathLike[str], *, field: str, limit: int) -> bytes
     try:
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) |
                      getattr(os, "O_CLOEXEC", 0))
-    except OSError as exc:
-        raise ParameterError(field, name, "a readable file", hint=exc.strerror or str(exc)
-                             ) from None
+    except (OSError, ValueError) as exc:  # ValueError: a NUL in the path
+        raise ParameterError(field, name, "a readable file",
+                             hint=getattr(exc, "strerror", None) or str(exc)) from None
     try:
         info = os.fstat(fd)
         if not stat.S_ISREG(info.st_mode):

@@ -655,10 +655,10 @@ def test_an_oversized_file_is_refused_before_it_is_read(tmp_path, size):
         handle.write("x" * (size - 40))
         handle.write("--><link name='l'/></robot>")
     assert path.stat().st_size > MAX_URDF_BYTES
-    with pytest.raises(UrdfError, match=rf"is {path.stat().st_size} bytes, more than the "
-                                        rf"{MAX_URDF_BYTES} accepted"):
+    with pytest.raises(UrdfError, match=rf"at most {MAX_URDF_BYTES} bytes \(it has "
+                                        rf"{path.stat().st_size}\)"):
         read_urdf_text(path)
-    with pytest.raises(UrdfError, match="more than the"):
+    with pytest.raises(UrdfError, match=f"at most {MAX_URDF_BYTES} bytes"):
         mm.MobileManipulator.from_urdf(path, DESCRIPTION)
     with pytest.raises(UrdfError, match=rf"larger than the {MAX_URDF_BYTES} bytes accepted"):
         mm.MobileManipulator.from_urdf(path.read_text(encoding="utf-8"), DESCRIPTION)

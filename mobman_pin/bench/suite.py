@@ -30,7 +30,9 @@ import math
 from pathlib import Path
 from typing import Any
 
+from mobman_pin._reading import load_toml
 from mobman_pin.errors import ParameterError
+from mobman_pin.robot.params import MAX_PARAMS_BYTES
 
 __all__ = ["Task", "Suite", "SUITES", "load_suite", "get_suite"]
 
@@ -153,16 +155,8 @@ def get_suite(name: str | Path | Suite) -> Suite:
 def load_suite(path: str | Path) -> Suite:
     """A suite from a TOML file: ``name``, ``version`` and ``[[task]]`` tables of
     :class:`Task`'s fields."""
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # Python < 3.11
-        import tomli as tomllib  # type: ignore[no-redef]
     file = Path(path)
-    try:
-        data = tomllib.loads(file.read_text(encoding="utf-8"))
-    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ParameterError("suite", str(path), "a readable TOML suite file",
-                             hint=str(exc)) from None
+    data = load_toml(file, field="suite", limit=MAX_PARAMS_BYTES)  # bounded (issue 19)
     fields = {f.name for f in dataclasses.fields(Task)}
     tasks = []
     for table in data.get("task", []):

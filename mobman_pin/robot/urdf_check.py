@@ -33,7 +33,8 @@ from xml.parsers import expat
 import numpy as np
 import pinocchio as pin
 
-from mobman_pin.errors import UrdfError
+from mobman_pin._reading import read_bytes
+from mobman_pin.errors import ParameterError, UrdfError
 from mobman_pin.robot.params import MAX_LENGTH, MAX_MASS, MAX_MOMENT
 
 __all__ = ["MAX_URDF_BYTES", "read_urdf_text", "check_urdf", "build_model_from_xml",
@@ -106,18 +107,16 @@ def read_urdf_text(urdf: str | Path) -> str:
         raise UrdfError("the URDF is empty")
     if isinstance(urdf, str) and urdf.lstrip().startswith("<"):
         text = urdf
-    else:
-        path = Path(urdf)
-        if not path.is_file():
-            raise UrdfError(f"URDF file {str(path)!r} does not exist")
-        size = path.stat().st_size
-        if size > MAX_URDF_BYTES:
-            raise UrdfError(f"URDF file {str(path)!r} is {size} bytes, more than the "
-                            f"{MAX_URDF_BYTES} accepted")
+    else:  # bounded (issue 19): a regular file within MAX_URDF_BYTES, no FIFO or device
         try:
-            text = path.read_text(encoding="utf-8")
+            data = read_bytes(urdf, field="urdf", limit=MAX_URDF_BYTES)
+        except ParameterError as exc:
+            raise UrdfError(f"URDF file {str(urdf)!r} is not read: expected {exc.allowed}"
+                            + (f" ({exc.hint})" if exc.hint else "")) from None
+        try:
+            text = data.decode("utf-8")
         except UnicodeDecodeError as exc:
-            raise UrdfError(f"URDF file {str(path)!r} is not UTF-8 text: {exc}") from None
+            raise UrdfError(f"URDF file {str(urdf)!r} is not UTF-8 text: {exc}") from None
     _check_size(text)
     return text
 

@@ -42,7 +42,9 @@ from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
+from mobman_pin._reading import load_toml
 from mobman_pin.errors import MobmanError, ParameterError
+from mobman_pin.robot.params import MAX_PARAMS_BYTES
 
 __all__ = ["add_controller_args_option",
            "UserController", "is_spec", "parse_spec", "load_class", "user_controller",
@@ -347,18 +349,8 @@ def load_controller_args(path: str | Path | None) -> dict[str, dict[str, Any]]:
     keyword arguments. None: no file, no arguments."""
     if path is None:
         return {}
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # Python < 3.11
-        import tomli as tomllib  # type: ignore[no-redef]
     file = Path(path)
-    if not file.is_file():
-        raise ParameterError("controller-args", str(path), "an existing TOML file")
-    try:
-        data = tomllib.loads(file.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ParameterError("controller-args", str(path), "a valid TOML file",
-                             hint=str(exc)) from None
+    data = load_toml(file, field="controller-args", limit=MAX_PARAMS_BYTES)  # bounded (issue 19)
     for key, table in data.items():
         if not isinstance(table, dict):
             raise ParameterError(f"{file.name}: {key}", table, f"a table [{key}] of keyword "
