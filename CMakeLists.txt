@@ -42,11 +42,18 @@ nanobind_add_module(_core NOMINSIZE
     cpp/paper_dynamics.cpp
     cpp/generated_dynamics.cpp
     cpp/plant.cpp
+    cpp/plant_batch.cpp
     cpp/gpi.cpp
     cpp/bspline_network.cpp
     cpp/adaptive_gpi.cpp
     cpp/kinematic_loop.cpp
     cpp/closed_loop.cpp
+    cpp/contact_coupling.cpp
+    cpp/contact_loop.cpp
+    cpp/contact_bindings.cpp
+    cpp/bezier_reference.cpp
+    cpp/cartesian_path.cpp
+    cpp/disturbance_profile.cpp
 )
 target_include_directories(_core PRIVATE ${PINOCCHIO_INCLUDE_DIRS})
 target_compile_definitions(_core PRIVATE ${PINOCCHIO_DEFINITIONS})
