@@ -14,20 +14,14 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <limits>
 #include <optional>
 #include <set>
 #include <string>
-#include <utility>
 #include <vector>
 
 #include "adaptive_gpi.hpp"
-#include "bezier_reference.hpp"
 #include "boundary.hpp"
-#include "cartesian_path.hpp"
-#include "bindings.hpp"
 #include "closed_loop.hpp"
-#include "disturbance_profile.hpp"
 #include "pd_like.hpp"
 #include "plant_batch.hpp"
 
@@ -35,7 +29,14 @@ namespace nb = nanobind;
 using namespace nb::literals;
 using namespace mobman;
 
+// Read-only inputs (a float64 copy is made of any other numeric array) and written outputs.
+template <std::size_t Rank>
+using In = nb::ndarray<const double, nb::ndim<Rank>, nb::c_contig, nb::device::cpu>;
+template <std::size_t Rank>
+using Out = nb::ndarray<double, nb::ndim<Rank>, nb::c_contig, nb::device::cpu>;
+using IntIn = nb::ndarray<const std::int32_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using BoolIn = nb::ndarray<const bool, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 using Matrix3Row = Eigen::Matrix<double, 3, 3, Eigen::RowMajor>;
 
 namespace {
@@ -50,9 +51,40 @@ constexpr std::int64_t kSpace = 3;           // x, y, z [m]
 constexpr std::int64_t kRotation = 9;        // a 3x3 rotation, row-major
 constexpr std::int64_t kNetworkInputs = 2;   // e and e_f' (adaptive_gpi.hpp)
 constexpr std::int64_t kNetworkOutputs = 3;  // omega, zeta, P (adaptive_gpi.hpp)
-constexpr std::int64_t kSegmentColumns = 4;  // start, end, t1, t2 (bezier_reference.hpp)
-constexpr std::int64_t kTermColumns = 5;     // onset, bias, amplitude, omega, phase
-                                             // (disturbance_profile.hpp)
+
+template <class A>
+std::vector<std::int64_t> shape_of(const A& a) {
+  std::vector<std::int64_t> shape;
+  for (std::size_t i = 0; i < a.ndim(); ++i) shape.push_back(static_cast<std::int64_t>(a.shape(i)));
+  return shape;
+}
+
+template <class A>
+void shape(const char* name, const A& a, std::initializer_list<std::int64_t> expected,
+           const char* why) {
+  require_shape(name, shape_of(a), expected, why);
+}
+
+Eigen::Map<const Eigen::VectorXd> vec(const In<1>& a) {
+  return {a.data(), static_cast<Eigen::Index>(a.shape(0))};
+}
+
+Eigen::Map<const RowMatrix> mat(const In<2>& a) {
+  return {a.data(), static_cast<Eigen::Index>(a.shape(0)), static_cast<Eigen::Index>(a.shape(1))};
+}
+
+void finite(const char* name, const double* data, std::int64_t size) {
+  require(all_finite(data, size), name, "an array with NaN or inf", "finite numbers");
+}
+
+void finite(const char* name, double value, const char* allowed = "a finite number") {
+  require(std::isfinite(value), name, std::to_string(value), allowed);
+}
+
+void positive(const char* name, double value) {
+  require(std::isfinite(value) && value > 0.0, name, std::to_string(value),
+          "a finite number > 0");
+}
 
 // The robot description, checked: every table n rows, every index inside the model. Joint i of
 // the spec is Pinocchio's joint i + 1; the planar base (joint 1) has q [x, y, cos, sin] and v
@@ -158,17 +190,15 @@ GPIState gpi_state(const RobotDynamics& model, const In<1>& omega, const In<1>& 
   return GPIState{mat(states), mat(integrands), started};
 }
 
-}  // namespace
-
-void mobman::check_chunk(std::int64_t nq, std::int64_t nv, Controller& controller,
-                         KinematicLoop* kinematic_loop, double dt, int substeps, long k0, long n,
-                         long stride, std::int64_t limits, const Out<1>& x,
-                         const In<3>& reference, const In<3>& tau_d,
-                         const std::optional<In<3>>& noise, const Out<2>& q, const Out<2>& v,
-                         const Out<2>& p, const Out<2>& p_ref, const Out<2>& tau,
-                         const Out<3>& diagnostics, const std::optional<Out<2>>& h,
-                         const std::optional<Out<2>>& h_ref,
-                         const std::optional<Out<2>>& ee_error) {
+// The chunk's tables and outputs, checked against the plant, the controller and n.
+void check_chunk(Plant& plant, Controller& controller, KinematicLoop* kinematic_loop, double dt,
+                 int substeps, long k0, long n, long stride, const In<1>& saturation,
+                 const Out<1>& x, const In<3>& reference, const In<3>& tau_d,
+                 const std::optional<In<3>>& noise, const Out<2>& q, const Out<2>& v,
+                 const Out<2>& p, const Out<2>& p_ref, const Out<2>& tau, const Out<3>& diagnostics,
+                 const std::optional<Out<2>>& h, const std::optional<Out<2>>& h_ref,
+                 const std::optional<Out<2>>& ee_error) {
+  const std::int64_t nq = plant.robot().nq(), nv = plant.robot().nv();
   require(controller.nv() == nv, "controller", "a model of nv " + std::to_string(controller.nv()),
           ("the plant's nv = " + std::to_string(nv)).c_str());
   if (kinematic_loop != nullptr) {
@@ -181,6 +211,7 @@ void mobman::check_chunk(std::int64_t nq, std::int64_t nv, Controller& controlle
   require(k0 >= 0, "k0", std::to_string(k0), "a tick >= 0");
   require(n >= 0, "n", std::to_string(n), "a number of ticks >= 0");
   require(stride >= 1, "stride", std::to_string(stride), "an integer >= 1");
+  const std::int64_t limits = static_cast<std::int64_t>(saturation.shape(0));
   require(limits == 0 || limits == nv, "saturation", std::to_string(limits) + " entries",
           ("none or one per axis, nv = " + std::to_string(nv)).c_str());
   shape("x", x, {nq + nv + 1}, "the plant state [q (nq), v (nv), p_ml]");
@@ -211,57 +242,10 @@ void mobman::check_chunk(std::int64_t nq, std::int64_t nv, Controller& controlle
   }
 }
 
-namespace {
-
-// The times a sampler is evaluated at: finite [s].
-void check_times(const In<1>& ts) {
-  finite("ts", ts.data(), static_cast<std::int64_t>(ts.shape(0)));
+template <class A>
+double* data_or_null(const std::optional<A>& a) {
+  return a.has_value() ? const_cast<double*>(a->data()) : nullptr;
 }
-
-// The segments of eq 34, checked: each on an axis of initial, T2 > T1, an axis' in time order.
-std::vector<BezierSegment> bezier_segments(const In<1>& initial, const IntIn& axes,
-                                           const In<2>& segments) {
-  const std::int64_t nv = static_cast<std::int64_t>(initial.shape(0));
-  const std::int64_t count = static_cast<std::int64_t>(axes.shape(0));
-  require(nv >= 1, "initial", "[]", "one value per axis");
-  finite("initial", initial.data(), nv);
-  shape("segments", segments, {count, kSegmentColumns}, "(S, 4): start, end, t1, t2 per axes[s]");
-  finite("segments", segments.data(), count * kSegmentColumns);
-  std::vector<double> last_t2(nv, -std::numeric_limits<double>::infinity());
-  std::vector<BezierSegment> out;
-  for (std::int64_t k = 0; k < count; ++k) {
-    const int axis = axes.data()[k];
-    const double* row = segments.data() + k * kSegmentColumns;
-    const std::string at = "[" + std::to_string(k) + "]";
-    require(axis >= 0 && axis < nv, ("axes" + at).c_str(), std::to_string(axis),
-            ("an axis 0.." + std::to_string(nv - 1)).c_str());
-    require(row[3] > row[2] && row[2] >= last_t2[axis], ("segments" + at).c_str(),
-            "t1 " + std::to_string(row[2]) + ", t2 " + std::to_string(row[3]),
-            "t2 > t1 >= the t2 of the axis' previous segment");
-    last_t2[axis] = row[3];
-    out.push_back({axis, row[0], row[1], row[2], row[3]});
-  }
-  return out;
-}
-
-// The terms of a disturbance, checked: each on an axis 0..nv-1, finite.
-std::vector<DisturbanceTerm> disturbance_terms(int nv, const IntIn& axes, const In<2>& terms) {
-  const std::int64_t count = static_cast<std::int64_t>(axes.shape(0));
-  require(nv >= 1, "nv", std::to_string(nv), "an integer >= 1");
-  shape("terms", terms, {count, kTermColumns},
-        "(K, 5): onset, bias, amplitude, omega, phase per axes[k]");
-  finite("terms", terms.data(), count * kTermColumns);
-  std::vector<DisturbanceTerm> out;
-  for (std::int64_t k = 0; k < count; ++k) {
-    const int axis = axes.data()[k];
-    const double* row = terms.data() + k * kTermColumns;
-    require(axis >= 0 && axis < nv, ("axes[" + std::to_string(k) + "]").c_str(),
-            std::to_string(axis), ("an axis 0.." + std::to_string(nv - 1)).c_str());
-    out.push_back({axis, row[0], row[1], row[2], row[3], row[4]});
-  }
-  return out;
-}
-
 
 }  // namespace
 
@@ -465,51 +449,6 @@ NB_MODULE(_core, m) {
                                Eigen::VectorXd(k.h()), k.damped());
       });
 
-  // The samplers of the loop's input tables (twins of the Python sample()s; issue 18)
-  nb::class_<BezierReference>(m, "BezierReference")
-      .def("__init__", [](BezierReference* self, const In<1>& initial, const IntIn& axes,
-                          const In<2>& segments) {
-             std::vector<BezierSegment> checked = bezier_segments(initial, axes, segments);
-             new (self) BezierReference(vec(initial), std::move(checked));
-           }, "initial"_a, "axes"_a, "segments"_a)
-      .def_prop_ro("nv", &BezierReference::nv)
-      .def("sample", [](const BezierReference& r, const In<1>& ts, Out<3> out) {
-             check_times(ts);
-             shape("out", out, {static_cast<std::int64_t>(ts.shape(0)), kJointReference, r.nv()},
-                   "(n, 3, nv): p*, p*', p*'' per time");
-             r.sample(ts.data(), static_cast<long>(ts.shape(0)), out.data());
-           }, "ts"_a, "out"_a.noconvert(), "Eq 34 at ts [s] into out (n, 3, nv).");
-
-  nb::class_<SinusoidalPath>(m, "SinusoidalPath")
-      .def("__init__", [](SinusoidalPath* self, const Eigen::Vector3d& offset,
-                          const Eigen::Vector3d& amplitude, const Eigen::Vector3d& omega,
-                          const Eigen::Vector3d& phase) {
-             finite("offset", offset.data(), kSpace);
-             finite("amplitude", amplitude.data(), kSpace);
-             finite("omega", omega.data(), kSpace);
-             finite("phase", phase.data(), kSpace);
-             new (self) SinusoidalPath(offset, amplitude, omega, phase);
-           }, "offset"_a, "amplitude"_a, "omega"_a, "phase"_a)
-      .def("sample", [](const SinusoidalPath& path, const In<1>& ts, Out<3> out) {
-             check_times(ts);
-             shape("out", out, {static_cast<std::int64_t>(ts.shape(0)), kPathReference, kSpace},
-                   "(n, 2, 3): h*, h*' per time");
-             path.sample(ts.data(), static_cast<long>(ts.shape(0)), out.data());
-           }, "ts"_a, "out"_a.noconvert(), "Eqs 45-46 at ts [s] into out (n, 2, 3).");
-
-  nb::class_<DisturbanceProfile>(m, "DisturbanceProfile")
-      .def("__init__", [](DisturbanceProfile* self, int nv, const IntIn& axes,
-                          const In<2>& terms) {
-             new (self) DisturbanceProfile(nv, disturbance_terms(nv, axes, terms));
-           }, "nv"_a, "axes"_a, "terms"_a)
-      .def_prop_ro("nv", &DisturbanceProfile::nv)
-      .def("sample", [](const DisturbanceProfile& d, const In<1>& ts, Out<2> out) {
-             check_times(ts);
-             shape("out", out, {static_cast<std::int64_t>(ts.shape(0)), d.nv()},
-                   "(n, nv): tau_d per time");
-             d.sample(ts.data(), static_cast<long>(ts.shape(0)), out.data());
-           }, "ts"_a, "out"_a.noconvert(), "Eqs 36-40 at ts [s] into out (n, nv).");
-
   m.def("run_chunk",
         [](Plant& plant, Controller& controller, KinematicLoop* kinematic_loop, double dt,
            int substeps, long n_ticks, long stride, double velocity_limit,
@@ -517,8 +456,7 @@ NB_MODULE(_core, m) {
            const In<3>& tau_d, std::optional<In<3>> noise, Out<2> q, Out<2> v, Out<2> p,
            Out<2> p_ref, Out<2> tau, Out<3> diagnostics, std::optional<Out<2>> h,
            std::optional<Out<2>> h_ref, std::optional<Out<2>> ee_error) {
-          check_chunk(plant.robot().nq(), plant.robot().nv(), controller, kinematic_loop, dt,
-                      substeps, k0, n, stride, static_cast<std::int64_t>(saturation.shape(0)),
+          check_chunk(plant, controller, kinematic_loop, dt, substeps, k0, n, stride, saturation,
                       x, reference, tau_d, noise, q, v, p, p_ref, tau, diagnostics, h, h_ref,
                       ee_error);
           // (an ndarray, not an Eigen caster: that one memcpy's from a null pointer when empty,
@@ -549,5 +487,4 @@ NB_MODULE(_core, m) {
         "diagnostics"_a.noconvert(), "h"_a.noconvert().none(), "h_ref"_a.noconvert().none(),
         "ee_error"_a.noconvert().none(),
         "Run ticks k0 .. k0 + n - 1 of a closed loop; returns (ticks, status, axis, value).");
-  bind_contact_loop(m);
 }
