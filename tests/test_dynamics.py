@@ -161,6 +161,31 @@ def test_bad_state_shapes_are_rejected(robots):
         robot.S(np.zeros(5))
     with pytest.raises(mm.ParameterError, match="v"):
         robot.forward_dynamics(np.zeros(6), np.zeros(6), np.zeros(5))
+    with pytest.raises(mm.ParameterError, match=r"^tau = \(4,\).*shape \(5,\)"):
+        robot.forward_dynamics(np.zeros(6), np.zeros(5), np.zeros(4))
+    with pytest.raises(mm.ParameterError, match=r"^tau_d = \(5, 1\).*shape \(5,\)"):
+        robot.forward_dynamics(np.zeros(6), np.zeros(5), np.zeros(5), np.zeros((5, 1)))
+
+
+@pytest.mark.parametrize("form", ["list", "float32", "int", "strided"])
+def test_arguments_off_the_fast_path_give_the_same_results(robots, rng, form):
+    """A float64 array of the right shape is used as is (the fast path); anything else is
+    converted first: both give the same numbers."""
+    robot = robots["table2"]
+    q, v = robot.random_configuration(rng).round(1), rng.normal(size=5).round(1)
+    tau, tau_d = rng.normal(size=5).round(1), rng.normal(size=5).round(1)
+    converted = {"list": lambda a: a.tolist(), "float32": lambda a: a.astype(np.float32),
+                 "int": lambda a: (10 * a).astype(int), "strided": lambda a: np.repeat(a, 2)[::2]}
+    as_given = converted[form]
+
+    def back(a):  # the same numbers, as a float64 array of the right shape
+        return np.ascontiguousarray(as_given(a), dtype=float)
+
+    np.testing.assert_array_equal(robot.ee_jacobian(as_given(q)), robot.ee_jacobian(back(q)))
+    np.testing.assert_array_equal(robot.S(as_given(q)), robot.S(back(q)))
+    np.testing.assert_array_equal(
+        robot.forward_dynamics(as_given(q), as_given(v), as_given(tau), as_given(tau_d)),
+        robot.forward_dynamics(back(q), back(v), back(tau), back(tau_d)))
 
 
 def test_reduced_dynamics_do_not_depend_on_the_base_pose(robot, rng):

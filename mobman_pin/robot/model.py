@@ -48,6 +48,14 @@ from mobman_pin.robot.urdf_check import build_model_from_xml
 
 __all__ = ["RobotDescription", "Wheel", "ReducedDynamics", "MobileManipulator"]
 
+#: The fast path of the argument checks: an argument that is already a float64 ndarray of the
+#: right shape is used as is (no np.asarray call); anything else takes the checked path.
+_NDARRAY, _F64 = np.ndarray, np.dtype(np.float64)
+#: Pinocchio's and LAPACK's functions of the hot calls, looked up once
+_LWA, _crba, _rnea, _frame_jacobian = (pin.LOCAL_WORLD_ALIGNED, pin.crba, pin.rnea,
+                                       pin.computeFrameJacobian)
+_dposv = lapack.dposv
+
 
 @dataclasses.dataclass(frozen=True)
 class ReducedDynamics:
@@ -109,6 +117,13 @@ class MobileManipulator:
         self._l_p = float(description.l_p)
         self._n = len(description.arm_joints)
         self._shape_q, self._shape_v, self._shape_D = (self.nq,), (self.nv,), (self.nv, self.nv)
+        # what a refused argument must be (ParameterError's 'expected'), written once
+        self._expected = {
+            "q": f"shape ({self.nq},): [x, y, phi, {_names('q', self._n)}]",
+            "v": f"shape ({self.nv},): [u, omega, {_names('dq', self._n)}]",
+            "tau": f"shape ({self.nv},): [F, tau_a, {_names('tau', self._n)}]",
+            "tau_d": f"shape ({self.nv},) [N, N m]",
+        }
         r, c = description.wheel_radius, description.half_track
         self._projection = projection = Projection(
             model.nv, self._base_v, self._arm_v,
@@ -131,6 +146,7 @@ class MobileManipulator:
         self._qp_origin = self._q_template.copy()
         self._qp_pose = self._q_template.copy()
         self._S_dot_v = np.zeros(model.nv)  # scratch Ṡ v at phi = 0: only the x, y entries
+        self._ix, self._iy = self._base_v[0], self._base_v[1]
         self._check_inertia()
 
     def _check_inertia(self) -> None:
@@ -366,17 +382,20 @@ class MobileManipulator:
         return qp
 
     def _check(self, q: np.ndarray, v: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
-        q = np.asarray(q, dtype=float)
-        if q.shape != self._shape_q:
-            raise ParameterError("q", q.shape, f"shape ({self.nq},): [x, y, phi, "
-                                 f"{_names('q', self._n)}]")
+        if type(q) is not _NDARRAY or q.dtype is not _F64 or q.shape != self._shape_q:
+            q = self._converted("q", q, self._shape_q)
         if v is None:
             return (q,)
-        v = np.asarray(v, dtype=float)
-        if v.shape != self._shape_v:
-            raise ParameterError("v", v.shape, f"shape ({self.nv},): [u, omega, "
-                                 f"{_names('dq', self._n)}]")
+        if type(v) is not _NDARRAY or v.dtype is not _F64 or v.shape != self._shape_v:
+            v = self._converted("v", v, self._shape_v)
         return q, v
+
+    def _converted(self, name: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
+        """The checked path of an argument: a float array of ``shape``, else ParameterError."""
+        array = np.asarray(value, dtype=float)
+        if array.shape != shape:
+            raise ParameterError(name, array.shape, self._expected[name])
+        return array
 
     # -- projection (eq 16) -------------------------------------------------------------------
     def S_full(self, q: np.ndarray) -> np.ndarray:
@@ -495,13 +514,14 @@ class MobileManipulator:
         """
         qp = self._qp_origin
         qp[self._arm_q] = q[3:]
-        u, w = v[0], v[1]
+        u, w = v[:2].tolist()  # Python floats: numpy scalars' arithmetic costs more
         S_dot_v = self._S_dot_v
-        S_dot_v[self._base_v[0]] = -self._l_p * w * w
-        S_dot_v[self._base_v[1]] = u * w
+        S_dot_v[self._ix] = -self._l_p * w * w
+        S_dot_v[self._iy] = u * w
         # ndarray.dot: half the cost of @ on arrays this small
-        bias = self._S0T.dot(pin.rnea(self.model, self.data, qp, self._S0.dot(v), S_dot_v))
-        M = pin.crba(self.model, self.data, qp)  # full and symmetric: ravel is D's entries
+        model, data = self.model, self.data
+        bias = self._S0T.dot(_rnea(model, data, qp, self._S0.dot(v), S_dot_v))
+        M = _crba(model, data, qp)  # full and symmetric: ravel is D's entries
         return self._S0_kron.dot(M.ravel()).reshape(self._shape_D), bias
 
     def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
@@ -513,12 +533,12 @@ class MobileManipulator:
         so E_bar tau = tau. One CRBA, one RNEA and a Cholesky solve (LAPACK dposv).
         """
         q, v = self._check(q, v)
-        tau = np.asarray(tau, dtype=float)
-        if tau.shape != self._shape_v:
-            raise ParameterError("tau", tau.shape, f"shape ({self.nv},): [F, tau_a, "
-                                 f"{_names('tau', self._n)}]")
-        if tau_d is not None and np.shape(tau_d) != (self.nv,):
-            raise ParameterError("tau_d", np.shape(tau_d), f"shape ({self.nv},) [N, N m]")
+        shape = self._shape_v
+        if type(tau) is not _NDARRAY or tau.dtype is not _F64 or tau.shape != shape:
+            tau = self._converted("tau", tau, shape)
+        if tau_d is not None and (type(tau_d) is not _NDARRAY or tau_d.dtype is not _F64
+                                  or tau_d.shape != shape):
+            tau_d = self._converted("tau_d", tau_d, shape)
         return self._forward_dynamics(q, v, tau, tau_d)
 
     def _forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
@@ -526,7 +546,7 @@ class MobileManipulator:
         """forward_dynamics without input checks (the simulator's inner loop)."""
         D_bar, bias = self._mass_and_bias(q, v)
         rhs = tau - bias if tau_d is None else tau - tau_d - bias
-        _, x, info = lapack.dposv(D_bar, rhs)
+        _, x, info = _dposv(D_bar, rhs, 0, 1, 1)  # overwrite D_bar and rhs: both are ours
         if info != 0:
             raise ParameterError("q", np.asarray(q).tolist(), "a configuration where D_bar is "
                                  "positive definite", hint=f"LAPACK dposv info = {info}")
@@ -560,9 +580,8 @@ class MobileManipulator:
         (q,) = self._check(q)
         qp = self._qp_pose
         qp[self._paper_q] = q
-        Jf = pin.computeFrameJacobian(self.model, self.data, qp, self._ee,
-                                      pin.LOCAL_WORLD_ALIGNED)
-        return Jf[:3].dot(self._projection.full_scratch(float(q[2])))
+        Jf = _frame_jacobian(self.model, self.data, qp, self._ee, _LWA)
+        return Jf[:3].dot(self._projection.full_scratch(q[2]))
 
     def ee_position_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(h(q) (3,) [m], J(q) (3, nv)) with one forward-kinematics pass (the kinematic loop)."""
