@@ -125,6 +125,10 @@ def _row_tail(settings: SweepSettings, draw: RunDraw) -> dict[str, Any]:
     return tail
 
 
+#: The URDF limits whose violations a row counts (``Result.metrics()['limits']``).
+LIMIT_KINDS = ("position", "velocity", "effort")
+
+
 def _metric_keys(settings: SweepSettings) -> tuple[str, ...]:
     """The metric columns of a row (floats, or None when the run diverged)."""
     from mobman_pin.scenarios.paper import get_scenario
@@ -132,13 +136,28 @@ def _metric_keys(settings: SweepSettings) -> tuple[str, ...]:
     keys = [f"{kind}_{axis}" for kind in ("rms", "max", "effort") for axis in axes(settings)]
     if get_scenario(settings.scenario).kind == "cartesian":
         keys += ["ee_rms", "ee_max"]
+    keys += [f"limit_{kind}_{what}" for kind in LIMIT_KINDS for what in ("fraction", "excess")]
     return tuple(keys)
+
+
+def _limit_columns(result: Any, limits: dict[str, Any]) -> dict[str, float]:
+    """Per limit kind over the arm's joints: ``fraction``, the largest fraction of the run's
+    control ticks that one joint spent beyond its URDF limit [-], and ``excess``, the largest
+    amount by which one went beyond it [rad or m; rad/s or m/s; N m or N]."""
+    ticks = int(round(result.duration / result.dt)) + 1  # the loop's ticks, t = 0 included
+    out = {}
+    for kind in LIMIT_KINDS:
+        joints = [joint[kind] for joint in limits.values()]
+        out[f"limit_{kind}_fraction"] = max((j["ticks"] / ticks for j in joints), default=0.0)
+        out[f"limit_{kind}_excess"] = float(max((j["worst"] for j in joints), default=0.0))
+    return out
 
 
 def _metrics_row(settings: SweepSettings, result: Any) -> dict[str, Any]:
     """The metric columns of a run's Result (None: the run diverged)."""
     metrics = result.metrics() if result is not None else None
     ee = {} if metrics is None else metrics.get("ee", {})
+    limits = {} if metrics is None else _limit_columns(result, metrics["limits"])
     row: dict[str, Any] = {}
     for key in _metric_keys(settings):
         kind, axis = key.split("_", 1)
@@ -146,6 +165,8 @@ def _metrics_row(settings: SweepSettings, result: Any) -> dict[str, Any]:
             row[key] = None
         elif kind == "ee":
             row[key] = ee.get(axis)
+        elif kind == "limit":
+            row[key] = limits[key]
         else:
             row[key] = metrics["axes"][axis]["effort_rms" if kind == "effort" else kind]
     return row
