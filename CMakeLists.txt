@@ -11,6 +11,17 @@ if(NOT DEFINED CMAKE_CXX_COMPILER AND NOT DEFINED ENV{CXX})
 endif()
 project(mobman_core LANGUAGES CXX)
 
+# pip shows a build's output only with -v (without it: "Building editable for mobman_pin ...
+# -" for minutes), so the build says on the terminal, when there is one, what it compiles and
+# for how long; in the build log too (pip -v, CI).
+set(MOBMAN_BUILD_NOTE "mobman_pin: compiling its C++ core (mobman_pin._core, Pinocchio's \
+algorithms): about 2-3 min and up to 2 GB of memory on 2 cores; `pip install -v` shows each file")
+message(STATUS "${MOBMAN_BUILD_NOTE}")
+if(UNIX)
+  execute_process(COMMAND sh -c "printf '\\n%s\\n' \"$1\" > /dev/tty" sh "${MOBMAN_BUILD_NOTE}"
+                  OUTPUT_QUIET ERROR_QUIET)  # no terminal (CI, pip's log): nothing
+endif()
+
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 
