@@ -6,9 +6,12 @@ scenario x controller at full length (python engine optional: it takes minutes).
     python benchmarks/bench_engines.py --hybrid        # a user's controller: python vs hybrid
     python benchmarks/bench_engines.py --sweep-runs 1000   # + a scenario 2 sweep of 3 x N runs
     python benchmarks/bench_engines.py --no-contact    # without the contact plant's table
+    python benchmarks/bench_engines.py --model         # only the model API against Pinocchio
 
 The contact plant's table (benchmarks/bench_contact.py): µs per tick of the MuJoCo plant beside
-the reduced plant's compiled tick, per controller.
+the reduced plant's compiled tick, per controller. The model API's table
+(benchmarks/bench_model.py): each ``MobileManipulator`` call beside the raw Pinocchio calls it
+wraps, on the same model (issue 18: within 3x), for the paper's robot and TIAGo.
 
 Times are medians of repeats on this machine; compare ratios within one run (shared machines
 are noisy). The README's speed table comes from this script.
@@ -205,6 +208,17 @@ def routes(repeats: int = 7) -> None:
                   f"{cpu['pinocchio'] / cpu['generated']:8.2f}")
 
 
+def model_api(repeats: int = 21) -> None:
+    """The model API beside the raw Pinocchio calls it wraps (bench_model.py, this folder)."""
+    from bench_model import compare
+
+    from mobman_pin.robot.registry import load_robot
+
+    print("\nmodel API (CPU time, interleaved, medians)")
+    compare(MobileManipulator.from_params("table2"), "table2", repeats=repeats)
+    compare(load_robot("tiago"), "tiago", repeats=repeats)
+
+
 def _cpu_us(fn, repeats: int, number: int) -> float:
     """Median over ``repeats`` of the CPU time of this thread per call [µs]."""
     times = []
@@ -277,11 +291,17 @@ def main() -> None:
                         help="only the generated against the Pinocchio reduced dynamics")
     parser.add_argument("--no-contact", action="store_true",
                         help="skip the contact plant's table (bench_contact.py)")
+    parser.add_argument("--model", action="store_true",
+                        help="only the model API against raw Pinocchio (bench_model.py)")
     args = parser.parse_args()
+    if args.model:
+        model_api()
+        return
     _compiled.require()
     routes()
     if args.routes:
         return
+    model_api()
     pieces()
     if not args.no_contact:
         from bench_contact import contact  # this folder: the contact plant beside the reduced

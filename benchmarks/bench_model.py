@@ -69,6 +69,27 @@ def cases(robot: mm.MobileManipulator, rng: np.random.Generator) -> dict:
     }
 
 
+def compare(robot: mm.MobileManipulator, label: str, *, repeats: int = 41,
+            number: int = 300) -> None:
+    """Print µs per call of each case and its ratio to the raw calls (medians of ``repeats``
+    interleaved blocks of ``number`` calls; CPU time of this thread)."""
+    table = cases(robot, np.random.default_rng(0))
+    times: dict[str, list[tuple[float, float]]] = {name: [] for name in table}
+    for _ in range(repeats):  # interleaved: every case once per repeat, short repeats
+        for name, (api, raw, _) in table.items():  # so that a load spike hits both sides
+            times[name].append((_time(api, number), _time(raw, number)))
+    print(f"robot: {label} (Pinocchio nv = {robot.model.nv}), median of {repeats} x "
+          f"{number} calls")
+    print(f"{'model API':24s} {'us/call':>8s}   {'raw Pinocchio':40s} {'us/call':>8s} "
+          f"{'ratio':>6s}")
+    for name, (_, _, what) in table.items():
+        api_us = statistics.median(t[0] for t in times[name])
+        raw_us = statistics.median(t[1] for t in times[name])
+        ratio = statistics.median(t[0] / t[1] for t in times[name])
+        flag = "" if ratio <= TARGET_RATIO else f"  > {TARGET_RATIO:g}x"
+        print(f"{name:24s} {api_us:8.2f}   {what:40s} {raw_us:8.2f} {ratio:6.2f}{flag}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--params", default="table2", help="parameter set of the paper's robot")
@@ -78,22 +99,7 @@ def main() -> None:
     args = parser.parse_args()
     robot = (mm.load_robot(args.robot) if args.robot
              else mm.MobileManipulator.from_params(args.params))
-    table = cases(robot, np.random.default_rng(0))
-    times: dict[str, list[tuple[float, float]]] = {name: [] for name in table}
-    for _ in range(args.repeats):  # interleaved: every case once per repeat, short repeats
-        for name, (api, raw, _) in table.items():  # so that a load spike hits both sides
-            times[name].append((_time(api, args.number), _time(raw, args.number)))
-    label = args.robot or args.params
-    print(f"robot: {label} (Pinocchio nv = {robot.model.nv}), median of {args.repeats} x "
-          f"{args.number} calls")
-    print(f"{'model API':24s} {'us/call':>8s}   {'raw Pinocchio':40s} {'us/call':>8s} "
-          f"{'ratio':>6s}")
-    for name, (_, _, what) in table.items():
-        api_us = statistics.median(t[0] for t in times[name])
-        raw_us = statistics.median(t[1] for t in times[name])
-        ratio = statistics.median(t[0] / t[1] for t in times[name])
-        flag = "" if ratio <= TARGET_RATIO else f"  > {TARGET_RATIO:g}x"
-        print(f"{name:24s} {api_us:8.2f}   {what:40s} {raw_us:8.2f} {ratio:6.2f}{flag}")
+    compare(robot, args.robot or args.params, repeats=args.repeats, number=args.number)
 
 
 if __name__ == "__main__":
