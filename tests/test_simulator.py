@@ -5,8 +5,9 @@ A closed-loop run (:func:`mobman_pin.simulate`, recorded every tick) is replayed
 to 1e-12, on the numpy plant, the compiled one and MuJoCo's contact plant, on the paper's robot
 and on a 7-joint arm, with a disturbance on every axis from the first ticks. A controller closed
 around the simulator in Python (noisy measurements, drawn from the seed) computes the loop's
-tau. Reset with one seed repeats a trajectory; bad inputs get one ParameterError line naming
-the field.
+tau, also with the loop's realism options (delay, odometry, lag, motor lines: issue 15) on the
+numpy, compiled and contact plants. Reset with one seed repeats a trajectory; bad inputs get one
+ParameterError line naming the field.
 """
 
 from __future__ import annotations
@@ -130,6 +131,51 @@ def test_a_controller_closed_around_the_simulator_is_the_loop():
     assert worst <= TOL
 
 
+#: The realism options of the loop (issue 15): each acts in the runs below.
+_DELAYED_ODOMETRY = dict(sensing=mm.Sensing(noise_std=1e-4, delay=3, base="odometry"))
+_LAGGED_MOTORS = dict(actuation=mm.Actuation(
+    saturation=[60.0, 20.0, 40.0, 40.0, 40.0], lag=0.01,
+    motor_limits=mm.MotorLimits({"wheels": 3.0, "q2": 25.0}, {"wheels": 25.0, "q1": 0.5})))
+
+
+@pytest.mark.parametrize("plant, engine, options, duration", [
+    (None, "python", _DELAYED_ODOMETRY, 0.5),
+    (None, "python", _LAGGED_MOTORS, 0.5),
+    (None, "auto", {**_DELAYED_ODOMETRY, **_LAGGED_MOTORS}, 0.5),
+    ("contact", "python", {**_DELAYED_ODOMETRY, **_LAGGED_MOTORS}, 0.15),
+], ids=["delay-odometry", "lag-motor-lines", "all-compiled", "all-contact"])
+def test_the_realism_options_act_as_in_the_loop(plant, engine, options, duration):
+    """A built-in controller closed around the simulator with the loop's delay, odometry, lag
+    and motor lines: the loop's states (the Python loop, or the compiled controller and plant
+    of the hybrid loop; the contact plant, whose odometry drifts); without the options the run
+    is another one."""
+    from mobman_pin.sim.contact import ContactPlant
+
+    integration = mm.Integration(dt=DT, record_period=DT, engine=engine)
+    robot, q0, reference = _case("table2")
+    kind = robot if plant is None else ContactPlant()
+    result, plain = (mm.simulate(kind, make_controller("pd", robot), reference,
+                                 duration=duration, q0=q0, disturbance=_disturbance(robot.nv),
+                                 integration=integration, progress=False, seed=5, **chosen)
+                     for chosen in (options, {}))
+    controller = make_controller("pd", robot)
+    controller.reset(DT)
+    ref = np.stack(reference.sample(result.t), axis=1)  # (ticks, 3, nv), as the loop's
+    sim = Simulator(robot, plant, integration=integration, disturbance=_disturbance(robot.nv),
+                    seed=5, **options)
+    obs = sim.reset(q0)
+    worst = 0.0
+    for k in range(len(result.t)):
+        m = obs.measurement
+        worst = max(worst, np.abs(obs.state[:robot.nq] - result.q[k]).max(),
+                    np.abs(obs.state[robot.nq:-1] - result.v[k]).max())
+        if k < len(result.t) - 1:
+            obs = sim.step(controller.compute(result.t[k], Measurement(m.p, m.q, m.v),
+                                              ReferenceSample(*ref[k])).tau)
+    assert worst <= TOL
+    assert np.abs(result.q - plain.q).max() > 1e-4  # the options change the run
+
+
 def test_one_seed_one_trajectory():
     sim = Simulator("table2", sensing=mm.Sensing(noise_std=0.01),
                     disturbance=_disturbance(5), seed=3)
@@ -241,6 +287,8 @@ def test_step_before_reset_is_named():
     (dict(integration={"dt": 1e-3}), "integration"),
     (dict(sensing=mm.Sensing(noise_std=-1.0)), "noise_std"),
     (dict(sensing=mm.Sensing(noise_std=[0.1, 0.1])), "noise_std"),
+    (dict(actuation=mm.Actuation(motor_limits=mm.MotorLimits({"q9": 1.0}))),
+     "motor_limits.torque.q9"),
     (dict(actuation=mm.Actuation(saturation=-1.0)), "saturation"),
     (dict(disturbance=lambda t: np.zeros(5)), "disturbance"),
     (dict(disturbance=Sinusoid(0, 0.0, bias=1.0, size=9)), "disturbance"),

@@ -3,7 +3,9 @@
 The loop calls :meth:`Realism.measured_state` once per tick before the controller and
 :meth:`Realism.actuate` once per tick on its tau: the Python loop (:class:`~mobman_pin.sim.
 loop._PythonLoop`, the reference) or, when every piece has a compiled twin,
-:class:`RealismCompiledLoop` (the compiled controller and plant, equal to it to rounding):
+:class:`RealismCompiledLoop` (the compiled controller and plant, equal to it to rounding); the
+steppable :class:`~mobman_pin.sim.simulator.Simulator` calls them the same way around the
+caller's tau:
 
 - sensing (plant -> controller): the base pose from wheel odometry (dead reckoning of the
   encoders, :class:`Odometry`) instead of the plant's state, then a delay of k control
@@ -303,12 +305,13 @@ class Realism:
     Args:
         robot: the simulated robot. stepper: the plant's stepper (its encoders are read).
         sensing, actuation: the run's options. dt: control period [s]. n_ticks: the run's last
-            tick (a delay must be shorter).
+            tick (a delay must be shorter); None for a run without an end (the steppable
+            :class:`~mobman_pin.sim.simulator.Simulator`).
     """
 
     def __init__(self, robot: MobileManipulator, stepper: Any, sensing: Sensing,
-                 actuation: Actuation, dt: float, n_ticks: int) -> None:
-        if sensing.delay >= n_ticks:
+                 actuation: Actuation, dt: float, n_ticks: int | None) -> None:
+        if n_ticks is not None and sensing.delay >= n_ticks:
             raise ParameterError("delay", sensing.delay, f"< {n_ticks} control periods (the "
                                  f"run's duration / dt = {n_ticks})")
         self.nq, self.nv = robot.nq, robot.nv

@@ -18,8 +18,16 @@ Engines: ``"python"``, the numpy plant (:class:`~mobman_pin.sim.plant.PythonPlan
 loop calls ``"hybrid"`` (:attr:`Simulator.engine` says so); ``"auto"``, the compiled plant when
 the build has it and it can run the robot and the plant kind, else the numpy one.
 
+The realism options (issue 15) act as in the loop, by the loop's own
+:class:`~mobman_pin.sim.realism.Realism` (made again at every reset): the measurement of tick k
+is the one of tick k - ``Sensing.delay`` (the one at t = 0 before), its base pose from wheel
+odometry with ``Sensing.base="odometry"``; the applied tau goes through the saturation, the
+``Actuation.lag`` and the ``Actuation.motor_limits`` lines at the rates of the step's start.
+
 The loop's private helpers (:mod:`mobman_pin.sim.loop`) check the options and sample the
-disturbance here too, so the two cannot drift apart.
+disturbance here too, so the two cannot drift apart. A plant stepped elsewhere (the vector
+environment's batched plant) is reached through the two halves of :meth:`Simulator.step`,
+:meth:`Simulator.begin_step` and :meth:`Simulator.end_step`.
 
 Example::
 
@@ -32,7 +40,6 @@ Example::
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Sequence
 from typing import Any, NamedTuple
@@ -50,6 +57,7 @@ from mobman_pin.sim import loop as _loop
 from mobman_pin.sim.tables import sampled_disturbance
 from mobman_pin.sim.options import ENGINES, Actuation, Integration, Sensing
 from mobman_pin.sim.plant import PlantSpec, resolve_plant
+from mobman_pin.sim.realism import Realism, realism_pieces
 from mobman_pin.sim.run import _urdf_limits
 
 __all__ = ["Simulator", "Observation"]
@@ -90,11 +98,11 @@ class Simulator:
             RK4 ``substeps`` per period, ``engine`` and the divergence bound ``velocity_limit``
             [m/s, rad/s] (``record_period`` is unused: the simulator records nothing).
         sensing: :class:`~mobman_pin.sim.options.Sensing`: ``noise_std`` on the measurements
-            (default none), drawn from the reset's seed in the closed loop's order; its other
-            fields must keep their defaults.
+            (default none), drawn from the reset's seed in the closed loop's order; ``delay``
+            [control periods] and ``base`` (``"odometry"``) as in the loop.
         actuation: :class:`~mobman_pin.sim.options.Actuation`: tau within ``saturation``
             before the plant (default no limit; ``"urdf"``: the arm's URDF effort limits, the
-            base free); its other fields must keep their defaults.
+            base free), then ``lag`` [s] and ``motor_limits``, as in the loop.
         disturbance: tau_d(t) (nv,) [N, N m] acting on the plant (eq 18), or None.
         seed: seed of the measurement noise at the first :meth:`reset` (an integer >= 0).
 
@@ -115,9 +123,8 @@ class Simulator:
         kind = resolve_plant(plant)
         self._model = model = kind.model(load_robot(robot))
         integration = _loop._option(integration, Integration, "integration")
-        sensing = _only(_loop._option(sensing, Sensing, "sensing"), "sensing", "noise_std")
-        actuation = _urdf_limits(_only(_loop._option(actuation, Actuation, "actuation"),
-                                       "actuation", "saturation"), model)
+        sensing = _loop._option(sensing, Sensing, "sensing")
+        actuation = _urdf_limits(_loop._option(actuation, Actuation, "actuation"), model)
         self._nq, self._nv = nq, nv = model.nq, model.nv
         self._dt = dt = check_positive("dt", integration.dt)
         if dt < _loop.MIN_DT:
@@ -140,6 +147,9 @@ class Simulator:
         self._engine = _choose_engine(integration.engine, kind, model)
         self._stepper = kind.stepper(model, self._engine)
         self._advance = self._stepper.advance
+        # delay, odometry, lag, motor lines (sim/realism.py): checked now, made at every reset
+        self._options = (sensing, actuation) if realism_pieces(sensing, actuation) else None
+        self._realism = None if self._options is None else self._new_realism()
         self._stages = np.arange(2 * substeps + 1) * (0.5 * dt / substeps)  # as the loop's
         self._shape, self._v_slice = (nv,), slice(nq, nq + nv)
         self._q, self._v, self._p = slice(0, nq), slice(nq, nq + nv), slice(nq + nv, nq + 2 * nv)
@@ -199,6 +209,8 @@ class Simulator:
         if hasattr(self._stepper, "reset"):
             self._stepper.reset(x)  # a contact plant settles and writes x back
         self._x = x
+        if self._options is not None:  # a new lag, delay line, odometry from this start
+            self._realism = self._new_realism()
         self._sample(0)
         self._k = 0
         return self._observe()
@@ -209,6 +221,19 @@ class Simulator:
         Raises ParameterError for a tau of another shape, not real or not finite, or a step
         before :meth:`reset`; DivergenceError when the plant diverges.
         """
+        applied, tau_d = self.begin_step(tau)
+        try:
+            self._advance(self._x, applied, tau_d, self._substeps, self._h)
+        except DivergenceError:  # a plant that sees its own (the contact plant's MuJoCo)
+            self._k = -2
+            raise
+        return self._advanced()
+
+    def begin_step(self, tau: np.ndarray | Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+        """The first half of :meth:`step`, for a plant stepped elsewhere (a batched plant):
+        tau (nv,) [N, N m] checked and actuated (saturation, lag, motor lines); returns what
+        the plant holds over the period from :attr:`state`: the applied tau (nv,) and tau_d
+        (2 substeps + 1, nv) [N, N m] at t + m h / 2. :meth:`end_step` takes the result."""
         k = self._k
         if k < 0:
             raise ParameterError("Simulator.step", "before reset()" if k == -1 else
@@ -220,24 +245,21 @@ class Simulator:
             raise ParameterError("tau", values, f"{self._nv} finite numbers [N, N m]")
         if self._limits is not None:
             tau = np.minimum(np.maximum(tau, -self._limits), self._limits)
-        x = self._x
-        try:
-            self._advance(x, tau, self._tau_d[k - self._k0], self._substeps, self._h)
-        except DivergenceError:  # a plant that sees its own (the contact plant's MuJoCo)
-            self._k = -2
-            raise
-        self._k = k = k + 1
-        # diverged: a velocity beyond the limit or a non-finite entry, as the loop checks it
-        # (a finite sum means finite entries; the exact check only when it overflows)
-        values = x.tolist()
-        if not (max(map(abs, values[self._v_slice])) <= self._velocity_limit
-                and (math.isfinite(sum(values)) or all(map(math.isfinite, values)))):
-            self._k = -2
-            raise _loop._divergence(k * self._dt, x, self._nq, self._model.axes,
-                                    self._velocity_limit)
-        if k - self._k0 == _loop.CHUNK_TICKS:
-            self._sample(k)
-        return self._observe()
+        if self._realism is not None:  # lag, motor lines at the rates of the step's start
+            tau = self._realism.actuate(tau, self._x)
+        return tau, self._tau_d[k - self._k0]
+
+    def end_step(self, x: np.ndarray) -> Observation:
+        """The second half of :meth:`step`: the plant's state x (nq + nv + 1,) one control
+        period after :meth:`begin_step` (the reduced plant's: a plant with a state of its own
+        is stepped by :meth:`step` only); returns the observation, or raises DivergenceError
+        as :meth:`step` does."""
+        self._require_reset("Simulator.end_step")
+        if not (isinstance(x, np.ndarray) and x.dtype.kind == "f" and x.shape == self._x.shape):
+            raise ParameterError("x", getattr(x, "shape", type(x).__name__),
+                                 f"a float array of shape {self._x.shape}")
+        self._x[:] = x  # (a non-finite x is the divergence _advanced names)
+        return self._advanced()
 
     @property
     def state(self) -> np.ndarray:
@@ -252,6 +274,26 @@ class Simulator:
         return self._k * self._dt
 
     # -- inside --------------------------------------------------------------------------------
+    def _advanced(self) -> Observation:
+        """Tick k + 1 after the plant's period: the divergence check, then the observation."""
+        self._k = k = self._k + 1
+        x = self._x
+        # diverged: a velocity beyond the limit or a non-finite entry, as the loop checks it
+        # (a finite sum means finite entries; the exact check only when it overflows)
+        values = x.tolist()
+        if not (max(map(abs, values[self._v_slice])) <= self._velocity_limit
+                and (math.isfinite(sum(values)) or all(map(math.isfinite, values)))):
+            self._k = -2
+            raise _loop._divergence(k * self._dt, x, self._nq, self._model.axes,
+                                    self._velocity_limit)
+        if k - self._k0 == _loop.CHUNK_TICKS:
+            self._sample(k)
+        return self._observe()
+
+    def _new_realism(self) -> Realism:
+        """The run's sensing and actuation from this reset (no end: a delay of any length)."""
+        return Realism(self._model, self._stepper, *self._options, self._dt, None)
+
     def _require_reset(self, field: str) -> None:
         if self._k == -1:
             raise ParameterError(field, "before reset()", "a call of reset(q0, v0) first")
@@ -289,6 +331,10 @@ class Simulator:
         """The observation of the current tick."""
         # one gather, four disjoint views: q, v, p (the measurement), then the state
         out = self._x[self._gather]
+        if self._realism is not None:  # odometry, delay: once per tick, as the loop
+            measured = self._realism.measured_state(self._k, self._x)
+            if measured is not None:
+                out[:self._s.start] = measured[self._gather[:self._s.start]]
         q, v, p, state = out[self._q], out[self._v], out[self._p], out[self._s]
         if self._noise_std is not None:  # the same noise on phi in p and in q, as the loop
             n_p, n_v = self._noise[self._k - self._k0]
@@ -297,20 +343,6 @@ class Simulator:
             v += n_v
         # (tuple.__new__: the NamedTuples without their Python-level constructors)
         return _new(Observation, (_new(Measurement, (p, q, v)), state, self._k * self._dt))
-
-
-def _only(option: Any, field: str, kept: str) -> Any:
-    """``option`` when every field but ``kept`` has its default, else ParameterError naming
-    the first that has not (the Simulator applies noise and saturation; the loop's other
-    sensing and actuation options are not in it)."""
-    default = type(option)()
-    for name in (f.name for f in dataclasses.fields(option) if f.name != kept):
-        value = getattr(option, name)
-        if value is not getattr(default, name) and value != getattr(default, name):
-            raise ParameterError(f"{field}.{name}", value, f"its default "
-                                 f"{getattr(default, name)!r} in the Simulator",
-                                 hint=f"it applies {field}.{kept} only; simulate() has the rest")
-    return option
 
 
 def _choose_engine(engine: str, kind: Any, model: MobileManipulator) -> str:
