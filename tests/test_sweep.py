@@ -650,6 +650,55 @@ def test_rows_do_not_depend_on_the_group_size(local_sweep, dask_pair, tmp_path):
         (local_sweep.out_dir / "rows.csv").read_bytes()
 
 
+def test_rows_do_not_depend_on_the_layout(local_sweep, tmp_path):
+    """Byte-identical rows in this process without Dask, on one worker process in tasks of two
+    pairs, and on two threads of one worker in tasks of one pair (each thread building its own
+    robots), as on the default cluster (two processes, tasks sized as the pairs run out)."""
+    import socket
+
+    from distributed import Client, LocalCluster
+
+    settings = SweepSettings.for_scenario("scenario2", uncertainty=0.3, seed=11, duration=0.3)
+    in_process = [sweep_module.run_one(settings, run, name)[0]
+                  for run in range(3) for name in SMALL["controllers"]]
+    assert json.dumps(in_process) == json.dumps(list(local_sweep.rows))
+    one = sweep("scenario2", out_dir=tmp_path / "one", workers=1, group=2, **SMALL)
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                      dashboard_address=None) as threads, \
+            Client(threads, set_as_default=False) as client:
+        two = sweep("scenario2", out_dir=tmp_path / "threads", client=client, group=1, **SMALL)
+    workers = {line.split(",")[3] for line in
+               (two.out_dir / "timings.csv").read_text().splitlines()[1:]}
+    assert workers == {f"{socket.gethostname()}:{os.getpid()}"}  # threads of this process
+    for result in (one, two):
+        assert result.failed == () and result.ran == 9
+        assert (result.out_dir / "rows.csv").read_bytes() == \
+            (local_sweep.out_dir / "rows.csv").read_bytes()
+
+
+def test_tasks_shrink_as_the_pairs_run_out_so_the_workers_finish_together():
+    from mobman_pin.sweep.runner import _groups
+
+    sizes = [len(g) for g in _groups(iter(range(200)), 200, 2, None)]
+    assert sum(sizes) == 200 and sizes == sorted(sizes, reverse=True)
+    assert sizes[0] == sweep_module.MAX_GROUP and sizes[-8:] == [1] * 8
+    assert [len(g) for g in _groups(iter(range(10)), 10, 2, 4)] == [4, 4, 2]
+
+
+def test_the_local_cluster_has_one_worker_process_per_cpu(monkeypatch):
+    asked = []
+
+    def cluster(workers):
+        asked.append(workers)
+        raise RuntimeError("not started")
+
+    monkeypatch.setattr(sweep_cluster, "_local_cluster", cluster)
+    for workers in (None, 3):
+        with pytest.raises(RuntimeError):
+            sweep_cluster._open_client(workers, None, None, 20.0)
+    assert asked == [len(os.sched_getaffinity(0)), 3]
+
+
 def test_a_huge_sweep_keeps_few_tasks_in_flight_and_stops_on_interrupt(dask_pair, tmp_path):
     """--runs 300000 used to submit 900 000 tasks before the first ran, and ignore Ctrl-C."""
     with _client(dask_pair) as watcher:

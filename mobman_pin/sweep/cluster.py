@@ -13,7 +13,7 @@ from typing import Any
 from mobman_pin.errors import ParameterError
 from mobman_pin.sweep.settings import _FILE_BYTES
 
-__all__ = ["CONNECT_TIMEOUT"]
+__all__ = ["CONNECT_TIMEOUT", "default_workers"]
 
 #: Most worker processes of the local cluster, per CPU of this machine.
 _WORKERS_PER_CPU = 4
@@ -23,6 +23,16 @@ CONNECT_TIMEOUT = 20.0
 # reaches the whole process group, and the main process alone handles it (it cancels the
 # tasks and closes the cluster), so the workers print no KeyboardInterrupt tracebacks.
 _WORKER_IGNORES_SIGINT = "import signal; signal.signal(signal.SIGINT, signal.SIG_IGN)"
+
+
+def default_workers() -> int:
+    """Worker processes of the local cluster by default: one per CPU this process may run on
+    (its affinity mask; a sweep of scenario 2 on 2 CPUs ran 1.98x as many pairs per second in
+    two processes as in one, and 1.55x in two threads of one process)."""
+    import os
+
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") \
+        else os.cpu_count() or 1
 
 
 def _security_from_file(path: str | Path | None):
@@ -110,7 +120,7 @@ def _open_client(workers: int | None, scheduler: str | None, security, connect_t
                              hint="pip install 'dask[distributed]>=2024.1'") from None
     if scheduler is not None:
         return _connect(scheduler, security, connect_timeout), None
-    cluster = _local_cluster(workers or 2)
+    cluster = _local_cluster(workers or default_workers())
     try:
         return Client(cluster, set_as_default=False), cluster
     except BaseException:

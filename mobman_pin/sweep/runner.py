@@ -99,12 +99,13 @@ class SweepInterrupted(KeyboardInterrupt):
 
 
 def group_size(pairs: int, threads: int) -> int:
-    """Pairs per Dask task for ``pairs`` pairs on ``threads`` worker threads.
+    """Pairs in the next Dask task when ``pairs`` pairs remain for ``threads`` worker threads.
 
     A task costs ~0.09 s of scheduling, comparable to a short compiled run, so pairs are
-    grouped; but each thread should get at least 4 tasks, so that the last ones balance out
-    and the progress bar moves. Hence ``pairs // (4 threads)``, between 1 and
-    :data:`MAX_GROUP`.
+    grouped; but each thread should get at least 4 more tasks, so that the progress bar moves
+    and the last ones balance out. Hence ``pairs // (4 threads)``, between 1 and
+    :data:`MAX_GROUP`, computed again for each task (guided scheduling): the tasks shrink to
+    single pairs towards the end, so the workers finish within about one pair of each other.
     """
     return max(1, min(MAX_GROUP, pairs // (4 * max(1, threads))))
 
@@ -162,7 +163,9 @@ def sweep(scenario: str, *, controllers: str | Sequence[Any] = ("pd", "gpi", "bs
             ±uncertainty of nominal, a fraction in [0, 1).
         noise_std: measurement noise standard deviation [m, rad].
         seed: the sweep's seed (integer >= 0).
-        workers: worker processes of the local cluster (default 2); not with ``scheduler``.
+        workers: worker processes of the local cluster (default: one per CPU this process
+            may run on, :func:`~mobman_pin.sweep.cluster.default_workers`); not with
+            ``scheduler``.
         scheduler: address of an existing Dask scheduler ("tls://HOST:PORT"; "tcp://" works
             but lets anyone who reaches the port run code on the cluster).
         security: a Dask configuration YAML file with the client's TLS settings for
@@ -378,12 +381,15 @@ def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...],
                        tuple(files))
 
 
-def _groups(pairs: Iterable[tuple[int, str]], size: int) -> Iterator[list[tuple[int, str]]]:
-    """Consecutive lists of ``size`` pairs (the last one shorter), lazily."""
+def _groups(pairs: Iterable[tuple[int, str]], total: int, threads: int, size: int | None
+            ) -> Iterator[list[tuple[int, str]]]:
+    """Consecutive lists of the ``total`` ``pairs``, lazily: of ``size`` pairs (the last one
+    shorter), or with ``size`` None of :func:`group_size` of the pairs that remain."""
     import itertools
 
     iterator = iter(pairs)
-    while chunk := list(itertools.islice(iterator, size)):
+    while chunk := list(itertools.islice(iterator, size or group_size(total, threads))):
+        total -= len(chunk)
         yield chunk
 
 
@@ -420,7 +426,7 @@ def _compute(out: Path, settings: SweepSettings, todo: Iterable[tuple[int, str]]
     from distributed import as_completed
 
     threads = sum(client.nthreads().values()) or 1
-    groups = _groups(todo, group or group_size(total, threads))
+    groups = _groups(todo, total, threads, group)
     token = f"{settings.scenario}-{uuid.uuid4().hex[:10]}"
     pending: dict[Any, list[tuple[int, str]]] = {}
     running = as_completed(loop=client.loop)
