@@ -18,6 +18,7 @@ compiled twins and reads the state back after a run:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -41,7 +42,8 @@ except ImportError as exc:  # pragma: no cover - the build makes it; the message
 else:
     IMPORT_ERROR = ""
 
-__all__ = ["available", "robot_dynamics", "robot_arrays", "plant", "Plant", "controller",
+__all__ = ["available", "robot_dynamics", "robot_arrays", "plant", "Plant", "PlantBatch",
+           "controller",
            "kinematic_loop", "run_chunk", "write_back", "COMPILED_CONTROLLERS"]
 
 #: The controllers with a compiled twin (matched by exact type).
@@ -301,6 +303,36 @@ def plant(robot: MobileManipulator) -> Plant:
     """The compiled plant (eq 18 by RK4) of ``robot``."""
     require()
     return Plant(robot)
+
+
+class PlantBatch:
+    """N compiled plants advanced in one call (``cpp/plant_batch.cpp``), each of its own robot
+    (all of one size: its parameters, a drawn mismatch), inputs checked against the batch;
+    row i advanced exactly as :class:`Plant` of robots[i] advances it (its Python twin)."""
+
+    def __init__(self, robots: Sequence[MobileManipulator]) -> None:
+        robots = list(robots)
+        if not robots:
+            raise ParameterError("robots", "none", "at least one robot")
+        for i, robot in enumerate(robots):
+            if (robot.nq, robot.nv) != (robots[0].nq, robots[0].nv):
+                raise ParameterError(f"robots[{i}]", f"nv = {robot.nv}",
+                                     f"robots[0]'s size, nv = {robots[0].nv}")
+        self.core = _core.PlantBatch([robot_dynamics(robot) for robot in robots])
+        self.n, self.nq, self.nv = len(robots), robots[0].nq, robots[0].nv
+
+    def advance(self, x: np.ndarray, tau: np.ndarray, tau_d: np.ndarray, active: np.ndarray,
+                substeps: int, h: float) -> None:
+        """``substeps`` RK4 steps of h [s] on every row i of x (N, nq + nv + 1) with
+        active[i] (N,) bool, in place; tau (N, nv) held, tau_d (N, 2 substeps + 1, nv) at
+        t + m h / 2."""
+        substeps, n, nv = _count("substeps", substeps, 1), self.n, self.nv
+        if not (isinstance(active, np.ndarray) and active.dtype == np.bool_
+                and active.shape == (n,)):
+            raise ParameterError("active", _shown(active), f"a bool array of shape ({n},)")
+        self.core.advance(_written("x", x, (n, self.nq + nv + 1)), _read("tau", tau, (n, nv)),
+                          _read("tau_d", tau_d, (n, 2 * substeps + 1, nv)),
+                          np.ascontiguousarray(active), substeps, _period("h", h))
 
 
 def controller(ctrl: Controller) -> _core.Controller:
