@@ -16,6 +16,7 @@ import numpy as np
 
 from mobman_pin._version import __version__
 from mobman_pin.errors import MobmanError, ParameterError
+from mobman_pin.sim.options import add_realism_options
 from mobman_pin.sim.user_controllers import add_controller_args_option
 
 __all__ = ["main", "build_parser"]
@@ -162,18 +163,15 @@ def _plant(args: argparse.Namespace):
     from mobman_pin.sim.plant import PLANT_KINDS, Mismatch, ReducedPlant, resolve_plant
 
     mismatch = Mismatch(args.mismatch, args.seed) if args.mismatch else None
-    friction = getattr(args, "friction", None)
-    if args.plant is None or args.plant in PLANT_KINDS:
-        kind = resolve_plant(args.plant)
-        if friction is not None:  # --friction: the contact plant's wheel-ground friction
-            if kind.kind != "contact":
-                raise ParameterError("friction", friction, "with --plant contact (the "
-                                     f"{kind.kind} plant has no friction)")
-            kind = dataclasses.replace(kind, friction=friction)
-        return kind if mismatch is None else dataclasses.replace(kind, mismatch=mismatch)
-    if friction is not None:
-        raise ParameterError("friction", friction, "with --plant contact")
-    return ReducedPlant(robot=args.plant, mismatch=mismatch)
+    contact = {name: value for name in ("friction", "wheel_top_speed")
+               if (value := getattr(args, name, None)) is not None}
+    kind = resolve_plant(args.plant) if args.plant is None or args.plant in PLANT_KINDS \
+        else ReducedPlant(robot=args.plant)
+    if contact and kind.kind != "contact":  # --friction, --wheel-top-speed
+        name, value = next(iter(contact.items()))
+        raise ParameterError(name, value, f"with --plant contact (the {kind.kind} plant has "
+                             f"no {name.replace('_', ' ')})")
+    return dataclasses.replace(kind, **contact, mismatch=mismatch)
 
 
 def _sensing(args: argparse.Namespace):
@@ -385,21 +383,7 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--saturate", default=None, metavar="urdf|LIMIT",
                    help="limit |tau|: urdf (the arm joints' effort limits of the robot's URDF) "
                         "or one number for every axis [N, N m]; default: no limit")
-    p.add_argument("--delay", type=int, default=0, metavar="K",
-                   help="measurement delay: the controller is given the measurement of K "
-                        "control periods ago (default 0)")
-    p.add_argument("--sensing", default="truth", choices=("truth", "odometry"),
-                   help="where the base pose comes from: truth (the plant's state, default) or "
-                        "odometry (dead reckoning from the wheel encoders: drifts on the "
-                        "contact plant when the wheels slip)")
-    p.add_argument("--actuator-lag", type=float, default=0.0, metavar="SECONDS",
-                   help="time constant of a first-order lag between the controller's tau and "
-                        "the motors' torque [s] (default 0: none)")
-    p.add_argument("--motor-limits", default=None, metavar="urdf|FILE",
-                   help="each motor's torque-speed line (stall torque, top speed): urdf (the "
-                        "joints' URDF effort and velocity limits) or a TOML file of [torque] "
-                        "and [speed] tables by joint name, `wheels` for every wheel motor (a "
-                        "motor not named keeps its URDF limits); default: ideal torque sources")
+    add_realism_options(p)
     p.add_argument("--null-space-gain", type=float, default=0.0, metavar="K0",
                    help="Cartesian scenarios (demo: its scenario 3): k0 of the kinematic "
                         "loop's null-space joint centring (mobman_pin.sim.kinematic_loop) "

@@ -25,7 +25,8 @@ from typing import Any, Union
 
 from mobman_pin.errors import ParameterError
 
-__all__ = ["Sensing", "Actuation", "Integration", "MotorLimits", "ENGINES", "BASE_SENSING"]
+__all__ = ["Sensing", "Actuation", "Integration", "MotorLimits", "ENGINES", "BASE_SENSING",
+           "add_realism_options"]
 
 #: The engine choices (see :mod:`mobman_pin.sim.loop`).
 ENGINES = ("auto", "compiled", "python")
@@ -226,3 +227,31 @@ class Integration:
     engine: str = "auto"
     record_period: float = 0.01
     velocity_limit: float = 100.0
+
+
+def add_realism_options(parser: Any) -> None:
+    """The realism flags of a command line (``mobman run``, ``compare``, ``demo``, ``sweep``),
+    defined once: ``--delay K``, ``--sensing truth|odometry`` (:class:`Sensing`),
+    ``--actuator-lag SECONDS``, ``--motor-limits urdf|FILE`` (:class:`Actuation`) and
+    ``--wheel-top-speed RAD/S`` (the contact plant's wheel motors,
+    :class:`~mobman_pin.sim.contact.ContactPlant`)."""
+    parser.add_argument("--delay", type=int, default=0, metavar="K",
+                        help="measurement delay: the controller is given the measurement of K "
+                             "control periods ago (default 0)")
+    parser.add_argument("--sensing", default="truth", choices=BASE_SENSING,
+                        help="where the base pose comes from: truth (the plant's state, "
+                             "default) or odometry (dead reckoning from the wheel encoders: "
+                             "drifts on the contact plant when the wheels slip)")
+    parser.add_argument("--actuator-lag", type=float, default=0.0, metavar="SECONDS",
+                        help="time constant of a first-order lag between the controller's tau "
+                             "and the motors' torque [s] (default 0: none)")
+    parser.add_argument("--motor-limits", default=None, metavar="urdf|FILE",
+                        help="each motor's torque-speed line (stall torque, top speed): urdf "
+                             "(the joints' URDF effort and velocity limits) or a TOML file of "
+                             "[torque] and [speed] tables by joint name, `wheels` for every "
+                             "wheel motor (a motor not named keeps its URDF limits); default: "
+                             "ideal torque sources")
+    parser.add_argument("--wheel-top-speed", type=float, default=None, metavar="RAD/S",
+                        help="with --plant contact: the wheel motors' top speed, their torque "
+                             "falling linearly to zero at it [rad/s] (default: ideal torque "
+                             "sources)")

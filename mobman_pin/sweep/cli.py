@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from mobman_pin.sim.options import add_realism_options
 from mobman_pin.sim.user_controllers import add_controller_args_option
 from mobman_pin.sweep.cluster import CONNECT_TIMEOUT
 from mobman_pin.sweep.fingerprint import code_fingerprint
@@ -67,6 +68,7 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--friction", type=float, default=None, metavar="MU",
                    help="with --plant contact: the nominal wheel-ground friction (default 0.8; "
                         "each run draws within ±uncertainty)")
+    add_realism_options(p)
     p.add_argument("--out", required=True, help="the sweep's folder (resumable)")
     p.add_argument("--no-plot", action="store_true", help="write no figure")
 
@@ -87,10 +89,12 @@ def command(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.update(1)
 
-    if args.friction is not None and args.plant != "contact":
-        print(f"mobman: friction = {args.friction!r} is not allowed: expected with --plant "
-              "contact (the reduced plant has no friction)", file=sys.stderr)
-        return 2
+    for name in ("friction", "wheel_top_speed"):
+        if getattr(args, name) is not None and args.plant != "contact":
+            print(f"mobman: {name} = {getattr(args, name)!r} is not allowed: expected with "
+                  f"--plant contact (the reduced plant has no {name.replace('_', ' ')})",
+                  file=sys.stderr)
+            return 2
     friction = None if args.plant == "reduced" else (
         0.8 if args.friction is None else args.friction)
     try:
@@ -102,8 +106,9 @@ def command(args: argparse.Namespace) -> int:
                        disturbance_scale=args.disturbance_scale, engine=args.engine,
                        weights=args.weights, robot=args.robot, plots=not args.no_plot,
                        controller_args=args.controller_args, friction=friction,
-                       on_start=start,
-                       on_row=row_done)
+                       delay=args.delay, sensing=args.sensing, actuator_lag=args.actuator_lag,
+                       motor_limits=args.motor_limits, wheel_top_speed=args.wheel_top_speed,
+                       on_start=start, on_row=row_done)
     except SweepInterrupted as exc:
         if bar is not None:
             bar.close()

@@ -4,8 +4,10 @@ draws: always these keys in this order) and its timing (wall time, worker, code)
 
 from __future__ import annotations
 
+import functools
 import os
 import socket
+import threading
 import time
 from typing import Any
 
@@ -50,46 +52,73 @@ def run_friction(settings: SweepSettings, run: int) -> float:
     return float(settings.friction * rng.uniform(1.0 - u, 1.0 + u))
 
 
+def _nominal(params: str):
+    from mobman_pin.robot.registry import load_robot
+
+    return load_robot(params)
+
+
+def _drawn(settings: SweepSettings, run: int, plant: Any):
+    """The simulated robot of run ``run`` whose drawn plant is ``plant`` (RunDraw.plant)."""
+    from mobman_pin.robot.registry import load_robot
+    from mobman_pin.scenarios.carry_over import scale_masses
+
+    if settings.robot is None:
+        return load_robot(plant)
+    return scale_masses(sweep_robot(settings), np.array(plant),
+                        f"{settings.uncertainty:g}@run{run}")
+
+
+class _Models(threading.local):
+    """The robots a worker thread has built (each thread its own: a MobileManipulator's
+    scratch data is never shared): the paper's nominal model by parameter-set name, built once
+    (another robot's is :func:`~mobman_pin.sweep.draws.sweep_robot`'s, by model digest); and
+    the last run's drawn plant, which every controller of the run shares (a task's pairs are
+    consecutive, run by run)."""
+
+    def __init__(self) -> None:
+        self.nominal = functools.lru_cache(maxsize=2)(_nominal)
+        self.drawn = functools.lru_cache(maxsize=1)(_drawn)
+
+
+_MODELS = _Models()
+
+
 def _simulate(settings: SweepSettings, draw: RunDraw, controller: str,
               weights_file: str | None, user: Any = None):
     """The run's Result (or raises DivergenceError): run_scenario with the drawn plant,
     disturbance and noise seed, on the settings' engine; ``user`` (a
     :class:`~mobman_pin.sim.user_controllers.UserController`) builds a fresh instance on the
     nominal model."""
-    from mobman_pin.scenarios.carry_over import scale_masses
     from mobman_pin.scenarios.disturbances import NoDisturbance
-    from mobman_pin.sim.options import Integration, Sensing
+    from mobman_pin.sim.options import Actuation, Integration, Sensing
     from mobman_pin.sim.run import run_scenario
 
-    if settings.robot is None:
-        models: dict[str, Any] = {"robot": settings.params, "plant": draw.plant}
-    else:
-        robot = sweep_robot(settings)
-        models = {"robot": robot, "plant": scale_masses(
-            robot, np.array(draw.plant), f"{settings.uncertainty:g}@run{draw.run}")}
+    models: dict[str, Any] = {
+        "robot": (_MODELS.nominal(settings.params) if settings.robot is None
+                  else sweep_robot(settings)),
+        "plant": _MODELS.drawn(settings, draw.run, draw.plant)}
     if settings.friction is not None:  # the drawn robot on the MuJoCo contact plant
         from mobman_pin.sim.contact import ContactPlant
 
         models["plant"] = ContactPlant(robot=models["plant"],
-                                       friction=run_friction(settings, draw.run))
-    if user is not None:
-        from mobman_pin.robot.registry import load_robot
-        from mobman_pin.sim.user_controllers import guarded
+                                       friction=run_friction(settings, draw.run),
+                                       wheel_top_speed=settings.wheel_top_speed)
+    options = {"sensing": Sensing(noise_std=settings.noise_std, delay=settings.delay,
+                                  base=settings.sensing),
+               "actuation": Actuation(lag=settings.actuator_lag,
+                                      motor_limits=settings.motor_limits),
+               "integration": Integration(dt=settings.dt, engine=settings.engine),
+               "seed": draw.noise_seed, "duration": settings.duration, "progress": False,
+               "disturbance": draw.disturbance or NoDisturbance(len(axes(settings)))}
+    if user is None:
+        return run_scenario(settings.scenario, controller=controller, **models, **options,
+                            gains=_gains(settings, controller, weights_file) or None)
+    from mobman_pin.sim.user_controllers import guarded
 
-        nominal = load_robot(settings.params) if settings.robot is None else models["robot"]
-        with guarded(user):
-            return run_scenario(settings.scenario, controller=user.build(nominal), **models,
-                                seed=draw.noise_seed, duration=settings.duration,
-                                disturbance=draw.disturbance or NoDisturbance(
-                                    len(axes(settings))), progress=False,
-                                sensing=Sensing(noise_std=settings.noise_std),
-                                integration=Integration(dt=settings.dt, engine=settings.engine))
-    return run_scenario(settings.scenario, controller=controller, **models,
-                        seed=draw.noise_seed, duration=settings.duration,
-                        disturbance=draw.disturbance or NoDisturbance(len(axes(settings))),
-                        progress=False, gains=_gains(settings, controller, weights_file) or None,
-                        sensing=Sensing(noise_std=settings.noise_std),
-                        integration=Integration(dt=settings.dt, engine=settings.engine))
+    with guarded(user):
+        return run_scenario(settings.scenario, controller=user.build(models["robot"]),
+                            **models, **options)
 
 
 def _row_head(settings: SweepSettings, run: int, controller: str, draw: RunDraw,

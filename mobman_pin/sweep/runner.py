@@ -142,7 +142,9 @@ def sweep(scenario: str, *, controllers: str | Sequence[Any] = ("pd", "gpi", "bs
           disturbance_scale: float = 1.0, engine: str = "auto",
           weights: str | Path | None = None, robot: str | Path | None = None,
           controller_args: str | Path | Mapping[str, Mapping[str, Any]] | None = None,
-          friction: float | None = None,
+          friction: float | None = None, delay: int = 0, sensing: str = "truth",
+          actuator_lag: float = 0.0, motor_limits: Any = None,
+          wheel_top_speed: float | None = None,
           retries: int = 2, group: int | None = None, plots: bool = True,
           on_row: Callable[[dict[str, Any], dict[str, Any]], None] | None = None,
           on_start: Callable[[int], None] | None = None, client: Any = None) -> SweepResult:
@@ -187,9 +189,17 @@ def sweep(scenario: str, *, controllers: str | Sequence[Any] = ("pd", "gpi", "bs
         friction: None (the reduced plant), or run on the MuJoCo contact plant
             (:mod:`mobman_pin.sim.contact`) with this nominal wheel-ground friction, each run
             drawing its own within ±uncertainty; part of the settings.
+        delay, sensing: the measurement delay [control periods] and where the base pose comes
+            from (truth, odometry), as :class:`~mobman_pin.sim.options.Sensing` has them.
+        actuator_lag, motor_limits: the torque's first-order lag [s] and the motors'
+            torque-speed lines (None, urdf, a MotorLimits or a TOML file, read here), as
+            :class:`~mobman_pin.sim.options.Actuation` has them.
+        wheel_top_speed: with ``friction``, the contact plant's wheel motors' top speed
+            [rad/s]. These five are part of the settings when set (sweep.json, the digest).
         retries: how often Dask retries a task that raised (worker deaths are handled by the
             scheduler, see :mod:`mobman_pin.sweep`).
-        group: pairs per Dask task (default: :func:`group_size`).
+        group: pairs per Dask task (default: :func:`group_size` of the pairs left, task by
+            task).
         plots: write errors.png.
         on_row: called in this process with (row, timing) after each row is written.
         on_start: called with the number of pairs to compute, before the first is submitted.
@@ -209,7 +219,8 @@ def sweep(scenario: str, *, controllers: str | Sequence[Any] = ("pd", "gpi", "bs
         scenario, seed=seed, uncertainty=uncertainty, noise_std=noise_std, duration=duration,
         dt=dt, disturbance_scale=disturbance_scale, engine=engine,
         weights=None if weights_file is None else file_sha256(weights_file), robot=robot,
-        friction=friction)
+        friction=friction, delay=delay, sensing=sensing, actuator_lag=actuator_lag,
+        motor_limits=motor_limits, wheel_top_speed=wheel_top_speed)
     names, users = _resolve_controllers(controllers, controller_args, settings)
     if weights_file is not None and "bspline" in names:
         from mobman_pin.controllers import BSplineNetwork
@@ -320,7 +331,7 @@ def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...],
     previous = _load_folder(out)
     if previous is not None and previous.settings != settings:
         diff = [f"{k}: {getattr(previous.settings, k)!r} there, {getattr(settings, k)!r} asked"
-                for k in settings.to_dict()
+                for k in (f.name for f in dataclasses.fields(settings))
                 if getattr(previous.settings, k) != getattr(settings, k)]
         raise ParameterError("out_dir", str(out), "an empty folder or one holding the same "
                              "sweep", hint="; ".join(diff))

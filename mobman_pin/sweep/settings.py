@@ -78,6 +78,16 @@ class SweepSettings:
         friction: None (the reduced plant, eq 18) or the MuJoCo contact plant's nominal
             wheel-ground friction; each run draws its own within ±uncertainty
             (:func:`~mobman_pin.sweep.rows.run_friction`).
+        delay, sensing: the measurement delay [control periods] and where the base pose comes
+            from (truth, odometry): :class:`~mobman_pin.sim.options.Sensing`'s delay and base.
+        actuator_lag, motor_limits: the first-order lag of the torque [s] and the motors'
+            torque-speed lines (None, or a :class:`~mobman_pin.sim.options.MotorLimits`):
+            :class:`~mobman_pin.sim.options.Actuation`'s lag and motor_limits.
+        wheel_top_speed: with friction, the contact plant's wheel motors' top speed [rad/s]
+            (:class:`~mobman_pin.sim.contact.ContactPlant`); None: ideal torque sources.
+
+    Every field from robot on is left out of :meth:`to_dict` at its default, so that a sweep
+    without it keeps the digest it had before the field existed.
     """
 
     scenario: str
@@ -93,6 +103,11 @@ class SweepSettings:
     robot: str | None = None
     robot_digest: str | None = None
     friction: float | None = None
+    delay: int = 0
+    sensing: str = "truth"
+    actuator_lag: float = 0.0
+    motor_limits: Any = None
+    wheel_top_speed: float | None = None
 
     def __post_init__(self) -> None:
         from mobman_pin.scenarios.paper import get_scenario
@@ -123,6 +138,34 @@ class SweepSettings:
                 raise ParameterError("friction", self.friction, "None (the reduced plant) or "
                                      "a finite number >= 0: the contact plant's nominal friction")
             object.__setattr__(self, "friction", float(self.friction))
+        self._check_realism()
+
+    def _check_realism(self) -> None:
+        """The closed loop's realism options, checked by their own classes (and with the
+        engine and the run's length as the loop checks them); wheel_top_speed with friction."""
+        from mobman_pin.sim.options import Actuation, MotorLimits, Sensing
+        from mobman_pin.sim.realism import realism_engine, realism_pieces
+
+        if self.motor_limits is not None and not isinstance(self.motor_limits, MotorLimits):
+            raise ParameterError("motor_limits", self.motor_limits, "None or a MotorLimits "
+                                 "(for_scenario and sweep() also take urdf or a TOML file)")
+        sensing = Sensing(delay=self.delay, base=self.sensing)
+        actuation = Actuation(lag=self.actuator_lag, motor_limits=self.motor_limits)
+        object.__setattr__(self, "actuator_lag", float(self.actuator_lag))
+        pieces = realism_pieces(sensing, actuation)
+        if pieces:  # refuses engine="compiled", and a delay as long as the run
+            realism_engine(self.engine, self.engine, False, pieces, self.delay,
+                           int(round(self.duration / self.dt)))
+        if self.wheel_top_speed is not None:
+            top = self.wheel_top_speed
+            if isinstance(top, bool) or not isinstance(top, (int, float)) \
+                    or not (math.isfinite(top) and top > 0):
+                raise ParameterError("wheel_top_speed", top, "None or a finite number > 0 "
+                                     "[rad/s]")
+            if self.friction is None:
+                raise ParameterError("wheel_top_speed", top, "None on the reduced plant (the "
+                                     "contact plant's wheel motors: with friction)")
+            object.__setattr__(self, "wheel_top_speed", float(top))
 
     def _check_robot(self) -> None:
         """params names the paper's robot, or robot and robot_digest another one."""
@@ -150,14 +193,18 @@ class SweepSettings:
                      noise_std: float = 0.0, duration: float | None = None, dt: float = 1e-3,
                      disturbance_scale: float = 1.0, engine: str = "auto",
                      weights: str | None = None, robot: str | Path | None = None,
-                     friction: float | None = None) -> SweepSettings:
+                     friction: float | None = None, delay: int = 0, sensing: str = "truth",
+                     actuator_lag: float = 0.0, motor_limits: Any = None,
+                     wheel_top_speed: float | None = None) -> SweepSettings:
         """Settings for ``scenario``; ``duration=None`` is the scenario's own length [s].
         ``robot``: None or table2/table3 (the paper's robot of the scenario's parameter set or
         of the one named), or another robot of the registry or a .toml/.urdf file (loaded
-        here, for its digest)."""
+        here, for its digest). ``motor_limits``: as ``Actuation`` takes it (None, urdf, a
+        MotorLimits or a TOML file, read here: the settings hold its tables)."""
         from mobman_pin.robot.registry import load_robot
         from mobman_pin.scenarios.carry_over import PAPER_ROBOTS
         from mobman_pin.scenarios.paper import get_scenario
+        from mobman_pin.sim.options import Actuation
 
         spec = get_scenario(scenario)
         params, robot_name, robot_digest = spec.params, None, None
@@ -171,7 +218,9 @@ class SweepSettings:
                    duration=spec.duration if duration is None else duration, dt=dt,
                    disturbance_scale=disturbance_scale, params=params, engine=engine,
                    weights=weights, robot=robot_name, robot_digest=robot_digest,
-                   friction=friction)
+                   friction=friction, delay=delay, sensing=sensing, actuator_lag=actuator_lag,
+                   motor_limits=Actuation(motor_limits=motor_limits).motor_limits,
+                   wheel_top_speed=wheel_top_speed)
 
     @property
     def label(self) -> str:
@@ -186,26 +235,46 @@ class SweepSettings:
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def to_dict(self) -> dict[str, Any]:
-        """The settings as a JSON-ready dict (without robot and robot_digest on the paper's
-        robot, nor friction on the reduced plant, so that older sweeps keep their digest)."""
-        data = dataclasses.asdict(self)
-        if self.robot is None:
-            del data["robot"], data["robot_digest"]
-        if self.friction is None:
-            del data["friction"]
+        """The settings as a JSON-ready dict (each optional field only when it is not at its
+        default, so that older sweeps keep their digest; motor limits as their two tables,
+        an infinite limit as None)."""
+        data = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+                if f.name not in _OPTIONAL_FIELDS or getattr(self, f.name) != f.default}
+        if self.motor_limits is not None:
+            data["motor_limits"] = {table: {name: None if math.isinf(value) else value
+                                            for name, value in getattr(self.motor_limits, table)}
+                                    for table in ("torque", "speed")}
         return data
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> SweepSettings:
         """Settings from :meth:`to_dict` (validated again)."""
-        names = [f.name for f in dataclasses.fields(cls)]
-        missing = [n for n in names if n not in data and n not in _ROBOT_FIELDS]
+        fields = dataclasses.fields(cls)
+        missing = [f.name for f in fields if f.name not in data and f.name not in _OPTIONAL_FIELDS]
         if missing:
             raise ParameterError(missing[0], None, "a value", hint="the key is missing")
-        return cls(**{n: data.get(n) for n in names})
+        values = {f.name: data.get(f.name, f.default) for f in fields}
+        values["motor_limits"] = _motor_limits(values["motor_limits"])
+        return cls(**values)
 
 
-_ROBOT_FIELDS = ("robot", "robot_digest", "friction")  # (optional in sweep.json)
+#: The fields of sweep.json that older sweeps do not have (left out at their defaults).
+_OPTIONAL_FIELDS = ("robot", "robot_digest", "friction", "delay", "sensing", "actuator_lag",
+                    "motor_limits", "wheel_top_speed")
+
+
+def _motor_limits(data: Any) -> Any:
+    """A MotorLimits from sweep.json's tables (None: an infinite limit), or None."""
+    from mobman_pin.sim.options import MotorLimits
+
+    if data is None:
+        return None
+    tables = data.items() if isinstance(data, dict) and set(data) == {"torque", "speed"} else ()
+    if not tables or not all(isinstance(table, dict) for _, table in tables):
+        raise ParameterError("motor_limits", data, "None or tables torque and speed of joint "
+                             "name to a number")
+    return MotorLimits(**{key: {name: math.inf if value is None else value
+                                for name, value in table.items()} for key, table in tables})
 
 
 def _is_hex(value: object, length: int) -> bool:
