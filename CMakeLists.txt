@@ -64,6 +64,20 @@ target_include_directories(_core PRIVATE ${PINOCCHIO_INCLUDE_DIRS})
 target_compile_definitions(_core PRIVATE ${PINOCCHIO_DEFINITIONS})
 target_link_libraries(_core PRIVATE Eigen3::Eigen Boost::headers)
 target_compile_options(_core PRIVATE -O3)
+# A file that instantiates Pinocchio's algorithms takes up to ~1.7 GB to compile, and Ninja runs
+# cores + 1 or + 2 jobs by default (3 on 2 cores): at most one compile per core, and per 1.8 GB
+# of the memory free when configuring (Ninja only; other generators keep their own -j)
+cmake_host_system_information(RESULT MOBMAN_CORES QUERY NUMBER_OF_LOGICAL_CORES)
+cmake_host_system_information(RESULT MOBMAN_FREE_MB QUERY AVAILABLE_PHYSICAL_MEMORY)
+math(EXPR MOBMAN_JOBS "${MOBMAN_FREE_MB} / 1800")
+if(MOBMAN_JOBS GREATER MOBMAN_CORES)
+  set(MOBMAN_JOBS ${MOBMAN_CORES})
+endif()
+if(MOBMAN_JOBS LESS 1)
+  set(MOBMAN_JOBS 1)
+endif()
+set_property(GLOBAL APPEND PROPERTY JOB_POOLS mobman_compile=${MOBMAN_JOBS})
+set_property(TARGET _core PROPERTY JOB_POOL_COMPILE mobman_compile)
 # The checked build of the boundary tests (scripts/sanitizer_check.sh, issue 19): AddressSanitizer
 # and UndefinedBehaviorSanitizer, any finding fatal, in a build folder of its own (never the
 # installed core).
