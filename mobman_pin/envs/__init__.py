@@ -9,8 +9,11 @@ Importing this package registers them with Gymnasium::
 
 ``gymnasium.make("mobman_pin.envs:mobman/Tracking-v0", ...)`` imports it for you (Gymnasium's
 ``module:id`` form). N environments in one: ``gymnasium.make_vec("mobman/Tracking-v0",
-num_envs=N, vectorization_mode="sync", ...)`` (a :class:`gymnasium.vector.SyncVectorEnv`: the N
-simulators stepped one after the other, each on its own compiled plant; no batched step yet).
+num_envs=N, ...)`` (``vectorization_mode="vector_entry_point"``, Gymnasium's default here) gives
+a :class:`~mobman_pin.envs.vector.TrackingVectorEnv`: the N environments' plants stepped in one
+call of the batched compiled plant each control period, its returns those of N single
+environments; ``vectorization_mode="sync"`` gives Gymnasium's
+:class:`gymnasium.vector.SyncVectorEnv` (the N simulators stepped one after the other).
 
 The package also declares a ``gymnasium.envs`` entry point (``pyproject.toml``), which
 Gymnasium 0.26-0.29 loaded on ``import gymnasium``; Gymnasium 1.x dropped that plugin
@@ -29,8 +32,9 @@ except ImportError as _error:  # pragma: no cover - exercised without the extra 
                       "(or pip install 'gymnasium>=1.0')") from _error
 
 from mobman_pin.envs.tracking import TrackingEnv
+from mobman_pin.envs.vector import TrackingVectorEnv
 
-__all__ = ["TrackingEnv", "TRACKING_ID", "register_envs"]
+__all__ = ["TrackingEnv", "TrackingVectorEnv", "TRACKING_ID", "register_envs"]
 
 #: The id of :class:`~mobman_pin.envs.tracking.TrackingEnv` in Gymnasium's registry.
 TRACKING_ID = "mobman/Tracking-v0"
@@ -40,7 +44,8 @@ def register_envs() -> None:
     """Register the package's environments with Gymnasium (once; the import does it; also the
     target of the ``gymnasium.envs`` entry point)."""
     if TRACKING_ID not in _gymnasium.registry:
-        _gymnasium.register(id=TRACKING_ID, entry_point="mobman_pin.envs.tracking:TrackingEnv")
+        _gymnasium.register(id=TRACKING_ID, entry_point="mobman_pin.envs.tracking:TrackingEnv",
+                            vector_entry_point="mobman_pin.envs.vector:TrackingVectorEnv")
 
 
 register_envs()

@@ -41,7 +41,8 @@ applied (clipped) input. A divergence (the plant's state non-finite or a velocit
 its time), ``info["divergence"]`` the error's message, ``info["diverged_at"]`` [s] and
 ``info["diverged_axis"]`` when and where. The episode is truncated (``truncated=True``) at
 the scenario's end (``duration``, default the scenario's); a step after either end raises
-ParameterError (reset first; the vector environments reset by themselves).
+ParameterError (reset first; the vector environments reset by themselves: N of these in one,
+their plants stepped in one call, is :class:`~mobman_pin.envs.vector.TrackingVectorEnv`).
 
 ``reset(seed=...)``: one seed, one episode (the measurement noise and the initial
 perturbation ``init_noise`` are drawn from the environment's generator); ``options`` may give
@@ -178,6 +179,8 @@ class TrackingEnv(gym.Env):
         self._now: Observation | None = None
         self._ref: ReferenceSample | None = None
         self._obs = np.zeros(4 * nv)
+        self._act = self._tau = np.zeros(nv)  # the step's action and last tau
+        self._reward = 0.0  # the step's reward so far
 
     # -- what it is ----------------------------------------------------------------------
     @property
@@ -189,6 +192,11 @@ class TrackingEnv(gym.Env):
     def step_period(self) -> float:
         """Simulated time of one :meth:`step`: ``frame_skip`` control periods [s]."""
         return self._dt * self._frame_skip
+
+    @property
+    def frame_skip(self) -> int:
+        """Control periods per :meth:`step` (the action held, or the gains kept, over them)."""
+        return self._frame_skip
 
     @property
     def max_steps(self) -> int:
@@ -229,35 +237,60 @@ class TrackingEnv(gym.Env):
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Hold the action for ``frame_skip`` control periods; returns (observation, reward,
         terminated, truncated, info)."""
+        self._begin(action)
+        for _ in range(self._frame_skip):
+            try:
+                now = self._sim.step(self._command())
+            except DivergenceError as error:
+                return self._diverged(error)
+            self._period(now)
+        return self._end()
+
+    # -- one step in phases (step() above; the batched TrackingVectorEnv steps the plant
+    # between _command and _period for all its environments at once) ------------------------
+    def _begin(self, action: Any) -> None:
+        """Start a step: the action checked and clipped to the box, the reward at zero."""
         if self._k < 0:
             raise ParameterError("TrackingEnv.step", "before reset()" if self._k == -1
                                  else "after the episode ended", "a call of reset() first")
-        act = self._checked_action(action)
-        nv, dt = self._nv, self._dt
-        reward = 0.0
-        tau = act
-        for _ in range(self._frame_skip):
-            if self._controller is not None:  # eq 41 with the chosen gains
-                self._controller.kp, self._controller.kd = act[:nv], act[nv:]
-                measurement = self._now.measurement
-                tau = self._controller.compute(self._now.time, measurement, self._ref).tau
-                tau = np.minimum(np.maximum(tau, -self._tau_max), self._tau_max)
-            try:
-                now = self._sim.step(tau)
-            except DivergenceError as error:
-                self._k = -2
-                return (self._obs.copy(), reward - self._penalty, True, False,
-                        {**self._info(), "divergence": str(error), "diverged_at": error.time,
-                         "diverged_axis": error.axis})
-            self._now, self._ref = now, self._reference_at(now.time, now)
-            e = now.state[self._p_true] - self._ref.p
-            reward -= (float(self._weights @ (e * e)) + self._effort * float(tau @ tau)) * dt
+        self._act = self._tau = self._checked_action(action)
+        self._reward = 0.0
+
+    def _command(self) -> np.ndarray:
+        """tau (nv,) [N, N m] of the next control period: the action, or eq 41 with the
+        action's gains from the current measurement, clipped to tau_max."""
+        if self._controller is not None:
+            nv = self._nv
+            self._controller.kp, self._controller.kd = self._act[:nv], self._act[nv:]
+            tau = self._controller.compute(self._now.time, self._now.measurement, self._ref).tau
+            self._tau = np.minimum(np.maximum(tau, -self._tau_max), self._tau_max)
+        return self._tau
+
+    def _period(self, now: Observation) -> None:
+        """The control period ended at ``now``: the reference there, the period's reward."""
+        self._now, self._ref = now, self._reference_at(now.time, now)
+        e = now.state[self._p_true] - self._ref.p
+        tau = self._tau
+        self._reward -= (float(self._weights @ (e * e))
+                         + self._effort * float(tau @ tau)) * self._dt
+
+    def _diverged(self, error: DivergenceError
+                  ) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """The step's return when the plant diverged in it: the episode terminated."""
+        self._k = -2
+        return (self._obs.copy(), self._reward - self._penalty, True, False,
+                {**self._info(), "divergence": str(error), "diverged_at": error.time,
+                 "diverged_axis": error.axis})
+
+    def _end(self) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """The step's return after its control periods (truncated at the scenario's end)."""
         self._k += 1
         truncated = self._k >= self._n_steps
         if truncated:
             self._k = -2
         self._obs = self._observation()
-        return self._obs.copy(), reward, False, truncated, {**self._info(), "tau": tau.copy()}
+        return self._obs.copy(), self._reward, False, truncated, {**self._info(),
+                                                                   "tau": self._tau.copy()}
 
     # -- inside -----------------------------------------------------------------------------
     def _reference_at(self, t: float, now: Observation) -> ReferenceSample:

@@ -183,6 +183,11 @@ class Simulator:
         return self._dt
 
     @property
+    def substeps(self) -> int:
+        """RK4 sub-steps of the plant per control period."""
+        return self._substeps
+
+    @property
     def engine(self) -> str:
         """``"hybrid"`` (the compiled plant stepped from Python) or ``"python"`` (numpy)."""
         return self._engine
