@@ -39,7 +39,9 @@ if [ "$#" -eq 0 ]; then
         "tests/test_engines.py::test_pieces_agree_with_their_python_twins" \
         "tests/test_engines.py::test_plant_step_agrees_with_rk4_in_numpy" \
         "tests/test_engines.py::test_state_written_back" \
-        "tests/test_engines.py::test_divergence_is_the_same_error"
+        "tests/test_engines.py::test_divergence_is_the_same_error" \
+        "tests/test_vector_env.py::test_the_batched_plant_is_n_single_plants" \
+        "tests/test_vector_env.py::test_the_batch_boundary_refuses_on_both_sides"
 fi
 # libstdc++ too: Python does not link it, and ASan's __cxa_throw interceptor needs the real one
 # loaded first (else any C++ exception, e.g. Pinocchio's Python iterators, aborts the run)
