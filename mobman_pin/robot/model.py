@@ -55,6 +55,8 @@ _NDARRAY, _F64 = np.ndarray, np.dtype(np.float64)
 _LWA, _crba, _rnea, _frame_jacobian = (pin.LOCAL_WORLD_ALIGNED, pin.crba, pin.rnea,
                                        pin.computeFrameJacobian)
 _dposv = lapack.dposv
+#: Largest S0^T kron S0^T (entries) that D_bar is computed with (see MobileManipulator.__init__)
+_KRON_MAX = 5000
 
 
 @dataclasses.dataclass(frozen=True)
@@ -131,9 +133,11 @@ class MobileManipulator:
             l_p=self._l_p, r=r, c=c)
         self._S = projection.constant  # S_full without its phi-dependent entries
         self._S0, self._S0T = projection.at_zero, projection.at_zero_T  # S at phi = 0
-        # D_bar = S0^T D S0 as one product on D's entries: vec(A D B) = (A kron B^T) vec(D)
-        # row-major, with A = S0^T, B = S0 (see _mass_and_bias)
-        self._S0_kron = np.kron(self._S0T, self._S0T)
+        # D_bar = S0^T D S0 as one product on D's entries, vec(A D B) = (A kron B^T) vec(D)
+        # row-major with A = S0^T, B = S0, while that matrix is small (the paper's robot: 25 x
+        # 100); two products for larger robots (TIAGo's would be 100 x 169: 2x slower)
+        self._S0_kron = (np.kron(self._S0T, self._S0T) if self._S0T.size ** 2 <= _KRON_MAX
+                         else None)
         self._E = np.zeros((model.nv, self.nv))  # E_full without its phi-dependent entries
         self._E[self._base_v[2], 1] = 1.0
         self._E[self._arm_v, range(2, self.nv)] = 1.0
@@ -490,8 +494,13 @@ class MobileManipulator:
         (q,) = self._check(q)
         qp = self._qp_origin
         qp[self._arm_q] = q[3:]  # the base at the origin: see _mass_and_bias
-        M = pin.crba(self.model, self.data, qp)
-        return self._S0_kron.dot(M.ravel()).reshape(self._shape_D)
+        return self._reduced(pin.crba(self.model, self.data, qp))
+
+    def _reduced(self, M: np.ndarray) -> np.ndarray:
+        """D_bar = S0^T M S0 (nv, nv) from Pinocchio's D at the base origin (model.nv,)^2."""
+        if self._S0_kron is not None:
+            return self._S0_kron.dot(M.ravel()).reshape(self._shape_D)
+        return self._S0T.dot(M).dot(self._S0)
 
     def reduced_mass_and_bias(self, q: np.ndarray, v: np.ndarray
                               ) -> tuple[np.ndarray, np.ndarray]:
@@ -521,8 +530,7 @@ class MobileManipulator:
         # ndarray.dot: half the cost of @ on arrays this small
         model, data = self.model, self.data
         bias = self._S0T.dot(_rnea(model, data, qp, self._S0.dot(v), S_dot_v))
-        M = _crba(model, data, qp)  # full and symmetric: ravel is D's entries
-        return self._S0_kron.dot(M.ravel()).reshape(self._shape_D), bias
+        return self._reduced(_crba(model, data, qp)), bias  # CRBA's D: full and symmetric
 
     def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                          tau_d: np.ndarray | None = None) -> np.ndarray:
