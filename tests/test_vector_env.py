@@ -6,8 +6,8 @@ for bit, each row its own robot and disturbance table, rows not active untouched
 refuses wrong shapes on both sides. :class:`TrackingVectorEnv` equals Gymnasium's own
 ``SyncVectorEnv`` of N :class:`TrackingEnv` (observations, rewards, ends and infos, 1e-12) over
 episodes with autoresets (next step and same step), per-environment seeds, one environment
-diverging, ``frame_skip``, the gains action, another robot; its plant steps in one call per
-control period.
+diverging, ``frame_skip``, the gains action, another robot, a drawn plant per environment; its
+plant steps in one call per control period.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import pytest
 from gymnasium.vector import AutoresetMode
 
 import mobman_pin as mm
-from mobman_pin.envs import TRACKING_ID
+from mobman_pin.envs import TRACKING_ID, TrackingEnv
 from mobman_pin.envs.vector import TrackingVectorEnv
 from mobman_pin.errors import ParameterError
 from mobman_pin.sim import compiled
@@ -142,6 +142,24 @@ def test_the_vector_env_is_n_single_envs(mode, kwargs, steps, diverges, monkeypa
     frames = kwargs.get("frame_skip", 1)
     assert len(calls) == (steps * frames if batched.batched else 0)  # one call a period
     batched.close(), sync.close()
+
+
+def test_each_environment_its_own_plant():
+    """Domain randomisation: a drawn plant per environment, in the batch as in N single envs."""
+    plants = [mm.Mismatch(0.3, seed=i) for i in range(3)]
+    batched = TrackingVectorEnv(3, overrides=[{"plant": p} for p in plants], duration=0.02)
+    sync = gym.vector.SyncVectorEnv([lambda p=p: TrackingEnv(plant=p, duration=0.02)
+                                     for p in plants])
+    masses = [env.simulator.model.params for env in batched.envs]
+    assert batched.batched and masses[0] != masses[1]
+    assert _same(batched.reset(seed=[1, 1, 1]), sync.reset(seed=[1, 1, 1]))
+    actions = np.tile([20.0, 5.0, 10.0, 10.0, 10.0], (3, 1))
+    for _ in range(10):
+        got = batched.step(actions)
+        assert _same(got, sync.step(actions))
+    assert not np.array_equal(got[0][0], got[0][1])  # the same inputs, other plants
+    with pytest.raises(ParameterError, match="overrides"):
+        TrackingVectorEnv(2, overrides=[{"action": "gains"}, {}])
 
 
 def test_the_vector_entry_point_is_the_default_and_a_reset_mask_resets_some():

@@ -53,6 +53,9 @@ class TrackingVectorEnv(gym.vector.VectorEnv):
         num_envs: N, an integer >= 1.
         autoreset_mode: a :class:`gymnasium.vector.AutoresetMode` or its value
             (``"NextStep"``, ``"SameStep"``, ``"Disabled"``).
+        overrides: one mapping per environment of TrackingEnv keywords replacing ``kwargs``
+            for it (domain randomisation: e.g. ``[{"plant": mm.Mismatch(0.2, seed=i)} for i
+            in range(N)]``, each plant its own in the batch); the spaces must agree.
         **kwargs: the keywords of :class:`~mobman_pin.envs.tracking.TrackingEnv`, the same
             for every environment.
 
@@ -63,7 +66,8 @@ class TrackingVectorEnv(gym.vector.VectorEnv):
     metadata: dict[str, Any] = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs: int, *, autoreset_mode: str | AutoresetMode =
-                 AutoresetMode.NEXT_STEP, **kwargs: Any) -> None:
+                 AutoresetMode.NEXT_STEP, overrides: Sequence[Mapping[str, Any]] | None = None,
+                 **kwargs: Any) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
             raise ParameterError("num_envs", num_envs, "an integer >= 1")
         try:
@@ -71,8 +75,20 @@ class TrackingVectorEnv(gym.vector.VectorEnv):
         except ValueError:
             raise ParameterError("autoreset_mode", autoreset_mode, "one of " + ", ".join(
                 m.value for m in AutoresetMode)) from None
-        self._envs = tuple(TrackingEnv(**kwargs) for _ in range(num_envs))
+        if overrides is None:
+            overrides = [{}] * num_envs
+        if not (isinstance(overrides, Sequence) and len(overrides) == num_envs
+                and all(isinstance(o, Mapping) for o in overrides)):
+            raise ParameterError("overrides", type(overrides).__name__,
+                                 f"{num_envs} mappings of TrackingEnv keywords, one per env")
+        self._envs = tuple(TrackingEnv(**{**kwargs, **o}) for o in overrides)
         first = self._envs[0]
+        for i, env in enumerate(self._envs):
+            if (env.observation_space, env.action_space) != (first.observation_space,
+                                                             first.action_space) \
+                    or env.simulator.engine != first.simulator.engine:
+                raise ParameterError(f"overrides[{i}]", dict(overrides[i]), "keywords that "
+                                     "keep environment 0's spaces and engine")
         self.num_envs, self.render_mode = num_envs, None
         self.metadata = {**type(self).metadata, "autoreset_mode": mode}
         self.single_observation_space = first.observation_space
