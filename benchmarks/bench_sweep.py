@@ -1,45 +1,78 @@
-"""Sweep throughput on this machine: runs per minute per worker count and task group size.
+"""Sweep throughput on this machine: pairs per second of one process without Dask against a
+sweep on the local cluster, in one run, interleaved.
 
 A "run" is one randomised draw simulated with every controller (pd, gpi, bspline); a "pair" is
-one (run, controller) task. Each configuration (worker count x pairs per
-Dask task, ``auto`` = :func:`mobman_pin.sweep.group_size`) sweeps the same seeds into a fresh
-folder, so the work is identical. Reported per configuration:
+one (run, controller). Each repeat measures, one after the other on the same seeds:
 
-- total wall time [s] of ``sweep()`` (cluster start and shutdown included);
-- throughput [runs/min] from the first submitted task to the last finished pair (cluster
-  start excluded), and the speed-up and parallel efficiency relative to one worker;
-- cost per pair [s] (mean wall time measured inside the worker), and relative to the same
-  pairs simulated in this process without Dask (the overhead of running on a worker);
-- the machine's own ceiling: the speed-up of a pure-Python CPU loop in 1 vs 2 processes
-  (``multiprocessing``), which bounds what any worker count can give here (a VM whose vCPUs
-  share one physical core shows ~1.0).
+- ``serial``: the first ``--serial-runs`` runs' pairs simulated in this process with
+  :func:`mobman_pin.sweep.run_one` (what a worker runs), no Dask;
+- ``sweep``: :func:`mobman_pin.sweep.sweep` of ``--runs`` runs into a fresh folder on a new
+  local cluster as the sweep opens it (``--workers``, default one process per CPU; ``--group``,
+  default the guided sizes), started and warmed first (each worker imports the package and
+  simulates one short pair: the start-up, reported apart): its pairs per second from the first
+  submitted task to the last finished row (steady), and its wall time.
 
-Run: python benchmarks/bench_sweep.py [--scenario scenario2] [--duration 4] [--runs 12]
-     [--engine auto] [--workers 1,2] [--groups 1,auto]
+Reported: each repeat, the medians, and the ratio of the medians; the load average before and
+after (the machine is shared: a load above the CPU count means others were running too); the
+machine's own ceiling, a pure-Python loop in 1 vs N processes (``multiprocessing``).
+
+Run: python benchmarks/bench_sweep.py [--scenario scenario2] [--duration 40] [--runs 8]
+     [--serial-runs 2] [--repeats 3] [--workers N] [--group G] [--engine auto]
+The issue's long measurement: --runs 1000 --serial-runs 2 --repeats 1.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import multiprocessing
 import os
 import statistics
 import tempfile
 import time
 
-from mobman_pin.sweep import ENGINES, SweepSettings, group_size, run_one, sweep
+from mobman_pin.sweep import ENGINES, SweepSettings, run_one, sweep
+from mobman_pin.sweep.cluster import default_workers
 
 CONTROLLERS = ("pd", "gpi", "bspline")
 
 
 def bench_serial(settings: SweepSettings, runs: int) -> float:
-    """Mean wall time [s] of one pair simulated in this process."""
-    times = []
+    """Pairs per second of ``runs`` runs' pairs simulated in this process."""
+    started = time.perf_counter()
     for run in range(runs):
         for controller in CONTROLLERS:
-            _, timing, _ = run_one(settings, run, controller)
-            times.append(timing["wall_time_s"])
-    return statistics.fmean(times)
+            run_one(settings, run, controller)
+    return runs * len(CONTROLLERS) / (time.perf_counter() - started)
+
+
+def bench_sweep(args: argparse.Namespace, settings: SweepSettings
+                ) -> tuple[float, float, float]:
+    """(steady pairs per second, sweep wall time [s], start-up [s]) of one sweep on a new
+    local cluster (a new one each time: its workers import the files as they are now)."""
+    from mobman_pin.sweep.cluster import CONNECT_TIMEOUT, _close, _open_client
+
+    finished: list[float] = []
+    submitted: list[float] = []
+    opened = time.perf_counter()
+    client, cluster = _open_client(args.workers, None, None, CONNECT_TIMEOUT)
+    try:
+        client.run(run_one, dataclasses.replace(settings, duration=0.01), 0, "pd")
+        start_up = time.perf_counter() - opened
+        with tempfile.TemporaryDirectory(prefix="bench-sweep-") as out:
+            started = time.perf_counter()
+            result = sweep(args.scenario, controllers=CONTROLLERS, runs=args.runs,
+                           uncertainty=0.3, seed=args.seed, out_dir=out,
+                           duration=args.duration, engine=args.engine, group=args.group,
+                           plots=False, client=client,
+                           on_start=lambda total: submitted.append(time.perf_counter()),
+                           on_row=lambda row, timing: finished.append(time.perf_counter()))
+            wall = time.perf_counter() - started
+    finally:
+        _close(client, cluster, False)
+    if result.failed:
+        raise SystemExit(f"{len(result.failed)} pairs failed: {result.failed[0]}")
+    return len(finished) / (finished[-1] - submitted[0]), wall, start_up
 
 
 def _burn(n: int) -> float:
@@ -61,65 +94,50 @@ def cpu_ceiling(processes: int, n: int = 10_000_000) -> float:
     return processes * single / parallel
 
 
-def bench_dask(args: argparse.Namespace, workers: int, group: int | None) -> dict[str, float]:
-    finished: list[float] = []
-    submitted: list[float] = []
-    with tempfile.TemporaryDirectory(prefix="bench-sweep-") as out:
-        started = time.perf_counter()
-        result = sweep(args.scenario, controllers=CONTROLLERS, runs=args.runs,
-                       uncertainty=0.3, seed=args.seed, workers=workers, out_dir=out,
-                       duration=args.duration, engine=args.engine, group=group, plots=False,
-                       on_start=lambda total: submitted.append(time.perf_counter()),
-                       on_row=lambda row, timing: finished.append(time.perf_counter()))
-        total = time.perf_counter() - started
-        if result.failed:
-            raise SystemExit(f"{len(result.failed)} tasks failed: {result.failed[0]}")
-        costs = [float(line.split(",")[2]) for line in
-                 open(os.path.join(out, "timings.csv"), encoding="utf-8").read().split("\n")[1:]
-                 if line]
-    pairs = len(finished)
-    # from the first submission (the cluster is up) to the last finished pair
-    steady = pairs / (finished[-1] - submitted[0])
-    return {"workers": workers, "group": group or group_size(pairs, workers),
-            "total_s": total, "pairs": pairs,
-            "runs_per_min": steady * 60 / len(CONTROLLERS),
-            "cost_per_pair_s": statistics.fmean(costs)}
+def _load() -> str:
+    return ", ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="scenario2")
-    parser.add_argument("--duration", type=float, default=4.0, help="simulated time [s]")
-    parser.add_argument("--runs", type=int, default=12)
+    parser.add_argument("--duration", type=float, default=None,
+                        help="simulated time per run [s] (default: the scenario's)")
+    parser.add_argument("--runs", type=int, default=8, help="runs of each sweep")
+    parser.add_argument("--serial-runs", type=int, default=2,
+                        help="runs simulated in this process per repeat")
+    parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--workers", default="1,2", help="comma-separated worker counts")
-    parser.add_argument("--groups", default="1,auto",
-                        help="comma-separated pairs per task (auto: group_size)")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="worker processes (default: one per CPU)")
+    parser.add_argument("--group", type=int, default=None,
+                        help="pairs per task (default: the guided sizes)")
     parser.add_argument("--engine", default="auto", choices=ENGINES)
     args = parser.parse_args()
     settings = SweepSettings.for_scenario(args.scenario, seed=args.seed, uncertainty=0.3,
                                           duration=args.duration, engine=args.engine)
-    serial = bench_serial(settings, min(args.runs, 4))
-    print(f"{args.scenario}, {args.duration:g} s simulated per run, {args.runs} runs x "
-          f"{len(CONTROLLERS)} controllers, engine {args.engine}, {os.cpu_count()} CPUs")
-    print(f"in-process (no Dask): {serial:.3f} s per pair, "
-          f"{60 / (serial * len(CONTROLLERS)):.1f} runs/min")
-    counts = [int(w) for w in args.workers.split(",")]
-    ceiling = cpu_ceiling(max(counts))
-    print(f"machine ceiling: a CPU loop in {max(counts)} processes runs {ceiling:.2f}x as fast "
-          "as in one")
-    groups = [None if g == "auto" else int(g) for g in args.groups.split(",")]
-    rows = [bench_dask(args, w, g) for w in counts for g in groups]
-    base = rows[0]["runs_per_min"]
-    head = (f"{'workers':>7s} {'group':>5s} {'total [s]':>9s} {'runs/min':>9s} "
-            f"{'speed-up':>8s} {'efficiency':>10s} {'s/pair':>7s} {'s/pair / in-process':>19s}")
-    print(head)
-    print("-" * len(head))
-    for r in rows:
-        speedup = r["runs_per_min"] / base
-        print(f"{r['workers']:7d} {r['group']:5d} {r['total_s']:9.1f} {r['runs_per_min']:9.1f} "
-              f"{speedup:8.2f} {speedup / (r['workers'] / rows[0]['workers']):10.2f} "
-              f"{r['cost_per_pair_s']:7.3f} {r['cost_per_pair_s'] / serial:19.2f}")
+    workers = args.workers or default_workers()
+    print(f"{args.scenario}, {settings.duration:g} s simulated per run, engine {args.engine}, "
+          f"{os.cpu_count()} CPUs, {workers} workers; load average before: {_load()}")
+    run_one(settings, 0, "pd")  # imports, compiled core, robots: not measured
+    serial, steady, walls, starts = [], [], [], []
+    for repeat in range(args.repeats):
+        serial.append(bench_serial(settings, args.serial_runs))
+        pairs_per_s, wall, start_up = bench_sweep(args, settings)
+        steady.append(pairs_per_s)
+        walls.append(wall)
+        starts.append(start_up)
+        print(f"repeat {repeat}: one process {serial[-1]:.3f} pairs/s, sweep "
+              f"{steady[-1]:.3f} pairs/s ({steady[-1] / serial[-1]:.2f}x), "
+              f"{args.runs} x {len(CONTROLLERS)} in {wall:.1f} s wall after a start-up of "
+              f"{start_up:.1f} s")
+    one, many = statistics.median(serial), statistics.median(steady)
+    print(f"median: one process {one:.3f} pairs/s, sweep on {workers} workers {many:.3f} "
+          f"pairs/s: {many / one:.2f}x; sweep wall {statistics.median(walls):.1f} s for "
+          f"{args.runs} x {len(CONTROLLERS)} pairs, start-up {statistics.median(starts):.1f} s")
+    print(f"load average after: {_load()}")
+    print(f"machine ceiling: a CPU loop in {workers} processes runs "
+          f"{cpu_ceiling(workers):.2f}x as fast as in one")
 
 
 if __name__ == "__main__":
