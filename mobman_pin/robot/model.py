@@ -554,7 +554,9 @@ class MobileManipulator:
         """forward_dynamics without input checks (the simulator's inner loop)."""
         D_bar, bias = self._mass_and_bias(q, v)
         rhs = tau - bias if tau_d is None else tau - tau_d - bias
-        _, x, info = _dposv(D_bar, rhs, 0, 1, 1)  # overwrite D_bar and rhs: both are ours
+        # D_bar is symmetric: its transpose is the Fortran-ordered array LAPACK works on, in place
+        # (both arrays are ours to overwrite)
+        _, x, info = _dposv(D_bar.T, rhs, 0, 1, 1)
         if info != 0:
             raise ParameterError("q", np.asarray(q).tolist(), "a configuration where D_bar is "
                                  "positive definite", hint=f"LAPACK dposv info = {info}")
