@@ -27,12 +27,12 @@ def _rss(pid: int) -> int:
     raise AssertionError("no VmRSS")
 
 
-def _silent_client(port: int) -> socket.socket:
+def _silent_client(port: int, token: str) -> socket.socket:
     """A websocket client that completes the handshake and then reads nothing."""
     client = socket.socket()
     client.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
     client.connect(("127.0.0.1", port))
-    request = ["GET / HTTP/1.1", f"Host: 127.0.0.1:{port}",
+    request = [f"GET /?token={token} HTTP/1.1", f"Host: 127.0.0.1:{port}",
                *(f"{k}: {v}" for k, v in _UPGRADE.items()), "", ""]
     client.sendall("\r\n".join(request).encode())
     answer = b""
@@ -49,7 +49,7 @@ def test_many_clients_that_never_read_stay_within_the_total_cap() -> None:
     assert MAX_TOTAL_PENDING_BYTES < CLIENTS * MAX_PENDING_BYTES  # the case is there
     with viz.MeshcatServer.start(port=0) as started, contextlib.ExitStack() as stack:
         for _ in range(CLIENTS):
-            stack.enter_context(_silent_client(started.port))
+            stack.enter_context(_silent_client(started.port, started.token))
         commands = zmq.Context.instance().socket(zmq.REQ)
         commands.setsockopt(zmq.RCVTIMEO, 10_000)
         commands.setsockopt(zmq.LINGER, 0)

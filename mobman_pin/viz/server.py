@@ -14,12 +14,17 @@ static HTML) and replaces only the binding:
 - only requests whose ``Host`` header names this server are served (Tornado's host routing,
   :func:`_allowed_hosts`); any other gets 403, which closes the DNS-rebinding route (a page of
   ``evil.example`` whose name is made to resolve to 127.0.0.1);
+- the page and the WebSocket need this server's secret token (``?token=...``, as Jupyter's):
+  made here (:func:`secrets.token_urlsafe`), given to the parent only (in the JSON line, never
+  on a command line other users can read), compared in constant time; without it, or with
+  another, 403. The page copies its own ``token`` into the WebSocket URL it connects to
+  (meshcat's ``viewer.connect()`` would use ``ws://`` + ``location.host`` alone);
 - the page carries our overlay (``data/viewer_overlay.js``: time readout, path legend);
 - each browser's queue of unsent scene data is bounded (``--max-pending`` bytes), and so is
   the sum over all browsers (``--max-total-pending``): a client that does not read is dropped
   instead of growing this process's memory.
 
-It prints one JSON line on standard output, ``{"web_url", "zmq_url", "port"}`` or
+It prints one JSON line on standard output, ``{"web_url", "zmq_url", "port", "token"}`` or
 ``{"error", "field"}``, and then nothing more. It stops on SIGTERM, on SIGINT and when its
 standard input reaches end-of-file, which happens when the parent process exits for any reason
 (SIGKILL included), so it never outlives the program that started it.
@@ -30,9 +35,11 @@ from __future__ import annotations
 import argparse
 import asyncio
 import errno
+import hmac
 import json
 import os
 import re
+import secrets
 import shutil
 import signal
 import socket
@@ -48,6 +55,11 @@ MAX_PENDING_BYTES = 64_000_000
 #: would pass it is dropped, as one past its own cap is.
 MAX_TOTAL_PENDING_BYTES = 2 * MAX_PENDING_BYTES
 _OVERLAY = Path(__file__).resolve().parents[1] / "data" / "viewer_overlay.js"
+#: meshcat's page connects with ``viewer.connect()`` (``ws://`` + ``location.host``, no query):
+#: ours passes the URL with the page's own token.
+_CONNECT = "viewer.connect();"
+_CONNECT_WITH_TOKEN = ('viewer.connect(`ws://${location.host}/?token=${encodeURIComponent('
+                       'new URLSearchParams(location.search).get("token") || "")}`);')
 
 
 def _emit(message: dict) -> None:
@@ -75,6 +87,17 @@ def _allowed_hosts(host: str) -> str:
     else:
         names.add(f"[{host.lower()}]" if ":" in host else host.lower())
     return "(?:" + "|".join(re.escape(name) for name in sorted(names)) + literals + ")$"
+
+
+def _viewer_page(viewer_html: Path) -> str:
+    """meshcat's page with our overlay (time readout, path legend) and the tokened connect."""
+    page = viewer_html.read_text(encoding="utf-8")
+    if page.count(_CONNECT) != 1:
+        raise RuntimeError(f"meshcat's {viewer_html.name} does not call {_CONNECT} once: "
+                           "this meshcat version is not supported")
+    script = _OVERLAY.read_text(encoding="utf-8")
+    head, body, tail = page.replace(_CONNECT, _CONNECT_WITH_TOKEN).rpartition("</body>")
+    return f"{head}<script>\n{script}</script>\n{body}{tail}"
 
 
 def _bind_first_free(host: str, port: int, tries: int) -> tuple[list, int]:
@@ -113,15 +136,33 @@ def _make_bridge(host: str, port: int, tries: int, max_pending: int = MAX_PENDIN
     )
     from tornado.routing import AnyMatches, HostMatches, Rule
 
+    secret = secrets.token_urlsafe(32).encode("ascii")  # 256 random bits
+    page = _viewer_page(Path(VIEWER_ROOT, VIEWER_HTML))
+
+    def refuse_without_token(handler: tornado.web.RequestHandler) -> None:
+        given = handler.get_query_argument("token", "").encode("utf-8")
+        if not hmac.compare_digest(given, secret):
+            raise tornado.web.HTTPError(403, "this server's token is missing or wrong")
+
     class Page(tornado.web.RequestHandler):
-        """meshcat's page with our overlay (time readout, path legend) added."""
+        """meshcat's page (see :func:`_viewer_page`), for a request with the token."""
+
+        def prepare(self) -> None:
+            refuse_without_token(self)
 
         def get(self) -> None:
-            page = Path(VIEWER_ROOT, VIEWER_HTML).read_text(encoding="utf-8")
-            script = _OVERLAY.read_text(encoding="utf-8")
-            head, body, tail = page.rpartition("</body>")
             self.set_header("Cache-Control", "no-store, no-cache, must-revalidate, max-age=0")
-            self.write(f"{head}<script>\n{script}</script>\n{body}{tail}")
+            self.set_header("Referrer-Policy", "no-referrer")  # the URL holds the token
+            self.write(page)
+
+    class Assets(StaticFileHandlerNoCache):
+        """meshcat's scripts; not its pages (they would connect without the token)."""
+
+        def validate_absolute_path(self, root: str, absolute_path: str) -> str | None:
+            checked = super().validate_absolute_path(root, absolute_path)
+            if checked is not None and checked.lower().endswith((".html", ".htm")):
+                raise tornado.web.HTTPError(403, "the page is served at /static/?token=...")
+            return checked
 
     class Forbidden(tornado.web.RequestHandler):
         """Every request whose Host is not this server's."""
@@ -131,7 +172,11 @@ def _make_bridge(host: str, port: int, tries: int, max_pending: int = MAX_PENDIN
 
     class BoundedWebSocket(WebSocketHandler):
         """meshcat's websocket with a bounded queue: a client with more than ``max_pending``
-        unsent bytes is dropped (closed; Tornado aborts the stream if it does not answer)."""
+        unsent bytes is dropped (closed; Tornado aborts the stream if it does not answer); an
+        upgrade without the token gets 403."""
+
+        def prepare(self) -> None:
+            refuse_without_token(self)
 
         def open(self) -> None:
             self.pending = 0
@@ -167,8 +212,7 @@ def _make_bridge(host: str, port: int, tries: int, max_pending: int = MAX_PENDIN
 
         def make_app(self):
             own = [(rf"/static/(?:{re.escape(VIEWER_HTML)})?", Page),
-                   (r"/static/(.*)", StaticFileHandlerNoCache,
-                    {"path": VIEWER_ROOT, "default_filename": VIEWER_HTML}),
+                   (r"/static/(.*)", Assets, {"path": VIEWER_ROOT}),
                    (r"/", BoundedWebSocket, {"bridge": self})]
             return tornado.web.Application([Rule(HostMatches(_allowed_hosts(host)), own),
                                             Rule(AnyMatches(), Forbidden)])
@@ -190,7 +234,9 @@ def _make_bridge(host: str, port: int, tries: int, max_pending: int = MAX_PENDIN
             sockets, self.fileserver_port = _bind_first_free(host, port, tries)
             self.http_server = tornado.httpserver.HTTPServer(self.app)
             self.http_server.add_sockets(sockets)
-            self.web_url = f"http://{_url_host(host)}:{self.fileserver_port}/static/"
+            self.token = secret.decode("ascii")
+            self.web_url = (f"http://{_url_host(host)}:{self.fileserver_port}/static/"
+                            f"?token={self.token}")
             self.tree = SceneTree()
 
     return LoopbackBridge()
@@ -231,7 +277,8 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:  # anything else: say what, for the parent to report
         _emit({"error": f"{type(exc).__name__}: {exc}", "field": ""})
         return 1
-    _emit({"web_url": bridge.web_url, "zmq_url": bridge.zmq_url, "port": bridge.fileserver_port})
+    _emit({"web_url": bridge.web_url, "zmq_url": bridge.zmq_url, "port": bridge.fileserver_port,
+           "token": bridge.token})
     # Nothing more is read from standard output: send any later print (meshcat's) nowhere.
     devnull = os.open(os.devnull, os.O_WRONLY)
     os.dup2(devnull, sys.stdout.fileno())

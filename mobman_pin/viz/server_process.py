@@ -3,12 +3,13 @@
 The server is meshcat's own ZMQ-WebSocket bridge in a child process (``server.py``, run by
 path) with our binding: the web server listens on 127.0.0.1 only unless a host is given
 explicitly (then a warning says the scene is visible to the network) and answers only requests
-for its own address; the ZMQ command socket is a Unix socket in a folder only this user can
-enter (``ipc://...``). meshcat 0.3.2's own server listens on every interface (meshcat-python
-issue #14). The child stops when :meth:`MeshcatServer.stop` is called, when this process exits
-(``atexit``, so also after Ctrl-C), and by itself when this process dies by any signal, SIGTERM
-and SIGKILL included: its standard input is a pipe from us, which the kernel closes. Every wait
-has a timeout; a busy port moves on to the next one.
+for its own address that carry its secret token (``web_url`` holds it; 403 otherwise); the ZMQ
+command socket is a Unix socket in a folder only this user can enter (``ipc://...``). meshcat
+0.3.2's own server listens on every interface (meshcat-python issue #14). The child stops when
+:meth:`MeshcatServer.stop` is called, when this process exits (``atexit``, so also after
+Ctrl-C), and by itself when this process dies by any signal, SIGTERM and SIGKILL included: its
+standard input is a pipe from us, which the kernel closes. Every wait has a timeout; a busy
+port moves on to the next one.
 """
 
 from __future__ import annotations
@@ -63,15 +64,18 @@ class MeshcatServer:
     block) ends it. See the module docstring for the binding and the lifecycle.
 
     Attributes:
-        web_url: the page to open in a browser. zmq_url: the command socket (pass it as
-        ``zmq_url=`` / ``--zmq-url`` to reuse this server from another program).
+        web_url: the page to open in a browser, with the server's secret token
+        (``?token=...``; show it to its user only). token: that token. zmq_url: the command
+        socket (pass it as ``zmq_url=`` / ``--zmq-url`` to reuse this server from another
+        program).
         host: the address the web server listens on. port: its port. pid: the process id.
     """
 
     def __init__(self, process: subprocess.Popen, *, web_url: str, zmq_url: str, host: str,
-                 port: int) -> None:
+                 port: int, token: str) -> None:
         self._process = process
         self.web_url = web_url
+        self.token = token
         self.zmq_url = zmq_url
         self.host = host
         self.port = port
@@ -119,7 +123,7 @@ class MeshcatServer:
                                      hint=message["error"])
             raise ViewerError(f"the meshcat server did not start: {message['error']}")
         server = cls(process, web_url=message["web_url"], zmq_url=message["zmq_url"],
-                     host=address, port=int(message["port"]))
+                     host=address, port=int(message["port"]), token=message["token"])
         atexit.register(server.stop)
         if not _is_loopback(address):
             print(f"mobman: warning: the meshcat server listens on {_bracketed(address)}: the "
@@ -148,7 +152,8 @@ class MeshcatServer:
 
     def __repr__(self) -> str:
         state = "running" if self.running else "stopped"
-        return f"<MeshcatServer {self.web_url} pid {self.pid} ({state})>"
+        url = self.web_url.partition("?")[0]  # not the token: a repr may end up in a log
+        return f"<MeshcatServer {url} pid {self.pid} ({state})>"
 
 
 #: Every server this process started (weakly held), for the fork hook below.
