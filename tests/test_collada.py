@@ -66,7 +66,7 @@ def test_files_that_need_no_rewrite_are_left_alone():
 def test_ur5_meshes_keep_every_triangle_and_the_original_model_is_untouched(tmp_path):
     robot = mm.load_robot("table2+ur5")
     original = [str(g.meshPath) for g in robot.visual_model.geometryObjects]
-    copy = _collada.viewer_geometry(robot.visual_model, tmp_path)
+    copy = _collada.viewer_geometry(robot.visual_model, tmp_path, viz.mesh_roots())
     assert [str(g.meshPath) for g in robot.visual_model.geometryObjects] == original
     rewritten = {old: str(g.meshPath) for old, g in zip(original, copy.geometryObjects)
                  if str(g.meshPath) != old}
@@ -97,5 +97,5 @@ def test_browser_draws_the_ur5_joint_housings(tmp_path, monkeypatch):
         return int((arm.max(axis=2) < 60).sum())
 
     fixed = dark_pixels("fixed")
-    monkeypatch.setattr(viz_scene, "viewer_geometry", lambda geometry, folder: geometry)
+    monkeypatch.setattr(viz_scene, "viewer_geometry", lambda geometry, folder, roots: geometry)
     assert fixed > 2 * dark_pixels("as_meshcat_draws_it")

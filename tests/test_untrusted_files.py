@@ -14,6 +14,7 @@ import pytest
 from mobman_pin.bench.suite import get_suite
 from mobman_pin.cli import main
 from mobman_pin.errors import MobmanError, ParameterError, UrdfError
+from mobman_pin.robot.meshes import MAX_MESH_BYTES
 from mobman_pin.robot.params import MAX_PARAMS_BYTES
 from mobman_pin.robot.urdf_check import read_urdf_text
 from mobman_pin.sim.user_controllers import load_controller_args
@@ -105,3 +106,83 @@ def test_a_urdf_that_is_no_regular_file_is_one_line(tmp_path, kind):
     assert isinstance(outcome, UrdfError), outcome
     assert "regular file" in str(outcome) and "\n" not in str(outcome)
     assert isinstance(outcome, MobmanError)
+
+
+# -- mesh files ----------------------------------------------------------------------------------
+_DAE = """<?xml version="1.0"?>
+<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
+<library_images><image id="i"><init_from>TEXTURE</init_from></image></library_images>
+<library_geometries><geometry id="a"><mesh>
+<source id="a-pos"><float_array id="a-arr" count="9">0 0 0 0.1 0 0 0 0.1 0</float_array>
+<technique_common><accessor source="#a-arr" count="3" stride="3"><param name="X" type="float"/>
+<param name="Y" type="float"/><param name="Z" type="float"/></accessor></technique_common>
+</source><vertices id="a-v"><input semantic="POSITION" source="#a-pos"/></vertices>
+<triangles count="1"><input semantic="VERTEX" source="#a-v" offset="0"/><p>0 1 2</p></triangles>
+</mesh></geometry></library_geometries>
+<library_visual_scenes><visual_scene id="s"><node id="n"><instance_geometry url="#a"/></node>
+</visual_scene></library_visual_scenes><scene><instance_visual_scene url="#s"/></scene>
+</COLLADA>"""
+
+
+def _robot_with_mesh(folder: Path, filename: str):
+    """Table 2's robot read from ``folder/robot.urdf``, its end effector the mesh ``filename``."""
+    from mobman_pin.robot.model import MobileManipulator
+    from mobman_pin.robot.params import TABLE2
+    from mobman_pin.robot.urdf import urdf_string
+
+    sphere = '<geometry><sphere radius="0.03"/></geometry>'
+    text = urdf_string(TABLE2)
+    assert sphere in text
+    urdf = folder / "robot.urdf"
+    urdf.write_text(text.replace(sphere, f'<geometry><mesh filename="{filename}"/></geometry>'))
+    return MobileManipulator.from_urdf(urdf, MobileManipulator.from_params("table2").description)
+
+
+def _mesh(folder: Path, kind: str) -> str:
+    (folder / "meshes").mkdir(parents=True, exist_ok=True)
+    path = folder / "meshes" / f"{kind}.stl"
+    if kind == "fifo":
+        os.mkfifo(path)
+    elif kind == "oversized":  # sparse: no disk used
+        with open(path, "wb") as handle:
+            handle.truncate(MAX_MESH_BYTES + 1)
+    elif kind == "dev-zero":
+        path.symlink_to("/dev/zero")
+    return f"meshes/{kind}.stl"
+
+
+@pytest.mark.parametrize("kind, message", [
+    ("fifo", "a regular file"), ("oversized", f"at most {MAX_MESH_BYTES} bytes"),
+    ("dev-zero", "outside the folders the viewer reads"), ("missing", "a mesh file that exists"),
+])
+def test_a_urdfs_mesh_is_checked_before_pinocchio_reads_it(tmp_path, kind, message):
+    """Pinocchio (assimp) read a 64 MB+ mesh whole, and a FIFO, a link to /dev/zero or a
+    missing mesh gave its several-line 'Could not load resource' error; now one line naming
+    the mesh, before Pinocchio opens anything."""
+    from mobman_pin.viz.scene import visual_model
+
+    robot = _robot_with_mesh(tmp_path, _mesh(tmp_path, kind))
+    outcome = _within(PROMPT, visual_model, robot)
+    assert isinstance(outcome, ParameterError), outcome
+    assert message in str(outcome) and f"{kind}.stl" in str(outcome)
+    assert "\n" not in str(outcome)
+
+
+def test_a_collada_texture_outside_the_mesh_roots_is_not_sent(tmp_path):
+    """A .dae's texture image went base64 into the page wherever it lay (the mesh roots were
+    checked for meshes only): ``../../secret.png`` beside the robot's folder is refused."""
+    from mobman_pin.viz import collada
+    from mobman_pin.viz.scene import mesh_roots, visual_model
+
+    robot_dir = tmp_path / "robot"
+    (robot_dir / "meshes").mkdir(parents=True)
+    (tmp_path / "secret.png").write_bytes(b"\x89PNG not for the page")
+    for name, texture in (("inside", "inside.png"), ("outside", "../../secret.png")):
+        (robot_dir / "meshes" / f"{name}.dae").write_text(_DAE.replace("TEXTURE", texture))
+    (robot_dir / "meshes" / "inside.png").write_bytes(b"\x89PNG")
+    robot = _robot_with_mesh(robot_dir, "meshes/inside.dae")
+    collada.viewer_geometry(visual_model(robot), tmp_path / "out", mesh_roots(robot))  # fine
+    robot = _robot_with_mesh(robot_dir, "meshes/outside.dae")
+    with pytest.raises(ParameterError, match="outside the folders the viewer reads") as error:
+        collada.viewer_geometry(visual_model(robot), tmp_path / "out", mesh_roots(robot))
+    assert "secret.png" in str(error.value) and "texture" in str(error.value)

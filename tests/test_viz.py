@@ -186,9 +186,10 @@ def test_only_requests_for_this_servers_address_are_served(server, host_header, 
     """DNS rebinding: a page of evil.example whose name now resolves to 127.0.0.1 sends
     Host: evil.example (with a matching Origin): it gets 403, for the page and the scene."""
     header = host_header.format(port=server.port)
-    assert _status(server.port, header) == status
+    assert _status(server.port, header, f"/static/?token={server.token}") == status
     origin = {"Origin": f"http://{header}"} if header else {}
-    assert _status(server.port, header, "/", {**_UPGRADE, **origin}) == (
+    upgrade = {**_UPGRADE, **origin}
+    assert _status(server.port, header, f"/?token={server.token}", upgrade) == (
         101 if status == 200 else 403)
 
 
@@ -209,7 +210,8 @@ def test_a_client_that_never_reads_is_dropped_and_the_servers_memory_stays_bound
     with viz.MeshcatServer.start(port=0) as started, socket.socket() as client:
         client.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
         client.connect(("127.0.0.1", started.port))
-        request = ["GET / HTTP/1.1", f"Host: 127.0.0.1:{started.port}",
+        request = [f"GET /?token={started.token} HTTP/1.1",
+                   f"Host: 127.0.0.1:{started.port}",
                    *(f"{k}: {v}" for k, v in _UPGRADE.items()), "", ""]
         client.sendall("\r\n".join(request).encode())
         answer = b""
@@ -239,7 +241,7 @@ def test_a_client_that_never_reads_is_dropped_and_the_servers_memory_stays_bound
 @pytest.mark.skipif(not socket.has_ipv6, reason="no IPv6")
 def test_listening_on_every_ipv6_address_prints_a_url_that_reaches_the_server(capsys):
     with viz.MeshcatServer.start(host="::", port=0) as started:
-        assert started.web_url == f"http://[::1]:{started.port}/static/"
+        assert started.web_url == f"http://[::1]:{started.port}/static/?token={started.token}"
         with urllib.request.urlopen(started.web_url, timeout=10) as page:
             assert b"MeshCat" in page.read()
     assert "visible to the network" in capsys.readouterr().err
@@ -512,7 +514,7 @@ def test_exported_pages_embed_only_meshes_of_known_roots(joint_run, tmp_path):
     mesh = share / "panda_description" / "meshes" / "collision" / "link4.stl"
     escape = share / ("../" * len(share.parts)) / str(secret).lstrip("/")
     for filename in (secret, link, escape):
-        with pytest.raises(UrdfError, match="outside the folders the viewer reads"):
+        with pytest.raises(ParameterError, match="outside the folders the viewer reads"):
             viz.export_html(joint_run, tmp_path / "page.html", robot=_robot_with_mesh(filename))
         assert not (tmp_path / "page.html").exists()
     page = viz.export_html(joint_run, tmp_path / "page.html", robot=_robot_with_mesh(mesh))
@@ -531,7 +533,7 @@ def test_a_urdf_files_own_folder_is_a_mesh_root(joint_run, tmp_path):
     (tmp_path / "secret.stl").write_bytes((robot_dir / "meshes" / "tool.stl").read_bytes())
     robot = _robot_with_mesh("meshes/tool.stl", robot_dir / "robot.urdf")  # relative path
     assert viz.export_html(joint_run, tmp_path / "page.html", robot=robot).is_file()
-    with pytest.raises(UrdfError, match="outside the folders the viewer reads"):
+    with pytest.raises(ParameterError, match="outside the folders the viewer reads"):
         viz.export_html(joint_run, tmp_path / "no.html",
                         robot=_robot_with_mesh("../secret.stl", robot_dir / "robot.urdf"))
 

@@ -8,11 +8,9 @@ PAL's TIAGo (:func:`tiago`, the whole arm or today's 3-joint arm) and the fixed-
 
 from __future__ import annotations
 
-import importlib.metadata
-from pathlib import Path
-
 from mobman_pin.robot.compose import ArmSpec
-from mobman_pin.errors import ParameterError, UrdfError
+from mobman_pin.robot.meshes import example_robot_data_dir
+from mobman_pin.errors import ParameterError
 from mobman_pin.robot.model import MobileManipulator, RobotDescription, Wheel
 
 __all__ = ["example_robot_data_dir", "tiago", "TIAGO_LOCKED", "TIAGO_ARM", "ARMS", "arm_spec"]
@@ -51,21 +49,6 @@ ARMS: dict[str, tuple[str, tuple[str, ...], str, dict[str, float], dict[str, flo
     "xarm7": ("xarm_description/urdf/xarm7.urdf", tuple(f"joint{k}" for k in range(1, 8)),
               "link_eef", {}, {"joint4": 1.0}),
 }
-
-
-def example_robot_data_dir() -> Path:
-    """The installed ``share/example-robot-data/robots`` folder."""
-    try:
-        dist = importlib.metadata.distribution("example-robot-data")
-    except importlib.metadata.PackageNotFoundError:
-        raise UrdfError("example-robot-data is not installed: pip install example-robot-data"
-                        ) from None
-    for file in dist.files or ():
-        parts = file.parts
-        if "example-robot-data" in parts and "robots" in parts:
-            index = parts.index("robots")
-            return Path(str(dist.locate_file(Path(*parts[: index + 1]))))
-    raise UrdfError("example-robot-data is installed but its robots folder was not found")
 
 
 def arm_spec(name: str) -> ArmSpec:

@@ -18,6 +18,7 @@ import numpy as np
 import pinocchio as pin
 
 from mobman_pin.errors import UrdfError
+from mobman_pin.robot.meshes import check_urdf_meshes, mesh_roots
 from mobman_pin.robot.model import MobileManipulator, RobotDescription, Wheel
 from mobman_pin.robot.params import load_params
 from mobman_pin.robot.urdf import BASE_JOINTS, WHEEL_JOINTS, urdf_string
@@ -77,6 +78,7 @@ def _arm_model(arm: ArmSpec, *, geometry: bool
     model = build_model_from_xml(xml)
     visuals = None
     if geometry:
+        check_urdf_meshes(xml, package_dirs=arm.package_dirs, roots=mesh_roots())
         try:
             visuals = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL,
                                                   package_dirs=list(arm.package_dirs))
@@ -132,6 +134,8 @@ def _assemble(base_urdf: str, arm: ArmSpec, mount_frame: str, mount: pin.SE3, *,
     if clash:
         raise UrdfError(f"the base and the arm both have joints named {', '.join(sorted(clash))}")
     frame = base_model.getFrameId(mount_frame)
+    if geometry:
+        check_urdf_meshes(base_urdf, package_dirs=(), roots=mesh_roots())
     try:
         if geometry:
             base_visuals = pin.buildGeomFromUrdfString(base_model, base_urdf,

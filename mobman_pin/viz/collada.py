@@ -6,7 +6,9 @@ a material array) becomes one group whose "material" is that array, which three.
 draw. Where a file has such a mesh beside others, parts vanish: UR5's joint housings
 (example-robot-data's ``ur5/visual/{shoulder,upperarm,wrist1,wrist2}.dae``), which made the
 wrist look detached. :func:`split_primitives` gives every primitive its own geometry, and
-:func:`viewer_geometry` points a copy of a visual model at such rewritten files.
+:func:`viewer_geometry` points a copy of a visual model at such rewritten files, having checked
+every file the viewer will send (each mesh, and each texture image a Collada file names, which
+Pinocchio's viewer embeds too: robot/meshes.py).
 """
 
 from __future__ import annotations
@@ -16,6 +18,10 @@ import hashlib
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
+
+from mobman_pin._reading import read_text
+from mobman_pin.errors import ParameterError
+from mobman_pin.robot.meshes import MAX_MESH_BYTES, check_mesh_file
 
 __all__ = ["split_primitives", "viewer_geometry"]
 
@@ -73,10 +79,23 @@ def split_primitives(text: str) -> str | None:
     return ET.tostring(root, encoding="unicode", xml_declaration=True)
 
 
-def viewer_geometry(geometry: Any, folder: Path) -> Any:
+def _textures(text: str, dae: Path) -> list[Path]:
+    """The image files a Collada document names (``library_images``' ``init_from``), relative
+    to its folder, as Pinocchio's viewer reads them into the page."""
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise ParameterError("mesh", str(dae), "a Collada (XML) file", hint=str(exc)) from None
+    images = root.iterfind(f".//{_tag('library_images')}//{_tag('init_from')}")
+    return [dae.parent / (image.text or "").strip() for image in images]
+
+
+def viewer_geometry(geometry: Any, folder: Path, roots: tuple[Path, ...]) -> Any:
     """A copy of the visual model ``geometry`` (a ``pin.GeometryModel``) whose .dae meshes that
     :func:`split_primitives` rewrites point at rewritten copies written into ``folder`` (the
-    original model is untouched; the copies must live until the viewer has read them)."""
+    original model is untouched; the copies must live until the viewer has read them). Each
+    .dae file and the textures it names are checked against ``roots`` first (ParameterError;
+    the other meshes are checked where the visual model is built)."""
     out = geometry.copy()
     written: dict[str, str] = {}
     for obj in out.geometryObjects:
@@ -84,7 +103,11 @@ def viewer_geometry(geometry: Any, folder: Path) -> Any:
         if not path.lower().endswith(".dae"):
             continue
         if path not in written:
-            text = split_primitives(Path(path).read_text(encoding="utf-8"))
+            source = check_mesh_file(path, roots, field=f"mesh of {obj.name}")
+            text = read_text(source, field=f"mesh of {obj.name}", limit=MAX_MESH_BYTES)
+            for texture in _textures(text, Path(path)):
+                check_mesh_file(texture, roots, field=f"texture of {path}")
+            text = split_primitives(text)
             if text is None:
                 written[path] = path
             else:

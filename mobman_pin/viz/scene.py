@@ -5,7 +5,9 @@ simulated (:func:`robot_for`) and its wheel angles (:func:`wheel_angles`).
 
 Wheel angles: the integral of :meth:`MobileManipulator.wheel_rates` (v) over t. wheel_rates is
 linear and v = ṗ (eq 21: u = ṗ_ml, omega = φ̇, q̇ = dq), so the integral is exactly
-``wheel_rates(p(t) - p(0))``.
+``wheel_rates(p(t) - p(0))``. A run of the contact plant recorded where MuJoCo put the base
+(it may lift and tilt) and its wheels' measured angles (``Result.base_pose``,
+``Result.wheel_angles``): its replay shows those (:func:`replay_poses`).
 """
 
 from __future__ import annotations
@@ -21,6 +23,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from mobman_pin.errors import MobmanError, ParameterError, UrdfError
+from mobman_pin.robot.meshes import check_mesh_file, check_urdf_meshes
+from mobman_pin.robot.meshes import mesh_roots as robot_mesh_roots
 from mobman_pin.viz._checks import _check_fps, _check_frames, _check_positive, _meshcat
 from mobman_pin.viz.collada import viewer_geometry
 
@@ -28,8 +32,8 @@ if TYPE_CHECKING:
     from mobman_pin.results.result import Result
     from mobman_pin.robot.model import MobileManipulator
 
-__all__ = ["RobotScene", "robot_for", "wheel_angles", "visual_model", "mesh_roots",
-           "DEFAULT_FPS"]
+__all__ = ["RobotScene", "robot_for", "wheel_angles", "replay_poses", "visual_model",
+           "mesh_roots", "DEFAULT_FPS"]
 
 #: Animation frames per second of displayed time.
 DEFAULT_FPS = 30
@@ -104,6 +108,23 @@ def wheel_angles(robot: MobileManipulator, p: np.ndarray) -> np.ndarray:
     return np.asarray(robot.wheel_rates((p - p[0]).T)).T.reshape(len(p), -1)
 
 
+def replay_poses(robot: MobileManipulator, result: Result
+                 ) -> tuple[np.ndarray, np.ndarray | None]:
+    """What a replay shows of the base and the wheels at each sample: (wheel angles (N,
+    n_wheels) [rad], base poses (N, 7) or None). A run that recorded them (the contact plant)
+    gives its wheels' measured angles and the base's pose (x, y, z [m], quaternion w, x, y, z:
+    the yaw joint's frame in the world); any other run the wheels of the rolling constraint
+    (:func:`wheel_angles`) and None (the base on the ground at q)."""
+    names = [w.joint for w in robot.description.wheels]
+    recorded = getattr(result, "wheel_angles", None) or {}
+    base = getattr(result, "base_pose", None)
+    if base is None or not all(name in recorded for name in names):
+        return wheel_angles(robot, result.p), None
+    wheels = np.column_stack([recorded[name] for name in names]) if names else \
+        np.zeros((len(base), 0))
+    return wheels, np.asarray(base, dtype=float)
+
+
 def visual_model(robot: MobileManipulator):
     """The robot's visual geometry (a ``pin.GeometryModel``): its own (composed robots) or
     from the visuals of its URDF. Its meshes must lie in :func:`mesh_roots` (see there)."""
@@ -114,7 +135,10 @@ def visual_model(robot: MobileManipulator):
     elif robot.urdf is None:
         raise ParameterError("robot", robot.model.name, "a robot built from a URDF (robot.urdf)")
     else:
-        try:  # package://example-robot-data/... meshes (TIAGo's) resolve under share/
+        # package://example-robot-data/... meshes (TIAGo's) resolve under share/; each mesh is
+        # checked before Pinocchio reads it (robot/meshes.py)
+        check_urdf_meshes(robot.urdf, package_dirs=_package_dirs(robot), roots=mesh_roots(robot))
+        try:
             geometry = pin.buildGeomFromUrdfString(robot.model, robot.urdf,
                                                    pin.GeometryType.VISUAL,
                                                    package_dirs=_package_dirs(robot))
@@ -130,13 +154,7 @@ def mesh_roots(robot: MobileManipulator | None = None) -> tuple[Path, ...]:
     was read from a file), this package's and example-robot-data's share folder. A scene sends
     each mesh's bytes to the browser (and an exported page embeds them), so a URDF naming
     ``/home/me/.ssh/id_rsa.obj`` must not make them part of a page."""
-    own = None if robot is None else robot.urdf_folder
-    roots = ([Path(own).resolve()] if own is not None else []) + [Path(__file__).resolve().parents[1]]
-    with contextlib.suppress(MobmanError):
-        from mobman_pin.robot.catalog import example_robot_data_dir
-
-        roots.append(example_robot_data_dir().resolve().parent)
-    return tuple(roots)
+    return robot_mesh_roots(None if robot is None else robot.urdf_folder)
 
 
 def _loadable(label: str) -> bool:
@@ -184,15 +202,11 @@ def _package_dirs(robot: MobileManipulator) -> list[str]:
 
 
 def _check_meshes(geometry: Any, roots: tuple[Path, ...]) -> None:
+    """Every mesh file of a built visual model (a composed robot's too): see robot/meshes.py."""
     for obj in geometry.geometryObjects:
         path = str(obj.meshPath)
-        if not (os.sep in path or Path(path).is_absolute()):
-            continue  # a primitive ("BOX", "CYLINDER", ...): no file
-        resolved = Path(path).resolve()  # symbolic links and ".." followed
-        if not any(resolved.is_relative_to(root) for root in roots):
-            raise UrdfError(f"mesh {path!r} of {obj.name!r} is outside the folders the viewer "
-                            f"reads ({', '.join(str(r) for r in roots)}): its bytes would be "
-                            "sent to the browser; copy the mesh into one of them")
+        if os.sep in path or Path(path).is_absolute():  # else a primitive ("BOX", ...)
+            check_mesh_file(path, roots, field=f"mesh of {obj.name}")
 
 
 class RobotScene:
@@ -223,7 +237,8 @@ class RobotScene:
             # .dae meshes that meshcat would draw in part, rewritten (see _collada)
             self.visualizer = MeshcatVisualizer(
                 robot.model, collision_model=None,
-                visual_model=viewer_geometry(self.geometry, Path(folder)))
+                visual_model=viewer_geometry(self.geometry, Path(folder),
+                                             mesh_roots(robot)))
             viewer[_ROOT].delete()
             self.visualizer.initViewer(viewer=viewer)
             self.visualizer.loadViewerModel(rootNodeName=_ROOT)
@@ -249,22 +264,39 @@ class RobotScene:
                 self.viewer[f"{node}/bar"].set_object(bar, material)
 
     # -- poses --------------------------------------------------------------------------------
-    def display(self, q: np.ndarray, wheel_angles: Sequence[float] | None = None) -> None:
-        """Place the robot at the paper's q (6,) [m, rad] with wheel angles [rad]."""
-        self.visualizer.display(self.robot.pin_configuration(np.asarray(q, float), wheel_angles))
+    def display(self, q: np.ndarray, wheel_angles: Sequence[float] | None = None,
+                base: np.ndarray | None = None) -> None:
+        """Place the robot at the paper's q (3 + n,) [m, rad] with wheel angles [rad] and, when
+        given, its base at ``base`` (7,) (see :meth:`placements`)."""
+        if base is None:
+            self.visualizer.display(self.robot.pin_configuration(np.asarray(q, float),
+                                                                 wheel_angles))
+            return
+        for node, pose in self.placements(q, wheel_angles, base):
+            self.viewer[node].set_transform(pose)
 
-    def placements(self, q: np.ndarray, wheel_angles: Sequence[float] | None = None
-                   ) -> list[tuple[str, np.ndarray]]:
-        """(node, 4 x 4 pose in the ``mobman`` frame) of every visual at q (6,) and wheel
-        angles: what :meth:`display` sends, for recording animation frames."""
+    def placements(self, q: np.ndarray, wheel_angles: Sequence[float] | None = None,
+                   base: np.ndarray | None = None) -> list[tuple[str, np.ndarray]]:
+        """(node, 4 x 4 pose in the ``mobman`` frame) of every visual at q (3 + n,) and wheel
+        angles: what :meth:`display` sends, for recording animation frames. ``base`` (7,): the
+        yaw joint's frame in the world, x, y, z [m] and quaternion w, x, y, z (a contact
+        run's ``base_pose``): every visual moved with it (the arm and wheels as q and the
+        angles place them relative to the base), in place of the base on the ground at q."""
         import pinocchio as pin
 
         viz = self.visualizer
         pin.forwardKinematics(viz.model, viz.data,
                               self.robot.pin_configuration(np.asarray(q, float), wheel_angles))
         pin.updateGeometryPlacements(viz.model, viz.data, viz.visual_model, viz.visual_data)
+        moved = np.eye(4)
+        if base is not None:  # world <- recorded base <- the base at q
+            w, x, y, z = (float(c) for c in base[3:7])
+            recorded = pin.SE3(pin.Quaternion(w, x, y, z).normalized().matrix(),
+                               np.asarray(base[:3], dtype=float))
+            yaw = viz.model.getJointId(self.robot.description.base_joints[2])
+            moved = (recorded * viz.data.oMi[yaw].inverse()).homogeneous
         # as Pinocchio's updatePlacements: the pose, then the mesh scale (1 for primitives)
-        return [(node, pose.homogeneous if scale is None else pose.homogeneous @ scale)
+        return [(node, moved @ (pose.homogeneous if scale is None else pose.homogeneous @ scale))
                 for node, scale, pose in zip(self._nodes, self._scales, viz.visual_data.oMg)]
 
     # -- paths and view -----------------------------------------------------------------------
@@ -349,11 +381,11 @@ class RobotScene:
         self.draw_path("actual", result.h, _ACTUAL_COLOR)
         if frame:
             self.frame(self._points_of(result.q, result.h, result.h_ref))
-        wheels = wheel_angles(self.robot, result.p)
+        wheels, bases = replay_poses(self.robot, result)
         if at is not None or len(t) == 1:
             when = t[0] if at is None else at
-            self.display(_interpolate(t, result.q, when)[0],
-                         _interpolate(t, wheels, when)[0])
+            self.display(_interpolate(t, result.q, when)[0], _interpolate(t, wheels, when)[0],
+                         None if bases is None else _base_at(t, bases, when)[0])
             self.set_clock(when)
             return
         # frame k shows t0 + k speed / fps; the last frame is the last sample (a fractional k)
@@ -363,9 +395,10 @@ class RobotScene:
         keys = np.append(keys[keys < span - 1e-9], span)
         times = t[0] + keys * speed / fps
         qs, ws = _interpolate(t, result.q, times), _interpolate(t, wheels, times)
-        self.display(qs[0], ws[0])
+        bs = None if bases is None else _base_at(t, bases, times)
+        self.display(qs[0], ws[0], None if bs is None else bs[0])
         self.set_clock(times[0])
-        animation = self.animation(keys, qs, ws, fps)
+        animation = self.animation(keys, qs, ws, fps, bs)
         animation.clips[self.viewer[_CLOCK].path] = self._clock_clip(keys, times, fps)
         self.viewer.set_animation(animation, play=play, repetitions=1)
 
@@ -385,8 +418,10 @@ class RobotScene:
         return AnimationClip(fps=fps, tracks={"position": AnimationTrack(
             "position", "vector3", keys.tolist(), positions)})
 
-    def animation(self, keys: np.ndarray, qs: np.ndarray, wheels: np.ndarray, fps: int):
-        """A ``meshcat.animation.Animation``: the pose (qs[k], wheels[k]) at frame keys[k].
+    def animation(self, keys: np.ndarray, qs: np.ndarray, wheels: np.ndarray, fps: int,
+                  bases: np.ndarray | None = None):
+        """A ``meshcat.animation.Animation``: the pose (qs[k], wheels[k], bases[k] when given:
+        see :meth:`placements`) at frame keys[k].
 
         The same tracks as ``animation.at_frame(viewer, k)[node].set_transform(pose)`` would
         record (position, and quaternion as x, y, z, w), built in one pass per node."""
@@ -396,8 +431,8 @@ class RobotScene:
         frames = keys.tolist()
         positions: dict[str, list] = {node: [] for node in self._nodes}
         rotations: dict[str, list] = {node: [] for node in self._nodes}
-        for q, w in zip(qs, wheels):
-            for node, pose in self.placements(q, w):
+        for k, (q, w) in enumerate(zip(qs, wheels)):
+            for node, pose in self.placements(q, w, None if bases is None else bases[k]):
                 positions[node].append(pose[:3, 3].tolist())
                 rotations[node].append(pin.Quaternion(pose[:3, :3]).coeffs().tolist())
         animation = Animation(default_framerate=fps)
@@ -407,6 +442,14 @@ class RobotScene:
                 "quaternion": AnimationTrack("quaternion", "quaternion", frames,
                                              rotations[node])})
         return animation
+
+
+def _base_at(t: np.ndarray, bases: np.ndarray, times: float | np.ndarray) -> np.ndarray:
+    """Base poses (N, 7) [m; quaternion] at times (M,): positions and quaternions linearly
+    interpolated, the quaternions normalised again (M, 7)."""
+    out = _interpolate(t, bases, times)
+    out[:, 3:] /= np.linalg.norm(out[:, 3:], axis=1, keepdims=True)
+    return out
 
 
 def _interpolate(t: np.ndarray, values: np.ndarray, times: float | np.ndarray) -> np.ndarray:
