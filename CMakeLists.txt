@@ -59,6 +59,9 @@ nanobind_add_module(_core NOMINSIZE
     cpp/adaptive_gpi.cpp
     cpp/kinematic_loop.cpp
     cpp/closed_loop.cpp
+    cpp/bezier_reference.cpp
+    cpp/cartesian_path.cpp
+    cpp/disturbance_profile.cpp
 )
 target_include_directories(_core PRIVATE ${PINOCCHIO_INCLUDE_DIRS})
 target_compile_definitions(_core PRIVATE ${PINOCCHIO_DEFINITIONS})

@@ -14,14 +14,19 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <set>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "adaptive_gpi.hpp"
+#include "bezier_reference.hpp"
 #include "boundary.hpp"
+#include "cartesian_path.hpp"
 #include "closed_loop.hpp"
+#include "disturbance_profile.hpp"
 #include "pd_like.hpp"
 #include "plant_batch.hpp"
 
@@ -51,6 +56,9 @@ constexpr std::int64_t kSpace = 3;           // x, y, z [m]
 constexpr std::int64_t kRotation = 9;        // a 3x3 rotation, row-major
 constexpr std::int64_t kNetworkInputs = 2;   // e and e_f' (adaptive_gpi.hpp)
 constexpr std::int64_t kNetworkOutputs = 3;  // omega, zeta, P (adaptive_gpi.hpp)
+constexpr std::int64_t kSegmentColumns = 4;  // start, end, t1, t2 (bezier_reference.hpp)
+constexpr std::int64_t kTermColumns = 5;     // onset, bias, amplitude, omega, phase
+                                             // (disturbance_profile.hpp)
 
 template <class A>
 std::vector<std::int64_t> shape_of(const A& a) {
@@ -240,6 +248,55 @@ void check_chunk(Plant& plant, Controller& controller, KinematicLoop* kinematic_
       require(kinematic_loop == nullptr, names[i], "None", cartesian);
     }
   }
+}
+
+// The times a sampler is evaluated at: finite [s].
+void check_times(const In<1>& ts) {
+  finite("ts", ts.data(), static_cast<std::int64_t>(ts.shape(0)));
+}
+
+// The segments of eq 34, checked: each on an axis of initial, T2 > T1, an axis' in time order.
+std::vector<BezierSegment> bezier_segments(const In<1>& initial, const IntIn& axes,
+                                           const In<2>& segments) {
+  const std::int64_t nv = static_cast<std::int64_t>(initial.shape(0));
+  const std::int64_t count = static_cast<std::int64_t>(axes.shape(0));
+  require(nv >= 1, "initial", "[]", "one value per axis");
+  finite("initial", initial.data(), nv);
+  shape("segments", segments, {count, kSegmentColumns}, "(S, 4): start, end, t1, t2 per axes[s]");
+  finite("segments", segments.data(), count * kSegmentColumns);
+  std::vector<double> last_t2(nv, -std::numeric_limits<double>::infinity());
+  std::vector<BezierSegment> out;
+  for (std::int64_t k = 0; k < count; ++k) {
+    const int axis = axes.data()[k];
+    const double* row = segments.data() + k * kSegmentColumns;
+    const std::string at = "[" + std::to_string(k) + "]";
+    require(axis >= 0 && axis < nv, ("axes" + at).c_str(), std::to_string(axis),
+            ("an axis 0.." + std::to_string(nv - 1)).c_str());
+    require(row[3] > row[2] && row[2] >= last_t2[axis], ("segments" + at).c_str(),
+            "t1 " + std::to_string(row[2]) + ", t2 " + std::to_string(row[3]),
+            "t2 > t1 >= the t2 of the axis' previous segment");
+    last_t2[axis] = row[3];
+    out.push_back({axis, row[0], row[1], row[2], row[3]});
+  }
+  return out;
+}
+
+// The terms of a disturbance, checked: each on an axis 0..nv-1, finite.
+std::vector<DisturbanceTerm> disturbance_terms(int nv, const IntIn& axes, const In<2>& terms) {
+  const std::int64_t count = static_cast<std::int64_t>(axes.shape(0));
+  require(nv >= 1, "nv", std::to_string(nv), "an integer >= 1");
+  shape("terms", terms, {count, kTermColumns},
+        "(K, 5): onset, bias, amplitude, omega, phase per axes[k]");
+  finite("terms", terms.data(), count * kTermColumns);
+  std::vector<DisturbanceTerm> out;
+  for (std::int64_t k = 0; k < count; ++k) {
+    const int axis = axes.data()[k];
+    const double* row = terms.data() + k * kTermColumns;
+    require(axis >= 0 && axis < nv, ("axes[" + std::to_string(k) + "]").c_str(),
+            std::to_string(axis), ("an axis 0.." + std::to_string(nv - 1)).c_str());
+    out.push_back({axis, row[0], row[1], row[2], row[3], row[4]});
+  }
+  return out;
 }
 
 template <class A>
@@ -448,6 +505,51 @@ NB_MODULE(_core, m) {
         return std::make_tuple(k.state().p_ref, k.state().v_prev, k.state().has_prev,
                                Eigen::VectorXd(k.h()), k.damped());
       });
+
+  // The samplers of the loop's input tables (twins of the Python sample()s; issue 18)
+  nb::class_<BezierReference>(m, "BezierReference")
+      .def("__init__", [](BezierReference* self, const In<1>& initial, const IntIn& axes,
+                          const In<2>& segments) {
+             std::vector<BezierSegment> checked = bezier_segments(initial, axes, segments);
+             new (self) BezierReference(vec(initial), std::move(checked));
+           }, "initial"_a, "axes"_a, "segments"_a)
+      .def_prop_ro("nv", &BezierReference::nv)
+      .def("sample", [](const BezierReference& r, const In<1>& ts, Out<3> out) {
+             check_times(ts);
+             shape("out", out, {static_cast<std::int64_t>(ts.shape(0)), kJointReference, r.nv()},
+                   "(n, 3, nv): p*, p*', p*'' per time");
+             r.sample(ts.data(), static_cast<long>(ts.shape(0)), out.data());
+           }, "ts"_a, "out"_a.noconvert(), "Eq 34 at ts [s] into out (n, 3, nv).");
+
+  nb::class_<SinusoidalPath>(m, "SinusoidalPath")
+      .def("__init__", [](SinusoidalPath* self, const Eigen::Vector3d& offset,
+                          const Eigen::Vector3d& amplitude, const Eigen::Vector3d& omega,
+                          const Eigen::Vector3d& phase) {
+             finite("offset", offset.data(), kSpace);
+             finite("amplitude", amplitude.data(), kSpace);
+             finite("omega", omega.data(), kSpace);
+             finite("phase", phase.data(), kSpace);
+             new (self) SinusoidalPath(offset, amplitude, omega, phase);
+           }, "offset"_a, "amplitude"_a, "omega"_a, "phase"_a)
+      .def("sample", [](const SinusoidalPath& path, const In<1>& ts, Out<3> out) {
+             check_times(ts);
+             shape("out", out, {static_cast<std::int64_t>(ts.shape(0)), kPathReference, kSpace},
+                   "(n, 2, 3): h*, h*' per time");
+             path.sample(ts.data(), static_cast<long>(ts.shape(0)), out.data());
+           }, "ts"_a, "out"_a.noconvert(), "Eqs 45-46 at ts [s] into out (n, 2, 3).");
+
+  nb::class_<DisturbanceProfile>(m, "DisturbanceProfile")
+      .def("__init__", [](DisturbanceProfile* self, int nv, const IntIn& axes,
+                          const In<2>& terms) {
+             new (self) DisturbanceProfile(nv, disturbance_terms(nv, axes, terms));
+           }, "nv"_a, "axes"_a, "terms"_a)
+      .def_prop_ro("nv", &DisturbanceProfile::nv)
+      .def("sample", [](const DisturbanceProfile& d, const In<1>& ts, Out<2> out) {
+             check_times(ts);
+             shape("out", out, {static_cast<std::int64_t>(ts.shape(0)), d.nv()},
+                   "(n, nv): tau_d per time");
+             d.sample(ts.data(), static_cast<long>(ts.shape(0)), out.data());
+           }, "ts"_a, "out"_a.noconvert(), "Eqs 36-40 at ts [s] into out (n, nv).");
 
   m.def("run_chunk",
         [](Plant& plant, Controller& controller, KinematicLoop* kinematic_loop, double dt,

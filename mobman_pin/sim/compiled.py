@@ -29,6 +29,14 @@ from mobman_pin.controllers.base import Controller
 from mobman_pin.controllers.gpi import RobustGPI
 from mobman_pin.controllers.pd import PDLike
 from mobman_pin.errors import ParameterError
+from mobman_pin.scenarios.disturbances import (
+    NoDisturbance,
+    Sinusoid,
+    SinusoidBank,
+    Step,
+    SumDisturbance,
+)
+from mobman_pin.scenarios.references import BezierReference, SinusoidalPath
 from mobman_pin.sim.kinematic_loop import KinematicLoop
 from mobman_pin.robot.model import MobileManipulator
 from mobman_pin.robot.params import MAX_LENGTH
@@ -44,7 +52,8 @@ else:
 
 __all__ = ["available", "robot_dynamics", "robot_arrays", "plant", "Plant", "PlantBatch",
            "controller",
-           "kinematic_loop", "run_chunk", "write_back", "COMPILED_CONTROLLERS"]
+           "kinematic_loop", "run_chunk", "write_back", "sampler", "sample",
+           "COMPILED_CONTROLLERS"]
 
 #: The controllers with a compiled twin (matched by exact type).
 COMPILED_CONTROLLERS = (PDLike, RobustGPI, AdaptiveGPI)
@@ -447,3 +456,89 @@ def write_back(ctrl: Controller, core_ctrl: _core.Controller, loop: KinematicLoo
         loop._p_ref = p_ref
         loop._v_prev = v_prev if started else None
         loop.h, loop.damped = h, damped
+
+# -- the samplers of the loop's input tables (issue 18) -----------------------------------------
+# The built-in references, paths and disturbances, described to the core by their parameters:
+# each C++ sampler is the twin of the Python class's vectorised sample() (cpp/bezier_reference.*,
+# cpp/cartesian_path.*, cpp/disturbance_profile.*; tests/test_samplers.py compares them).
+
+#: Columns of a segment row (start, end, t1, t2) and of a disturbance term row (onset, bias,
+#: amplitude, omega, phase), as the core reads them.
+SEGMENT_COLUMNS, TERM_COLUMNS = 4, 5
+#: Values per time of a Cartesian path (x, y, z) and rows of its table (h*, h*').
+PATH_SIZE, PATH_ROWS = 3, 2
+#: Rows of a joint reference's table (p*, p*', p*'').
+JOINT_ROWS = 3
+
+
+def sampler(source: object, size: int) -> Any:
+    """The compiled twin of ``source``'s ``sample()``: a BezierReference, a SinusoidalPath or a
+    built-in disturbance (exact types; a sum of built-ins too), of ``size`` values per time
+    (nv; 3 for a path). None for anything else (a user's own class, or a size other than
+    ``size``): numpy samples that, and refuses a wrong size naming it."""
+    require()
+    kind = type(source)
+    if kind is BezierReference:
+        if len(source.axes) != size:
+            return None
+        rows = [(axis, s.start, s.end, s.t1, s.t2) for axis, profile in enumerate(source.axes)
+                for s in profile.segments]
+        return _core.BezierReference(
+            initial=_read("initial", [profile.initial for profile in source.axes], (size,)),
+            axes=np.array([row[0] for row in rows], dtype=np.int32),
+            segments=_read("segments", np.reshape([row[1:] for row in rows],
+                                                  (-1, SEGMENT_COLUMNS)),
+                           (len(rows), SEGMENT_COLUMNS)))
+    if kind is SinusoidalPath:
+        if size != PATH_SIZE:
+            return None
+        return _core.SinusoidalPath(**{name: _read(name, getattr(source, name), (PATH_SIZE,))
+                                       for name in ("offset", "amplitude", "omega", "phase")})
+    terms = _disturbance_terms(source, size)
+    if terms is None:
+        return None
+    return _core.DisturbanceProfile(
+        nv=size, axes=np.array([term[0] for term in terms], dtype=np.int32),
+        terms=_read("terms", np.reshape([term[1:] for term in terms], (-1, TERM_COLUMNS)),
+                    (len(terms), TERM_COLUMNS)))
+
+
+def _disturbance_terms(disturbance: object, nv: int) -> list[tuple] | None:
+    """(axis, onset, bias, amplitude, omega, phase) of every term, in the order the Python
+    samples add them: a Sinusoid one, a SinusoidBank its terms by onset, a Step a term of bias
+    = its amplitude and amplitude 0 (the same numbers), a NoDisturbance none, a sum its terms'
+    in order. None when a piece is not a built-in or not of ``nv`` axes."""
+    kind = type(disturbance)
+    if kind is SumDisturbance:
+        parts = [_disturbance_terms(term, nv) for term in disturbance.terms]
+        return None if None in parts else [row for part in parts for row in part]
+    if kind not in (NoDisturbance, Sinusoid, Step, SinusoidBank) or disturbance.size != nv:
+        return None
+    if kind is NoDisturbance:
+        return []
+    if kind is Step:
+        return [(disturbance._index, disturbance.onset, disturbance.amplitude, 0.0, 0.0, 0.0)]
+    if kind is Sinusoid:
+        return [(disturbance._index, disturbance.onset, disturbance.bias, disturbance.amplitude,
+                 disturbance.omega, disturbance.phase)]
+    return list(disturbance._rows)
+
+
+def sample(twin: Any, ts: np.ndarray) -> np.ndarray:
+    """The compiled sampler ``twin`` (from :func:`sampler`) at the times ``ts`` (N,) [s]: a new
+    table, (N, 3, nv) p*, p*', p*'' of a reference; (N, 2, 3) h*, h*' [m, m/s] of a path;
+    (N, nv) tau_d [N, N m] of a disturbance."""
+    times = _read("ts", ts, np.shape(ts)[:1])
+    if not np.isfinite(times).all():
+        raise ParameterError("ts", _shown(ts), "finite times [s]")
+    n = times.size
+    if isinstance(twin, _core.BezierReference):
+        out = np.empty((n, JOINT_ROWS, twin.nv))
+    elif isinstance(twin, _core.SinusoidalPath):
+        out = np.empty((n, PATH_ROWS, PATH_SIZE))
+    elif isinstance(twin, _core.DisturbanceProfile):
+        out = np.empty((n, twin.nv))
+    else:
+        raise ParameterError("twin", type(twin).__name__, "a compiled sampler (sampler())")
+    twin.sample(times, out)
+    return out
