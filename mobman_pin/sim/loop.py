@@ -185,7 +185,8 @@ def simulate(plant: MobileManipulator | Plant, controller: Controller,
     x = np.concatenate([q, v, [0.0]])  # the plant state [q, v, p_ml]
     tables = Tables(reference, disturbance, noise if noise.any() else None, rng, dt, substeps,
                      nv, path_ahead=chosen == "compiled" or (chosen == "hybrid"
-                                                             and not kind.compiled))
+                                                             and not kind.compiled),
+                     compiled=chosen != "python")  # the built-ins sampled by their C++ twins
     if compiled_controller:  # the core's kinematic loop reads the path sampled ahead
         tables.path_ahead = True
     stepper = None  # (the compiled engine's plant is inside the core)

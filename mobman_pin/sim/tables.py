@@ -2,7 +2,9 @@
 Cartesian path h* of eq 42's loop), the disturbance tau_d at every RK4 stage (eqs 36-40) and the
 measurement noise, as the compiled loop reads them (row-major tables) and the Python loop too.
 
-The built-ins are sampled vectorised; a user's own reference or disturbance is called once per
+The built-ins are sampled vectorised: by their C++ twins in the engines on the compiled core
+(:func:`mobman_pin.sim.compiled.sampler`, the same numbers as numpy's), by their own numpy
+``sample()`` in the Python engine; a user's own reference or disturbance is called once per
 time and each value checked (shape, finite), with a ParameterError naming the call.
 """
 
@@ -23,12 +25,16 @@ from mobman_pin.scenarios.disturbances import (
     SumDisturbance,
 )
 from mobman_pin.scenarios.references import BezierReference, JointReference, SinusoidalPath
+from mobman_pin.sim import compiled as _compiled
 from mobman_pin.sim.kinematic_loop import KinematicLoop
 
 __all__ = ["Sample", "Tables", "sampled_disturbance", "builtin_disturbance", "describe"]
 
 #: The disturbances sampled vectorised (exact types: a subclass is the user's own).
 BUILTIN_DISTURBANCES = (NoDisturbance, Sinusoid, Step, SinusoidBank)
+#: Whether the engines on the compiled core sample the built-ins by their C++ twins (False:
+#: by numpy in every engine; tests and benchmarks compare the two).
+COMPILED_SAMPLING = True
 
 
 def builtin_disturbance(disturbance: Disturbance) -> bool:
@@ -54,25 +60,36 @@ class Tables:
     def __init__(self, reference: JointReference | KinematicLoop,
                  disturbance: Disturbance | None, noise_std: np.ndarray | None,
                  rng: np.random.Generator, dt: float, substeps: int, nv: int, *,
-                 path_ahead: bool) -> None:
+                 path_ahead: bool, compiled: bool = False) -> None:
         self.reference, self.disturbance, self.noise_std = reference, disturbance, noise_std
         self.path_ahead = path_ahead  # the Python loop's kinematic loop evaluates its own path
         self.rng, self.dt, self.substeps, self.nv = rng, dt, substeps, nv
         self.stage_offsets = np.arange(2 * substeps + 1) * (0.5 * dt / substeps)
+        # the C++ twins of the built-ins' sample() (``compiled``: the engine is on the core)
+        cartesian = isinstance(reference, KinematicLoop)
+        twins = compiled and COMPILED_SAMPLING
+        self.reference_twin = _compiled.sampler(reference.path if cartesian else reference,
+                                                3 if cartesian else nv) if twins else None
+        self.disturbance_twin = (_compiled.sampler(disturbance, nv)
+                                 if twins and disturbance is not None else None)
 
     def chunk(self, k0: int, n: int) -> Sample:
         ts = np.arange(k0, k0 + n) * self.dt
-        if isinstance(self.reference, KinematicLoop):
-            if self.path_ahead:
-                h_ref, hd_ref, _ = _sampled(self.reference.path, ts, (3,), "path")
-                reference = np.stack([h_ref, hd_ref], axis=1)
-            else:
-                reference = np.zeros((n, 2, 3))
+        if isinstance(self.reference, KinematicLoop) and not self.path_ahead:
+            reference = np.zeros((n, 2, 3))
+        elif self.reference_twin is not None:
+            reference = _compiled.sample(self.reference_twin, ts)
+        elif isinstance(self.reference, KinematicLoop):
+            h_ref, hd_ref, _ = _sampled(self.reference.path, ts, (3,), "path")
+            reference = np.stack([h_ref, hd_ref], axis=1)
         else:
             reference = np.stack(_sampled(self.reference, ts, (self.nv,), "reference"), axis=1)
         stages = (ts[:, None] + self.stage_offsets).reshape(-1)
         if self.disturbance is None:
             tau_d = np.zeros((stages.size, self.nv))
+        elif self.disturbance_twin is not None:
+            tau_d = _finite_table(self.disturbance,
+                                  _compiled.sample(self.disturbance_twin, stages), self.nv)
         else:
             tau_d = sampled_disturbance(self.disturbance, stages, self.nv)
         noise = None
@@ -112,12 +129,7 @@ def _checked_triple(value: Any, shape: tuple[int, ...], field: str, t: float
 def sampled_disturbance(disturbance: Disturbance, ts: np.ndarray, nv: int) -> np.ndarray:
     """tau_d at ``ts`` (N, nv): built-ins vectorised, a user's own called at every time."""
     if builtin_disturbance(disturbance):
-        table = np.asarray(disturbance.sample(ts), dtype=float)
-        if table.shape == (ts.size, nv) and np.isfinite(table).all():
-            return table
-        raise ParameterError("disturbance", f"{type(disturbance).__name__} of shape "
-                             f"{table.shape[1:]}", f"finite values of shape ({nv},): one per axis "
-                             "of the plant")
+        return _finite_table(disturbance, np.asarray(disturbance.sample(ts), dtype=float), nv)
     table = np.empty((ts.size, nv))
     for i, t in enumerate(ts.tolist()):
         value = disturbance(t)
@@ -130,6 +142,15 @@ def sampled_disturbance(disturbance: Disturbance, ts: np.ndarray, nv: int) -> np
                                  f"finite values of shape ({nv},) [N, N m], one per axis")
         table[i] = row
     return table
+
+
+def _finite_table(disturbance: Disturbance, table: np.ndarray, nv: int) -> np.ndarray:
+    """A built-in's samples (N, nv), or a ParameterError when a size or a value is wrong."""
+    if table.shape[1:] == (nv,) and np.isfinite(table).all():
+        return table
+    raise ParameterError("disturbance", f"{type(disturbance).__name__} of shape "
+                         f"{table.shape[1:]}", f"finite values of shape ({nv},): one per axis "
+                         "of the plant")
 
 
 def describe(value: Any) -> str:
