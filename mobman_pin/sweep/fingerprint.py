@@ -33,10 +33,11 @@ def code_fingerprint() -> str:
 
 
 #: Files that cannot change a row (the command line, figures, the viewer and its assets, a
-#: sweep's command line and report: they only read rows), left out of
-#: :func:`source_fingerprint` so that editing them does not invalidate sweeps.
+#: sweep's command line and report, the bench: they only read rows; a bench task's settings
+#: are its sweep's), left out of :func:`source_fingerprint` so that editing them does not
+#: invalidate sweeps.
 _PRESENTATION = frozenset({"cli.py", "results/figures.py", "viz", "sweep/cli.py",
-                           "sweep/report.py"})
+                           "sweep/report.py", "bench"})
 _PRESENTATION_SUFFIXES = frozenset({".js", ".html", ".css"})
 
 
