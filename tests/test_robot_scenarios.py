@@ -168,13 +168,13 @@ def test_results_and_figures_have_every_axis_of_the_robot(registry, tmp_path):
     assert loaded.axes == robot.axes
     np.testing.assert_allclose(loaded.q, result.q, rtol=1e-12)
     np.testing.assert_allclose(loaded.tau_d, result.tau_d, rtol=1e-12)
-    assert "q8 rms" in summary_table([result]).splitlines()[0]
+    assert "arm_7_joint rms" in summary_table([result]).splitlines()[0]
     assert len(plots.disturbance_figure(result).axes) == robot.nv
-    fig = plots.axis_figure(result, "q8")
-    assert fig.axes[0].get_ylabel() == "q8 [rad]"
-    assert "paper Fig" not in plots.axis_figure(result, "q1").get_suptitle()  # not the paper's
-    with pytest.raises(mm.ParameterError, match="^axis = 'q9'"):
-        plots.axis_figure(result, "q9")
+    fig = plots.axis_figure(result, "arm_7_joint")
+    assert fig.axes[0].get_ylabel() == "arm_7_joint [rad]"
+    assert "paper Fig" not in plots.axis_figure(result, "torso_lift_joint").get_suptitle()
+    with pytest.raises(mm.ParameterError, match="^axis = 'q8'"):
+        plots.axis_figure(result, "q8")
 
 
 def test_a_given_plant_must_match_the_robot_and_excludes_mismatch():

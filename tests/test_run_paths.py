@@ -51,10 +51,14 @@ def test_the_one_path_reproduces_the_runs_made_before_it(key):
     golden = GOLDEN[key]
     assert len(result.t) == golden["n"]
     metrics = result.metrics()
-    for axis, values in golden["axes"].items():
+    # the golden file names the arm's axes q1..qn; a robot other than the paper's has its
+    # joints' names now (issue 16): q_k is the k-th arm axis
+    assert len(golden["axes"]) == len(result.axes)
+    for old, values in golden["axes"].items():
+        axis = old if old in ("linear", "angular") else result.axes[1 + int(old[1:])]
         scale = max(abs(float.fromhex(v)) for v in values.values())
         for name, value in values.items():
-            assert _close(metrics["axes"][axis][name], value, scale), (axis, name)
+            assert _close(metrics["axes"][axis][name], value, scale), (axis, old, name)
     q_scale = max(abs(float.fromhex(v)) for v in golden["final_q"])
     assert all(_close(a, b, q_scale) for a, b in zip(result.q[-1], golden["final_q"]))
 

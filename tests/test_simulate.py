@@ -58,9 +58,10 @@ def test_result_saves_atomically_with_the_documented_metrics(tmp_path):
     paths = r.save(tmp_path / "out", plots=False)
     assert sorted(p.name for p in paths) == ["metrics.json", "timeseries.csv"]
     metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
-    for key in ("scenario", "controller", "params", "duration_s", "dt_s", "wall_time_s", "axes",
-                "ee"):
+    for key in ("scenario", "controller", "robot", "robot_digest", "plant", "duration_s",
+                "dt_s", "wall_time_s", "axes", "ee"):
         assert key in metrics
+    assert "params" not in metrics and "plant_params" not in metrics  # robot and plant say it
     assert set(metrics["axes"]) == {"linear", "angular", "q1", "q2", "q3"}
     for axis in metrics["axes"].values():
         assert set(axis) >= {"rms", "max", "final", "effort_rms"}

@@ -95,7 +95,7 @@ def test_the_summary_and_figure_cover_every_axis(robot_sweep):
         (c, a) for c in SMALL["controllers"] for a in robot.axes]
     assert {s["unit"] for s in robot_sweep.summary} == {"m", "rad"}
     text = (robot_sweep.out_dir / "summary.md").read_text()
-    assert f"scenario2 on {ROBOT}: 2 runs" in text and "q7 [rad]" in text
+    assert f"scenario2 on {ROBOT}: 2 runs" in text and "panda_joint7 [rad]" in text
     assert (robot_sweep.out_dir / "errors.png").stat().st_size > 10_000
 
 
@@ -112,7 +112,7 @@ def test_a_robot_sweep_resumes_and_replays_exactly(robot_sweep, capsys):
 
 def test_a_prismatic_joint_is_summarised_in_metres_and_a_changed_robot_file_is_refused(
         tmp_path):
-    """TIAGo from its TOML description: q1 is the torso lift [m]. Editing the file changes
+    """TIAGo from its TOML description: its first arm axis is the torso lift [m]. Editing the file changes
     the model's digest, so the folder's sweep is not the one asked for."""
     from test_robots import _TIAGO_TOML, _tiago_toml
 
@@ -121,7 +121,8 @@ def test_a_prismatic_joint_is_summarised_in_metres_and_a_changed_robot_file_is_r
     options = {"controllers": "pd", "runs": 1, "duration": 0.05, "workers": 1}
     result = sweep("scenario1", robot=path, out_dir=out, **options)
     units = {s["axis"]: s["unit"] for s in result.summary}
-    assert units["q1"] == "m" and units["q2"] == "rad" and len(units) == 10
+    assert units["torso_lift_joint"] == "m" and units["arm_1_joint"] == "rad"
+    assert len(units) == 10
     stored = json.loads((out / "sweep.json").read_text())["settings"]
     assert stored["robot"] == str(path.resolve())
     assert stored["robot_digest"] == mm.load_robot(path).digest()

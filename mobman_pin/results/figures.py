@@ -1,7 +1,7 @@
 """Figures of a run in the paper's layout (Section 5, Figures 8-36), and PNG saving.
 
-One figure per axis of the run (``Result.axes``: linear, angular, q1..qn; the paper's robot has
-q1, q2, q3), panels as in the paper:
+One figure per axis of the run (``Result.axes``: linear, angular, then the arm joints' names;
+the paper's robot has q1, q2, q3), panels as in the paper:
 (a) controlled position p vs the reference p*, (b) the performed velocity (Cartesian runs only,
 as in Figs 26-30 and 32-36), the computed force/torque, the position error Err = p - p*, and,
 when the controller records them, the adaptive omega [rad/s], zeta [-] and P [rad/s]. Besides:
@@ -17,7 +17,9 @@ run saves in a few seconds. PNGs are written atomically (a temporary file, then
 ``os.replace``), like every file of :meth:`mobman_pin.results.result.Result.save`.
 
 Symbols follow the paper: p_ml, p_ma (linear [m] and angular [rad] position of the mobile
-robot in its local frame), F_ml [N], tau_ma [N m], q1..q3 [rad], tau_1..tau_3 [N m].
+robot in its local frame), F_ml [N], tau_ma [N m], q1..q3 [rad], tau_1..tau_3 [N m]; another
+robot's joint is labelled by its name (e.g. arm_1_joint [rad], tau_arm_1_joint [N m], as in the
+run's CSV).
 """
 
 from __future__ import annotations
@@ -87,13 +89,21 @@ _AXIS_TEXT = {
 }
 
 
-def _joint_text(k: int, unit: str) -> _AxisText:
-    """Labels of arm joint k, revolute (``unit`` rad) or prismatic (m)."""
+def _joint_index(k: int, name: str) -> str:
+    """The subscript of arm joint k's effort: k for the paper's q_k (tau_k), else the joint's
+    name (its axis ``name``: tau_arm_1_joint, as the CSV's column)."""
+    return str(k) if name == f"q{k}" else name
+
+
+def _joint_text(k: int, name: str, unit: str) -> _AxisText:
+    """Labels of arm joint k, axis ``name`` (q_k or the joint's name), revolute (``unit`` rad)
+    or prismatic (m)."""
+    index, named = _joint_index(k, name), "" if name == f"q{k}" else f" ({name})"
     if unit == "m":
-        return _AxisText(1 + k, f"q{k}", "m", f"q{k}", f"dq{k} [m/s]", f"F_{k} [N]",
-                         "driving force", f"linear motion of manipulator joint {k}")
-    return _AxisText(1 + k, f"q{k}", "rad", f"q{k}", f"dq{k} [rad/s]", f"tau_{k} [N m]",
-                     "driving torque", f"angular motion of manipulator link {k}")
+        return _AxisText(1 + k, name, "m", name, f"d{name} [m/s]", f"F_{index} [N]",
+                         "driving force", f"linear motion of manipulator joint {k}{named}")
+    return _AxisText(1 + k, name, "rad", name, f"d{name} [rad/s]", f"tau_{index} [N m]",
+                     "driving torque", f"angular motion of manipulator link {k}{named}")
 
 # (symbol, unit) of the adaptive parameters, in the paper's panel order (d-f / e-g).
 _DIAGNOSTICS = (("omega", "rad/s"), ("zeta", "-"), ("P", "rad/s"))
@@ -138,8 +148,8 @@ def _check_axis(axis: str, result: Result) -> _AxisText:
     if not isinstance(axis, str) or axis not in axes:
         raise ParameterError("axis", axis, f"one of {', '.join(axes)}")
     index = axes.index(axis)
-    return _AXIS_TEXT[axis] if axis in _AXIS_TEXT else _joint_text(index - 1,
-                                                                   result.axis_units[index])
+    return _AXIS_TEXT[axis] if index < 2 else _joint_text(index - 1, axis,
+                                                          result.axis_units[index])
 
 
 #: What the figures read of a result.
@@ -309,9 +319,10 @@ def disturbance_figure(result: Result) -> Figure:
     fig = _new_figure(_ROW_HEIGHT * math.ceil(size / 2) + 0.7)
     panels = _panel_grid(fig, size)
     prismatic = [unit == "m" for unit in result.axis_units[2:]]
-    labels = _DISTURBANCE_LABELS + tuple(f"{'F' if linear else 'tau'}_d{k} "
-                                         f"[{'N' if linear else 'N m'}]"
-                                         for k, linear in enumerate(prismatic, start=1))
+    subscripts = [_joint_index(k, name) for k, name in enumerate(result.axes[2:], start=1)]
+    labels = _DISTURBANCE_LABELS + tuple(  # tau_d1 (the paper's q1), tau_d_arm_1_joint
+        f"{'F' if linear else 'tau'}_d{sub if sub.isdigit() else '_' + sub} "
+        f"[{'N' if linear else 'N m'}]" for linear, sub in zip(prismatic, subscripts))
     names = ("Vibratory force", "Vibratory torque", *(
         "Vibratory force" if linear else "Vibratory torque" for linear in prismatic))
     for k, (ax, label, word) in enumerate(zip(panels, labels, names, strict=True)):

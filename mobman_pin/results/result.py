@@ -22,7 +22,7 @@ from mobman_pin._io import atomic_folder, atomic_open, atomic_write_text
 from mobman_pin._reading import is_regular_file, load_json
 from mobman_pin.controllers.base import AXES
 from mobman_pin.errors import ParameterError
-from mobman_pin.scenarios.references import axis_names
+from mobman_pin.robot.description import axis_names
 
 __all__ = ["Result", "RunningMetrics", "JointLimits", "summary_table", "check_writable"]
 
@@ -39,13 +39,16 @@ def _state_names(axes: tuple[str, ...]) -> tuple[tuple[str, ...], tuple[str, ...
     ``_V_NAMES`` for the paper's robot)."""
     joints = axes[2:]
     return ("x", "y", "phi", *joints), ("u", "dphi", *(f"d{j}" for j in joints))
+#: Labels of the modelled and the simulated robot that runs saved by earlier versions have
+#: (``robot`` and ``plant`` say it now).
+_OLD_LABELS = ("params", "plant_params")
 #: The labels of metrics.json (the rest are the running metrics).
-_META_KEYS = ("scenario", "controller", "params", "plant_params", "duration_s", "dt_s",
-              "wall_time_s", "engine", "real_time_factor", "units", "robot", "robot_digest",
-              "plant", "sensing", "actuation")
-# Labels that runs saved by earlier versions may lack.
+_META_KEYS = ("scenario", "controller", "duration_s", "dt_s", "wall_time_s", "engine",
+              "real_time_factor", "units", "robot", "robot_digest", "plant", "sensing",
+              "actuation", *_OLD_LABELS)
+# Labels that runs saved by earlier versions may lack (and the old labels, no longer written).
 _OPTIONAL_META_KEYS = ("engine", "real_time_factor", "units", "robot", "robot_digest", "plant",
-                       "sensing", "actuation")
+                       "sensing", "actuation", *_OLD_LABELS)
 #: Most control periods one run may take (~28 h of simulated time at 1 ms): the simulator's
 #: bound, and what a loaded run may claim.
 MAX_TICKS = 100_000_000
@@ -70,8 +73,11 @@ class RunningMetrics:
     the arm's limits, how often and how far each joint went beyond them."""
 
     def __init__(self, *, cartesian: bool, size: int = len(AXES),
-                 limits: JointLimits | None = None) -> None:
+                 limits: JointLimits | None = None, axes: tuple[str, ...] | None = None
+                 ) -> None:
         self.n = 0
+        #: the axes' names (size,): the robot's ``axes``; None: linear, angular, q1..qn
+        self.axes = axis_names(size) if axes is None else tuple(axes)
         self.sum_e2 = np.zeros(size)
         self.max_e = np.zeros(size)
         self.last_e = np.zeros(size)
@@ -119,7 +125,7 @@ class RunningMetrics:
             axis: {"rms": float(np.sqrt(self.sum_e2[i] / n)), "max": float(self.max_e[i]),
                    "final": float(self.last_e[i]),
                    "effort_rms": float(np.sqrt(self.sum_tau2[i] / n))}
-            for i, axis in enumerate(axis_names(len(self.sum_e2)))
+            for i, axis in enumerate(self.axes)
         }
         out: dict[str, Any] = {"axes": axes}
         if self.cartesian:
@@ -141,8 +147,9 @@ class Result:
         t (N,) [s]; q (N, 6); v (N, 5); p, p_ref, e (N, 5) positions, reference and error
         e = p - p*; tau, tau_d (N, 5) [N, N m]; diagnostics: name -> (N, 5) (e.g. the
         adaptive "omega", "zeta", "P"); h, h_ref (N, 3) [m] for Cartesian runs, else None.
-        scenario, controller, params (controller's nominal set), plant_params; dt, duration,
-        wall_time_s [s]; since: start [s] of the second RMS window that :meth:`metrics`
+        scenario, controller; params, plant_params: labels of the controllers' and the simulated
+        robot (a parameter set's or model's name; not saved: on loading, those of files that
+        have them, else made from ``robot`` and ``plant``); dt, duration, wall_time_s [s]; since: start [s] of the second RMS window that :meth:`metrics`
         reports (scenario 2: 10 s, when the disturbances start), or None; engine: which
         engine ran; units: of each axis' position (nv,), "m" or "rad" (the plant's
         ``axis_units``; None: m for linear, rad for the others, see :attr:`axis_units`);
@@ -153,7 +160,12 @@ class Result:
         "seed": 3}}``). None where a run did not say (:func:`simulate` of a robot object).
         sensing, actuation: the run's options (:mod:`mobman_pin.sim.options`: noise, delay,
         base pose source; saturation, lag, motor lines as resolved), None in runs saved
-        before they were recorded.
+        before they were recorded. arm_axes: the arm's axis names (n,), the robot's
+        ``axes[2:]`` (the CSV's and metrics' names); None: q1..qn.
+        base_pose (N, 7), wheel_angles: wheel joint -> (N,): the contact plant's base where
+        MuJoCo put it (its free joint, the yaw joint's frame in the world: x, y, z [m],
+        quaternion w, x, y, z) and its wheels' hinge angles [rad] at each sample (the CSV's
+        ``base_x`` .. ``base_qz``, ``angle_<wheel>``); None for the reduced plant.
     """
 
     scenario: str
@@ -183,6 +195,9 @@ class Result:
     plant: dict[str, Any] | None = None
     sensing: dict[str, Any] | None = None
     actuation: dict[str, Any] | None = None
+    arm_axes: tuple[str, ...] | None = None
+    base_pose: np.ndarray | None = None
+    wheel_angles: dict[str, np.ndarray] | None = None
 
     @staticmethod
     def recorder(capacity: int, *, cartesian: bool, diagnostics: tuple[str, ...],
@@ -210,9 +225,11 @@ class Result:
 
     @property
     def axes(self) -> tuple[str, ...]:
-        """Labels of this run's controlled axes (nv,): linear, angular, q1..qn (``AXES`` for
-        the paper's robot)."""
-        return axis_names(self.e.shape[1])
+        """Labels of this run's controlled axes (nv,): linear, angular, then :attr:`arm_axes`
+        (the arm joints' names) or q1..qn (``AXES`` for the paper's robot)."""
+        if self.arm_axes is None:
+            return axis_names(self.e.shape[1])
+        return ("linear", "angular", *self.arm_axes)
 
     @property
     def axis_units(self) -> tuple[str, ...]:
@@ -222,15 +239,14 @@ class Result:
     def metrics(self) -> dict[str, Any]:
         """The run's metrics, JSON-ready (the README's "Metrics" section lists them).
 
-        Keys: scenario, controller, params, plant_params; duration_s, dt_s, wall_time_s,
-        real_time_factor; ``axes``: per axis of AXES, over every control tick of the whole
+        Keys: scenario, controller; duration_s, dt_s, wall_time_s, real_time_factor; engine,
+        units, robot, robot_digest, plant, sensing, actuation; ``axes``: per axis of :attr:`axes`, over every control tick of the whole
         run, ``rms`` and ``max`` of |e| and ``final`` |e| [m or rad], ``effort_rms`` of tau
         [N or N m]; for Cartesian runs ``ee``: rms, max, final of |h - h*| [m]. With
         :attr:`since` set and reached: ``rms_since_s`` and, per axis, ``rms_since``, the RMS
         of |e| over the recorded samples with t >= rms_since_s.
         """
         out = {"scenario": self.scenario, "controller": self.controller,
-               "params": self.params, "plant_params": self.plant_params,
                "duration_s": self.duration, "dt_s": self.dt,
                "wall_time_s": self.wall_time_s,
                "real_time_factor": self.duration / self.wall_time_s if self.wall_time_s else None,
@@ -268,6 +284,9 @@ class Result:
             for i, n in enumerate("xyz"):
                 cols[f"h_{n}"] = self.h[:, i]
                 cols[f"h_ref_{n}"] = self.h_ref[:, i]
+        if self.base_pose is not None:  # the contact plant's, last
+            cols.update({name: self.base_pose[:, i] for i, name in enumerate(_POSE_NAMES)})
+            cols.update({f"angle_{w}": angle for w, angle in (self.wheel_angles or {}).items()})
         return cols
 
     @classmethod
@@ -313,10 +332,10 @@ class Result:
         if "dphi" not in columns and _OLD_HEADING_RATE in columns:
             columns["dphi"] = columns.pop(_OLD_HEADING_RATE)
             header = ["dphi" if name == _OLD_HEADING_RATE else name for name in header]
-        n_arm = 1  # the arm joints q1..qn: as many as the error columns e_q1, e_q2, ...
-        while f"e_q{n_arm + 1}" in columns:
-            n_arm += 1
-        axes = axis_names(2 + n_arm)
+        # the arm's axes: the q columns after phi, up to u (q1..qn, or the joints' names)
+        end = header.index("u") if "u" in header else len(header)
+        arm = tuple(header[header.index("phi") + 1:end]) if "phi" in header else ()
+        axes = ("linear", "angular", *(arm or ("q1",)))
         q_names, v_names = _state_names(axes)
         blocks = {"q": list(q_names), "v": list(v_names)}
         for prefix in ("p", "p_ref", "e", "tau", "tau_d"):
@@ -327,12 +346,15 @@ class Result:
                   and key not in _OPTIONAL_META_KEYS]
         if lacking or absent:
             raise bad(f"lacks {', '.join(lacking + absent)}")
-        _check_loaded(metrics, columns, [*needed, *(n for n in _PATH_NAMES if n in columns)],
-                      bad, axes)
+        _check_loaded(metrics, columns, [*needed, *(n for n in _PATH_NAMES if n in columns),
+                                         *(n for n in _POSE_NAMES if n in columns)], bad, axes)
         arrays = {key: np.column_stack([columns[n] for n in names])
                   for key, names in blocks.items()}
         cartesian = all(name in columns for name in _PATH_NAMES)
-        known = set(needed) | set(_PATH_NAMES)
+        contact = header[header.index(_POSE_NAMES[-1]) + 1:] if all(
+            name in columns for name in _POSE_NAMES) else None  # the wheels' after the pose
+        wheels = [name for name in contact or () if name.startswith("angle_")]
+        known = set(needed) | set(_PATH_NAMES) | set(_POSE_NAMES) | set(wheels)
         axis_pattern = re.compile(rf"(.+)_({'|'.join(axes)})")
         diagnostic_keys = dict.fromkeys(m.group(1) for name in header if name not in known
                                         if (m := axis_pattern.fullmatch(name)))
@@ -345,7 +367,7 @@ class Result:
             h_ref = np.column_stack([columns[f"h_ref_{c}"] for c in "xyz"])
         return cls(
             scenario=str(metrics["scenario"]), controller=str(metrics["controller"]),
-            params=str(metrics["params"]), plant_params=str(metrics["plant_params"]),
+            **_labels(metrics),
             dt=float(metrics["dt_s"]), duration=float(metrics["duration_s"]),
             wall_time_s=float(metrics["wall_time_s"]), t=columns["t"].copy(), **arrays,
             diagnostics=diagnostics, h=h, h_ref=h_ref,
@@ -355,7 +377,11 @@ class Result:
             units=None if metrics.get("units") is None else tuple(metrics["units"]),
             robot=metrics.get("robot"), robot_digest=metrics.get("robot_digest"),
             plant=metrics.get("plant"), sensing=metrics.get("sensing"),
-            actuation=metrics.get("actuation"),
+            actuation=metrics.get("actuation"), arm_axes=arm,
+            base_pose=None if contact is None else np.column_stack(
+                [columns[name] for name in _POSE_NAMES]),
+            wheel_angles=None if contact is None else {
+                name.removeprefix("angle_"): columns[name].copy() for name in wheels},
         )
 
     def save(self, out_dir: str | Path, *, plots: bool = True, overwrite: bool = False
@@ -385,9 +411,25 @@ class Result:
 
 
 _PATH_NAMES = [f"{kind}_{c}" for kind in ("h", "h_ref") for c in "xyz"]
+#: The contact plant's base pose columns (Result.base_pose).
+_POSE_NAMES = ("base_x", "base_y", "base_z", "base_qw", "base_qx", "base_qy", "base_qz")
 #: Largest files :meth:`Result.load` reads [bytes] (a 450 s run recorded every 10 ms is 20 MB).
 MAX_TIMESERIES_BYTES = 2_000_000_000
 MAX_METRICS_BYTES = 5_000_000
+
+
+def _labels(metrics: dict[str, Any]) -> dict[str, str]:
+    """params and plant_params of a loaded run: as written by versions that wrote them, else
+    the robot (``custom`` when none is recorded) and the plant's robot, with its mismatch as
+    perturb_params labels it (``NAME~FRACTION@SEED``)."""
+    plant = metrics.get("plant") or {}
+    params = str(metrics.get("params", metrics.get("robot") or plant.get("robot") or "custom"))
+    simulated = str(plant.get("robot") or params)
+    mismatch = plant.get("mismatch")
+    if isinstance(mismatch, dict) and _is_number(mismatch.get("fraction")) \
+            and mismatch["fraction"]:
+        simulated += f"~{mismatch['fraction']:g}@{mismatch.get('seed')}"
+    return {"params": params, "plant_params": str(metrics.get("plant_params", simulated))}
 
 
 def _revolute_units(nv: int) -> tuple[str, ...]:
@@ -407,10 +449,10 @@ def _check_loaded(metrics: dict[str, Any], columns: dict[str, np.ndarray],
     per-axis metrics that are not numbers, time stamps that are not finite, increasing and
     within the run's duration, non-finite states (NaN is allowed in diagnostics only: a tick
     where the controller reported none)."""
-    for key in ("scenario", "controller", "params", "plant_params"):
+    for key in ("scenario", "controller"):
         if not isinstance(metrics[key], str):
             raise bad(f"metrics.json: {key} = {metrics[key]!r:.60} is not a string")
-    for key in ("robot", "robot_digest"):
+    for key in ("robot", "robot_digest", *_OLD_LABELS):
         if metrics.get(key) is not None and not isinstance(metrics[key], str):
             raise bad(f"metrics.json: {key} = {metrics[key]!r:.60} is not a string")
     if metrics.get("plant") is not None and not (
@@ -505,7 +547,14 @@ class _Recorder:
         return np.concatenate(blocks) if blocks else np.zeros((0, size))
 
     def finish(self, *, running: RunningMetrics, **meta: Any) -> Result:
+        """The Result of the samples added, with ``meta``'s labels; a plant's ``base_pose`` and
+        ``wheel_angles`` (a sample for each of the loop's, maybe one more where a run stopped)
+        cut to the samples."""
         a = {name: self._joined(self.blocks[name], size) for name, size in self.sizes.items()}
+        if meta.get("base_pose") is not None:
+            meta["base_pose"] = meta["base_pose"][:self.n]
+            meta["wheel_angles"] = {w: angle[:self.n] for w, angle in
+                                    (meta.get("wheel_angles") or {}).items()}
         return Result(t=a["t"][:, 0], q=a["q"], v=a["v"], p=a["p"], p_ref=a["p_ref"], e=a["e"],
                       tau=a["tau"], tau_d=a["tau_d"],
                       diagnostics={k: self._joined(v, self.nv) for k, v in self.diag.items()},

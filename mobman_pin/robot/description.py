@@ -2,17 +2,39 @@
 
 A :class:`RobotDescription` names them (with the end-effector frame, l_p, r, c, locked joints
 and a home pose); :class:`~mobman_pin.robot.model.MobileManipulator` reads a model through it.
+:func:`axis_names` names the controlled axes after the arm joints (metrics, CSV, figures).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from collections.abc import Mapping, Sequence
 
 from mobman_pin.errors import ParameterError
 
-__all__ = ["RobotDescription", "Wheel"]
+__all__ = ["RobotDescription", "Wheel", "axis_names"]
+
+#: Column names of a run's CSV that an arm axis must not take (time, base pose and rates).
+_TAKEN = frozenset({"t", "x", "y", "phi", "u", "dphi", "omega", "linear", "angular"})
+#: What a run's CSV prefixes an axis name with (positions, rates, p, p*, e, tau, tau_d).
+_PREFIXES = ("", "d", "p_", "p_ref_", "e_", "tau_", "tau_d_")
+
+
+def axis_names(size: int, joints: Sequence[str] | None = None) -> tuple[str, ...]:
+    """Names of the ``size`` = 2 + n controlled axes (eq 21's p): ``linear``, ``angular``, then
+    the n arm joints' names, each character other than a letter, digit or ``_`` made ``_``
+    (CSV headers); ``q1..qn`` when ``joints`` is None or its names would not give distinct
+    CSV columns. The paper's robots name their joints q1, q2, q3."""
+    generic = tuple(f"q{k}" for k in range(1, size - 1))
+    if joints is None or len(joints) != size - 2:
+        return ("linear", "angular", *generic)
+    named = tuple(re.sub(r"[^A-Za-z0-9_]", "_", str(name)) for name in joints)
+    columns = [prefix + name for prefix in _PREFIXES for name in ("linear", "angular", *named)]
+    clash = (any(not name or name in _TAKEN for name in named)
+             or len(set(columns)) != len(columns))
+    return ("linear", "angular", *(generic if clash else named))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -40,7 +40,7 @@ from mobman_pin.robot._prepare import (
     revolute_arm,
     spin_direction,
 )
-from mobman_pin.robot.description import RobotDescription, Wheel
+from mobman_pin.robot.description import RobotDescription, Wheel, axis_names
 from mobman_pin.robot.params import RobotParams, load_params
 from mobman_pin.robot.projection import Projection
 from mobman_pin.robot.urdf import ARM_JOINTS, BASE_JOINTS, EE_FRAME, WHEEL_JOINTS, urdf_string
@@ -286,8 +286,9 @@ class MobileManipulator:
 
     @property
     def axes(self) -> tuple[str, ...]:
-        """Labels of the controlled axes (nv,): ``("linear", "angular", "q1", ..., "qn")``."""
-        return ("linear", "angular", *(f"q{k + 1}" for k in range(self._n)))
+        """Labels of the controlled axes (nv,): ``linear``, ``angular``, then the arm joints'
+        names (:func:`~mobman_pin.robot.description.axis_names`; q1..q3 for the paper's)."""
+        return axis_names(self.nv, self.arm_joints)
 
     @property
     def axis_units(self) -> tuple[str, ...]:

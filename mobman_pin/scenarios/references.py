@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from mobman_pin.errors import ParameterError
+from mobman_pin.robot.description import axis_names  # q1..qn here: a reference's axes by index
 
 __all__ = [
     "AXES",
@@ -59,12 +60,6 @@ AXES: tuple[str, str, str, str, str] = ("linear", "angular", "q1", "q2", "q3")
 """Names of the five reduced coordinates, in order: p_ml [m], p_ma = phi [rad], q1, q2, q3 [rad]."""
 
 _N_AXES = len(AXES)
-
-
-def axis_names(size: int) -> tuple[str, ...]:
-    """Names of the ``size`` = 2 + n reduced coordinates: ``("linear", "angular", "q1", ...,
-    "qn")`` (the robot's ``axes``; :data:`AXES` for size 5)."""
-    return ("linear", "angular", *(f"q{k}" for k in range(1, size - 1)))
 
 
 # --------------------------------------------------------------------------- validation helpers

@@ -196,6 +196,8 @@ def simulate(plant: MobileManipulator | Plant, controller: Controller,
         stepper = kind.stepper(plant, chosen)
         if hasattr(stepper, "reset"):
             stepper.reset(x)
+        if hasattr(stepper, "record_poses"):  # the contact plant: base pose, wheel angles
+            stepper.record_poses(stride)
         if chosen == "hybrid" and not kind.compiled:  # the controller compiled, not the plant
             loop = ContactCompiledLoop(plant, controller, reference, stepper)
         else:
@@ -205,17 +207,17 @@ def simulate(plant: MobileManipulator | Plant, controller: Controller,
             plant, stepper, sensing, actuation, dt, n_ticks), compiled_controller)
     recorder = Result.recorder(n_ticks // stride + 1, cartesian=cartesian,
                                diagnostics=controller.diagnostics, nq=nq, nv=nv)
-    metrics = RunningMetrics(cartesian=cartesian, size=nv, limits=JointLimits(
+    metrics = RunningMetrics(cartesian=cartesian, size=nv, axes=plant.axes, limits=JointLimits(
         plant.arm_joints, plant.position_limits, plant.velocity_limits, plant.effort_limits))
     show = sys.stderr.isatty() if progress is None else progress
     bar = _progress_bar(n_ticks, show, f"{scenario}/{controller.name}")
     labels = dict(scenario=scenario, controller=controller.name, dt=dt, params=_label(controller),
                   plant_params=_label(plant), engine=chosen, units=plant.axis_units,
+                  arm_axes=plant.axes[2:],
                   plant=kind.settings(), sensing=sensing.settings(),
                   actuation=actuation.settings())
     if realism:
         labels.update(loop.realism.settings())  # the motor lines as resolved
-    summary = getattr(stepper, "summary", None)  # the contact plant's slip and contact
     started = time.perf_counter()
     try:
         for k0 in range(0, n_ticks + 1, CHUNK_TICKS):
@@ -229,7 +231,7 @@ def simulate(plant: MobileManipulator | Plant, controller: Controller,
                 k = k0 + done
                 partial = recorder.finish(duration=max(k - 1, 0) * dt,
                                           wall_time_s=time.perf_counter() - started,
-                                          running=metrics, **_measured(labels, summary))
+                                          running=metrics, **_measured(labels, stepper))
                 _raise_stop(status, k, dt, x, plant, axis, value, velocity_limit, controller,
                             partial, getattr(loop, "error", None))
             if bar is not None:
@@ -240,14 +242,19 @@ def simulate(plant: MobileManipulator | Plant, controller: Controller,
         loop.finish()
     _check_metrics(metrics, n_ticks * dt)
     return recorder.finish(duration=n_ticks * dt, wall_time_s=time.perf_counter() - started,
-                           running=metrics, **_measured(labels, summary))
+                           running=metrics, **_measured(labels, stepper))
 
 
-def _measured(labels: dict[str, Any], summary: Callable[[], dict] | None) -> dict[str, Any]:
-    """``labels`` with the plant's own measurements (the contact plant's slip: ``plant``'s
-    ``measured`` in metrics.json), when its stepper keeps a ``summary``."""
-    return labels if summary is None else {**labels, "plant": {**labels["plant"],
-                                                               "measured": summary()}}
+def _measured(labels: dict[str, Any], stepper: Any) -> dict[str, Any]:
+    """``labels`` with what the plant measured, when its stepper keeps it (the contact
+    plant's): its slip and contact (``plant``'s ``measured`` in metrics.json), the base's pose
+    and the wheels' angles at the recorded samples (``base_pose``, ``wheel_angles``)."""
+    out = dict(labels)
+    if hasattr(stepper, "summary"):
+        out["plant"] = {**labels["plant"], "measured": stepper.summary()}
+    if hasattr(stepper, "poses"):
+        out.update(stepper.poses())
+    return out
 
 
 def _plant_kind(plant: MobileManipulator | Plant, controller: Controller
