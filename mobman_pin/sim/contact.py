@@ -203,8 +203,9 @@ class ContactStepper:
         self._normal_rows = np.arange(2 * (plant.condim - 1) if pyramid else 1)
         self._split = 1
         self._h: float | None = None
-        #: Control periods between two samples of the extras (:meth:`recorded`, :meth:`summary`):
-        #: ``plant.record_period`` in control periods, set by the first advance.
+        # control periods between two samples of the extras, of the poses (0: none kept)
+        self._extras_every, self._poses_every, self._record_every = 1, 0, 1
+        self._pose0 = np.zeros(m.nq)  # the pose at the start (record_poses)
         self.record_every = 1
         self._ticks, self._n_records = 0, 0
         a = 1 + m.nq
@@ -321,6 +322,7 @@ class ContactStepper:
         self.p_ml = float(x[nq + nv])
         self._u = self._measure(x)
         self._ticks, self._n_records, self._computed = 0, 0, None
+        self.record_poses(0)
 
     def _set_step(self, h: float) -> None:
         timestep = self.plant.timestep
@@ -418,6 +420,45 @@ class ContactStepper:
         return float(self.mj_data.time)
 
     # -- what the ideal plant cannot have -------------------------------------------------------
+    @property
+    def record_every(self) -> int:
+        """Control periods between two records of the raw state (:meth:`end_period`): the
+        greatest common divisor of the extras' period (``plant.record_period`` in control
+        periods, which setting this attribute sets: the first advance does) and the poses'
+        (:meth:`record_poses`)."""
+        return self._record_every
+
+    @record_every.setter
+    def record_every(self, periods: int) -> None:
+        self._extras_every = int(periods)
+        self._record_every = math.gcd(self._extras_every, self._poses_every)
+
+    def record_poses(self, every: int) -> None:
+        """Keep the base's pose and the wheels' angles now and every ``every`` control periods
+        from now (:meth:`poses`; 0: keep none): the loop's samples, asked for after
+        :meth:`reset` (which keeps none) and before the first advance."""
+        self._poses_every = int(every)
+        self._record_every = math.gcd(self._extras_every, self._poses_every)
+        self._pose0 = self._qpos.copy()
+
+    def _rows(self, every: int) -> np.ndarray:
+        """The records made at multiples of ``every`` control periods (record k at period
+        (k + 1) record_every)."""
+        periods = (np.arange(self._n_records) + 1) * self._record_every
+        return np.flatnonzero(periods % every == 0)
+
+    def poses(self) -> dict[str, Any]:
+        """What :meth:`record_poses` kept (N samples, the first at its call): ``base_pose``
+        (N, 7), MuJoCo's free base (the yaw joint's frame) in the world, x, y, z [m] and
+        quaternion w, x, y, z; ``wheel_angles``: wheel joint -> (N,) its hinge angle [rad]."""
+        a = self._raw[0]
+        rows = self._rows(self._poses_every) if self._poses_every else np.zeros(0, dtype=int)
+        qpos = np.vstack([self._pose0, self._records[rows, 1:a]])
+        wheels = np.arange(self.mj_model.nq)[self._wheel_q]
+        return {"base_pose": qpos[:, :7].copy(),
+                "wheel_angles": {name: qpos[:, address].copy() for name, address
+                                 in zip(self.layout.wheel_joints, wheels.tolist())}}
+
     def _record(self) -> None:
         """The raw state (time, qpos, qvel, ctrl, warm start) into the record: a few copies;
         the extras are computed from it when asked (:meth:`recorded`), off the hot path."""
@@ -431,23 +472,24 @@ class ContactStepper:
         self._n_records += 1
 
     def recorded(self) -> tuple[np.ndarray, np.ndarray]:
-        """(t (N,) [s], values (N, len(extras))): the extras every ``record_period`` (in control
-        periods: ``record_every``) since the last reset, at the state after the advance that
-        ends at t (each sample's forces by mj_forward of that state, on a scratch MjData)."""
-        n = self._n_records
+        """(t (N,) [s], values (N, len(extras))): the extras every ``record_period`` since the
+        last reset, at the state after the advance that ends at t (each sample's forces by
+        mj_forward of that state, on a scratch MjData)."""
+        rows = self._rows(self._extras_every)
+        n = len(rows)
         if self._computed is None or len(self._computed) != n:
             m = self.mj_model
             scratch = mujoco.MjData(m)
             values = np.zeros((n, len(self.extras)))
             a, b, c, e = self._raw
-            for row, out in zip(self._records[:n], values):
+            for row, out in zip(self._records[rows], values):
                 scratch.time = row[0]
                 scratch.qpos[:], scratch.qvel[:], scratch.ctrl[:] = row[1:a], row[a:b], row[b:c]
                 scratch.qacc_warmstart[:] = row[c:e]
                 mujoco.mj_forward(m, scratch)
                 self.write_extras(out, scratch)
             self._computed = values
-        return self._records[:n, 0].copy(), self._computed.copy()
+        return self._records[rows, 0], self._computed.copy()
 
     def summary(self) -> dict[str, Any]:
         """What the ideal plant cannot have, over the recorded samples (JSON-ready): the
