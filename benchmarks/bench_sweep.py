@@ -12,9 +12,13 @@ one (run, controller). Each repeat measures, one after the other on the same see
   simulates one short pair: the start-up, reported apart): its pairs per second from the first
   submitted task to the last finished row (steady), and its wall time.
 
-Reported: each repeat, the medians, and the ratio of the medians; the load average before and
-after (the machine is shared: a load above the CPU count means others were running too); the
-machine's own ceiling, a pure-Python loop in 1 vs N processes (``multiprocessing``).
+- ``ceiling``: the machine's own ceiling at that moment, the speed-up of a pure-Python loop in
+  N processes over one (``multiprocessing``): on a shared machine it falls below N as others
+  take the cores, and no sweep can beat it.
+
+Reported: each repeat, the medians, the ratio of the medians and that ratio over the ceiling's
+median; the load average before and after (a load above the CPU count means others were
+running too).
 
 Run: python benchmarks/bench_sweep.py [--scenario scenario2] [--duration 40] [--runs 8]
      [--serial-runs 2] [--repeats 3] [--workers N] [--group G] [--engine auto]
@@ -120,24 +124,25 @@ def main() -> None:
     print(f"{args.scenario}, {settings.duration:g} s simulated per run, engine {args.engine}, "
           f"{os.cpu_count()} CPUs, {workers} workers; load average before: {_load()}")
     run_one(settings, 0, "pd")  # imports, compiled core, robots: not measured
-    serial, steady, walls, starts = [], [], [], []
+    serial, steady, walls, starts, ceilings = [], [], [], [], []
     for repeat in range(args.repeats):
         serial.append(bench_serial(settings, args.serial_runs))
         pairs_per_s, wall, start_up = bench_sweep(args, settings)
+        ceilings.append(cpu_ceiling(workers))
         steady.append(pairs_per_s)
         walls.append(wall)
         starts.append(start_up)
         print(f"repeat {repeat}: one process {serial[-1]:.3f} pairs/s, sweep "
-              f"{steady[-1]:.3f} pairs/s ({steady[-1] / serial[-1]:.2f}x), "
-              f"{args.runs} x {len(CONTROLLERS)} in {wall:.1f} s wall after a start-up of "
-              f"{start_up:.1f} s")
+              f"{steady[-1]:.3f} pairs/s ({steady[-1] / serial[-1]:.2f}x; ceiling "
+              f"{ceilings[-1]:.2f}x), {args.runs} x {len(CONTROLLERS)} in {wall:.1f} s wall "
+              f"after a start-up of {start_up:.1f} s; load {_load()}")
     one, many = statistics.median(serial), statistics.median(steady)
+    ceiling = statistics.median(ceilings)
     print(f"median: one process {one:.3f} pairs/s, sweep on {workers} workers {many:.3f} "
-          f"pairs/s: {many / one:.2f}x; sweep wall {statistics.median(walls):.1f} s for "
+          f"pairs/s: {many / one:.2f}x (the machine's ceiling {ceiling:.2f}x: "
+          f"{many / one / ceiling:.0%} of it); sweep wall {statistics.median(walls):.1f} s for "
           f"{args.runs} x {len(CONTROLLERS)} pairs, start-up {statistics.median(starts):.1f} s")
     print(f"load average after: {_load()}")
-    print(f"machine ceiling: a CPU loop in {workers} processes runs "
-          f"{cpu_ceiling(workers):.2f}x as fast as in one")
 
 
 if __name__ == "__main__":
