@@ -176,6 +176,31 @@ def test_the_realism_options_act_as_in_the_loop(plant, engine, options, duration
     assert np.abs(result.q - plain.q).max() > 1e-4  # the options change the run
 
 
+def test_a_step_in_halves_around_a_plant_stepped_elsewhere_is_a_step():
+    """begin_step / end_step around the compiled plant called directly (as the vector env's
+    batch does): the states of step(); a wrong state or a half step after a divergence is
+    named."""
+    options = dict(sensing=mm.Sensing(noise_std=1e-3), disturbance=_disturbance(5), seed=2,
+                   actuation=mm.Actuation(saturation=30.0, lag=0.02))
+    whole, halves = Simulator("table2", **options), Simulator("table2", **options)
+    plant = _compiled.plant(halves.model)
+    q0 = [0, 0, 0, 0, 0.5, -1.0]
+    a, b = whole.reset(q0), halves.reset(q0)
+    for tau in np.random.default_rng(3).normal(scale=20.0, size=(300, 5)):
+        applied, tau_d = halves.begin_step(tau)
+        x = halves.state
+        plant.advance(x, applied, tau_d, halves.substeps, halves.dt / halves.substeps)
+        a, b = whole.step(tau), halves.end_step(x)
+        assert np.array_equal(a.state, b.state) and np.array_equal(a.measurement.p,
+                                                                   b.measurement.p)
+    with pytest.raises(ParameterError, match="x"):
+        halves.end_step(np.zeros(3))
+    with pytest.raises(DivergenceError):
+        halves.end_step(np.full(12, np.nan))
+    with pytest.raises(ParameterError, match="after a divergence"):
+        halves.end_step(whole.state)
+
+
 def test_one_seed_one_trajectory():
     sim = Simulator("table2", sensing=mm.Sensing(noise_std=0.01),
                     disturbance=_disturbance(5), seed=3)

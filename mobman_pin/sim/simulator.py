@@ -239,10 +239,7 @@ class Simulator:
         tau (nv,) [N, N m] checked and actuated (saturation, lag, motor lines); returns what
         the plant holds over the period from :attr:`state`: the applied tau (nv,) and tau_d
         (2 substeps + 1, nv) [N, N m] at t + m h / 2. :meth:`end_step` takes the result."""
-        k = self._k
-        if k < 0:
-            raise ParameterError("Simulator.step", "before reset()" if k == -1 else
-                                 "after a divergence", "a call of reset(q0, v0) first")
+        k = self._require_running("Simulator.step")
         if not (type(tau) is np.ndarray and tau.dtype is _FLOAT64 and tau.shape == self._shape):
             tau = self._checked_tau(tau)
         values = tau.tolist()  # (Python's sum of a few floats is cheaper than numpy's)
@@ -259,7 +256,7 @@ class Simulator:
         period after :meth:`begin_step` (the reduced plant's: a plant with a state of its own
         is stepped by :meth:`step` only); returns the observation, or raises DivergenceError
         as :meth:`step` does."""
-        self._require_reset("Simulator.end_step")
+        self._require_running("Simulator.end_step")
         if not (isinstance(x, np.ndarray) and x.dtype.kind == "f" and x.shape == self._x.shape):
             raise ParameterError("x", getattr(x, "shape", type(x).__name__),
                                  f"a float array of shape {self._x.shape}")
@@ -298,6 +295,14 @@ class Simulator:
     def _new_realism(self) -> Realism:
         """The run's sensing and actuation from this reset (no end: a delay of any length)."""
         return Realism(self._model, self._stepper, *self._options, self._dt, None)
+
+    def _require_running(self, field: str) -> int:
+        """The tick k, or ParameterError before a reset or after a divergence."""
+        k = self._k
+        if k < 0:
+            raise ParameterError(field, "before reset()" if k == -1 else "after a divergence",
+                                 "a call of reset(q0, v0) first")
+        return k
 
     def _require_reset(self, field: str) -> None:
         if self._k == -1:
