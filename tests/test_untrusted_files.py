@@ -186,3 +186,15 @@ def test_a_collada_texture_outside_the_mesh_roots_is_not_sent(tmp_path):
     with pytest.raises(ParameterError, match="outside the folders the viewer reads") as error:
         collada.viewer_geometry(visual_model(robot), tmp_path / "out", mesh_roots(robot))
     assert "secret.png" in str(error.value) and "texture" in str(error.value)
+
+
+@pytest.mark.parametrize("kind", ["fifo", "dev-zero"])
+def test_a_sweeps_security_file_is_read_boundedly(tmp_path, kind):
+    """`mobman sweep --security FILE` checked the size by stat (0 for a FIFO and /dev/zero)
+    and then read the file: a FIFO hung it, /dev/zero read until MemoryError."""
+    from mobman_pin.sweep.cluster import _security_from_file
+
+    outcome = _within(PROMPT, _security_from_file, _hostile(tmp_path, kind, ""))
+    assert isinstance(outcome, ParameterError), outcome
+    assert outcome.field == "security" and "regular file" in str(outcome)
+    assert "\n" not in str(outcome)

@@ -10,6 +10,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from mobman_pin._reading import read_text
 from mobman_pin.errors import ParameterError
 from mobman_pin.sweep.settings import _FILE_BYTES
 
@@ -44,11 +45,9 @@ def _security_from_file(path: str | Path | None):
 
     if path is None:
         return Security()
-    file = Path(path)
+    text = read_text(path, field="security", limit=_FILE_BYTES)  # bounded (issue 19)
     try:
-        if file.stat().st_size > _FILE_BYTES:
-            raise ValueError(f"larger than {_FILE_BYTES} bytes")
-        loaded = yaml.safe_load(file.read_text(encoding="utf-8"))
+        loaded = yaml.safe_load(text)
         if not isinstance(loaded, dict):
             raise ValueError("not a mapping of Dask configuration keys")
         with dask.config.set(dask.config.merge(dask.config.config, loaded)):
