@@ -59,6 +59,9 @@ nanobind_add_module(_core NOMINSIZE
     cpp/adaptive_gpi.cpp
     cpp/kinematic_loop.cpp
     cpp/closed_loop.cpp
+    cpp/contact_coupling.cpp
+    cpp/contact_loop.cpp
+    cpp/contact_bindings.cpp
     cpp/bezier_reference.cpp
     cpp/cartesian_path.cpp
     cpp/disturbance_profile.cpp

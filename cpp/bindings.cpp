@@ -25,6 +25,7 @@
 #include "bezier_reference.hpp"
 #include "boundary.hpp"
 #include "cartesian_path.hpp"
+#include "bindings.hpp"
 #include "closed_loop.hpp"
 #include "disturbance_profile.hpp"
 #include "pd_like.hpp"
@@ -34,14 +35,7 @@ namespace nb = nanobind;
 using namespace nb::literals;
 using namespace mobman;
 
-// Read-only inputs (a float64 copy is made of any other numeric array) and written outputs.
-template <std::size_t Rank>
-using In = nb::ndarray<const double, nb::ndim<Rank>, nb::c_contig, nb::device::cpu>;
-template <std::size_t Rank>
-using Out = nb::ndarray<double, nb::ndim<Rank>, nb::c_contig, nb::device::cpu>;
-using IntIn = nb::ndarray<const std::int32_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using BoolIn = nb::ndarray<const bool, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
-using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 using Matrix3Row = Eigen::Matrix<double, 3, 3, Eigen::RowMajor>;
 
 namespace {
@@ -59,40 +53,6 @@ constexpr std::int64_t kNetworkOutputs = 3;  // omega, zeta, P (adaptive_gpi.hpp
 constexpr std::int64_t kSegmentColumns = 4;  // start, end, t1, t2 (bezier_reference.hpp)
 constexpr std::int64_t kTermColumns = 5;     // onset, bias, amplitude, omega, phase
                                              // (disturbance_profile.hpp)
-
-template <class A>
-std::vector<std::int64_t> shape_of(const A& a) {
-  std::vector<std::int64_t> shape;
-  for (std::size_t i = 0; i < a.ndim(); ++i) shape.push_back(static_cast<std::int64_t>(a.shape(i)));
-  return shape;
-}
-
-template <class A>
-void shape(const char* name, const A& a, std::initializer_list<std::int64_t> expected,
-           const char* why) {
-  require_shape(name, shape_of(a), expected, why);
-}
-
-Eigen::Map<const Eigen::VectorXd> vec(const In<1>& a) {
-  return {a.data(), static_cast<Eigen::Index>(a.shape(0))};
-}
-
-Eigen::Map<const RowMatrix> mat(const In<2>& a) {
-  return {a.data(), static_cast<Eigen::Index>(a.shape(0)), static_cast<Eigen::Index>(a.shape(1))};
-}
-
-void finite(const char* name, const double* data, std::int64_t size) {
-  require(all_finite(data, size), name, "an array with NaN or inf", "finite numbers");
-}
-
-void finite(const char* name, double value, const char* allowed = "a finite number") {
-  require(std::isfinite(value), name, std::to_string(value), allowed);
-}
-
-void positive(const char* name, double value) {
-  require(std::isfinite(value) && value > 0.0, name, std::to_string(value),
-          "a finite number > 0");
-}
 
 // The robot description, checked: every table n rows, every index inside the model. Joint i of
 // the spec is Pinocchio's joint i + 1; the planar base (joint 1) has q [x, y, cos, sin] and v
@@ -198,15 +158,17 @@ GPIState gpi_state(const RobotDynamics& model, const In<1>& omega, const In<1>& 
   return GPIState{mat(states), mat(integrands), started};
 }
 
-// The chunk's tables and outputs, checked against the plant, the controller and n.
-void check_chunk(Plant& plant, Controller& controller, KinematicLoop* kinematic_loop, double dt,
-                 int substeps, long k0, long n, long stride, const In<1>& saturation,
-                 const Out<1>& x, const In<3>& reference, const In<3>& tau_d,
-                 const std::optional<In<3>>& noise, const Out<2>& q, const Out<2>& v,
-                 const Out<2>& p, const Out<2>& p_ref, const Out<2>& tau, const Out<3>& diagnostics,
-                 const std::optional<Out<2>>& h, const std::optional<Out<2>>& h_ref,
-                 const std::optional<Out<2>>& ee_error) {
-  const std::int64_t nq = plant.robot().nq(), nv = plant.robot().nv();
+}  // namespace
+
+void mobman::check_chunk(std::int64_t nq, std::int64_t nv, Controller& controller,
+                         KinematicLoop* kinematic_loop, double dt, int substeps, long k0, long n,
+                         long stride, std::int64_t limits, const Out<1>& x,
+                         const In<3>& reference, const In<3>& tau_d,
+                         const std::optional<In<3>>& noise, const Out<2>& q, const Out<2>& v,
+                         const Out<2>& p, const Out<2>& p_ref, const Out<2>& tau,
+                         const Out<3>& diagnostics, const std::optional<Out<2>>& h,
+                         const std::optional<Out<2>>& h_ref,
+                         const std::optional<Out<2>>& ee_error) {
   require(controller.nv() == nv, "controller", "a model of nv " + std::to_string(controller.nv()),
           ("the plant's nv = " + std::to_string(nv)).c_str());
   if (kinematic_loop != nullptr) {
@@ -219,7 +181,6 @@ void check_chunk(Plant& plant, Controller& controller, KinematicLoop* kinematic_
   require(k0 >= 0, "k0", std::to_string(k0), "a tick >= 0");
   require(n >= 0, "n", std::to_string(n), "a number of ticks >= 0");
   require(stride >= 1, "stride", std::to_string(stride), "an integer >= 1");
-  const std::int64_t limits = static_cast<std::int64_t>(saturation.shape(0));
   require(limits == 0 || limits == nv, "saturation", std::to_string(limits) + " entries",
           ("none or one per axis, nv = " + std::to_string(nv)).c_str());
   shape("x", x, {nq + nv + 1}, "the plant state [q (nq), v (nv), p_ml]");
@@ -249,6 +210,8 @@ void check_chunk(Plant& plant, Controller& controller, KinematicLoop* kinematic_
     }
   }
 }
+
+namespace {
 
 // The times a sampler is evaluated at: finite [s].
 void check_times(const In<1>& ts) {
@@ -297,11 +260,6 @@ std::vector<DisturbanceTerm> disturbance_terms(int nv, const IntIn& axes, const 
     out.push_back({axis, row[0], row[1], row[2], row[3], row[4]});
   }
   return out;
-}
-
-template <class A>
-double* data_or_null(const std::optional<A>& a) {
-  return a.has_value() ? const_cast<double*>(a->data()) : nullptr;
 }
 
 }  // namespace
@@ -558,7 +516,8 @@ NB_MODULE(_core, m) {
            const In<3>& tau_d, std::optional<In<3>> noise, Out<2> q, Out<2> v, Out<2> p,
            Out<2> p_ref, Out<2> tau, Out<3> diagnostics, std::optional<Out<2>> h,
            std::optional<Out<2>> h_ref, std::optional<Out<2>> ee_error) {
-          check_chunk(plant, controller, kinematic_loop, dt, substeps, k0, n, stride, saturation,
+          check_chunk(plant.robot().nq(), plant.robot().nv(), controller, kinematic_loop, dt,
+                      substeps, k0, n, stride, static_cast<std::int64_t>(saturation.shape(0)),
                       x, reference, tau_d, noise, q, v, p, p_ref, tau, diagnostics, h, h_ref,
                       ee_error);
           // (an ndarray, not an Eigen caster: that one memcpy's from a null pointer when empty,
@@ -589,4 +548,5 @@ NB_MODULE(_core, m) {
         "diagnostics"_a.noconvert(), "h"_a.noconvert().none(), "h_ref"_a.noconvert().none(),
         "ee_error"_a.noconvert().none(),
         "Run ticks k0 .. k0 + n - 1 of a closed loop; returns (ticks, status, axis, value).");
+  bind_contact_loop(m);
 }

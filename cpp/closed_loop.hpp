@@ -44,4 +44,21 @@ ChunkResult run_chunk(Plant& plant, Controller& controller, KinematicLoop* kinem
                       const LoopSettings& settings, long k0, long n, VectorXd& x,
                       const ChunkTables& tables, const ChunkOutputs& out);
 
+// The working vectors of one tick's control, sized from the model once.
+struct ControlScratch {
+  ControlScratch(int nq, int nv, int n_diagnostics);
+  VectorXd q, v, p, q_meas, p_meas, v_meas, tau;
+  ReferenceSample ref;
+  MatrixXd diagnostics;
+};
+
+// The control half of tick k (row i of the chunk): measure x (noise added), take the reference,
+// compute tau, saturate, write row i of the outputs; tau is left in scratch.tau. Returns ok, or
+// bad_input (ticks = 0) when tau is not finite. run_chunk and the contact loop
+// (cpp/contact_loop.hpp) both run it; the plant step after it is theirs.
+ChunkResult control_tick(RobotDynamics& robot, Controller& controller,
+                         KinematicLoop* kinematic_loop, const LoopSettings& settings, long k,
+                         long i, const Eigen::Ref<const VectorXd>& x, const ChunkTables& tables,
+                         const ChunkOutputs& out, ControlScratch& scratch);
+
 }  // namespace mobman

@@ -52,7 +52,7 @@ else:
 
 __all__ = ["available", "robot_dynamics", "robot_arrays", "plant", "Plant", "PlantBatch",
            "controller",
-           "kinematic_loop", "run_chunk", "write_back", "sampler", "sample",
+           "kinematic_loop", "run_chunk", "ContactLoop", "write_back", "sampler", "sample",
            "COMPILED_CONTROLLERS"]
 
 #: The controllers with a compiled twin (matched by exact type).
@@ -416,28 +416,106 @@ def run_chunk(plant: Plant, core_ctrl: _core.Controller, core_loop: _core.Kinema
     output checked against the plant (nq, nv), the controller and n first. Returns (ticks done,
     status, axis, value)."""
     nq, nv = plant.nq, plant.nv
+    _check_twins(core_ctrl, core_loop, nv)
+    substeps, n, k0 = _count("substeps", substeps, 1), _count("n", n, 0), _count("k0", k0, 0)
+    stride, n_ticks = _count("stride", stride, 1), _count("n_ticks", n_ticks, 0)
+    return _core.run_chunk(
+        plant.core, core_ctrl, core_loop, dt=_period("dt", dt), substeps=substeps,
+        n_ticks=n_ticks, stride=stride, velocity_limit=float(velocity_limit),
+        saturation=_saturation(saturation, nv), k0=k0, n=n, x=_written("x", x, (nq + nv + 1,)),
+        **_chunk_arrays(nq, nv, core_ctrl.n_diagnostics, core_loop is not None, substeps, n,
+                        reference=reference, tau_d=tau_d, noise=noise, q=q, v=v, p=p,
+                        p_ref=p_ref, tau=tau, diagnostics=diagnostics, h=h, h_ref=h_ref,
+                        ee_error=ee_error))
+
+
+def _check_twins(core_ctrl: _core.Controller, core_loop: _core.KinematicLoop | None,
+                 nv: int) -> None:
     for field, twin in (("controller", core_ctrl), ("reference", core_loop)):
         if twin is not None and twin.nv != nv:
             raise ParameterError(f"{field}.model", f"a model of nv = {twin.nv}",
                                  f"the plant's size, nv = {nv}")
-    substeps, n, k0 = _count("substeps", substeps, 1), _count("n", n, 0), _count("k0", k0, 0)
-    stride, n_ticks = _count("stride", stride, 1), _count("n_ticks", n_ticks, 0)
-    cartesian = core_loop is not None
+
+
+def _saturation(saturation: np.ndarray | None, nv: int) -> np.ndarray:
+    return np.zeros(0) if saturation is None else _read("saturation", saturation, (nv,))
+
+
+def _chunk_arrays(nq: int, nv: int, n_diagnostics: int, cartesian: bool, substeps: int, n: int,
+                  **arrays: Any) -> dict[str, Any]:
+    """A chunk's tables (read) and outputs (written), checked against (nq, nv), the
+    controller's diagnostics, the kinematic loop's presence and n (as the core reads them)."""
     path = (n, 3)
-    return _core.run_chunk(
-        plant.core, core_ctrl, core_loop, dt=_period("dt", dt), substeps=substeps,
-        n_ticks=n_ticks, stride=stride, velocity_limit=float(velocity_limit),
-        saturation=np.zeros(0) if saturation is None else _read("saturation", saturation, (nv,)),
-        k0=k0, n=n, x=_written("x", x, (nq + nv + 1,)),
-        reference=_read("reference", reference, (n, 2, 3) if cartesian else (n, 3, nv)),
-        tau_d=_read("tau_d", tau_d, (n, 2 * substeps + 1, nv)),
+    noise = arrays["noise"]
+    return dict(
+        reference=_read("reference", arrays["reference"],
+                        (n, 2, 3) if cartesian else (n, 3, nv)),
+        tau_d=_read("tau_d", arrays["tau_d"], (n, 2 * substeps + 1, nv)),
         noise=None if noise is None else _read("noise", noise, (n, 2, nv)),
-        q=_written("q", q, (n, nq)), v=_written("v", v, (n, nv)), p=_written("p", p, (n, nv)),
-        p_ref=_written("p_ref", p_ref, (n, nv)), tau=_written("tau", tau, (n, nv)),
-        diagnostics=_written("diagnostics", diagnostics, (n, core_ctrl.n_diagnostics, nv)),
-        h=_written("h", h, path) if cartesian else None,
-        h_ref=_written("h_ref", h_ref, path) if cartesian else None,
-        ee_error=_written("ee_error", ee_error, path) if cartesian else None)
+        q=_written("q", arrays["q"], (n, nq)), v=_written("v", arrays["v"], (n, nv)),
+        p=_written("p", arrays["p"], (n, nv)), p_ref=_written("p_ref", arrays["p_ref"], (n, nv)),
+        tau=_written("tau", arrays["tau"], (n, nv)),
+        diagnostics=_written("diagnostics", arrays["diagnostics"], (n, n_diagnostics, nv)),
+        **{name: _written(name, arrays[name], path) if cartesian else None
+           for name in ("h", "h_ref", "ee_error")})
+
+
+def _addresses(field: str, value: object, size: int | None, extent: int) -> np.ndarray:
+    """MuJoCo addresses: ``size`` integers (any number for None), each in [0, extent)."""
+    array = np.asarray(value)
+    if (array.dtype.kind not in "iu" or array.ndim != 1 or (size is not None
+                                                           and array.shape != (size,))
+            or (array.size and not (array.min() >= 0 and array.max() < extent))):
+        raise ParameterError(field, _shown(value), f"{size or 'some'} addresses in [0, {extent})")
+    return np.ascontiguousarray(array, dtype=np.int32)
+
+
+class ContactLoop:
+    """The compiled closed loop on the contact plant (``cpp/contact_loop.hpp``, the twin of
+    the contact stepper's measurement and torque map with the compiled controller): built once
+    a run over the stepper's MuJoCo arrays (``stepper.coupling()``) and the loop's state x,
+    every array checked against the robot and the MuJoCo model; :meth:`bind` checks each
+    chunk's tables and outputs once; then ``control(i)`` and ``stepped(i, j)`` each period take
+    row numbers only (checked by the core against the bound chunk)."""
+
+    def __init__(self, robot: MobileManipulator, core_ctrl: _core.Controller,
+                 core_loop: _core.KinematicLoop | None, stepper: Any, x: np.ndarray, *,
+                 dt: float, substeps: int, n_ticks: int, stride: int, velocity_limit: float,
+                 saturation: np.ndarray | None) -> None:
+        require()
+        nq, nv = robot.nq, robot.nv
+        _check_twins(core_ctrl, core_loop, nv)
+        c, m = stepper.coupling(), stepper.mj_model
+        self.nq, self.nv, self.substeps = nq, nv, _count("substeps", substeps, 1)
+        self.n_diagnostics, self.cartesian = core_ctrl.n_diagnostics, core_loop is not None
+        numbers = {name: float(c[name]) for name in (
+            "yaw0", "top_speed", "wheel_speed_limit", "upright_limit", "phi", "u", "p_ml")}
+        self.core = _core.ContactLoop(
+            robot_dynamics(robot), core_ctrl, core_loop, dt=_period("dt", dt),
+            substeps=self.substeps, n_ticks=_count("n_ticks", n_ticks, 0),
+            stride=_count("stride", stride, 1), velocity_limit=float(velocity_limit),
+            saturation=_saturation(saturation, nv), offset=_read("offset", c["offset"], (2,)),
+            arm_q=_addresses("arm_q", c["arm_q"], robot.n_arm, m.nq),
+            arm_v=_addresses("arm_v", c["arm_v"], robot.n_arm, m.nv),
+            wheel_v=_addresses("wheel_v", c["wheel_v"], None, m.nv),
+            A=_read("A", c["A"], (m.nu, nv)), record_every=_count("record_every",
+                                                                 c["record_every"], 1),
+            qpos=_written("qpos", c["qpos"], (m.nq,)), qvel=_written("qvel", c["qvel"], (m.nv,)),
+            ctrl=_written("ctrl", c["ctrl"], (m.nu,)), x=_written("x", x, (nq + nv + 1,)),
+            periods=_count("periods", c["periods"], 0), **numbers)
+        self.control, self.stepped = self.core.control, self.core.stepped
+
+    def bind(self, *, k0: int, n: int, **arrays: Any) -> None:
+        """The chunk of ticks k0 .. k0 + n - 1: reference, tau_d, noise (tables), q, v, p,
+        p_ref, tau, diagnostics, h, h_ref, ee_error (outputs), as :func:`run_chunk` takes them."""
+        n = _count("n", n, 0)
+        self.core.bind(_count("k0", k0, 0), n, **_chunk_arrays(
+            self.nq, self.nv, self.n_diagnostics, self.cartesian, self.substeps, n, **arrays))
+
+    def state(self) -> tuple[float, float, float, float, int]:
+        """(phi [rad], u [m/s], p_ml [m], cos(tilt), periods advanced): the stepper's share."""
+        core = self.core
+        return core.phi, core.u, core.p_ml, core.upright, core.periods
 
 
 def write_back(ctrl: Controller, core_ctrl: _core.Controller, loop: KinematicLoop | None,
@@ -456,6 +534,7 @@ def write_back(ctrl: Controller, core_ctrl: _core.Controller, loop: KinematicLoo
         loop._p_ref = p_ref
         loop._v_prev = v_prev if started else None
         loop.h, loop.damped = h, damped
+
 
 # -- the samplers of the loop's input tables (issue 18) -----------------------------------------
 # The built-in references, paths and disturbances, described to the core by their parameters:

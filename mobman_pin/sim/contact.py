@@ -270,7 +270,7 @@ class ContactStepper:
         yaw = math.atan2(hy, hx)
         phi = self._phi + math.remainder(yaw - self.layout.base_yaw0 - self._phi, math.tau)
         self._phi = phi
-        norm = math.hypot(hx, hy)
+        norm = math.sqrt(hx * hx + hy * hy)  # (not hypot: the compiled twin's, bit for bit)
         u = (vx * hx + vy * hy) / norm
         offset = self.layout.base_offset
         x[0], x[1], x[2] = px - offset[0], py - offset[1], phi
@@ -287,7 +287,7 @@ class ContactStepper:
         _, _, _, w, qx, qy, qz = self._qpos[:7].tolist()
         hx, hy = 1.0 - 2.0 * (qy * qy + qz * qz), 2.0 * (qx * qy + w * qz)
         vx, vy = self._qvel[:2].tolist()
-        return (vx * hx + vy * hy) / math.hypot(hx, hy)
+        return (vx * hx + vy * hy) / math.sqrt(hx * hx + hy * hy)
 
     # -- the plant interface --------------------------------------------------------------------
     def reset(self, x: np.ndarray) -> None:
@@ -311,7 +311,7 @@ class ContactStepper:
             d.qpos[self._arm_q] = q[3:]
             d.qvel[self._arm_v] = 0.0
             d.qvel[self._wheel_v] = 0.0
-            self._check(0.0)
+            self.check_warnings(0.0)
         self._measure(x)
         if self._upright < self._upright_limit:
             self._tipped(0.0, settling=True)
@@ -324,7 +324,11 @@ class ContactStepper:
         self._ticks, self._n_records, self._computed = 0, 0, None
         self.record_poses(0)
 
-    def _set_step(self, h: float) -> None:
+    def set_step(self, substeps: int, h: float) -> None:
+        """The loop's sub-step h [s] (``substeps`` a control period): MuJoCo's timestep (h, or
+        the plant's timestep dividing it) and :attr:`record_every`; set by the first advance."""
+        if h == self._h:
+            return
         timestep = self.plant.timestep
         split = 1 if timestep is None else int(round(h / timestep))
         if timestep is not None and (split < 1 or abs(split * timestep - h) > 1e-9 * h):
@@ -333,6 +337,7 @@ class ContactStepper:
         self._split = split
         self.mj_model.opt.timestep = h / split
         self._h = h
+        self.record_every = max(1, round(self.plant.record_period / (substeps * h)))
 
     def advance(self, x: np.ndarray, tau: np.ndarray, tau_d: np.ndarray, substeps: int,
                 h: float) -> None:
@@ -343,9 +348,7 @@ class ContactStepper:
         Raises DivergenceError (time, joint, cause) on MuJoCo's bad-state warnings or a wheel
         faster than ``wheel_speed_limit``.
         """
-        if h != self._h:
-            self._set_step(h)
-            self.record_every = max(1, round(self.plant.record_period / (substeps * h)))
+        self.set_step(substeps, h)
         m, d, A, ctrl, split = self.mj_model, self.mj_data, self._A, self._ctrl, self._split
         net = self._net
         w0, w1, w2, w3 = self._warnings
@@ -359,14 +362,19 @@ class ContactStepper:
                 self._limit_speed(top_speed)
             mujoco.mj_step(m, d, split)
             if w0.number or w1.number or w2.number or w3.number:
-                self._check(d.time)
+                self.check_warnings(d.time)
             u_next = self._measure(x) if j == last else self._forward_speed()
             self.p_ml += 0.5 * h * (u + u_next)
             u = u_next
         self._u = u
         x[self.nq + self.nv] = self.p_ml
+        self.end_period()
+
+    def end_period(self) -> None:
+        """After a control period's steps (x measured): the tilt and wheel spin checks
+        (DivergenceError), the period counted, the state recorded every ``record_every``."""
         if self._upright < self._upright_limit:
-            self._tipped(d.time)
+            self._tipped(self.mj_data.time)
         self._ticks += 1
         if self._ticks % self.record_every == 0:
             self._record()
@@ -375,6 +383,40 @@ class ContactStepper:
             limit = self.plant.wheel_speed_limit
             if max(spin) > limit or min(spin) < -limit:
                 self._runaway(np.array(spin))
+
+    # -- the compiled loop's share (sim/contact_loop.py, cpp/contact_coupling.hpp) --------------
+    def coupling(self) -> dict[str, Any]:
+        """What the compiled twin of :meth:`_measure` and the torque map needs: the base
+        origin's offset (2,) [m] and yaw0 [rad], the MuJoCo addresses of the arm's qpos, qvel
+        and the wheels' qvel (int32), A (nu, nv), the wheels' top speed (0: none) [rad/s],
+        the limits of :meth:`end_period` and the measurement state (phi, u, p_ml, periods)."""
+        m = self.mj_model
+        q_address, v_address = np.arange(m.nq, dtype=np.int32), np.arange(m.nv, dtype=np.int32)
+        return dict(offset=np.array(self.layout.base_offset[:2], dtype=float),
+                    yaw0=float(self.layout.base_yaw0), arm_q=q_address[self._arm_q],
+                    arm_v=v_address[self._arm_v], wheel_v=v_address[self._wheel_v], A=self._A,
+                    top_speed=float(self.plant.wheel_top_speed or 0.0),
+                    wheel_speed_limit=float(self.plant.wheel_speed_limit),
+                    upright_limit=self._upright_limit, record_every=self.record_every,
+                    qpos=self._qpos, qvel=self._qvel, ctrl=self._ctrl, phi=self._phi,
+                    u=self._u, p_ml=self.p_ml, periods=self._ticks)
+
+    @property
+    def split(self) -> int:
+        """MuJoCo steps per loop sub-step (``plant.timestep`` dividing h; set by set_step)."""
+        return self._split
+
+    @property
+    def warnings(self) -> tuple[Any, ...]:
+        """MuJoCo's warning counters that mean a bad state (``check_warnings`` names them)."""
+        return tuple(self._warnings)
+
+    def set_measured(self, phi: float, u: float, p_ml: float, upright: float,
+                     periods: int) -> None:
+        """The measurement state a compiled loop carried on (phi [rad], u [m/s], p_ml [m],
+        cos(tilt), periods advanced), so that the stepper goes on from where it is."""
+        self._phi, self._u, self.p_ml, self._upright = phi, u, p_ml, upright
+        self._ticks = periods
 
     def _limit_speed(self, top_speed: float) -> None:
         """ctrl of each wheel scaled by clip(1 - sign(ctrl) spin / top_speed, 0, 1)."""
@@ -402,7 +444,7 @@ class ContactStepper:
             f"of mass at {np.round(com, 3).tolist()} m): it cannot stand at this pose, or it "
             "was thrown by the torques"))
 
-    def _check(self, t: float) -> None:
+    def check_warnings(self, t: float) -> None:
         """DivergenceError if MuJoCo flagged a non-finite or huge qpos, qvel or qacc."""
         for warning, kind in zip(self._warnings, _BAD):
             if warning.number:
