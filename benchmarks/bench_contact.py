@@ -4,16 +4,19 @@
     python benchmarks/bench_engines.py            # prints the same table among its own
 
 Per control period (1 ms, one MuJoCo step of 1 ms): the reduced plant's whole compiled tick
-(closed loop in C++), the contact plant with the compiled controller and MuJoCo stepped from
-Python (engine "hybrid", the lean loop of :mod:`mobman_pin.sim.contact_loop`), the contact plant
-on the Python loop (engine "python": the controller in numpy), and the floor: a bare
-``mujoco.mj_step`` of the same model, and the contact stepper's ``advance`` (the step plus the
-torque map and the measurement). CPU time of this thread (the machine is shared), interleaved
-repeats, medians.
+(closed loop in C++), the contact plant with the compiled contact loop (engine "hybrid",
+:mod:`mobman_pin.sim.contact_loop`: controller, measurement and torque map in C++, two core
+calls and ``mj_step`` a period from Python), the contact plant on the Python loop (engine
+"python": the controller in numpy, the stepper's measurement and torque map in numpy), and the
+floor: a bare ``mujoco.mj_step`` of the same model, and the contact stepper's ``advance`` (the
+step plus the torque map and the measurement in Python, as the python engine pays them). CPU
+time of this thread (the machine is shared), interleaved repeats, medians; the load average is
+printed with the table.
 """
 
 from __future__ import annotations
 
+import os
 import statistics
 import time
 
@@ -78,7 +81,8 @@ def contact(duration: float = 5.0, repeats: int = 3) -> None:
     bare = statistics.median(f[0] for f in floors)
     advance = statistics.median(f[1] for f in floors)
     print(f"\ncontact plant vs reduced plant, scenario 2 ({duration:g} s), paper's robot, "
-          "CPU µs per 1 ms tick (real-time factor)")
+          f"CPU µs per 1 ms tick (real-time factor); load average {os.getloadavg()[0]:.1f} "
+          f"on {os.cpu_count()} CPUs")
     print(f"{'controller':<10} {'reduced, compiled':>22} {'contact, hybrid':>22} "
           f"{'contact, python':>22}")
     for ctrl in CONTROLLERS:
