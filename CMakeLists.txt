@@ -69,7 +69,10 @@ nanobind_add_module(_core NOMINSIZE
 target_include_directories(_core PRIVATE ${PINOCCHIO_INCLUDE_DIRS})
 target_compile_definitions(_core PRIVATE ${PINOCCHIO_DEFINITIONS})
 target_link_libraries(_core PRIVATE Eigen3::Eigen Boost::headers)
-target_compile_options(_core PRIVATE -O3)
+# -O2, not -O3 (issue 18, measured: docs/speed.md, Install): the hot loop as fast or faster
+# (scenario 4 adaptive 2.18 against 2.29 CPU s, medians of 8 alternating runs), ~10% less
+# compile CPU, a binary 8% smaller; the last -O given wins over Release's -O3
+target_compile_options(_core PRIVATE -O2)
 # A file that instantiates Pinocchio's algorithms takes up to ~1.7 GB to compile, and Ninja runs
 # cores + 1 or + 2 jobs by default (3 on 2 cores): at most one compile per core, and per 1.8 GB
 # of the memory free when configuring (Ninja only; other generators keep their own -j)
