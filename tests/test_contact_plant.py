@@ -476,3 +476,18 @@ def test_a_sweep_runs_on_the_contact_plant_with_a_friction_per_run():
     assert result.plant["friction"] == pytest.approx(run_friction(contact, 3))
     with pytest.raises(ParameterError, match="friction"):
         SweepSettings.for_scenario("scenario2", friction=-1.0)
+
+
+def test_drawn_plants_of_the_paper_robot_build_on_the_contact_plant():
+    """The paper's link 2 is a rod on the triangle inequality's bound (I_x = I_y - I_z, so every
+    draw of I_y, I_z keeps it there): MuJoCo refused 5 of these 20 draws by rounding ('A + B >=
+    C') until the builder lifted the diagonal by the gap (at most 1e-9 relative)."""
+    from mobman_pin.robot.params import load_params
+    from mobman_pin.scenarios.paper import perturb_params
+    from mobman_pin.sim.contact_spec import build_spec
+
+    for seed in range(20):
+        drawn = mm.load_robot(perturb_params(load_params("table2"), 0.2, seed))
+        model = build_spec(drawn, ContactPlant(friction=0.8))[0].compile()
+        masses = sum(inertia.mass for inertia in drawn.model.inertias)
+        assert model.body_mass.sum() == pytest.approx(masses, rel=1e-12), seed

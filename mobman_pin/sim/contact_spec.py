@@ -80,6 +80,10 @@ def _set_inertia(body: Any, inertia: pin.Inertia, name: str) -> None:
         raise UrdfError(f"body {name!r} has mass {inertia.mass:g} kg and principal inertias "
                         f"{eig.round(9).tolist()} kg m^2: MuJoCo needs a mass > 0 and inertias "
                         "> 0 that satisfy the triangle inequality (fix the URDF's inertial)")
+    gap = eig[2] - eig[0] - eig[1]
+    if gap >= 0:  # on the bound (a rod: I_x = I_y - I_z, as the paper's link 2), where
+        # MuJoCo's own rounding may refuse it: the diagonal 2 gap + 1e-12 I_max larger
+        I = I + np.eye(3) * (2.0 * gap + 1e-12 * eig[2])
     body.explicitinertial = True
     body.mass = float(inertia.mass)
     body.ipos = np.asarray(inertia.lever, dtype=float)
