@@ -111,8 +111,8 @@ def test_gains_file_per_axis_reaches_the_controller(tmp_path):
 
 
 def test_a_gains_file_gives_one_gain_per_axis_of_any_robot(tmp_path):
-    """TIAGo has ten axes: under disturbance and 30 % mismatch, a stiffer torso lift (q1) in
-    the file tracks it ~9x better, and the other axes keep their errors."""
+    """TIAGo has ten axes: under disturbance and 30 % mismatch, a stiffer torso lift (its
+    first arm axis) in the file tracks it ~9x better, and the other axes keep their errors."""
     path = tmp_path / "tiago_gains.toml"
     path.write_text("[pd]\nkp = [400, 400, 3600, 400, 400, 400, 400, 400, 400, 400]\n"
                     "kd = [40, 40, 120, 40, 40, 40, 40, 40, 40, 40]\n", encoding="utf-8")
@@ -123,8 +123,9 @@ def test_a_gains_file_gives_one_gain_per_axis_of_any_robot(tmp_path):
                          "--mismatch", "0.3", "--duration", "3", "--no-plot", "--out", str(out),
                          *extra]) == 0
         runs[name] = json.loads((out / "metrics.json").read_text())["axes"]
-    assert runs["stiff"]["q1"]["max"] < 0.2 * runs["default"]["q1"]["max"]
-    assert runs["stiff"]["q2"]["max"] == pytest.approx(runs["default"]["q2"]["max"], rel=1e-3)
+    lift, arm = "torso_lift_joint", "arm_1_joint"  # the metrics name TIAGo's joints
+    assert runs["stiff"][lift]["max"] < 0.2 * runs["default"][lift]["max"]
+    assert runs["stiff"][arm]["max"] == pytest.approx(runs["default"][arm]["max"], rel=1e-3)
 
 
 @pytest.mark.parametrize(("text", "needles"), [
