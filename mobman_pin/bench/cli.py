@@ -13,9 +13,10 @@ __all__ = ["configure_parser", "command"]
 
 def configure_parser(p: argparse.ArgumentParser) -> None:
     """Options of ``mobman bench``."""
-    p.add_argument("--suite", default="quick", metavar="quick|full|FILE.toml",
-                   help="the task suite: quick (minutes on two cores), full (the benchmark) "
-                        "or a suite TOML file (docs/bench.md)")
+    p.add_argument("--suite", default="quick", metavar="quick|full|contact|FILE.toml",
+                   help="the task suite: quick (minutes on two cores), full (the benchmark), "
+                        "contact (scenarios 2-3 on the MuJoCo contact plant at three "
+                        "frictions) or a suite TOML file (docs/bench.md)")
     p.add_argument("--controller", action="append", default=[], metavar="SPEC",
                    help="a controller to enter: module:Class or path/to/file.py:Class (a "
                         "mobman_pin.Controller subclass); repeat for more; the built-ins pd, "
@@ -39,6 +40,6 @@ def command(args: argparse.Namespace) -> int:
     print(result.markdown().split("\n## ")[0].rstrip())
     for task, run, name, error in result.failed[:10]:
         print(f"failed: {task} run {run} {name}: {error}", file=sys.stderr)
-    print(f"wrote {result.out_dir}/leaderboard.md and leaderboard.json in "
+    print(f"wrote {result.out_dir}/leaderboard.md, leaderboard.json and leaderboard.html in "
           f"{result.wall_time_s:.1f} s")
     return 1 if result.failed else 0

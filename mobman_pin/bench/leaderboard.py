@@ -1,7 +1,9 @@
 """The leaderboard: ``leaderboard.json`` and ``leaderboard.md`` from the task scores
 (:mod:`mobman_pin.bench.scoring`). Deterministic: the same rows give byte-identical files (no
 wall times, no dates, no absolute paths; floats to :data:`DIGITS` significant digits); the
-suite's name and version and the package's version are in both."""
+suite's name and version and the package's version are in both. The tables' cells
+(:func:`ranking_table`, :func:`task_table`) are shared with the HTML page
+(:mod:`mobman_pin.bench.page`)."""
 
 from __future__ import annotations
 
@@ -12,10 +14,11 @@ from typing import Any
 
 from mobman_pin.bench.scoring import BASELINE, DIVERGED_RATIO, FLOOR, VERSION, aggregate
 
-__all__ = ["FORMAT", "DIGITS", "build_leaderboard", "to_json", "to_markdown"]
+__all__ = ["FORMAT", "DIGITS", "build_leaderboard", "to_json", "to_markdown", "title",
+           "ranking_table", "task_table"]
 
-#: Version of the leaderboard files' layout.
-FORMAT = 1
+#: Version of the leaderboard files' layout (2: the limit violations per task).
+FORMAT = 2
 #: Significant digits of every number in the files.
 DIGITS = 6
 
@@ -74,40 +77,72 @@ def _fmt(value: Any) -> str:
     return "—" if value is None else f"{value:.3g}"
 
 
-def to_markdown(board: Mapping[str, Any]) -> str:
-    """The ranking, then one table per task."""
+def title(board: Mapping[str, Any]) -> str:
+    """The files' first line: the suite, its version, the package's and the scoring's."""
     suite = board["suite"]
-    lines = [f"# mobman bench: suite {suite['name']} v{suite['version']} "
-             f"(mobman_pin {board['mobman_pin']}, scoring v{board['scoring']['version']})", "",
-             "Aggregate: geometric mean over the tasks of each task's error divided by the "
-             f"PD-like baseline's ({BASELINE} = 1; lower is better; a diverged task counts "
-             f"{DIVERGED_RATIO:g}). See docs/bench.md.", "",
-             "| rank | controller | aggregate | tasks diverged | source |", "|---|---|---|---|---|"]
+    return (f"mobman bench: suite {suite['name']} v{suite['version']} "
+            f"(mobman_pin {board['mobman_pin']}, scoring v{board['scoring']['version']})")
+
+
+#: What the aggregate is, under the title of both pages.
+AGGREGATE_TEXT = ("Aggregate: geometric mean over the tasks of each task's error divided by the "
+                  f"PD-like baseline's ({BASELINE} = 1; lower is better; a diverged task counts "
+                  f"{DIVERGED_RATIO:g}). See docs/bench.md.")
+#: The units of the task tables, under them.
+UNITS_TEXT = ("Errors in m (linear, prismatic joints) or rad (angles); effort: RMS of tau "
+              "[N, N m] averaged over the axes and draws. Limits (the arm's URDF position, "
+              "velocity and effort limits): the ticks the most often offending joint spent "
+              "beyond its limit, averaged over the draws, and the largest excess of any joint "
+              "[rad or m, rad/s or m/s, N m or N].")
+
+
+def ranking_table(board: Mapping[str, Any]) -> tuple[list[str], list[list[str]]]:
+    """The ranking as (header, rows of cells)."""
+    rows = []
     for entry in board["ranking"]:
         source = entry.get("spec", "built-in")
         if entry.get("digest"):
             source += f" (sha256 {entry['digest'][:12]})"
-        lines.append(f"| {entry['rank'] or '—'} | {entry['name']} | {_fmt(entry['aggregate'])}"
-                     f" | {entry['tasks_diverged']} | {source} |")
+        rows.append([str(entry["rank"] or "—"), entry["name"], _fmt(entry["aggregate"]),
+                     str(entry["tasks_diverged"]), source])
+    return ["rank", "controller", "aggregate", "tasks diverged", "source"], rows
+
+
+def task_table(task: Mapping[str, Any]) -> tuple[list[str], list[list[str]]]:
+    """One task's scores as (header, rows of cells), a row per controller."""
+    controllers = task["controllers"]
+    axes = next((list(s["rms"]) for s in controllers.values() if "rms" in s), [])
+    cartesian = any("ee_rms" in s for s in controllers.values())
+    head = ["controller", "ratio", "status"] + (["EE RMS [m]", "EE worst [m]"]
+                                                if cartesian else [])
+    head += [f"RMS {a}" for a in axes] + [f"worst {a}" for a in axes] + [
+        "effort (mean)", "ticks beyond limits [%] pos/vel/eff", "worst excess pos/vel/eff"]
+    rows = []
+    for controller, s in controllers.items():
+        status = s["status"] + (f" {s['diverged']}/{s['draws']}" if s["diverged"] else "")
+        cells = [controller, _fmt(s["ratio"]), status]
+        if cartesian:
+            cells += [_fmt(s.get("ee_rms")), _fmt(s.get("ee_worst"))]
+        cells += [_fmt(s.get("rms", {}).get(a)) for a in axes]
+        cells += [_fmt(s.get("worst", {}).get(a)) for a in axes]
+        effort = s.get("effort")
+        cells.append(_fmt(sum(effort.values()) / len(effort)) if effort else "—")
+        limits = s.get("limits")
+        cells += [" / ".join(_fmt(scale * limits[kind][what]) for kind in limits)
+                  if limits else "—" for what, scale in (("fraction", 100.0), ("excess", 1.0))]
+        rows.append(cells)
+    return head, rows
+
+
+def _markdown_table(head: list[str], rows: list[list[str]]) -> list[str]:
+    return ["| " + " | ".join(head) + " |", "|" + "---|" * len(head),
+            *("| " + " | ".join(cells) + " |" for cells in rows)]
+
+
+def to_markdown(board: Mapping[str, Any]) -> str:
+    """The ranking, then one table per task."""
+    lines = [f"# {title(board)}", "", AGGREGATE_TEXT, "", *_markdown_table(*ranking_table(board))]
     for name, task in board["tasks"].items():
-        controllers = task["controllers"]
-        axes = next((list(s["rms"]) for s in controllers.values() if "rms" in s), [])
-        cartesian = any("ee_rms" in s for s in controllers.values())
-        lines += ["", f"## {name}: {task['description']}", ""]
-        head = ["controller", "ratio", "status"] + (["EE RMS [m]", "EE worst [m]"]
-                                                    if cartesian else [])
-        head += [f"RMS {a}" for a in axes] + [f"worst {a}" for a in axes] + ["effort (mean)"]
-        lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-        for controller, s in controllers.items():
-            status = s["status"] + (f" {s['diverged']}/{s['draws']}" if s["diverged"] else "")
-            cells = [controller, _fmt(s["ratio"]), status]
-            if cartesian:
-                cells += [_fmt(s.get("ee_rms")), _fmt(s.get("ee_worst"))]
-            cells += [_fmt(s.get("rms", {}).get(a)) for a in axes]
-            cells += [_fmt(s.get("worst", {}).get(a)) for a in axes]
-            effort = s.get("effort")
-            cells.append(_fmt(sum(effort.values()) / len(effort)) if effort else "—")
-            lines.append("| " + " | ".join(cells) + " |")
-    lines += ["", "Errors in m (linear, prismatic joints) or rad (angles); effort: RMS of tau "
-              "[N, N m] averaged over the axes and draws.", ""]
+        lines += ["", f"## {name}: {task['description']}", "", *_markdown_table(*task_table(task))]
+    lines += ["", UNITS_TEXT, ""]
     return "\n".join(lines)

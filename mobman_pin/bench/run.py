@@ -9,6 +9,8 @@ The output folder::
     tasks/TASK/       one sweep folder per task (sweep.json, rows/, rows.csv, summary.md, ...)
     leaderboard.json  the ranking and every task's scores (:mod:`mobman_pin.bench.leaderboard`)
     leaderboard.md    the same as tables
+    leaderboard.html  the same with the figures: score per task, error distributions
+                      (:mod:`mobman_pin.bench.page`)
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from typing import Any
 
 from mobman_pin._io import atomic_write_text
 from mobman_pin.bench.leaderboard import build_leaderboard, to_json, to_markdown
+from mobman_pin.bench.page import to_html
 from mobman_pin.bench.scoring import task_scores
 from mobman_pin.bench.suite import Suite, get_suite
 from mobman_pin.errors import ParameterError
@@ -187,6 +190,7 @@ def bench(suite: str | Path | Suite = "quick", *, controllers: Sequence[Any] = (
     out = Path(out_dir)
     _check_folder(out, chosen)
     scores: dict[str, dict[str, dict[str, Any]]] = {}
+    scored: dict[str, list[dict[str, Any]]] = {}
     failed: list[tuple[str, int, str, str]] = []
     entries: dict[str, dict[str, Any]] = {}
     with _cluster(workers) as cluster:
@@ -201,10 +205,12 @@ def bench(suite: str | Path | Suite = "quick", *, controllers: Sequence[Any] = (
                 entries.setdefault(name, _entry(name, None if user is None else user.record()))
             rows = [row for row in result.rows
                     if row["controller"] in result.controllers and row["run"] < task.runs]
+            scored[task.name] = rows
             scores[task.name] = task_scores(rows, result.controllers, task.runs,
                                             get_scenario(task.scenario).kind == "cartesian")
     board = build_leaderboard(chosen, list(entries.values()), scores)
     files = (atomic_write_text(out / "leaderboard.json", to_json(board)),
-             atomic_write_text(out / "leaderboard.md", to_markdown(board)))
+             atomic_write_text(out / "leaderboard.md", to_markdown(board)),
+             atomic_write_text(out / "leaderboard.html", to_html(board, scored)))
     return BenchResult(out, chosen, board, tuple(failed), (out / "suite.json", *files),
                        time.perf_counter() - started)

@@ -20,7 +20,11 @@ per suite (:func:`aggregate`). The definitions (also in ``docs/bench.md``):
 
 Also reported per task, not in the aggregate: RMS and worst (max over draws of the max) error
 per axis, the end-effector's RMS and worst error, the effort (RMS of tau per axis [N, N m],
-averaged over the draws) and the divergences.
+averaged over the draws), the divergences and the **limit violations** of the arm's URDF
+limits, per kind (position, velocity, effort): ``fraction``, the fraction of control ticks the
+most often offending joint spent beyond its limit, averaged over the draws [-], and
+``excess``, the largest amount any joint went beyond it in any draw [rad or m, rad/s or m/s,
+N m or N] (the loop counts every tick, :class:`~mobman_pin.results.result.RunningMetrics`).
 """
 
 from __future__ import annotations
@@ -28,6 +32,8 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from typing import Any
+
+from mobman_pin.sweep.rows import LIMIT_KINDS
 
 __all__ = ["VERSION", "FLOOR", "DIVERGED_RATIO", "BASELINE", "task_scores", "aggregate"]
 
@@ -71,6 +77,9 @@ def _controller_scores(rows: Sequence[Mapping[str, Any]], runs: int, cartesian: 
         if cartesian:
             score["ee_rms"] = _mean([row["ee_rms"] for row in ok])
             score["ee_worst"] = max(row["ee_max"] for row in ok)
+        score["limits"] = {kind: {
+            "fraction": _mean([row[f"limit_{kind}_fraction"] for row in ok]),
+            "excess": max(row[f"limit_{kind}_excess"] for row in ok)} for kind in LIMIT_KINDS}
         score["error"] = _geomean([max(v, FLOOR) for v in score["rms"].values()])
     return score
 

@@ -11,8 +11,11 @@ whenever any of its tasks does: scores of two versions are not comparable.
 the benchmark (the scenarios' own lengths, 20 draws). Both have the same tasks: the paper's four
 scenarios on the paper's robot (Table 2; Table 3 for scenario 4), scenario 2 (disturbed) and
 scenario 3 (Cartesian) carried over to TIAGo (:mod:`mobman_pin.scenarios.carry_over`), and
-scenario 2 on one composed arm (the Table 2 base with a Franka Panda). A suite can also be read
-from a TOML file (:func:`load_suite`)::
+scenario 2 on one composed arm (the Table 2 base with a Franka Panda). ``contact`` runs
+scenarios 2 and 3 on the paper's robot on the MuJoCo contact plant
+(:mod:`mobman_pin.sim.contact`) at the wheel-ground frictions 0.3, 0.8 and 1.5 (each draw its
+own within ±uncertainty), shortened, two draws per task. A suite can also be read from a TOML
+file (:func:`load_suite`)::
 
     name = "mine"
     version = "1"
@@ -54,6 +57,8 @@ class Task:
         noise_std: measurement noise standard deviation [m, rad].
         seed: the sweep's seed.
         disturbance_scale: multiplies eqs 36-40 [-].
+        friction: None (the reduced plant, eq 18) or the contact plant's nominal wheel-ground
+            friction [-].
     """
 
     name: str
@@ -65,6 +70,7 @@ class Task:
     noise_std: float = 1e-4
     seed: int = 0
     disturbance_scale: float = 1.0
+    friction: float | None = None
 
     def __post_init__(self) -> None:
         from mobman_pin.scenarios.paper import get_scenario
@@ -79,12 +85,26 @@ class Task:
                 self.duration, (int, float)) or not (math.isfinite(self.duration)
                                                      and self.duration > 0)):
             raise ParameterError(f"{self.name}.duration", self.duration, "a number > 0 [s]")
+        if self.friction is not None and (isinstance(self.friction, bool) or not isinstance(
+                self.friction, (int, float)) or not (math.isfinite(self.friction)
+                                                     and self.friction >= 0)):
+            raise ParameterError(f"{self.name}.friction", self.friction,
+                                 "None (the reduced plant) or a number >= 0")
 
     def sweep_options(self) -> dict[str, Any]:
         """The keyword arguments of :func:`~mobman_pin.sweep.sweep` for this task."""
         return {"runs": self.runs, "duration": self.duration, "uncertainty": self.uncertainty,
                 "noise_std": self.noise_std, "seed": self.seed,
-                "disturbance_scale": self.disturbance_scale, "robot": self.robot}
+                "disturbance_scale": self.disturbance_scale, "robot": self.robot,
+                "friction": self.friction}
+
+    def to_dict(self) -> dict[str, Any]:
+        """The task's fields (without ``friction`` on the reduced plant, so that the tasks of
+        the suites before the contact plant keep their content)."""
+        data = dataclasses.asdict(self)
+        if self.friction is None:
+            del data["friction"]
+        return data
 
     def describe(self) -> str:
         """One line: scenario, robot, draws, length, noise."""
@@ -93,7 +113,8 @@ class Task:
         scenario = get_scenario(self.scenario)
         robot = self.robot or scenario.params
         length = scenario.duration if self.duration is None else self.duration
-        return (f"{self.scenario} on {robot}, {self.runs} draws (plant "
+        plant = "" if self.friction is None else f", contact plant friction {self.friction:g}"
+        return (f"{self.scenario} on {robot}{plant}, {self.runs} draws (plant "
                 f"±{self.uncertainty:.0%}), {length:g} s, noise {self.noise_std:g}")
 
 
@@ -112,7 +133,7 @@ class Suite:
 
     def to_dict(self) -> dict[str, Any]:
         return {"name": self.name, "version": self.version,
-                "tasks": [dataclasses.asdict(task) for task in self.tasks]}
+                "tasks": [task.to_dict() for task in self.tasks]}
 
 
 def _tasks(runs: int, short: bool) -> tuple[Task, ...]:
@@ -134,10 +155,23 @@ def _tasks(runs: int, short: bool) -> tuple[Task, ...]:
     )
 
 
+#: The contact suite's nominal wheel-ground frictions [-] (docs/contact.md's study).
+FRICTIONS = (0.3, 0.8, 1.5)
+
+
+def _contact_tasks() -> tuple[Task, ...]:
+    """Scenarios 2 (15 s: 5 s of the disturbances) and 3 (10 s) on the contact plant."""
+    return tuple(Task(f"{name}-mu{mu:g}", scenario, runs=2, duration=length, friction=mu)
+                 for name, scenario, length in (("s2-table2", "scenario2", 15.0),
+                                                ("s3-table2", "scenario3", 10.0))
+                 for mu in FRICTIONS)
+
+
 #: The frozen suites by name.
 SUITES: dict[str, Suite] = {
     "quick": Suite("quick", "1", _tasks(runs=2, short=True)),
     "full": Suite("full", "1", _tasks(runs=20, short=False)),
+    "contact": Suite("contact", "1", _contact_tasks()),
 }
 
 
