@@ -12,6 +12,9 @@ one (run, controller). Each repeat measures, one after the other on the same see
   simulates one short pair: the start-up, reported apart): its pairs per second from the first
   submitted task to the last finished row (steady), and its wall time.
 
+- ``CPU``: the CPU time per pair of this process (serial), and of the workers and this process
+  (which holds the scheduler) during the sweep: what the sweep would cost on idle CPUs, which a
+  shared machine does not change much;
 - ``ceiling``: the machine's own ceiling at that moment, the speed-up of a pure-Python loop in
   N processes over one (``multiprocessing``): on a shared machine it falls below N as others
   take the cores, and no sweep can beat it.
@@ -41,19 +44,22 @@ from mobman_pin.sweep.cluster import default_workers
 CONTROLLERS = ("pd", "gpi", "bspline")
 
 
-def bench_serial(settings: SweepSettings, runs: int) -> float:
-    """Pairs per second of ``runs`` runs' pairs simulated in this process."""
-    started = time.perf_counter()
+def bench_serial(settings: SweepSettings, runs: int) -> tuple[float, float]:
+    """(pairs per second, CPU seconds per pair) of ``runs`` runs' pairs simulated in this
+    process."""
+    started, cpu = time.perf_counter(), time.process_time()
     for run in range(runs):
         for controller in CONTROLLERS:
             run_one(settings, run, controller)
-    return runs * len(CONTROLLERS) / (time.perf_counter() - started)
+    pairs = runs * len(CONTROLLERS)
+    return pairs / (time.perf_counter() - started), (time.process_time() - cpu) / pairs
 
 
 def bench_sweep(args: argparse.Namespace, settings: SweepSettings
-                ) -> tuple[float, float, float]:
-    """(steady pairs per second, sweep wall time [s], start-up [s]) of one sweep on a new
-    local cluster (a new one each time: its workers import the files as they are now)."""
+                ) -> tuple[float, float, float, float]:
+    """(steady pairs per second, sweep wall time [s], start-up [s], CPU seconds per pair of
+    the workers and this process, which holds the scheduler) of one sweep on a new local
+    cluster (a new one each time: its workers import the files as they are now)."""
     from mobman_pin.sweep.cluster import CONNECT_TIMEOUT, _close, _open_client
 
     finished: list[float] = []
@@ -63,6 +69,7 @@ def bench_sweep(args: argparse.Namespace, settings: SweepSettings
     try:
         client.run(run_one, dataclasses.replace(settings, duration=0.01), 0, "pd")
         start_up = time.perf_counter() - opened
+        cpu = time.process_time() + sum(client.run(time.process_time).values())
         with tempfile.TemporaryDirectory(prefix="bench-sweep-") as out:
             started = time.perf_counter()
             result = sweep(args.scenario, controllers=CONTROLLERS, runs=args.runs,
@@ -72,11 +79,12 @@ def bench_sweep(args: argparse.Namespace, settings: SweepSettings
                            on_start=lambda total: submitted.append(time.perf_counter()),
                            on_row=lambda row, timing: finished.append(time.perf_counter()))
             wall = time.perf_counter() - started
+        cpu = time.process_time() + sum(client.run(time.process_time).values()) - cpu
     finally:
         _close(client, cluster, False)
     if result.failed:
         raise SystemExit(f"{len(result.failed)} pairs failed: {result.failed[0]}")
-    return len(finished) / (finished[-1] - submitted[0]), wall, start_up
+    return len(finished) / (finished[-1] - submitted[0]), wall, start_up, cpu / len(finished)
 
 
 def _burn(n: int) -> float:
@@ -124,10 +132,13 @@ def main() -> None:
     print(f"{args.scenario}, {settings.duration:g} s simulated per run, engine {args.engine}, "
           f"{os.cpu_count()} CPUs, {workers} workers; load average before: {_load()}")
     run_one(settings, 0, "pd")  # imports, compiled core, robots: not measured
-    serial, steady, walls, starts, ceilings = [], [], [], [], []
+    serial, steady, walls, starts, ceilings, cpus = [], [], [], [], [], []
     for repeat in range(args.repeats):
-        serial.append(bench_serial(settings, args.serial_runs))
-        pairs_per_s, wall, start_up = bench_sweep(args, settings)
+        pairs_per_s, cpu = bench_serial(settings, args.serial_runs)
+        serial.append(pairs_per_s)
+        cpus.append(cpu)
+        pairs_per_s, wall, start_up, cpu = bench_sweep(args, settings)
+        cpus.append(cpu)
         ceilings.append(cpu_ceiling(workers))
         steady.append(pairs_per_s)
         walls.append(wall)
@@ -135,13 +146,18 @@ def main() -> None:
         print(f"repeat {repeat}: one process {serial[-1]:.3f} pairs/s, sweep "
               f"{steady[-1]:.3f} pairs/s ({steady[-1] / serial[-1]:.2f}x; ceiling "
               f"{ceilings[-1]:.2f}x), {args.runs} x {len(CONTROLLERS)} in {wall:.1f} s wall "
-              f"after a start-up of {start_up:.1f} s; load {_load()}")
+              f"after a start-up of {start_up:.1f} s; CPU per pair {cpus[-2] * 1e3:.0f} ms "
+              f"in one process, {cpus[-1] * 1e3:.0f} ms in the sweep; load {_load()}")
     one, many = statistics.median(serial), statistics.median(steady)
     ceiling = statistics.median(ceilings)
     print(f"median: one process {one:.3f} pairs/s, sweep on {workers} workers {many:.3f} "
           f"pairs/s: {many / one:.2f}x (the machine's ceiling {ceiling:.2f}x: "
           f"{many / one / ceiling:.0%} of it); sweep wall {statistics.median(walls):.1f} s for "
           f"{args.runs} x {len(CONTROLLERS)} pairs, start-up {statistics.median(starts):.1f} s")
+    one_cpu, sweep_cpu = statistics.median(cpus[::2]), statistics.median(cpus[1::2])
+    print(f"CPU per pair: {one_cpu * 1e3:.0f} ms in one process, {sweep_cpu * 1e3:.0f} ms in the "
+          f"sweep (workers and scheduler): on {workers} idle CPUs the sweep would run "
+          f"{workers / sweep_cpu:.2f} pairs/s, {workers * one_cpu / sweep_cpu:.2f}x one process")
     print(f"load average after: {_load()}")
 
 
