@@ -198,3 +198,23 @@ def test_a_sweeps_security_file_is_read_boundedly(tmp_path, kind):
     assert isinstance(outcome, ParameterError), outcome
     assert outcome.field == "security" and "regular file" in str(outcome)
     assert "\n" not in str(outcome)
+
+
+@pytest.mark.parametrize("kind", ["fifo", "dev-zero"])
+def test_files_hashed_before_use_are_read_boundedly(tmp_path, kind):
+    """A sweep's --weights file and a --controller file.py are hashed (SHA-256) before
+    anything checks them: a FIFO hung `mobman sweep --weights` and `mobman run --controller`,
+    /dev/zero read until MemoryError."""
+    from mobman_pin.sim.user_controllers import load_class
+    from mobman_pin.sweep.fingerprint import file_sha256
+
+    weights = tmp_path / f"{kind}.npz"
+    source = tmp_path / f"{kind}.py"
+    for path in (weights, source):
+        os.mkfifo(path) if kind == "fifo" else path.symlink_to("/dev/zero")
+    for f, arg, field in ((file_sha256, weights, "weights"),
+                          (load_class, f"{source}:Damped", "controller")):
+        outcome = _within(PROMPT, f, arg)
+        assert isinstance(outcome, ParameterError), outcome
+        assert outcome.field == field and "regular file" in str(outcome)
+        assert "\n" not in str(outcome)

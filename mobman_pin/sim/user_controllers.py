@@ -42,7 +42,7 @@ from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
-from mobman_pin._reading import load_toml
+from mobman_pin._reading import load_toml, read_bytes
 from mobman_pin.errors import MobmanError, ParameterError
 from mobman_pin.robot.params import MAX_PARAMS_BYTES
 
@@ -76,16 +76,19 @@ def _is_path(source: str) -> bool:
 
 
 def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+    """SHA-256 (hex) of a controller's source file, read boundedly (a regular file)."""
+    return hashlib.sha256(read_bytes(path, field="controller", limit=MAX_PARAMS_BYTES)
+                          ).hexdigest()
 
 
 def _load_file(path: Path, spec: str) -> tuple[Any, str]:
     """The module of the file ``path`` as it is now, and its SHA-256."""
     try:
         digest = _sha256(path)
-    except OSError as exc:
-        raise ParameterError("controller", spec, _SPEC_FORM,
-                             hint=f"no readable file {path}: {exc.strerror or exc}") from None
+    except ParameterError as exc:
+        raise ParameterError("controller", spec, _SPEC_FORM, hint=f"no readable file {path}: "
+                             f"expected {exc.allowed}" + (f", {exc.hint}" if exc.hint else "")
+                             ) from None
     key = (str(path), digest)
     if key not in _LOADED:
         name = f"_mobman_user_{re.sub(r'[^A-Za-z0-9_]', '_', path.stem)}_{digest[:12]}"
@@ -389,7 +392,7 @@ def guarded(user: UserController) -> Iterator[None]:
 def _file_digest(filename: str) -> str:
     try:
         return _sha256(Path(filename))
-    except OSError:
+    except ParameterError:
         return ""
 
 

@@ -7,20 +7,19 @@ from __future__ import annotations
 import functools
 from pathlib import Path
 
-from mobman_pin.errors import ParameterError
+from mobman_pin._reading import read_bytes
 
 __all__ = ["code_fingerprint", "source_fingerprint", "file_sha256"]
 
 
 def file_sha256(path: str | Path) -> str:
-    """SHA-256 (hex) of a file's bytes; a missing or unreadable file names ``weights``."""
+    """SHA-256 (hex) of a weights file's bytes, read boundedly (a regular file of at most
+    MAX_WEIGHTS_BYTES); a missing or unreadable file names ``weights``."""
     import hashlib
 
-    try:
-        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-    except OSError as exc:
-        raise ParameterError("weights", str(path), "a readable weights file (.npz)",
-                             hint=exc.strerror or str(exc)) from None
+    from mobman_pin.controllers.bspline_network import MAX_WEIGHTS_BYTES
+
+    return hashlib.sha256(read_bytes(path, field="weights", limit=MAX_WEIGHTS_BYTES)).hexdigest()
 
 
 @functools.lru_cache(maxsize=1)
