@@ -150,7 +150,8 @@ def _distributions(board: Mapping[str, Any], rows: Mapping[str, Sequence[Mapping
                       ha="right" if long else "center", fontsize=6 if long else 8)
         ax.set_title(task)
         ax.set_ylabel("RMS error per draw [m, rad]")
-    panels[0].legend(fontsize=6)
+    if panels[0].get_legend_handles_labels()[0]:  # none when every draw failed
+        panels[0].legend(fontsize=6)
     fig.subplots_adjust(left=0.07, right=0.99, top=1 - 0.5 / fig.get_figheight(),
                         bottom=0.8 / fig.get_figheight(), hspace=0.7, wspace=0.3)
     fig.suptitle("Error distributions: RMS error of each seeded draw per axis (bar: median)",
