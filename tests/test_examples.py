@@ -68,7 +68,7 @@ def test_sweep_writes_rows_and_a_summary(tmp_path):
     assert (tmp_path / "sweep" / "rows.csv").is_file()
     out = _run("04_sweep.py", "--runs", "1", "--duration", "0.2", "--robot", "tiago", "--out",
                "tiago", cwd=tmp_path)
-    assert "on tiago" in out and "q8 [rad]" in out and "q1 [m]" in out
+    assert "on tiago" in out and "arm_7_joint [rad]" in out and "torso_lift_joint [m]" in out
 
 
 def test_export_viewer_writes_a_self_contained_page(tmp_path):

@@ -36,7 +36,7 @@ def test_registry_has_the_required_robots():
 def test_sizes_and_axes(any_robot):
     n = len(any_robot.arm_joints)
     assert (any_robot.n_arm, any_robot.nq, any_robot.nv) == (n, 3 + n, 2 + n)
-    assert any_robot.axes == ("linear", "angular", *(f"q{k}" for k in range(1, n + 1)))
+    assert any_robot.axes == ("linear", "angular", *any_robot.arm_joints)  # q1..q3: the paper's
     q = any_robot.home()
     assert any_robot.S(q).shape == (3 + n, 2 + n)
     assert any_robot.ee_jacobian(q).shape == (3, 2 + n)
@@ -379,8 +379,9 @@ def test_cli_bad_robot_is_one_line_exit_2(capsys, argv, field):
 
 
 def test_a_prismatic_joint_is_in_metres_in_results_tables_and_figures(tmp_path):
-    """TIAGo's torso lift (q1): metrics.json says m, the saved run loads with it, the compare
-    table and the figures label it in m, N and m/s; the revolute joints stay in rad."""
+    """TIAGo's torso lift (its first arm axis): metrics.json says m, the saved run loads with
+    it, the compare table and the figures label it in m, N and m/s; the revolute joints stay
+    in rad."""
     from mobman_pin.results.figures import axis_figure, disturbance_figure
     from mobman_pin.results.result import Result, summary_table
 
@@ -390,9 +391,10 @@ def test_a_prismatic_joint_is_in_metres_in_results_tables_and_figures(tmp_path):
     result.save(tmp_path / "run", plots=False)
     assert Result.load(tmp_path / "run").axis_units == result.axis_units
     table = summary_table([result])
-    assert "q1 rms [m]" in table and "q2 rms [rad]" in table
-    labels = {ax.get_ylabel() for ax in axis_figure(result, "q1").axes}
-    assert {"q1 [m]", "F_1 [N]"} <= labels  # (a joint-space run: no velocity panel)
-    assert "q2 [rad]" in {ax.get_ylabel() for ax in axis_figure(result, "q2").axes}
+    lift, arm = "torso_lift_joint", "arm_1_joint"
+    assert f"{lift} rms [m]" in table and f"{arm} rms [rad]" in table
+    labels = {ax.get_ylabel() for ax in axis_figure(result, lift).axes}
+    assert {f"{lift} [m]", f"F_{lift} [N]"} <= labels  # (a joint-space run: no velocity panel)
+    assert f"{arm} [rad]" in {ax.get_ylabel() for ax in axis_figure(result, arm).axes}
     disturbance_labels = {ax.get_ylabel() for ax in disturbance_figure(result).axes}
-    assert {"F_d1 [N]", "tau_d2 [N m]"} <= disturbance_labels
+    assert {f"F_d_{lift} [N]", f"tau_d_{arm} [N m]"} <= disturbance_labels
