@@ -140,7 +140,7 @@ class TrackingVectorEnv(gym.vector.VectorEnv):
             raise ParameterError("options.reset_mask", getattr(mask, "shape", mask),
                                  f"a bool array of shape ({n},) with a True")
         infos: dict[str, Any] = {}
-        for i in np.flatnonzero(mask):
+        for i in mask.nonzero()[0].tolist():
             self._obs[i], info = self._reset_one(i, seeds[i], options or None)
             infos = self._add_info(infos, info, i)
         self._ended[mask] = False
@@ -167,13 +167,12 @@ class TrackingVectorEnv(gym.vector.VectorEnv):
         if self._batch is not None:
             self._batched_step(actions, stepping, results)
         else:  # a plant with a state of its own (MuJoCo) or numpy: one after the other
-            for i in np.flatnonzero(stepping):
+            for i in stepping.nonzero()[0].tolist():
                 results[i] = self._envs[i].step(actions[i])
-        rewards = np.zeros(n)
-        terminations, truncations = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+        rewards, terminations, truncations = [0.0] * n, [False] * n, [False] * n
         infos: dict[str, Any] = {}
-        for i in range(n):
-            if resetting[i]:
+        for i, reset in enumerate(resetting.tolist()):
+            if reset:
                 self._obs[i], info = self._reset_one(i, None, None)
             else:
                 obs, rewards[i], terminations[i], truncations[i], info = results[i]
@@ -182,9 +181,10 @@ class TrackingVectorEnv(gym.vector.VectorEnv):
                     obs, info = self._reset_one(i, None, None)
                 self._obs[i] = obs
             infos = self._add_info(infos, info, i)
-        self._ended = ((terminations | truncations) if mode is not AutoresetMode.SAME_STEP
+        ends = np.array(terminations), np.array(truncations)
+        self._ended = ((ends[0] | ends[1]) if mode is not AutoresetMode.SAME_STEP
                        else np.zeros(n, dtype=bool))
-        return self._obs.copy(), rewards, terminations, truncations, infos
+        return self._obs.copy(), np.array(rewards, dtype=np.float64), *ends, infos
 
     # -- inside -----------------------------------------------------------------------------
     def _reset_one(self, i: int, seed: int | None, options: Mapping[str, Any] | None
@@ -198,14 +198,15 @@ class TrackingVectorEnv(gym.vector.VectorEnv):
         """The environments ``stepping`` through their step's control periods, the plants of
         those still running advanced in one call per period; results[i] their returns."""
         envs, sims, x, tau, tau_d = self._envs, self._sims, self._x, self._tau, self._tau_d
-        running = stepping.copy()
-        for i in np.flatnonzero(running):
+        running = stepping.copy()  # the batch's mask; rows: the same as a list
+        rows = running.nonzero()[0].tolist()
+        for i in rows:
             envs[i]._begin(actions[i])
         for _ in range(self._frame_skip):
-            rows = np.flatnonzero(running)
             for i in rows:
                 tau[i], tau_d[i] = sims[i].begin_step(envs[i]._command())
             self._batch.advance(x, tau, tau_d, running, self._substeps, self._h)
+            alive = []
             for i in rows:
                 try:
                     now = sims[i].end_step(x[i])
@@ -214,5 +215,7 @@ class TrackingVectorEnv(gym.vector.VectorEnv):
                     running[i] = False
                 else:
                     envs[i]._period(now)
-        for i in np.flatnonzero(running):
+                    alive.append(i)
+            rows = alive
+        for i in rows:
             results[i] = envs[i]._end()
