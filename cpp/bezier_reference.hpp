@@ -1,8 +1,9 @@
-// The joint-space reference of eq 34 sampled at given times (mirrors BezierReference.sample in
-// mobman_pin/scenarios/references.py, its vectorised twin): on each of the nv = 2 + n axes the
-// value holds `initial` until the axis' first segment; a segment takes it from `start` to `end`
-// between T1 and T2 by the smooth step of eq 35 as corrected there (docs/conventions.md,
-// reading 1), and owns every t >= its T1 (so after T2 it holds start + (end - start) * 1).
+// The joint-space reference of eq 34 sampled at given times (mirrors BezierReference.evaluate
+// in mobman_pin/scenarios/references.py, the same numbers; its vectorised sample() agrees to
+// rounding): on each of the nv = 2 + n axes the value holds `initial` until the axis' first
+// segment; a segment takes it from `start` to `end` between T1 and T2 by the smooth step of
+// eq 35 as corrected there (docs/conventions.md, reading 1), holds `end` after T2, and owns every
+// t >= its T1 until the next segment's T1.
 #pragma once
 
 #include <vector>

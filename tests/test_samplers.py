@@ -38,8 +38,9 @@ from mobman_pin.sim.run import run_scenario
 compiled.require()
 _core = compiled._core
 
-#: Largest relative difference allowed between a C++ sampler and its Python twin (they call
-#: the same libm functions in the same order; measured: 0, identical numbers).
+#: Largest relative difference allowed between a C++ sampler and its Python twin's sample()
+#: (the same formulas in the same order; the path and the disturbances measured identical, the
+#: Bezier reference, which mirrors the scalar evaluate(), within 2e-16 of numpy's powers).
 RTOL = 1e-14
 
 
@@ -85,6 +86,8 @@ def test_bezier_sampler_equals_its_python_twin(name: str, reference: BezierRefer
     table = compiled.sample(compiled.sampler(reference, len(reference.axes)), ts)
     for row, part in enumerate(reference.sample(ts)):  # p*, p*', p*''
         _close(table[:, row], part)
+    some = ts[::7]  # and the scalar evaluate(), which it mirrors, to the last bit
+    assert np.array_equal(table[::7], [np.stack(reference.evaluate(t)) for t in some.tolist()])
     if edges:  # the moves were sampled, not only the holds
         assert np.abs(table[:, 1]).max() > 0 and np.abs(table[:, 2]).max() > 0
 
@@ -199,8 +202,9 @@ def test_the_core_refuses_a_table_of_another_shape_or_bad_times() -> None:
 
 
 #: Largest relative difference allowed between runs on tables sampled in C++ and by numpy
-#: (measured: 0, the same numbers to the last bit; a build that fuses multiply-adds may not be).
-RUN_RTOL = 1e-12
+#: (inputs equal to rounding; measured: 1e-11 on tau, the adaptive GPI; the engines' bound,
+#: tests/test_engines.py).
+RUN_RTOL = 1e-9
 
 
 def _same(cpp, numpy) -> None:
