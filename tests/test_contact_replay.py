@@ -101,6 +101,19 @@ def test_the_replay_and_export_use_the_recorded_poses(contact_run, tmp_path, mon
     np.testing.assert_allclose(seen[-1], loaded.base_pose[-1], atol=1e-12)  # the last frame
 
 
+def test_a_contact_file_with_a_non_finite_pose_is_refused(contact_run, tmp_path):
+    run, _ = contact_run
+    run.save(tmp_path / "run", plots=False)
+    csv = tmp_path / "run" / "timeseries.csv"
+    lines = csv.read_text().splitlines()
+    wheel = lines[0].split(",").index(f"angle_{next(iter(run.wheel_angles))}")
+    row = lines[3].split(",")
+    row[wheel] = "nan"
+    csv.write_text("\n".join([*lines[:3], ",".join(row), *lines[4:]]) + "\n")
+    with pytest.raises(mm.ParameterError, match="angle_wheel_front_left is not finite at line 4"):
+        mm.Result.load(tmp_path / "run")
+
+
 def test_a_reduced_run_records_neither(tmp_path):
     run = mm.run_scenario("scenario2", controller="pd", duration=0.05, progress=False)
     assert run.base_pose is None and run.wheel_angles is None

@@ -346,14 +346,15 @@ class Result:
                   and key not in _OPTIONAL_META_KEYS]
         if lacking or absent:
             raise bad(f"lacks {', '.join(lacking + absent)}")
-        _check_loaded(metrics, columns, [*needed, *(n for n in _PATH_NAMES if n in columns),
-                                         *(n for n in _POSE_NAMES if n in columns)], bad, axes)
-        arrays = {key: np.column_stack([columns[n] for n in names])
-                  for key, names in blocks.items()}
-        cartesian = all(name in columns for name in _PATH_NAMES)
         contact = header[header.index(_POSE_NAMES[-1]) + 1:] if all(
             name in columns for name in _POSE_NAMES) else None  # the wheels' after the pose
         wheels = [name for name in contact or () if name.startswith("angle_")]
+        _check_loaded(metrics, columns, [*needed, *(n for n in _PATH_NAMES if n in columns),
+                                         *(n for n in _POSE_NAMES if n in columns), *wheels],
+                      bad, axes)
+        arrays = {key: np.column_stack([columns[n] for n in names])
+                  for key, names in blocks.items()}
+        cartesian = all(name in columns for name in _PATH_NAMES)
         known = set(needed) | set(_PATH_NAMES) | set(_POSE_NAMES) | set(wheels)
         axis_pattern = re.compile(rf"(.+)_({'|'.join(axes)})")
         diagnostic_keys = dict.fromkeys(m.group(1) for name in header if name not in known
