@@ -69,7 +69,7 @@ def bench_sweep(args: argparse.Namespace, settings: SweepSettings
     try:
         client.run(run_one, dataclasses.replace(settings, duration=0.01), 0, "pd")
         start_up = time.perf_counter() - opened
-        cpu = time.process_time() + sum(client.run(time.process_time).values())
+        main, workers = time.process_time(), sum(client.run(time.process_time).values())
         with tempfile.TemporaryDirectory(prefix="bench-sweep-") as out:
             started = time.perf_counter()
             result = sweep(args.scenario, controllers=CONTROLLERS, runs=args.runs,
@@ -79,12 +79,16 @@ def bench_sweep(args: argparse.Namespace, settings: SweepSettings
                            on_start=lambda total: submitted.append(time.perf_counter()),
                            on_row=lambda row, timing: finished.append(time.perf_counter()))
             wall = time.perf_counter() - started
-        cpu = time.process_time() + sum(client.run(time.process_time).values()) - cpu
+        workers = sum(client.run(time.process_time).values()) - workers
+        main = time.process_time() - main
     finally:
         _close(client, cluster, False)
     if result.failed:
         raise SystemExit(f"{len(result.failed)} pairs failed: {result.failed[0]}")
-    return len(finished) / (finished[-1] - submitted[0]), wall, start_up, cpu / len(finished)
+    print(f"  CPU of the sweep: workers {workers / len(finished) * 1e3:.0f} ms per pair, this "
+          f"process (client and scheduler) {main / len(finished) * 1e3:.0f} ms per pair")
+    return (len(finished) / (finished[-1] - submitted[0]), wall, start_up,
+            (workers + main) / len(finished))
 
 
 def _burn(n: int) -> float:
