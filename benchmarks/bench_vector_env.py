@@ -1,7 +1,8 @@
 """The vector environment's cost per environment step: the batched ``TrackingVectorEnv`` (one
 call of the compiled plant per control period for all N) against Gymnasium's
 ``SyncVectorEnv`` of N ``TrackingEnv`` (N simulators stepped one after the other), for
-N = 1, 8, 64 (issue 17 item 4); and the plant alone, the batch's call against N single
+N = 1, 8, 64 (issue 17 item 4), beside one TrackingEnv stepped alone (no vector env: the
+floor of the per-environment Python); and the plant alone, the batch's call against N single
 compiled-plant calls through the checked bridge.
 
 CPU time of this thread (``time.thread_time()``: shared machines), blocks of steps
@@ -25,23 +26,32 @@ from mobman_pin.sim import compiled
 
 #: Environment steps per block, all environments together (fewer steps for a larger N).
 BLOCK_ENV_STEPS = 4000
+#: Episode length [s] (scenario 2 stretched): no episode ends within the measured blocks.
+DURATION = 1000.0
 
 
 def _block_cpu(env, actions: np.ndarray) -> float:
-    """CPU time [s] of one step per row of ``actions`` (n_steps, N, nv)."""
+    """CPU time [s] of one step per row of ``actions`` (n_steps, N, nv), or (n_steps, nv) for
+    a single environment (reset when its episode ends, as the vector envs do by themselves)."""
     step = env.step
+    single = actions.ndim == 2
     start = time.thread_time()
     for action in actions:
-        step(action)
+        ended = step(action)[2:4]
+        if single and (ended[0] or ended[1]):
+            env.reset()
     return time.thread_time() - start
 
 
 def vector_envs(sizes: list[int], repeats: int) -> None:
-    """µs per environment step, batched and sync, and their ratio."""
-    print(f"{'N':>4} {'batched [us/env-step]':>22} {'sync [us/env-step]':>19} {'sync/batched':>13}")
+    """µs per environment step, batched, sync and a single environment, and sync / batched."""
+    print(f"{'N':>4} {'batched [us/env-step]':>22} {'sync [us/env-step]':>19} "
+          f"{'single env [us/step]':>21} {'sync/batched':>13}")
     for n in sizes:
-        envs = {mode: gym.make_vec(TRACKING_ID, num_envs=n, vectorization_mode=mode)
-                for mode in ("vector_entry_point", "sync")}  # scenario 2: 40 s, no reset
+        envs = {mode: gym.make_vec(TRACKING_ID, num_envs=n, vectorization_mode=mode,
+                                   duration=DURATION)
+                for mode in ("vector_entry_point", "sync")}
+        envs["single"] = gym.make(TRACKING_ID, duration=DURATION).unwrapped
         steps = max(10, BLOCK_ENV_STEPS // n)
         space = envs["sync"].single_action_space
         rng = np.random.default_rng(0)
@@ -50,11 +60,12 @@ def vector_envs(sizes: list[int], repeats: int) -> None:
             env.reset(seed=0)
         for _ in range(repeats):
             actions = 0.01 * rng.uniform(space.low, space.high, (steps, n, *space.shape))
-            for mode, env in envs.items():
-                times[mode].append(_block_cpu(env, actions))
+            for mode, env in envs.items():  # the single env: the same number of env steps
+                times[mode].append(_block_cpu(env, actions.reshape(-1, *space.shape)
+                                              if mode == "single" else actions))
         us = {mode: statistics.median(t) / (steps * n) * 1e6 for mode, t in times.items()}
         print(f"{n:>4} {us['vector_entry_point']:>22.2f} {us['sync']:>19.2f} "
-              f"{us['sync'] / us['vector_entry_point']:>13.2f}")
+              f"{us['single']:>21.2f} {us['sync'] / us['vector_entry_point']:>13.2f}")
         for env in envs.values():
             env.close()
 
