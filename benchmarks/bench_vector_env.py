@@ -26,7 +26,8 @@ from mobman_pin.sim import compiled
 
 #: Environment steps per block, all environments together (fewer steps for a larger N).
 BLOCK_ENV_STEPS = 4000
-#: Episode length [s] (scenario 2 stretched): no episode ends within the measured blocks.
+#: Episode length [s] (scenario 2 stretched): none is truncated within the measured blocks
+#: (one that diverges under the random actions is reset, as the vector envs do).
 DURATION = 1000.0
 
 
