@@ -280,6 +280,78 @@ def _advances_cpu(advance, x0: np.ndarray, tau: np.ndarray, tau_d: np.ndarray,
     return time.thread_time() - start
 
 
+def samplers(repeats: int = 7) -> None:
+    """The loop's input tables (issue 18 item 2): µs per tick of sampling scenario 2's Bézier
+    reference (eq 34, several moves) and its disturbance (eqs 36-40 at the RK4 stages) by the
+    Python classes' numpy ``sample()`` and by their C++ twins (cpp/bezier_reference.*,
+    cpp/disturbance_profile.*), chunk by chunk as sim/tables.py does (40 s, 2000 ticks a chunk);
+    the eq-45 path likewise (scenario 3's 252 s); then whole scenario 2 (40 s) runs per
+    controller, the tables sampled by numpy (before) or in C++ (after). Interleaved repeats,
+    medians, CPU time of this thread (the run's wall time beside)."""
+    from mobman_pin.sim import tables as _tables
+
+    scenario, dt = get_scenario("scenario2"), 1e-3
+    twins = {"reference": (scenario.joint_reference(), 5),
+             "disturbance": (scenario.disturbance(), 5), "path": (get_scenario("scenario3").path(),
+                                                                   3)}
+    stages = np.arange(3) * (0.5 * dt)
+
+    def chunks(duration: float):
+        ticks = round(duration / dt) + 1
+        return [np.arange(k0, min(k0 + 2000, ticks)) * dt for k0 in range(0, ticks, 2000)]
+
+    def numpy_way(piece: str, ts: np.ndarray) -> None:
+        source = twins[piece][0]
+        if piece == "disturbance":
+            _tables.sampled_disturbance(source, (ts[:, None] + stages).reshape(-1), 5)
+        else:
+            np.stack(source.sample(ts)[:3 if piece == "reference" else 2], axis=1)
+
+    def cpp_way(piece: str, ts: np.ndarray, twin) -> None:
+        if piece == "disturbance":
+            _tables._finite_table(twins[piece][0], _compiled.sample(
+                twin, (ts[:, None] + stages).reshape(-1)), 5)
+        else:
+            _compiled.sample(twin, ts)
+
+    print("\nsampling the loop's tables, per tick       numpy [µs]   C++ [µs]   ratio")
+    for piece, (source, size) in twins.items():
+        twin = _compiled.sampler(source, size)
+        times = chunks(252.0 if piece == "path" else 40.0)
+        spent: dict[str, list[float]] = {"numpy": [], "C++": []}
+        for _ in range(repeats):
+            for way in spent:
+                start = time.thread_time()
+                for ts in times:
+                    numpy_way(piece, ts) if way == "numpy" else cpp_way(piece, ts, twin)
+                spent[way].append((time.thread_time() - start) / sum(t.size for t in times))
+        us = {way: statistics.median(v) * 1e6 for way, v in spent.items()}
+        label = {"reference": "Bézier reference (scen. 2, 15 moves)",
+                 "disturbance": "disturbance eqs 36-40, 3 stages",
+                 "path": "path eq 45 (scen. 3)"}[piece]
+        print(f"  {label:<40} {us['numpy']:9.3f}  {us['C++']:9.3f}  {us['numpy'] / us['C++']:6.1f}")
+    print("\nscenario 2 (40 s), compiled engine   numpy tables: CPU [s] wall [s]   C++ tables: "
+          "CPU [s] wall [s]   saved CPU")
+    for ctrl in CONTROLLERS:
+        cpu: dict[bool, list[float]] = {True: [], False: []}
+        wall: dict[bool, list[float]] = {True: [], False: []}
+        for _ in range(max(3, repeats // 2)):
+            for cpp in (False, True):
+                _tables.COMPILED_SAMPLING = cpp
+                try:
+                    start = time.thread_time()
+                    result = run_scenario("scenario2", controller=ctrl)
+                    cpu[cpp].append(time.thread_time() - start)
+                finally:
+                    _tables.COMPILED_SAMPLING = True
+                wall[cpp].append(result.wall_time_s)
+        c = {k: statistics.median(v) for k, v in cpu.items()}
+        w = {k: statistics.median(v) for k, v in wall.items()}
+        print(f"  {ctrl:<8} {'':26} {c[False]:8.3f} {w[False]:8.3f}  {'':11} {c[True]:8.3f} "
+              f"{w[True]:8.3f}   {(c[False] - c[True]) * 1e3:6.1f} ms "
+              f"({(1 - c[True] / c[False]) * 100:4.1f} %)")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--python", action="store_true", help="also time the python engine")
@@ -287,6 +359,8 @@ def main() -> None:
     parser.add_argument("--sweep-runs", type=int, default=0, help="runs of the sweep timing")
     parser.add_argument("--no-scenarios", action="store_true", help="skip the full-length runs")
     parser.add_argument("--robots", action="store_true", help="scenario 3 on every robot")
+    parser.add_argument("--samplers", action="store_true",
+                        help="only the tables sampled by numpy against their C++ twins")
     parser.add_argument("--routes", action="store_true",
                         help="only the generated against the Pinocchio reduced dynamics")
     parser.add_argument("--no-contact", action="store_true",
@@ -298,11 +372,15 @@ def main() -> None:
         model_api()
         return
     _compiled.require()
+    if args.samplers:
+        samplers()
+        return
     routes()
     if args.routes:
         return
     model_api()
     pieces()
+    samplers()
     if not args.no_contact:
         from bench_contact import contact  # this folder: the contact plant beside the reduced
 
