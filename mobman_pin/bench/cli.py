@@ -23,7 +23,7 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
                         "gpi and bspline are always ranked")
     add_controller_args_option(p)
     p.add_argument("--workers", type=int, default=None,
-                   help="worker processes of the local Dask cluster (default 2)")
+                   help="worker processes of the local Dask cluster (default: one per CPU)")
     p.add_argument("--out", required=True, help="the bench's folder (resumable)")
 
 

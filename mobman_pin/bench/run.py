@@ -174,7 +174,7 @@ def bench(suite: str | Path | Suite = "quick", *, controllers: Sequence[Any] = (
         controller_args: the specs' keyword arguments (a TOML file or a mapping, a table per
             class).
         out_dir: the bench's folder (resumable: a re-run computes only what is missing).
-        workers: Dask worker processes (default 2).
+        workers: Dask worker processes (default: one per CPU).
         built_ins: the built-in controllers ranked beside the entries (must hold the
             baseline, pd).
         on_task: called with (task name, index, count) before each task.
