@@ -41,7 +41,14 @@ if [ "$#" -eq 0 ]; then
         "tests/test_engines.py::test_state_written_back" \
         "tests/test_engines.py::test_divergence_is_the_same_error" \
         "tests/test_vector_env.py::test_the_batched_plant_is_n_single_plants" \
-        "tests/test_vector_env.py::test_the_batch_boundary_refuses_on_both_sides"
+        "tests/test_vector_env.py::test_the_batch_boundary_refuses_on_both_sides" \
+        "tests/test_samplers.py::test_bezier_sampler_equals_its_python_twin" \
+        "tests/test_samplers.py::test_disturbance_sampler_equals_its_python_twin" \
+        "tests/test_samplers.py::test_path_sampler_equals_its_python_twin" \
+        "tests/test_samplers.py::test_the_core_refuses_a_bad_description" \
+        "tests/test_samplers.py::test_the_core_refuses_a_table_of_another_shape_or_bad_times" \
+        "tests/test_samplers.py::test_fuzz_bezier_sampler_is_a_clean_error_or_a_valid_description" \
+        "tests/test_samplers.py::test_fuzz_disturbance_sampler_is_a_clean_error_or_a_valid_description"
 fi
 # libstdc++ too: Python does not link it, and ASan's __cxa_throw interceptor needs the real one
 # loaded first (else any C++ exception, e.g. Pinocchio's Python iterators, aborts the run)

@@ -16,6 +16,9 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
 
 from mobman_pin import Integration, Sensing
 from mobman_pin.errors import ParameterError
@@ -42,6 +45,8 @@ _core = compiled._core
 #: (the same formulas in the same order; the path and the disturbances measured identical, the
 #: Bezier reference, which mirrors the scalar evaluate(), within 2e-16 of numpy's powers).
 RTOL = 1e-14
+#: What a clean refusal at the core's boundary is.
+CLEAN = (TypeError, ValueError)
 
 
 def _times(edges: list[float], end: float) -> np.ndarray:
@@ -213,6 +218,69 @@ def _same(cpp, numpy) -> None:
                                                          else ()):
         a, b = getattr(cpp, field), getattr(numpy, field)
         assert np.abs(a - b).max() <= RUN_RTOL * np.abs(b).max(), field
+
+
+#: The fuzz budget (as tests/test_core_boundary.py): derandomised, no deadline.
+FUZZ = settings(max_examples=25, deadline=None, derandomize=True, database=None,
+                suppress_health_check=[HealthCheck.too_slow])
+_FLOATS = st.one_of(st.floats(-10.0, 10.0), st.sampled_from([np.nan, np.inf, -np.inf, 1e300]))
+
+
+def _arrays(dtype, shape, elements=_FLOATS):
+    return hnp.arrays(dtype, shape, elements=elements)
+
+
+def _table(data, rows: int, columns: int) -> np.ndarray:
+    """Mostly a table of the right shape (rows, columns), now and then any other."""
+    shape = data.draw(st.one_of(st.just((rows, columns)), st.just((rows, columns)),
+                                hnp.array_shapes(min_dims=1, max_dims=3, max_side=6)))
+    return data.draw(_arrays(np.float64, shape))
+
+
+@FUZZ
+@given(data=st.data(), nv=st.integers(0, 4), count=st.integers(0, 4))
+def test_fuzz_bezier_sampler_is_a_clean_error_or_a_valid_description(data, nv, count) -> None:
+    """Whatever arrays reach the core: a clean TypeError / ValueError, or a description the
+    checks promise (finite, axes inside, each axis' segments in time order) sampled in full."""
+    initial = data.draw(_arrays(np.float64, nv))
+    axes = data.draw(_arrays(np.int32, count, st.integers(-1, nv)))
+    segments, ts = _table(data, count, 4), data.draw(_arrays(np.float64, st.integers(0, 6)))
+    try:
+        twin = _core.BezierReference(initial=initial, axes=axes, segments=segments)
+    except CLEAN:
+        return
+    assert np.isfinite(initial).all() and np.isfinite(segments).all()
+    assert ((axes >= 0) & (axes < nv)).all() and segments.shape == (count, 4)
+    for axis in range(nv):
+        t1, t2 = segments[axes == axis, 2], segments[axes == axis, 3]
+        assert (t2 > t1).all() and (t1[1:] >= t2[:-1]).all()
+    _sample_or_refuse(twin, ts, (ts.size, 3, nv))
+
+
+@FUZZ
+@given(data=st.data(), nv=st.integers(-1, 6), count=st.integers(0, 4))
+def test_fuzz_disturbance_sampler_is_a_clean_error_or_a_valid_description(data, nv,
+                                                                          count) -> None:
+    axes = data.draw(_arrays(np.int32, count, st.integers(-1, max(nv, 0))))
+    terms, ts = _table(data, count, 5), data.draw(_arrays(np.float64, st.integers(0, 6)))
+    try:
+        twin = _core.DisturbanceProfile(nv=nv, axes=axes, terms=terms)
+    except CLEAN:
+        return
+    assert nv >= 1 and ((axes >= 0) & (axes < nv)).all() and terms.shape == (count, 5)
+    assert np.isfinite(terms).all()
+    _sample_or_refuse(twin, ts, (ts.size, nv))
+
+
+def _sample_or_refuse(twin, ts: np.ndarray, shape: tuple[int, ...]) -> None:
+    """Sampling at ts: refused cleanly when a time is not finite, else every row written."""
+    out = np.full(shape, -12345.0)
+    try:
+        twin.sample(ts, out)
+    except CLEAN:
+        assert not np.isfinite(ts).all()
+        return
+    assert np.isfinite(ts).all() and not (out == -12345.0).any()
 
 
 def _runs(name: str, controller: str, monkeypatch, **options):
