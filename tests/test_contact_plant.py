@@ -433,6 +433,17 @@ def test_a_diverging_contact_run_keeps_its_partial_result():
     assert error.result.t[-1] <= error.time and error.result.plant["kind"] == "contact"
 
 
+def test_a_contact_divergence_keeps_its_own_cause_before_the_mismatch():
+    """A drawn plant that runs a wheel away: the message names the wheel first (the plant's
+    cause and advice), the parameter difference after it, never as 'likely cause'."""
+    plant = ContactPlant(wheel_speed_limit=0.5, settle_time=0.1, mismatch=mm.Mismatch(0.2, seed=1))
+    with pytest.raises(DivergenceError) as info:
+        mm.run_scenario("scenario3", plant=plant, controller="pd", duration=1.0, progress=False)
+    message = str(info.value)
+    assert "the wheel ran away" in message and "likely cause" not in message
+    assert message.index("ran away") < message.index("also, the plant (table2~0.2@1")
+
+
 def test_the_command_line_runs_the_contact_plant(tmp_path, capsys):
     """mobman run --plant contact --friction MU: metrics.json says which plant ran and what it
     measured; --friction without the contact plant is one line."""

@@ -137,7 +137,7 @@ def run_scenario(name: str, *, robot: RobotSpec | None = None, plant: PlantSpec 
                           integration=integration, progress=progress, scenario=name)
     except DivergenceError as exc:
         if paper and plant_model.params is not None:
-            _name_likely_cause(exc, plant_model, nominal)
+            _name_likely_cause(exc, plant_model, nominal, contact=kind.kind != "reduced")
         raise
     measured = (result.plant or {}).get("measured")  # the contact plant's slip, contact
     return dataclasses.replace(result, since=scenario.since, robot=robot_label(spec),
@@ -181,14 +181,19 @@ def _urdf_limits(actuation: Actuation | None, plant: MobileManipulator) -> Actua
 
 
 def _name_likely_cause(exc: DivergenceError, plant: MobileManipulator,
-                       nominal: MobileManipulator) -> None:
+                       nominal: MobileManipulator, *, contact: bool = False) -> None:
     """Add to a divergence's message the parameter in which the plant differs most from the
-    controllers' model, when it does."""
+    controllers' model, when it does: as the likely cause on the reduced plant (eq 18), as a
+    further difference on the contact plant, whose own cause (a wheel that ran away, the base
+    tipping) stays first."""
     field, change = model_difference(plant.params, nominal.params)
-    if change > 0:
-        exc.args = (f"{exc.args[0].split('; ')[0]}; likely cause: the plant "
-                    f"({plant.params.name}, {plant.params.total_mass:.3g} kg) differs from the "
-                    f"controller's nominal model ({nominal.params.name}, "
-                    f"{nominal.params.total_mass:.3g} kg) by up to {change:.0%} (in {field}): "
-                    "give the controller the plant's parameters (--robot) or reduce the "
-                    "mismatch",)
+    if change <= 0:
+        return
+    difference = (f"the plant ({plant.params.name}, {plant.params.total_mass:.3g} kg) differs "
+                  f"from the controller's nominal model ({nominal.params.name}, "
+                  f"{nominal.params.total_mass:.3g} kg) by up to {change:.0%} (in {field})")
+    if contact:
+        exc.args = (f"{exc.args[0]}; also, {difference}",)
+    else:
+        exc.args = (f"{exc.args[0].split('; ')[0]}; likely cause: {difference}: give the "
+                    "controller the plant's parameters (--robot) or reduce the mismatch",)
