@@ -125,16 +125,19 @@ def _run_user(args: argparse.Namespace, scenario: str, controller, duration: flo
 def _user_controllers(args: argparse.Namespace, specs: Sequence[str]) -> dict:
     """spec -> UserController for ``module:Class`` / ``file.py:Class`` controllers, each
     built once now on the nominal model (fail fast), with --controller-args."""
-    if not specs:
-        return {}
-    from mobman_pin.robot.registry import load_robot
-    from mobman_pin.scenarios.paper import get_scenario
     from mobman_pin.sim import user_controllers as uc
 
     tables = uc.load_controller_args(getattr(args, "controller_args", None))
+    if not specs:
+        uc.check_tables_used(tables, specs)
+        return {}
+    from mobman_pin.robot.registry import load_robot
+    from mobman_pin.scenarios.paper import get_scenario
+
     nominal = load_robot(args.robot or get_scenario(args.scenario).params)
     users = {spec: uc.user_controller(spec, uc.args_for(spec, tables), robot=nominal)
              for spec in specs}
+    uc.check_tables_used(tables, specs)
     names = [user.name for user in users.values()]
     if len(set(names)) != len(names) or set(names) & {"pd", "gpi", "bspline"}:
         raise ParameterError("controllers", names, "distinct names")

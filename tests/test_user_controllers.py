@@ -162,7 +162,8 @@ def test_a_bad_spec_is_one_line_naming_it(spec, names, controller_file, tmp_path
     spec = spec.replace("FILE", str(controller_file))
     args = tmp_path / "args.toml"
     args.write_text("[Refuses]\nkp = 2.0\n")
-    status = main(["run", "scenario1", "--controller", spec, "--controller-args", str(args),
+    given = ["--controller-args", str(args)] if spec.endswith(":Refuses") else []
+    status = main(["run", "scenario1", "--controller", spec, *given,
                    "--duration", "0.05", "--no-plot", "--out", str(tmp_path / "run")])
     err = capsys.readouterr().err
     assert status == 2 and err.count("\n") == 1 and err.startswith("mobman: error: ")
@@ -235,3 +236,25 @@ def test_an_instance_of_a_class_from_a_file_crosses_to_a_process_that_never_load
     out = subprocess.run([sys.executable, "-c", check], input=blob, capture_output=True,
                          check=True, timeout=120).stdout.decode().split()
     assert out == ["Damped", "70.0"]
+
+
+@pytest.mark.parametrize("command", ["run", "sweep", "bench"])
+def test_arguments_for_no_given_controller_are_one_line(command, controller_file, tmp_path,
+                                                        capsys):
+    """A --controller-args table that names no controller given as module:Class (a built-in,
+    a misspelt class) was silently ignored; now one line naming the table."""
+    args = tmp_path / "args.toml"
+    args.write_text("[Dampd]\nkp = 2.0\n")
+    out = str(tmp_path / "out")
+    given = {"run": ["run", "scenario1", "--controller", f"{controller_file}:Damped",
+                     "--duration", "0.05", "--no-plot", "--out", out],
+             "sweep": ["sweep", "scenario1", "--runs", "1", "--controllers",
+                       f"{controller_file}:Damped", "--out", out],
+             "bench": ["bench", "--controller", f"{controller_file}:Damped", "--out", out]}
+    status = main(given[command] + ["--controller-args", str(args)])
+    err = capsys.readouterr().err
+    assert status == 2 and err.count("\n") == 1 and "controller-args = '[Dampd]'" in err
+    assert "Damped" in err and not (tmp_path / "out").exists()
+    builtin = main(["run", "scenario1", "--controller", "pd", "--controller-args", str(args),
+                    "--duration", "0.05", "--no-plot", "--out", out])
+    assert builtin == 2 and "the built-in controllers take --gains" in capsys.readouterr().err

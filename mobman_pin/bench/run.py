@@ -156,6 +156,7 @@ def _check_entries(controllers: Sequence[Any], controller_args: Any) -> None:
             uc.user_controller(entry, uc.args_for(entry, tables), robot=robot)
         else:
             uc.user_controller(entry, robot=robot)
+    uc.check_tables_used(tables, controllers)
 
 
 def bench(suite: str | Path | Suite = "quick", *, controllers: Sequence[Any] = (),

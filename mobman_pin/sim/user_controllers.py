@@ -38,7 +38,7 @@ import json
 import re
 import sys
 import traceback
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -48,7 +48,7 @@ from mobman_pin.robot.params import MAX_PARAMS_BYTES
 
 __all__ = ["add_controller_args_option",
            "UserController", "is_spec", "parse_spec", "load_class", "user_controller",
-           "load_controller_args", "guarded"]
+           "load_controller_args", "check_tables_used", "guarded"]
 
 _SPEC_FORM = "module:Class or path/to/file.py:Class"
 #: A user controller's name as rows, folders and tables show it.
@@ -359,6 +359,20 @@ def load_controller_args(path: str | Path | None) -> dict[str, dict[str, Any]]:
             raise ParameterError(f"{file.name}: {key}", table, f"a table [{key}] of keyword "
                                  "arguments of the controller class " + key)
     return data
+
+
+def check_tables_used(tables: Mapping[str, Mapping[str, Any]], specs: Sequence[Any]) -> None:
+    """Every table of a ``--controller-args`` file names one of the user controllers given by
+    ``module:Class`` / ``file.py:Class`` (by spec or class name): a table for a built-in or a
+    misspelt class would otherwise be silently ignored (the built-ins take ``--gains``)."""
+    given = [spec for spec in specs if isinstance(spec, str) and is_spec(spec)]
+    known = set(given) | {parse_spec(spec)[1] for spec in given}
+    for key in tables:
+        if key not in known:
+            raise ParameterError("controller-args", f"[{key}]", "tables named after a "
+                                 "controller given as module:Class or file.py:Class ("
+                                 + (", ".join(sorted(known)) or "none given") + "); the "
+                                 "built-in controllers take --gains")
 
 
 def args_for(spec: str, tables: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:

@@ -286,6 +286,7 @@ def _resolve_controllers(controllers: Any, controller_args: Any, settings: Sweep
     if len(set(names)) != len(names):
         raise ParameterError("controllers", names, "distinct names (two user controllers of "
                              "one name: set a distinct `name` on their classes)")
+    uc.check_tables_used(tables, given)
     return tuple(names), tuple(users)
 
 
