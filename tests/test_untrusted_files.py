@@ -94,6 +94,23 @@ def test_suite_files_are_read_boundedly(tmp_path, kind):
 
 
 @pytest.mark.parametrize("kind", ["fifo", "dev-zero"])
+def test_a_bench_folders_suite_json_is_read_boundedly(tmp_path, kind):
+    """The suite.json of a bench folder being resumed, a FIFO or a link to /dev/zero: it was
+    taken for a new folder (is_file is False) and written over; now one line, read through
+    the bounded reader."""
+    from mobman_pin.bench.run import _check_folder
+
+    out = tmp_path / "bench"
+    out.mkdir()
+    path = out / "suite.json"
+    os.mkfifo(path) if kind == "fifo" else path.symlink_to("/dev/zero")
+    outcome = _within(PROMPT, _check_folder, out, get_suite("quick"))
+    assert isinstance(outcome, ParameterError), outcome
+    assert outcome.field == "out" and "regular file" in str(outcome)
+    assert "\n" not in str(outcome)
+
+
+@pytest.mark.parametrize("kind", ["fifo", "dev-zero"])
 def test_a_urdf_that_is_no_regular_file_is_one_line(tmp_path, kind):
     """A FIFO URDF or a link to /dev/zero was "does not exist" after a check-then-read (a
     file swapped in between was read whole)."""

@@ -23,11 +23,13 @@ from pathlib import Path
 from typing import Any
 
 from mobman_pin._io import atomic_write_text
+from mobman_pin._reading import load_json
 from mobman_pin.bench.leaderboard import build_leaderboard, to_json, to_markdown
 from mobman_pin.bench.page import to_html
 from mobman_pin.bench.scoring import task_scores
 from mobman_pin.bench.suite import Suite, get_suite
 from mobman_pin.errors import ParameterError
+from mobman_pin.robot.params import MAX_PARAMS_BYTES
 
 __all__ = ["bench", "BenchResult", "BUILT_INS"]
 
@@ -75,10 +77,10 @@ def _check_folder(out: Path, suite: Suite) -> None:
 
     path = out / "suite.json"
     text = json.dumps({"suite": suite.to_dict(), "mobman_pin": __version__}, indent=2) + "\n"
-    if path.is_file():
-        try:
-            stored = json.loads(path.read_text(encoding="utf-8"))["suite"]
-        except (OSError, ValueError, KeyError, TypeError) as exc:
+    if path.exists() or path.is_symlink():
+        try:  # bounded: a FIFO or a link to /dev/zero is one line (issue 19)
+            stored = load_json(path, field="suite.json", limit=MAX_PARAMS_BYTES)["suite"]
+        except (ParameterError, KeyError, TypeError) as exc:
             raise ParameterError("out", str(out), "a bench folder with a readable suite.json",
                                  hint=str(exc)) from None
         if stored != suite.to_dict():
