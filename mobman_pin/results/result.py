@@ -22,6 +22,8 @@ from mobman_pin._io import atomic_folder, atomic_open, atomic_write_text
 from mobman_pin._reading import is_regular_file, load_json
 from mobman_pin.controllers.base import AXES
 from mobman_pin.errors import ParameterError
+from mobman_pin.results.plant_series import FILE_NAME as _SERIES_FILE
+from mobman_pin.results.plant_series import PlantSeries
 from mobman_pin.robot.description import axis_names
 
 __all__ = ["Result", "RunningMetrics", "JointLimits", "summary_table", "check_writable"]
@@ -166,6 +168,10 @@ class Result:
         MuJoCo put it (its free joint, the yaw joint's frame in the world: x, y, z [m],
         quaternion w, x, y, z) and its wheels' hinge angles [rad] at each sample (the CSV's
         ``base_x`` .. ``base_qz``, ``angle_<wheel>``); None for the reduced plant.
+        plant_series: what the contact plant measured every ``plant.record_period``, at its
+        own samples (:class:`~mobman_pin.results.plant_series.PlantSeries`: slip, normal
+        force, spin per wheel, e.g. ``plant_series["slip_lateral_O"]``; saved as
+        ``contact.csv``); None for the reduced plant.
     """
 
     scenario: str
@@ -198,6 +204,7 @@ class Result:
     arm_axes: tuple[str, ...] | None = None
     base_pose: np.ndarray | None = None
     wheel_angles: dict[str, np.ndarray] | None = None
+    plant_series: PlantSeries | None = None
 
     @staticmethod
     def recorder(capacity: int, *, cartesian: bool, diagnostics: tuple[str, ...],
@@ -292,7 +299,8 @@ class Result:
     @classmethod
     def load(cls, folder: str | Path) -> Result:
         """Read a run back from a folder written by :meth:`save` (timeseries.csv and
-        metrics.json): the inverse of ``save`` for the time series, labels and metrics."""
+        metrics.json, and contact.csv where there is one): the inverse of ``save`` for the time
+        series, labels and metrics."""
         folder = Path(folder)
         allowed = "a folder written by Result.save / mobman run (timeseries.csv and metrics.json)"
 
@@ -383,11 +391,13 @@ class Result:
                 [columns[name] for name in _POSE_NAMES]),
             wheel_angles=None if contact is None else {
                 name.removeprefix("angle_"): columns[name].copy() for name in wheels},
+            plant_series=_load_series(folder, metrics, metrics["duration_s"] + metrics["dt_s"]),
         )
 
     def save(self, out_dir: str | Path, *, plots: bool = True, overwrite: bool = False
              ) -> list[Path]:
-        """Write timeseries.csv, metrics.json and (if ``plots``) the figures as one folder,
+        """Write timeseries.csv, metrics.json, contact.csv (the :attr:`plant_series`, when
+        there is one) and (if ``plots``) the figures as one folder,
         built beside ``out_dir`` and swapped in whole (:func:`~mobman_pin._io.atomic_folder`):
         no file of an earlier run survives, and a kill leaves the old folder or the new one.
         ``out_dir`` must be new, empty or written by mobman, unless ``overwrite``."""
@@ -396,6 +406,8 @@ class Result:
             written = [self._save_csv(staging / "timeseries.csv"),
                        atomic_write_text(staging / "metrics.json",
                                          json.dumps(self.metrics(), indent=2) + "\n")]
+            if self.plant_series is not None:
+                written.append(self.plant_series.save(staging / _SERIES_FILE))
             if plots:
                 from mobman_pin.results.figures import save_figures
 
@@ -431,6 +443,20 @@ def _labels(metrics: dict[str, Any]) -> dict[str, str]:
             and mismatch["fraction"]:
         simulated += f"~{mismatch['fraction']:g}@{mismatch.get('seed')}"
     return {"params": params, "plant_params": str(metrics.get("plant_params", simulated))}
+
+
+def _load_series(folder: Path, metrics: dict[str, Any], t_max: float) -> PlantSeries | None:
+    """The folder's contact.csv, checked against metrics.json's ``plant.measured`` (samples,
+    wheels, period), its time stamps within the run's; None where there is none."""
+    path = folder / _SERIES_FILE
+    if not (path.exists() or path.is_symlink()):
+        return None
+    measured = (metrics.get("plant") or {}).get("measured")
+    measured = measured if isinstance(measured, dict) else {}
+    wheels = measured.get("wheels")
+    return PlantSeries.load(path, period=measured.get("period_s"), t_max=t_max * (1 + 1e-9),
+                            samples=measured.get("samples"),
+                            wheels=list(wheels) if isinstance(wheels, dict) else None)
 
 
 def _revolute_units(nv: int) -> tuple[str, ...]:

@@ -44,6 +44,7 @@ from mobman_pin.errors import DivergenceError, ParameterError
 from mobman_pin.sim.kinematic_loop import KinematicLoop
 from mobman_pin.robot.model import MobileManipulator
 from mobman_pin.scenarios.references import BezierReference, JointReference, SinusoidalPath
+from mobman_pin.results.plant_series import PlantSeries
 from mobman_pin.results.result import (
     MAX_RECORD_BYTES,
     MAX_TICKS,
@@ -247,11 +248,15 @@ def simulate(plant: MobileManipulator | Plant, controller: Controller,
 
 def _measured(labels: dict[str, Any], stepper: Any) -> dict[str, Any]:
     """``labels`` with what the plant measured, when its stepper keeps it (the contact
-    plant's): its slip and contact (``plant``'s ``measured`` in metrics.json), the base's pose
-    and the wheels' angles at the recorded samples (``base_pose``, ``wheel_angles``)."""
+    plant's): its slip and contact (``plant``'s ``measured`` in metrics.json) and their time
+    series at its own samples (``plant_series``), the base's pose and the wheels' angles at
+    the recorded samples (``base_pose``, ``wheel_angles``)."""
     out = dict(labels)
     if hasattr(stepper, "summary"):
         out["plant"] = {**labels["plant"], "measured": stepper.summary()}
+        t, values = stepper.recorded()  # the samples the summary was made of
+        out["plant_series"] = PlantSeries(t=t, columns=dict(zip(stepper.extras, values.T)),
+                                          period=stepper.plant.record_period)
     if hasattr(stepper, "poses"):
         out.update(stepper.poses())
     return out
