@@ -217,6 +217,24 @@ def test_a_sweeps_security_file_is_read_boundedly(tmp_path, kind):
     assert "\n" not in str(outcome)
 
 
+@pytest.mark.parametrize("text, message", [
+    ("a: " + "[" * 5000 + "]" * 5000 + "\n", "nested at most"),
+    ("a: &a [x, x, x, x, x, x, x, x, x, x]\nb: &b [*a, *a, *a, *a, *a, *a, *a, *a, *a]\n",
+     "without aliases"),
+], ids=["deep", "alias-bomb"])
+def test_a_sweeps_security_yaml_is_bounded_in_shape(tmp_path, text, message):
+    """A YAML nested 5000 deep was a RecursionError traceback from PyYAML's composer; aliases
+    (a billion-laughs file) are refused before anything walks what they expand to."""
+    from mobman_pin.sweep.cluster import _security_from_file
+
+    path = tmp_path / "security.yaml"
+    path.write_text(text)
+    with pytest.raises(ParameterError) as info:
+        _security_from_file(path)
+    assert info.value.field == "security" and message in str(info.value)
+    assert "\n" not in str(info.value)
+
+
 @pytest.mark.parametrize("kind", ["fifo", "dev-zero"])
 def test_files_hashed_before_use_are_read_boundedly(tmp_path, kind):
     """A sweep's --weights file and a --controller file.py are hashed (SHA-256) before

@@ -10,7 +10,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from mobman_pin._reading import read_text
+from mobman_pin._reading import MAX_DEPTH, read_text
 from mobman_pin.errors import ParameterError
 from mobman_pin.sweep.settings import _FILE_BYTES
 
@@ -47,6 +47,7 @@ def _security_from_file(path: str | Path | None):
         return Security()
     text = read_text(path, field="security", limit=_FILE_BYTES)  # bounded (issue 19)
     try:
+        _check_yaml_shape(text, path)
         loaded = yaml.safe_load(text)
         if not isinstance(loaded, dict):
             raise ValueError("not a mapping of Dask configuration keys")
@@ -55,6 +56,26 @@ def _security_from_file(path: str | Path | None):
     except (OSError, ValueError, TypeError, yaml.YAMLError) as exc:
         raise ParameterError("security", str(path), "a Dask configuration YAML file with "
                              "distributed.comm.tls settings", hint=str(exc)) from None
+
+
+def _check_yaml_shape(text: str, path: str | Path) -> None:
+    """Before a YAML file is built: at most MAX_DEPTH levels of nesting (PyYAML's composer
+    recurses: 5000 levels were a RecursionError traceback) and no aliases (``*name``: a few
+    lines of them expand to a billion-element structure for whatever walks it; Dask's TLS
+    settings never need one). Read as PyYAML's flat event stream, which does not recurse."""
+    import yaml
+
+    depth = 0
+    for event in yaml.parse(text):
+        if isinstance(event, yaml.AliasEvent):
+            raise ParameterError("security", str(path), "a YAML file without aliases (*name)")
+        if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
+            depth += 1
+            if depth > MAX_DEPTH:
+                raise ParameterError("security", str(path),
+                                     f"YAML nested at most {MAX_DEPTH} levels deep")
+        elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
+            depth -= 1
 
 
 def _connect(scheduler: str, security, timeout: float):
