@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 import pytest
 
@@ -62,3 +64,24 @@ def paper_robot(request, robots) -> mm.MobileManipulator:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(20261212)
+
+
+#: Longest a refused read may take [s] (a FIFO read would wait for a writer for ever).
+PROMPT = 10.0
+
+
+def within(seconds: float, f, *args):
+    """f(*args) in a thread: its result, or the exception it raised; fails on a hang."""
+    outcome: list = []
+
+    def call() -> None:
+        try:
+            outcome.append(f(*args))
+        except BaseException as exc:  # noqa: BLE001 - handed to the test
+            outcome.append(exc)
+
+    thread = threading.Thread(target=call, daemon=True)
+    thread.start()
+    thread.join(seconds)
+    assert outcome, f"{f.__name__} still reading after {seconds} s"
+    return outcome[0]

@@ -6,12 +6,12 @@ from __future__ import annotations
 
 import io
 import os
-import threading
 import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import PROMPT, within
 
 from mobman_pin._reading import MAX_DEPTH, load_json, load_npz, load_toml
 from mobman_pin.controllers.bspline_network import BSplineNetwork
@@ -20,26 +20,6 @@ from mobman_pin.robot.params import MAX_PARAMS_BYTES, load_params
 from mobman_pin.sim.gains_file import load_gains
 from mobman_pin.sweep.settings import SweepSettings
 from mobman_pin.sweep.storage import _Folder, _write_folder, read_rows
-
-#: Longest a refused read may take [s] (a FIFO read would wait for a writer for ever).
-PROMPT = 10.0
-
-
-def _within(seconds: float, f, *args):
-    """f(*args) in a thread: its result, or the exception it raised; fails on a hang."""
-    outcome: list = []
-
-    def call() -> None:
-        try:
-            outcome.append(f(*args))
-        except BaseException as exc:  # noqa: BLE001 - handed to the test
-            outcome.append(exc)
-
-    thread = threading.Thread(target=call, daemon=True)
-    thread.start()
-    thread.join(seconds)
-    assert outcome, f"{f.__name__} still reading after {seconds} s"
-    return outcome[0]
 
 
 def _fifo(path: Path) -> Path:
@@ -60,7 +40,7 @@ def test_sweep_rows_that_are_no_regular_files_or_too_deep_are_rejected(sweep_fol
     _fifo(sweep_folder / "r000000-pd.json")
     (sweep_folder / "r000001-pd.json").symlink_to("/dev/zero")
     (sweep_folder / "r000002-pd.json").write_text("[" * 100_000 + "]" * 100_000)
-    assert _within(PROMPT, read_rows, sweep_folder) == []
+    assert within(PROMPT, read_rows, sweep_folder) == []
 
 
 def test_a_deep_sweep_json_is_one_line(tmp_path: Path) -> None:
@@ -95,7 +75,7 @@ def test_a_gains_file_over_the_cap_is_refused(tmp_path: Path) -> None:
 
 def test_gains_from_a_fifo_or_a_device_are_refused(tmp_path: Path) -> None:
     for path in (_fifo(tmp_path / "gains.toml"), Path("/dev/zero")):
-        outcome = _within(PROMPT, load_gains, path)
+        outcome = within(PROMPT, load_gains, path)
         assert isinstance(outcome, ParameterError) and outcome.field == "gains"
 
 

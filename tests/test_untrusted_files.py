@@ -6,10 +6,10 @@ files inside the allowed folders, within a size cap). Each refusal is one line, 
 from __future__ import annotations
 
 import os
-import threading
 from pathlib import Path
 
 import pytest
+from conftest import PROMPT, within
 
 from mobman_pin.bench.suite import get_suite
 from mobman_pin.cli import main
@@ -20,25 +20,6 @@ from mobman_pin.robot.urdf_check import read_urdf_text
 from mobman_pin.sim.user_controllers import load_controller_args
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "03_custom_controller.py"
-#: Longest a refused read may take [s].
-PROMPT = 10.0
-
-
-def _within(seconds: float, f, *args):
-    """f(*args) in a thread: its result, or the exception it raised; fails on a hang."""
-    outcome: list = []
-
-    def call() -> None:
-        try:
-            outcome.append(f(*args))
-        except BaseException as exc:  # noqa: BLE001 - handed to the test
-            outcome.append(exc)
-
-    thread = threading.Thread(target=call, daemon=True)
-    thread.start()
-    thread.join(seconds)
-    assert outcome, f"{f.__name__} still reading after {seconds} s"
-    return outcome[0]
 
 
 def _hostile(tmp_path: Path, kind: str, valid: str) -> Path:
@@ -67,7 +48,7 @@ def test_controller_args_files_are_read_boundedly(tmp_path, kind):
     """A FIFO hung `mobman run --controller-args`; deep nesting gave RecursionError and a
     5000-digit integer ValueError tracebacks; a 5 MB+ file was read whole."""
     path = _hostile(tmp_path, kind, "[JointPD]\nkp = 2.0\n")
-    outcome = _within(PROMPT, load_controller_args, path)
+    outcome = within(PROMPT, load_controller_args, path)
     assert isinstance(outcome, ParameterError), outcome
     assert outcome.field == "controller-args" and KINDS[kind] in str(outcome)
     assert "\n" not in str(outcome)
@@ -75,7 +56,7 @@ def test_controller_args_files_are_read_boundedly(tmp_path, kind):
 
 def test_a_controller_args_fifo_is_one_line_from_the_command(tmp_path, capsys):
     path = _hostile(tmp_path, "fifo", "")
-    status = _within(PROMPT, main, ["run", "scenario1", "--controller", f"{EXAMPLE}:JointPD",
+    status = within(PROMPT, main, ["run", "scenario1", "--controller", f"{EXAMPLE}:JointPD",
                                     "--controller-args", str(path),
                                     "--duration", "0.05", "--no-plot",
                                     "--out", str(tmp_path / "run")])
@@ -87,7 +68,7 @@ def test_a_controller_args_fifo_is_one_line_from_the_command(tmp_path, capsys):
 @pytest.mark.parametrize("kind", KINDS)
 def test_suite_files_are_read_boundedly(tmp_path, kind):
     path = _hostile(tmp_path, kind, 'name = "s"\nversion = "1"\n')
-    outcome = _within(PROMPT, get_suite, path)
+    outcome = within(PROMPT, get_suite, path)
     assert isinstance(outcome, ParameterError), outcome
     assert outcome.field == "suite" and KINDS[kind] in str(outcome)
     assert "\n" not in str(outcome)
@@ -104,7 +85,7 @@ def test_a_bench_folders_suite_json_is_read_boundedly(tmp_path, kind):
     out.mkdir()
     path = out / "suite.json"
     os.mkfifo(path) if kind == "fifo" else path.symlink_to("/dev/zero")
-    outcome = _within(PROMPT, _check_folder, out, get_suite("quick"))
+    outcome = within(PROMPT, _check_folder, out, get_suite("quick"))
     assert isinstance(outcome, ParameterError), outcome
     assert outcome.field == "out" and "regular file" in str(outcome)
     assert "\n" not in str(outcome)
@@ -119,7 +100,7 @@ def test_a_urdf_that_is_no_regular_file_is_one_line(tmp_path, kind):
         os.mkfifo(path)
     else:
         path.symlink_to("/dev/zero")
-    outcome = _within(PROMPT, read_urdf_text, path)
+    outcome = within(PROMPT, read_urdf_text, path)
     assert isinstance(outcome, UrdfError), outcome
     assert "regular file" in str(outcome) and "\n" not in str(outcome)
     assert isinstance(outcome, MobmanError)
@@ -179,7 +160,7 @@ def test_a_urdfs_mesh_is_checked_before_pinocchio_reads_it(tmp_path, kind, messa
     from mobman_pin.viz.scene import visual_model
 
     robot = _robot_with_mesh(tmp_path, _mesh(tmp_path, kind))
-    outcome = _within(PROMPT, visual_model, robot)
+    outcome = within(PROMPT, visual_model, robot)
     assert isinstance(outcome, ParameterError), outcome
     assert message in str(outcome) and f"{kind}.stl" in str(outcome)
     assert "\n" not in str(outcome)
@@ -211,7 +192,7 @@ def test_a_sweeps_security_file_is_read_boundedly(tmp_path, kind):
     and then read the file: a FIFO hung it, /dev/zero read until MemoryError."""
     from mobman_pin.sweep.cluster import _security_from_file
 
-    outcome = _within(PROMPT, _security_from_file, _hostile(tmp_path, kind, ""))
+    outcome = within(PROMPT, _security_from_file, _hostile(tmp_path, kind, ""))
     assert isinstance(outcome, ParameterError), outcome
     assert outcome.field == "security" and "regular file" in str(outcome)
     assert "\n" not in str(outcome)
@@ -249,7 +230,7 @@ def test_files_hashed_before_use_are_read_boundedly(tmp_path, kind):
         os.mkfifo(path) if kind == "fifo" else path.symlink_to("/dev/zero")
     for f, arg, field in ((file_sha256, weights, "weights"),
                           (load_class, f"{source}:Damped", "controller")):
-        outcome = _within(PROMPT, f, arg)
+        outcome = within(PROMPT, f, arg)
         assert isinstance(outcome, ParameterError), outcome
         assert outcome.field == field and "regular file" in str(outcome)
         assert "\n" not in str(outcome)
