@@ -315,7 +315,16 @@ NB_MODULE(_core, m) {
              Eigen::MatrixXd J(kSpace, r.nv());
              r.ee_position_and_jacobian(vec(q), h, J);
              return std::make_tuple(Eigen::VectorXd(h), J);
-           }, "q"_a);
+           }, "q"_a)
+      // MobileManipulator.ee_jacobian's compiled route (mobman_pin/robot/model.py, issue 18)
+      // (J written in place: numpy's array made in Python costs a third of one exported here)
+      .def("ee_jacobian", [](RobotDynamics& r, const In<1>& q, Out<2> J) {
+             shape("q", q, {r.nq()}, "(nq,) = [x, y, phi, q1..qn]");
+             shape("J", J, {kSpace, r.nv()}, "(3, nv): one column per paper velocity");
+             Eigen::Map<Jacobian> out(J.data(), kSpace, r.nv());
+             r.ee_jacobian(vec(q), out);
+           }, "q"_a, "J"_a.noconvert(), "J(q) of eq 6 (3, nv) into J: the end effector's "
+           "velocity [m/s] per unit of v.");
 
   nb::class_<Plant>(m, "Plant")
       .def(nb::init<const RobotDynamics&>(), "robot"_a)
@@ -333,7 +342,26 @@ NB_MODULE(_core, m) {
              plant.advance(xv, vec(tau), tau_d.data(), substeps, h);
              state = xv;
            }, "x"_a.noconvert(), "tau"_a, "tau_d"_a, "substeps"_a, "h"_a,
-           "Advance x (in place) by `substeps` RK4 steps of h under a held tau (eq 18).");
+           "Advance x (in place) by `substeps` RK4 steps of h under a held tau (eq 18).")
+      // MobileManipulator.forward_dynamics's compiled route (mobman_pin/robot/model.py, issue
+      // 18); v_dot written in place, as ee_jacobian's J. A D_bar that is not positive definite
+      // or a result that is not finite is a ValueError: Python's route then says which.
+      .def("forward_dynamics", [](Plant& plant, const In<1>& q, const In<1>& v, const In<1>& tau,
+                                  const std::optional<In<1>>& tau_d, Out<1> v_dot) {
+             const std::int64_t nq = plant.robot().nq(), nv = plant.robot().nv();
+             shape("q", q, {nq}, "(nq,) = [x, y, phi, q1..qn]");
+             shape("v", v, {nv}, "(nv,) = [u, omega, dq1..dqn]");
+             shape("tau", tau, {nv}, "(nv,)");
+             if (tau_d) shape("tau_d", *tau_d, {nv}, "(nv,)");
+             shape("v_dot", v_dot, {nv}, "(nv,)");
+             const Eigen::VectorXd none = Eigen::VectorXd::Zero(nv);
+             Eigen::VectorXd result(nv);
+             plant.forward_dynamics(vec(q), vec(v), vec(tau),
+                                    tau_d ? tau_d->data() : none.data(), result);
+             require(result.allFinite(), "v_dot", "not finite", "a finite result");
+             Eigen::Map<Eigen::VectorXd>(v_dot.data(), nv) = result;
+           }, "q"_a, "v"_a, "tau"_a, "tau_d"_a.none(), "v_dot"_a.noconvert(),
+           "v' of eq 18 (nv,) into v_dot; tau_d None: no disturbance.");
 
   nb::class_<PlantBatch>(m, "PlantBatch")
       .def(nb::init<const std::vector<const RobotDynamics*>&>(), "robots"_a)

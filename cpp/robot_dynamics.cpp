@@ -177,6 +177,16 @@ void RobotDynamics::ee_position_and_jacobian(const VectorXd& q, Vector3d& h, Mat
   for (int a = 0; a < nv(); ++a) J.col(a) = m.frame_jacobian.col(m.selection[a]).head<3>();
 }
 
+void RobotDynamics::ee_jacobian(const VectorXd& q, Eigen::Map<Jacobian> J) {
+  Impl& m = *impl_;
+  m.full(q);
+  m.frame_jacobian.setZero();
+  pinocchio::computeFrameJacobian(m.model, m.data, m.q_pin, m.ee, pinocchio::LOCAL_WORLD_ALIGNED,
+                                  m.frame_jacobian);
+  // J = dh/dq S(q) (eq 6): S selects the base's forward and turning rates and the arm's
+  for (int a = 0; a < nv(); ++a) J.col(a) = m.frame_jacobian.col(m.selection[a]).head<3>();
+}
+
 Vector3d RobotDynamics::ee_position(const VectorXd& q) {
   Impl& m = *impl_;
   m.full(q);

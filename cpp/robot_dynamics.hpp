@@ -20,6 +20,8 @@ namespace mobman {
 using Eigen::MatrixXd;
 using Eigen::Vector3d;
 using Eigen::VectorXd;
+// J of eq 6: the end effector's linear velocity (x, y, z) [m/s] per paper velocity (nv columns)
+using Jacobian = Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor>;
 
 // One joint of the wheel-folded model, in Pinocchio's joint order.
 struct JointSpec {
@@ -64,6 +66,9 @@ class RobotDynamics {
   void reduced_mass(const VectorXd& q, MatrixXd& D_bar);
   // h(q) (3) [m] and J(q) = dh/dq S(q) (3 x nv), eq 6, from one kinematics pass.
   void ee_position_and_jacobian(const VectorXd& q, Vector3d& h, MatrixXd& J);
+  // J(q) alone (3 x nv, row-major: the layout of MobileManipulator.ee_jacobian's numpy array),
+  // eq 6, from one frame-Jacobian pass along the end effector's chain.
+  void ee_jacobian(const VectorXd& q, Eigen::Map<Jacobian> J);
   Vector3d ee_position(const VectorXd& q);
 
   // The paper robot's generated reduced dynamics (cpp/paper_dynamics.hpp) for mass_and_bias

@@ -44,7 +44,7 @@ from mobman_pin.robot.description import RobotDescription, Wheel, axis_names
 from mobman_pin.robot.params import RobotParams, load_params
 from mobman_pin.robot.projection import Projection
 from mobman_pin.robot.urdf import ARM_JOINTS, BASE_JOINTS, EE_FRAME, WHEEL_JOINTS, urdf_string
-from mobman_pin.robot.urdf_check import build_model_from_xml
+from mobman_pin.robot.urdf_check import build_model_from_xml, refuse_moving_mimics
 
 __all__ = ["RobotDescription", "Wheel", "ReducedDynamics", "MobileManipulator"]
 
@@ -55,6 +55,7 @@ _NDARRAY, _F64 = np.ndarray, np.dtype(np.float64)
 _LWA, _crba, _rnea, _frame_jacobian = (pin.LOCAL_WORLD_ALIGNED, pin.crba, pin.rnea,
                                        pin.computeFrameJacobian)
 _dposv = lapack.dposv
+_empty = np.empty
 #: Largest S0^T kron S0^T (entries) that D_bar is computed with (see MobileManipulator.__init__)
 _KRON_MAX = 5000
 
@@ -73,20 +74,6 @@ class ReducedDynamics:
     G: np.ndarray
     E: np.ndarray
 
-
-
-def _refuse_moving_mimics(xml: str, description: RobotDescription) -> None:
-    """A ``<mimic>`` joint couples two joints, which this model does not: one that is simulated
-    (an arm or wheel joint, or the joint it mimics) would move independently, so it is refused
-    (issue 19); a pair of locked joints stays where it is locked, as the URDF has it."""
-    from mobman_pin.robot.urdf_check import mimic_pairs
-
-    moving = set(description.arm_joints) | {wheel.joint for wheel in description.wheels}
-    for follower, leader in mimic_pairs(xml):
-        if {follower, leader} & moving:
-            raise UrdfError(f"joint {follower!r} <mimic joint={leader!r}>: mimic joints are not "
-                            "modelled (the pair would move independently); lock both "
-                            "(RobotDescription.locked) or remove the <mimic>")
 
 
 class MobileManipulator:
@@ -151,6 +138,11 @@ class MobileManipulator:
         self._qp_pose = self._q_template.copy()
         self._S_dot_v = np.zeros(model.nv)  # scratch Ṡ v at phi = 0: only the x, y entries
         self._ix, self._iy = self._base_v[0], self._base_v[1]
+        # the core's J(q) and v̇ into an array, built on first use (see _build_core)
+        self._core_jacobian: Callable[[np.ndarray, np.ndarray], None] | None = None
+        self._core_dynamics: Callable[..., None] | None = None
+        self._core_tried = False
+        self._shape_J = (3, self.nv)
         self._check_inertia()
 
     def _check_inertia(self) -> None:
@@ -214,7 +206,7 @@ class MobileManipulator:
         if add_planar_base_at is not None:
             xml = add_planar_base(xml, add_planar_base_at, description.base_joints)
         full = build_model_from_xml(xml)
-        _refuse_moving_mimics(xml, description)
+        refuse_moving_mimics(xml, description)
         model = lock_joints(full, description.locked)
         text = isinstance(urdf, str) and urdf.lstrip().startswith("<")
         return cls(model, description, urdf=xml,
@@ -539,7 +531,9 @@ class MobileManipulator:
 
         ``tau``, ``tau_d`` (nv,) in [N, N m, then N m or N per arm joint]. E_bar = S^T E is
         the identity for this input (:meth:`reduced_dynamics` computes it; a test checks it),
-        so E_bar tau = tau. One CRBA, one RNEA and a Cholesky solve (LAPACK dposv).
+        so E_bar tau = tau. One CRBA, one RNEA and a Cholesky solve: in the compiled core when
+        it is built (``_core.Plant.forward_dynamics``), else in numpy (LAPACK dposv,
+        :meth:`forward_dynamics_python`); a test compares them.
         """
         q, v = self._check(q, v)
         shape = self._shape_v
@@ -548,11 +542,28 @@ class MobileManipulator:
         if tau_d is not None and (type(tau_d) is not _NDARRAY or tau_d.dtype is not _F64
                                   or tau_d.shape != shape):
             tau_d = self._converted("tau_d", tau_d, shape)
+        core = self._core_dynamics
+        if core is None:
+            return (self.forward_dynamics(q, v, tau, tau_d) if self._build_core()
+                    else self._forward_dynamics(q, v, tau, tau_d))
+        v_dot = _empty(shape)
+        try:
+            core(q, v, tau, tau_d, v_dot)  # writes v_dot
+        except ValueError:  # D_bar not positive definite or a NaN: numpy's route says which
+            return self._forward_dynamics(q, v, tau, tau_d)
+        return v_dot
+
+    def forward_dynamics_python(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+                                tau_d: np.ndarray | None = None) -> np.ndarray:
+        """:meth:`forward_dynamics` in numpy (nv,), its arguments converted as there."""
+        q, v = self._check(q, v)
+        tau = self._converted("tau", tau, self._shape_v)
+        tau_d = None if tau_d is None else self._converted("tau_d", tau_d, self._shape_v)
         return self._forward_dynamics(q, v, tau, tau_d)
 
     def _forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                           tau_d: np.ndarray | None) -> np.ndarray:
-        """forward_dynamics without input checks (the simulator's inner loop)."""
+        """forward_dynamics in numpy without input checks (the Python engine's inner loop)."""
         D_bar, bias = self._mass_and_bias(q, v)
         rhs = tau - bias if tau_d is None else tau - tau_d - bias
         # D_bar is symmetric: its transpose is the Fortran-ordered array LAPACK works on, in place
@@ -586,8 +597,39 @@ class MobileManipulator:
         return pin.updateFramePlacement(self.model, self.data, self._ee).translation.copy()
 
     def ee_jacobian(self, q: np.ndarray) -> np.ndarray:
-        """J(q) of eq 6, ḣ = J v (3, nv), from Pinocchio's LOCAL_WORLD_ALIGNED frame Jacobian
-        composed with S_full(q)."""
+        """J(q) of eq 6, ḣ = J v (3, nv) [m/s per unit of v]: the compiled core's frame
+        Jacobian times S when the core is built (``_core.RobotDynamics.ee_jacobian``, equal to
+        :meth:`ee_jacobian_python` to rounding; a test compares them), else that method."""
+        if type(q) is not _NDARRAY or q.dtype is not _F64 or q.shape != self._shape_q:
+            q = self._converted("q", q, self._shape_q)
+        core = self._core_jacobian
+        if core is None:
+            return self.ee_jacobian(q) if self._build_core() else self.ee_jacobian_python(q)
+        J = _empty(self._shape_J)
+        core(q, J)  # writes J
+        return J
+
+    def _build_core(self) -> bool:
+        """Build the compiled routes of ee_jacobian and forward_dynamics on the first call of
+        either (from this model as it is then; :func:`~mobman_pin.robot.core_model.routes`);
+        True when it built them now. Without the core, numpy's routes run."""
+        if self._core_tried:
+            return False
+        from mobman_pin.robot.core_model import routes
+
+        self._core_tried = True
+        self._core_jacobian, self._core_dynamics = routes(self)
+        return True
+
+    def __getstate__(self) -> dict:
+        """Pickled and deep-copied without the compiled routes (rebuilt on first use)."""
+        state = self.__dict__.copy()
+        state.update(_core_jacobian=None, _core_dynamics=None, _core_tried=False)
+        return state
+
+    def ee_jacobian_python(self, q: np.ndarray) -> np.ndarray:
+        """:meth:`ee_jacobian` in numpy: Pinocchio's LOCAL_WORLD_ALIGNED frame Jacobian
+        composed with S_full(q) (eq 6) (3, nv)."""
         (q,) = self._check(q)
         qp = self._qp_pose
         qp[self._paper_q] = q

@@ -28,6 +28,7 @@ import math
 import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
+from typing import TYPE_CHECKING
 from xml.parsers import expat
 
 import numpy as np
@@ -37,7 +38,11 @@ from mobman_pin._reading import read_bytes
 from mobman_pin.errors import ParameterError, UrdfError
 from mobman_pin.robot.params import MAX_LENGTH, MAX_MASS, MAX_MOMENT
 
+if TYPE_CHECKING:
+    from mobman_pin.robot.description import RobotDescription
+
 __all__ = ["MAX_URDF_BYTES", "read_urdf_text", "check_urdf", "build_model_from_xml",
+           "refuse_moving_mimics",
            "add_planar_base"]
 
 #: Largest URDF accepted [bytes]; real robot descriptions are well below 1 MB.
@@ -374,6 +379,18 @@ def mimic_pairs(text: str) -> list[tuple[str, str]]:
     root = ET.fromstring(text)
     return [(joint.get("name", ""), joint.find("mimic").get("joint", ""))
             for joint in root.findall("joint") if joint.find("mimic") is not None]
+
+
+def refuse_moving_mimics(xml: str, description: RobotDescription) -> None:
+    """A ``<mimic>`` joint couples two joints, which this model does not: one that is simulated
+    (an arm or wheel joint, or the joint it mimics) would move independently, so it is refused
+    (issue 19); a pair of locked joints stays where it is locked, as the URDF has it."""
+    moving = set(description.arm_joints) | {wheel.joint for wheel in description.wheels}
+    for follower, leader in mimic_pairs(xml):
+        if {follower, leader} & moving:
+            raise UrdfError(f"joint {follower!r} <mimic joint={leader!r}>: mimic joints are not "
+                            "modelled (the pair would move independently); lock both "
+                            "(RobotDescription.locked) or remove the <mimic>")
 
 
 def build_model_from_xml(text: str) -> pin.Model:
