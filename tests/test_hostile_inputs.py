@@ -97,6 +97,13 @@ def test_hostile_robot_params_build_or_name_the_field(changes, controller):
     _tiny_run(params, controller)
 
 
+def test_a_denormal_wheel_radius_is_one_error_not_a_linalg_traceback():
+    """r = 5e-324 (found by the fuzz above): 1/r² overflows D_bar, and numpy's eigh raised
+    LinAlgError('Eigenvalues did not converge') from the inertia check."""
+    with pytest.raises(MobmanError, match="not finite"):
+        mm.load_robot(TABLE2.replace(r=5e-324))
+
+
 @HOSTILE
 @given(st.dictionaries(st.sampled_from(NUMERIC_FIELDS), plausible_factor, min_size=1,
                        max_size=6),

@@ -75,7 +75,6 @@ class ReducedDynamics:
     E: np.ndarray
 
 
-
 class MobileManipulator:
     """A Pinocchio model of a wheeled mobile manipulator in the paper's coordinates.
 
@@ -148,6 +147,9 @@ class MobileManipulator:
     def _check_inertia(self) -> None:
         """D_bar must be positive definite: every axis must move some mass or inertia."""
         D = self.reduced_mass(self.neutral())
+        if not np.isfinite(D).all():  # e.g. a wheel radius of 5e-324: 1/r² overflows
+            raise UrdfError("the reduced inertia matrix is not finite: a length (wheel radius, "
+                            "track) too small or too large for float64")
         eigenvalues, vectors = np.linalg.eigh(D)
         if eigenvalues[0] > 1e-12 * max(eigenvalues[-1], 1e-300):
             return
