@@ -13,12 +13,12 @@ import timeit
 import numpy as np
 
 from mobman_pin.controllers import Measurement, ReferenceSample
-from mobman_pin.sim.kinematic_loop import KinematicLoop
 from mobman_pin.robot.model import MobileManipulator
-from mobman_pin.scenarios.references import eq45_path
 from mobman_pin.scenarios.paper import SCENARIOS
-from mobman_pin.sim.run import make_controller, run_scenario
+from mobman_pin.scenarios.references import eq45_path
+from mobman_pin.sim.kinematic_loop import KinematicLoop
 from mobman_pin.sim.loop import _rk4_stepper
+from mobman_pin.sim.run import make_controller, run_scenario
 
 
 def median_us(fn, number: int = 2000, repeats: int = 9) -> float:

@@ -27,13 +27,13 @@ import time
 import numpy as np
 
 from mobman_pin import Integration
-from mobman_pin.sim import compiled as _compiled
 from mobman_pin.controllers.base import Controller, ControlOutput
 from mobman_pin.controllers.gpi import RobustGPI
 from mobman_pin.robot.model import MobileManipulator
 from mobman_pin.scenarios.paper import SCENARIOS, get_scenario
-from mobman_pin.sim.run import run_scenario
+from mobman_pin.sim import compiled as _compiled
 from mobman_pin.sim.plant import PythonPlant as _PythonPlant
+from mobman_pin.sim.run import run_scenario
 
 CONTROLLERS = ("pd", "gpi", "bspline")
 

@@ -5,8 +5,8 @@ q = [x, y, phi, q1..qn], v = [u, omega, dq1..dqn], tau = [F, tau_a, tau1..taun] 
 :mod:`mobman_pin.robot.model`); robots by name: :func:`load_robot`, :func:`robots`.
 """
 
-from mobman_pin._version import __version__
 from mobman_pin import viz  # light: meshcat is imported only when a viewer is used
+from mobman_pin._version import __version__
 from mobman_pin.controllers import Controller, ControlOutput
 from mobman_pin.errors import (
     DivergenceError,
@@ -15,6 +15,7 @@ from mobman_pin.errors import (
     SingularConfigurationError,
     UrdfError,
 )
+from mobman_pin.results.result import Result
 from mobman_pin.robot.kinematics import (
     DampedPinv,
     damped_pinv,
@@ -26,15 +27,13 @@ from mobman_pin.robot.kinematics import (
 from mobman_pin.robot.model import MobileManipulator, ReducedDynamics, RobotDescription, Wheel
 from mobman_pin.robot.params import NAMED_PARAMS, TABLE2, TABLE3, RobotParams, load_params
 from mobman_pin.robot.registry import RobotRecord, load_robot, robots
-from mobman_pin.results.result import Result
+from mobman_pin.robot.urdf import urdf_string, write_urdf
 from mobman_pin.scenarios.paper import SCENARIOS
 from mobman_pin.sim.loop import simulate
 from mobman_pin.sim.options import Actuation, Integration, MotorLimits, Sensing
 from mobman_pin.sim.plant import Mismatch, Plant, ReducedPlant
 from mobman_pin.sim.run import run_scenario
 from mobman_pin.sim.simulator import Simulator
-from mobman_pin.robot.urdf import urdf_string, write_urdf
-
 
 __all__ = [
     "MobileManipulator", "RobotDescription", "Wheel", "ReducedDynamics",

@@ -5,9 +5,9 @@ line (``mobman: error: ...``) with exit status 2, never as a traceback."""
 from __future__ import annotations
 
 import argparse
-import re
 import dataclasses
 import os
+import re
 import sys
 from collections.abc import Sequence
 from pathlib import Path

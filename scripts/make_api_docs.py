@@ -10,13 +10,13 @@ build fails the tests.
 from __future__ import annotations
 
 import argparse
-import pkgutil
-import sys
-from pathlib import Path
 
 # mujoco (the contact plant) loads its GL library at import: pdoc blocks the subprocess that
 # glfw runs to query its version unless told to allow it.
 import os
+import pkgutil
+import sys
+from pathlib import Path
 
 os.environ.setdefault("PDOC_ALLOW_EXEC", "1")
 

@@ -14,8 +14,8 @@ import pytest
 from mobman_pin import __version__, cli
 from mobman_pin.controllers import BSplineNetwork
 from mobman_pin.controllers.adaptive_gpi import TRAINED_WEIGHTS
-from mobman_pin.sim.gains_file import load_gains
 from mobman_pin.results.result import Result
+from mobman_pin.sim.gains_file import load_gains
 
 
 def _sha256(path) -> str:

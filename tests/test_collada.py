@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 import mobman_pin as mm
-from mobman_pin.viz import collada as _collada
 from mobman_pin import viz
-from mobman_pin.viz import scene as viz_scene
 from mobman_pin.robot.catalog import example_robot_data_dir
+from mobman_pin.viz import collada as _collada
+from mobman_pin.viz import scene as viz_scene
 
 C = "{http://www.collada.org/2005/11/COLLADASchema}"
 SOURCES = """<source id="{g}-pos"><float_array id="{g}-arr" count="9">0 0 0 1 0 0 0 1 0

@@ -8,8 +8,8 @@ import pinocchio as pin
 import pytest
 
 import mobman_pin as mm
-from mobman_pin.robot.compose import _arm_model
 from mobman_pin.robot.catalog import ARMS, arm_spec
+from mobman_pin.robot.compose import _arm_model
 
 
 def _arm_configuration(arm: pin.Model, names: tuple[str, ...], values: np.ndarray) -> np.ndarray:

@@ -10,6 +10,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import mobman_pin.scenarios.disturbances as disturbances
+from mobman_pin.errors import ParameterError
 from mobman_pin.scenarios.disturbances import (
     Disturbance,
     FunctionDisturbance,
@@ -20,7 +21,6 @@ from mobman_pin.scenarios.disturbances import (
     SumDisturbance,
     paper_disturbance,
 )
-from mobman_pin.errors import ParameterError
 from mobman_pin.scenarios.references import AXES
 
 

@@ -18,17 +18,16 @@ import numpy as np
 import pytest
 
 from mobman_pin import Actuation, Integration, Mismatch, Sensing, load_robot
-
-from mobman_pin.sim import compiled as _compiled
 from mobman_pin.controllers import AdaptiveGPI, PDLike, RobustGPI
 from mobman_pin.controllers.base import Controller, ControlOutput
-from mobman_pin.scenarios.disturbances import FunctionDisturbance, SinusoidBank, paper_disturbance
 from mobman_pin.errors import DivergenceError, ParameterError
 from mobman_pin.robot.model import MobileManipulator
-from mobman_pin.scenarios.references import BezierReference
 from mobman_pin.robot.registry import robots
-from mobman_pin.sim.run import make_controller, run_scenario
+from mobman_pin.scenarios.disturbances import FunctionDisturbance, SinusoidBank, paper_disturbance
+from mobman_pin.scenarios.references import BezierReference
+from mobman_pin.sim import compiled as _compiled
 from mobman_pin.sim.loop import simulate
+from mobman_pin.sim.run import make_controller, run_scenario
 
 # No skip when the core is missing: a missing build must fail here, not pass quietly.
 _compiled.require()

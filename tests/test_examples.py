@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from mobman_pin.sim.gains_file import check_gains, load_gains
 from mobman_pin.robot.model import MobileManipulator
 from mobman_pin.robot.params import TABLE2, load_params
+from mobman_pin.sim.gains_file import check_gains, load_gains
 
 try:
     import tomllib

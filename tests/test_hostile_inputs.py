@@ -27,14 +27,14 @@ from hypothesis import strategies as st
 import mobman_pin as mm
 from mobman_pin import cli
 from mobman_pin.errors import DivergenceError, MobmanError, ParameterError, UrdfError
-from mobman_pin.sim.kinematic_loop import KinematicLoop
 from mobman_pin.robot.params import TABLE2, RobotParams, load_params
-from mobman_pin.scenarios.references import SinusoidalPath
-from mobman_pin.scenarios.paper import SCENARIOS
-from mobman_pin.sim.run import make_controller, run_scenario
-from mobman_pin.sim.loop import simulate
 from mobman_pin.robot.urdf import ARM_JOINTS, BASE_JOINTS, EE_FRAME, WHEEL_JOINTS, urdf_string
 from mobman_pin.robot.urdf_check import MAX_URDF_BYTES, build_model_from_xml, read_urdf_text
+from mobman_pin.scenarios.paper import SCENARIOS
+from mobman_pin.scenarios.references import SinusoidalPath
+from mobman_pin.sim.kinematic_loop import KinematicLoop
+from mobman_pin.sim.loop import simulate
+from mobman_pin.sim.run import make_controller, run_scenario
 
 # Each example builds a model and simulates at most 20 ms (about 20 ticks): well under a
 # second; the deadline catches anything that starts to loop or allocate without bound.

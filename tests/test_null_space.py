@@ -9,9 +9,9 @@ import pytest
 import mobman_pin as mm
 from mobman_pin import cli
 from mobman_pin.errors import ParameterError
-from mobman_pin.sim.kinematic_loop import KinematicLoop, centring
 from mobman_pin.robot.kinematics import damped_pinv
 from mobman_pin.scenarios.paper import get_scenario
+from mobman_pin.sim.kinematic_loop import KinematicLoop, centring
 from mobman_pin.sim.run import run_scenario
 
 

@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from mobman_pin.results import figures as plots
 from mobman_pin.controllers.base import AXES
 from mobman_pin.errors import ParameterError
+from mobman_pin.results import figures as plots
 from mobman_pin.results.result import Result
 from mobman_pin.sim.run import run_scenario
 

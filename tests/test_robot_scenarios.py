@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 import mobman_pin as mm
+from mobman_pin.robot.registry import ROBOT_NAMES
 from mobman_pin.scenarios import carry_over as rs
 from mobman_pin.scenarios.disturbances import Sinusoid, SinusoidBank, paper_disturbance
-from mobman_pin.scenarios.references import eq45_path, eq46_path
-from mobman_pin.robot.registry import ROBOT_NAMES
 from mobman_pin.scenarios.paper import Q0
+from mobman_pin.scenarios.references import eq45_path, eq46_path
 
 OTHERS = [name for name in ROBOT_NAMES if name not in rs.PAPER_ROBOTS]
 

@@ -10,9 +10,9 @@ from conftest import rk4_energy_drift
 
 import mobman_pin as mm
 from mobman_pin.cli import main
+from mobman_pin.robot.catalog import ARMS, arm_spec, example_robot_data_dir
 from mobman_pin.robot.compose import ArmSpec, on_paper_base, paper_base_urdf
 from mobman_pin.robot.registry import ROBOT_NAMES
-from mobman_pin.robot.catalog import ARMS, arm_spec, example_robot_data_dir
 from mobman_pin.robot.urdf_check import build_model_from_xml, read_urdf_text
 
 COMPOSED = [name for name in ROBOT_NAMES if "+" in name]

@@ -10,10 +10,10 @@ import pytest
 import mobman_pin as mm
 from mobman_pin.controllers import PDLike, RobustGPI
 from mobman_pin.scenarios.disturbances import paper_disturbance
-from mobman_pin.scenarios.references import BezierReference
 from mobman_pin.scenarios.paper import SCENARIOS
-from mobman_pin.sim.run import run_scenario
+from mobman_pin.scenarios.references import BezierReference
 from mobman_pin.sim.loop import simulate
+from mobman_pin.sim.run import run_scenario
 
 
 def _final_state(robot, substeps):

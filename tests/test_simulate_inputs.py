@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from mobman_pin.controllers.base import Controller, ControlOutput
-from mobman_pin.scenarios.disturbances import Disturbance
 from mobman_pin.errors import DivergenceError, ParameterError
 from mobman_pin.robot.model import MobileManipulator
+from mobman_pin.scenarios.disturbances import Disturbance
 from mobman_pin.scenarios.references import BezierReference
 from mobman_pin.sim.loop import simulate
 from mobman_pin.sim.options import Integration

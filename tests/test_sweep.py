@@ -15,8 +15,7 @@ import time
 import numpy as np
 import pytest
 
-from mobman_pin import Sensing
-from mobman_pin import cli
+from mobman_pin import Sensing, cli
 from mobman_pin import sweep as sweep_module
 from mobman_pin.errors import ParameterError
 from mobman_pin.sweep import (
@@ -160,8 +159,8 @@ def test_run_seeds_are_the_spawned_children_of_the_sweep_seed():
 
 
 def test_draws_are_within_the_uncertainty_and_differ_between_runs():
-    from mobman_pin.scenarios.disturbances import paper_disturbance
     from mobman_pin.robot.params import TABLE2
+    from mobman_pin.scenarios.disturbances import paper_disturbance
 
     settings = SweepSettings.for_scenario("scenario2", seed=3, uncertainty=0.3, duration=1.0)
     a, b = draw_run(settings, 0), draw_run(settings, 1)

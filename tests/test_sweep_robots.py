@@ -11,8 +11,8 @@ import pytest
 
 import mobman_pin as mm
 from mobman_pin import cli
-from mobman_pin.scenarios import carry_over as robot_scenarios
 from mobman_pin.errors import ParameterError
+from mobman_pin.scenarios import carry_over as robot_scenarios
 from mobman_pin.sim.run import run_scenario
 from mobman_pin.sweep import (
     SweepSettings,

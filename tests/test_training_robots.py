@@ -8,8 +8,8 @@ import pytest
 
 import mobman_pin as mm
 from mobman_pin import cli
-from mobman_pin.scenarios import carry_over as robot_scenarios
 from mobman_pin.controllers import AdaptiveGPI, BSplineNetwork
+from mobman_pin.scenarios import carry_over as robot_scenarios
 from mobman_pin.sim.training import ARM_MOVE, random_episode, train_offline
 
 

@@ -24,21 +24,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mobman_pin import Integration
-from mobman_pin import cli
-
-from mobman_pin import viz
+from mobman_pin import Integration, cli, viz
+from mobman_pin.errors import ParameterError
+from mobman_pin.results.result import Result
+from mobman_pin.robot.params import TABLE2
+from mobman_pin.scenarios.paper import perturb_params
+from mobman_pin.sim.run import run_scenario
 from mobman_pin.viz import cli as viz_cli
 from mobman_pin.viz import export as viz_export
 from mobman_pin.viz import scene as viz_scene
 from mobman_pin.viz import screenshots as viz_screenshots
 from mobman_pin.viz import server_process as viz_server
 from mobman_pin.viz import window as viz_window
-from mobman_pin.errors import ParameterError, UrdfError
-from mobman_pin.robot.params import TABLE2
-from mobman_pin.results.result import Result
-from mobman_pin.scenarios.paper import perturb_params
-from mobman_pin.sim.run import run_scenario
 
 LINUX_PROC = Path("/proc/net/tcp").exists()
 needs_proc = pytest.mark.skipif(not LINUX_PROC, reason="reads sockets from Linux's /proc")
@@ -412,12 +409,12 @@ def test_unknown_robot_label_is_a_clear_error(joint_run):
 
 
 def test_wheel_angles_are_the_integral_of_the_wheel_rates():
-    from mobman_pin.sim.kinematic_loop import KinematicLoop
     from mobman_pin.robot.model import MobileManipulator
-    from mobman_pin.scenarios.references import eq45_path
     from mobman_pin.scenarios.paper import SCENARIOS
-    from mobman_pin.sim.run import make_controller
+    from mobman_pin.scenarios.references import eq45_path
+    from mobman_pin.sim.kinematic_loop import KinematicLoop
     from mobman_pin.sim.loop import simulate
+    from mobman_pin.sim.run import make_controller
 
     robot = MobileManipulator.from_params("table2")  # scenario 3, every 1 ms tick recorded
     run = simulate(robot, make_controller("gpi", robot), KinematicLoop(robot, eq45_path()),

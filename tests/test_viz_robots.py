@@ -10,10 +10,10 @@ import pytest
 
 import mobman_pin as mm
 from mobman_pin import viz
+from mobman_pin.results.result import Result
 from mobman_pin.viz import cli as viz_cli
 from mobman_pin.viz import export as viz_export
 from mobman_pin.viz import window as viz_window
-from mobman_pin.results.result import Result
 
 
 def _args(*argv: str) -> argparse.Namespace:

@@ -36,8 +36,8 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
-from mobman_pin.errors import DivergenceError, ParameterError
 from mobman_pin.envs.tracking import TrackingEnv
+from mobman_pin.errors import DivergenceError, ParameterError
 from mobman_pin.sim import compiled as _compiled
 
 __all__ = ["TrackingVectorEnv"]

@@ -151,8 +151,9 @@ class Result:
         adaptive "omega", "zeta", "P"); h, h_ref (N, 3) [m] for Cartesian runs, else None.
         scenario, controller; params, plant_params: labels of the controllers' and the simulated
         robot (a parameter set's or model's name; not saved: on loading, those of files that
-        have them, else made from ``robot`` and ``plant``); dt, duration, wall_time_s [s]; since: start [s] of the second RMS window that :meth:`metrics`
-        reports (scenario 2: 10 s, when the disturbances start), or None; engine: which
+        have them, else made from ``robot`` and ``plant``); dt, duration, wall_time_s [s];
+        since: start [s] of the second RMS window that :meth:`metrics` reports (scenario 2:
+        10 s, when the disturbances start), or None; engine: which
         engine ran; units: of each axis' position (nv,), "m" or "rad" (the plant's
         ``axis_units``; None: m for linear, rad for the others, see :attr:`axis_units`);
         robot: what the controllers modelled, as the run was asked for it (a registered name
@@ -247,8 +248,9 @@ class Result:
         """The run's metrics, JSON-ready (the README's "Metrics" section lists them).
 
         Keys: scenario, controller; duration_s, dt_s, wall_time_s, real_time_factor; engine,
-        units, robot, robot_digest, plant, sensing, actuation; ``axes``: per axis of :attr:`axes`, over every control tick of the whole
-        run, ``rms`` and ``max`` of |e| and ``final`` |e| [m or rad], ``effort_rms`` of tau
+        units, robot, robot_digest, plant, sensing, actuation; ``axes``: per axis of
+        :attr:`axes`, over every control tick of the whole run, ``rms`` and ``max`` of |e|
+        and ``final`` |e| [m or rad], ``effort_rms`` of tau
         [N or N m]; for Cartesian runs ``ee``: rms, max, final of |h - h*| [m]. With
         :attr:`since` set and reached: ``rms_since_s`` and, per axis, ``rms_since``, the RMS
         of |e| over the recorded samples with t >= rms_since_s.

@@ -8,9 +8,9 @@ PAL's TIAGo (:func:`tiago`, the whole arm or today's 3-joint arm) and the fixed-
 
 from __future__ import annotations
 
+from mobman_pin.errors import ParameterError
 from mobman_pin.robot.compose import ArmSpec
 from mobman_pin.robot.meshes import example_robot_data_dir
-from mobman_pin.errors import ParameterError
 from mobman_pin.robot.model import MobileManipulator, RobotDescription, Wheel
 
 __all__ = ["example_robot_data_dir", "tiago", "TIAGO_LOCKED", "TIAGO_ARM", "ARMS", "arm_spec"]

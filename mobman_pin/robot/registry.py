@@ -83,8 +83,8 @@ def _tiago(whole_arm: bool) -> Callable[[], MobileManipulator]:
 
 def _composed(arm: str) -> Callable[[], MobileManipulator]:
     def build() -> MobileManipulator:
-        from mobman_pin.robot.compose import on_paper_base
         from mobman_pin.robot.catalog import arm_spec
+        from mobman_pin.robot.compose import on_paper_base
 
         return on_paper_base(arm_spec(arm), "table2")
 

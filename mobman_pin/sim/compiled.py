@@ -29,6 +29,9 @@ from mobman_pin.controllers.base import Controller
 from mobman_pin.controllers.gpi import RobustGPI
 from mobman_pin.controllers.pd import PDLike
 from mobman_pin.errors import ParameterError
+from mobman_pin.robot.core_model import robot_arrays, unsupported
+from mobman_pin.robot.model import MobileManipulator
+from mobman_pin.robot.paper_parameters import paper_parameters
 from mobman_pin.scenarios.disturbances import (
     NoDisturbance,
     Sinusoid,
@@ -38,9 +41,6 @@ from mobman_pin.scenarios.disturbances import (
 )
 from mobman_pin.scenarios.references import BezierReference, SinusoidalPath
 from mobman_pin.sim.kinematic_loop import KinematicLoop
-from mobman_pin.robot.core_model import robot_arrays, unsupported
-from mobman_pin.robot.model import MobileManipulator
-from mobman_pin.robot.paper_parameters import paper_parameters
 
 try:
     from mobman_pin import _core

@@ -35,15 +35,8 @@ from typing import Any
 import numpy as np
 
 from mobman_pin._values import check_positive, check_seed
-from mobman_pin.sim import compiled as _compiled
 from mobman_pin.controllers.base import Controller, ControlOutput, Measurement, ReferenceSample
-from mobman_pin.scenarios.disturbances import (
-    Disturbance,
-)
 from mobman_pin.errors import DivergenceError, ParameterError
-from mobman_pin.sim.kinematic_loop import KinematicLoop
-from mobman_pin.robot.model import MobileManipulator
-from mobman_pin.scenarios.references import BezierReference, JointReference, SinusoidalPath
 from mobman_pin.results.plant_series import PlantSeries
 from mobman_pin.results.result import (
     MAX_RECORD_BYTES,
@@ -52,12 +45,19 @@ from mobman_pin.results.result import (
     Result,
     RunningMetrics,
 )
-from mobman_pin.sim.options import ENGINES, Actuation, Integration, Sensing
+from mobman_pin.robot.model import MobileManipulator
 from mobman_pin.robot.registry import load_robot
+from mobman_pin.scenarios.disturbances import (
+    Disturbance,
+)
+from mobman_pin.scenarios.references import BezierReference, JointReference, SinusoidalPath
+from mobman_pin.sim import compiled as _compiled
 from mobman_pin.sim.contact_loop import ContactCompiledLoop
+from mobman_pin.sim.kinematic_loop import KinematicLoop
+from mobman_pin.sim.options import ENGINES, Actuation, Integration, Sensing
 from mobman_pin.sim.plant import Plant, ReducedPlant
-from mobman_pin.sim.tables import Sample, Tables, builtin_disturbance, describe
 from mobman_pin.sim.realism import Realism, RealismCompiledLoop, realism_engine, realism_pieces
+from mobman_pin.sim.tables import Sample, Tables, builtin_disturbance, describe
 
 __all__ = ["simulate", "ENGINES"]
 

@@ -184,9 +184,9 @@ class Actuation:
             or the path of its TOML file (:meth:`MotorLimits.from_toml`).
     """
 
-    saturation: Union[None, str, Numbers] = None
+    saturation: None | str | Numbers = None
     lag: float = 0.0
-    motor_limits: Union[None, str, Path, MotorLimits] = None
+    motor_limits: None | str | Path | MotorLimits = None
 
     def __post_init__(self) -> None:
         if isinstance(self.lag, bool) or not isinstance(self.lag, (int, float)) \

@@ -54,11 +54,11 @@ from mobman_pin.robot.registry import RobotSpec, load_robot
 from mobman_pin.scenarios.disturbances import Disturbance
 from mobman_pin.sim import compiled as _compiled
 from mobman_pin.sim import loop as _loop
-from mobman_pin.sim.tables import sampled_disturbance
 from mobman_pin.sim.options import ENGINES, Actuation, Integration, Sensing
 from mobman_pin.sim.plant import PlantSpec, resolve_plant
 from mobman_pin.sim.realism import Realism, realism_pieces
 from mobman_pin.sim.run import _urdf_limits
+from mobman_pin.sim.tables import sampled_disturbance
 
 __all__ = ["Simulator", "Observation"]
 

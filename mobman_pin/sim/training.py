@@ -30,15 +30,15 @@ from pathlib import Path
 
 import numpy as np
 
-from mobman_pin.sim.options import Integration
-from mobman_pin.scenarios import carry_over as robot_scenarios
 from mobman_pin.controllers.adaptive_gpi import TRAINED_WEIGHTS, AdaptiveGPI
-from mobman_pin.scenarios.disturbances import Sinusoid, SumDisturbance
 from mobman_pin.errors import ParameterError
 from mobman_pin.robot.model import MobileManipulator
-from mobman_pin.scenarios.references import BezierReference
+from mobman_pin.scenarios import carry_over as robot_scenarios
+from mobman_pin.scenarios.disturbances import Sinusoid, SumDisturbance
 from mobman_pin.scenarios.paper import P0, Q0
+from mobman_pin.scenarios.references import BezierReference
 from mobman_pin.sim.loop import ENGINES, simulate
+from mobman_pin.sim.options import Integration
 
 __all__ = ["TRAINED_WEIGHTS", "ARM_MOVE", "train_offline", "random_episode"]
 

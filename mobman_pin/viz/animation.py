@@ -75,10 +75,10 @@ def live(scenario: str, *, controller: str = "bspline", duration: float | None =
     h* at once and h as it grows. At the end the whole run is loaded as an animation (press
     "play" in the viewer to see it again).
     """
-    from mobman_pin.scenarios import carry_over as robot_scenarios
     from mobman_pin.controllers.base import Controller
     from mobman_pin.robot.model import MobileManipulator
     from mobman_pin.robot.registry import load_robot
+    from mobman_pin.scenarios import carry_over as robot_scenarios
     from mobman_pin.scenarios.paper import get_scenario
     from mobman_pin.sim.run import make_controller, run_scenario
 
