@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from viewer_load import UPGRADE, flood, silent_client
 
 from mobman_pin import Integration, cli, viz
 from mobman_pin.errors import ParameterError
@@ -169,8 +170,6 @@ def _status(port: int, host_header: str, path: str = "/static/", headers: dict |
         connection.close()
 
 
-_UPGRADE = {"Upgrade": "websocket", "Connection": "Upgrade", "Sec-WebSocket-Version": "13",
-            "Sec-WebSocket-Key": "dGhlIHNhbXBsZSBub25jZQ=="}
 
 
 @pytest.mark.parametrize("host_header, status", [
@@ -185,49 +184,18 @@ def test_only_requests_for_this_servers_address_are_served(server, host_header, 
     header = host_header.format(port=server.port)
     assert _status(server.port, header, f"/static/?token={server.token}") == status
     origin = {"Origin": f"http://{header}"} if header else {}
-    upgrade = {**_UPGRADE, **origin}
+    upgrade = {**UPGRADE, **origin}
     assert _status(server.port, header, f"/?token={server.token}", upgrade) == (
         101 if status == 200 else 403)
 
 
-def _rss(pid: int) -> int:
-    """Resident memory of a process [bytes] (from /proc)."""
-    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-        if line.startswith("VmRSS:"):
-            return int(line.split()[1]) * 1024
-    raise AssertionError("no VmRSS")
-
-
 @needs_proc
 def test_a_client_that_never_reads_is_dropped_and_the_servers_memory_stays_bounded():
-    import zmq
-
     from mobman_pin.viz.server import MAX_PENDING_BYTES
 
-    with viz.MeshcatServer.start(port=0) as started, socket.socket() as client:
-        client.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
-        client.connect(("127.0.0.1", started.port))
-        request = [f"GET /?token={started.token} HTTP/1.1",
-                   f"Host: 127.0.0.1:{started.port}",
-                   *(f"{k}: {v}" for k, v in _UPGRADE.items()), "", ""]
-        client.sendall("\r\n".join(request).encode())
-        answer = b""
-        while b"\r\n\r\n" not in answer:  # read the handshake's answer, then nothing more
-            answer += client.recv(1)
-        assert answer.startswith(b"HTTP/1.1 101")
-        commands = zmq.Context.instance().socket(zmq.REQ)
-        commands.setsockopt(zmq.RCVTIMEO, 10_000)
-        commands.setsockopt(zmq.LINGER, 0)
-        commands.connect(started.zmq_url)
-        try:
-            baseline, peak = _rss(started.pid), 0
-            for i in range(300):  # 300 MB of scene updates
-                commands.send_multipart([b"set_object", b"/mobman/x",
-                                         bytes([i % 251]) * 1_000_000])
-                assert commands.recv() == b"ok"
-                peak = max(peak, _rss(started.pid))
-        finally:
-            commands.close(linger=0)
+    with viz.MeshcatServer.start(port=0) as started, \
+            silent_client(started.port, started.token) as client:
+        baseline, peak = flood(started, 300)  # 300 MB of scene updates
         assert peak - baseline < MAX_PENDING_BYTES + 80_000_000, (baseline, peak)
         client.settimeout(20)
         with contextlib.suppress(ConnectionResetError):
