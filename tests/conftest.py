@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import importlib.util
 import threading
+from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 import pytest
@@ -85,3 +88,12 @@ def within(seconds: float, f, *args):
     thread.join(seconds)
     assert outcome, f"{f.__name__} still reading after {seconds} s"
     return outcome[0]
+
+
+def load_script(name: str) -> ModuleType:
+    """The repository's ``scripts/<name>.py`` as a module (scripts are not a package)."""
+    path = Path(__file__).resolve().parent.parent / "scripts" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module

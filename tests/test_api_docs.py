@@ -3,21 +3,11 @@ the names a newcomer looks up first."""
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
-SCRIPT = Path(__file__).resolve().parent.parent / "scripts" / "make_api_docs.py"
-
-
-def _script():
-    spec = importlib.util.spec_from_file_location("make_api_docs", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from conftest import load_script
 
 
 def test_api_reference_builds_with_a_page_per_public_module(tmp_path):
-    script = _script()
+    script = load_script("make_api_docs")
     pages = script.build(tmp_path)
     names = {page.relative_to(tmp_path).as_posix() for page in pages}
     for module in script.public_modules():

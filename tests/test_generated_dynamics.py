@@ -9,13 +9,13 @@ draws; every other robot keeps the Pinocchio route.
 
 from __future__ import annotations
 
-import importlib.util
 import re
 from pathlib import Path
 
 import numpy as np
 import pytest
 import sympy
+from conftest import load_script
 
 import mobman_pin as mm
 from mobman_pin import _core
@@ -31,14 +31,6 @@ RTOL = 1e-12
 compiled.require()  # a missing build fails here, not passes quietly
 
 
-def _generator():
-    spec = importlib.util.spec_from_file_location("generate_dynamics",
-                                                  ROOT / "scripts" / "generate_dynamics.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def _stamp(text: str) -> tuple[str, str]:
     """(sympy version, inputs sha256) from a generated file's header."""
     match = re.search(r"\(sympy ([^)]+)\).*?inputs sha256 ([0-9a-f]{64})", text, re.S)
@@ -51,7 +43,7 @@ def test_checked_in_file_was_generated_from_the_current_inputs(path):
     """Fails when the generator or the parameter list changed after the file was written:
     run `python scripts/generate_dynamics.py`."""
     _, digest = _stamp(path.read_text())
-    assert digest == _generator().inputs_digest()
+    assert digest == load_script("generate_dynamics").inputs_digest()
 
 
 def test_checked_in_file_equals_a_regeneration(tmp_path):
@@ -61,7 +53,7 @@ def test_checked_in_file_equals_a_regeneration(tmp_path):
     version, _ = _stamp(GENERATED[0].read_text())
     if version != sympy.__version__:
         pytest.skip(f"generated with sympy {version}, {sympy.__version__} installed")
-    for written, fresh in zip(GENERATED, _generator().generate(tmp_path)):
+    for written, fresh in zip(GENERATED, load_script("generate_dynamics").generate(tmp_path)):
         assert fresh.read_text() == written.read_text(), written.name
 
 

@@ -6,12 +6,12 @@ lines), and every "docs/conventions.md, reading N" the code cites is in docs/con
 from __future__ import annotations
 
 import contextlib
-import importlib.util
 import io
 import re
 from pathlib import Path
 
 import pytest
+from conftest import load_script
 
 ROOT = Path(__file__).resolve().parent.parent
 README = (ROOT / "README.md").read_text(encoding="utf-8")
@@ -29,14 +29,6 @@ IMAGE = re.compile(r"!\[[^\]]*\]\(([^)]+)\)")
 
 def _text(page: Path) -> str:
     return page.read_text(encoding="utf-8")
-
-
-def _figure_inputs():
-    spec = importlib.util.spec_from_file_location("figure_inputs",
-                                                  ROOT / "scripts" / "figure_inputs.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def _expected_outputs(code: str) -> list[str]:
@@ -153,7 +145,7 @@ def test_both_robot_file_formats_have_an_example_that_loads(name, kind, capsys):
 
 
 def test_readme_figures_are_not_older_than_the_code_that_draws_them():
-    inputs = _figure_inputs()
+    inputs = load_script("figure_inputs")
     records = inputs.load()
     for figure in inputs.INPUTS:
         assert figure in records, f"{figure}: no fingerprint; run its script in scripts/"
@@ -166,7 +158,7 @@ def test_readme_figures_are_not_older_than_the_code_that_draws_them():
 
 
 def test_the_fingerprint_sees_code_but_not_docstrings(tmp_path, monkeypatch):
-    inputs = _figure_inputs()
+    inputs = load_script("figure_inputs")
     source = tmp_path / "m.py"
     monkeypatch.setattr(inputs, "ROOT", tmp_path)
     monkeypatch.setitem(inputs.INPUTS, "fig.png", ("*.py",))
