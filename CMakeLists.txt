@@ -45,11 +45,19 @@ get_target_property(PINOCCHIO_INCLUDE_DIRS pinocchio::pinocchio_headers
                     INTERFACE_INCLUDE_DIRECTORIES)
 get_target_property(PINOCCHIO_DEFINITIONS pinocchio::pinocchio_headers
                     INTERFACE_COMPILE_DEFINITIONS)
+# Pinocchio raises Boost.MPL's list and vector limits to 30 (its default joint variant has 25
+# types), which turns MPL's preprocessed headers off. The core's variant has 10 types
+# (cpp/joint_collection.hpp), within the preprocessed limit of 20: without the two limits
+# robot_dynamics.cpp compiles in ~150 MB less memory (issue 18, item 4; docs/speed.md).
+list(FILTER PINOCCHIO_DEFINITIONS EXCLUDE REGEX "^BOOST_MPL_")
 
+# The two longest files first (Ninja starts ready files in this order): robot_dynamics.cpp,
+# the one that instantiates Pinocchio's algorithms (~40 s, ~1.5 GB), on one core from the start,
+# and bindings.cpp (~0.5 GB) on the other while robot_dynamics.cpp is still small.
 nanobind_add_module(_core NOMINSIZE
+    cpp/robot_dynamics.cpp
     cpp/bindings.cpp
     cpp/boundary.cpp
-    cpp/robot_dynamics.cpp
     cpp/paper_dynamics.cpp
     cpp/generated_dynamics.cpp
     cpp/plant.cpp
@@ -73,7 +81,7 @@ target_link_libraries(_core PRIVATE Eigen3::Eigen Boost::headers)
 # (scenario 4 adaptive 2.18 against 2.29 CPU s, medians of 8 alternating runs), ~10% less
 # compile CPU, a binary 8% smaller; the last -O given wins over Release's -O3
 target_compile_options(_core PRIVATE -O2)
-# A file that instantiates Pinocchio's algorithms takes up to ~1.7 GB to compile, and Ninja runs
+# A file that instantiates Pinocchio's algorithms takes up to ~1.5 GB to compile, and Ninja runs
 # cores + 1 or + 2 jobs by default (3 on 2 cores): at most one compile per core, and per 1.8 GB
 # of the memory free when configuring (Ninja only; other generators keep their own -j)
 cmake_host_system_information(RESULT MOBMAN_CORES QUERY NUMBER_OF_LOGICAL_CORES)
@@ -87,6 +95,11 @@ if(MOBMAN_JOBS LESS 1)
 endif()
 set_property(GLOBAL APPEND PROPERTY JOB_POOLS mobman_compile=${MOBMAN_JOBS})
 set_property(TARGET _core PROPERTY JOB_POOL_COMPILE mobman_compile)
+# nanobind's own sources too: outside the pool they were a third compiler beside two of the
+# core's (the summed peak 2.07 GB)
+if(TARGET nanobind-static)
+  set_property(TARGET nanobind-static PROPERTY JOB_POOL_COMPILE mobman_compile)
+endif()
 # The checked build of the boundary tests (scripts/sanitizer_check.sh, issue 19): AddressSanitizer
 # and UndefinedBehaviorSanitizer, any finding fatal, in a build folder of its own (never the
 # installed core).

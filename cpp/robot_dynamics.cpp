@@ -116,6 +116,17 @@ struct RobotDynamics::Impl {
     q_pin[kBaseSin] = s;
     for (std::size_t i = 0; i < arm_q.size(); ++i) q_pin[arm_q[i]] = q[3 + i];
   }
+
+  // The end effector's position h at the paper's q; frame_jacobian holds its 6 x model.nv
+  // Jacobian after.
+  Vector3d ee_frame_jacobian(const VectorXd& q);
+
+  // J = dh/dq S(q) (eq 6), 3 x nv: S selects the base's forward and turning rates and the arm's
+  template <typename Out>
+  void select_columns(Out& J) const {
+    for (std::size_t a = 0; a < selection.size(); ++a)
+      J.col(a) = frame_jacobian.col(selection[a]).template head<3>();
+  }
 };
 
 RobotDynamics::RobotDynamics(const RobotSpec& spec)
@@ -165,26 +176,28 @@ void RobotDynamics::reduced_mass(const VectorXd& q, MatrixXd& D_bar) {
   }
 }
 
+// One Jacobian route (computeJointJacobians, then the frame's columns) for both entry points:
+// Pinocchio's computeFrameJacobian would instantiate a second forward pass over the joint
+// variant, ~140 MB more to compile this file (issue 18, item 4; docs/speed.md, Install).
+Vector3d RobotDynamics::Impl::ee_frame_jacobian(const VectorXd& q) {
+  full(q);
+  pinocchio::computeJointJacobians(model, data, q_pin);
+  const Vector3d h = pinocchio::updateFramePlacement(model, data, ee).translation();
+  frame_jacobian.setZero();
+  pinocchio::getFrameJacobian(model, data, ee, pinocchio::LOCAL_WORLD_ALIGNED, frame_jacobian);
+  return h;
+}
+
 void RobotDynamics::ee_position_and_jacobian(const VectorXd& q, Vector3d& h, MatrixXd& J) {
   Impl& m = *impl_;
-  m.full(q);
-  pinocchio::computeJointJacobians(m.model, m.data, m.q_pin);
-  h = pinocchio::updateFramePlacement(m.model, m.data, m.ee).translation();
-  m.frame_jacobian.setZero();
-  pinocchio::getFrameJacobian(m.model, m.data, m.ee, pinocchio::LOCAL_WORLD_ALIGNED,
-                              m.frame_jacobian);
-  // J = dh/dq S(q) (eq 6): S selects the base's forward and turning rates and the arm's
-  for (int a = 0; a < nv(); ++a) J.col(a) = m.frame_jacobian.col(m.selection[a]).head<3>();
+  h = m.ee_frame_jacobian(q);
+  m.select_columns(J);
 }
 
 void RobotDynamics::ee_jacobian(const VectorXd& q, Eigen::Map<Jacobian> J) {
   Impl& m = *impl_;
-  m.full(q);
-  m.frame_jacobian.setZero();
-  pinocchio::computeFrameJacobian(m.model, m.data, m.q_pin, m.ee, pinocchio::LOCAL_WORLD_ALIGNED,
-                                  m.frame_jacobian);
-  // J = dh/dq S(q) (eq 6): S selects the base's forward and turning rates and the arm's
-  for (int a = 0; a < nv(); ++a) J.col(a) = m.frame_jacobian.col(m.selection[a]).head<3>();
+  m.ee_frame_jacobian(q);
+  m.select_columns(J);
 }
 
 Vector3d RobotDynamics::ee_position(const VectorXd& q) {

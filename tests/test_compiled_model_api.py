@@ -54,9 +54,11 @@ def test_ee_jacobian_refuses_a_bad_q_in_one_line(robot):
         with pytest.raises(mm.ParameterError, match=rf"^q = .*shape \({robot.nq},\)") as info:
             robot.ee_jacobian(bad)
         assert "\n" not in str(info.value)
-    as_list = robot.neutral().tolist()  # converted: the same numbers
+    as_list = robot.neutral().tolist()  # converted: the same numbers as from the array
     np.testing.assert_array_equal(robot.ee_jacobian(as_list),
-                                  robot.ee_jacobian_python(np.array(as_list)))
+                                  robot.ee_jacobian(np.array(as_list)))
+    assert _relative(robot.ee_jacobian(as_list),
+                     robot.ee_jacobian_python(np.array(as_list))) < RELATIVE
 
 
 def test_forward_dynamics_takes_the_core_route_and_equals_numpy(robot):
