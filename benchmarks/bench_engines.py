@@ -4,7 +4,7 @@ scenario x controller at full length (python engine optional: it takes minutes).
     python benchmarks/bench_engines.py                 # compiled: pieces + every scenario
     python benchmarks/bench_engines.py --python        # also the python engine, same runs
     python benchmarks/bench_engines.py --hybrid        # a user's controller: python vs hybrid
-    python benchmarks/bench_engines.py --sweep-runs 1000   # + a scenario 2 sweep of 3 x N runs
+    python benchmarks/bench_engines.py --sweep-runs 1000   # the sweep of 3 x N runs (default 40)
     python benchmarks/bench_engines.py --no-contact    # without the contact plant's table
     python benchmarks/bench_engines.py --model         # only the model API against Pinocchio
 
@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import tempfile
 import time
 
 import numpy as np
@@ -130,14 +129,25 @@ def hybrid() -> None:
 
 
 def sweep(runs: int) -> None:
-    from mobman_pin.sweep import sweep as run_sweep
+    """Sweep throughput beside one process's (benchmarks/bench_sweep.py, one repeat): pairs per
+    second of ``runs`` x 3 pairs on the default local cluster against the same pairs simulated
+    in this process, and the machine's own ceiling for that many processes at that moment."""
+    from bench_sweep import bench_serial, bench_sweep, cpu_ceiling  # this folder
 
-    with tempfile.TemporaryDirectory() as folder:
-        start = time.perf_counter()
-        run_sweep("scenario2", controllers=list(CONTROLLERS), runs=runs, out_dir=folder)
-        wall = time.perf_counter() - start
-    print(f"\nsweep: scenario 2, {runs} runs x 3 controllers, default LocalCluster: "
-          f"{wall:.0f} s ({wall / 60:.1f} min)")
+    from mobman_pin.sweep import SweepSettings
+    from mobman_pin.sweep.cluster import default_workers
+
+    workers = default_workers()
+    settings = SweepSettings.for_scenario("scenario2", seed=0, uncertainty=0.3)
+    options = argparse.Namespace(scenario="scenario2", runs=runs, seed=0, duration=None,
+                                  engine="auto", group=None, workers=workers)
+    one, _ = bench_serial(settings, max(2, runs // 10))
+    many, wall, start_up, _ = bench_sweep(options, settings)
+    ceiling = cpu_ceiling(workers)
+    print(f"\nsweep: scenario 2, {runs} runs x 3 controllers on {workers} workers: "
+          f"{many:.2f} pairs/s against {one:.2f} pairs/s in one process ({many / one:.2f}x; "
+          f"the machine's ceiling now {ceiling:.2f}x), {wall:.1f} s wall after a start-up of "
+          f"{start_up:.1f} s")
 
 
 def routes(repeats: int = 7) -> None:
@@ -356,7 +366,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--python", action="store_true", help="also time the python engine")
     parser.add_argument("--hybrid", action="store_true", help="time a user's controller")
-    parser.add_argument("--sweep-runs", type=int, default=0, help="runs of the sweep timing")
+    parser.add_argument("--sweep-runs", type=int, default=40,
+                        help="runs of the sweep timing (x 3 controllers; 0: none)")
     parser.add_argument("--no-scenarios", action="store_true", help="skip the full-length runs")
     parser.add_argument("--robots", action="store_true", help="scenario 3 on every robot")
     parser.add_argument("--samplers", action="store_true",
