@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from conftest import rk4_energy_drift
 
@@ -188,16 +189,30 @@ def test_arguments_off_the_fast_path_give_the_same_results(robots, rng, form):
         robot.forward_dynamics(back(q), back(v), back(tau), back(tau_d)))
 
 
+def _reduced_dynamics_at_the_pose(robot, q, v):
+    """D_bar, C_bar, G_bar of eq 17 by the general formulas at the caller's base pose:
+    S^T D S, S^T D Ṡ + S^T C S, S^T G with S(phi), Ṡ(phi, omega) and Pinocchio at that pose."""
+    qp, S, S_dot = robot.pin_configuration(q), robot.S_full(q), robot.S_dot_full(q, v)
+    M = pin.crba(robot.model, robot.data, qp)
+    C = pin.computeCoriolisMatrix(robot.model, robot.data, qp, S @ v)
+    G = pin.computeGeneralizedGravity(robot.model, robot.data, qp)
+    return S.T @ M @ S, S.T @ (M @ S_dot + C @ S), S.T @ G
+
+
 def test_reduced_dynamics_do_not_depend_on_the_base_pose(robot, rng):
-    """The fast path evaluates Pinocchio with the base at the origin; check the invariance it
-    relies on against the general formulas at random base poses."""
+    """The fast paths evaluate Pinocchio with the base at the origin; check the invariance they
+    rely on against the general formulas at random base poses (x, y up to 5 m)."""
     for _ in range(10):
-        q, v = robot.random_configuration(rng), rng.normal(size=5)
-        D_fast, bias_fast = robot.reduced_mass_and_bias(q, v)
+        q, v = robot.random_configuration(rng, extent=5.0), rng.normal(size=5)
+        D, C, G = _reduced_dynamics_at_the_pose(robot, q, v)
         dyn = robot.reduced_dynamics(q, v)
-        np.testing.assert_allclose(D_fast, dyn.D, atol=1e-12)
-        np.testing.assert_allclose(robot.reduced_mass(q), dyn.D, atol=1e-12)
-        np.testing.assert_allclose(bias_fast, dyn.C @ v + dyn.G, atol=1e-10)
+        np.testing.assert_allclose(dyn.D, D, rtol=0, atol=1e-12 * np.abs(D).max())
+        np.testing.assert_allclose(dyn.C, C, rtol=0, atol=1e-11 * np.abs(C).max())
+        np.testing.assert_allclose(dyn.G, G, rtol=0, atol=1e-12 * np.abs(G).max())
+        D_fast, bias_fast = robot.reduced_mass_and_bias(q, v)
+        np.testing.assert_allclose(D_fast, D, atol=1e-12)
+        np.testing.assert_allclose(robot.reduced_mass(q), D, atol=1e-12)
+        np.testing.assert_allclose(bias_fast, C @ v + G, atol=1e-10)
 
 
 def test_a_base_joint_along_the_wrong_axis_is_rejected():

@@ -119,6 +119,7 @@ class MobileManipulator:
             l_p=self._l_p, r=r, c=c)
         self._S = projection.constant  # S_full without its phi-dependent entries
         self._S0, self._S0T = projection.at_zero, projection.at_zero_T  # S at phi = 0
+        self._S0_dot_per_omega = projection.dot_full(0.0, 1.0)  # Ṡ = omega dS/dphi at phi = 0
         # D_bar = S0^T D S0 as one product on D's entries, vec(A D B) = (A kron B^T) vec(D)
         # row-major with A = S0^T, B = S0, while that matrix is small (the paper's robot: 25 x
         # 100); two products for larger robots (TIAGo's would be 100 x 169: 2x slower)
@@ -457,22 +458,21 @@ class MobileManipulator:
 
     # -- reduced dynamics (eqs 17-18) ---------------------------------------------------------
     def reduced_dynamics(self, q: np.ndarray, v: np.ndarray) -> ReducedDynamics:
-        """D_bar, C_bar, G_bar, E_bar of eq 17 at (q, v), by the general formulas at the
-        caller's base pose (S^T D S, S^T D Ṡ + S^T C S, S^T G; E_bar = S^T E, which does
-        not depend on q, is computed once)."""
+        """D_bar, C_bar, G_bar, E_bar of eq 17 at (q, v): S^T D S, S^T D Ṡ + S^T C S, S^T G
+        and S^T E. None depends on the base pose (x, y, phi; see _mass_and_bias; a test
+        checks it against the formulas at the caller's pose), so Pinocchio runs with the base
+        at the origin, where S is the constant ``_S0`` and Ṡ = omega dS/dphi there."""
         q, v = self._check(q, v)
-        qp = self._qp_pose
-        qp[self._paper_q] = q
-        phi, projection = float(q[2]), self._projection
-        S = projection.full(phi)
-        St = S.T
+        qp = self._qp_origin
+        qp[self._arm_q] = q[3:]
+        S0, S0T = self._S0, self._S0T
         M = pin.crba(self.model, self.data, qp)
-        Cf = pin.computeCoriolisMatrix(self.model, self.data, qp, S.dot(v))
+        Cf = pin.computeCoriolisMatrix(self.model, self.data, qp, S0.dot(v))
         G = pin.computeGeneralizedGravity(self.model, self.data, qp)
         return ReducedDynamics(
-            D=St.dot(M).dot(S),
-            C=St.dot(M.dot(projection.dot_full(phi, float(v[1]))) + Cf.dot(S)),
-            G=St.dot(G),
+            D=self._reduced(M),
+            C=S0T.dot(M.dot(self._S0_dot_per_omega) * float(v[1]) + Cf.dot(S0)),
+            G=S0T.dot(G),
             E=self._E_bar.copy(),
         )
 
