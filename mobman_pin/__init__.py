@@ -36,6 +36,7 @@ from mobman_pin.sim.run import run_scenario
 from mobman_pin.sim.simulator import Simulator
 
 __all__ = [
+    "__version__",
     "MobileManipulator", "RobotDescription", "Wheel", "ReducedDynamics",
     "load_robot", "robots", "RobotRecord",
     "RobotParams", "TABLE2", "TABLE3", "NAMED_PARAMS", "load_params",

@@ -41,8 +41,8 @@ class DivergenceError(MobmanError, RuntimeError):
         time: simulation time [s] at which the divergence was detected.
         axis: name of the first offending axis (e.g. ``"q2"``).
         value: the offending value.
-        result: the run up to the divergence (a :class:`~mobman_pin.results.result.Result`), when the
-            simulator had one.
+        result: the run up to the divergence (a :class:`~mobman_pin.results.result.Result`),
+            when the simulator had one.
     """
 
     def __init__(self, time: float, axis: str, value: float, what: str = "state",

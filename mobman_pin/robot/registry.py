@@ -38,7 +38,6 @@ import dataclasses
 import math
 from collections.abc import Callable
 from pathlib import Path
-from typing import Union
 
 from mobman_pin._reading import load_toml
 from mobman_pin.errors import ParameterError
@@ -111,7 +110,7 @@ ROBOT_NAMES: tuple[str, ...] = tuple(_builders())
 
 
 #: What names a robot wherever one is asked for (``robot=``, ``plant=``, ``--robot``).
-RobotSpec = Union[str, Path, RobotParams, MobileManipulator]
+RobotSpec = str | Path | RobotParams | MobileManipulator
 
 
 def load_robot(spec: RobotSpec) -> MobileManipulator:

@@ -2,10 +2,10 @@
 
 tau_d enters the reduced dynamics as D_bar v-dot + C_bar v + G_bar = E_bar tau - tau_d (eq 18),
 so a *positive* component opposes a positive actuator effort. It has ``size`` = 2 + n components
-in the order of :func:`mobman_pin.scenarios.references.axis_names` (five, ``AXES``, for the paper's robot,
-the default): a force [N] on the linear axis, then torques [N m] on the heading and on joints
-q1..qn (a force [N] on a prismatic joint). Every disturbance returns these values as given by
-the paper; applying the sign of eq 18 is the simulator's job.
+in the order of :func:`mobman_pin.scenarios.references.axis_names` (five, ``AXES``, for the
+paper's robot, the default): a force [N] on the linear axis, then torques [N m] on the heading
+and on joints q1..qn (a force [N] on a prismatic joint). Every disturbance returns these values
+as given by the paper; applying the sign of eq 18 is the simulator's job.
 
 Eqs 36-40 switch on abruptly: each term is zero before its onset and bias + amplitude
 sin(omega t + phase) from the onset on, with the sine of t (not of t - onset), so tau_d jumps at

@@ -21,7 +21,7 @@ import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Union
+from typing import Any
 
 from mobman_pin.errors import ParameterError
 
@@ -31,7 +31,7 @@ __all__ = ["Sensing", "Actuation", "Integration", "MotorLimits", "ENGINES", "BAS
 #: The engine choices (see :mod:`mobman_pin.sim.loop`).
 ENGINES = ("auto", "compiled", "python")
 
-Numbers = Union[float, Sequence[float]]
+Numbers = float | Sequence[float]
 
 #: Where the measured base pose comes from (``Sensing.base``, ``--sensing``).
 BASE_SENSING = ("truth", "odometry")

@@ -21,7 +21,7 @@ import dataclasses
 import importlib
 import math
 from collections.abc import Callable
-from typing import Any, ClassVar, Union
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -172,7 +172,7 @@ class ReducedPlant(Plant):
 
 
 #: Every way to say what is simulated.
-PlantSpec = Union[None, RobotSpec, Mismatch, Plant]
+PlantSpec = None | RobotSpec | Mismatch | Plant
 
 def _contact_plant(**options: Any) -> Plant:
     """The MuJoCo contact plant (:mod:`mobman_pin.sim.contact`, a plant kind built on this

@@ -9,9 +9,9 @@ axis, of the size of eqs 36-40); the network learns online during each run and i
 carry over to the next run. The last weights are written with :meth:`BSplineNetwork.save`.
 
 Any robot of the registry trains the same way, the ranges carried over by the scenario rules
-of :mod:`mobman_pin.scenarios.carry_over`: the episodes start at ``robot.home()``; the base axes move
-as the paper's; arm joint k moves to ``home_k ± u`` :data:`ARM_MOVE` x its span (u uniform in
-[0, 1]), kept inside its position limits by :func:`~mobman_pin.scenarios.carry_over.arm_targets`;
+of :mod:`mobman_pin.scenarios.carry_over`: the episodes start at ``robot.home()``; the base axes
+move as the paper's; arm joint k moves to ``home_k ± u`` :data:`ARM_MOVE` x its span (u uniform
+in [0, 1]), kept inside its position limits by :func:`~mobman_pin.scenarios.carry_over.arm_targets`;
 each axis' disturbance sizes are the paper's axis' times the inertia ratio of
 :func:`~mobman_pin.scenarios.carry_over.disturbance_scales`. The weights have one channel per axis
 (nv): a robot with another number of axes refuses them.

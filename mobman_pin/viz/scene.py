@@ -60,8 +60,8 @@ def robot_for(result: Result) -> MobileManipulator:
     and runs of :func:`~mobman_pin.sim.loop.simulate` carry only labels, read as follows.
 
     ``"table2"``, ``"table3"``: that set. A perturbed label ``"NAME~FRACTION@SEED"`` (written by
-    :func:`~mobman_pin.scenarios.paper.perturb_params`) is drawn again from the same seed, so the drawn
-    links match the recorded end-effector path; where that fails, NAME's nominal set. A robot
+    :func:`~mobman_pin.scenarios.paper.perturb_params`) is drawn again from the same seed, so the
+    drawn links match the recorded end-effector path; where that fails, NAME's nominal set. A robot
     of the registry (:func:`mobman_pin.load_robot`; its label is its model's name, e.g.
     ``tiago``, ``mobman_table2+ur5``) is loaded by name. Last, the scenario's nominal set. The
     first candidate with as many coordinates as the run's q is taken. A label is never read as
