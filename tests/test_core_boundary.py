@@ -143,7 +143,7 @@ def test_gains_of_a_wrong_shape_are_refused_on_both_engines(kind, field, value) 
     assert python.field.startswith(field)
 
 
-# -- item 3: the core called directly ----------------------------------------------------------------
+# -- item 3: the core called directly -------------------------------------------------------
 @pytest.fixture(scope="module")
 def core_robot():
     return compiled.robot_dynamics(ROBOT)
@@ -334,7 +334,7 @@ def test_a_cartesian_chunk_needs_its_path_outputs(panda) -> None:
                                                                "kinematic_loop")})
 
 
-# -- the fuzz ----------------------------------------------------------------------------------------
+# -- the fuzz ----------------------------------------------------------------------------------
 #: Numbers a fuzzed array holds: ordinary ones, and the ones that break code.
 _NUMBERS = st.one_of(st.floats(-10, 10), st.sampled_from([0.0, 1e300, -1e300, 1e-300, np.inf,
                                                           -np.inf, np.nan, 1e154]))

@@ -287,7 +287,8 @@ def test_function_disturbance_custom_name_in_error() -> None:
 
 
 @pytest.mark.parametrize(
-    ("kwargs", "field"), [({"fn": 3.0}, "fn"), ({"fn": ramp, "name": 5}, "name")], ids=["fn-not-callable", "name-not-str"]
+    ("kwargs", "field"), [({"fn": 3.0}, "fn"), ({"fn": ramp, "name": 5}, "name")],
+    ids=["fn-not-callable", "name-not-str"]
 )
 def test_function_disturbance_rejects_bad_arguments(kwargs: dict, field: str) -> None:
     with pytest.raises(ParameterError) as info:

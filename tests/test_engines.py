@@ -56,7 +56,8 @@ def _assert_same(python, compiled) -> None:
             assert abs(value - compiled.running["axes"][axis][key]) <= RTOL * scale, (axis, key)
 
 
-def _both(name: str, controller: str, integration: Integration = Integration(), **options):
+def _both(name: str, controller: str, integration: Integration | None = None, **options):
+    integration = Integration() if integration is None else integration
     return tuple(run_scenario(name, controller=controller, **options,
                               integration=dataclasses.replace(integration, engine=engine))
                  for engine in ("python", "compiled"))

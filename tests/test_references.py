@@ -1,4 +1,5 @@
-"""Tests of mobman_pin.scenarios.references: eq 35 (corrected), eq 34 segments and chains, eqs 45-46."""
+"""Tests of mobman_pin.scenarios.references: eq 35 (corrected), eq 34 segments and chains,
+eqs 45-46."""
 
 from __future__ import annotations
 

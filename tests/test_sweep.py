@@ -495,7 +495,8 @@ def test_a_stranger_cannot_run_code_on_the_local_cluster(tmp_path, monkeypatch):
     assert seen and all(v.startswith("refused") for v in seen.values()), seen
 
 
-_HOLD_LOCK = ("import sys, time; from pathlib import Path; from mobman_pin.sweep.storage import _locked\n"
+_HOLD_LOCK = ("import sys, time; from pathlib import Path\n"
+              "from mobman_pin.sweep.storage import _locked\n"
               "with _locked(Path(sys.argv[1])):\n    print('locked', flush=True)\n"
               "    time.sleep(120)\n")
 

@@ -64,7 +64,8 @@ def test_a_row_equals_the_run_built_by_hand_from_its_draws(robot_sweep):
     result = run_scenario("scenario2", controller="pd", robot=robot,
                           plant=robot_scenarios.scale_masses(robot, factors, "by hand"),
                           seed=row["noise_seed"], duration=SMALL["duration"],
-                          disturbance=draw_disturbance(row["disturbance_seed"], 0.3, nominal=nominal),
+                          disturbance=draw_disturbance(row["disturbance_seed"], 0.3,
+                                                       nominal=nominal),
                           sensing=mm.Sensing(noise_std=SMALL["noise_std"]))
     assert np.abs(result.tau_d[-1]).max() > 0  # the drawn disturbance acted
     for axis in robot.axes:
@@ -112,8 +113,8 @@ def test_a_robot_sweep_resumes_and_replays_exactly(robot_sweep, capsys):
 
 def test_a_prismatic_joint_is_summarised_in_metres_and_a_changed_robot_file_is_refused(
         tmp_path):
-    """TIAGo from its TOML description: its first arm axis is the torso lift [m]. Editing the file changes
-    the model's digest, so the folder's sweep is not the one asked for."""
+    """TIAGo from its TOML description: its first arm axis is the torso lift [m]. Editing the file
+    changes the model's digest, so the folder's sweep is not the one asked for."""
     from test_robots import _TIAGO_TOML, _tiago_toml
 
     path = _tiago_toml(tmp_path, _TIAGO_TOML)

@@ -112,9 +112,9 @@ def _same(a, b) -> bool:
     (AutoresetMode.NEXT_STEP, dict(engine="python"), 30, True),
 ], ids=["tau-next-step", "frame-skip-same-step", "gains-cartesian", "panda", "numpy-plant"])
 def test_the_vector_env_is_n_single_envs(mode, kwargs, steps, diverges, monkeypatch):
-    """Episodes of 20 steps (autoresets), per-environment seeds (noise 1e-3), environment 1 at full torque
-    (diverging, then reset; the gains' PD-like stays stable): every return of the batched env
-    is the sync env's."""
+    """Episodes of 20 steps (autoresets), per-environment seeds (noise 1e-3), environment 1 at
+    full torque (diverging, then reset; the gains' PD-like stays stable): every return of the
+    batched env is the sync env's."""
     n = 3
     calls = []
     advance = compiled.PlantBatch.advance

@@ -355,7 +355,8 @@ def test_load_result_refuses_what_is_not_a_run(tmp_path, make, hint):
     ("unknown-set", "scenario4", "table3"),
 ], ids=["nominal", "perturbed", "scenario-fallback"])
 def test_robot_is_rebuilt_from_the_plant_label(joint_run, label, scenario, expected):
-    robot = viz.robot_for(dataclasses.replace(joint_run, plant_params=label, scenario=scenario, robot=None))
+    robot = viz.robot_for(dataclasses.replace(joint_run, plant_params=label, scenario=scenario,
+                                              robot=None))
     if isinstance(expected, str):
         assert robot.params.name == expected
     else:
@@ -372,7 +373,8 @@ def test_a_robot_label_is_never_read_as_a_file(joint_run, tmp_path, monkeypatch)
 
 def test_unknown_robot_label_is_a_clear_error(joint_run):
     with pytest.raises(ParameterError, match="robot=") as error:
-        viz.robot_for(dataclasses.replace(joint_run, plant_params="nope", scenario="custom", robot=None))
+        viz.robot_for(dataclasses.replace(joint_run, plant_params="nope", scenario="custom",
+                                          robot=None))
     assert error.value.field == "plant_params"
 
 
