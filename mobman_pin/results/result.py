@@ -99,12 +99,15 @@ class RunningMetrics:
         """Add consecutive ticks: e, tau, v (m, nv); q (m, nq); ee (m, 3) the end-effector
         error or None (q and v are needed only with limits)."""
         self.n += len(e)
-        abs_e = np.abs(e)
+        # one contiguous row per axis: numpy reduces (m, nv) along axis 0 ~3x slower than
+        # (nv, m) along axis 1 (a chunk of 1 905 ticks: 915 -> 294 µs with the limits)
+        abs_e = np.abs(np.ascontiguousarray(e.T))
+        tau_t = np.ascontiguousarray(tau.T)
         with np.errstate(over="ignore"):  # a diverging run's last tau may square to inf
-            self.sum_tau2 += (tau * tau).sum(axis=0)
-        self.sum_e2 += (abs_e * abs_e).sum(axis=0)
-        np.maximum(self.max_e, abs_e.max(axis=0), out=self.max_e)
-        self.last_e = abs_e[-1]
+            self.sum_tau2 += np.einsum("ij,ij->i", tau_t, tau_t)
+        self.sum_e2 += np.einsum("ij,ij->i", abs_e, abs_e)
+        np.maximum(self.max_e, abs_e.max(axis=1), out=self.max_e)
+        self.last_e = abs_e[:, -1].copy()
         if ee is not None:
             norm2 = (ee * ee).sum(axis=1)
             self.sum_ee2 += float(norm2.sum())
@@ -112,14 +115,14 @@ class RunningMetrics:
             self.last_ee = math.sqrt(float(norm2[-1]))
         if self.limits is not None and q is not None and v is not None:
             lim = self.limits
-            arm = q[:, 3:]
-            excess = {"position": np.maximum(lim.position[:, 0] - arm, arm - lim.position[:, 1]),
-                      "velocity": np.abs(v[:, 2:]) - lim.velocity,
-                      "effort": np.abs(tau[:, 2:]) - lim.effort}
+            arm = np.ascontiguousarray(q[:, 3:].T)  # (n, m), as above
+            excess = {"position": np.maximum(lim.position[:, :1] - arm, arm - lim.position[:, 1:]),
+                      "velocity": np.abs(np.ascontiguousarray(v[:, 2:].T)) - lim.velocity[:, None],
+                      "effort": np.abs(tau_t[2:]) - lim.effort[:, None]}
             for kind, beyond in excess.items():
                 count, worst = self.violations[kind]
-                count += (beyond > 0).sum(axis=0)
-                np.maximum(worst, beyond.max(axis=0), out=worst)
+                count += np.count_nonzero(beyond > 0, axis=1)
+                np.maximum(worst, beyond.max(axis=1), out=worst)
 
     def as_dict(self) -> dict[str, Any]:
         n = max(self.n, 1)

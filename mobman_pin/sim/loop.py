@@ -550,7 +550,7 @@ def _take(chunk: _Chunk, sample: Sample, done: int, k0: int, dt: float, stride: 
     e = chunk.p[:done] - chunk.p_ref[:done]
     metrics.add_batch(e, chunk.tau[:done], None if chunk.ee_error is None
                       else chunk.ee_error[:done], chunk.q[:done], chunk.v[:done])
-    rows = np.flatnonzero((np.arange(k0, k0 + done) % stride) == 0)
+    rows = np.arange((-k0) % stride, done, stride)  # the rows whose tick k0 + i is recorded
     diagnostics = {name: chunk.diagnostics[rows, j]
                    for j, name in enumerate(controller.diagnostics)}
     recorder.add_rows(t=(k0 + rows) * dt, q=chunk.q[rows], v=chunk.v[rows], p=chunk.p[rows],
