@@ -25,6 +25,41 @@ def test_violation_counts_and_worst_excess() -> None:
     assert out["effort"] == {"ticks": 0, "worst": 0.0}  # no effort limit
 
 
+def test_chunks_accumulate_what_the_whole_series_gives() -> None:
+    """RunningMetrics over uneven chunks (one of a single tick) against numpy on the whole
+    series: RMS, max, final of e, tau's RMS, the end-effector error, and per joint the ticks
+    beyond each limit and the worst excess."""
+    rng = np.random.default_rng(7)
+    m, nv = 1000, 5
+    e, tau, ee = rng.normal(size=(m, nv)), 40 * rng.normal(size=(m, nv)), rng.normal(size=(m, 3))
+    q, v = 2 * rng.normal(size=(m, nv + 1)), 3 * rng.normal(size=(m, nv))
+    limits = JointLimits(("a", "b", "c"), np.array([[-1.0, 1.0], [-2.0, 0.5], [-np.inf, np.inf]]),
+                         np.array([2.0, np.inf, 4.0]), np.array([30.0, 60.0, np.inf]))
+    metrics = RunningMetrics(cartesian=True, size=nv, limits=limits)
+    for start, stop in ((0, 1), (1, 377), (377, 998), (998, 1000)):
+        sl = slice(start, stop)
+        metrics.add_batch(e[sl], tau[sl], ee[sl], q[sl], v[sl])
+    out = metrics.as_dict()
+    for i, axis in enumerate(metrics.axes):
+        got = out["axes"][axis]
+        np.testing.assert_allclose(got["rms"], np.sqrt(np.mean(e[:, i] ** 2)), rtol=1e-14)
+        np.testing.assert_allclose(got["effort_rms"], np.sqrt(np.mean(tau[:, i] ** 2)),
+                                   rtol=1e-14)
+        assert got["max"] == np.abs(e[:, i]).max() and got["final"] == abs(e[-1, i])
+    norm = np.linalg.norm(ee, axis=1)
+    np.testing.assert_allclose(out["ee"]["rms"], np.sqrt(np.mean(norm ** 2)), rtol=1e-14)
+    np.testing.assert_allclose([out["ee"]["max"], out["ee"]["final"]], [norm.max(), norm[-1]],
+                               rtol=1e-15)
+    excess = {"position": np.maximum(limits.position[:, 0] - q[:, 3:], q[:, 3:]
+                                     - limits.position[:, 1]),
+              "velocity": np.abs(v[:, 2:]) - limits.velocity,
+              "effort": np.abs(tau[:, 2:]) - limits.effort}
+    for j, joint in enumerate(limits.names):
+        for kind, beyond in excess.items():
+            assert out["limits"][joint][kind] == {"ticks": int((beyond[:, j] > 0).sum()),
+                                                  "worst": float(max(beyond[:, j].max(), 0.0))}
+
+
 @pytest.mark.parametrize("engine", ["python", "compiled"])
 def test_saturate_urdf_keeps_efforts_within_the_limits(engine: str) -> None:
     free = run_scenario("scenario2", controller="pd", robot="tiago", duration=0.5,
