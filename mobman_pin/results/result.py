@@ -100,7 +100,7 @@ class RunningMetrics:
         error or None (q and v are needed only with limits)."""
         self.n += len(e)
         # one contiguous row per axis: numpy reduces (m, nv) along axis 0 ~3x slower than
-        # (nv, m) along axis 1 (a chunk of 1 905 ticks: 915 -> 294 µs with the limits)
+        # (nv, m) along axis 1 (a chunk of 1 905 ticks: 873 -> 307 µs with the limits)
         abs_e = np.abs(np.ascontiguousarray(e.T))
         tau_t = np.ascontiguousarray(tau.T)
         with np.errstate(over="ignore"):  # a diverging run's last tau may square to inf
@@ -115,7 +115,7 @@ class RunningMetrics:
             self.last_ee = math.sqrt(float(norm2[-1]))
         if self.limits is not None and q is not None and v is not None:
             lim = self.limits
-            arm = np.ascontiguousarray(q[:, 3:].T)  # (n, m), as above
+            arm = np.ascontiguousarray(q[:, 3:].T)  # (arm joints, m): one row each, as above
             excess = {"position": np.maximum(lim.position[:, :1] - arm, arm - lim.position[:, 1:]),
                       "velocity": np.abs(np.ascontiguousarray(v[:, 2:].T)) - lim.velocity[:, None],
                       "effort": np.abs(tau_t[2:]) - lim.effort[:, None]}
