@@ -419,6 +419,8 @@ _PLUGINS: dict[str, tuple[str, str, str, str]] = {
               "noise; resumable", "configure_parser", "command"),
     "replay": ("mobman_pin.sweep.cli", "replay one run of a sweep exactly from its seed",
                "configure_replay_parser", "replay_command"),
+    "export": ("mobman_pin.logs.cli", "write a saved run as a ROS 2 bag (MCAP, sqlite3)",
+               "configure_parser", "command"),
     "bench": ("mobman_pin.bench.cli", "the benchmark: a frozen task suite, scores and a "
               "leaderboard ranking your controllers beside the built-ins", "configure_parser",
               "command"),

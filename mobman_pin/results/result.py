@@ -399,10 +399,11 @@ class Result:
             plant_series=_load_series(folder, metrics, metrics["duration_s"] + metrics["dt_s"]),
         )
 
-    def save(self, out_dir: str | Path, *, plots: bool = True, overwrite: bool = False
-             ) -> list[Path]:
+    def save(self, out_dir: str | Path, *, plots: bool = True, overwrite: bool = False,
+             mcap: bool = False) -> list[Path]:
         """Write timeseries.csv, metrics.json, contact.csv (the :attr:`plant_series`, when
-        there is one) and (if ``plots``) the figures as one folder,
+        there is one), (if ``plots``) the figures and (if ``mcap``) ``run.mcap``, the run as a
+        ROS 2 bag (:func:`~mobman_pin.logs.writer.write_bag`, docs/logs.md) as one folder,
         built beside ``out_dir`` and swapped in whole (:func:`~mobman_pin._io.atomic_folder`):
         no file of an earlier run survives, and a kill leaves the old folder or the new one.
         ``out_dir`` must be new, empty or written by mobman, unless ``overwrite``."""
@@ -413,11 +414,26 @@ class Result:
                                          json.dumps(self.metrics(), indent=2) + "\n")]
             if self.plant_series is not None:
                 written.append(self.plant_series.save(staging / _SERIES_FILE))
+            if mcap:
+                from mobman_pin.logs.writer import write_bag
+
+                written.append(write_bag(self, staging / BAG_FILE))
             if plots:
                 from mobman_pin.results.figures import save_figures
 
                 written += save_figures(self, staging)
         return [out / path.relative_to(staging) for path in written]
+
+    @classmethod
+    def from_bag(cls, path: str | Path, *, robot: Any = None, topics: Any = None) -> Result:
+        """Read a run from a ROS 2 bag: an MCAP file or a rosbag2 folder (sqlite3 or MCAP)
+        with the topics of :class:`~mobman_pin.logs.topics.Topics` (``topics``: other names,
+        for a real robot's bag); ``robot``: the robot that moved (None: the one the bag's run
+        names). :func:`~mobman_pin.logs.reader.read_bag` says what is made of a bag that
+        lacks the run's own topics."""
+        from mobman_pin.logs.reader import read_bag
+
+        return read_bag(path, robot=robot, topics=topics)
 
     def _save_csv(self, path: Path) -> Path:
         cols = self.columns()
@@ -428,6 +444,8 @@ class Result:
         return path
 
 
+#: The run's ROS 2 bag in a folder written with ``save(..., mcap=True)``.
+BAG_FILE = "run.mcap"
 _PATH_NAMES = [f"{kind}_{c}" for kind in ("h", "h_ref") for c in "xyz"]
 #: The contact plant's base pose columns (Result.base_pose).
 _POSE_NAMES = ("base_x", "base_y", "base_z", "base_qw", "base_qx", "base_qy", "base_qz")
