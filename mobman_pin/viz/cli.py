@@ -35,7 +35,8 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
         "simulate a scenario and show it live (--live). The web server listens on 127.0.0.1 "
         "only unless --host is given; it stops when this command ends (Ctrl-C).")
     parser.add_argument("result_dir", nargs="?", metavar="RESULT_DIR", default=None,
-                        help="folder with timeseries.csv and metrics.json; with --live, where "
+                        help="folder with timeseries.csv and metrics.json, or a ROS 2 bag (an "
+                             ".mcap file, a rosbag2 folder: docs/logs.md); with --live, where "
                              "the run is saved (optional)")
     parser.add_argument("--html", metavar="FILE", default=None,
                         help="write a self-contained HTML file of the animation (opens in any "
@@ -68,8 +69,14 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
 
 
 def _load(folder: str) -> Result:
+    """A run folder, or a ROS 2 bag (an .mcap file, a folder with metadata.yaml)."""
+    from pathlib import Path
+
     from mobman_pin.results.result import Result
 
+    path = Path(folder)
+    if path.is_file() or (path / "metadata.yaml").is_file():
+        return Result.from_bag(path)
     return Result.load(folder)
 
 
