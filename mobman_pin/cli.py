@@ -421,6 +421,11 @@ _PLUGINS: dict[str, tuple[str, str, str, str]] = {
                "configure_replay_parser", "replay_command"),
     "export": ("mobman_pin.logs.cli", "write a saved run as a ROS 2 bag (MCAP, sqlite3)",
                "configure_parser", "command"),
+    "identify": ("mobman_pin.identify.cli", "identify a robot's inertial parameters and base "
+                 "friction from a log into a robot file", "configure_identify_parser",
+                 "identify_command"),
+    "excite": ("mobman_pin.identify.cli", "run an exciting trajectory for mobman identify",
+               "configure_excite_parser", "excite_command"),
     "bench": ("mobman_pin.bench.cli", "the benchmark: a frozen task suite, scores and a "
               "leaderboard ranking your controllers beside the built-ins", "configure_parser",
               "command"),

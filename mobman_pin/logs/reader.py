@@ -83,7 +83,7 @@ def read_bag(path: str | Path, *, robot: RobotSpec | None = None,
     ParameterError naming them."""
     topics = topics or Topics()
     names = {field: getattr(topics, field) for field in topics.__dataclass_fields__}
-    wanted = [t for f, t in names.items() if f != "diagnostics"]
+    wanted = [t for f, t in names.items() if f not in ("diagnostics", "tf", "robot_description")]
     messages, available = bag_messages(path, wanted)
     diagnostics_topics = [t for t in available if t.startswith(topics.diagnostics + "/")]
     if diagnostics_topics:

@@ -185,6 +185,8 @@ _TOML_KEYS = {
     "chassis_frame": ("text", "a frame name"),
     "locked": ("values", "a table joint = value [rad or m]"),
     "home": ("values", "a table joint = value [rad or m]"),
+    # mobman identify: the base's identified friction, the slip layer's starting estimate
+    "friction": ("number", "a finite friction coefficient [-]"),
 }
 
 
