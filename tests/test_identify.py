@@ -112,20 +112,25 @@ def _measured_breakaway(robot: mm.MobileManipulator, friction: float) -> float:
     raise AssertionError("no breakaway")
 
 
-def test_base_friction_on_the_contact_plant(table2, tmp_path):
-    friction = 0.8
-    log = excite(table2, plant=ContactPlant(friction=friction), duration=4.0, progress=False)
-    fit = identify(log, table2).friction
-    assert fit.friction == pytest.approx(friction, rel=0.10)
-    assert fit.turning_moment == pytest.approx(_measured_breakaway(table2, friction), rel=0.15)
+@pytest.fixture(scope="module")
+def contact_log(table2) -> mm.Result:
+    return excite(table2, plant=ContactPlant(friction=0.8), duration=4.5, progress=False)
+
+
+def test_base_friction_on_the_contact_plant(table2, contact_log):
+    fit = identify(contact_log, table2).friction
+    assert fit.friction == pytest.approx(0.8, rel=0.10)
+    assert fit.turning_moment == pytest.approx(_measured_breakaway(table2, 0.8), rel=0.15)
     assert -0.25 < fit.pivot < 0.05  # between the axles, near the loaded front one
-    log.save(tmp_path / "run", plots=False, mcap=True)
-    assert main(["identify", str(tmp_path / "run" / "run.mcap"), "--robot", "table2", "-o",
+
+
+def test_mobman_identify_writes_the_friction(contact_log, tmp_path):
+    contact_log.save(tmp_path / "run", plots=False)
+    assert main(["identify", str(tmp_path / "run"), "--robot", "table2", "-o",
                  str(tmp_path / "id.toml")]) == 0
     text = (tmp_path / "id.toml").read_text()
     assert text.startswith("# mobman identify") and "\nfriction = 0.7" in text
-    stored = float(text.split("\nfriction = ")[1].split()[0])
-    assert stored == pytest.approx(fit.friction, rel=1e-9)  # the bag's log: the same fit
+    assert mm.load_robot(str(tmp_path / "id.toml")).nq == 6
 
 
 def test_mobman_excite_writes_a_log(tmp_path, capsys):

@@ -11,7 +11,7 @@ import pytest
 
 import mobman_pin as mm
 from mobman_pin.cli import main
-from mobman_pin.logs import EPOCH_NS, Topics, read_bag, write_bag
+from mobman_pin.logs import EPOCH_NS, Topics, write_bag
 from mobman_pin.logs.writer import UNREPEATABLE
 from mobman_pin.sim.contact import ContactPlant
 
@@ -146,7 +146,7 @@ def test_a_robot_bag_of_standard_topics_only(reduced_run, tmp_path):
     path = write_bag(reduced_run, tmp_path / "run.mcap")
     none = Topics(**{f: f"/absent/{f}" for f in ("reference", "position", "tracking_error",
                                                  "effort", "disturbance", "run", "diagnostics")})
-    back = read_bag(path, robot="table2", topics=none)
+    back = mm.Result.from_bag(path, robot="table2", topics=none)
     for name in ("q", "v", "tau"):
         np.testing.assert_allclose(getattr(back, name), getattr(reduced_run, name), rtol=0,
                                    atol=1e-9, err_msg=name)

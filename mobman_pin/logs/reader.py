@@ -1,4 +1,5 @@
-"""Reading a ROS 2 bag into a :class:`~mobman_pin.results.result.Result`.
+"""Reading a ROS 2 bag into the fields of a :class:`~mobman_pin.results.result.Result`
+(:meth:`Result.from_bag <mobman_pin.results.result.Result.from_bag>` builds it).
 
 A bag written by :func:`~mobman_pin.logs.writer.write_bag` reads back as the run it was
 written from (its metrics from ``/mobman/run``); any other bag needs ``/joint_states`` and
@@ -25,10 +26,10 @@ from mobman_pin.logs.frames import BagRobot
 from mobman_pin.logs.topics import EPOCH_NS, Topics
 from mobman_pin.logs.writer import require_rosbags, typestore
 from mobman_pin.results.plant_series import PlantSeries
-from mobman_pin.results.result import _META_KEYS, JointLimits, Result, RunningMetrics
+from mobman_pin.robot.model import MobileManipulator
 from mobman_pin.robot.registry import RobotSpec, load_robot
 
-__all__ = ["read_bag", "bag_messages"]
+__all__ = ["bag_fields", "bag_messages"]
 
 _ALLOWED = "an MCAP file or a rosbag2 folder (metadata.yaml)"
 
@@ -75,12 +76,14 @@ def _messages(reader: Any, connections: list[Any]) -> Iterator[tuple[Any, int, b
     return reader.messages(connections)
 
 
-def read_bag(path: str | Path, *, robot: RobotSpec | None = None,
-             topics: Topics | None = None) -> Result:
-    """The run in the bag at ``path`` (see the module docstring). ``robot``: the robot that
-    moved (a name or file of :func:`~mobman_pin.robot.registry.load_robot`, or a model);
-    None: the one the bag's run names. A bag without the needed topics is one
-    ParameterError naming them."""
+def bag_fields(path: str | Path, *, robot: RobotSpec | None = None,
+               topics: Topics | None = None
+               ) -> tuple[dict[str, Any], dict[str, Any] | None, MobileManipulator]:
+    """The run in the bag at ``path`` (see the module docstring): (a Result's fields but
+    ``running``, the run's metrics.json as the bag holds it or None, the robot).
+    ``robot``: the robot that moved (a name or file of :func:`~mobman_pin.robot.registry.
+    load_robot`, or a model); None: the one the bag's run names. A bag without the needed
+    topics is one ParameterError naming them."""
     topics = topics or Topics()
     names = {field: getattr(topics, field) for field in topics.__dataclass_fields__}
     wanted = [t for f, t in names.items() if f not in ("diagnostics", "tf", "robot_description")]
@@ -101,7 +104,7 @@ def read_bag(path: str | Path, *, robot: RobotSpec | None = None,
     model = load_robot(robot if robot is not None else run["robot"])
     frames = BagRobot.of(model)
     start = EPOCH_NS if run is not None else messages[topics.joint_states][0][0]
-    return _result(messages, topics, frames, model, run, start, str(path))
+    return _fields(messages, topics, frames, model, run, start, str(path)), run, model
 
 
 def _run_of(messages: list[tuple[int, Any]]) -> dict[str, Any] | None:
@@ -147,9 +150,10 @@ def _arrays(messages: list[tuple[int, Any]], grid: np.ndarray, read: Any) -> np.
     return np.column_stack([np.interp(grid, stamps, rows[:, c]) for c in range(rows.shape[1])])
 
 
-def _result(messages: dict[str, list[tuple[int, Any]]], topics: Topics, frames: BagRobot,
-            model: Any, run: dict[str, Any] | None, start: int, bag: str) -> Result:
-    """The Result of the decoded messages."""
+def _fields(messages: dict[str, list[tuple[int, Any]]], topics: Topics, frames: BagRobot,
+            model: MobileManipulator, run: dict[str, Any] | None, start: int, bag: str
+            ) -> dict[str, Any]:
+    """A Result's fields (but ``running``) of the decoded messages."""
     grid, joints = _joints(messages[topics.joint_states], (*frames.arm, *frames.wheels), bag)
     t = (grid - start) * 1e-9
     arm = np.array([joints[j] for j in frames.arm])          # (n, 3, N)
@@ -190,15 +194,13 @@ def _result(messages: dict[str, list[tuple[int, Any]]], topics: Topics, frames: 
     arrays = dict(t=t, q=q, v=v, p=p, p_ref=p_ref, e=e, tau=tau,
                   tau_d=np.zeros_like(tau) if tau_d is None else tau_d,
                   diagnostics=diagnostics, h=h, h_ref=h_ref if h is not None else None)
-    running = ({k: val for k, val in run.items() if k not in _META_KEYS and k != "rms_since_s"}
-               if run else _running(model, arrays))
     meta = run or {}
-    return Result(
+    return dict(
         scenario=str(meta.get("scenario", "bag")), controller=str(meta.get("controller", "bag")),
         params=str(meta.get("robot") or model.model.name), plant_params=str(
             meta.get("robot") or model.model.name), dt=dt,
         duration=float(meta.get("duration_s", t[-1] - t[0] if len(t) else 0.0)),
-        wall_time_s=float(meta.get("wall_time_s", 0.0)), **arrays, running=running,
+        wall_time_s=float(meta.get("wall_time_s", 0.0)), **arrays,
         since=meta.get("rms_since_s"), engine=str(meta.get("engine", "bag")),
         units=tuple(meta["units"]) if meta.get("units") else model.axis_units,
         robot=meta.get("robot"), robot_digest=meta.get("robot_digest"), plant=meta.get("plant"),
@@ -220,14 +222,3 @@ def _series(messages: list[tuple[int, Any]], start: int, run: dict[str, Any] | N
     measured = ((run or {}).get("plant") or {}).get("measured") or {}
     period = measured.get("period_s") or (float(np.median(np.diff(t))) if len(t) > 1 else 1.0)
     return PlantSeries(t=t, columns=dict(zip(names, data.T)), period=period)
-
-
-def _running(model: Any, a: dict[str, Any]) -> dict[str, Any]:
-    """The metrics of the samples themselves (a bag that recorded no run's metrics)."""
-    limits = JointLimits(names=model.arm_joints, position=model.position_limits,
-                         velocity=model.velocity_limits, effort=model.effort_limits)
-    metrics = RunningMetrics(cartesian=a["h"] is not None, size=model.nv, limits=limits,
-                             axes=model.axes)
-    ee = None if a["h"] is None or a["h_ref"] is None else a["h"] - a["h_ref"]
-    metrics.add_batch(a["e"], a["tau"], ee, a["q"], a["v"])
-    return metrics.as_dict()

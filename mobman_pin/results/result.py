@@ -429,11 +429,24 @@ class Result:
         """Read a run from a ROS 2 bag: an MCAP file or a rosbag2 folder (sqlite3 or MCAP)
         with the topics of :class:`~mobman_pin.logs.topics.Topics` (``topics``: other names,
         for a real robot's bag); ``robot``: the robot that moved (None: the one the bag's run
-        names). :func:`~mobman_pin.logs.reader.read_bag` says what is made of a bag that
-        lacks the run's own topics."""
-        from mobman_pin.logs.reader import read_bag
+        names). :mod:`mobman_pin.logs.reader` says what is made of a bag that lacks the run's
+        own topics; the metrics are the run's (``/mobman/run``), else those of the samples."""
+        from mobman_pin.logs.reader import bag_fields
 
-        return read_bag(path, robot=robot, topics=topics)
+        fields, run, model = bag_fields(path, robot=robot, topics=topics)
+        if run is not None:  # the run's own metrics, every tick
+            running = {k: v for k, v in run.items() if k not in _META_KEYS
+                       and k != "rms_since_s"}
+        else:  # those of the samples
+            metrics = RunningMetrics(
+                cartesian=fields["h"] is not None, size=model.nv, axes=model.axes,
+                limits=JointLimits(names=model.arm_joints, position=model.position_limits,
+                                   velocity=model.velocity_limits, effort=model.effort_limits))
+            h, h_ref = fields["h"], fields["h_ref"]
+            metrics.add_batch(fields["e"], fields["tau"], None if h is None or h_ref is None
+                              else h - h_ref, fields["q"], fields["v"])
+            running = metrics.as_dict()
+        return cls(**fields, running=running)
 
     def _save_csv(self, path: Path) -> Path:
         cols = self.columns()
