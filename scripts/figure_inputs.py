@@ -30,14 +30,15 @@ INPUTS: dict[str, tuple[str, ...]] = {
 #: What draws or computes nothing of a README figure: the exports, file writing, error
 #: messages, input checks, saved runs (results/result.py: saving, loading, tables), the command
 #: line, the viewer, sweeps, self-checks, gain files, offline training (its output, the
-#: weights, counts), the contact plant (the figure is of the reduced one) and the package's
+#: weights, counts), the contact plant (the figure is of the reduced one), ROS 2 bags and
+#: identification (logs/, identify/: they read and fit runs, never draw one) and the package's
 #: own figures (the README's are drawn by their scripts, with figures.CONTROLLER_COLORS only).
 #: Often edited, they would make a fresh figure look stale. Files, or folders ending in "/".
 EXCLUDED = frozenset(f"mobman_pin/{name}" for name in (
     "__init__.py", "_io.py", "_version.py", "errors.py", "cli.py", "robot/urdf_check.py",
     "robot/checks.py", "results/result.py", "results/figures.py", "sim/gains_file.py",
     "sim/training.py", "sim/contact.py", "sim/contact_loop.py", "sim/simulator.py",
-    "viz/", "sweep/", "bench/", "envs/"))
+    "viz/", "sweep/", "bench/", "envs/", "logs/", "identify/"))
 
 
 def _excluded(relative: str) -> bool:
