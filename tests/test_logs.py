@@ -94,7 +94,7 @@ def test_two_readers_agree_on_every_message(contact_run, tmp_path):
     reference: dict[str, list] = {}
     for message in mcap_ros2_reader.read_ros2_messages(str(path)):
         reference.setdefault(message.channel.topic, []).append(message)
-    ours, types = bag_messages(path, list(reference))
+    ours, types = bag_messages(path, dict.fromkeys(reference))
     standard = set(TYPES.values())
     assert set(types.values()) <= standard and set(types) == set(reference)
     for topic, messages in reference.items():
@@ -171,6 +171,13 @@ def test_a_bag_without_the_needed_topics_names_them(reduced_run, tmp_path):
     (tmp_path / "junk.mcap").write_bytes(b"not a bag")
     with pytest.raises(mm.ParameterError, match="bag"):
         mm.Result.from_bag(tmp_path / "junk.mcap")
+    cut = tmp_path / "cut.mcap"  # a recording cut short: its summary and footer lost
+    cut.write_bytes(path.read_bytes()[:len(path.read_bytes()) // 2])
+    with pytest.raises(mm.ParameterError, match="cut.mcap"):
+        mm.Result.from_bag(cut)
+    with pytest.raises(mm.ParameterError, match="/joint_states = 'sensor_msgs/msg/JointState'"
+                       " is not allowed: expected a nav_msgs/msg/Odometry topic"):
+        mm.Result.from_bag(path, topics=Topics(odom="/joint_states"))  # another type
 
 
 def test_save_mcap_and_mobman_export(reduced_run, tmp_path, capsys):

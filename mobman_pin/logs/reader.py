@@ -21,9 +21,10 @@ from typing import Any
 
 import numpy as np
 
+from mobman_pin._reading import is_regular_file
 from mobman_pin.errors import ParameterError
 from mobman_pin.logs.frames import BagRobot
-from mobman_pin.logs.topics import EPOCH_NS, Topics
+from mobman_pin.logs.topics import EPOCH_NS, TYPES, Topics
 from mobman_pin.logs.writer import require_rosbags, typestore
 from mobman_pin.results.plant_series import PlantSeries
 from mobman_pin.robot.model import MobileManipulator
@@ -34,10 +35,11 @@ __all__ = ["bag_fields", "bag_messages"]
 _ALLOWED = "an MCAP file or a rosbag2 folder (metadata.yaml)"
 
 
-def bag_messages(path: str | Path, topics: list[str]) -> tuple[dict[str, list[tuple[int, Any]]],
-                                                                dict[str, str]]:
-    """The decoded messages of ``topics`` in a bag: topic -> [(time stamp [ns], message)] in
-    time order, and every topic of the bag with its type."""
+def bag_messages(path: str | Path, topics: dict[str, str | None]
+                 ) -> tuple[dict[str, list[tuple[int, Any]]], dict[str, str]]:
+    """The decoded messages of ``topics`` (topic -> its expected type, None: any) in a bag:
+    topic -> [(time stamp [ns], message)] in time order, and every topic of the bag with its
+    type. A topic of another type, or a bag that cannot be read, is one ParameterError."""
     require_rosbags()
     from rosbags.rosbag2 import Reader
     from rosbags.rosbag2.storage_mcap import McapReader
@@ -48,7 +50,7 @@ def bag_messages(path: str | Path, topics: list[str]) -> tuple[dict[str, list[tu
             raise ParameterError("bag", str(bag), _ALLOWED, hint="the folder has no "
                                  "metadata.yaml")
         reader: Any = Reader(bag)
-    elif bag.is_file():
+    elif is_regular_file(bag):
         reader = McapReader(bag)
     else:
         raise ParameterError("bag", str(bag), _ALLOWED, hint="no such file or folder")
@@ -60,9 +62,20 @@ def bag_messages(path: str | Path, topics: list[str]) -> tuple[dict[str, list[tu
         raise ParameterError("bag", str(bag), _ALLOWED, hint=str(exc)[:200]) from None
     try:
         available = {c.topic: c.msgtype for c in reader.connections}
+        for topic, kind in available.items():
+            if topic in topics and topics[topic] not in (None, kind):
+                raise ParameterError(topic, kind, f"a {topics[topic]} topic",
+                                     hint=f"in the bag {bag}")
         wanted = [c for c in reader.connections if c.topic in out]
-        for connection, ns, raw in _messages(reader, wanted):
-            out[connection.topic].append((ns, store.deserialize_cdr(raw, connection.msgtype)))
+        topic = ""
+        try:
+            for connection, ns, raw in _messages(reader, wanted):
+                topic = connection.topic
+                out[topic].append((ns, store.deserialize_cdr(raw, connection.msgtype)))
+        except Exception as exc:  # a truncated or corrupt record
+            where = f" ({topic})" if topic else ""
+            raise ParameterError("bag", str(bag), _ALLOWED,
+                                 hint=f"unreadable{where}: {str(exc)[:200]}") from None
     finally:
         reader.close()
     for messages in out.values():
@@ -86,9 +99,11 @@ def bag_fields(path: str | Path, *, robot: RobotSpec | None = None,
     topics is one ParameterError naming them."""
     topics = topics or Topics()
     names = {field: getattr(topics, field) for field in topics.__dataclass_fields__}
-    wanted = [t for f, t in names.items() if f not in ("diagnostics", "tf", "robot_description")]
+    wanted = {t: TYPES[f] for f, t in names.items()
+              if f not in ("diagnostics", "tf", "robot_description")}
     messages, available = bag_messages(path, wanted)
-    diagnostics_topics = [t for t in available if t.startswith(topics.diagnostics + "/")]
+    diagnostics_topics = {t: TYPES["diagnostics"] for t in available
+                          if t.startswith(topics.diagnostics + "/")}
     if diagnostics_topics:
         messages.update(bag_messages(path, diagnostics_topics)[0])
     lacking = [topics.joint_states, topics.odom]
