@@ -134,10 +134,11 @@ def test_mobman_identify_writes_the_friction(contact_log, tmp_path):
 
 
 def test_mobman_excite_writes_a_log(tmp_path, capsys):
-    assert main(["excite", "--robot", "table2", "--duration", "0.5", "--out",
-                 str(tmp_path / "run")]) == 0
+    assert main(["excite", "--robot", "table2", "--duration", "0.5", "--mismatch", "0.2",
+                 "--seed", "7", "--out", str(tmp_path / "run")]) == 0
     log = mm.Result.load(tmp_path / "run")
     assert log.scenario == "excite" and np.ptp(log.q[:, 3]) > 0
+    assert np.allclose(np.diff(log.t), log.dt)  # every tick: v̇ exact over each
     assert main(["excite", "--robot", "table2", "--friction", "0.5", "--out",
                  str(tmp_path / "r2")]) == 2
     assert "friction" in capsys.readouterr().err

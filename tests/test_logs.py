@@ -190,7 +190,9 @@ def test_save_mcap_and_mobman_export(reduced_run, tmp_path, capsys):
     loaded = mm.Result.load(tmp_path / "run")  # the CSV's 9 digits
     _same_run(mm.Result.from_bag(tmp_path / "e.mcap"), loaded)
     assert main(["export", str(tmp_path / "run"), "--mcap", str(tmp_path / "e.mcap")]) == 2
-    assert "e.mcap" in capsys.readouterr().err
+    assert "e.mcap" in capsys.readouterr().err  # exists: refused without --overwrite
+    assert main(["export", str(tmp_path / "run")]) == 2
+    assert "--mcap FILE or --sqlite3 FOLDER" in capsys.readouterr().err
 
 
 def test_viz_replays_a_bag(reduced_run, tmp_path):

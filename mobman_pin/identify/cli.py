@@ -53,8 +53,8 @@ def configure_excite_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--friction", type=float, default=None, metavar="MU",
                         help="with --plant contact: the wheel-ground friction (default 0.8)")
     parser.add_argument("--mismatch", type=float, default=0.0, metavar="F",
-                        help="draw the plant's masses and inertias within ±F (the paper's "
-                             "robot: lengths too, see mobman run)")
+                        help="draw every body's mass and inertia of the plant within ±F "
+                             "(lengths kept: identification takes the kinematics as known)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the mismatch draw")
     parser.add_argument("--duration", type=float, default=20.0, help="simulated time [s]")
     parser.add_argument("--out", required=True, metavar="RUN", help="the run folder to write")
@@ -64,18 +64,24 @@ def configure_excite_parser(parser: argparse.ArgumentParser) -> None:
 def excite_command(args: argparse.Namespace) -> int:
     from mobman_pin.identify.excitation import excite
     from mobman_pin.robot.registry import load_robot
+    from mobman_pin.scenarios.carry_over import perturb_robot
     from mobman_pin.sim.contact import ContactPlant
     from mobman_pin.sim.plant import Mismatch, ReducedPlant
 
-    mismatch = Mismatch(args.mismatch, args.seed) if args.mismatch else None
-    if args.plant == "contact":
-        plant = ContactPlant(mismatch=mismatch, **(
+    robot = load_robot(args.robot)
+    contact = args.plant == "contact"
+    simulated = load_robot(args.plant) if args.plant is not None and not contact else robot
+    if args.mismatch:
+        Mismatch(args.mismatch, args.seed)  # the same checks as mobman run's
+        simulated = perturb_robot(simulated, args.mismatch, args.seed)
+    if contact:
+        plant = ContactPlant(robot=simulated, **(
             {} if args.friction is None else {"friction": args.friction}))
     elif args.friction is not None:
         raise ParameterError("friction", args.friction, "only with --plant contact")
     else:
-        plant = ReducedPlant(robot=args.plant, mismatch=mismatch)
-    result = excite(load_robot(args.robot), plant=plant, duration=args.duration)
+        plant = ReducedPlant(robot=simulated)
+    result = excite(robot, plant=plant, duration=args.duration)
     paths = result.save(args.out, plots=False, mcap=args.mcap)
     print(f"wrote {len(paths)} files to {args.out}")
     return 0
