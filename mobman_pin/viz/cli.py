@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import math
 import time
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from mobman_pin.errors import ParameterError, ViewerError
 from mobman_pin.viz._checks import _check_fps, _check_port, _check_positive
@@ -68,15 +68,16 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
                         help="stop the server after SECONDS (default: at Ctrl-C)")
 
 
-def _load(folder: str) -> Result:
-    """A run folder, or a ROS 2 bag (an .mcap file, a folder with metadata.yaml)."""
+def _load(folder: str, robot: Any = None) -> Result:
+    """A run folder, or a ROS 2 bag (an .mcap file, a folder with metadata.yaml) of ``robot``
+    (None: the one the bag names)."""
     from pathlib import Path
 
     from mobman_pin.results.result import Result
 
     path = Path(folder)
     if path.is_file() or (path / "metadata.yaml").is_file():
-        return Result.from_bag(path)
+        return Result.from_bag(path, robot=robot)
     return Result.load(folder)
 
 
@@ -99,7 +100,7 @@ def command(args: argparse.Namespace) -> int:
         if args.result_dir is None:
             raise ParameterError("result_dir", None, "a folder written by 'mobman run' "
                                  "(timeseries.csv, metrics.json), or --live SCENARIO")
-        result = _load(args.result_dir)
+        result = _load(args.result_dir, robot)
         if robot is not None and robot.nq != result.q.shape[1]:
             raise ParameterError("robot", args.robot, f"a robot with the run's {result.q.shape[1]}"
                                  f" coordinates (it has {robot.nq})")
