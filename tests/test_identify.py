@@ -142,3 +142,33 @@ def test_mobman_excite_writes_a_log(tmp_path, capsys):
     assert main(["excite", "--robot", "table2", "--friction", "0.5", "--out",
                  str(tmp_path / "r2")]) == 2
     assert "friction" in capsys.readouterr().err
+
+
+def test_an_inconsistent_fit_is_moved_into_the_consistent_set(found, table2):
+    """beta of a negative total mass: the nearest consistent set has every body's pseudo-
+    inertia >= 0 (positive masses, the triangle inequality)."""
+    import dataclasses
+
+    from mobman_pin.identify.physical import consistent_parameters
+
+    total = next(k for k, name in enumerate(found.fit.base.names) if name.startswith("q3.m +"))
+    beta = found.fit.beta.copy()
+    beta[total] = -abs(beta[total])
+    pi = consistent_parameters(dataclasses.replace(found.fit, beta=beta), table2)
+    assert not is_consistent(np.linalg.lstsq(found.fit.base.matrix, beta, rcond=None)[0])
+    assert is_consistent(pi) and all(pi[k] > 0 for k in range(0, len(pi), 10)
+                                     if parameters(table2)[k] > 0)
+
+
+def test_the_exciting_trajectory_keeps_the_limits(table2):
+    from mobman_pin.identify.excitation import exciting_reference
+
+    q0 = table2.home()
+    reference = exciting_reference(table2, q0, friction=0.5, turn_time=3.0)
+    p, _, ddp = reference.sample(np.arange(0.0, 40.0, 0.01))
+    lower, upper = table2.position_limits.T
+    room = np.minimum(q0[3:] - lower, upper - q0[3:])
+    assert np.all(np.abs(p[:, 2:] - q0[3:]) <= 0.8 * room + 1e-12)
+    assert np.abs(ddp[:, 0]).max() <= 0.3 * 0.5 * 9.81 * 1.001  # the traction bound's share
+    assert np.all(p[0] == reference.p0) and np.ptp(p[:301, 1]) == pytest.approx(0.3)
+    assert np.ptp(p[:301, 0]) == 0 and np.ptp(p[:301, 2:]) == 0  # the breakaway phase: a turn
