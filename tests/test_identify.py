@@ -169,6 +169,10 @@ def test_the_exciting_trajectory_keeps_the_limits(table2):
     lower, upper = table2.position_limits.T
     room = np.minimum(q0[3:] - lower, upper - q0[3:])
     assert np.all(np.abs(p[:, 2:] - q0[3:]) <= 0.8 * room + 1e-12)
+    tiago = mm.load_robot("tiago-3dof")  # its home has a joint at its lower limit
+    arm = exciting_reference(tiago, tiago.home()).sample(np.arange(0.0, 40.0, 0.01))[0][:, 2:]
+    lower, upper = tiago.position_limits.T
+    assert np.all((arm >= lower) & (arm <= upper)) and np.all(np.ptp(arm, axis=0) > 0.1)
     assert np.abs(ddp[:, 0]).max() <= 0.3 * 0.5 * 9.81 * 1.001  # the traction bound's share
     assert np.all(p[0] == reference.p0) and np.ptp(p[:301, 1]) == pytest.approx(0.3)
     assert np.ptp(p[:301, 0]) == 0 and np.ptp(p[:301, 2:]) == 0  # the breakaway phase: a turn

@@ -5,14 +5,15 @@ Each axis k of p* = [p_ml, phi, q1..qn] follows
     p*_k(t) = p0_k + s(t) sum_{j=1..H} a_k sin(w_kj t + phase_kj),
     w_kj = 2 pi f (j + 1)(1 + 0.13 k)
 
-with s(t) the quintic blend 10 x^3 - 15 x^4 + 6 x^5 (x = t / ramp, 1 after the ramp), so
-that the robot starts at rest at p0; the frequencies are distinct across axes (no two axes
-move in proportion: the regressor's columns stay independent) and the phases Schroeder's
-(pi j^2 / H + k), which keep the peaks low. On the contact plant a breakaway phase comes
-first (:data:`TURN_TIME`): the heading alone turns by 0.3 rad, half a cosine, from rest, so
-that the yaw input rises until the base breaks away (what
-:mod:`~mobman_pin.identify.base_friction` reads the friction from). Amplitudes: an arm
-joint's sum stays within 80 % of the distance from p0 to its nearer limit (and 1 rad); the
+with s(t) the quintic blend 10 x^3 - 15 x^4 + 6 x^5 (x = t / ramp, 1 after the ramp), so that
+the robot starts at rest at p0; the frequencies are distinct across axes (no two axes move in
+proportion: the regressor's columns stay independent) and the phases Schroeder's (pi j^2 / H +
+k), which keep the peaks low. A joint that starts within 15 % of its range from a limit has its
+sines centred there (the shift reached over the blend). On the contact plant a breakaway phase
+comes first (:data:`TURN_TIME`): the heading alone turns by 0.3 rad, half a cosine, from rest,
+so that the yaw input rises until the base breaks away (what
+:mod:`~mobman_pin.identify.base_friction` reads the friction from). Amplitudes: an arm joint's
+sum stays within 80 % of the distance from that centre to its nearer limit (and 1 rad); the
 base's so that its peak acceleration stays within a share of the traction bound mu g
 (``traction``), forward and turning (the turning one at the half track).
 """
@@ -37,6 +38,8 @@ if TYPE_CHECKING:
 __all__ = ["SumOfSines", "exciting_reference", "excite"]
 
 _G = 9.81
+#: A joint's sines are centred at least this share of its range inside its limits.
+_MARGIN = 0.15
 #: The breakaway phase's turn [rad] and length [s] (contact plants).
 _TURN, TURN_TIME = 0.3, 3.0
 
@@ -44,9 +47,10 @@ _TURN, TURN_TIME = 0.3, 3.0
 @dataclasses.dataclass(frozen=True)
 class SumOfSines(JointReference):
     """p*(t) of the module docstring: p0 (nv,), a (nv,) per harmonic [m | rad], w (nv, H)
-    [rad/s], phase (nv, H) [rad], ramp [s] (> 0); before the sines, for ``turn_time`` [s],
-    the breakaway phase: the heading alone turns by ``turn`` [rad] (half a cosine, from rest
-    to rest), the rest held at p0."""
+    [rad/s], phase (nv, H) [rad], ramp [s] (> 0); shift (nv,): where the sines are centred
+    from p0 (reached over the ramp; a joint that starts at a limit moves inside), None: p0;
+    before the sines, for ``turn_time`` [s], the breakaway phase: the heading alone turns by
+    ``turn`` [rad] (half a cosine, from rest to rest), the rest held at p0."""
 
     p0: np.ndarray
     a: np.ndarray
@@ -55,6 +59,7 @@ class SumOfSines(JointReference):
     ramp: float = 1.0
     turn: float = 0.0
     turn_time: float = 0.0
+    shift: np.ndarray | None = None
 
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if t < self.turn_time:  # the breakaway phase: the heading alone, from rest to rest
@@ -70,7 +75,7 @@ class SumOfSines(JointReference):
 
     def _sines(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         arg = self.w * t + self.phase
-        f = self.a * np.sin(arg).sum(axis=1)
+        f = self.a * np.sin(arg).sum(axis=1) + (0.0 if self.shift is None else self.shift)
         df = self.a * (self.w * np.cos(arg)).sum(axis=1)
         ddf = -self.a * (self.w ** 2 * np.sin(arg)).sum(axis=1)
         x = min(max(t / self.ramp, 0.0), 1.0)
@@ -98,9 +103,9 @@ def exciting_reference(robot: MobileManipulator, q0: np.ndarray, *, friction: fl
     phase = math.pi * j ** 2 / H + k
     q0 = np.asarray(q0, dtype=float)
     lower, upper = robot.position_limits.T
-    room = np.minimum(q0[3:] - lower, upper - q0[3:])
-    if np.any(room <= 0):
-        raise ParameterError("q0", q0[3:].tolist(), "arm joints strictly within their limits")
+    margin = _MARGIN * np.minimum(upper - lower, 2 * math.pi)
+    centre = np.clip(q0[3:], lower + margin, upper - margin)
+    room = np.minimum(centre - lower, upper - centre)
     a = np.empty(nv)
     a[2:] = np.minimum(0.8 * room, 1.0) / H
     peak = (w ** 2).sum(axis=1)  # sum_j w_kj^2: the acceleration of unit amplitudes
@@ -109,7 +114,8 @@ def exciting_reference(robot: MobileManipulator, q0: np.ndarray, *, friction: fl
     a[1] = accel / robot.description.half_track / peak[1]
     p0 = np.concatenate([[0.0, q0[2]], q0[3:]])
     return SumOfSines(p0=p0, a=a, w=w, phase=phase, turn=_TURN if turn_time > 0 else 0.0,
-                      turn_time=float(turn_time))
+                      turn_time=float(turn_time),
+                      shift=np.concatenate([[0.0, 0.0], centre - q0[3:]]))
 
 
 def excite(robot: MobileManipulator, *, plant: PlantSpec = None, duration: float = 20.0,
