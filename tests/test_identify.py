@@ -78,12 +78,14 @@ def test_controllers_on_the_identified_robot_track_as_on_the_plants_own(found, d
     identified = mm.load_robot(str(path))
     np.testing.assert_allclose(parameters(identified), found.parameters, atol=1e-12)
 
-    def rms(robot):
-        run = mm.run_scenario("scenario2", robot=robot, plant=drawn, controller="gpi",
+    def rms(robot, controller):
+        run = mm.run_scenario("scenario2", robot=robot, plant=drawn, controller=controller,
                               duration=3.0, progress=False)
         return np.array([m["rms"] for m in run.metrics()["axes"].values()])
 
-    np.testing.assert_allclose(rms(identified), rms(drawn), rtol=0.10)
+    for controller in ("pd", "gpi", "bspline"):  # pd's computed torque: errors ~1e-7 rad
+        np.testing.assert_allclose(rms(identified, controller), rms(drawn, controller),
+                                   rtol=0.10, atol=1e-6, err_msg=controller)
 
 
 def test_too_little_excitation_names_the_combinations(table2, drawn):
