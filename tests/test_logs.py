@@ -61,9 +61,12 @@ def _same_run(back: mm.Result, run: mm.Result, *, atol: float = 1e-12) -> None:
     assert back.axes == run.axes and back.scenario == run.scenario
 
 
-@pytest.mark.parametrize("which", ["reduced", "contact"])
+@pytest.mark.parametrize("which", ["reduced", "contact", "tiago-3dof", "table2+panda"])
 def test_bag_reads_back_as_the_run(which, reduced_run, contact_run, tmp_path):
-    run = reduced_run if which == "reduced" else contact_run
+    """Every robot kind: the paper's, a URDF robot with locked joints, a composed robot (no
+    URDF: no /robot_description)."""
+    run = {"reduced": reduced_run, "contact": contact_run}.get(which) or mm.run_scenario(
+        "scenario2", robot=which, controller="pd", duration=0.3, progress=False)
     back = mm.Result.from_bag(write_bag(run, tmp_path / "run.mcap"))
     _same_run(back, run)
     assert back.diagnostics.keys() == run.diagnostics.keys()
