@@ -18,6 +18,7 @@ from mobman_pin.errors import ParameterError
 from mobman_pin.robot.params import load_params
 from mobman_pin.scenarios.paper import perturb_params
 from mobman_pin.sim import user_controllers as uc
+from mobman_pin.sim.code_digest import code_digest
 from mobman_pin.sim.run import run_scenario
 from mobman_pin.sweep import draw_disturbance, sweep
 
@@ -111,7 +112,7 @@ def test_a_sweep_of_user_controllers_equals_runs_by_hand_and_a_changed_file_is_a
     assert result.failed == () and result.controllers == ("damped", "stateful")
     rows = {(row["run"], row["controller"]): row for row in result.rows}
     assert len(rows) == 4 and not any(row["diverged"] for row in rows.values())
-    digest = uc._sha256(controller_file)
+    digest = code_digest(controller_file)
     damped = rows[1, "damped"]
     assert (damped["controller_spec"], damped["controller_digest"], damped["controller_args"]) \
         == (spec, digest, '{"kd":8.0,"kp":80.0}')
@@ -138,7 +139,7 @@ def test_a_sweep_of_user_controllers_equals_runs_by_hand_and_a_changed_file_is_a
 
     controller_file.write_text(CONTROLLER_FILE.replace("kp=60.0", "kp=61.0"))
     assert uc.user_controller(spec).digest != digest
-    with pytest.raises(ParameterError, match=r"out_dir .*controller damped: digest"):
+    with pytest.raises(ParameterError, match=r"controller = .*Damped.* changed"):
         sweep("scenario2", controllers=[spec], controller_args=args, out_dir=out, workers=2,
               plots=False, **SMALL)
     other = tmp_path / "other_args.toml"
@@ -175,7 +176,7 @@ def test_a_bad_spec_is_one_line_naming_it(spec, names, controller_file, tmp_path
 def test_a_spec_loads_from_a_file_path_and_from_a_module_name(controller_file, monkeypatch):
     from_file, source, digest = uc.load_class(f"{controller_file}:Damped")
     assert from_file.__name__ == "Damped" and source == str(controller_file)
-    assert digest == uc._sha256(controller_file)
+    assert digest == code_digest(controller_file)
     assert uc.load_class(f"{controller_file}:Damped")[0] is from_file  # loaded once per content
     monkeypatch.syspath_prepend(str(controller_file.parent))
     from_module, source, digest_m = uc.load_class("my_controllers:Damped")
@@ -205,7 +206,7 @@ def test_a_changed_file_changes_the_digest_and_loads_as_new_code(controller_file
     second = uc.user_controller(f"{controller_file}:Damped")
     assert first.digest != second.digest and first != second
     assert second.build(mm.load_robot("table2")).kp == 65.0
-    with pytest.raises(ParameterError, match="the file changed"):
+    with pytest.raises(ParameterError, match="changed"):
         first.build(mm.load_robot("table2"))
 
 

@@ -102,7 +102,7 @@ def ranking_table(board: Mapping[str, Any]) -> tuple[list[str], list[list[str]]]
     for entry in board["ranking"]:
         source = entry.get("spec", "built-in")
         if entry.get("digest"):
-            source += f" (sha256 {entry['digest'][:12]})"
+            source += f" (code {entry['digest'][:12]})"
         rows.append([str(entry["rank"] or "—"), entry["name"], _fmt(entry["aggregate"]),
                      str(entry["tasks_diverged"]), source])
     return ["rank", "controller", "aggregate", "tasks diverged", "source"], rows

@@ -4,11 +4,14 @@
 :func:`user_controller` turns a spec (or, for :func:`~mobman_pin.sweep.runner.sweep` and the
 bench, a :class:`~mobman_pin.controllers.Controller` instance or a factory: a callable returning
 one) into a :class:`UserController`: a value that says which code and which arguments make the
-controller (the class's source file by its SHA-256), and builds a fresh instance per run:
+controller (its source file and the local modules it imports, by the digest of their syntax
+trees, :mod:`mobman_pin.sim.code_digest`), and builds a fresh instance per run:
 ``Class(robot=robot, **kwargs)`` when the constructor takes ``robot`` (the controllers' nominal
 :class:`~mobman_pin.robot.model.MobileManipulator`), else ``Class(**kwargs)``. A file is loaded
 by path with importlib (once per content: a changed file is another module), a module by
-``importlib.import_module``. A user controller runs on the hybrid engine (the Python loop on
+``importlib.import_module``; a file loads with its folder first on the import path, as when
+Python runs it. The digest is compared with the expected one before the code is imported.
+A user controller runs on the hybrid engine (the Python loop on
 the compiled plant, :mod:`mobman_pin.sim.loop`).
 
 Every way a spec can be wrong is one :class:`~mobman_pin.errors.ParameterError` naming it: a
@@ -30,7 +33,6 @@ import contextlib
 import copy
 import dataclasses
 import functools
-import hashlib
 import importlib
 import importlib.util
 import inspect
@@ -42,12 +44,14 @@ from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from mobman_pin._reading import load_toml, read_bytes
+from mobman_pin._reading import load_toml
 from mobman_pin.errors import MobmanError, ParameterError
 from mobman_pin.robot.params import MAX_PARAMS_BYTES
+from mobman_pin.sim.code_digest import code_digest, local_module_names
 
 __all__ = ["add_controller_args_option",
-           "UserController", "is_spec", "parse_spec", "load_class", "user_controller",
+           "UserController", "is_spec", "parse_spec", "identify", "load_class",
+           "user_controller", "stored_as",
            "load_controller_args", "check_tables_used", "guarded"]
 
 _SPEC_FORM = "module:Class or path/to/file.py:Class"
@@ -75,20 +79,34 @@ def _is_path(source: str) -> bool:
     return source.endswith(".py") or "/" in source
 
 
-def _sha256(path: Path) -> str:
-    """SHA-256 (hex) of a controller's source file, read boundedly (a regular file)."""
-    return hashlib.sha256(read_bytes(path, field="controller", limit=MAX_PARAMS_BYTES)
-                          ).hexdigest()
-
-
-def _load_file(path: Path, spec: str) -> tuple[Any, str]:
-    """The module of the file ``path`` as it is now, and its SHA-256."""
+def _file_digest_of(path: Path, spec: str) -> str:
+    """:func:`~mobman_pin.sim.code_digest.code_digest` of the file ``path`` (and the local
+    modules it imports), read without running it; a ParameterError naming the spec."""
     try:
-        digest = _sha256(path)
+        return code_digest(path)
     except ParameterError as exc:
         raise ParameterError("controller", spec, _SPEC_FORM, hint=f"no readable file {path}: "
                              f"expected {exc.allowed}" + (f", {exc.hint}" if exc.hint else "")
                              ) from None
+
+
+@contextlib.contextmanager
+def _script_path(path: Path) -> Iterator[None]:
+    """The file's folder first on the import path while it loads (as when Python runs a
+    script), and the local modules it imports loaded afresh (an edited helper is new code)."""
+    for name in local_module_names(path):  # another folder's module of that name, or older
+        sys.modules.pop(name, None)
+    sys.path.insert(0, str(path.parent))
+    try:
+        yield
+    finally:
+        with contextlib.suppress(ValueError):
+            sys.path.remove(str(path.parent))
+
+
+def _load_file(path: Path, spec: str, digest: str) -> Any:
+    """The module of the file ``path`` whose code has ``digest`` (checked before: loaded once
+    per digest, so a changed file, or a changed helper it imports, is another module)."""
     key = (str(path), digest)
     if key not in _LOADED:
         name = f"_mobman_user_{re.sub(r'[^A-Za-z0-9_]', '_', path.stem)}_{digest[:12]}"
@@ -99,7 +117,8 @@ def _load_file(path: Path, spec: str) -> tuple[Any, str]:
         module = importlib.util.module_from_spec(module_spec)
         sys.modules[name] = module  # dataclasses and pickling look their module up there
         try:
-            module_spec.loader.exec_module(module)
+            with _script_path(path):
+                module_spec.loader.exec_module(module)
         except Exception as exc:
             del sys.modules[name]
             raise ParameterError("controller", spec, "a file that imports", hint=f"importing "
@@ -109,7 +128,7 @@ def _load_file(path: Path, spec: str) -> tuple[Any, str]:
 
             cloudpickle.register_pickle_by_value(module)
         _LOADED[key] = module
-    return _LOADED[key], digest
+    return _LOADED[key]
 
 
 def _load_module(source: str, spec: str) -> Any:
@@ -123,20 +142,45 @@ def _load_module(source: str, spec: str) -> Any:
                              f"{source} raised {type(exc).__name__}: {exc}") from None
 
 
-def load_class(spec: str) -> tuple[type, str, str]:
-    """The Controller subclass that ``spec`` names, its source (the file's absolute path or the
-    module's name) and its source file's SHA-256 (hex; "" for a module without a file)."""
-    from mobman_pin.controllers import Controller
-
+def identify(spec: str) -> tuple[str, str, str]:
+    """(source, class name, digest) of ``spec`` without running its code: the file's absolute
+    path or the module's name, and :func:`~mobman_pin.sim.code_digest.code_digest` of its
+    source file ("" for a module without one). A module's file is found by
+    ``importlib.util.find_spec`` (which imports the packages above a dotted module)."""
     source, name = parse_spec(spec)
     if _is_path(source):
         path = Path(source).expanduser().resolve()
-        module, digest = _load_file(path, spec)
-        source, where = str(path), path.name
+        return str(path), name, _file_digest_of(path, spec)
+    try:
+        found = importlib.util.find_spec(source)
+    except (ImportError, ValueError):
+        found = None
+    except Exception as exc:
+        raise ParameterError("controller", spec, "a module that imports", hint=f"importing "
+                             f"{source} raised {type(exc).__name__}: {exc}") from None
+    if found is None:
+        raise ParameterError("controller", spec, _SPEC_FORM, hint=f"no module named {source}")
+    origin = found.origin if found.has_location and found.origin else None
+    return source, name, (_file_digest_of(Path(origin), spec)
+                          if origin and origin.endswith(".py") else "")
+
+
+def load_class(spec: str, digest: str | None = None) -> tuple[type, str, str]:
+    """The Controller subclass that ``spec`` names, its source (the file's absolute path or the
+    module's name) and its digest (:func:`identify`). With ``digest``, the code is compared
+    with it before it is imported: another digest is a ParameterError, the code never run."""
+    from mobman_pin.controllers import Controller
+
+    source, name, found = identify(spec)
+    if digest is not None and found != digest:
+        raise ParameterError("controller", spec, f"the code of digest {digest[:12]}... this "
+                             "run was started with", hint=f"it now has {found[:12]}...: the "
+                             "file (or a local module it imports) changed; sweep into a new "
+                             "folder")
+    if _is_path(source):
+        module, where = _load_file(Path(source), spec, found), Path(source).name
     else:
-        module = _load_module(source, spec)
-        file = getattr(module, "__file__", None)
-        digest, where = (_sha256(Path(file)) if file else ""), f"module {source}"
+        module, where = _load_module(source, spec), f"module {source}"
     cls = getattr(module, name, None)
     if cls is None:
         defined = sorted(k for k, v in vars(module).items() if isinstance(v, type)
@@ -152,7 +196,7 @@ def load_class(spec: str) -> tuple[type, str, str]:
     if inspect.isabstract(cls):
         raise ParameterError("controller", spec, "a Controller that implements compute",
                              hint=f"{name} is abstract")
-    return cls, source, digest
+    return cls, source, found
 
 
 class _Shipped:
@@ -210,11 +254,12 @@ class UserController:
         spec: ``/absolute/path/file.py:Class`` or ``module:Class`` for a spec; for a factory or
             an instance, ``module:qualname`` of what was given (a label: it is not reloaded).
         class_name: the Controller subclass.
-        digest: SHA-256 (hex) of the class's source file ("" when it has none).
+        digest: :func:`~mobman_pin.sim.code_digest.code_digest` of the class's source file
+            and the local modules it imports ("" when it has none).
         args: the keyword arguments as canonical JSON (``"null"`` for a factory: its arguments
             are inside it; a ``functools.partial``'s keywords are shown).
-        kind: ``"spec"`` (the class is loaded from ``spec`` in each process, checked against
-            ``digest``) or ``"factory"`` (``factory`` is called; shipped to Dask's workers with
+        kind: ``"spec"`` (the class is loaded from ``spec`` in each process, its code checked
+            against ``digest`` before it is imported) or ``"factory"`` (``factory`` is called; shipped to Dask's workers with
             cloudpickle).
         factory: the callable returning a fresh Controller (kind factory), else None.
     """
@@ -255,12 +300,7 @@ class UserController:
         from mobman_pin.controllers import Controller
 
         if self.kind == "spec":
-            cls, _, digest = load_class(self.spec)
-            if digest != self.digest:
-                raise ParameterError("controller", self.spec, f"the file of SHA-256 "
-                                     f"{self.digest[:12]}... this run was started with",
-                                     hint=f"it now has {digest[:12]}...: the file changed; "
-                                     "sweep into a new folder")
+            cls, _, _ = load_class(self.spec, self.digest)
             factory, kwargs = cls, self.kwargs
         elif self.factory is not None:
             factory, kwargs = self.factory, {}
@@ -329,6 +369,28 @@ def user_controller(given: Any, kwargs: Mapping[str, Any] | None = None, *,
                           args, "factory", shipped)
 
 
+def stored_as(spec: str, stored: Sequence[UserController], *, required: bool = False
+              ) -> UserController | None:
+    """The stored user controller (of a folder: sweep.json) that ``spec``, given on this
+    command line, is: same source and class, its code's digest compared *before* the code is
+    imported. A stored one of that source with another digest is one line naming both; with
+    ``required``, so is a spec the folder holds no controller of (a folder's own specs are
+    never loaded: only the user's)."""
+    source, name, digest = identify(spec)
+    given = f"{source}:{name}"
+    match = next((u for u in stored if u.kind == "spec" and u.spec == given), None)
+    if match is None and required:
+        held = ", ".join(f"{u.name} = {u.spec}" for u in stored if u.kind == "spec")
+        raise ParameterError("controller", spec, "a user controller of this folder ("
+                             + (held or "it holds none") + ")", hint=f"{given} computed none "
+                             "of its rows")
+    if match is not None and match.digest != digest:
+        raise ParameterError("controller", spec, f"the code of digest {match.digest[:12]}... "
+                             f"that computed the folder's {match.name}", hint=f"{given} now "
+                             f"has {digest[:12]}...: it (or a local module it imports) changed")
+    return match
+
+
 def _qualified(obj: Any) -> str:
     """``module:qualname`` of a factory or class (a file loaded here: ``path.py:qualname``)."""
     target = obj.func if isinstance(obj, functools.partial) else obj
@@ -344,7 +406,7 @@ def _class_digest(cls: type) -> str:
         file = inspect.getsourcefile(cls)
     except TypeError:
         file = None
-    return _sha256(Path(file)) if file and Path(file).is_file() else ""
+    return code_digest(file) if file and Path(file).is_file() else ""
 
 
 def load_controller_args(path: str | Path | None) -> dict[str, dict[str, Any]]:
@@ -405,7 +467,7 @@ def guarded(user: UserController) -> Iterator[None]:
 @functools.lru_cache(maxsize=64)
 def _file_digest(filename: str) -> str:
     try:
-        return _sha256(Path(filename))
+        return code_digest(filename)
     except ParameterError:
         return ""
 

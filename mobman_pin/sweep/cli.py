@@ -15,7 +15,7 @@ from mobman_pin.sim.user_controllers import add_controller_args_option
 from mobman_pin.sweep.cluster import CONNECT_TIMEOUT
 from mobman_pin.sweep.fingerprint import code_fingerprint
 from mobman_pin.sweep.report import _row_axes
-from mobman_pin.sweep.rerun import _row_differences, replay
+from mobman_pin.sweep.rerun import _row_differences, replay, skipped_users
 from mobman_pin.sweep.runner import SweepInterrupted, sweep
 from mobman_pin.sweep.settings import ENGINES, MAX_RUNS
 from mobman_pin.sweep.storage import _load_folder, _scan_rows
@@ -135,7 +135,9 @@ def configure_replay_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("dir", help="a sweep's folder")
     p.add_argument("run_id", type=int, help="the run's index")
     p.add_argument("--controller", default=None,
-                   help="comma-separated controllers (default: those with a row for the run)")
+                   help="comma-separated controllers: built-in names, and your own by spec "
+                        "(path/to/file.py:Class, module:Class; default: the built-ins with a "
+                        "row for the run)")
     p.add_argument("--save", default=None,
                    help="also save each run's time series, metrics and figures here")
     p.add_argument("--weights", default=None, metavar="FILE",
@@ -169,6 +171,10 @@ def replay_command(args: argparse.Namespace) -> int:
                             f"{code_fingerprint()}" + ("; the difference may come from the "
                                                        "code, not the seed)" if diff else ")"))
         print(f"run {new['run']} {new['controller']}: {state}; {verdict}")
+    if args.controller is None:
+        for user in skipped_users(args.dir, args.run_id):
+            print(f"run {args.run_id} {user.name}: not replayed (a folder names no code to "
+                  f"run): give its spec, --controller {user.spec}")
     if args.save:
         print(f"saved the runs under {args.save}")
     return status

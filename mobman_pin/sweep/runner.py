@@ -221,7 +221,8 @@ def sweep(scenario: str, *, controllers: str | Sequence[Any] = ("pd", "gpi", "bs
         weights=None if weights_file is None else file_sha256(weights_file), robot=robot,
         friction=friction, delay=delay, sensing=sensing, actuator_lag=actuator_lag,
         motor_limits=motor_limits, wheel_top_speed=wheel_top_speed)
-    names, users = _resolve_controllers(controllers, controller_args, settings)
+    names, users = _resolve_controllers(controllers, controller_args, settings,
+                                        _stored_users(Path(out_dir)))
     if weights_file is not None and "bspline" in names:
         from mobman_pin.controllers import BSplineNetwork
 
@@ -250,10 +251,22 @@ def sweep(scenario: str, *, controllers: str | Sequence[Any] = ("pd", "gpi", "bs
                     folder.rmdir()
 
 
-def _resolve_controllers(controllers: Any, controller_args: Any, settings: SweepSettings
+def _stored_users(out: Path) -> tuple[Any, ...]:
+    """The user controllers the folder ``out`` holds, read before any is imported (none when
+    it holds no readable sweep: the locked sweep refuses a damaged one)."""
+    try:
+        folder = _load_folder(out)
+    except ParameterError:
+        return ()
+    return () if folder is None else folder.users
+
+
+def _resolve_controllers(controllers: Any, controller_args: Any, settings: SweepSettings,
+                         stored: tuple[Any, ...] = ()
                          ) -> tuple[tuple[str, ...], tuple[Any, ...]]:
     """The controllers' names, and the user controllers among them (built once here on the
-    nominal model: a constructor that raises fails before any run)."""
+    nominal model: a constructor that raises fails before any run). A spec the folder holds
+    (``stored``) with other code is refused before that code is imported."""
     from mobman_pin.sim import user_controllers as uc
 
     given = (tuple(c.strip() for c in controllers.split(",")) if isinstance(controllers, str)
@@ -277,6 +290,8 @@ def _resolve_controllers(controllers: Any, controller_args: Any, settings: Sweep
 
             nominal = (load_robot(settings.params) if settings.robot is None
                        else sweep_robot(settings))
+        if isinstance(item, str):
+            uc.stored_as(item, stored)
         user = (uc.user_controller(item, uc.args_for(item, tables), robot=nominal)
                 if isinstance(item, str) else uc.user_controller(item, robot=nominal))
         if user.kind == "factory":
