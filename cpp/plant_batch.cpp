@@ -3,10 +3,16 @@
 #include <stdexcept>
 #include <string>
 
+#include "boundary.hpp"
+
 namespace mobman {
 
 PlantBatch::PlantBatch(const std::vector<const RobotDynamics*>& robots) {
   if (robots.empty()) throw std::invalid_argument("robots: expected at least one robot");
+  for (std::size_t i = 0; i < robots.size(); ++i) {
+    require(robots[i] != nullptr, ("robots[" + std::to_string(i) + "]").c_str(), "None",
+            "a RobotDynamics");
+  }
   const RobotDynamics& first = *robots.front();
   nv_ = first.nv();
   state_size_ = first.nq() + first.nv() + 1;  // [q, v, p_ml] (plant.hpp)
@@ -25,6 +31,7 @@ PlantBatch::PlantBatch(const std::vector<const RobotDynamics*>& robots) {
 
 void PlantBatch::advance(double* x, const double* tau, const double* tau_d, const bool* active,
                          int substeps, double h) {
+  const std::lock_guard<std::mutex> lock(advancing_);
   const std::ptrdiff_t stages = (2 * static_cast<std::ptrdiff_t>(substeps) + 1) * nv_;
   for (int i = 0; i < size(); ++i) {
     if (!active[i]) continue;

@@ -44,6 +44,7 @@ if [ "$#" -eq 0 ]; then
         "tests/test_compiled_model_api.py" \
         "tests/test_vector_env.py::test_the_batched_plant_is_n_single_plants" \
         "tests/test_vector_env.py::test_the_batch_boundary_refuses_on_both_sides" \
+        tests/test_plant_batch_boundary.py \
         "tests/test_samplers.py::test_bezier_sampler_equals_its_python_twin" \
         "tests/test_samplers.py::test_disturbance_sampler_equals_its_python_twin" \
         "tests/test_samplers.py::test_path_sampler_equals_its_python_twin" \
