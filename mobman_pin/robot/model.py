@@ -40,6 +40,7 @@ from mobman_pin.robot._prepare import (
     revolute_arm,
     spin_direction,
 )
+from mobman_pin.robot.collisions import collision_text
 from mobman_pin.robot.description import RobotDescription, Wheel, axis_names
 from mobman_pin.robot.params import RobotParams, load_params
 from mobman_pin.robot.projection import Projection
@@ -296,10 +297,11 @@ class MobileManipulator:
         return ("m", "rad", *("rad" if turns > 0 else "m" for turns in angular))
 
     def digest(self) -> str:
-        """The first 16 hex digits of a SHA-256 over what the dynamics depend on: every joint's
-        type, placement and limits, every body's inertia, the end-effector frame and the
-        description (wheels, r, c, l_p, arm joints). Two robots with equal digests simulate
-        alike; a sweep stores it to notice a URDF or example-robot-data that changed."""
+        """The first 16 hex digits of a SHA-256 over what the plants are built from: every
+        joint's type, placement and limits, every body's inertia, the end-effector frame, the
+        description (wheels, r, c, l_p, arm joints), the URDF's collision geometry (the contact
+        plant's tyres and casters, :func:`~mobman_pin.robot.collisions.collision_text`). Two
+        robots of equal digests simulate alike; a sweep stores it to notice a changed robot."""
         import hashlib
 
         model, digest = self.model, hashlib.sha256()
@@ -314,6 +316,7 @@ class MobileManipulator:
             digest.update(np.asarray(limits).tobytes())
         digest.update(model.frames[self._ee].placement.homogeneous.tobytes())
         digest.update(repr(self.description).encode())
+        digest.update(collision_text(self.urdf).encode())
         return digest.hexdigest()[:16]
 
     @property

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import xml.etree.ElementTree as ET
 from typing import TYPE_CHECKING, Any
 
 import mujoco
@@ -24,6 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from mobman_pin.errors import UrdfError
+from mobman_pin.robot.collisions import dimension, urdf_collisions
 
 if TYPE_CHECKING:
     from mobman_pin.robot.model import MobileManipulator
@@ -98,39 +98,13 @@ def _joint_axis(model: pin.Model, data: pin.Data, jid: int) -> tuple[str, np.nda
     return "slide", S[:3] / np.linalg.norm(S[:3])
 
 
-def _urdf_collisions(urdf: str | None) -> dict[str, list[tuple[str, dict, np.ndarray]]]:
-    """URDF link name -> [(geometry tag, attributes, 4x4 origin)] of its collision elements
-    (visual elements where a link has no collision element: the width of a wheel)."""
-    if not urdf:
-        return {}
-    try:
-        root = ET.fromstring(urdf)
-    except ET.ParseError:
-        return {}
-    out: dict[str, list[tuple[str, dict, np.ndarray]]] = {}
-    for link in root.findall("link"):
-        items = link.findall("collision") or link.findall("visual")
-        for item in items:
-            geometry = item.find("geometry")
-            if geometry is None or len(geometry) == 0:
-                continue
-            origin = item.find("origin")
-            xyz = [float(s) for s in (origin.get("xyz", "0 0 0") if origin is not None
-                                      else "0 0 0").split()]
-            rpy = [float(s) for s in (origin.get("rpy", "0 0 0") if origin is not None
-                                      else "0 0 0").split()]
-            placement = pin.SE3(pin.rpy.rpyToMatrix(*rpy), np.array(xyz)).homogeneous
-            out.setdefault(link.get("name", ""), []).append(
-                (geometry[0].tag, dict(geometry[0].attrib), placement))
-    return out
-
-
 def build_spec(robot: MobileManipulator, plant: Any) -> tuple[mujoco.MjSpec, _Layout]:
     """The MuJoCo model of ``robot`` on a ground plane (not compiled) and its layout, with the
     options of ``plant`` (a :class:`~mobman_pin.sim.contact.ContactPlant`).
 
     Raises UrdfError when the robot cannot be a free-floating MuJoCo model (massive x, y base
-    links, a joint that is not 1-DOF, an inertia MuJoCo refuses).
+    links, a joint that is not 1-DOF, an inertia MuJoCo refuses, a wheel cylinder or caster
+    sphere without a size > 0), naming the joint, body or URDF element.
     """
     model, desc = robot.model, robot.description
     data = model.createData()
@@ -181,7 +155,7 @@ def build_spec(robot: MobileManipulator, plant: Any) -> tuple[mujoco.MjSpec, _La
         _set_inertia(body, model.inertias[jid], model.names[jid])
         bodies[jid] = body
 
-    collisions = _urdf_collisions(robot.urdf)
+    collisions = urdf_collisions(robot.urdf)
     r = desc.wheel_radius
     wheel_geoms = []
     for wheel in desc.wheels:
@@ -204,7 +178,8 @@ def build_spec(robot: MobileManipulator, plant: Any) -> tuple[mujoco.MjSpec, _La
             placement = frame.placement.homogeneous @ origin
             name = f"{frame.name}_caster{len(caster_geoms)}"
             base.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_SPHERE,
-                          size=[float(attrib["radius"]), 0, 0], pos=placement[:3, 3].copy(),
+                          size=[dimension(attrib, "radius", frame.name, tag), 0, 0],
+                          pos=placement[:3, 3].copy(),
                           condim=1, priority=1, contype=1, conaffinity=0,
                           rgba=[0.5, 0.5, 0.5, 1])
             caster_geoms.append(name)
@@ -231,5 +206,5 @@ def _wheel_width(model: pin.Model, jid: int, collisions: dict, r: float) -> floa
         if frame.parentJoint == jid and frame.type == pin.FrameType.BODY:
             for tag, attrib, _ in collisions.get(frame.name, ()):
                 if tag == "cylinder" and "length" in attrib:
-                    return float(attrib["length"])
+                    return dimension(attrib, "length", frame.name, tag)
     return 2.0 * r / 3.0
