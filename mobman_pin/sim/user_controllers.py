@@ -51,13 +51,16 @@ from mobman_pin.sim.code_digest import code_digest, local_module_names
 
 __all__ = ["add_controller_args_option",
            "UserController", "is_spec", "parse_spec", "identify", "load_class",
-           "user_controller", "stored_as",
+           "user_controller", "stored_as", "MAX_ARGS_BYTES",
            "load_controller_args", "check_tables_used", "guarded"]
 
 _SPEC_FORM = "module:Class or path/to/file.py:Class"
 #: A user controller's name as rows, folders and tables show it.
 _NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.+-]*")
-#: Loaded files: (absolute path, SHA-256) -> module (a changed file loads as another module).
+#: Largest keyword-argument table of one user controller, as canonical JSON [bytes]: a sixteenth
+#: of the cap under which a sweep's rows and sweep.json are read back (1 MiB).
+MAX_ARGS_BYTES = 1 << 16
+#: Loaded files: (absolute path, digest) -> module (a changed file loads as another module).
 _LOADED: dict[tuple[str, str], Any] = {}
 
 
@@ -238,11 +241,19 @@ def _label(cls: type) -> str:
 
 
 def _json_args(spec: str, kwargs: Mapping[str, Any]) -> str:
+    """The arguments as canonical JSON, at most :data:`MAX_ARGS_BYTES` (a sweep stores them in
+    sweep.json and every row, which are read back under a cap: refused before any run)."""
     try:
-        return json.dumps(dict(kwargs), sort_keys=True, separators=(",", ":"), allow_nan=False)
+        text = json.dumps(dict(kwargs), sort_keys=True, separators=(",", ":"), allow_nan=False)
     except (TypeError, ValueError) as exc:
         raise ParameterError("controller_args", spec, "keyword arguments of numbers, strings, "
                              "lists and tables (as TOML has them)", hint=str(exc)) from None
+    if len(text.encode()) > MAX_ARGS_BYTES:
+        raise ParameterError("controller_args", spec, f"a table of at most {MAX_ARGS_BYTES} "
+                             "bytes as JSON (a sweep stores it in sweep.json and every row)",
+                             hint=f"it has {len(text.encode())}; keep large data in a file "
+                             "the controller reads")
+    return text
 
 
 @dataclasses.dataclass(frozen=True)

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import json
 import math
 import os
 import time
@@ -40,11 +39,13 @@ from mobman_pin.sweep.storage import (
     _FORMAT,
     _ROWS_DIR,
     _Folder,
+    _folder_text,
     _load_folder,
     _locked,
     _row_path,
     _scan_rows,
     _write_folder,
+    bounded_json,
 )
 
 __all__ = ["sweep", "SweepResult", "SweepInterrupted", "group_size", "MAX_GROUP"]
@@ -359,6 +360,7 @@ def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...],
     total = runs * len(names) - skipped
     folder = _Folder(settings, max(runs, previous.runs if previous else 0), weights_file,
                      folder_users)
+    _folder_text(folder)  # a sweep.json over its read cap is refused before any run
     client = cluster = None
     if total and given_client is not None:
         client = given_client() if callable(given_client) else given_client
@@ -492,9 +494,9 @@ def _compute(out: Path, settings: SweepSettings, todo: Iterable[tuple[int, str]]
                                           f"this process runs {code})"))
                 continue
             prepare()
-            atomic_write_text(_row_path(out, run, name), json.dumps(
+            atomic_write_text(_row_path(out, run, name), bounded_json(
                 {"format": _FORMAT, "settings": settings.digest(), "row": row,
-                 "timing": timing}) + "\n")
+                 "timing": timing}, _row_path(out, run, name).name))
             found[(run, name)] = (row, timing)
             if on_row is not None:
                 on_row(row, timing)

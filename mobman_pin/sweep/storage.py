@@ -90,15 +90,32 @@ def _users_from(records: Any) -> tuple[Any, ...]:
     return tuple(UserController.from_record(name, record) for name, record in records.items())
 
 
-def _write_folder(out: Path, folder: _Folder) -> None:
+def bounded_json(value: Any, field: str, *, indent: int | None = None) -> str:
+    """``value`` as JSON text, refused (a ParameterError naming ``field``) when it exceeds the
+    cap its file is read back under (:data:`~mobman_pin.sweep.settings._FILE_BYTES`): a folder
+    never stores what it cannot read."""
+    text = json.dumps(value, indent=indent) + "\n"
+    if len(text.encode()) > _FILE_BYTES:
+        raise ParameterError(field, f"{len(text.encode())} bytes", f"at most {_FILE_BYTES} "
+                             "bytes, the cap it is read back under", hint="fewer or smaller "
+                             "--controller-args tables")
+    return text
+
+
+def _folder_text(folder: _Folder) -> str:
+    """sweep.json's text for ``folder`` (bounded: :func:`bounded_json`)."""
     from mobman_pin._version import __version__
 
-    atomic_write_text(out / _SETTINGS_FILE, json.dumps(
+    return bounded_json(
         {"format": _FORMAT, "mobman_pin": __version__, "settings": folder.settings.to_dict(),
          "digest": folder.settings.digest(), "runs": folder.runs,
          "weights_file": folder.weights_file,
          **({"controllers": {u.name: u.record() for u in folder.users}} if folder.users
-            else {})}, indent=2) + "\n")
+            else {})}, _SETTINGS_FILE, indent=2)
+
+
+def _write_folder(out: Path, folder: _Folder) -> None:
+    atomic_write_text(out / _SETTINGS_FILE, _folder_text(folder))
 
 
 @contextlib.contextmanager
