@@ -168,10 +168,11 @@ def load_json(path: str | os.PathLike[str], *, field: str, limit: int,
     return _checked_values(data, field, str(path), finite=not nan)
 
 
-def load_toml(path: str | os.PathLike[str], *, field: str, limit: int, int64: bool = True
-              ) -> dict[str, Any]:
+def load_toml(path: str | os.PathLike[str], *, field: str, limit: int, int64: bool = True,
+              finite: bool = True) -> dict[str, Any]:
     """A TOML file's table, read within ``limit`` bytes and MAX_DEPTH levels; integers
-    beyond int64 refused unless not ``int64`` (a loader that names the field itself)."""
+    beyond int64 refused unless not ``int64`` (a loader that names the field itself), inf and
+    nan unless not ``finite`` (a loader that checks its numbers itself)."""
     text = read_text(path, field=field, limit=limit)
     if _nesting(text, comment="#") > MAX_DEPTH:
         raise ParameterError(field, str(path), f"TOML nested at most {MAX_DEPTH} levels deep")
@@ -180,7 +181,7 @@ def load_toml(path: str | os.PathLike[str], *, field: str, limit: int, int64: bo
     except (tomllib.TOMLDecodeError, ValueError, RecursionError) as exc:
         raise ParameterError(field, str(path), "a valid TOML file",
                              hint=str(exc).splitlines()[0][:200]) from None
-    return _checked_values(data, field, str(path), int64=int64)
+    return _checked_values(data, field, str(path), finite=finite, int64=int64)
 
 
 def load_npz(path: str | os.PathLike[str], *, field: str, limit: int) -> dict[str, np.ndarray]:

@@ -33,7 +33,8 @@ from mobman_pin.sim.plant import Plant
 if TYPE_CHECKING:
     from mobman_pin.robot.model import MobileManipulator
 
-__all__ = ["ContactPlant", "ContactStepper", "build_spec", "CONES", "SOLVERS", "INTEGRATORS"]
+__all__ = ["ContactPlant", "ContactStepper", "build_spec", "CONES", "SOLVERS", "INTEGRATORS",
+           "MAX_FRICTION", "MIN_TIMESTEP", "MAX_SETTLE_TIME", "MAX_RECORD_PERIOD"]
 
 #: MuJoCo's warnings that mean the state is no longer valid.
 _BAD = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
@@ -43,6 +44,23 @@ _BAD = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
 def _number(value: object) -> bool:
     return (isinstance(value, (int, float)) and not isinstance(value, bool)
             and math.isfinite(value))
+
+
+#: Largest wheel-ground friction coefficient accepted [-].
+MAX_FRICTION = 5.0
+#: Shortest MuJoCo timestep [s] and longest settling [s]: bounds on the steps a run takes.
+MIN_TIMESTEP, MAX_SETTLE_TIME = 1e-6, 60.0
+#: Longest record period [s] (longer than any run).
+MAX_RECORD_PERIOD = 1e6
+
+
+def _within(field: str, value: Any, low: float, high: float, unit: str, *,
+            low_open: bool = False) -> None:
+    """A ParameterError naming ``field`` unless ``value`` is a number in [low, high] (or
+    (low, high] with ``low_open``)."""
+    if not (_number(value) and (value > low if low_open else value >= low) and value <= high):
+        raise ParameterError(field, value, f"a number in {'(' if low_open else '['}{low:g}, "
+                             f"{high:g}] {unit}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -55,16 +73,18 @@ class ContactPlant(Plant):
 
     Attributes:
         robot, mismatch: as for every plant kind (:class:`~mobman_pin.sim.plant.Plant`).
-        friction: sliding friction coefficient of the wheel-ground contact [-] (>= 0).
+        friction: sliding friction coefficient of the wheel-ground contact [-], in
+            [0, :data:`MAX_FRICTION`].
         condim: MuJoCo contact dimension of the wheels: 3 (sliding friction), 4 (and
             torsional), 6 (and rolling).
         cone: friction cone, ``"pyramidal"`` or ``"elliptic"``.
         solver: MuJoCo's constraint solver, ``"newton"``, ``"cg"`` or ``"pgs"``.
         integrator: ``"implicitfast"``, ``"implicit"``, ``"euler"`` or ``"rk4"``.
-        timestep: MuJoCo's step [s]; None: the loop's sub-step dt / substeps. A number must
-            divide the sub-step (each sub-step is that many MuJoCo steps, tau held).
+        timestep: MuJoCo's step [s] (at least :data:`MIN_TIMESTEP`); None: the loop's
+            sub-step dt / substeps. A number must divide the sub-step (each sub-step is that
+            many MuJoCo steps, tau held).
         settle_time: time the robot settles on the ground before t = 0, arm held, wheels
-            braked [s] (>= 0).
+            braked [s], in [0, :data:`MAX_SETTLE_TIME`].
         wheel_speed_limit: a wheel spinning faster than this has run away and the run stops
             with a DivergenceError [rad/s].
         tilt_limit: a base tilted further than this from upright has tipped over: the run
@@ -76,7 +96,8 @@ class ContactPlant(Plant):
             limits of issue 15 item 4 (for either plant) will supersede it.
         record_period: time between two samples of what the ideal plant cannot have (slip,
             contact, spin: ``metrics.json`` plant.measured, :meth:`ContactStepper.recorded`)
-            [s]; each sample costs an mj_forward when the run ends.
+            [s], at most :data:`MAX_RECORD_PERIOD`; each sample costs an mj_forward when the
+            run ends.
     """
 
     kind: ClassVar[str] = "contact"
@@ -97,19 +118,18 @@ class ContactPlant(Plant):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if not (_number(self.friction) and self.friction >= 0):
-            raise ParameterError("friction", self.friction, "a finite number >= 0 [-]")
+        _within("friction", self.friction, 0.0, MAX_FRICTION, "[-] (beyond it MuJoCo's "
+                "pyramidal contact gives way: at 10 the robot sinks through the ground)")
         if self.condim not in (3, 4, 6) or isinstance(self.condim, bool):
             raise ParameterError("condim", self.condim, "3, 4 or 6")
         for field, table in (("cone", CONES), ("solver", SOLVERS),
                              ("integrator", INTEGRATORS)):
             if getattr(self, field) not in table:
                 raise ParameterError(field, getattr(self, field), f"one of {', '.join(table)}")
-        if self.timestep is not None and not (_number(self.timestep) and self.timestep > 0):
-            raise ParameterError("timestep", self.timestep, "a finite number > 0 [s], or None "
-                                 "(the loop's sub-step)")
-        if not (_number(self.settle_time) and self.settle_time >= 0):
-            raise ParameterError("settle_time", self.settle_time, "a finite number >= 0 [s]")
+        if self.timestep is not None:
+            _within("timestep", self.timestep, MIN_TIMESTEP, 1.0, "[s], or None (the loop's "
+                    "sub-step)", low_open=False)
+        _within("settle_time", self.settle_time, 0.0, MAX_SETTLE_TIME, "[s]")
         if not (_number(self.wheel_speed_limit) and self.wheel_speed_limit > 0):
             raise ParameterError("wheel_speed_limit", self.wheel_speed_limit,
                                  "a finite number > 0 [rad/s]")
@@ -117,8 +137,8 @@ class ContactPlant(Plant):
                                                      and self.wheel_top_speed > 0):
             raise ParameterError("wheel_top_speed", self.wheel_top_speed,
                                  "a finite number > 0 [rad/s], or None")
-        if not (_number(self.record_period) and self.record_period > 0):
-            raise ParameterError("record_period", self.record_period, "a finite number > 0 [s]")
+        _within("record_period", self.record_period, 0.0, MAX_RECORD_PERIOD, "[s] (a period "
+                "longer than the run records its start only)", low_open=True)
         if not (_number(self.tilt_limit) and 0 < self.tilt_limit <= math.pi / 2):
             raise ParameterError("tilt_limit", self.tilt_limit, "a number in (0, pi/2] [rad]")
 
@@ -436,10 +456,21 @@ class ContactStepper:
                                   "gains or give the motors a top speed"))
 
     def _tipped(self, t: float, settling: bool = False) -> None:
+        """DivergenceError: the base tilted beyond ``tilt_limit``, or (a wheel's axle below the
+        ground plane, which its tyre collides with) the contact gave way and the robot sank
+        through the ground."""
         tilt = math.acos(max(-1.0, min(1.0, self._upright)))
         com = self.mj_data.subtree_com[1]
-        raise DivergenceError(t, "base", tilt, what="base tilt [rad]" + (
-            " while settling" if settling else ""), advice=(
+        during = " while settling" if settling else ""
+        axle = min((float(self.mj_data.xpos[b][2]) for b in self._wheel_bodies), default=0.0)
+        if axle < 0:
+            p = self.plant
+            raise DivergenceError(t, "base", axle, what="lowest wheel axle height [m]" + during,
+                                  advice=(f"the robot sank through the ground: MuJoCo's contact "
+                                          f"did not hold it up (friction = {p.friction:g}, cone "
+                                          f"{p.cone}, solver {p.solver}); try a lower friction, "
+                                          "the elliptic cone or a smaller timestep"))
+        raise DivergenceError(t, "base", tilt, what="base tilt [rad]" + during, advice=(
             f"the robot tipped over (beyond tilt_limit = {self.plant.tilt_limit:g} rad; centre "
             f"of mass at {np.round(com, 3).tolist()} m): it cannot stand at this pose, or it "
             "was thrown by the torques"))

@@ -123,7 +123,8 @@ class MotorLimits:
         from mobman_pin._reading import load_toml
         from mobman_pin.robot.params import MAX_PARAMS_BYTES
 
-        data = load_toml(Path(path), field="motor_limits", limit=MAX_PARAMS_BYTES)
+        data = load_toml(Path(path), field="motor_limits", limit=MAX_PARAMS_BYTES,
+                         finite=False)  # inf: no limit; nan and -inf refused below
         unknown = sorted(set(data) - {"torque", "speed"})
         if unknown:
             raise ParameterError("motor_limits", str(path), "a TOML file of [torque] and "

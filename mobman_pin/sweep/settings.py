@@ -133,10 +133,15 @@ class SweepSettings:
         if self.weights is not None and not _is_hex(self.weights, 64):
             raise ParameterError("weights", self.weights, "None or a SHA-256 in hex")
         if self.friction is not None:  # the contact plant (mobman_pin.sim.contact)
+            from mobman_pin.sim.contact import MAX_FRICTION
+
+            most = MAX_FRICTION / (1.0 + self.uncertainty)  # every run's draw within range
             if isinstance(self.friction, bool) or not isinstance(self.friction, (int, float)) \
-                    or not (math.isfinite(self.friction) and self.friction >= 0):
+                    or not (math.isfinite(self.friction) and 0 <= self.friction <= most):
                 raise ParameterError("friction", self.friction, "None (the reduced plant) or "
-                                     "a finite number >= 0: the contact plant's nominal friction")
+                                     f"a number in [0, {most:.6g}]: the contact plant's nominal "
+                                     f"friction, whose draws reach {MAX_FRICTION:g} at "
+                                     f"uncertainty {self.uncertainty:g}")
             object.__setattr__(self, "friction", float(self.friction))
         self._check_realism()
 
