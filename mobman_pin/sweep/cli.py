@@ -16,7 +16,7 @@ from mobman_pin.sweep.cluster import CONNECT_TIMEOUT
 from mobman_pin.sweep.fingerprint import code_fingerprint
 from mobman_pin.sweep.report import _row_axes
 from mobman_pin.sweep.rerun import _row_differences, replay, skipped_users
-from mobman_pin.sweep.runner import SweepInterrupted, sweep
+from mobman_pin.sweep.runner import SweepInterrupted, SweepLostScheduler, sweep
 from mobman_pin.sweep.settings import ENGINES, MAX_RUNS
 from mobman_pin.sweep.storage import _load_folder, _scan_rows
 
@@ -74,8 +74,8 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
 
 
 def command(args: argparse.Namespace) -> int:
-    """``mobman sweep``: exit status 0, 1 when some tasks failed (re-run to retry them), 130
-    on Ctrl-C (the finished rows are kept: re-run to resume)."""
+    """``mobman sweep``: exit status 0, 1 when some tasks failed (re-run to retry them) or the
+    scheduler was lost, 130 on Ctrl-C (the finished rows are kept: re-run to resume)."""
     bar = None
 
     def start(total: int) -> None:
@@ -114,6 +114,11 @@ def command(args: argparse.Namespace) -> int:
             bar.close()
         print(f"mobman: {exc}", file=sys.stderr)
         return 130
+    except SweepLostScheduler as exc:
+        if bar is not None:
+            bar.close()
+        print(f"mobman: {exc}", file=sys.stderr)
+        return 1
     if bar is not None:
         bar.close()
     print(result.markdown())

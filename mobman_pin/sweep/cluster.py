@@ -14,16 +14,48 @@ from mobman_pin._reading import MAX_DEPTH, read_text
 from mobman_pin.errors import ParameterError
 from mobman_pin.sweep.settings import _FILE_BYTES
 
-__all__ = ["CONNECT_TIMEOUT", "default_workers"]
+__all__ = ["CONNECT_TIMEOUT", "SCHEDULER_PATIENCE", "SchedulerLost", "default_workers"]
 
 #: Most worker processes of the local cluster, per CPU of this machine.
 _WORKERS_PER_CPU = 4
 #: How long to wait for an existing scheduler to answer [s].
 CONNECT_TIMEOUT = 20.0
+#: How much longer than the client's own reconnection attempts (``connect_timeout``) a sweep
+#: waits for a scheduler it lost before it stops [s].
+SCHEDULER_PATIENCE = 10.0
 # Run in every worker process of the local cluster as it starts: Ctrl-C in the terminal
 # reaches the whole process group, and the main process alone handles it (it cancels the
 # tasks and closes the cluster), so the workers print no KeyboardInterrupt tracebacks.
 _WORKER_IGNORES_SIGINT = "import signal; signal.signal(signal.SIGINT, signal.SIG_IGN)"
+
+
+class SchedulerLost(Exception):
+    """The client lost its scheduler (it died, or its host was cut off) and did not get it
+    back within its reconnection time and :data:`SCHEDULER_PATIENCE`."""
+
+
+def _completed(running: Any, client: Any, patience: float) -> Iterator[Any]:
+    """The futures of ``running`` (a :class:`distributed.as_completed`) as they complete, as
+    iterating it gives them, while watching ``client``: once it has been without its
+    scheduler (status not ``running``) for ``patience`` seconds, or has closed itself,
+    SchedulerLost."""
+    import time
+
+    lost = None
+    while True:
+        if running.has_ready():
+            yield from running.next_batch(block=False)
+            continue
+        if running.is_empty():
+            return
+        if client.status == "running":
+            lost = None
+        else:
+            lost = time.monotonic() if lost is None else lost
+            if client.status in ("closing", "closed") or time.monotonic() - lost > patience:
+                raise SchedulerLost
+        with running.thread_condition:
+            running.thread_condition.wait(timeout=0.1)
 
 
 def default_workers() -> int:
@@ -187,15 +219,27 @@ def _quiet_after_sigint() -> Iterator[None]:
             signal.signal(signal.SIGINT, previous)
 
 
-def _close(client, cluster, interrupted: bool) -> None:
+def _close(client, cluster, interrupted: bool, lost: bool = False) -> None:
     """Close the client and the local cluster; after Ctrl-C quietly: the scheduler would log
     each result it no longer holds, the workers each task they drop, the nannies each worker
-    they have to kill."""
+    they have to kill. A client that lost its scheduler (``lost``) is closed within seconds,
+    and Dask's loggers in this process stay muted: its reconnection attempts, cut short, would
+    log their tracebacks (the sweep says what happened in one line)."""
+    if lost:
+        import logging
+
+        for name in ["distributed", *logging.root.manager.loggerDict]:
+            if name.split(".")[0] == "distributed":
+                logging.getLogger(name).setLevel(logging.CRITICAL + 1)
     with _quiet_logging(interrupted):
         if interrupted and cluster is not None:
             with contextlib.suppress(Exception):
                 client.run(_silence_logging)
-        client.close()
+        if lost:
+            with contextlib.suppress(Exception):
+                client.close(timeout=5)
+        else:
+            client.close()
         if cluster is not None:
             cluster.close()
 

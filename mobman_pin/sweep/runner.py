@@ -20,7 +20,10 @@ from mobman_pin.errors import ParameterError
 from mobman_pin.sweep.cluster import (
     _WORKERS_PER_CPU,
     CONNECT_TIMEOUT,
+    SCHEDULER_PATIENCE,
+    SchedulerLost,
     _close,
+    _completed,
     _open_client,
     _quiet_after_sigint,
     _security_from_file,
@@ -48,7 +51,8 @@ from mobman_pin.sweep.storage import (
     bounded_json,
 )
 
-__all__ = ["sweep", "SweepResult", "SweepInterrupted", "group_size", "MAX_GROUP"]
+__all__ = ["sweep", "SweepResult", "SweepInterrupted", "SweepLostScheduler", "group_size",
+           "MAX_GROUP"]
 
 #: Most (run, controller) pairs in one Dask task (see :func:`group_size`).
 MAX_GROUP = 8
@@ -97,6 +101,22 @@ class SweepInterrupted(KeyboardInterrupt):
         self.out_dir = out_dir
         self.stored = stored
         super().__init__(f"interrupted; {stored} pairs stored in {out_dir}, rerun to resume")
+
+
+class SweepLostScheduler(RuntimeError):
+    """The sweep's Dask scheduler died (or its host was cut off) mid-sweep; every finished row
+    is stored and the outputs are written.
+
+    Attributes:
+        out_dir: the sweep's folder. stored: the valid rows it holds (rerun to resume).
+    """
+
+    def __init__(self, out_dir: Path, stored: int) -> None:
+        self.out_dir = out_dir
+        self.stored = stored
+        super().__init__(f"the sweep lost its scheduler (it died or cannot be reached); the "
+                         f"{stored} pairs stored in {out_dir} are kept: rerun the same command "
+                         "with a running scheduler to resume")
 
 
 def group_size(pairs: int, threads: int) -> int:
@@ -367,7 +387,7 @@ def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...],
     elif total:
         client, cluster = _open_client(workers, scheduler, security, connect_timeout)
     failed: list[tuple[int, str, str]] = []
-    interrupted = False
+    interrupted = lost = False
     written = previous == folder
 
     def prepare() -> None:
@@ -395,16 +415,21 @@ def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...],
                         if (run, name) not in found)
                 failed = _compute(out, settings, todo, total, client, code, retries, group,
                                   weights_file, found, prepare, on_row,
-                                  {u.name: u for u in users})
+                                  {u.name: u for u in users},
+                                  patience=connect_timeout + SCHEDULER_PATIENCE)
         except KeyboardInterrupt:
             interrupted = True
+        except SchedulerLost:
+            lost = True
         finally:
             if client is not None and given_client is None:
-                _close(client, cluster, interrupted)
+                _close(client, cluster, interrupted, lost)
             if written:
                 rows, summary, files = _write_outputs(out, settings, found, plots=plots)
     if interrupted:
         raise SweepInterrupted(out, len(rows))
+    if lost:
+        raise SweepLostScheduler(out, len(rows))
     return SweepResult(out, settings, names, tuple(rows), tuple(summary), total - len(failed),
                        skipped, tuple(failed), tuple(rejected), time.perf_counter() - started,
                        tuple(files))
@@ -446,12 +471,16 @@ def _compute(out: Path, settings: SweepSettings, todo: Iterable[tuple[int, str]]
              client, code: str, retries: int, group: int | None, weights_file: str | None,
              found: dict[tuple[int, str], tuple[dict, dict]], prepare: Callable[[], None],
              on_row: Callable[[dict, dict], None] | None,
-             users: Mapping[str, Any] | None = None) -> list[tuple[int, str, str]]:
+             users: Mapping[str, Any] | None = None, patience: float = 60.0
+             ) -> list[tuple[int, str, str]]:
     """Compute the pairs ``todo`` (``total`` of them) on ``client``: tasks of ``group`` pairs,
     at most two per worker thread in flight. Each row is written as its task ends (after
     ``prepare()``) and added to ``found``; returns the failed pairs. A pair refused for
     one of the settings (a ParameterError naming a SweepSettings field: every run would be)
-    stops the sweep with that error; refused for its own draw, it is a failed pair."""
+    stops the sweep with that error; refused for its own draw, it is a failed pair. A client
+    without its scheduler for ``patience`` seconds raises SchedulerLost."""
+    import asyncio
+
     from distributed import as_completed
 
     threads = sum(client.nthreads().values()) or 1
@@ -466,18 +495,26 @@ def _compute(out: Path, settings: SweepSettings, todo: Iterable[tuple[int, str]]
         if pairs is not None:
             run, name = pairs[0]
             mine = {name: users[name] for _, name in pairs if users and name in users}
-            future = client.submit(_task, settings, pairs, weights_file, mine, retries=retries,
-                                   key=f"mobman-{token}-{run}-{name}-{len(pairs)}", pure=False)
+            try:
+                future = client.submit(_task, settings, pairs, weights_file, mine,
+                                       retries=retries, pure=False,
+                                       key=f"mobman-{token}-{run}-{name}-{len(pairs)}")
+            except Exception:
+                if client.status != "running":  # it closed itself: no scheduler
+                    raise SchedulerLost from None
+                raise
             pending[future] = pairs
             running.add(future)
 
     for _ in range(2 * threads):
         submit()
-    for future in running:
+    for future in _completed(running, client, patience):
         pairs = pending.pop(future)
         try:
             results, refused = future.result()
-        except Exception as exc:  # the task raised after its retries, or KilledWorker
+        except (Exception, asyncio.CancelledError) as exc:  # raised after its retries, or
+            if client.status != "running":  # KilledWorker; cancelled: the scheduler was lost
+                raise SchedulerLost from None
             failed += [(run, name, f"{type(exc).__name__}: {exc}") for run, name in pairs]
             results, refused = [], []
         future.release()  # not on Ctrl-C: closing the client releases every future quietly
