@@ -60,8 +60,8 @@ def test_a_table_too_large_to_read_back_is_refused_before_the_first_run(command,
 
 
 def test_a_table_within_the_cap_is_accepted_and_the_writer_refuses_what_reads_refuse():
-    fits = uc.user_controller(f"{Path(__file__).parents[1] / 'examples' / '03_custom_controller.py'}"
-                              ":JointPD", {"kp": 60.0})
+    example = Path(__file__).parents[1] / "examples" / "03_custom_controller.py"
+    fits = uc.user_controller(f"{example}:JointPD", {"kp": 60.0})
     assert fits.args == '{"kp":60.0}'
     with pytest.raises(ParameterError, match="the cap it is read back under"):
         bounded_json({"row": "x" * (1 << 20)}, "r000000-pd.json")

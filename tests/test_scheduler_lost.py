@@ -1,7 +1,7 @@
-"""A sweep whose Dask scheduler dies mid-sweep stops within a bounded time
-(the client's reconnection time and :data:`mobman_pin.sweep.cluster.SCHEDULER_PATIENCE`) with one line saying the finished rows
-are kept and how to resume (it waited for ever: Dask's client closed itself after 20 s and the
-sweep went on waiting)."""
+"""A sweep whose Dask scheduler dies mid-sweep stops within a bounded time (the client's
+reconnection time and :data:`mobman_pin.sweep.cluster.SCHEDULER_PATIENCE`) with one line saying
+the finished rows are kept and how to resume (it waited for ever: Dask's client closed itself
+after 20 s and the sweep went on waiting)."""
 
 from __future__ import annotations
 

@@ -154,3 +154,16 @@ def test_an_edited_helper_is_new_code_and_the_files_folder_is_on_the_import_path
     assert __import__("sys").modules[type(second.build(robot)).__module__].KP == 70.0
     with pytest.raises(ParameterError, match="changed"):
         first.build(robot)
+
+
+def test_a_local_file_named_like_an_installed_module_leaves_that_module_loaded(tmp_path):
+    """``numpy.py`` beside a controller that imports numpy: the loaded numpy stays (unloading
+    it would break every array already made)."""
+    import numpy
+
+    (tmp_path / "numpy.py").write_text("SHADOW = True\n")
+    (tmp_path / "ctrl.py").write_text(CONTROLLER.replace("from gains import KP",
+                                                         "import numpy\nKP = 1.0"))
+    user = uc.user_controller(f"{tmp_path / 'ctrl.py'}:Local")
+    assert local_sources(tmp_path / "ctrl.py")[1:] == [(tmp_path / "numpy.py").resolve()]
+    assert __import__("sys").modules["numpy"] is numpy and user.name == "local"

@@ -98,13 +98,30 @@ def _script_path(path: Path) -> Iterator[None]:
     """The file's folder first on the import path while it loads (as when Python runs a
     script), and the local modules it imports loaded afresh (an edited helper is new code)."""
     for name in local_module_names(path):  # another folder's module of that name, or older
-        sys.modules.pop(name, None)
+        if not _installed(sys.modules.get(name)):
+            sys.modules.pop(name, None)
     sys.path.insert(0, str(path.parent))
     try:
         yield
     finally:
         with contextlib.suppress(ValueError):
             sys.path.remove(str(path.parent))
+
+
+def _installed(module: Any) -> bool:
+    """Whether ``module`` is Python's own or an installed package's (never unloaded for a
+    user's file of the same name: numpy.py beside a controller leaves numpy loaded)."""
+    if module is None:
+        return False
+    file = getattr(module, "__file__", None)
+    if not file:
+        return True  # built in
+    import site
+    import sysconfig
+
+    roots = {sys.prefix, sys.base_prefix, sys.exec_prefix, *site.getsitepackages(),
+             *sysconfig.get_paths().values(), str(Path(__file__).resolve().parents[1])}
+    return any(Path(file).resolve().is_relative_to(Path(root).resolve()) for root in roots)
 
 
 def _load_file(path: Path, spec: str, digest: str) -> Any:
@@ -270,8 +287,8 @@ class UserController:
         args: the keyword arguments as canonical JSON (``"null"`` for a factory: its arguments
             are inside it; a ``functools.partial``'s keywords are shown).
         kind: ``"spec"`` (the class is loaded from ``spec`` in each process, its code checked
-            against ``digest`` before it is imported) or ``"factory"`` (``factory`` is called; shipped to Dask's workers with
-            cloudpickle).
+            against ``digest`` before it is imported) or ``"factory"`` (``factory`` is
+            called; shipped to Dask's workers with cloudpickle).
         factory: the callable returning a fresh Controller (kind factory), else None.
     """
 
