@@ -114,8 +114,12 @@ def _installed(module: Any) -> bool:
     if module is None:
         return False
     file = getattr(module, "__file__", None)
-    if not file:
-        return True  # built in
+    return not file or _installed_file(file)  # no file: built in
+
+
+@functools.lru_cache(maxsize=256)
+def _installed_file(file: str) -> bool:
+    """Whether ``file`` lies in Python's or an installed package's folders, or this package."""
     import site
     import sysconfig
 
@@ -494,14 +498,30 @@ def guarded(user: UserController) -> Iterator[None]:
 
 @functools.lru_cache(maxsize=64)
 def _file_digest(filename: str) -> str:
+    if _installed_file(filename):  # numpy's, Pinocchio's, this package's: never the user's
+        return ""
     try:
         return code_digest(filename)
     except ParameterError:
         return ""
 
 
+@functools.lru_cache(maxsize=64)
+def _spec_file(spec: str) -> str:
+    """The resolved source file a spec (or a factory's ``module:qualname`` label) names, or
+    ""; a module's found without importing it (it is loaded already when its code ran)."""
+    source = spec.rpartition(":")[0]
+    if _is_path(source):
+        return str(Path(source).resolve())
+    module = sys.modules.get(source)
+    file = getattr(module, "__file__", None)
+    return str(Path(file).resolve()) if file else ""
+
+
 def _same_file(filename: str, user: UserController) -> bool:
-    return _file_digest(filename) == user.digest
+    """Whether a traceback's ``filename`` is the user controller's source file."""
+    return str(Path(filename).resolve()) == _spec_file(user.spec) \
+        or _file_digest(filename) == user.digest
 
 
 def add_controller_args_option(parser: Any) -> None:
