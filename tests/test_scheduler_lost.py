@@ -16,10 +16,15 @@ from pathlib import Path
 
 import pytest
 
-from mobman_pin.sweep.cluster import CONNECT_TIMEOUT, SCHEDULER_PATIENCE
+from mobman_pin.sweep.cluster import SCHEDULER_PATIENCE
 
-#: The longest a sweep may wait for a lost scheduler, and a margin for this shared machine [s].
-BOUND = CONNECT_TIMEOUT + SCHEDULER_PATIENCE + 30.0
+#: The sweep's --connect-timeout here [s] (the client's reconnection time).
+CONNECT = 5.0
+#: The longest a sweep may wait for a lost scheduler: its patience, the probe that finds a
+#: silent one (a third of it, answered or not within as long), and a margin for this shared
+#: machine [s].
+PATIENCE = CONNECT + SCHEDULER_PATIENCE
+BOUND = PATIENCE * (1 + 2 / 3) + 30.0
 
 
 def _start(args: list[str], log: Path) -> subprocess.Popen:
@@ -44,10 +49,12 @@ def _wait(condition, seconds: float, what: str) -> None:
         time.sleep(0.1)
 
 
-def test_a_sweep_that_loses_its_scheduler_stops_and_says_how_to_resume(tmp_path):
-    """A local ``dask scheduler`` (tcp, 127.0.0.1) and a worker; the sweep is killed of its
-    scheduler once its first rows are stored: it exits within the patience plus a margin,
-    status 1, one line naming the folder, the rows kept and the command to resume."""
+@pytest.mark.parametrize("how", [signal.SIGKILL, signal.SIGSTOP], ids=["killed", "silent"])
+def test_a_sweep_that_loses_its_scheduler_stops_and_says_how_to_resume(tmp_path, how):
+    """A local ``dask scheduler`` (tcp, 127.0.0.1) and a worker; once the sweep's first rows
+    are stored its scheduler is killed, or stopped (a silent host: the kernel still accepts
+    connections, nothing answers): the sweep exits within its patience plus a margin, status
+    1, one line naming the folder, the rows kept and the command to resume."""
     file = tmp_path / "scheduler.json"
     procs = [_start([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host",
                      "127.0.0.1", "--port", "0", "--no-dashboard", "--scheduler-file",
@@ -63,13 +70,14 @@ def test_a_sweep_that_loses_its_scheduler_stops_and_says_how_to_resume(tmp_path)
             [sys.executable, "-c", "import sys; from mobman_pin.cli import main; "
              "sys.exit(main(sys.argv[1:]))", "sweep", "scenario1", "--runs", "400",
              "--duration", "1.0", "--controllers", "pd", "--scheduler", address, "--no-plot",
+             "--connect-timeout", str(CONNECT),
              "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
             start_new_session=True)
         procs.append(sweep)
         _wait(lambda: len(list((out / "rows").glob("r*.json"))) >= 2 or sweep.poll() is not None,
               240, "the first rows")
         assert sweep.poll() is None, sweep.communicate()
-        _stop(procs[0])  # the scheduler dies
+        os.killpg(procs[0].pid, how)  # the scheduler dies, or falls silent
         killed = time.monotonic()
         try:
             _, err = sweep.communicate(timeout=BOUND)
@@ -86,4 +94,6 @@ def test_a_sweep_that_loses_its_scheduler_stops_and_says_how_to_resume(tmp_path)
         assert 2 <= kept < 400
     finally:
         for proc in reversed(procs):
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGCONT)
             _stop(proc)

@@ -36,19 +36,28 @@ class SchedulerLost(Exception):
 
 def _completed(running: Any, client: Any, patience: float) -> Iterator[Any]:
     """The futures of ``running`` (a :class:`distributed.as_completed`) as they complete, as
-    iterating it gives them, while watching ``client``: once it has been without its
-    scheduler (status not ``running``) for ``patience`` seconds, or has closed itself,
-    SchedulerLost."""
+    iterating it gives them, while watching the scheduler: SchedulerLost once the client has
+    been without it (status not ``running``, or no answer to :func:`_answers` when no task has
+    completed for a third of ``patience``: a host cut off, a stopped process) for ``patience``
+    seconds, or has closed itself."""
     import time
 
-    lost = None
+    lost, quiet, probe = None, time.monotonic(), patience / 3
     while True:
         if running.has_ready():
+            quiet = time.monotonic()
             yield from running.next_batch(block=False)
             continue
         if running.is_empty():
             return
-        if client.status == "running":
+        now = time.monotonic()
+        if client.status != "running":
+            there = False
+        elif now - quiet > (1.0 if lost else probe):  # silent: ask (each second once lost)
+            there, quiet = _answers(client, probe), now
+        else:
+            there = lost is None
+        if there:
             lost = None
         else:
             lost = time.monotonic() if lost is None else lost
@@ -56,6 +65,26 @@ def _completed(running: Any, client: Any, patience: float) -> Iterator[Any]:
                 raise SchedulerLost
         with running.thread_condition:
             running.thread_condition.wait(timeout=0.1)
+
+
+def _answers(client: Any, timeout: float) -> bool:
+    """Whether the client's scheduler completes a handshake on a new connection within
+    ``timeout`` seconds (with the client's TLS settings)."""
+    import asyncio
+
+    from distributed.comm import connect
+
+    async def handshake() -> None:
+        comm = await asyncio.wait_for(connect(client.scheduler.address, timeout=timeout,
+                                              **client.security.get_connection_args("client")),
+                                      timeout)
+        await comm.close()
+
+    try:
+        asyncio.run(handshake())
+    except Exception:
+        return False
+    return True
 
 
 def default_workers() -> int:
