@@ -167,3 +167,18 @@ def test_a_local_file_named_like_an_installed_module_leaves_that_module_loaded(t
     user = uc.user_controller(f"{tmp_path / 'ctrl.py'}:Local")
     assert local_sources(tmp_path / "ctrl.py")[1:] == [(tmp_path / "numpy.py").resolve()]
     assert __import__("sys").modules["numpy"] is numpy and user.name == "local"
+
+
+def test_a_bench_rerun_compares_the_code_before_importing_it(user_dir, tmp_path, capsys):
+    suite = tmp_path / "one.toml"
+    suite.write_text('name = "one"\nversion = "test-1"\n\n[[task]]\nname = "s1"\n'
+                     'scenario = "scenario1"\nruns = 1\nduration = 0.2\n')
+    command = ["bench", "--suite", str(suite), "--controller", f"{user_dir / 'ctrl.py'}:Local",
+               "--workers", "1", "--out", str(tmp_path / "bench")]
+    assert main(command) == 0
+    (user_dir / "ctrl.py").write_text(CONTROLLER + PAYLOAD)
+    capsys.readouterr()
+    assert main(command) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "changed" in err and "Local" in err
+    assert not (user_dir / "ran.txt").exists()

@@ -141,14 +141,20 @@ def _task(task: Any, out: Path, cluster: _cluster, controllers: list[Any],
     return result
 
 
-def _check_entries(controllers: Sequence[Any], controller_args: Any) -> None:
+def _check_entries(controllers: Sequence[Any], controller_args: Any, out: Path) -> None:
     """Every entry loaded and built once on the paper's robot (a bad spec fails here, before
-    any folder is written)."""
+    any folder is written); a spec whose code differs from the one a task folder of ``out``
+    holds is refused before it is imported."""
     from mobman_pin.robot.registry import load_robot
     from mobman_pin.sim import user_controllers as uc
+    from mobman_pin.sweep.storage import stored_users
 
     if isinstance(controllers, str):
         raise ParameterError("controllers", controllers, "a list of entries")
+    for task in sorted((out / "tasks").glob("*")) if (out / "tasks").is_dir() else ():
+        for entry in controllers:
+            if isinstance(entry, str):
+                uc.stored_as(entry, stored_users(task))
     tables = (uc.load_controller_args(controller_args)
               if controller_args is None or isinstance(controller_args, (str, Path))
               else {k: dict(v) for k, v in controller_args.items()})
@@ -189,8 +195,8 @@ def bench(suite: str | Path | Suite = "quick", *, controllers: Sequence[Any] = (
     chosen = get_suite(suite)
     if "pd" not in built_ins:
         raise ParameterError("built_ins", list(built_ins), "a list holding pd (the baseline)")
-    _check_entries(controllers, controller_args)
     out = Path(out_dir)
+    _check_entries(controllers, controller_args, out)
     _check_folder(out, chosen)
     scores: dict[str, dict[str, dict[str, Any]]] = {}
     scored: dict[str, list[dict[str, Any]]] = {}

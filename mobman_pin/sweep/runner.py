@@ -49,6 +49,7 @@ from mobman_pin.sweep.storage import (
     _scan_rows,
     _write_folder,
     bounded_json,
+    stored_users,
 )
 
 __all__ = ["sweep", "SweepResult", "SweepInterrupted", "SweepLostScheduler", "group_size",
@@ -243,7 +244,7 @@ def sweep(scenario: str, *, controllers: str | Sequence[Any] = ("pd", "gpi", "bs
         friction=friction, delay=delay, sensing=sensing, actuator_lag=actuator_lag,
         motor_limits=motor_limits, wheel_top_speed=wheel_top_speed)
     names, users = _resolve_controllers(controllers, controller_args, settings,
-                                        _stored_users(Path(out_dir)))
+                                        stored_users(Path(out_dir)))
     if weights_file is not None and "bspline" in names:
         from mobman_pin.controllers import BSplineNetwork
 
@@ -270,16 +271,6 @@ def sweep(scenario: str, *, controllers: str | Sequence[Any] = ("pd", "gpi", "bs
             with contextlib.suppress(OSError):  # folders still empty: a sweep that never ran
                 for folder in created:
                     folder.rmdir()
-
-
-def _stored_users(out: Path) -> tuple[Any, ...]:
-    """The user controllers the folder ``out`` holds, read before any is imported (none when
-    it holds no readable sweep: the locked sweep refuses a damaged one)."""
-    try:
-        folder = _load_folder(out)
-    except ParameterError:
-        return ()
-    return () if folder is None else folder.users
 
 
 def _resolve_controllers(controllers: Any, controller_args: Any, settings: SweepSettings,

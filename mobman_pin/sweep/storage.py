@@ -27,7 +27,7 @@ from mobman_pin.sweep.rows import (
 )
 from mobman_pin.sweep.settings import _FILE_BYTES, MAX_RUNS, SweepSettings
 
-__all__ = ["read_rows"]
+__all__ = ["read_rows", "stored_users"]
 
 _FORMAT = 2
 _SETTINGS_FILE = SWEEP_SETTINGS
@@ -80,6 +80,16 @@ def _load_folder(out: Path) -> _Folder | None:
     except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
         raise ParameterError("out_dir", str(out), allowed, hint=str(exc)) from None
     return _Folder(settings, runs, weights_file, users)
+
+
+def stored_users(out: Path) -> tuple[Any, ...]:
+    """The user controllers the sweep folder ``out`` holds, read before any is imported (none
+    when it holds no readable sweep: the locked sweep refuses a damaged one)."""
+    try:
+        folder = _load_folder(out)
+    except ParameterError:
+        return ()
+    return () if folder is None else folder.users
 
 
 def _users_from(records: Any) -> tuple[Any, ...]:
