@@ -96,13 +96,17 @@ def test_a_replay_never_runs_the_code_a_crafted_folder_names(crafted, capsys):
 
 
 def test_a_resume_and_a_replay_compare_the_code_before_importing_it(user_dir, tmp_path):
-    """The user's spec, edited since the sweep: the resume and the replay refuse it in one
-    line naming both digests, and the edited file never runs (it would write ran.txt)."""
+    """The user's spec: a comment added resumes; edited since the sweep, the resume and the
+    replay refuse it in one line naming the stored digest, and the edited file never runs (it
+    would write ran.txt)."""
     out = tmp_path / "sweep"
     spec = f"{user_dir / 'ctrl.py'}:Local"
     sweep("scenario1", controllers=[spec], out_dir=out, workers=1, plots=False, **SHORT)
     (new,), = [[new] for new, old in replay(out, 0, controllers=[spec]) if old == new]
     assert new["controller"] == "local"
+    (user_dir / "ctrl.py").write_text("# a comment: the same code\n" + CONTROLLER)
+    again = sweep("scenario1", controllers=[spec], out_dir=out, workers=1, plots=False, **SHORT)
+    assert (again.ran, again.skipped) == (0, 1)  # a comment refused the folder
     (user_dir / "ctrl.py").write_text(CONTROLLER + PAYLOAD)
     stored = code_digest(user_dir / "ctrl.py")
     for call in (lambda: replay(out, 0, controllers=[spec]),
