@@ -186,3 +186,26 @@ def test_a_bench_rerun_compares_the_code_before_importing_it(user_dir, tmp_path,
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "changed" in err and "Local" in err
     assert not (user_dir / "ran.txt").exists()
+
+
+def test_an_instance_crosses_to_a_process_with_its_local_modules(tmp_path):
+    """A factory (an instance) of a class whose methods read a helper module beside it: the
+    helper travels by value with the class, as the file does (a Dask worker on another host
+    has neither)."""
+    import pickle
+    import subprocess
+    import sys
+
+    (tmp_path / "helper.py").write_text("KP = 42.0\n")
+    (tmp_path / "ctrl.py").write_text(CONTROLLER.replace("from gains import KP", "import helper")
+                                      .replace("KP * (", "helper.KP * (")
+                                      + "\n    def gain(self):\n        return helper.KP\n")
+    cls = uc.load_class(f"{tmp_path / 'ctrl.py'}:Local")[0]
+    blob = pickle.dumps(uc.user_controller(cls()))
+    (tmp_path / "ctrl.py").unlink()
+    (tmp_path / "helper.py").unlink()
+    check = ("import pickle, sys; user = pickle.loads(sys.stdin.buffer.read()); "
+             "print(user.build(None).gain())")
+    out = subprocess.run([sys.executable, "-c", check], input=blob, capture_output=True,
+                         timeout=120, cwd=tmp_path)
+    assert out.returncode == 0 and out.stdout.decode().split() == ["42.0"], out.stderr[-400:]

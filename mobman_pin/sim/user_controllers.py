@@ -147,10 +147,12 @@ def _load_file(path: Path, spec: str, digest: str) -> Any:
             del sys.modules[name]
             raise ParameterError("controller", spec, "a file that imports", hint=f"importing "
                                  f"{path.name} raised {type(exc).__name__}: {exc}") from None
-        with contextlib.suppress(Exception):  # its classes cross to Dask's workers by value
-            import cloudpickle
+        helpers = (sys.modules.get(n) for n in local_module_names(path))
+        for local in (module, *(m for m in helpers if m is not None and not _installed(m))):
+            with contextlib.suppress(Exception):  # its classes and its local modules cross
+                import cloudpickle  # to Dask's workers by value (cloudpickle comes with Dask)
 
-            cloudpickle.register_pickle_by_value(module)
+                cloudpickle.register_pickle_by_value(local)
         _LOADED[key] = module
     return _LOADED[key]
 
