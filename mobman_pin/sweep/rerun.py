@@ -21,7 +21,7 @@ def replay(out_dir: str | Path, run: int, *, controllers: Sequence[str] | None =
     """Recompute run ``run`` of the sweep in ``out_dir`` here, from its seed.
 
     Returns (new row, valid stored row or None) per controller (default: every built-in
-    controller with a stored row for this run, else every built-in controller). A user controller is
+    controller with a stored row for this run; every built-in when the run has no row). A user controller is
     replayed only when named here by its spec (``path/file.py:Class``, ``module:Class``): a
     folder names no code to run. Its code is compared with the folder's digest before it is
     imported (:func:`~mobman_pin.sim.user_controllers.stored_as`); one stored as a factory
@@ -58,8 +58,9 @@ def _replayed(folder: Any, stored: dict[str, Any], controllers: Sequence[str] | 
     from mobman_pin.controllers import CONTROLLERS
     from mobman_pin.sim import user_controllers as uc
 
-    if controllers is None:
-        return tuple(n for n in CONTROLLERS if n in stored) or tuple(CONTROLLERS), {}
+    if controllers is None:  # the built-ins with a row, or all when no controller has one
+        mine = tuple(n for n in CONTROLLERS if n in stored)
+        return mine or (() if stored else tuple(CONTROLLERS)), {}
     names, users = [], {}
     for item in controllers:
         held = folder.user(item)
