@@ -19,6 +19,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 import mobman_pin as mm
+from mobman_pin.errors import ParameterError
 from mobman_pin.sim import compiled
 
 compiled.require()
@@ -46,6 +47,13 @@ def test_a_none_robot_is_refused_not_a_segfault(robots):
     index = robots.strip("[]").split(", ").index("None")
     assert done.stdout.strip() == (f"refused: robots[{index}] = None is not allowed: "
                                    "expected a RobotDynamics")
+
+
+def test_the_python_side_refuses_what_is_not_a_robot():
+    """compiled.PlantBatch([None]) was an AttributeError before the core was reached."""
+    for items in ([None], [ROBOT, "table2"]):
+        with pytest.raises(ParameterError, match=r"robots\[\d\] = .* a MobileManipulator"):
+            compiled.PlantBatch(items)
 
 
 def _inputs(n: int, substeps: int, rng: np.random.Generator):
@@ -96,12 +104,12 @@ _ANY = st.one_of(st.none(), st.integers(-3, 3), st.floats(allow_nan=True), st.te
                        max_size=4))
 def test_fuzz_the_batch_refuses_anything_but_robots(robots):
     rd = compiled.robot_dynamics(ROBOT)
-    given = [rd if r == "rd" else r for r in robots]
-    if given and all(r is rd for r in given):
-        assert _core.PlantBatch(given).size == len(given)
+    items = [rd if r == "rd" else r for r in robots]
+    if items and all(r is rd for r in items):
+        assert _core.PlantBatch(items).size == len(items)
     else:
         with pytest.raises(CLEAN):
-            _core.PlantBatch(given)
+            _core.PlantBatch(items)
 
 
 @FUZZ

@@ -181,6 +181,9 @@ class PlantBatch:
         if not robots:
             raise ParameterError("robots", "none", "at least one robot")
         for i, robot in enumerate(robots):
+            if not isinstance(robot, MobileManipulator):
+                raise ParameterError(f"robots[{i}]", type(robot).__name__,
+                                     "a MobileManipulator")
             if (robot.nq, robot.nv) != (robots[0].nq, robots[0].nv):
                 raise ParameterError(f"robots[{i}]", f"nv = {robot.nv}",
                                      f"robots[0]'s size, nv = {robots[0].nv}")
