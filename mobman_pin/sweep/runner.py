@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from mobman_pin._io import FOLDER_MARK, atomic_write_text
-from mobman_pin.errors import ParameterError
+from mobman_pin.errors import MobmanError, ParameterError
 from mobman_pin.sweep.cluster import (
     _WORKERS_PER_CPU,
     CONNECT_TIMEOUT,
@@ -104,9 +104,9 @@ class SweepInterrupted(KeyboardInterrupt):
         super().__init__(f"interrupted; {stored} pairs stored in {out_dir}, rerun to resume")
 
 
-class SweepLostScheduler(RuntimeError):
-    """The sweep's Dask scheduler died (or its host was cut off) mid-sweep; every finished row
-    is stored and the outputs are written.
+class SweepLostScheduler(MobmanError, RuntimeError):
+    """The sweep's Dask scheduler died (or fell silent) mid-sweep; every finished row is stored
+    and the outputs are written (``mobman sweep`` exits 1 with its line, others with 2).
 
     Attributes:
         out_dir: the sweep's folder. stored: the valid rows it holds (rerun to resume).
