@@ -104,6 +104,7 @@ def test_a_resume_and_a_replay_compare_the_code_before_importing_it(user_dir, tm
     sweep("scenario1", controllers=[spec], out_dir=out, workers=1, plots=False, **SHORT)
     (new,), = [[new] for new, old in replay(out, 0, controllers=[spec]) if old == new]
     assert new["controller"] == "local"
+    assert main(["replay", str(out), "0", "--controller", f"pd,{spec}"]) == 0
     (user_dir / "ctrl.py").write_text("# a comment: the same code\n" + CONTROLLER)
     again = sweep("scenario1", controllers=[spec], out_dir=out, workers=1, plots=False, **SHORT)
     assert (again.ran, again.skipped) == (0, 1)  # a comment refused the folder
