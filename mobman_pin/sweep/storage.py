@@ -27,7 +27,7 @@ from mobman_pin.sweep.rows import (
 )
 from mobman_pin.sweep.settings import _FILE_BYTES, MAX_RUNS, SweepSettings
 
-__all__ = ["read_rows"]
+__all__ = ["read_rows", "stored_users"]
 
 _FORMAT = 2
 _SETTINGS_FILE = SWEEP_SETTINGS
@@ -82,6 +82,16 @@ def _load_folder(out: Path) -> _Folder | None:
     return _Folder(settings, runs, weights_file, users)
 
 
+def stored_users(out: Path) -> tuple[Any, ...]:
+    """The user controllers the sweep folder ``out`` holds, read before any is imported (none
+    when it holds no readable sweep: the locked sweep refuses a damaged one)."""
+    try:
+        folder = _load_folder(out)
+    except ParameterError:
+        return ()
+    return () if folder is None else folder.users
+
+
 def _users_from(records: Any) -> tuple[Any, ...]:
     from mobman_pin.sim.user_controllers import UserController
 
@@ -90,15 +100,32 @@ def _users_from(records: Any) -> tuple[Any, ...]:
     return tuple(UserController.from_record(name, record) for name, record in records.items())
 
 
-def _write_folder(out: Path, folder: _Folder) -> None:
+def bounded_json(value: Any, field: str, *, indent: int | None = None) -> str:
+    """``value`` as JSON text, refused (a ParameterError naming ``field``) when it exceeds the
+    cap its file is read back under (:data:`~mobman_pin.sweep.settings._FILE_BYTES`): a folder
+    never stores what it cannot read."""
+    text = json.dumps(value, indent=indent) + "\n"
+    if len(text.encode()) > _FILE_BYTES:
+        raise ParameterError(field, f"{len(text.encode())} bytes", f"at most {_FILE_BYTES} "
+                             "bytes, the cap it is read back under", hint="fewer or smaller "
+                             "--controller-args tables")
+    return text
+
+
+def _folder_text(folder: _Folder) -> str:
+    """sweep.json's text for ``folder`` (bounded: :func:`bounded_json`)."""
     from mobman_pin._version import __version__
 
-    atomic_write_text(out / _SETTINGS_FILE, json.dumps(
+    return bounded_json(
         {"format": _FORMAT, "mobman_pin": __version__, "settings": folder.settings.to_dict(),
          "digest": folder.settings.digest(), "runs": folder.runs,
          "weights_file": folder.weights_file,
          **({"controllers": {u.name: u.record() for u in folder.users}} if folder.users
-            else {})}, indent=2) + "\n")
+            else {})}, _SETTINGS_FILE, indent=2)
+
+
+def _write_folder(out: Path, folder: _Folder) -> None:
+    atomic_write_text(out / _SETTINGS_FILE, _folder_text(folder))
 
 
 @contextlib.contextmanager
