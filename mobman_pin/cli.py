@@ -367,10 +367,10 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
                         "parameter set (--params is the same option)")
     p.add_argument("--plant", "--plant-params", dest="plant", default=None,
                    metavar="KIND|NAME|FILE",
-                   help="what is simulated: a plant kind (reduced: eq 18, the default; "
-                        "contact: MuJoCo wheel-ground contact, the wheels may slip) or "
-                        "another robot of the same joints, on the reduced plant (default: the "
-                        "robot itself; --plant-params is the same option)")
+                   help="what is simulated: a plant kind (reduced: eq 18; contact: MuJoCo "
+                        "wheel-ground contact, the wheels may slip) or another robot of the "
+                        "same joints, on the reduced plant (default: the robot itself on the "
+                        "reduced plant; --plant-params is the same option)")
     p.add_argument("--friction", type=float, default=None, metavar="MU",
                    help="with --plant contact: the wheel-ground friction coefficient "
                         "(default 0.8)")
@@ -430,10 +430,12 @@ _TRAIN_OUT = "bspline_weights.npz"
 
 
 class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
-    """Shows an option's default in its help, unless the default is None or a False flag."""
+    """Shows an option's default in its help once: not when the default is None or a False
+    flag, nor when the help already says it."""
 
     def _get_help_string(self, action: argparse.Action) -> str:
-        if action.default is None or action.default is False:
+        if action.default is None or action.default is False \
+                or re.search(r"\bdefault\b", action.help or "", re.IGNORECASE):
             return action.help or ""
         return super()._get_help_string(action) or ""
 

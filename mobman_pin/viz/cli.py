@@ -59,8 +59,9 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
                         help="with --live: pd, gpi or bspline (default bspline)")
     parser.add_argument("--robot", default=None, metavar="NAME|FILE",
                         help="a robot of `mobman robots` or a robot's .toml/.urdf description: "
-                             "with --live, the robot that runs the scenario (default: the "
-                             "paper's); replaying, the robot drawn (default: the run's own)")
+                             "with --live, the robot that runs the scenario; replaying, the "
+                             "robot drawn (default: the paper's with --live, else the run's "
+                             "own)")
     parser.add_argument("--duration", type=float, default=None,
                         help="with --live: simulated time [s] (default: the scenario's)")
     parser.add_argument("--serve-for", type=float, default=None, metavar="SECONDS",
