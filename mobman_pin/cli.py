@@ -150,13 +150,50 @@ def _shown(args: argparse.Namespace, controller: str) -> str:
     return controller if user is None else user.name
 
 
-def _default_out(args: argparse.Namespace, name: str) -> Path:
-    """runs/NAME, and the robot's name when one is given (runs/scenario3-bspline-tiago), so
-    runs of two robots never share a folder by default."""
-    if args.robot is None:
-        return Path("runs") / name
-    robot = Path(args.robot).stem if args.robot.endswith((".toml", ".urdf")) else args.robot
-    return Path("runs") / f"{name}-{re.sub(r'[^A-Za-z0-9_.+-]', '_', robot)}"
+#: Options that tell runs apart in their default folder name, as (attribute, default, label),
+#: after the scenario, controller, robot and plant (:func:`_default_out`).
+_FOLDER_OPTIONS = (("mismatch", 0.0, "mismatch"), ("seed", 0, "seed"), ("noise", 0.0, "noise"),
+                   ("delay", 0, "delay"), ("sensing", "truth", ""), ("actuator_lag", 0.0, "lag"),
+                   ("saturate", None, "saturate"), ("motor_limits", None, "motors"),
+                   ("dt", 1e-3, "dt"), ("substeps", 1, "substeps"), ("duration", None, "T"),
+                   ("null_space_gain", 0.0, "k0"), ("gains", None, "gains"),
+                   ("weights", None, "weights"))
+
+
+def _label(value: object) -> str:
+    """A value in a folder name: numbers as %g, files by their stem, other characters _."""
+    text = f"{value:g}" if isinstance(value, float) else str(value)
+    if text.endswith((".toml", ".urdf", ".npz")):
+        text = Path(text).stem
+    return re.sub(r"[^A-Za-z0-9_.+-]", "_", text)
+
+
+def _default_out(args: argparse.Namespace, name: str, scenario: str | None = None) -> Path:
+    """runs/NAME-ROBOT[-PLANT][-OPTIONS]: the robot (the scenario's own by default), the plant
+    when it is not the reduced one of the robot (``contact-mu0.8``, ``plant-table3``) and every
+    option set away from its default (``mismatch0.2``, ``delay20``), so that two different runs
+    never share a default folder (runs/scenario2-bspline-table2-contact-mu0.8)."""
+    from mobman_pin.scenarios.paper import get_scenario
+
+    robot = args.robot or (get_scenario(scenario).params if scenario else None)
+    parts = [name] + ([_label(robot)] if robot else [])
+    plant = _plant(args)
+    if plant.kind == "contact":
+        parts.append(f"contact-mu{plant.friction:g}")
+        if getattr(plant, "wheel_top_speed", None) is not None:
+            parts.append(f"top{plant.wheel_top_speed:g}")
+    elif args.plant not in (None, "reduced"):
+        parts.append(f"plant-{_label(args.plant)}")
+    parts += [f"{label}{_label(getattr(args, attr))}" for attr, default, label in _FOLDER_OPTIONS
+              if getattr(args, attr, default) != default]
+    return Path("runs") / "-".join(parts)
+
+
+def _refuse_replacing(out: Path, overwrite: bool) -> None:
+    """``run`` and ``compare`` never replace an earlier run without --overwrite."""
+    if not overwrite and out.is_dir() and not out.is_symlink() and any(out.iterdir()):
+        raise ParameterError("out", str(out), "a new or empty folder", hint="it holds an "
+                             "earlier run: pass --overwrite to replace it, or choose --out")
 
 
 def _plant(args: argparse.Namespace):
@@ -259,8 +296,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     get_scenario(args.scenario)
     _check_controller_options(args, [args.controller])  # fail fast on a bad name or gain
     out = check_result_folder(args.out or _default_out(
-        args, f"{args.scenario}-{_shown(args, args.controller)}"),
+        args, f"{args.scenario}-{_shown(args, args.controller)}", args.scenario),
                               overwrite=args.overwrite)  # creates nothing before the run
+    _refuse_replacing(out, args.overwrite)
     result = _run_keeping_partial(args, args.scenario, args.controller, out)
     paths = result.save(out, plots=not args.no_plot, overwrite=args.overwrite)
     print(summary_table([result]))
@@ -306,14 +344,16 @@ def _compare(args: argparse.Namespace, scenario: str, out: Path, duration: float
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from mobman_pin._io import atomic_folder
+    from mobman_pin._io import atomic_folder, check_result_folder
     from mobman_pin.controllers import CONTROLLERS
     from mobman_pin.scenarios.paper import get_scenario
 
     get_scenario(args.scenario)
     controllers = [c.strip() for c in (args.controllers or ",".join(CONTROLLERS)).split(",")]
     _check_controller_options(args, controllers)
-    out = Path(args.out or _default_out(args, f"compare-{args.scenario}"))
+    out = check_result_folder(args.out or _default_out(args, f"compare-{args.scenario}",
+                                                       args.scenario), overwrite=args.overwrite)
+    _refuse_replacing(out, args.overwrite)
     with atomic_folder(out, overwrite=args.overwrite) as staging:  # swapped in whole at the end
         diverged = _compare(args, args.scenario, staging, args.duration, controllers)
     print(f"\nwrote results and figures to {out}")
@@ -340,7 +380,11 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     from mobman_pin.controllers import CONTROLLERS
 
     _check_controller_options(args, list(CONTROLLERS))
-    out = Path(args.out or _default_out(args, "demo"))
+    out = Path(args.out or Path("runs") / "-".join(["demo", *([_label(args.robot)]
+                                                               if args.robot else [])]))
+    if out.is_dir() and any(out.iterdir()):
+        print(f"mobman demo: replacing the earlier demo in {out} (its own folder; run and "
+              "compare keep theirs)")
     with atomic_folder(out, overwrite=args.overwrite) as staging:  # swapped in whole at the end
         diverged = _compare(args, "scenario2", staging / "scenario2", None, list(CONTROLLERS))
         diverged += _compare(args, "scenario3", staging / "scenario3", args.scenario3_duration,

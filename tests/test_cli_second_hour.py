@@ -38,3 +38,44 @@ def test_help_says_each_default_once():
 def test_the_api_reference_folder_is_ignored_by_git():
     status = subprocess.run(["git", "check-ignore", "-q", "docs/api/index.html"], cwd=ROOT)
     assert status.returncode == 0
+
+
+def _error_line(capsys, *needles: str) -> str:
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and err.startswith("mobman: error: "), err
+    for needle in needles:
+        assert needle in err, err
+    return err
+
+
+def test_default_run_folders_tell_runs_apart_and_are_never_replaced(tmp_path, monkeypatch,
+                                                                      capsys):
+    monkeypatch.chdir(tmp_path)
+    short = ["--duration", "0.2", "--no-plot"]
+    assert cli.main(["run", "scenario2", "--plant", "contact", "--friction", "0.8", *short]) == 0
+    table = capsys.readouterr().out
+    assert "table2 contact mu=0.8" in table  # the plant, not just the robot
+    contact = tmp_path / "runs" / "scenario2-bspline-table2-contact-mu0.8-T0.2"
+    assert (contact / "contact.csv").is_file()
+    assert cli.main(["run", "scenario2", *short]) == 0  # a reduced run: its own folder
+    assert (tmp_path / "runs" / "scenario2-bspline-table2-T0.2" / "metrics.json").is_file()
+    assert (contact / "contact.csv").is_file()
+    before = (contact / "metrics.json").read_bytes()
+    capsys.readouterr()
+    assert cli.main(["run", "scenario2", "--plant", "contact", *short]) == 2  # the same run
+    _error_line(capsys, str(contact.relative_to(tmp_path)), "--overwrite")
+    assert (contact / "metrics.json").read_bytes() == before
+    assert cli.main(["run", "scenario2", "--plant", "contact", "--overwrite", *short]) == 0
+    assert cli.main(["compare", "scenario1", "--controllers", "pd", "--out", str(contact),
+                     *short]) == 2
+    _error_line(capsys, "--overwrite")
+    assert (contact / "contact.csv").is_file()
+
+
+def test_demo_replaces_its_own_folder_saying_so(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(cli, "_compare", lambda *args: [])
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["demo"]) == 0
+    assert "replacing" not in capsys.readouterr().out
+    assert cli.main(["demo"]) == 0
+    assert f"replacing the earlier demo in {Path('runs') / 'demo'}" in capsys.readouterr().out

@@ -139,7 +139,8 @@ def test_compare_replaces_its_whole_folder(tmp_path, capsys):
     assert cli.main(argv) == 0
     (out / "old-figure.png").write_bytes(b"x")
     (out / "pd" / "old.png").write_bytes(b"x")
-    assert cli.main(argv) == 0
+    assert cli.main(argv) == 2  # an earlier run is replaced only when asked
+    assert cli.main([*argv, "--overwrite"]) == 0
     names = _everything(out)
     assert "old-figure.png" not in names and "pd/old.png" not in names
     assert {"pd/metrics.json", "gpi/metrics.json", "bspline/metrics.json"} <= set(names)

@@ -115,7 +115,7 @@ def test_runs_of_two_robots_go_to_two_folders(tmp_path, monkeypatch):
         assert cli.main(["run", "scenario1", "--controller", "pd", "--robot", robot,
                          "--duration", "0.02", "--no-plot"]) == 0
     assert sorted(p.name for p in (tmp_path / "runs").iterdir()) == [
-        "scenario1-pd-table2+panda", "scenario1-pd-tiago-3dof"]
+        "scenario1-pd-table2+panda-T0.02", "scenario1-pd-tiago-3dof-T0.02"]
 
 
 def test_params_and_plant_params_are_spellings_of_robot_and_plant(tmp_path):

@@ -593,6 +593,15 @@ class _Recorder:
                       h=a.get("h"), h_ref=a.get("h_ref"), running=running.as_dict(), **meta)
 
 
+def _plant_label(result: Result) -> str:
+    """The plant column of :func:`summary_table`: its robot, and the contact plant's friction
+    (``table2 contact mu=0.8``)."""
+    plant = result.plant or {}
+    if plant.get("kind") != "contact":
+        return result.plant_params
+    return f"{result.plant_params} contact mu={plant.get('friction', float('nan')):g}"
+
+
 def summary_table(results: list[Result], *, since: float | None = None,
                   ratio: tuple[str, str] | None = None) -> str:
     """A plain-text table: one row per result, the RMS of |e| per axis [m or rad] (and the
@@ -611,7 +620,7 @@ def summary_table(results: list[Result], *, since: float | None = None,
         m = r.metrics()
         rms = r.window_rms(since) if since is not None else {a: m["axes"][a]["rms"] for a in axes}
         rms_of[r.controller] = rms
-        row = [r.controller, r.plant_params] + [f"{rms[a]:.2e}" for a in axes]
+        row = [r.controller, _plant_label(r)] + [f"{rms[a]:.2e}" for a in axes]
         if cartesian:
             ee = m.get("ee", {})
             row += [f"{ee.get('rms', float('nan')):.2e}", f"{ee.get('final', float('nan')):.2e}"]
