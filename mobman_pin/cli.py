@@ -1,6 +1,7 @@
 """The ``mobman`` command: ``mobman urdf``, ``mobman info``, ``mobman demo`` and the scenario
 commands added by later modules. Every error the package raises on purpose is printed as one
-line (``mobman: error: ...``) with exit status 2, never as a traceback."""
+line (``mobman: error: ...``), never as a traceback unless ``--debug`` (or ``MOBMAN_DEBUG=1``)
+asks for it, with an exit status that tells the failures apart (:data:`EXIT_STATUSES`)."""
 
 from __future__ import annotations
 
@@ -9,13 +10,14 @@ import dataclasses
 import os
 import re
 import sys
+import traceback
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from mobman_pin._version import __version__
-from mobman_pin.errors import MobmanError, ParameterError
+from mobman_pin.errors import DivergenceError, MobmanError, ParameterError, UserCodeError
 from mobman_pin.sim.options import add_realism_options
 from mobman_pin.sim.user_controllers import add_controller_args_option
 
@@ -357,7 +359,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     with atomic_folder(out, overwrite=args.overwrite) as staging:  # swapped in whole at the end
         diverged = _compare(args, args.scenario, staging, args.duration, controllers)
     print(f"\nwrote results and figures to {out}")
-    return 2 if diverged else 0
+    return 3 if diverged else 0
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
@@ -390,7 +392,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         diverged += _compare(args, "scenario3", staging / "scenario3", args.scenario3_duration,
                              list(CONTROLLERS))
     print(f"\nwrote results and figures to {out}")
-    return 2 if diverged else 0
+    return 3 if diverged else 0
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
@@ -469,6 +471,9 @@ _PLUGINS: dict[str, tuple[str, str, str, str]] = {
 }
 
 
+_DEBUG_HELP = ("on an error, print its traceback too (your controller's bug, where it raised); "
+               "MOBMAN_DEBUG=1 does the same")
+
 #: Where ``mobman train`` writes by default: the current folder, never the installed package.
 _TRAIN_OUT = "bspline_weights.npz"
 
@@ -489,13 +494,18 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="mobman", formatter_class=_HelpFormatter,
         description="Mobile manipulator model, simulator and controllers "
-        "(Pinocchio). Parameters: table2, table3, a TOML file; 'tiago' where a robot is asked.")
+        "(Pinocchio). Parameters: table2, table3, a TOML file; 'tiago' where a robot is asked.",
+        epilog="exit status: " + "; ".join(f"{k} {v}" for k, v in EXIT_STATUSES.items()))
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    parser.add_argument("--debug", action="store_true", help=_DEBUG_HELP)
     subparsers = parser.add_subparsers(dest="command", required=True)
 
     def add(name: str, help: str) -> argparse.ArgumentParser:
-        return subparsers.add_parser(name, help=help, description=help,
-                                     formatter_class=_HelpFormatter)
+        sub = subparsers.add_parser(name, help=help, description=help,
+                                    formatter_class=_HelpFormatter)
+        sub.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                         help=_DEBUG_HELP)
+        return sub
 
     p = add("urdf", help="write the robot's URDF for a parameter set")
     p.add_argument("--params", default="table2", help="table2, table3 or a TOML file")
@@ -579,6 +589,25 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: Exit statuses, as ``mobman --help`` lists them.
+EXIT_STATUSES = {0: "done", 1: "some sweep or bench pairs failed, or a self-check failed",
+                 2: "bad input (one line naming the field and what is allowed)",
+                 3: "a run diverged (its time series up to the divergence is kept)",
+                 4: "your code raised (a controller's import, constructor, reset or compute)",
+                 130: "interrupted (Ctrl-C)"}
+
+
+def exit_status(exc: MobmanError) -> int:
+    """The exit status of an error the package raised on purpose (:data:`EXIT_STATUSES`)."""
+    if isinstance(exc, DivergenceError):
+        return 3
+    return 4 if isinstance(exc, UserCodeError) else 2
+
+
+def _debugging(args: argparse.Namespace) -> bool:
+    return bool(getattr(args, "debug", False)) or os.environ.get("MOBMAN_DEBUG") == "1"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``mobman`` console script."""
     parser = build_parser()
@@ -588,8 +617,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stdout.flush()  # a closed pipe shows here, not at the interpreter's exit
         return status
     except MobmanError as exc:
+        if _debugging(args):
+            traceback.print_exception(exc)
         print(f"mobman: error: {exc}", file=sys.stderr)
-        return 2
+        return exit_status(exc)
     except KeyboardInterrupt:
         print("mobman: interrupted", file=sys.stderr)
         return 130

@@ -81,3 +81,9 @@ class SingularConfigurationError(MobmanError, ArithmeticError):
 
 class ViewerError(MobmanError, RuntimeError):
     """The meshcat server could not be started or did not answer in time; the message says why."""
+
+
+class UserCodeError(ParameterError):
+    """The user's own code raised: a controller's module while it was imported, its
+    constructor, ``reset`` or ``compute``. The message names the class, the method and the
+    line; the original exception is the ``__cause__`` (``mobman --debug`` prints it)."""

@@ -214,7 +214,7 @@ def test_compare_labels_its_tables_and_stores_both_rms_windows(tmp_path, capsys)
 def test_divergence_under_model_mismatch_names_the_likely_cause(tmp_path, capsys):
     out = tmp_path / "div"
     assert cli.main(["run", "scenario2", "--controller", "gpi", "--plant-params", "table3",
-                     "--no-plot", "--out", str(out)]) == 2
+                     "--no-plot", "--out", str(out)]) == 3
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert err.startswith("mobman: error: simulation diverged at t = ")
     assert "likely cause: the plant (table3, 30.8 kg) differs from the controller's nominal " \
@@ -239,7 +239,7 @@ def test_a_diverged_run_keeps_its_time_series_flagged(tmp_path, capsys, monkeypa
     monkeypatch.setattr(scenarios, "simulate", diverging)
     out = tmp_path / "div"
     assert cli.main(["run", "scenario1", "--controller", "pd", "--no-plot",
-                     "--out", str(out)]) == 2
+                     "--out", str(out)]) == 3
     captured = capsys.readouterr()
     assert f"is in {out}" in captured.out
     assert "diverged at t = 0.3000 s" in captured.err
@@ -249,7 +249,7 @@ def test_a_diverged_run_keeps_its_time_series_flagged(tmp_path, capsys, monkeypa
     assert flag["t_s"] == 0.3 and flag["axis"] == "q3" and "diverged" in flag["message"]
     # compare: the diverged controller's partial run is kept, the others run on
     out = tmp_path / "cmp"
-    assert cli.main(["compare", "scenario1", "--no-plot", "--out", str(out)]) == 2
+    assert cli.main(["compare", "scenario1", "--no-plot", "--out", str(out)]) == 3
     assert {p.name for p in out.iterdir() if p.is_dir()} == {"pd", "gpi", "bspline"}
     assert all("diverged" in json.loads((out / n / "metrics.json").read_text())
                for n in ("pd", "gpi", "bspline"))

@@ -79,3 +79,61 @@ def test_demo_replaces_its_own_folder_saying_so(tmp_path, monkeypatch, capsys):
     assert "replacing" not in capsys.readouterr().out
     assert cli.main(["demo"]) == 0
     assert f"replacing the earlier demo in {Path('runs') / 'demo'}" in capsys.readouterr().out
+
+
+_BUGGY = '''
+from mobman_pin import Controller
+
+
+class Buggy(Controller):
+    name = "buggy"
+
+    def compute(self, t, measurement, reference):
+        return helper(measurement)
+
+
+def helper(measurement):
+    return 1 / 0
+'''
+
+
+def test_exit_statuses_tell_bad_input_divergence_and_user_bugs_apart(tmp_path, capsys):
+    short = ["--duration", "0.05", "--no-plot"]
+    assert cli.main(["run", "scenario9", *short]) == 2
+    _error_line(capsys, "scenario")
+    assert cli.main(["run", "scenario2", "--controller", "gpi", "--plant", "table3",
+                     "--out", str(tmp_path / "div"), "--no-plot"]) == 3
+    assert "diverged" in capsys.readouterr().err
+    (tmp_path / "buggy.py").write_text(_BUGGY)
+    spec = f"{tmp_path / 'buggy.py'}:Buggy"
+    assert cli.main(["run", "scenario1", "--controller", spec, "--out",
+                     str(tmp_path / "bug"), *short]) == 4
+    _error_line(capsys, "ZeroDivisionError", "buggy.py, line 13")
+    (tmp_path / "bad_import.py").write_text("raise RuntimeError('at import')\n")
+    assert cli.main(["run", "scenario1", "--controller", f"{tmp_path / 'bad_import.py'}:X",
+                     "--out", str(tmp_path / "bug2"), *short]) == 4
+    _error_line(capsys, "RuntimeError: at import")
+
+
+@pytest.mark.parametrize("how", ["flag", "flag-first", "environment"])
+def test_debug_prints_the_traceback_of_ones_own_bug(how, tmp_path, capsys, monkeypatch):
+    (tmp_path / "buggy.py").write_text(_BUGGY)
+    argv = ["run", "scenario1", "--controller", f"{tmp_path / 'buggy.py'}:Buggy",
+            "--duration", "0.05", "--no-plot", "--out", str(tmp_path / "bug")]
+    if how == "flag":
+        argv.append("--debug")
+    elif how == "flag-first":
+        argv.insert(0, "--debug")
+    else:
+        monkeypatch.setenv("MOBMAN_DEBUG", "1")
+    assert cli.main(argv) == 4
+    err = capsys.readouterr().err
+    assert "Traceback (most recent call last)" in err
+    assert 'buggy.py", line 13, in helper' in err and "ZeroDivisionError" in err
+    assert err.strip().splitlines()[-1].startswith("mobman: error: ")
+
+
+def test_help_lists_the_exit_statuses():
+    text = cli.build_parser().format_help()
+    for status in ("2 bad input", "3 a run diverged", "4 your code raised", "130 interrupted"):
+        assert status in " ".join(text.split()), text

@@ -166,7 +166,9 @@ def test_a_bad_spec_is_one_line_naming_it(spec, names, controller_file, tmp_path
     status = main(["run", "scenario1", "--controller", spec, *given,
                    "--duration", "0.05", "--no-plot", "--out", str(tmp_path / "run")])
     err = capsys.readouterr().err
-    assert status == 2 and err.count("\n") == 1 and err.startswith("mobman: error: ")
+    raised = spec.endswith((":Refuses", ":Fails"))  # the user's code raised: exit status 4
+    assert status == (4 if raised else 2) and err.count("\n") == 1 \
+        and err.startswith("mobman: error: ")
     for name in names:
         assert name in err
     assert spec.rpartition(":")[2] in err

@@ -43,7 +43,7 @@ from pathlib import Path
 from typing import Any
 
 from mobman_pin._reading import load_toml, read_bytes
-from mobman_pin.errors import MobmanError, ParameterError
+from mobman_pin.errors import MobmanError, ParameterError, UserCodeError
 from mobman_pin.robot.params import MAX_PARAMS_BYTES
 
 __all__ = ["add_controller_args_option",
@@ -102,8 +102,8 @@ def _load_file(path: Path, spec: str) -> tuple[Any, str]:
             module_spec.loader.exec_module(module)
         except Exception as exc:
             del sys.modules[name]
-            raise ParameterError("controller", spec, "a file that imports", hint=f"importing "
-                                 f"{path.name} raised {type(exc).__name__}: {exc}") from None
+            raise UserCodeError("controller", spec, "a file that imports", hint=f"importing "
+                                f"{path.name} raised {type(exc).__name__}: {exc}") from exc
         with contextlib.suppress(Exception):  # its classes cross to Dask's workers by value
             import cloudpickle
 
@@ -269,14 +269,23 @@ class UserController:
                                  "(module:Class or file.py:Class)", hint="a factory or "
                                  "instance is not stored; pass it again to sweep()")
         call = f"{self.class_name}({', '.join(f'{k}={v!r}' for k, v in kwargs.items())})"
+        given = {"robot": robot, **kwargs} if _takes_robot(factory) else dict(kwargs)
+        if self.kind == "spec":  # arguments that do not fit the class are bad input
+            try:
+                inspect.signature(factory).bind(**given)
+            except TypeError as exc:
+                raise ParameterError("controller", self.spec, "a constructor that accepts "
+                                     "these arguments", hint=f"{call}: {exc}") from None
+            except ValueError:  # no signature to check: the call says
+                pass
         try:
-            made = factory(robot=robot, **kwargs) if _takes_robot(factory) else factory(**kwargs)
+            made = factory(**given)
         except MobmanError:
             raise
         except Exception as exc:
-            raise ParameterError("controller", self.spec, "a constructor that accepts these "
-                                 "arguments", hint=f"{call} raised {type(exc).__name__}: "
-                                 f"{exc}") from None
+            raise UserCodeError("controller", self.spec, "a constructor that accepts these "
+                                "arguments", hint=f"{call} raised {type(exc).__name__}: "
+                                f"{exc}") from exc
         if not isinstance(made, Controller):
             raise ParameterError("controller", self.spec, "a factory that returns a "
                                  "mobman_pin.Controller", hint=f"it returned a "
@@ -393,13 +402,15 @@ def guarded(user: UserController) -> Iterator[None]:
         frames = [f for f in traceback.extract_tb(exc.__traceback__)
                   if user.digest and Path(f.filename).is_file()
                   and _same_file(f.filename, user)]
-        if not frames:
+        called = isinstance(exc, TypeError) and str(exc).startswith(f"{user.class_name}.")
+        if not frames and not called:
             raise
-        last = frames[-1]
-        raise ParameterError(f"controller {user.name}", user.spec, "a controller whose "
-                             "compute returns tau", hint=f"{user.class_name}.{last.name} raised "
-                             f"{type(exc).__name__}: {exc} ({Path(last.filename).name}, line "
-                             f"{last.lineno})") from None
+        where = (f"{user.class_name} was called with the interface's arguments and raised"
+                 if not frames else f"{user.class_name}.{frames[-1].name} raised")
+        line = f" ({Path(frames[-1].filename).name}, line {frames[-1].lineno})" if frames else ""
+        raise UserCodeError(f"controller {user.name}", user.spec, "a controller whose "
+                            "compute returns tau", hint=f"{where} {type(exc).__name__}: "
+                            f"{exc}{line}") from exc
 
 
 @functools.lru_cache(maxsize=64)
