@@ -29,15 +29,15 @@ INPUTS: dict[str, tuple[str, ...]] = {
 }
 #: What draws or computes nothing of a README figure: the exports, file writing, error
 #: messages, input checks, saved runs (results/result.py: saving, loading, tables), the command
-#: line, the viewer, sweeps, self-checks, gain files, offline training (its output, the
-#: weights, counts), the contact plant (the figure is of the reduced one) and the package's
+#: line, the viewer, sweeps, self-checks, gain files, user controllers (the figure runs the
+#: built-ins), offline training (its output, the weights, counts), the contact plant (the figure is of the reduced one) and the package's
 #: own figures (the README's are drawn by their scripts, with figures.CONTROLLER_COLORS only).
 #: Often edited, they would make a fresh figure look stale. Files, or folders ending in "/".
 EXCLUDED = frozenset(f"mobman_pin/{name}" for name in (
     "__init__.py", "_io.py", "_version.py", "errors.py", "cli.py", "robot/urdf_check.py",
     "robot/checks.py", "results/result.py", "results/figures.py", "sim/gains_file.py",
     "sim/training.py", "sim/contact.py", "sim/contact_loop.py", "sim/simulator.py",
-    "viz/", "sweep/", "bench/", "envs/"))
+    "sim/user_controllers.py", "viz/", "sweep/", "bench/", "envs/"))
 
 
 def _excluded(relative: str) -> bool:
