@@ -274,10 +274,12 @@ def _controller_gains(args: argparse.Namespace, controller: str) -> dict:
 def _check_controller_options(args: argparse.Namespace, controllers: Sequence[str]) -> None:
     """Read --gains, check --weights, and build every controller once (fail fast)."""
     from mobman_pin.sim.gains_file import check_gains, load_gains
-    from mobman_pin.sim.user_controllers import is_spec
+    from mobman_pin.sim.user_controllers import check_built_in, is_spec
 
     args.user_controllers = _user_controllers(args, [c for c in controllers if is_spec(c)])
     controllers = [c for c in controllers if not is_spec(c)]
+    for name in controllers:
+        check_built_in(name)
     if args.weights is not None:
         if "bspline" not in controllers:
             raise ParameterError("weights", args.weights, "only with the bspline controller")

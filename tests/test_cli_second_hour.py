@@ -137,3 +137,39 @@ def test_help_lists_the_exit_statuses():
     text = cli.build_parser().format_help()
     for status in ("2 bad input", "3 a run diverged", "4 your code raised", "130 interrupted"):
         assert status in " ".join(text.split()), text
+
+
+@pytest.mark.parametrize("argv, needles", [
+    (["run", "scenario1", "--controller", "PD"], ["did you mean pd?", "file.py:Class",
+                                                  "lower case"]),
+    (["compare", "scenario1", "--controllers", "pd,Bspline"], ["did you mean bspline?"]),
+    (["sweep", "scenario1", "--controllers", "GPI", "--runs", "1", "--out", "{tmp}/s"],
+     ["did you mean gpi?", "file.py:Class"]),
+    (["run", "scenario1", "--controller", "pid"], ["one of pd, gpi, bspline", "file.py:Class"]),
+])
+def test_a_misspelt_controller_gets_a_hint(argv, needles, tmp_path, capsys):
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    assert cli.main([*argv, "--duration", "0.05", "--no-plot"]) == 2
+    _error_line(capsys, *needles)
+    assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("text, key", [
+    ('urdf = "x.urdf"\narm_joint = ["a"]\nee_frame = "tool"\n', "arm_joint"),  # a description
+    ('base = "table2"\nm_1 = 3.0\n', "m_1"),  # a parameter set
+])
+def test_a_robot_file_with_an_unknown_key_names_it_and_both_kinds(text, key, tmp_path,
+                                                                   capsys):
+    (tmp_path / "robot.toml").write_text(text)
+    assert cli.main(["info", "--robot", str(tmp_path / "robot.toml")]) == 2
+    err = _error_line(capsys, f"error: {key} = ", "(in robot.toml)")
+    assert "a key of a robot description (arm_joints," in err and "ee_frame" in err
+    assert "or of a parameter set (" in err and "m_p" in err
+
+
+def test_the_gym_render_mode_error_names_the_viewer_command():
+    from mobman_pin.errors import ParameterError
+    from mobman_pin.envs.tracking import TrackingEnv
+
+    with pytest.raises(ParameterError, match="mobman viz shows a saved run"):
+        TrackingEnv("scenario1", render_mode="human")

@@ -126,7 +126,7 @@ class TrackingEnv(gym.Env):
             raise ParameterError("action", action, f"one of {', '.join(ACTIONS)}")
         if render_mode is not None:
             raise ParameterError("render_mode", render_mode, "None (the environment renders "
-                                 "nothing; mobman view shows a saved run)")
+                                 "nothing; mobman viz shows a saved run)")
         self.render_mode = None
         spec = get_scenario(scenario)
         nominal = load_robot(spec.params if robot is None else robot)

@@ -154,12 +154,22 @@ def robot_label(spec: RobotSpec) -> str:
 def is_parameter_file(path: Path) -> bool:
     """True when a ``.toml`` file holds the paper's parameter set (the fields of
     :class:`RobotParams`, at top level or under ``[robot]``) rather than a robot description
-    (which has ``arm_joints``). An unreadable file is left to the loader's own message."""
+    (which has keys a parameter set has not: ``arm_joints``, ``ee_frame``, ...). A key of
+    neither kind is refused here, naming it and both kinds' keys (a misspelt key must not make
+    the file read as the other kind). An unreadable file is left to the loader's own
+    message."""
     try:
         data = load_toml(path, field="robot", limit=MAX_PARAMS_BYTES)
     except ParameterError:
         return False
-    return "arm_joints" not in data
+    params = set(_PARAMETER_KEYS)
+    inner = data["robot"] if set(data) == {"robot"} and isinstance(data["robot"], dict) else data
+    unknown = sorted(set(inner) - params - set(_TOML_KEYS))
+    if unknown:
+        raise ParameterError(unknown[0], inner[unknown[0]], "a key of a robot description "
+                             f"({', '.join(sorted(_TOML_KEYS))}) or of a parameter set "
+                             f"({', '.join(sorted(params))})", hint=f"in {path.name}")
+    return not set(inner) & (set(_TOML_KEYS) - params)
 
 
 def robots() -> list[RobotRecord]:
@@ -186,6 +196,10 @@ _TOML_KEYS = {
     "locked": ("values", "a table joint = value [rad or m]"),
     "home": ("values", "a table joint = value [rad or m]"),
 }
+
+
+#: The keys of a parameter-set TOML file (:meth:`RobotParams.from_mapping`).
+_PARAMETER_KEYS = (*(f.name for f in dataclasses.fields(RobotParams)), "base")
 
 
 def _number(value: object) -> bool:

@@ -62,6 +62,19 @@ def is_spec(text: object) -> bool:
     return isinstance(text, str) and ":" in text
 
 
+def check_built_in(name: str, field: str = "controller") -> str:
+    """``name`` if it is a built-in controller, else a ParameterError listing the built-ins,
+    the case they are spelt in and the form of one's own controller."""
+    from mobman_pin.controllers import CONTROLLERS
+
+    if name not in CONTROLLERS:
+        near = next((c for c in CONTROLLERS if c == name.strip().lower()), None)
+        raise ParameterError(field, name, f"one of {', '.join(CONTROLLERS)} (lower case), or "
+                             f"your own: {_SPEC_FORM}",
+                             hint=f"did you mean {near}?" if near else "")
+    return name
+
+
 def parse_spec(text: str) -> tuple[str, str]:
     """(source, class name) of ``module:Class`` or ``path/to/file.py:Class`` (split at the
     last colon); a ParameterError naming ``controller`` otherwise."""

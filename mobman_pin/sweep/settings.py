@@ -288,14 +288,14 @@ _SETTINGS_FIELDS = frozenset(f.name for f in dataclasses.fields(SweepSettings))
 
 def _check_controllers(controllers: str | Sequence[str]) -> tuple[str, ...]:
     from mobman_pin.controllers import CONTROLLERS
+    from mobman_pin.sim.user_controllers import check_built_in
 
     names = tuple(c.strip() for c in controllers.split(",")) if isinstance(controllers, str) \
         else tuple(controllers)
     if not names:
         raise ParameterError("controllers", controllers, f"some of {', '.join(CONTROLLERS)}")
     for name in names:
-        if name not in CONTROLLERS:
-            raise ParameterError("controllers", name, f"one of {', '.join(CONTROLLERS)}")
+        check_built_in(name, "controllers")
     if len(set(names)) != len(names):
         raise ParameterError("controllers", list(names), "distinct names")
     return names
