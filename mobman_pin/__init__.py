@@ -5,7 +5,9 @@ q = [x, y, phi, q1..qn], v = [u, omega, dq1..dqn], tau = [F, tau_a, tau1..taun] 
 :mod:`mobman_pin.robot.model`); robots by name: :func:`load_robot`, :func:`robots`.
 """
 
-from mobman_pin import viz  # light: meshcat is imported only when a viewer is used
+# _interrupt first: a worker of the local cluster ignores Ctrl-C while it imports the rest;
+# viz is light: meshcat is imported only when a viewer is used
+from mobman_pin import _interrupt, viz  # noqa: F401
 from mobman_pin._version import __version__
 from mobman_pin.controllers import Controller, ControlOutput
 from mobman_pin.errors import (

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mobman_pin._interrupt import command_line_interrupts
 from mobman_pin._version import __version__
 from mobman_pin.errors import DivergenceError, MobmanError, ParameterError, UserCodeError
 from mobman_pin.sim.options import add_realism_options
@@ -245,22 +246,34 @@ def _saturation(text: str | None) -> str | float | None:
 
 def _run_keeping_partial(args: argparse.Namespace, scenario: str, controller: str, out: Path,
                          duration: float | None = None):
-    """:func:`_run_one`; when the run diverges, the time series up to the divergence (the
-    error's ``result``) is saved to ``out`` with ``"diverged"`` in its metrics.json, and the
-    error is raised again."""
-    from mobman_pin.errors import DivergenceError
+    """:func:`_run_one`; when the run diverges (or ``mobman run`` is interrupted), the time
+    series up to there (the error's ``result``) is saved to ``out`` with ``"diverged"`` (or
+    ``"interrupted"``) in its metrics.json, and the error is raised again."""
+    from mobman_pin.errors import DivergenceError, RunInterrupted
 
     try:
         return _run_one(args, scenario, controller, duration)
     except DivergenceError as exc:
-        partial = getattr(exc, "result", None)
-        if partial is not None:
-            flag = {"t_s": exc.time, "axis": exc.axis, "message": str(exc)}
-            partial = dataclasses.replace(partial, running={**partial.running, "diverged": flag})
-            partial.save(out, plots=not args.no_plot, overwrite=args.overwrite)
-            print(f"{controller}: the run up to its divergence at t = {exc.time:g} s is in {out} "
-                  '(metrics.json: "diverged")')
+        flag = {"t_s": exc.time, "axis": exc.axis, "message": str(exc)}
+        _save_partial(args, exc.result, out, "diverged", flag, f"{controller}: the run up to "
+                      f"its divergence at t = {exc.time:g} s")
         raise
+    except RunInterrupted as exc:
+        if args.command == "run":  # compare and demo write their folder whole or not at all
+            _save_partial(args, exc.result, out, "interrupted", {"t_s": exc.time},
+                          f"{controller}: the run up to t = {exc.time:g} s")
+        raise
+
+
+def _save_partial(args: argparse.Namespace, partial, out: Path, key: str, flag: dict,
+                  what: str) -> None:
+    """Save a stopped run's ``partial`` Result to ``out``, ``flag`` under ``key`` in its
+    metrics.json."""
+    if partial is None:
+        return
+    partial = dataclasses.replace(partial, running={**partial.running, key: flag})
+    partial.save(out, plots=not args.no_plot, overwrite=args.overwrite)
+    print(f'{what} is in {out} (metrics.json: "{key}")')
 
 
 def _controller_gains(args: argparse.Namespace, controller: str) -> dict:
@@ -615,7 +628,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        status = int(args.func(args))
+        with command_line_interrupts():  # a second Ctrl-C ends at once, in one line
+            status = int(args.func(args))
         sys.stdout.flush()  # a closed pipe shows here, not at the interpreter's exit
         return status
     except MobmanError as exc:

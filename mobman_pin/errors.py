@@ -87,3 +87,17 @@ class UserCodeError(ParameterError):
     """The user's own code raised: a controller's module while it was imported, its
     constructor, ``reset`` or ``compute``. The message names the class, the method and the
     line; the original exception is the ``__cause__`` (``mobman --debug`` prints it)."""
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """Ctrl-C stopped a run between two chunks of ticks (:func:`~mobman_pin.sim.loop.simulate`).
+
+    Attributes:
+        time: the last tick run [s]. result: the run up to it (a
+            :class:`~mobman_pin.results.result.Result`).
+    """
+
+    def __init__(self, time: float, result: object) -> None:
+        self.time = time
+        self.result = result
+        super().__init__(f"interrupted at t = {time:.4f} s")

@@ -4,9 +4,11 @@ each default once."""
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -173,3 +175,81 @@ def test_the_gym_render_mode_error_names_the_viewer_command():
 
     with pytest.raises(ParameterError, match="mobman viz shows a saved run"):
         TrackingEnv("scenario1", render_mode="human")
+
+
+_SELF_INTERRUPTING = '''
+import os
+import signal
+
+import numpy as np
+from mobman_pin import Controller, ControlOutput
+
+
+class CtrlC(Controller):
+    """PD on every axis; presses Ctrl-C at each time of PRESSES [s]."""
+
+    name = "ctrlc"
+    measures_velocity = True
+    PRESSES = (0.5,)
+
+    def compute(self, t, measurement, reference):
+        if any(abs(t - when) < 1e-9 for when in self.PRESSES):
+            os.kill(os.getpid(), signal.SIGINT)
+        return ControlOutput(100.0 * (reference.p - measurement.p) - 20.0 * measurement.v)
+'''
+
+
+def test_an_interrupted_run_keeps_its_time_series_flagged(tmp_path, capsys):
+    from mobman_pin.results.result import Result
+    from mobman_pin.sim.loop import CHUNK_TICKS
+
+    (tmp_path / "ctrlc.py").write_text(_SELF_INTERRUPTING)
+    out = tmp_path / "run"
+    assert cli.main(["run", "scenario1", "--controller", f"{tmp_path / 'ctrlc.py'}:CtrlC",
+                     "--duration", "5", "--no-plot", "--out", str(out)]) == 130
+    captured = capsys.readouterr()
+    assert captured.err == "mobman: interrupted\n"
+    assert f'is in {out} (metrics.json: "interrupted")' in captured.out
+    back = Result.load(out)
+    stop = (CHUNK_TICKS - 1) * 1e-3  # the end of the chunk holding t = 0.5 s
+    assert back.metrics()["interrupted"] == {"t_s": pytest.approx(stop)}
+    assert back.duration == pytest.approx(stop) and stop - 0.02 < back.t[-1] <= stop
+
+
+def test_a_second_ctrl_c_ends_at_once_in_one_line(tmp_path):
+    # the first press stops the run at the end of its chunk; the second, before, ends it
+    (tmp_path / "ctrlc.py").write_text(_SELF_INTERRUPTING.replace("(0.5,)", "(0.5, 0.6)"))
+    proc = subprocess.run([sys.executable, "-m", "mobman_pin.cli", "run", "scenario1",
+                           "--controller", f"{tmp_path / 'ctrlc.py'}:CtrlC", "--duration", "5",
+                           "--no-plot", "--out", str(tmp_path / "run")],
+                          capture_output=True, text=True, timeout=300)
+    assert (proc.returncode, proc.stderr) == (130, "mobman: interrupted\n")
+
+
+def test_a_second_ctrl_c_in_a_sweep_ends_at_once_in_one_line():
+    script = '''
+import os, signal, time
+from mobman_pin._interrupt import command_line_interrupts
+from mobman_pin.sweep.cluster import _quiet_after_sigint
+with command_line_interrupts(), _quiet_after_sigint():
+    try:
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(30)
+    except KeyboardInterrupt:  # the sweep stops, writing its outputs: a second Ctrl-C
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(30)
+print("not reached")
+'''
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=120)
+    assert (proc.returncode, proc.stderr, proc.stdout) == (130, "mobman: interrupted\n", "")
+
+
+@pytest.mark.parametrize("argv, ignored", [(["-c", "--multiprocessing-fork"], True),
+                                           (["-c"], False)])
+def test_a_cluster_worker_ignores_ctrl_c_from_its_first_import(argv, ignored):
+    script = (f"import sys; sys.argv = {argv!r}; import signal, mobman_pin; "
+              "print(signal.getsignal(signal.SIGINT) is signal.SIG_IGN)")
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=120, env={**os.environ, "MOBMAN_CLUSTER_WORKER": "1"})
+    assert proc.stdout.strip() == str(ignored), proc.stderr

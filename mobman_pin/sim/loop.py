@@ -34,9 +34,10 @@ from typing import Any
 
 import numpy as np
 
+from mobman_pin._interrupt import deferred_interrupts
 from mobman_pin._values import check_positive, check_seed
 from mobman_pin.controllers.base import Controller, ControlOutput, Measurement, ReferenceSample
-from mobman_pin.errors import DivergenceError, ParameterError
+from mobman_pin.errors import DivergenceError, ParameterError, RunInterrupted
 from mobman_pin.results.plant_series import PlantSeries
 from mobman_pin.results.result import (
     MAX_RECORD_BYTES,
@@ -221,22 +222,25 @@ def simulate(plant: MobileManipulator | Plant, controller: Controller,
         labels.update(loop.realism.settings())  # the motor lines as resolved
     started = time.perf_counter()
     try:
-        for k0 in range(0, n_ticks + 1, CHUNK_TICKS):
-            n = min(CHUNK_TICKS, n_ticks + 1 - k0)
-            chunk = _Chunk(n, nq, nv, len(controller.diagnostics), cartesian)
-            sample = tables.chunk(k0, n)
-            done, status, axis, value = loop.run(x, k0, n, n_ticks, stride, velocity_limit,
-                                                 limits, sample, chunk)
-            _take(chunk, sample, done, k0, dt, stride, metrics, recorder, controller)
-            if status != _OK:
-                k = k0 + done
-                partial = recorder.finish(duration=max(k - 1, 0) * dt,
-                                          wall_time_s=time.perf_counter() - started,
-                                          running=metrics, **_measured(labels, stepper))
-                _raise_stop(status, k, dt, x, plant, axis, value, velocity_limit, controller,
-                            partial, getattr(loop, "error", None))
-            if bar is not None:
-                bar.update(n)
+        with deferred_interrupts() as pressed:  # Ctrl-C stops the run between two chunks
+            for k0 in range(0, n_ticks + 1, CHUNK_TICKS):
+                n = min(CHUNK_TICKS, n_ticks + 1 - k0)
+                chunk = _Chunk(n, nq, nv, len(controller.diagnostics), cartesian)
+                sample = tables.chunk(k0, n)
+                done, status, axis, value = loop.run(x, k0, n, n_ticks, stride, velocity_limit,
+                                                     limits, sample, chunk)
+                _take(chunk, sample, done, k0, dt, stride, metrics, recorder, controller)
+                if status != _OK or pressed():
+                    k = k0 + done
+                    partial = recorder.finish(duration=max(k - 1, 0) * dt,
+                                              wall_time_s=time.perf_counter() - started,
+                                              running=metrics, **_measured(labels, stepper))
+                    if status == _OK:
+                        raise RunInterrupted(max(k - 1, 0) * dt, partial)
+                    _raise_stop(status, k, dt, x, plant, axis, value, velocity_limit,
+                                controller, partial, getattr(loop, "error", None))
+                if bar is not None:
+                    bar.update(n)
     finally:
         if bar is not None:
             bar.close()

@@ -10,6 +10,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from mobman_pin._interrupt import WORKER_ENV, deferred_interrupts
 from mobman_pin._reading import MAX_DEPTH, read_text
 from mobman_pin.errors import ParameterError
 from mobman_pin.sweep.settings import _FILE_BYTES
@@ -22,7 +23,8 @@ _WORKERS_PER_CPU = 4
 CONNECT_TIMEOUT = 20.0
 # Run in every worker process of the local cluster as it starts: Ctrl-C in the terminal
 # reaches the whole process group, and the main process alone handles it (it cancels the
-# tasks and closes the cluster), so the workers print no KeyboardInterrupt tracebacks.
+# tasks and closes the cluster), so the workers print no KeyboardInterrupt tracebacks. (With
+# WORKER_ENV set they already ignore it from their first import of the package on.)
 _WORKER_IGNORES_SIGINT = "import signal; signal.signal(signal.SIGINT, signal.SIG_IGN)"
 
 
@@ -121,14 +123,21 @@ def _local_cluster(workers: int):
     # default MALLOC_TRIM_THRESHOLD_=65536 makes every small numpy allocation trim the heap:
     # ~35 % slower runs here, for no gain (a run holds a few MB), so the workers keep glibc's.
     with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+                          f"distributed.nanny.pre-spawn-environ.{WORKER_ENV}": "1",
                           "distributed.scheduler.http.routes": [],
                           "distributed.worker.http.routes": []}):
-        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                            host="127.0.0.1", protocol="tls://", security=Security.temporary(),
-                            dashboard_address=None, scheduler_port=0,
-                            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-                            worker_dashboard_address="127.0.0.1:0",
-                            preload=[_WORKER_IGNORES_SIGINT])
+        with deferred_interrupts() as pressed:  # Ctrl-C as it starts: closed, then raised
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   host="127.0.0.1", protocol="tls://",
+                                   security=Security.temporary(), dashboard_address=None,
+                                   scheduler_port=0,
+                                   scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                                   worker_dashboard_address="127.0.0.1:0",
+                                   preload=[_WORKER_IGNORES_SIGINT])
+            if pressed():
+                with _quiet_logging():
+                    cluster.close()
+    return cluster
 
 
 def _open_client(workers: int | None, scheduler: str | None, security, connect_timeout: float):
@@ -178,6 +187,8 @@ def _quiet_after_sigint() -> Iterator[None]:
     with contextlib.ExitStack() as stack:
         def interrupt(signum: int, frame: Any) -> None:
             stack.enter_context(_quiet_logging())
+            if callable(previous):  # the command line's: a second Ctrl-C ends the process
+                previous(signum, frame)
             raise KeyboardInterrupt
 
         previous = signal.signal(signal.SIGINT, interrupt)
@@ -193,11 +204,17 @@ def _close(client, cluster, interrupted: bool) -> None:
     they have to kill."""
     with _quiet_logging(interrupted):
         if interrupted and cluster is not None:
-            with contextlib.suppress(Exception):
-                client.run(_silence_logging)
+            _silence_workers(client)
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _silence_workers(client) -> None:
+    """Mute the logs of ``client``'s workers (before a stopped sweep drops its futures: each
+    worker would log every task it cancels)."""
+    with contextlib.suppress(Exception):
+        client.run(_silence_logging)
 
 
 def _silence_logging() -> None:

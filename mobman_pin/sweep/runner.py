@@ -25,6 +25,7 @@ from mobman_pin.sweep.cluster import (
     _open_client,
     _quiet_after_sigint,
     _security_from_file,
+    _silence_workers,
 )
 from mobman_pin.sweep.fingerprint import file_sha256, source_fingerprint
 from mobman_pin.sweep.report import _write_outputs, summary_markdown
@@ -381,6 +382,8 @@ def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...],
                                   {u.name: u for u in users})
         except KeyboardInterrupt:
             interrupted = True
+            if client is not None and given_client is not None:  # the caller's cluster
+                _silence_workers(client)  # before this sweep's futures are dropped
         finally:
             if client is not None and given_client is None:
                 _close(client, cluster, interrupted)
