@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from mobman_pin.bench.scoring import BASELINE, DIVERGED_RATIO, FLOOR, VERSION, aggregate
@@ -77,10 +77,11 @@ def _fmt(value: Any) -> str:
     return "—" if value is None else f"{value:.3g}"
 
 
-def title(board: Mapping[str, Any]) -> str:
-    """The files' first line: the suite, its version, the package's and the scoring's."""
+def title(board: Mapping[str, Any], escape: Callable[[str], str] = str) -> str:
+    """The files' first line: the suite, its version, the package's and the scoring's; the
+    suite's name and version (a user's suite file's strings) through ``escape``."""
     suite = board["suite"]
-    return (f"mobman bench: suite {suite['name']} v{suite['version']} "
+    return (f"mobman bench: suite {escape(suite['name'])} v{escape(suite['version'])} "
             f"(mobman_pin {board['mobman_pin']}, scoring v{board['scoring']['version']})")
 
 
@@ -134,15 +135,25 @@ def task_table(task: Mapping[str, Any]) -> tuple[list[str], list[list[str]]]:
     return head, rows
 
 
+def _escaped(text: str) -> str:
+    """Text as Markdown shows it literally: HTML and Markdown's own characters escaped, on one
+    line (a suite's name and its tasks' strings come from users)."""
+    text = " ".join(str(text).split())
+    text = text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+    return "".join(f"\\{ch}" if ch in "\\`*_[]|~" else ch for ch in text)
+
+
 def _markdown_table(head: list[str], rows: list[list[str]]) -> list[str]:
     return ["| " + " | ".join(head) + " |", "|" + "---|" * len(head),
-            *("| " + " | ".join(cells) + " |" for cells in rows)]
+            *("| " + " | ".join(map(_escaped, cells)) + " |" for cells in rows)]
 
 
 def to_markdown(board: Mapping[str, Any]) -> str:
     """The ranking, then one table per task."""
-    lines = [f"# {title(board)}", "", AGGREGATE_TEXT, "", *_markdown_table(*ranking_table(board))]
+    lines = [f"# {title(board, _escaped)}", "", AGGREGATE_TEXT, "",
+             *_markdown_table(*ranking_table(board))]
     for name, task in board["tasks"].items():
-        lines += ["", f"## {name}: {task['description']}", "", *_markdown_table(*task_table(task))]
+        lines += ["", f"## {name}: {_escaped(task['description'])}", "",
+                  *_markdown_table(*task_table(task))]
     lines += ["", UNITS_TEXT, ""]
     return "\n".join(lines)

@@ -190,6 +190,8 @@ def bench(suite: str | Path | Suite = "quick", *, controllers: Sequence[Any] = (
     if "pd" not in built_ins:
         raise ParameterError("built_ins", list(built_ins), "a list holding pd (the baseline)")
     _check_entries(controllers, controller_args)
+    for task in chosen.tasks:  # every task checked before the first runs
+        task.check()
     out = Path(out_dir)
     _check_folder(out, chosen)
     scores: dict[str, dict[str, dict[str, Any]]] = {}

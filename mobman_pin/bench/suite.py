@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from pathlib import Path
 from typing import Any
 
@@ -39,7 +40,9 @@ from mobman_pin.robot.params import MAX_PARAMS_BYTES
 
 __all__ = ["Task", "Suite", "SUITES", "load_suite", "get_suite"]
 
-_TASK_NAME = "abcdefghijklmnopqrstuvwxyz0123456789-+_."
+#: A task's name (its folder under ``tasks/``): lower-case letters, digits and -+_., starting
+#: with a letter or a digit (never ``.`` or ``..``, which would name the bench's own folder).
+_TASK_NAME = re.compile(r"[a-z0-9][a-z0-9_.+-]*")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -75,9 +78,9 @@ class Task:
     def __post_init__(self) -> None:
         from mobman_pin.scenarios.paper import get_scenario
 
-        if not (isinstance(self.name, str) and self.name
-                and all(ch in _TASK_NAME for ch in self.name)):
-            raise ParameterError("task.name", self.name, "lower-case letters, digits, -+_.")
+        if not (isinstance(self.name, str) and _TASK_NAME.fullmatch(self.name)):
+            raise ParameterError("task.name", self.name, "lower-case letters, digits and -+_., "
+                                 "starting with a letter or a digit")
         get_scenario(self.scenario)
         if isinstance(self.runs, bool) or not isinstance(self.runs, int) or self.runs < 1:
             raise ParameterError(f"{self.name}.runs", self.runs, "an integer >= 1")
@@ -90,6 +93,25 @@ class Task:
                                                      and self.friction >= 0)):
             raise ParameterError(f"{self.name}.friction", self.friction,
                                  "None (the reduced plant) or a number >= 0")
+
+    def check(self) -> None:
+        """Build the task's sweep settings once, as its sweep will (the robot loaded, every
+        value in range, the run length within the loop's bound): a bad task is refused before
+        any task of its suite runs, naming the task."""
+        from mobman_pin.sim.loop import MAX_TICKS
+        from mobman_pin.sweep.settings import MAX_RUNS, SweepSettings
+
+        options = self.sweep_options()
+        try:
+            if options.pop("runs") > MAX_RUNS:
+                raise ParameterError("runs", self.runs, f"an integer in [1, {MAX_RUNS}]")
+            settings = SweepSettings.for_scenario(self.scenario, **options)
+            if settings.duration / settings.dt > MAX_TICKS:
+                raise ParameterError("duration", settings.duration, f"<= "
+                                     f"{MAX_TICKS * settings.dt:.6g} s at dt = {settings.dt:g} s")
+        except ParameterError as exc:
+            raise ParameterError(f"task {self.name}: {exc.field}", exc.value, exc.allowed,
+                                 exc.hint) from None
 
     def sweep_options(self) -> dict[str, Any]:
         """The keyword arguments of :func:`~mobman_pin.sweep.sweep` for this task."""
