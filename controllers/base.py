@@ -2,7 +2,8 @@
 
 A controller is called once per control period with the time, a :class:`Measurement` and a
 :class:`ReferenceSample`, and returns a :class:`ControlOutput`: the reduced input
-tau = [F, tau_a, tau1, tau2, tau3] [N, N m] and named diagnostics (e.g. the adaptive omega,
+tau = [F, tau_a, tau1 .. taun] [N, N m] of the robot's nv entries (five on the paper's robot,
+n = 3 arm joints; nine on table2+panda) and named diagnostics (e.g. the adaptive omega,
 zeta, P of every axis). It declares what it measures (:attr:`Controller.measures_velocity`);
 the simulator then gives it velocities or ``None``.
 
@@ -33,10 +34,10 @@ class Measurement(NamedTuple):
     """What the sensors give at one tick (an immutable record: cheap to build every tick).
 
     Attributes:
-        p: measured positions [p_ml (m), phi, q1, q2, q3 (rad)] (5,); p_ml is the odometric
-            distance travelled along the heading.
-        q: measured configuration [x, y, phi, q1, q2, q3] (6,) [m, rad].
-        v: measured velocities [u, omega, dq1, dq2, dq3] (5,), or ``None`` for a controller that
+        p: measured positions [p_ml (m), phi, q1 .. qn (rad or m)] (nv,): (5,) on the paper's
+            robot; p_ml is the odometric distance travelled along the heading.
+        q: measured configuration [x, y, phi, q1 .. qn] (nq,) = (nv + 1,) [m, rad].
+        v: measured velocities [u, omega, dq1 .. dqn] (nv,), or ``None`` for a controller that
             measures positions only.
     """
 
@@ -46,7 +47,7 @@ class Measurement(NamedTuple):
 
 
 class ReferenceSample(NamedTuple):
-    """The reference at one tick: p* (5,), ṗ* (5,), p̈* (5,) in the units of ``Measurement.p``."""
+    """The reference at one tick: p*, ṗ*, p̈* (nv,) each, in the units of ``Measurement.p``."""
 
     p: np.ndarray
     dp: np.ndarray
@@ -57,7 +58,8 @@ _NO_DIAGNOSTICS: Mapping[str, np.ndarray] = MappingProxyType({})
 
 
 class ControlOutput(NamedTuple):
-    """tau (5,) [N, N m] and named diagnostics, each an array of shape (5,) (one per axis)."""
+    """tau (nv,) [N, N m] (the robot's: (5,) on the paper's) and named diagnostics, each an
+    array of shape (nv,) (one per axis)."""
 
     tau: np.ndarray
     diagnostics: Mapping[str, np.ndarray] = _NO_DIAGNOSTICS

@@ -28,7 +28,9 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
 
 
 def command(args: argparse.Namespace) -> int:
-    """``mobman bench``: exit status 0, 1 when some pairs failed (re-run to retry them)."""
+    """``mobman bench``: exit status 0 when the bench completed (a task a controller failed
+    is scored as failed, its reason in the leaderboard), 1 when some pairs could not be
+    computed for another cause (a worker lost: re-run to retry them)."""
     from mobman_pin.bench.run import bench
 
     def on_task(name: str, index: int, count: int) -> None:
@@ -42,4 +44,4 @@ def command(args: argparse.Namespace) -> int:
         print(f"failed: {task} run {run} {name}: {error}", file=sys.stderr)
     print(f"wrote {result.out_dir}/leaderboard.md, leaderboard.json and leaderboard.html in "
           f"{result.wall_time_s:.1f} s")
-    return 1 if result.failed else 0
+    return 1 if result.incomplete() else 0

@@ -17,8 +17,9 @@ from mobman_pin.bench.scoring import BASELINE, DIVERGED_RATIO, FLOOR, VERSION, a
 __all__ = ["FORMAT", "DIGITS", "build_leaderboard", "to_json", "to_markdown", "title",
            "ranking_table", "task_table"]
 
-#: Version of the leaderboard files' layout (2: the limit violations per task).
-FORMAT = 2
+#: Version of the leaderboard files' layout (2: the limit violations per task; 3: tasks a
+#: controller failed, with the reason).
+FORMAT = 3
 #: Significant digits of every number in the files.
 DIGITS = 6
 
@@ -52,6 +53,7 @@ def build_leaderboard(suite: Any, entries: Sequence[Mapping[str, Any]],
         statuses = [tasks[task.name][name]["status"] for task in suite.tasks]
         ranking.append({**entry, "aggregate": aggregate(ratios),
                         "tasks_diverged": statuses.count("diverged"),
+                        "tasks_failed": statuses.count("failed"),
                         "tasks_incomplete": statuses.count("incomplete")})
     ranking.sort(key=lambda e: (e["aggregate"] is None, e["aggregate"] or 0.0, e["name"]))
     for rank, entry in enumerate(ranking, 1):
@@ -105,8 +107,8 @@ def ranking_table(board: Mapping[str, Any]) -> tuple[list[str], list[list[str]]]
         if entry.get("digest"):
             source += f" (sha256 {entry['digest'][:12]})"
         rows.append([str(entry["rank"] or "—"), entry["name"], _fmt(entry["aggregate"]),
-                     str(entry["tasks_diverged"]), source])
-    return ["rank", "controller", "aggregate", "tasks diverged", "source"], rows
+                     str(entry["tasks_diverged"]), str(entry.get("tasks_failed", 0)), source])
+    return ["rank", "controller", "aggregate", "tasks diverged", "tasks failed", "source"], rows
 
 
 def task_table(task: Mapping[str, Any]) -> tuple[list[str], list[list[str]]]:
@@ -137,7 +139,7 @@ def task_table(task: Mapping[str, Any]) -> tuple[list[str], list[list[str]]]:
 
 def _escaped(text: str) -> str:
     """Text as Markdown shows it literally: HTML and Markdown's own characters escaped, on one
-    line (a suite's name and its tasks' strings come from users)."""
+    line (a suite's name and a failure's reason come from users)."""
     text = " ".join(str(text).split())
     text = text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
     return "".join(f"\\{ch}" if ch in "\\`*_[]|~" else ch for ch in text)
@@ -155,5 +157,7 @@ def to_markdown(board: Mapping[str, Any]) -> str:
     for name, task in board["tasks"].items():
         lines += ["", f"## {name}: {_escaped(task['description'])}", "",
                   *_markdown_table(*task_table(task))]
+        lines += [f"\n{controller} failed: {_escaped(s['reason'])}"
+                  for controller, s in task["controllers"].items() if s.get("reason")]
     lines += ["", UNITS_TEXT, ""]
     return "\n".join(lines)

@@ -3,7 +3,8 @@ file): the ranking, two figures as inline SVG and every task's table
 (:func:`~mobman_pin.bench.leaderboard.task_table`).
 
 - **score per task**: a bar per controller and task, the task ratio r(c, t) on a log axis
-  (1: the PD-like baseline; a diverged task is hatched at 100, an incomplete one has no bar);
+  (1: the PD-like baseline; a diverged or failed task is hatched at 100, an incomplete one has
+  no bar);
 - **error distributions**: a panel per task, per axis and controller the RMS error of every
   seeded draw [m or rad] (one dot per draw, a bar at their median; diverged draws have none
   and are counted in the legend).
@@ -99,7 +100,8 @@ def _bars(board: Mapping[str, Any], names: Sequence[str]) -> str:
             if score["ratio"] is None:
                 continue
             ax.bar(i + (j - (len(names) - 1) / 2) * width, score["ratio"], width,
-                   color=_colour(j), hatch="//" if score["status"] == "diverged" else None,
+                   color=_colour(j), hatch={"diverged": "//", "failed": "xx"}.get(
+                       score["status"]),
                    edgecolor="black", linewidth=0.4, label=name if i == 0 else None)
     ax.axhline(1.0, color="black", linewidth=0.8, linestyle="--")
     _log_axis(ax, [1.0] + [board["tasks"][task]["controllers"][name]["ratio"] for task in tasks
@@ -107,7 +109,8 @@ def _bars(board: Mapping[str, Any], names: Sequence[str]) -> str:
                            if board["tasks"][task]["controllers"][name]["ratio"] is not None])
     ax.set_xticks(range(len(tasks)), tasks, rotation=20, ha="right")
     ax.set_ylabel(f"task ratio r = e / e({BASELINE}) [-]")
-    ax.set_title(f"Score per task (lower is better; hatched: diverged, r = {DIVERGED_RATIO:g})")
+    ax.set_title("Score per task (lower is better; hatched: diverged //, failed xx, r = "
+                 f"{DIVERGED_RATIO:g})")
     ax.legend(fontsize=7, ncols=min(len(names), 5), loc="upper left")
     fig.subplots_adjust(left=0.08, right=0.99, top=0.91, bottom=0.22)
     return _svg(fig)
@@ -190,5 +193,7 @@ def to_html(board: Mapping[str, Any], rows: Mapping[str, Sequence[Mapping[str, A
     for name, task in board["tasks"].items():
         parts += [f"<h3>{html.escape(name)}: {html.escape(task['description'])}</h3>",
                   _table(*task_table(task))]
+        parts += [f"<p>{html.escape(controller)} failed: {html.escape(s['reason'])}</p>"
+                  for controller, s in task["controllers"].items() if s.get("reason")]
     parts += [f"<p>{html.escape(UNITS_TEXT)}</p>", "</body>", "</html>", ""]
     return "\n".join(parts)

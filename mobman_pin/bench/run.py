@@ -43,7 +43,8 @@ class BenchResult:
 
     Attributes:
         out_dir: the folder. suite: the suite run. board: the leaderboard (as in the JSON file).
-        failed: (task, run, controller, error) of pairs with no row (re-run to retry).
+        failed: (task, run, controller, error) of pairs with no row: scored as failed when the
+            controller failed them (:meth:`incomplete` are the others; re-run to retry).
         files: the files written. wall_time_s: duration of the call [s] (not in any file).
     """
 
@@ -56,6 +57,10 @@ class BenchResult:
 
     def markdown(self) -> str:
         return to_markdown(self.board)
+
+    def incomplete(self) -> tuple[tuple[str, int, str, str], ...]:
+        """The failed pairs that are not the controller's own failure (a worker lost)."""
+        return tuple(f for f in self.failed if not f[3].startswith(_OWN_FAILURE))
 
 
 def _entry(name: str, record: Mapping[str, str] | None) -> dict[str, Any]:
@@ -161,6 +166,20 @@ def _check_entries(controllers: Sequence[Any], controller_args: Any) -> None:
     uc.check_tables_used(tables, controllers)
 
 
+#: How a sweep reports a pair the controller itself failed (its code raised, or its tau had
+#: another size than the robot's): a ParameterError of the run, not a lost worker.
+_OWN_FAILURE = "ParameterError: "
+
+
+def _failures(failed: Sequence[tuple[int, str, str]]) -> dict[str, str]:
+    """Controller -> the reason it failed a draw of a task (its first failed draw's error)."""
+    reasons: dict[str, str] = {}
+    for run, name, error in sorted(failed):
+        if error.startswith(_OWN_FAILURE):
+            reasons.setdefault(name, f"run {run}: {error[len(_OWN_FAILURE):]}")
+    return reasons
+
+
 def bench(suite: str | Path | Suite = "quick", *, controllers: Sequence[Any] = (),
           controller_args: str | Path | Mapping[str, Mapping[str, Any]] | None = None,
           out_dir: str | Path, workers: int | None = None,
@@ -212,7 +231,8 @@ def bench(suite: str | Path | Suite = "quick", *, controllers: Sequence[Any] = (
                     if row["controller"] in result.controllers and row["run"] < task.runs]
             scored[task.name] = rows
             scores[task.name] = task_scores(rows, result.controllers, task.runs,
-                                            get_scenario(task.scenario).kind == "cartesian")
+                                            get_scenario(task.scenario).kind == "cartesian",
+                                            _failures(result.failed))
     board = build_leaderboard(chosen, list(entries.values()), scores)
     files = (atomic_write_text(out / "leaderboard.json", to_json(board)),
              atomic_write_text(out / "leaderboard.md", to_markdown(board)),

@@ -13,8 +13,10 @@ per suite (:func:`aggregate`). The definitions (also in ``docs/bench.md``):
   controllers that did not.
 - **divergence**: a controller that diverged on any draw of a task gets the ratio
   :data:`DIVERGED_RATIO` (100) for that task, and the task is marked diverged (k of N draws);
-  it is never dropped. A pair that failed (no row: an error, not a divergence) leaves the task
-  incomplete: it gets no ratio and the controller no aggregate.
+  it is never dropped. A controller that **failed** a draw (its code raised, or returned a
+  tau of another size than the robot's nv) gets the same worst ratio, the task marked failed
+  with the one-line reason. A pair with no row for another cause (a worker lost) leaves the
+  task incomplete: it gets no ratio and the controller no aggregate (re-run to retry).
 - **aggregate** ``A(c)``: the geometric mean of ``r(c, t)`` over the suite's tasks (lower is
   better; the baseline's is 1 unless it diverged somewhere). Controllers rank by it.
 
@@ -37,12 +39,13 @@ from mobman_pin.sweep.rows import LIMIT_KINDS
 
 __all__ = ["VERSION", "FLOOR", "DIVERGED_RATIO", "BASELINE", "task_scores", "aggregate"]
 
-#: Version of these definitions: leaderboards of two versions are not comparable.
-VERSION = 1
+#: Version of these definitions: leaderboards of two versions are not comparable (2: a
+#: controller that fails a task scores as diverged there instead of getting no aggregate).
+VERSION = 2
 
 #: Smallest RMS error a task error counts [m or rad].
 FLOOR = 1e-6
-#: The ratio of a task on which the controller diverged.
+#: The ratio of a task on which the controller diverged or failed (the worst score).
 DIVERGED_RATIO = 100.0
 #: The normalising controller.
 BASELINE = "pd"
@@ -85,9 +88,11 @@ def _controller_scores(rows: Sequence[Mapping[str, Any]], runs: int, cartesian: 
 
 
 def task_scores(rows: Sequence[Mapping[str, Any]], controllers: Sequence[str], runs: int,
-                cartesian: bool) -> dict[str, dict[str, Any]]:
+                cartesian: bool, failures: Mapping[str, str] | None = None
+                ) -> dict[str, dict[str, Any]]:
     """Controller -> its scores on one task (see the module docstring), with ``ratio`` (None
-    when the task is incomplete for it) and ``status`` (ok, diverged, incomplete)."""
+    when the task is incomplete for it) and ``status`` (ok, diverged, failed, incomplete);
+    ``failures``: controller -> the reason it failed a draw (``reason`` in its scores)."""
     scores = {}
     for name in controllers:
         mine = [row for row in rows if row["controller"] == name]
@@ -96,8 +101,11 @@ def task_scores(rows: Sequence[Mapping[str, Any]], controllers: Sequence[str], r
     clean = {n: s["error"] for n, s in scores.items()
              if s["rows"] == runs and not s["diverged"]}
     base = clean.get(BASELINE, min(clean.values()) if clean else None)
-    for score in scores.values():
-        if score["rows"] < runs:
+    for name, score in scores.items():
+        if name in (failures or {}):
+            score["status"], score["ratio"] = "failed", DIVERGED_RATIO
+            score["reason"] = failures[name]  # type: ignore[index]
+        elif score["rows"] < runs:
             score["status"], score["ratio"] = "incomplete", None
         elif score["diverged"]:
             score["status"], score["ratio"] = "diverged", DIVERGED_RATIO
