@@ -253,3 +253,25 @@ def test_a_cluster_worker_ignores_ctrl_c_from_its_first_import(argv, ignored):
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                           timeout=120, env={**os.environ, "MOBMAN_CLUSTER_WORKER": "1"})
     assert proc.stdout.strip() == str(ignored), proc.stderr
+
+
+def test_viz_live_takes_any_controller_spec_run_takes(tmp_path, capsys):
+    import numpy as np
+
+    from mobman_pin.results.result import Result
+
+    example = ROOT / "examples" / "03_custom_controller.py"
+    args = tmp_path / "args.toml"
+    args.write_text("[JointPD]\nkp = 80.0\n")
+    spec = ["--controller", f"{example}:JointPD", "--controller-args", str(args),
+            "--duration", "0.3"]
+    assert cli.main(["viz", "--live", "scenario1", *spec, "--speed", "100", "--port", "0",
+                     "--serve-for", "0.05", str(tmp_path / "live")]) == 0
+    assert cli.main(["run", "scenario1", *spec, "--no-plot", "--out",
+                     str(tmp_path / "run")]) == 0
+    shown, ran = Result.load(tmp_path / "live"), Result.load(tmp_path / "run")
+    assert shown.controller == ran.controller == "joint-pd"
+    np.testing.assert_array_equal(shown.q, ran.q)  # the same run, shown as it ran
+    capsys.readouterr()
+    assert cli.main(["viz", "--live", "scenario1", "--controller", "Gpi"]) == 2
+    _error_line(capsys, "did you mean gpi?", "file.py:Class")

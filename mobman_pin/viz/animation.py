@@ -24,6 +24,7 @@ from mobman_pin.viz.server_process import DEFAULT_PORT
 from mobman_pin.viz.window import open_viewer
 
 if TYPE_CHECKING:
+    from mobman_pin.controllers.base import Controller
     from mobman_pin.results.result import Result
     from mobman_pin.robot.model import MobileManipulator
 
@@ -56,13 +57,15 @@ def animate(result: Result, *, robot: MobileManipulator | None = None, speed: fl
     return scene
 
 
-def live(scenario: str, *, controller: str = "bspline", duration: float | None = None,
+def live(scenario: str, *, controller: str | Controller = "bspline",
+         duration: float | None = None,
          speed: float = 1.0, fps: int = DEFAULT_FPS, viewer: Any = None,
          host: str | None = None, port: int = DEFAULT_PORT,
          zmq_url: str | None = None,
          robot: str | Path | MobileManipulator | None = None) -> Result:
     """Simulate one of the paper's scenarios and show it while it runs; returns the Result.
 
+    ``controller``: a built-in's name or a Controller instance (its model: ``robot``).
     ``robot``: a robot of the registry (a name or a .toml/.urdf file) or a MobileManipulator,
     which runs the scenario carried over to it (:mod:`mobman_pin.scenarios.carry_over`); None: the
     scenario's own robot (the paper's).
@@ -92,7 +95,8 @@ def live(scenario: str, *, controller: str = "bspline", duration: float | None =
     elif not isinstance(robot, MobileManipulator):
         robot = load_robot(robot)
     paper = robot_scenarios.is_paper_robot(robot)
-    inner = make_controller(controller, robot)
+    inner = controller if isinstance(controller, Controller) else make_controller(controller,
+                                                                                  robot)
     if viewer is None:
         viewer = open_viewer(zmq_url=zmq_url, host=host, port=port)
     scene = RobotScene(robot, viewer)

@@ -10,11 +10,13 @@ meshcat and ``pinocchio.visualize`` are imported inside functions, so that ``mob
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import time
 from typing import TYPE_CHECKING
 
 from mobman_pin.errors import ParameterError, ViewerError
+from mobman_pin.sim.user_controllers import add_controller_args_option, guarded
 from mobman_pin.viz._checks import _check_fps, _check_port, _check_positive
 from mobman_pin.viz.animation import animate, live
 from mobman_pin.viz.export import export_html
@@ -56,7 +58,10 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--live", metavar="SCENARIO", default=None,
                         help="simulate SCENARIO (scenario1 .. scenario4) and show it as it runs")
     parser.add_argument("--controller", default="bspline",
-                        help="with --live: pd, gpi or bspline (default bspline)")
+                        help="with --live: pd, gpi, bspline, or your own: module:Class or "
+                             "path/to/file.py:Class (a mobman_pin.Controller subclass, as mobman "
+                             "run takes it; default bspline)")
+    add_controller_args_option(parser)
     parser.add_argument("--robot", default=None, metavar="NAME|FILE",
                         help="a robot of `mobman robots` or a robot's .toml/.urdf description: "
                              "with --live, the robot that runs the scenario; replaying, the "
@@ -103,12 +108,8 @@ def command(args: argparse.Namespace) -> int:
             return 0
     else:
         from mobman_pin._io import check_result_folder
-        from mobman_pin.controllers import CONTROLLERS
-        from mobman_pin.scenarios.paper import get_scenario
 
-        get_scenario(args.live)  # fail fast, before a server starts
-        if args.controller not in CONTROLLERS:
-            raise ParameterError("controller", args.controller, f"one of {', '.join(CONTROLLERS)}")
+        user = _live_controller(args, robot)  # fail fast, before a server starts
         if args.result_dir is not None:
             check_result_folder(args.result_dir)
     server = None
@@ -119,8 +120,10 @@ def command(args: argparse.Namespace) -> int:
         if args.live is None:
             animate(result, robot=robot, viewer=viewer, speed=speed, fps=fps)
         else:
-            result = live(args.live, controller=args.controller, duration=args.duration,
-                          speed=speed, fps=fps, viewer=viewer, robot=robot)
+            with guarded(user) if user is not None else contextlib.nullcontext():
+                result = live(args.live, duration=args.duration, speed=speed, fps=fps,
+                              viewer=viewer, robot=robot, controller=args.controller
+                              if user is None else user.build(_nominal(args, robot)))
             if args.result_dir is not None:
                 paths = result.save(args.result_dir, plots=False)
                 print(f"wrote {len(paths)} files to {args.result_dir}")
@@ -133,6 +136,33 @@ def command(args: argparse.Namespace) -> int:
         if server is not None:
             server.stop()
     return 0
+
+
+def _nominal(args: argparse.Namespace, robot):
+    """The robot ``--live`` runs: ``--robot``'s, else the scenario's own."""
+    from mobman_pin.robot.registry import load_robot
+    from mobman_pin.scenarios.paper import get_scenario
+
+    return robot if robot is not None else load_robot(get_scenario(args.live).params)
+
+
+def _live_controller(args: argparse.Namespace, robot):
+    """``--live``'s scenario and controller checked: a built-in's name (None returned), or a
+    user controller's spec with ``--controller-args``, built once on the nominal model (its
+    :class:`~mobman_pin.sim.user_controllers.UserController` returned)."""
+    from mobman_pin.scenarios.paper import get_scenario
+    from mobman_pin.sim import user_controllers as uc
+
+    get_scenario(args.live)
+    tables = uc.load_controller_args(args.controller_args)
+    if not uc.is_spec(args.controller):
+        uc.check_tables_used(tables, [])
+        uc.check_built_in(args.controller)
+        return None
+    user = uc.user_controller(args.controller, uc.args_for(args.controller, tables),
+                              robot=_nominal(args, robot))
+    uc.check_tables_used(tables, [args.controller])
+    return user
 
 
 def _serve(server: MeshcatServer, seconds: float | None) -> None:
