@@ -44,7 +44,7 @@ if TYPE_CHECKING:  # the figures read a result; the result module saves them (no
     from mobman_pin.results.result import Result
 
 __all__ = [
-    "axis_figure", "disturbance_figure", "cartesian_figure", "compare_figure",
+    "axis_figure", "disturbance_figure", "cartesian_figure", "slip_figure", "compare_figure",
     "save_figures", "save_compare_figures", "paper_figure_number", "MAX_POINTS", "DPI",
     "CONTROLLER_COLORS", "DECADES",
 ]
@@ -387,6 +387,39 @@ def cartesian_figure(result: Result) -> Figure:
     return fig
 
 
+#: The slip figure's panels: (column kind, title, unit), each a line per wheel.
+_SLIP_PANELS = (("slip_lateral", "Lateral slip: the contact point's sideways speed", "m/s"),
+                ("slip_longitudinal", "Longitudinal slip: the contact point's speed along "
+                 "the heading", "m/s"),
+                ("normal_force", "Normal force of the ground on the wheel", "N"))
+
+
+def slip_figure(result: Result) -> Figure:
+    """What the contact plant measured per wheel at its samples (``result.plant_series``):
+    lateral and longitudinal slip [m/s], normal force [N], and the lateral slip of the no-slip
+    point O [m/s] (0 on the reduced plant, eq 2's constraint)."""
+    result = _check_result(result)
+    series = result.plant_series
+    if series is None:
+        raise ParameterError("result", result.scenario, "a run of the contact plant (its "
+                             "plant_series: slip and normal force per wheel)")
+    fig = _new_figure(_ROW_HEIGHT * 2 + 0.7)
+    panels = _panel_grid(fig, 4)
+    for k, (ax, (kind, title, unit)) in enumerate(zip(panels, _SLIP_PANELS)):
+        for wheel in series.wheels:
+            _line(ax, series.t, series[f"{kind}_{wheel}"], linewidth=1.0, label=wheel)
+        _panel(ax, k, title, f"[{unit}]")
+    panels[0].legend(fontsize=7, loc="best")
+    _line(panels[3], series.t, series["slip_lateral_O"], color="k", linewidth=1.0)
+    _panel(panels[3], 3, "Lateral slip of the no-slip point O (0 on the reduced plant)",
+           "[m/s]")
+    friction = (result.plant or {}).get("friction")
+    plant = "" if friction is None else f", friction {friction:g}"
+    _suptitle(fig, f"Wheel slip and contact, contact plant{plant} (every {series.period:g} s)",
+              _run_name(result), None)
+    return fig
+
+
 def _labels(results: Sequence[Result]) -> list[str]:
     """Legend labels: the controller's name, made unique with parameters and scenario."""
     base = [r.controller for r in results]
@@ -511,7 +544,8 @@ def save_figures(result: Result, out_dir: str | Path) -> list[Path]:
     """Write the run's figures as PNGs into ``out_dir``; returns their paths.
 
     Files: ``axis_<axis>.png`` for every axis of ``result.axes``; ``disturbances.png`` when any
-    disturbance acted (tau_d not all zero); ``cartesian.png`` for Cartesian runs.
+    disturbance acted (tau_d not all zero); ``cartesian.png`` for Cartesian runs; ``slip.png``
+    for runs of the contact plant (:func:`slip_figure`).
     """
     result = _check_result(result)
     out = _folder(out_dir)
@@ -521,6 +555,8 @@ def save_figures(result: Result, out_dir: str | Path) -> list[Path]:
         written.append(_save(disturbance_figure(result), out / "disturbances.png"))
     if result.cartesian:
         written.append(_save(cartesian_figure(result), out / "cartesian.png"))
+    if result.plant_series is not None:
+        written.append(_save(slip_figure(result), out / "slip.png"))
     return written
 
 
