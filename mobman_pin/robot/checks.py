@@ -13,7 +13,11 @@ import numpy as np
 from mobman_pin.robot.kinematics import paper_jacobian
 from mobman_pin.robot.model import MobileManipulator
 
-__all__ = ["SelfCheck", "self_check"]
+__all__ = ["SelfCheck", "self_check", "urdf_l_p", "L_P_MATCH"]
+
+#: How far a description's l_p may be from the one its URDF gives, as a fraction of the half
+#: track c [-] (0.05: 1 cm on a 0.2 m half track; l_p is often 0, so not relative to itself).
+L_P_MATCH = 0.05
 
 
 @dataclasses.dataclass(frozen=True)
@@ -30,6 +34,8 @@ class SelfCheck:
         bias_two_routes: max |C̄ v + Ḡ - S^T RNEA(q, S v, Ṡ v)| [N, N m].
         lateral_velocity_O: max |lateral velocity of O| from Pinocchio [m/s] (robots with a
             ``description.chassis_frame``).
+        l_p_vs_urdf: |l_p - the URDF's| [m] (:func:`urdf_l_p`; None without wheels to
+            measure it from); passes within :data:`L_P_MATCH` c.
     """
 
     samples: int
@@ -40,6 +46,8 @@ class SelfCheck:
     skew_residual: float
     bias_two_routes: float
     lateral_velocity_O: float | None
+    l_p_vs_urdf: float | None = None
+    half_track: float = 1.0
 
     def passed(self) -> bool:
         """True when every discrepancy is at round-off or finite-difference level."""
@@ -50,6 +58,8 @@ class SelfCheck:
             ok = ok and self.jacobian_vs_eq6 < 1e-10
         if self.lateral_velocity_O is not None:
             ok = ok and self.lateral_velocity_O < 1e-10
+        if self.l_p_vs_urdf is not None:
+            ok = ok and self.l_p_vs_urdf <= L_P_MATCH * self.half_track
         return ok
 
     def lines(self) -> list[str]:
@@ -62,9 +72,31 @@ class SelfCheck:
             ("|N + N^T|, N = dD_bar/dt - 2 C_bar", self.skew_residual),
             ("C_bar v + G_bar vs one RNEA", self.bias_two_routes),
             ("lateral velocity of O", self.lateral_velocity_O),
+            ("l_p vs the URDF's O (axle or chassis)", self.l_p_vs_urdf),
         ]
         return [f"  {name:38s} {'n/a' if value is None else f'{value:.3e}'}"
                 for name, value in rows]
+
+
+def urdf_l_p(robot: MobileManipulator) -> tuple[float, str] | None:
+    """The l_p the robot's model gives [m], and where from: how far the base frame (the point
+    h_p whose x, y are q's, eq 2) lies ahead of O along the heading, i.e. minus O's x in the
+    base frame at the neutral configuration. O is the description's ``chassis_frame`` when it
+    names one, else the drive wheels' mean centre (the axle's midpoint). None without wheels."""
+    import pinocchio as pin
+
+    d, model = robot.description, robot.model
+    if not d.wheels:
+        return None
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, pin.neutral(model))
+    base = data.oMi[model.getJointId(d.base_joints[2])]
+    if d.chassis_frame is not None:
+        where = base.actInv(data.oMf[model.getFrameId(d.chassis_frame)]).translation
+        return 0.0 - float(where[0]), f"the chassis frame {d.chassis_frame}"  # never -0
+    centres = [base.actInv(data.oMi[model.getJointId(w.joint)]).translation[0]
+               for w in d.wheels]
+    return 0.0 - float(np.mean(centres)), "the drive wheels' axle"
 
 
 def self_check(robot: MobileManipulator, *, samples: int = 10, seed: int = 0) -> SelfCheck:
@@ -99,4 +131,6 @@ def self_check(robot: MobileManipulator, *, samples: int = 10, seed: int = 0) ->
         jacobian_vs_fd=worst["fd"], D_bar_min_eig=worst["eig"], D_bar_asymmetry=worst["asym"],
         skew_residual=worst["skew"], bias_two_routes=worst["bias"],
         lateral_velocity_O=worst["lat"] if chassis is not None else None,
+        l_p_vs_urdf=None if (given := urdf_l_p(robot)) is None
+        else abs(robot.description.l_p - given[0]), half_track=robot.description.half_track,
     )

@@ -59,7 +59,8 @@ class RobotDescription:
         arm_joints: the n >= 1 one-DOF arm joints (revolute, continuous or prismatic), in the
             order of q1..qn (the paper's robot: q1, q2, q3).
         ee_frame: name of the end-effector frame.
-        l_p: distance from the no-lateral-slip point ``O`` forward to ``h_p`` [m].
+        l_p: distance from the no-lateral-slip point ``O`` (the drive axle's midpoint) forward
+            to ``h_p``, the base frame whose x, y are q's (eq 2; not the arm's mount) [m].
         wheels: wheel joints driven through the projection (may be empty).
         wheel_radius: r [m]; half_track: c [m] (used for the wheels and by eq 3).
         locked: joints to lock, by name, with their value [rad or m]; every other joint must be

@@ -19,7 +19,7 @@ reads ``FILE.toml`` beside it. The TOML keys (lengths in m)::
     right_wheels = ["wheel_r"]    #   base's y): at least one on each side
     r = 0.1                       # wheel radius
     c = 0.2                       # half the track (wheel centre to the base's x axis)
-    l_p = 0.0                     # from the no-lateral-slip point O forward to h_p
+    l_p = 0.0                     # the base frame's offset ahead of the axle's midpoint O
     planar_base_at = "base_footprint"   # the root link to put on an added x-y-yaw base
     # or, if the URDF already has one: base_joints = ["x", "y", "yaw"]
     chassis_frame = "base_footprint"    # optional: a frame at O, x along the heading
@@ -263,14 +263,17 @@ WHEEL_MATCH = 0.05
 
 
 def _check_wheels(robot: MobileManipulator, toml: Path) -> None:
-    """The description's wheel radius r and half track c against its URDF's wheels (issue 19):
+    """The description's wheel radius r, half track c and l_p against its URDF:
     r against each wheel link's cylinder (or sphere) radius, c against each wheel joint's
-    distance from the base's x axis at the neutral configuration; one line when they
+    distance from the base's x axis at the neutral configuration, l_p against the base frame's
+    offset ahead of O (:func:`~mobman_pin.robot.checks.urdf_l_p`); one line when they
     disagree, nothing where the URDF gives no wheel geometry."""
     import xml.etree.ElementTree as ET
 
     import numpy as np
     import pinocchio as pin
+
+    from mobman_pin.robot.checks import L_P_MATCH, urdf_l_p
 
     d = robot.description
     root = ET.fromstring(robot.urdf)
@@ -297,3 +300,9 @@ def _check_wheels(robot: MobileManipulator, toml: Path) -> None:
             raise ParameterError("c", d.half_track, f"the URDF's half track {track:g} m "
                                  f"({wheel.joint} from the base's x axis), within "
                                  f"{WHEEL_MATCH:.0%}", hint=str(toml))
+    given = urdf_l_p(robot)
+    if given is not None and not abs(d.l_p - given[0]) <= L_P_MATCH * d.half_track:
+        raise ParameterError("l_p", d.l_p, f"the URDF's {given[0]:.6g} m (the base frame's "
+                             f"offset ahead of O, from {given[1]}), within "
+                             f"{L_P_MATCH * d.half_track:.3g} m", hint=f"{toml}; l_p is not the "
+                             "arm's mount: docs/robots.md")
