@@ -18,7 +18,7 @@ MAX_LINES = 700
 #: The layers, lowest first: a module may import its own layer or a lower one only.
 LAYERS = (
     ("mobman_pin._version", "mobman_pin.errors", "mobman_pin._io", "mobman_pin._values",
-     "mobman_pin._reading"),
+     "mobman_pin._reading", "mobman_pin._interrupt"),
     ("mobman_pin.robot",),
     ("mobman_pin.controllers",),
     ("mobman_pin.scenarios",),
