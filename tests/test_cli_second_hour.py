@@ -135,10 +135,15 @@ def test_debug_prints_the_traceback_of_ones_own_bug(how, tmp_path, capsys, monke
     assert err.strip().splitlines()[-1].startswith("mobman: error: ")
 
 
-def test_help_lists_the_exit_statuses():
-    text = cli.build_parser().format_help()
+def test_help_and_the_readme_list_the_exit_statuses():
+    text = " ".join(cli.build_parser().format_help().split())
     for status in ("2 bad input", "3 a run diverged", "4 your code raised", "130 interrupted"):
-        assert status in " ".join(text.split()), text
+        assert status in text, text
+    row = next(line for line in (ROOT / "README.md").read_text().splitlines()
+               if line.startswith("| `mobman --version`"))
+    assert "--debug" in row and "MOBMAN_DEBUG=1" in row
+    assert "2 bad input, 3 a run diverged, 4 your code raised, 130 Ctrl-C" in row
+    assert {k for k in cli.EXIT_STATUSES if k} == {1, 2, 3, 4, 130}
 
 
 @pytest.mark.parametrize("argv, needles", [
