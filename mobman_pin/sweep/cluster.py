@@ -127,13 +127,20 @@ def _local_cluster(workers: int):
                           "distributed.scheduler.http.routes": [],
                           "distributed.worker.http.routes": []}):
         with deferred_interrupts() as pressed:  # Ctrl-C as it starts: closed, then raised
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   host="127.0.0.1", protocol="tls://",
-                                   security=Security.temporary(), dashboard_address=None,
-                                   scheduler_port=0,
-                                   scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-                                   worker_dashboard_address="127.0.0.1:0",
-                                   preload=[_WORKER_IGNORES_SIGINT])
+            try:
+                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                       host="127.0.0.1", protocol="tls://",
+                                       security=Security.temporary(), dashboard_address=None,
+                                       scheduler_port=0,
+                                       scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                                       worker_dashboard_address="127.0.0.1:0",
+                                       preload=[_WORKER_IGNORES_SIGINT])
+            except Exception:
+                if not pressed():
+                    raise
+                # a worker took the terminal's Ctrl-C as its interpreter started (before the
+                # package's first import could ignore it): the user stopped, not a failure
+                raise KeyboardInterrupt from None
             if pressed():
                 with _quiet_logging():
                     cluster.close()
