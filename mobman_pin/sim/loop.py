@@ -7,7 +7,9 @@ state is (q (3+n), v (2+n), p_ml): p_ml = ∫ u dt is the odometric distance alo
 the controlled positions are p = [p_ml, phi, q1..qn] (eq 21). The disturbance tau_d(t) is
 evaluated at every RK4 stage. Divergence (NaN, inf, or a velocity beyond ``velocity_limit``)
 stops the run with :class:`~mobman_pin.errors.DivergenceError` naming the time and axis; the
-error's ``result`` holds the run up to there.
+error's ``result`` holds the run up to there. Ctrl-C (in the main thread) stops it at the end
+of the chunk of ticks it came in, with :class:`~mobman_pin.errors.RunInterrupted` (a
+KeyboardInterrupt) whose ``result`` is the run so far; a second Ctrl-C stops at once.
 
 Engines. The run goes in chunks of ticks: for each chunk the reference, the disturbance (at every
 RK4 stage) and the measurement noise are sampled ahead, then a loop runs the chunk, and the
