@@ -1,6 +1,7 @@
 """The ``mobman`` command: ``mobman urdf``, ``mobman info``, ``mobman demo`` and the scenario
 commands added by later modules. Every error the package raises on purpose is printed as one
-line (``mobman: error: ...``) with exit status 2, never as a traceback."""
+line (``mobman: error: ...``), never as a traceback unless ``--debug`` (or ``MOBMAN_DEBUG=1``)
+asks for it, with an exit status that tells the failures apart (:data:`EXIT_STATUSES`)."""
 
 from __future__ import annotations
 
@@ -9,13 +10,15 @@ import dataclasses
 import os
 import re
 import sys
+import traceback
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
+from mobman_pin._interrupt import command_line_interrupts
 from mobman_pin._version import __version__
-from mobman_pin.errors import MobmanError, ParameterError
+from mobman_pin.errors import DivergenceError, MobmanError, ParameterError, UserCodeError
 from mobman_pin.sim.options import add_realism_options
 from mobman_pin.sim.user_controllers import add_controller_args_option
 
@@ -150,13 +153,50 @@ def _shown(args: argparse.Namespace, controller: str) -> str:
     return controller if user is None else user.name
 
 
-def _default_out(args: argparse.Namespace, name: str) -> Path:
-    """runs/NAME, and the robot's name when one is given (runs/scenario3-bspline-tiago), so
-    runs of two robots never share a folder by default."""
-    if args.robot is None:
-        return Path("runs") / name
-    robot = Path(args.robot).stem if args.robot.endswith((".toml", ".urdf")) else args.robot
-    return Path("runs") / f"{name}-{re.sub(r'[^A-Za-z0-9_.+-]', '_', robot)}"
+#: Options that tell runs apart in their default folder name, as (attribute, default, label),
+#: after the scenario, controller, robot and plant (:func:`_default_out`).
+_FOLDER_OPTIONS = (("mismatch", 0.0, "mismatch"), ("seed", 0, "seed"), ("noise", 0.0, "noise"),
+                   ("delay", 0, "delay"), ("sensing", "truth", ""), ("actuator_lag", 0.0, "lag"),
+                   ("saturate", None, "saturate"), ("motor_limits", None, "motors"),
+                   ("dt", 1e-3, "dt"), ("substeps", 1, "substeps"), ("duration", None, "T"),
+                   ("null_space_gain", 0.0, "k0"), ("gains", None, "gains"),
+                   ("weights", None, "weights"))
+
+
+def _label(value: object) -> str:
+    """A value in a folder name: numbers as %g, files by their stem, other characters _."""
+    text = f"{value:g}" if isinstance(value, float) else str(value)
+    if text.endswith((".toml", ".urdf", ".npz")):
+        text = Path(text).stem
+    return re.sub(r"[^A-Za-z0-9_.+-]", "_", text)
+
+
+def _default_out(args: argparse.Namespace, name: str, scenario: str | None = None) -> Path:
+    """runs/NAME-ROBOT[-PLANT][-OPTIONS]: the robot (the scenario's own by default), the plant
+    when it is not the reduced one of the robot (``contact-mu0.8``, ``plant-table3``) and every
+    option set away from its default (``mismatch0.2``, ``delay20``), so that two different runs
+    never share a default folder (runs/scenario2-bspline-table2-contact-mu0.8)."""
+    from mobman_pin.scenarios.paper import get_scenario
+
+    robot = args.robot or (get_scenario(scenario).params if scenario else None)
+    parts = [name] + ([_label(robot)] if robot else [])
+    plant = _plant(args)
+    if plant.kind == "contact":
+        parts.append(f"contact-mu{plant.friction:g}")
+        if getattr(plant, "wheel_top_speed", None) is not None:
+            parts.append(f"top{plant.wheel_top_speed:g}")
+    elif args.plant not in (None, "reduced"):
+        parts.append(f"plant-{_label(args.plant)}")
+    parts += [f"{label}{_label(getattr(args, attr))}" for attr, default, label in _FOLDER_OPTIONS
+              if getattr(args, attr, default) != default]
+    return Path("runs") / "-".join(parts)
+
+
+def _refuse_replacing(out: Path, overwrite: bool) -> None:
+    """``run`` and ``compare`` never replace an earlier run without --overwrite."""
+    if not overwrite and out.is_dir() and not out.is_symlink() and any(out.iterdir()):
+        raise ParameterError("out", str(out), "a new or empty folder", hint="it holds an "
+                             "earlier run: pass --overwrite to replace it, or choose --out")
 
 
 def _plant(args: argparse.Namespace):
@@ -206,22 +246,34 @@ def _saturation(text: str | None) -> str | float | None:
 
 def _run_keeping_partial(args: argparse.Namespace, scenario: str, controller: str, out: Path,
                          duration: float | None = None):
-    """:func:`_run_one`; when the run diverges, the time series up to the divergence (the
-    error's ``result``) is saved to ``out`` with ``"diverged"`` in its metrics.json, and the
-    error is raised again."""
-    from mobman_pin.errors import DivergenceError
+    """:func:`_run_one`; when the run diverges (or ``mobman run`` is interrupted), the time
+    series up to there (the error's ``result``) is saved to ``out`` with ``"diverged"`` (or
+    ``"interrupted"``) in its metrics.json, and the error is raised again."""
+    from mobman_pin.errors import DivergenceError, RunInterrupted
 
     try:
         return _run_one(args, scenario, controller, duration)
     except DivergenceError as exc:
-        partial = getattr(exc, "result", None)
-        if partial is not None:
-            flag = {"t_s": exc.time, "axis": exc.axis, "message": str(exc)}
-            partial = dataclasses.replace(partial, running={**partial.running, "diverged": flag})
-            partial.save(out, plots=not args.no_plot, overwrite=args.overwrite)
-            print(f"{controller}: the run up to its divergence at t = {exc.time:g} s is in {out} "
-                  '(metrics.json: "diverged")')
+        flag = {"t_s": exc.time, "axis": exc.axis, "message": str(exc)}
+        _save_partial(args, exc.result, out, "diverged", flag, f"{controller}: the run up to "
+                      f"its divergence at t = {exc.time:g} s")
         raise
+    except RunInterrupted as exc:
+        if args.command == "run":  # compare and demo write their folder whole or not at all
+            _save_partial(args, exc.result, out, "interrupted", {"t_s": exc.time},
+                          f"{controller}: the run up to t = {exc.time:g} s")
+        raise
+
+
+def _save_partial(args: argparse.Namespace, partial, out: Path, key: str, flag: dict,
+                  what: str) -> None:
+    """Save a stopped run's ``partial`` Result to ``out``, ``flag`` under ``key`` in its
+    metrics.json."""
+    if partial is None:
+        return
+    partial = dataclasses.replace(partial, running={**partial.running, key: flag})
+    partial.save(out, plots=not args.no_plot, overwrite=args.overwrite)
+    print(f'{what} is in {out} (metrics.json: "{key}")')
 
 
 def _controller_gains(args: argparse.Namespace, controller: str) -> dict:
@@ -235,10 +287,12 @@ def _controller_gains(args: argparse.Namespace, controller: str) -> dict:
 def _check_controller_options(args: argparse.Namespace, controllers: Sequence[str]) -> None:
     """Read --gains, check --weights, and build every controller once (fail fast)."""
     from mobman_pin.sim.gains_file import check_gains, load_gains
-    from mobman_pin.sim.user_controllers import is_spec
+    from mobman_pin.sim.user_controllers import check_built_in, is_spec
 
     args.user_controllers = _user_controllers(args, [c for c in controllers if is_spec(c)])
     controllers = [c for c in controllers if not is_spec(c)]
+    for name in controllers:
+        check_built_in(name)
     if args.weights is not None:
         if "bspline" not in controllers:
             raise ParameterError("weights", args.weights, "only with the bspline controller")
@@ -259,8 +313,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     get_scenario(args.scenario)
     _check_controller_options(args, [args.controller])  # fail fast on a bad name or gain
     out = check_result_folder(args.out or _default_out(
-        args, f"{args.scenario}-{_shown(args, args.controller)}"),
+        args, f"{args.scenario}-{_shown(args, args.controller)}", args.scenario),
                               overwrite=args.overwrite)  # creates nothing before the run
+    _refuse_replacing(out, args.overwrite)
     result = _run_keeping_partial(args, args.scenario, args.controller, out)
     paths = result.save(out, plots=not args.no_plot, overwrite=args.overwrite)
     print(summary_table([result]))
@@ -306,18 +361,20 @@ def _compare(args: argparse.Namespace, scenario: str, out: Path, duration: float
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from mobman_pin._io import atomic_folder
+    from mobman_pin._io import atomic_folder, check_result_folder
     from mobman_pin.controllers import CONTROLLERS
     from mobman_pin.scenarios.paper import get_scenario
 
     get_scenario(args.scenario)
     controllers = [c.strip() for c in (args.controllers or ",".join(CONTROLLERS)).split(",")]
     _check_controller_options(args, controllers)
-    out = Path(args.out or _default_out(args, f"compare-{args.scenario}"))
+    out = check_result_folder(args.out or _default_out(args, f"compare-{args.scenario}",
+                                                       args.scenario), overwrite=args.overwrite)
+    _refuse_replacing(out, args.overwrite)
     with atomic_folder(out, overwrite=args.overwrite) as staging:  # swapped in whole at the end
         diverged = _compare(args, args.scenario, staging, args.duration, controllers)
     print(f"\nwrote results and figures to {out}")
-    return 2 if diverged else 0
+    return 3 if diverged else 0
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
@@ -340,13 +397,17 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     from mobman_pin.controllers import CONTROLLERS
 
     _check_controller_options(args, list(CONTROLLERS))
-    out = Path(args.out or _default_out(args, "demo"))
+    out = Path(args.out or Path("runs") / "-".join(["demo", *([_label(args.robot)]
+                                                               if args.robot else [])]))
+    if out.is_dir() and any(out.iterdir()):
+        print(f"mobman demo: replacing the earlier demo in {out} (its own folder; run and "
+              "compare keep theirs)")
     with atomic_folder(out, overwrite=args.overwrite) as staging:  # swapped in whole at the end
         diverged = _compare(args, "scenario2", staging / "scenario2", None, list(CONTROLLERS))
         diverged += _compare(args, "scenario3", staging / "scenario3", args.scenario3_duration,
                              list(CONTROLLERS))
     print(f"\nwrote results and figures to {out}")
-    return 2 if diverged else 0
+    return 3 if diverged else 0
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
@@ -367,10 +428,10 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
                         "parameter set (--params is the same option)")
     p.add_argument("--plant", "--plant-params", dest="plant", default=None,
                    metavar="KIND|NAME|FILE",
-                   help="what is simulated: a plant kind (reduced: eq 18, the default; "
-                        "contact: MuJoCo wheel-ground contact, the wheels may slip) or "
-                        "another robot of the same joints, on the reduced plant (default: the "
-                        "robot itself; --plant-params is the same option)")
+                   help="what is simulated: a plant kind (reduced: eq 18; contact: MuJoCo "
+                        "wheel-ground contact, the wheels may slip) or another robot of the "
+                        "same joints, on the reduced plant (default: the robot itself on the "
+                        "reduced plant; --plant-params is the same option)")
     p.add_argument("--friction", type=float, default=None, metavar="MU",
                    help="with --plant contact: the wheel-ground friction coefficient "
                         "(default 0.8)")
@@ -432,15 +493,20 @@ _PLUGINS: dict[str, tuple[str, str, str, str]] = {
 }
 
 
+_DEBUG_HELP = ("on an error, print its traceback too (your controller's bug, where it raised); "
+               "MOBMAN_DEBUG=1 does the same")
+
 #: Where ``mobman train`` writes by default: the current folder, never the installed package.
 _TRAIN_OUT = "bspline_weights.npz"
 
 
 class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
-    """Shows an option's default in its help, unless the default is None or a False flag."""
+    """Shows an option's default in its help once: not when the default is None or a False
+    flag, nor when the help already says it."""
 
     def _get_help_string(self, action: argparse.Action) -> str:
-        if action.default is None or action.default is False:
+        if action.default is None or action.default is False \
+                or re.search(r"\bdefault\b", action.help or "", re.IGNORECASE):
             return action.help or ""
         return super()._get_help_string(action) or ""
 
@@ -450,13 +516,18 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="mobman", formatter_class=_HelpFormatter,
         description="Mobile manipulator model, simulator and controllers "
-        "(Pinocchio). Parameters: table2, table3, a TOML file; 'tiago' where a robot is asked.")
+        "(Pinocchio). Parameters: table2, table3, a TOML file; 'tiago' where a robot is asked.",
+        epilog="exit status: " + "; ".join(f"{k} {v}" for k, v in EXIT_STATUSES.items()))
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    parser.add_argument("--debug", action="store_true", help=_DEBUG_HELP)
     subparsers = parser.add_subparsers(dest="command", required=True)
 
     def add(name: str, help: str) -> argparse.ArgumentParser:
-        return subparsers.add_parser(name, help=help, description=help,
-                                     formatter_class=_HelpFormatter)
+        sub = subparsers.add_parser(name, help=help, description=help,
+                                    formatter_class=_HelpFormatter)
+        sub.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                         help=_DEBUG_HELP)
+        return sub
 
     p = add("urdf", help="write the robot's URDF for a parameter set")
     p.add_argument("--params", default="table2", help="table2, table3 or a TOML file")
@@ -540,17 +611,39 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: Exit statuses, as ``mobman --help`` lists them.
+EXIT_STATUSES = {0: "done", 1: "some sweep or bench pairs failed, or a self-check failed",
+                 2: "bad input (one line naming the field and what is allowed)",
+                 3: "a run diverged (its time series up to the divergence is kept)",
+                 4: "your code raised (a controller's import, constructor, reset or compute)",
+                 130: "interrupted (Ctrl-C)"}
+
+
+def exit_status(exc: MobmanError) -> int:
+    """The exit status of an error the package raised on purpose (:data:`EXIT_STATUSES`)."""
+    if isinstance(exc, DivergenceError):
+        return 3
+    return 4 if isinstance(exc, UserCodeError) else 2
+
+
+def _debugging(args: argparse.Namespace) -> bool:
+    return bool(getattr(args, "debug", False)) or os.environ.get("MOBMAN_DEBUG") == "1"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``mobman`` console script."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        status = int(args.func(args))
+        with command_line_interrupts():  # a second Ctrl-C ends at once, in one line
+            status = int(args.func(args))
         sys.stdout.flush()  # a closed pipe shows here, not at the interpreter's exit
         return status
     except MobmanError as exc:
+        if _debugging(args):
+            traceback.print_exception(exc)
         print(f"mobman: error: {exc}", file=sys.stderr)
-        return 2
+        return exit_status(exc)
     except KeyboardInterrupt:
         print("mobman: interrupted", file=sys.stderr)
         return 130

@@ -19,7 +19,7 @@ reads ``FILE.toml`` beside it. The TOML keys (lengths in m)::
     right_wheels = ["wheel_r"]    #   base's y): at least one on each side
     r = 0.1                       # wheel radius
     c = 0.2                       # half the track (wheel centre to the base's x axis)
-    l_p = 0.0                     # from the no-lateral-slip point O forward to h_p
+    l_p = 0.0                     # the base frame's offset ahead of the axle's midpoint O
     planar_base_at = "base_footprint"   # the root link to put on an added x-y-yaw base
     # or, if the URDF already has one: base_joints = ["x", "y", "yaw"]
     chassis_frame = "base_footprint"    # optional: a frame at O, x along the heading
@@ -154,12 +154,22 @@ def robot_label(spec: RobotSpec) -> str:
 def is_parameter_file(path: Path) -> bool:
     """True when a ``.toml`` file holds the paper's parameter set (the fields of
     :class:`RobotParams`, at top level or under ``[robot]``) rather than a robot description
-    (which has ``arm_joints``). An unreadable file is left to the loader's own message."""
+    (which has keys a parameter set has not: ``arm_joints``, ``ee_frame``, ...). A key of
+    neither kind is refused here, naming it and both kinds' keys (a misspelt key must not make
+    the file read as the other kind). An unreadable file is left to the loader's own
+    message."""
     try:
         data = load_toml(path, field="robot", limit=MAX_PARAMS_BYTES)
     except ParameterError:
         return False
-    return "arm_joints" not in data
+    params = set(_PARAMETER_KEYS)
+    inner = data["robot"] if set(data) == {"robot"} and isinstance(data["robot"], dict) else data
+    unknown = sorted(set(inner) - params - set(_TOML_KEYS))
+    if unknown:
+        raise ParameterError(unknown[0], inner[unknown[0]], "a key of a robot description "
+                             f"({', '.join(sorted(_TOML_KEYS))}) or of a parameter set "
+                             f"({', '.join(sorted(params))})", hint=f"in {path.name}")
+    return not set(inner) & (set(_TOML_KEYS) - params)
 
 
 def robots() -> list[RobotRecord]:
@@ -188,6 +198,10 @@ _TOML_KEYS = {
     # mobman identify: the base's identified friction, the slip layer's starting estimate
     "friction": ("number", "a finite friction coefficient [-]"),
 }
+
+
+#: The keys of a parameter-set TOML file (:meth:`RobotParams.from_mapping`).
+_PARAMETER_KEYS = (*(f.name for f in dataclasses.fields(RobotParams)), "base")
 
 
 def _number(value: object) -> bool:
@@ -251,14 +265,17 @@ WHEEL_MATCH = 0.05
 
 
 def _check_wheels(robot: MobileManipulator, toml: Path) -> None:
-    """The description's wheel radius r and half track c against its URDF's wheels (issue 19):
+    """The description's wheel radius r, half track c and l_p against its URDF:
     r against each wheel link's cylinder (or sphere) radius, c against each wheel joint's
-    distance from the base's x axis at the neutral configuration; one line when they
+    distance from the base's x axis at the neutral configuration, l_p against the base frame's
+    offset ahead of O (:func:`~mobman_pin.robot.checks.urdf_l_p`); one line when they
     disagree, nothing where the URDF gives no wheel geometry."""
     import xml.etree.ElementTree as ET
 
     import numpy as np
     import pinocchio as pin
+
+    from mobman_pin.robot.checks import L_P_MATCH, urdf_l_p
 
     d = robot.description
     root = ET.fromstring(robot.urdf)
@@ -285,3 +302,9 @@ def _check_wheels(robot: MobileManipulator, toml: Path) -> None:
             raise ParameterError("c", d.half_track, f"the URDF's half track {track:g} m "
                                  f"({wheel.joint} from the base's x axis), within "
                                  f"{WHEEL_MATCH:.0%}", hint=str(toml))
+    given = urdf_l_p(robot)
+    if given is not None and not abs(d.l_p - given[0]) <= L_P_MATCH * d.half_track:
+        raise ParameterError("l_p", d.l_p, f"the URDF's {given[0]:.6g} m (the base frame's "
+                             f"offset ahead of O, from {given[1]}), within "
+                             f"{L_P_MATCH * d.half_track:.3g} m", hint=f"{toml}; l_p is not the "
+                             "arm's mount: docs/robots.md")

@@ -7,7 +7,9 @@ state is (q (3+n), v (2+n), p_ml): p_ml = ∫ u dt is the odometric distance alo
 the controlled positions are p = [p_ml, phi, q1..qn] (eq 21). The disturbance tau_d(t) is
 evaluated at every RK4 stage. Divergence (NaN, inf, or a velocity beyond ``velocity_limit``)
 stops the run with :class:`~mobman_pin.errors.DivergenceError` naming the time and axis; the
-error's ``result`` holds the run up to there.
+error's ``result`` holds the run up to there. Ctrl-C (in the main thread) stops it at the end
+of the chunk of ticks it came in, with :class:`~mobman_pin.errors.RunInterrupted` (a
+KeyboardInterrupt) whose ``result`` is the run so far; a second Ctrl-C stops at once.
 
 Engines. The run goes in chunks of ticks: for each chunk the reference, the disturbance (at every
 RK4 stage) and the measurement noise are sampled ahead, then a loop runs the chunk, and the
@@ -34,9 +36,10 @@ from typing import Any
 
 import numpy as np
 
+from mobman_pin._interrupt import deferred_interrupts
 from mobman_pin._values import check_positive, check_seed
 from mobman_pin.controllers.base import Controller, ControlOutput, Measurement, ReferenceSample
-from mobman_pin.errors import DivergenceError, ParameterError
+from mobman_pin.errors import DivergenceError, ParameterError, RunInterrupted
 from mobman_pin.results.plant_series import PlantSeries
 from mobman_pin.results.result import (
     MAX_RECORD_BYTES,
@@ -221,22 +224,25 @@ def simulate(plant: MobileManipulator | Plant, controller: Controller,
         labels.update(loop.realism.settings())  # the motor lines as resolved
     started = time.perf_counter()
     try:
-        for k0 in range(0, n_ticks + 1, CHUNK_TICKS):
-            n = min(CHUNK_TICKS, n_ticks + 1 - k0)
-            chunk = _Chunk(n, nq, nv, len(controller.diagnostics), cartesian)
-            sample = tables.chunk(k0, n)
-            done, status, axis, value = loop.run(x, k0, n, n_ticks, stride, velocity_limit,
-                                                 limits, sample, chunk)
-            _take(chunk, sample, done, k0, dt, stride, metrics, recorder, controller)
-            if status != _OK:
-                k = k0 + done
-                partial = recorder.finish(duration=max(k - 1, 0) * dt,
-                                          wall_time_s=time.perf_counter() - started,
-                                          running=metrics, **_measured(labels, stepper))
-                _raise_stop(status, k, dt, x, plant, axis, value, velocity_limit, controller,
-                            partial, getattr(loop, "error", None))
-            if bar is not None:
-                bar.update(n)
+        with deferred_interrupts() as pressed:  # Ctrl-C stops the run between two chunks
+            for k0 in range(0, n_ticks + 1, CHUNK_TICKS):
+                n = min(CHUNK_TICKS, n_ticks + 1 - k0)
+                chunk = _Chunk(n, nq, nv, len(controller.diagnostics), cartesian)
+                sample = tables.chunk(k0, n)
+                done, status, axis, value = loop.run(x, k0, n, n_ticks, stride, velocity_limit,
+                                                     limits, sample, chunk)
+                _take(chunk, sample, done, k0, dt, stride, metrics, recorder, controller)
+                if status != _OK or pressed():
+                    k = k0 + done
+                    partial = recorder.finish(duration=max(k - 1, 0) * dt,
+                                              wall_time_s=time.perf_counter() - started,
+                                              running=metrics, **_measured(labels, stepper))
+                    if status == _OK:
+                        raise RunInterrupted(max(k - 1, 0) * dt, partial)
+                    _raise_stop(status, k, dt, x, plant, axis, value, velocity_limit,
+                                controller, partial, getattr(loop, "error", None))
+                if bar is not None:
+                    bar.update(n)
     finally:
         if bar is not None:
             bar.close()

@@ -44,8 +44,8 @@ from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from mobman_pin._reading import load_toml
-from mobman_pin.errors import MobmanError, ParameterError
+from mobman_pin._reading import load_toml, read_bytes
+from mobman_pin.errors import MobmanError, ParameterError, UserCodeError
 from mobman_pin.robot.params import MAX_PARAMS_BYTES
 from mobman_pin.sim.code_digest import code_digest, local_module_names
 
@@ -67,6 +67,19 @@ _LOADED: dict[tuple[str, str], Any] = {}
 def is_spec(text: object) -> bool:
     """Whether ``text`` names a user controller (``source:Class``), not a built-in."""
     return isinstance(text, str) and ":" in text
+
+
+def check_built_in(name: str, field: str = "controller") -> str:
+    """``name`` if it is a built-in controller, else a ParameterError listing the built-ins,
+    the case they are spelt in and the form of one's own controller."""
+    from mobman_pin.controllers import CONTROLLERS
+
+    if name not in CONTROLLERS:
+        near = next((c for c in CONTROLLERS if c == name.strip().lower()), None)
+        raise ParameterError(field, name, f"one of {', '.join(CONTROLLERS)} (lower case), or "
+                             f"your own: {_SPEC_FORM}",
+                             hint=f"did you mean {near}?" if near else "")
+    return name
 
 
 def parse_spec(text: str) -> tuple[str, str]:
@@ -145,8 +158,8 @@ def _load_file(path: Path, spec: str, digest: str) -> Any:
                 module_spec.loader.exec_module(module)
         except Exception as exc:
             del sys.modules[name]
-            raise ParameterError("controller", spec, "a file that imports", hint=f"importing "
-                                 f"{path.name} raised {type(exc).__name__}: {exc}") from None
+            raise UserCodeError("controller", spec, "a file that imports", hint=f"importing "
+                                f"{path.name} raised {type(exc).__name__}: {exc}") from exc
         helpers = (sys.modules.get(n) for n in local_module_names(path))
         for local in (module, *(m for m in helpers if m is not None and not _installed(m))):
             with contextlib.suppress(Exception):  # its classes and its local modules cross
@@ -343,14 +356,23 @@ class UserController:
                                  "(module:Class or file.py:Class)", hint="a factory or "
                                  "instance is not stored; pass it again to sweep()")
         call = f"{self.class_name}({', '.join(f'{k}={v!r}' for k, v in kwargs.items())})"
+        given = {"robot": robot, **kwargs} if _takes_robot(factory) else dict(kwargs)
+        if self.kind == "spec":  # arguments that do not fit the class are bad input
+            try:
+                inspect.signature(factory).bind(**given)
+            except TypeError as exc:
+                raise ParameterError("controller", self.spec, "a constructor that accepts "
+                                     "these arguments", hint=f"{call}: {exc}") from None
+            except ValueError:  # no signature to check: the call says
+                pass
         try:
-            made = factory(robot=robot, **kwargs) if _takes_robot(factory) else factory(**kwargs)
+            made = factory(**given)
         except MobmanError:
             raise
         except Exception as exc:
-            raise ParameterError("controller", self.spec, "a constructor that accepts these "
-                                 "arguments", hint=f"{call} raised {type(exc).__name__}: "
-                                 f"{exc}") from None
+            raise UserCodeError("controller", self.spec, "a constructor that accepts these "
+                                "arguments", hint=f"{call} raised {type(exc).__name__}: "
+                                f"{exc}") from exc
         if not isinstance(made, Controller):
             raise ParameterError("controller", self.spec, "a factory that returns a "
                                  "mobman_pin.Controller", hint=f"it returned a "
@@ -489,13 +511,15 @@ def guarded(user: UserController) -> Iterator[None]:
         frames = [f for f in traceback.extract_tb(exc.__traceback__)
                   if user.digest and Path(f.filename).is_file()
                   and _same_file(f.filename, user)]
-        if not frames:
+        called = isinstance(exc, TypeError) and str(exc).startswith(f"{user.class_name}.")
+        if not frames and not called:
             raise
-        last = frames[-1]
-        raise ParameterError(f"controller {user.name}", user.spec, "a controller whose "
-                             "compute returns tau", hint=f"{user.class_name}.{last.name} raised "
-                             f"{type(exc).__name__}: {exc} ({Path(last.filename).name}, line "
-                             f"{last.lineno})") from None
+        where = (f"{user.class_name} was called with the interface's arguments and raised"
+                 if not frames else f"{user.class_name}.{frames[-1].name} raised")
+        line = f" ({Path(frames[-1].filename).name}, line {frames[-1].lineno})" if frames else ""
+        raise UserCodeError(f"controller {user.name}", user.spec, "a controller whose "
+                            "compute returns tau", hint=f"{where} {type(exc).__name__}: "
+                            f"{exc}{line}") from exc
 
 
 @functools.lru_cache(maxsize=64)
