@@ -44,7 +44,7 @@ from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from mobman_pin._reading import load_toml, read_bytes
+from mobman_pin._reading import load_toml
 from mobman_pin.errors import MobmanError, ParameterError, UserCodeError
 from mobman_pin.robot.params import MAX_PARAMS_BYTES
 from mobman_pin.sim.code_digest import code_digest, local_module_names
