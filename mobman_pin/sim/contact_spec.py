@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import xml.etree.ElementTree as ET
 from typing import TYPE_CHECKING, Any
 
 import mujoco
@@ -24,6 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from mobman_pin.errors import UrdfError
+from mobman_pin.robot.collisions import urdf_collisions
 
 if TYPE_CHECKING:
     from mobman_pin.robot.model import MobileManipulator
@@ -98,33 +98,6 @@ def _joint_axis(model: pin.Model, data: pin.Data, jid: int) -> tuple[str, np.nda
     return "slide", S[:3] / np.linalg.norm(S[:3])
 
 
-def _urdf_collisions(urdf: str | None) -> dict[str, list[tuple[str, dict, np.ndarray]]]:
-    """URDF link name -> [(geometry tag, attributes, 4x4 origin)] of its collision elements
-    (visual elements where a link has no collision element: the width of a wheel)."""
-    if not urdf:
-        return {}
-    try:
-        root = ET.fromstring(urdf)
-    except ET.ParseError:
-        return {}
-    out: dict[str, list[tuple[str, dict, np.ndarray]]] = {}
-    for link in root.findall("link"):
-        items = link.findall("collision") or link.findall("visual")
-        for item in items:
-            geometry = item.find("geometry")
-            if geometry is None or len(geometry) == 0:
-                continue
-            origin = item.find("origin")
-            xyz = [float(s) for s in (origin.get("xyz", "0 0 0") if origin is not None
-                                      else "0 0 0").split()]
-            rpy = [float(s) for s in (origin.get("rpy", "0 0 0") if origin is not None
-                                      else "0 0 0").split()]
-            placement = pin.SE3(pin.rpy.rpyToMatrix(*rpy), np.array(xyz)).homogeneous
-            out.setdefault(link.get("name", ""), []).append(
-                (geometry[0].tag, dict(geometry[0].attrib), placement))
-    return out
-
-
 def build_spec(robot: MobileManipulator, plant: Any) -> tuple[mujoco.MjSpec, _Layout]:
     """The MuJoCo model of ``robot`` on a ground plane (not compiled) and its layout, with the
     options of ``plant`` (a :class:`~mobman_pin.sim.contact.ContactPlant`).
@@ -181,7 +154,7 @@ def build_spec(robot: MobileManipulator, plant: Any) -> tuple[mujoco.MjSpec, _La
         _set_inertia(body, model.inertias[jid], model.names[jid])
         bodies[jid] = body
 
-    collisions = _urdf_collisions(robot.urdf)
+    collisions = urdf_collisions(robot.urdf)
     r = desc.wheel_radius
     wheel_geoms = []
     for wheel in desc.wheels:
