@@ -10,14 +10,18 @@ from .bspline_network import BSplineNetwork
 from .gains import characteristic_roots, gpi_gains, is_hurwitz
 from .gpi import RobustGPI
 from .pd import PDLike
+from .slip_gpi import SlipBSpline, SlipGPI
+from .slip_layer import SlipLayer
 
 #: The built-in controllers by their command-line name.
 CONTROLLERS: dict[str, type[Controller]] = {
     PDLike.name: PDLike, RobustGPI.name: RobustGPI, AdaptiveGPI.name: AdaptiveGPI,
+    SlipGPI.name: SlipGPI, SlipBSpline.name: SlipBSpline,
 }
 
 __all__ = [
     "Controller", "ControlOutput", "Measurement", "ReferenceSample", "AXES",
     "PDLike", "RobustGPI", "AdaptiveGPI", "BSplineNetwork", "CONTROLLERS",
+    "SlipLayer", "SlipGPI", "SlipBSpline",
     "gpi_gains", "characteristic_roots", "is_hurwitz",
 ]

@@ -33,6 +33,10 @@ or multiply signals that vanish at equilibrium, so gain changes are bumpless.
 Discretisation at the control period T: the trapezoidal rule (Tustin) on every state, each
 integrand evaluated with the gains of its own tick. All states start at zero (the unknown
 initial conditions are left to the integral action, as the paper does).
+
+Anti-windup hook: an axis whose entry of :attr:`RobustGPI.held` is True (set by a layer that
+bounds the input, :class:`~mobman_pin.controllers.slip_layer.SlipLayer`) holds its integrator
+states J, I_A, I_B that tick; :meth:`RobustGPI.integral_input` is the input they hold.
 """
 
 from __future__ import annotations
@@ -85,6 +89,10 @@ class RobustGPI(Controller):
         self.integrands = np.zeros((4, n))
         #: False before the first tick, which only sets the integrands
         self.started = False
+        #: per axis: True holds J, I_A, I_B this tick (anti-windup of an input bound)
+        self.held = np.zeros(n, dtype=bool)
+        #: D_bar(q) of the last tick (nv, nv) [kg, kg m, kg m^2]
+        self.mass = np.zeros((n, n))
 
     def _gains(self, e: np.ndarray) -> tuple[np.ndarray, ...]:
         """(betas (n, 5) ordered [β0..β4] per axis, omega, zeta, P): fixed here."""
@@ -98,6 +106,7 @@ class RobustGPI(Controller):
         # per axis on Python floats: a handful of axes is too few for numpy's per-call cost
         J, I_A, I_B, x = self.states.tolist()
         g_A, g_J, g_B, g_e = self.integrands.tolist()
+        held = self.held.tolist()
         w = []
         for i, ((b0, b1, b2, b3, b4), ei) in enumerate(zip(betas.tolist(), e.tolist())):
             A = b0 / b4
@@ -105,15 +114,23 @@ class RobustGPI(Controller):
             C = b2 - b3 * b4 - B
             f_A, f_B = A * ei, B * ei
             if self.started:  # Tustin on J' = A e, I_A' = J, I_B' = B e, x' = -b4 x + e
-                J_new = J[i] + h * (f_A + g_A[i])
-                I_A[i] += h * (J_new + g_J[i])
-                J[i] = J_new
-                I_B[i] += h * (f_B + g_B[i])
+                if not held[i]:
+                    J_new = J[i] + h * (f_A + g_A[i])
+                    I_A[i] += h * (J_new + g_J[i])
+                    J[i] = J_new
+                    I_B[i] += h * (f_B + g_B[i])
                 x[i] = ((1.0 - b4 * h) * x[i] + h * (ei + g_e[i])) / (1.0 + b4 * h)
             g_A[i], g_J[i], g_B[i], g_e[i] = f_A, J[i], f_B, ei
             w.append(-(b3 * ei + I_A[i] + I_B[i] + C * x[i]))  # eq 25 through K(s)
         self.states[:] = (J, I_A, I_B, x)
         self.integrands[:] = (g_A, g_J, g_B, g_e)
         self.started = True
-        tau = self.model.reduced_mass(measurement.q) @ np.array(w)  # eq 27
+        self.mass = D_bar = self.model.reduced_mass(measurement.q)
+        tau = D_bar @ np.array(w)  # eq 27
         return ControlOutput(tau, {"omega": omega, "zeta": zeta, "P": p})
+
+    def integral_input(self) -> np.ndarray:
+        """-D_bar(q) (I_A + I_B) (nv,) [N, N m]: the input the double integrators hold at the
+        last tick (eq 27 with w's integral part): at steady state the disturbance and the
+        reference's D_bar p̈*."""
+        return -(self.mass @ (self.states[1] + self.states[2]))

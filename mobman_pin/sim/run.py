@@ -17,8 +17,9 @@ from typing import Any
 
 import numpy as np
 
-from mobman_pin.controllers import CONTROLLERS, AdaptiveGPI, Controller
+from mobman_pin.controllers import CONTROLLERS, AdaptiveGPI, Controller, SlipBSpline
 from mobman_pin.controllers.adaptive_gpi import TRAINED_WEIGHTS
+from mobman_pin.controllers.slip_gpi import layer_options
 from mobman_pin.errors import DivergenceError, ParameterError
 from mobman_pin.results.result import Result
 from mobman_pin.robot.model import MobileManipulator
@@ -36,12 +37,14 @@ __all__ = ["run_scenario", "make_controller", "controller_options", "scenario_in
 
 
 def make_controller(name: str, model: MobileManipulator, **gains: Any) -> Controller:
-    """A built-in controller by name (pd, gpi, bspline) on a nominal model.
+    """A built-in controller by name (pd, gpi, bspline, slip-gpi, slip-bspline) on a nominal
+    model.
 
     ``gains`` are the controller class's keyword arguments (:func:`controller_options` lists
     them); an unknown one raises ParameterError naming it. Unless ``weights`` or the nominal
     omega, zeta, p are given, ``bspline`` on the paper's robot starts from the shipped
-    offline-trained weights (:data:`~mobman_pin.controllers.adaptive_gpi.TRAINED_WEIGHTS`),
+    offline-trained weights (:data:`~mobman_pin.controllers.adaptive_gpi.TRAINED_WEIGHTS`;
+    ``slip-bspline`` too, inside its slip layer),
     which were trained for the default omega, zeta, p; on any other robot from the
     controller's own default.
     """
@@ -52,7 +55,7 @@ def make_controller(name: str, model: MobileManipulator, **gains: Any) -> Contro
         if key not in allowed:
             raise ParameterError(f"{name}.{key}", gains[key],
                                  f"a gain of {name}: one of {', '.join(allowed)}")
-    if (name == AdaptiveGPI.name and carry_over.is_paper_robot(model)
+    if (name in (AdaptiveGPI.name, SlipBSpline.name) and carry_over.is_paper_robot(model)
             and not {"weights", "omega", "zeta", "p"} & gains.keys()):
         gains = {**gains, "weights": TRAINED_WEIGHTS}  # trained on the paper's robot only
     return CONTROLLERS[name](model, **gains)
@@ -60,11 +63,15 @@ def make_controller(name: str, model: MobileManipulator, **gains: Any) -> Contro
 
 def controller_options(name: str) -> tuple[str, ...]:
     """The keyword arguments of a built-in controller's constructor (its gains, and
-    ``weights`` for bspline), e.g. ``("kp", "kd")`` for pd."""
+    ``weights`` for bspline), e.g. ``("kp", "kd")`` for pd; a slip controller's are its inner
+    design's and then the slip layer's (``friction_guess``, ...)."""
     if name not in CONTROLLERS:
         raise ParameterError("controller", name, f"one of {', '.join(CONTROLLERS)}")
-    parameters = inspect.signature(CONTROLLERS[name].__init__).parameters.values()
-    return tuple(p.name for p in parameters if p.kind is inspect.Parameter.KEYWORD_ONLY)
+    kind = CONTROLLERS[name]
+    inner = getattr(kind, "inner_class", None)
+    parameters = inspect.signature((kind if inner is None else inner).__init__).parameters
+    own = tuple(p.name for p in parameters.values() if p.kind is inspect.Parameter.KEYWORD_ONLY)
+    return own if inner is None else (*own, *layer_options())
 
 
 def run_scenario(name: str, *, robot: RobotSpec | None = None, plant: PlantSpec = None,

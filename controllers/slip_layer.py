@@ -1,0 +1,229 @@
+"""The slip layer: a controller composed around another, for a base that moves by friction.
+
+The paper's controllers were derived on the no-slip plant (eq 18). On a real skid-steer base the
+yaw sticks until the input overcomes the wheels' sideways friction, the wheels can spin under
+a force beyond their traction and the motors lose torque with speed. Around any inner
+controller (the robust GPI of eqs 23-31, the adaptive GPI of eqs 32-33 or a user's), each
+tick, with the inner input tau = [F, tau_a, tau_1..n] [N, N m]:
+
+1. **friction compensation in the direction the loop wants to turn** (no velocity needed):
+   tau_a += k M_hat tanh((omega* - k_phi e_phi) / w), k = 0.75, k_phi = 20 1/s, w = 0.01
+   rad/s; M_hat = mu_hat sum_i N_i |x_i - x_P| the skid-steer turning moment
+   (:mod:`mobman_pin.robot.traction`) at the estimated friction mu_hat;
+2. **arm gravity feed-forward**: tau_1..n += the arm rows of G_bar(q) (eq 17);
+3. **traction bounds with anti-windup**: |F| <= mu_b W + d_F, |tau_a| <= mu_b W c + d_a
+   (d_F = 3.5 N, d_a = 4.5 N m: the bounds of eqs 36-37), mu_b = max(mu_hat, bound_floor);
+   an inner controller with the hook (``held``: the GPIs) holds its integrator states on an
+   axis that was bounded at the last tick;
+4. **the wheel driver's torque-speed line**: each side's torque r/2 (F -+ tau_a / c) (eq 3
+   transposed) scaled by clip(1 - sign(torque) s / s_top, 0, 1), s the side's spin rate
+   (u -+ c omega) / r from the measured positions' differences (the contact plant's
+   ``wheel_top_speed`` law), mapped back to F = (tau_L + tau_R) / r, tau_a = c (tau_R - tau_L)
+   / r.
+
+**Friction learned online, never told.** The layer starts from ``friction_guess`` and reads the
+yaw friction moment off the inner controller's own yaw row,
+
+    y = k M_hat s - D_bar_1 (I_A + I_B) - D_bar_1 p̈*     [N m]
+
+(the compensation plus what the GPI's double integrators hold, less the reference's inertial
+input; a controller without the GPI's ``integral_input`` contributes its whole yaw input), s
+the tanh above. While |omega*| > ``learning_gate`` and tau_a was not bounded, the running
+average of the turning direction d = sign(omega*) follows dY_d/dt = gamma (d y - Y_d)
+(gamma = ``friction_rate``, 1/s; explicit Euler at the control period); mu_hat = (Y_+ + Y_-)
+/ (2 M_hat/mu), projected onto ``friction_range``. The two directions' mean cancels a constant
+yaw disturbance (eq 37's bias), which a single average would absorb. A base with no turning
+moment (a differential drive) gives no reading: mu_hat stays at the guess, and the layer is
+the gravity feed-forward and the bounds. The loads (hence M_hat / mu, W) are those of the arm
+pose at the first tick.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from mobman_pin.errors import ParameterError
+from mobman_pin.robot.model import MobileManipulator
+from mobman_pin.robot.traction import DISTURBANCE_BOUNDS, Traction, arm_gravity, traction
+
+from .base import Controller, ControlOutput, Measurement, ReferenceSample
+
+__all__ = ["SlipLayer"]
+
+
+def _number(field: str, value: object, low: float, high: float = math.inf, *,
+            unit: str = "", open_low: bool = False) -> float:
+    """A real number in [low, high] (or (low, high]), else ParameterError naming the field."""
+    ok = (not isinstance(value, bool) and isinstance(value, (int, float))
+          and math.isfinite(value) and (value > low if open_low else value >= low)
+          and value <= high)
+    if not ok:
+        span = f"{'(' if open_low else '['}{low:g}, {high:g}]"
+        raise ParameterError(field, value, f"a number in {span}{' ' + unit if unit else ''}")
+    return float(value)
+
+
+class SlipLayer(Controller):
+    """The slip layer around ``inner`` (any Controller): compensation, gravity feed-forward,
+    traction bounds with anti-windup, the torque-speed line and the friction estimate.
+
+    Args:
+        inner: the controller it wraps (its ``model`` is used unless ``model`` is given).
+        model: the nominal model (loads, turning moment, G_bar); default ``inner.model``.
+        friction_guess: the friction coefficient it starts from [-].
+        friction_range: (lowest, highest) the estimate is projected onto [-].
+        friction_rate: gamma of the running averages [1/s] (0: no learning).
+        learning_gate: smallest |omega*| at which it learns [rad/s].
+        bound_floor: the traction bounds use max(mu_hat, bound_floor) [-].
+        compensation: k, the fraction of M_hat fed forward [-].
+        heading_gain: k_phi [1/s]. sign_width: w, the tanh's width [rad/s].
+        top_speed: the wheel driver's top speed [rad/s]; None: ideal torque sources.
+        disturbance_bounds: (d_F [N], d_a [N m]) added to the traction bounds.
+        pivot: the turning centre along the heading [m]; None: where the load split puts it.
+    """
+
+    name = "slip"
+
+    def __init__(self, inner: Controller, *, model: MobileManipulator | None = None,
+                 friction_guess: float = 0.8, friction_range: tuple[float, float] = (0.05, 2.0),
+                 friction_rate: float = 1.0, learning_gate: float = 0.02,
+                 bound_floor: float = 0.8, compensation: float = 0.75,
+                 heading_gain: float = 20.0, sign_width: float = 0.01,
+                 top_speed: float | None = 30.0,
+                 disturbance_bounds: tuple[float, float] = DISTURBANCE_BOUNDS,
+                 pivot: float | None = None) -> None:
+        if not isinstance(inner, Controller):
+            raise ParameterError("inner", type(inner).__name__, "a Controller")
+        self.inner = inner
+        self.model = inner.model if model is None else model
+        if not isinstance(self.model, MobileManipulator):
+            raise ParameterError("model", type(self.model).__name__, "a MobileManipulator")
+        self.measures_velocity = inner.measures_velocity
+        self.diagnostics = (*inner.diagnostics, "friction")
+        self.friction_guess, self.friction_range = friction_guess, friction_range
+        self.friction_rate, self.learning_gate = friction_rate, learning_gate
+        self.bound_floor, self.compensation = bound_floor, compensation
+        self.heading_gain, self.sign_width = heading_gain, sign_width
+        self.top_speed, self.disturbance_bounds, self.pivot = top_speed, disturbance_bounds, pivot
+        self._read_settings()
+        self.traction: Traction | None = None
+        self.friction_estimate = self.friction_guess
+
+    def _read_settings(self) -> None:
+        """Validate the settings (at construction and when a run starts, like the GPIs')."""
+        rng = self.friction_range
+        if not (isinstance(rng, (tuple, list)) and len(rng) == 2):
+            raise ParameterError("friction_range", rng, "(lowest, highest) friction [-]")
+        low = _number("friction_range[0]", rng[0], 0.0, open_low=True)
+        high = _number("friction_range[1]", rng[1], low)
+        self.friction_range = (low, high)
+        self.friction_guess = _number("friction_guess", self.friction_guess, low, high)
+        self.friction_rate = _number("friction_rate", self.friction_rate, 0.0, unit="[1/s]")
+        self.learning_gate = _number("learning_gate", self.learning_gate, 0.0, unit="[rad/s]")
+        self.bound_floor = _number("bound_floor", self.bound_floor, 0.0)
+        self.compensation = _number("compensation", self.compensation, 0.0, 2.0)
+        self.heading_gain = _number("heading_gain", self.heading_gain, 0.0, unit="[1/s]")
+        self.sign_width = _number("sign_width", self.sign_width, 0.0, unit="[rad/s]",
+                                  open_low=True)
+        if self.top_speed is not None:
+            self.top_speed = _number("top_speed", self.top_speed, 0.0, unit="[rad/s]",
+                                     open_low=True)
+        d = self.disturbance_bounds
+        if not (isinstance(d, (tuple, list)) and len(d) == 2):
+            raise ParameterError("disturbance_bounds", d, "(d_F [N], d_a [N m])")
+        self.disturbance_bounds = (_number("disturbance_bounds[0]", d[0], 0.0, unit="[N]"),
+                                   _number("disturbance_bounds[1]", d[1], 0.0, unit="[N m]"))
+
+    def reset(self, dt: float) -> None:
+        """Reset the inner controller and the estimate (back to ``friction_guess``)."""
+        super().reset(dt)
+        self.inner.reset(dt)
+        self._read_settings()
+        self.traction = None  # the loads of the first tick's arm pose
+        self.friction_estimate = self.friction_guess
+        self._averages = [0.0, 0.0]  # Y_+, Y_- [N m], set at the first tick
+        self._saturated = np.zeros(self.model.nv, dtype=bool)
+        self._last_p: np.ndarray | None = None
+
+    @property
+    def learns(self) -> bool:
+        """Whether the base has a turning moment to learn the friction from."""
+        return self.traction is not None and self.traction.moment_per_friction > 1e-9
+
+    def compute(self, t: float, measurement: Measurement, reference: ReferenceSample
+                ) -> ControlOutput:
+        q = measurement.q
+        if self.traction is None:
+            self.traction = traction(self.model, q, pivot=self.pivot)
+            guess = self.friction_guess * self.traction.moment_per_friction
+            self._averages = [guess, guess]
+        held = getattr(self.inner, "held", None)
+        if held is not None:
+            held[:] = self._saturated
+        out = self.inner.compute(t, measurement, reference)
+        tau = np.array(out.tau, dtype=float)
+        inner_yaw = float(tau[1])
+        moment = self.friction_estimate * self.traction.moment_per_friction
+        e_phi = float(measurement.p[1] - reference.p[1])
+        s = math.tanh((float(reference.dp[1]) - self.heading_gain * e_phi) / self.sign_width)
+        tau[1] += self.compensation * moment * s  # 1: toward where the loop turns
+        tau += arm_gravity(self.model, q)  # 2: eq 17's G_bar, arm rows
+        self._bound(tau)  # 3
+        if self.top_speed is not None:  # 4
+            self._speed_line(tau, measurement.p)
+        self._learn(reference, q, inner_yaw, self.compensation * moment * s)
+        diagnostics: dict[str, Any] = dict(out.diagnostics)
+        diagnostics["friction"] = np.full(self.model.nv, self.friction_estimate)
+        return ControlOutput(tau, diagnostics)
+
+    def _bound(self, tau: np.ndarray) -> None:
+        """|F| <= mu_b W + d_F, |tau_a| <= mu_b W c + d_a in place; the bounded axes kept."""
+        mu_b = max(self.friction_estimate, self.bound_floor)
+        limits = self.traction.bounds(mu_b, self.disturbance_bounds)
+        for axis, limit in enumerate(limits):
+            self._saturated[axis] = abs(tau[axis]) > limit
+            tau[axis] = min(max(tau[axis], -limit), limit)
+
+    def _speed_line(self, tau: np.ndarray, p: np.ndarray) -> None:
+        """Each side's wheel torque scaled by clip(1 - sign(torque) s / s_top, 0, 1) in place,
+        s from the measured p_ml and phi differences over the last period."""
+        last, self._last_p = self._last_p, np.array(p[:2], dtype=float)
+        if last is None:
+            return
+        desc = self.model.description
+        r, c = desc.wheel_radius, desc.half_track
+        u, omega = (float(p[0]) - last[0]) / self.dt, (float(p[1]) - last[1]) / self.dt
+        F, tau_a = float(tau[0]), float(tau[1])
+        sides = []
+        for side in (1.0, -1.0):  # left, right: (u - side c omega) / r, r/2 (F - side tau_a/c)
+            torque = 0.5 * r * (F - side * tau_a / c)
+            spin = (u - side * c * omega) / r
+            scale = 1.0 - math.copysign(1.0, torque) * spin / self.top_speed
+            sides.append(torque * min(max(scale, 0.0), 1.0))
+        left, right = sides
+        tau[0], tau[1] = (left + right) / r, c * (right - left) / r
+
+    def _learn(self, reference: ReferenceSample, q: np.ndarray, inner_yaw: float,
+               fed: float) -> None:
+        """One step of dY_d/dt = gamma (d y - Y_d) while turning and unbounded; mu_hat from
+        the two directions' mean, projected onto friction_range."""
+        omega_ref = float(reference.dp[1])
+        if (not self.learns or self._saturated[1] or abs(omega_ref) <= self.learning_gate
+                or self.friction_rate == 0.0):
+            return
+        hook = getattr(self.inner, "integral_input", None)
+        if hook is not None:  # the GPIs: what their integrators hold, at their D_bar
+            held_input, D = float(hook()[1]), self.inner.mass
+        else:
+            held_input, D = inner_yaw, self.model.reduced_mass(q)
+        y = fed + held_input - float(D[1] @ reference.ddp)
+        d = 0 if omega_ref > 0 else 1
+        sign = 1.0 if d == 0 else -1.0
+        Y = self._averages
+        Y[d] += self.dt * self.friction_rate * (sign * y - Y[d])
+        low, high = self.friction_range
+        mu = 0.5 * (Y[0] + Y[1]) / self.traction.moment_per_friction
+        self.friction_estimate = min(max(mu, low), high)

@@ -1,0 +1,199 @@
+"""The slip layer (controllers/slip_layer.py) tick by tick, against its equations.
+
+What is checked: the GPI's anti-windup hook holds exactly J, I_A, I_B of a held axis; the
+layer adds 0.75 M_hat tanh((omega* - 20 e_phi) / 0.01) to tau_a and the arm rows of G_bar to
+the arm, bounds F and tau_a at mu W + d_F and mu W c + d_a (the floor too) and holds the GPI
+on the bounded axis at the next tick; the torque-speed line scales each side's wheel torque
+as the contact plant's law does; the estimator's two running averages cancel a constant yaw
+bias and are projected onto the friction range; bad settings get one line.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import mobman_pin as mm
+from mobman_pin.controllers import (
+    Controller,
+    ControlOutput,
+    Measurement,
+    ReferenceSample,
+    RobustGPI,
+    SlipLayer,
+)
+from mobman_pin.errors import ParameterError
+from mobman_pin.robot.traction import arm_gravity, traction
+from mobman_pin.sim.run import controller_options, make_controller
+
+ZERO = np.zeros(5)
+
+
+@pytest.fixture(scope="module")
+def table2():
+    return mm.load_robot("table2")
+
+
+class Constant(Controller):
+    """A user's controller: a constant input; optionally the GPI's hooks with given values."""
+
+    name = "constant"
+
+    def __init__(self, model, tau, held_yaw=None):
+        self.model, self.tau, self.held_yaw = model, np.asarray(tau, dtype=float), held_yaw
+        if held_yaw is not None:
+            self.mass = np.zeros((5, 5))
+
+    def integral_input(self):
+        return np.array([0.0, self.held_yaw(), 0.0, 0.0, 0.0])
+
+    def compute(self, t, measurement, reference):
+        return ControlOutput(self.tau.copy())
+
+
+def measurement(q, p=None):
+    q = np.asarray(q, dtype=float)
+    return Measurement(np.concatenate([[0.0], q[2:]]) if p is None else p, q)
+
+
+def test_a_held_gpi_axis_keeps_its_integrators(table2):
+    """held[i]: J, I_A, I_B of axis i unchanged over the tick, x and the other axes move."""
+    gpi = RobustGPI(table2)
+    gpi.reset(1e-3)
+    ref = ReferenceSample(np.full(5, 0.1), ZERO, ZERO)
+    q = table2.home()
+    for _ in range(3):
+        gpi.compute(0.0, measurement(q), ref)
+    before = gpi.states.copy()
+    gpi.held[:] = [False, True, False, False, False]
+    gpi.compute(0.0, measurement(q), ref)
+    np.testing.assert_array_equal(gpi.states[:3, 1], before[:3, 1])
+    assert gpi.states[3, 1] != before[3, 1]  # the filter state x is no integrator
+    assert np.all(gpi.states[:3, [0, 2, 3, 4]] != before[:3, [0, 2, 3, 4]])
+    np.testing.assert_allclose(gpi.integral_input(),
+                               -table2.reduced_mass(q) @ (gpi.states[1] + gpi.states[2]))
+
+
+def test_compensation_and_gravity_feed_forward(table2):
+    """tau = inner + [0, 0.75 M_hat tanh((omega* - 20 e_phi) / 0.01), G_bar's arm rows]."""
+    q = table2.home()
+    layer = SlipLayer(Constant(table2, [1.0, 0.5, 0.1, 0.2, 0.3]), friction_guess=0.6,
+                      top_speed=None)
+    layer.reset(1e-3)
+    p = np.array([0.0, 0.0003, 0.0, 0.0, 0.0])
+    ref = ReferenceSample(ZERO, np.array([0.0, 0.01, 0, 0, 0]), ZERO)
+    tau = layer.compute(0.0, measurement(q, p), ref).tau
+    moment = traction(table2, q).turning_moment(0.6)
+    expected = np.array([1.0, 0.5, 0.1, 0.2, 0.3]) + arm_gravity(table2, q)
+    expected[1] += 0.75 * moment * math.tanh((0.01 - 20 * 0.0003) / 0.01)
+    np.testing.assert_allclose(tau, expected, rtol=1e-14)
+
+
+def test_traction_bounds_hold_the_gpi_on_the_bounded_axis(table2):
+    """A large error asks for more than the traction: F and tau_a stop at mu_b W + 3.5 and
+    mu_b W c + 4.5 with mu_b = max(mu_hat, bound_floor); the next tick holds those axes."""
+    q = table2.home()
+    layer = SlipLayer(RobustGPI(table2), friction_guess=0.3, bound_floor=0.5, top_speed=None)
+    layer.reset(1e-3)
+    ref = ReferenceSample(np.array([1.0, 1.0, 0.0, 0.0, 0.0]), ZERO, ZERO)
+    tau = layer.compute(0.0, measurement(q), ref).tau
+    F_max, tau_a_max = traction(table2, q).bounds(0.5)
+    assert abs(tau[0]) == pytest.approx(F_max) and abs(tau[1]) == pytest.approx(tau_a_max)
+    layer.compute(0.001, measurement(q), ref)
+    np.testing.assert_array_equal(layer.inner.held, [True, True, False, False, False])
+
+
+def test_the_torque_speed_line_is_the_plants_law(table2):
+    """Each side's r/2 (F -+ tau_a / c) times clip(1 - sign(torque) s / s_top, 0, 1), s from
+    the measured p_ml and phi over the period."""
+    desc = table2.description
+    r, c = desc.wheel_radius, desc.half_track
+    layer = SlipLayer(Constant(table2, [20.0, 2.0, 0, 0, 0]), top_speed=30.0,
+                      compensation=0.0)
+    layer.reset(1e-3)
+    q = np.zeros(6)
+    G = arm_gravity(table2, q)
+    layer.compute(0.0, measurement(q, np.zeros(5)), ReferenceSample(ZERO, ZERO, ZERO))
+    p = np.array([1.2e-3, 0.5e-3, 0, 0, 0])  # u = 1.2 m/s, omega = 0.5 rad/s
+    tau = layer.compute(1e-3, measurement(q, p), ReferenceSample(ZERO, ZERO, ZERO)).tau
+    sides = []
+    for side in (1, -1):
+        torque = 0.5 * r * (20.0 - side * 2.0 / c)
+        spin = (1.2 - side * c * 0.5) / r
+        sides.append(torque * min(max(1 - math.copysign(1, torque) * spin / 30.0, 0), 1))
+    np.testing.assert_allclose(tau[:2], [(sides[0] + sides[1]) / r,
+                                         c * (sides[1] - sides[0]) / r], rtol=1e-12)
+    np.testing.assert_allclose(tau[2:], G[2:], rtol=1e-14)
+    assert 0 < tau[0] < 20.0
+
+
+def test_two_directions_cancel_a_constant_bias(table2):
+    """Held yaw inputs d M + b (friction moment M, bias b) while turning either way: the
+    estimate goes to M / (M_hat / mu), not (M + b) / ...; outside the gate nothing moves."""
+    unit = traction(table2).moment_per_friction
+    M, bias, turn = 1.1 * unit, 1.5, [1.0]
+    inner = Constant(table2, ZERO, held_yaw=lambda: turn[0] * M + bias)
+    layer = SlipLayer(inner, friction_guess=0.4, compensation=0.0, top_speed=None,
+                      friction_rate=2.0)
+    layer.reset(1e-3)
+    q = table2.home()
+    still = ReferenceSample(ZERO, np.array([0, 0.01, 0, 0, 0]), ZERO)
+    for _ in range(100):
+        layer.compute(0.0, measurement(q), still)
+    assert layer.friction_estimate == 0.4
+    for k in range(8000):  # 2 s each way, four times
+        turn[0] = 1.0 if (k // 2000) % 2 == 0 else -1.0
+        ref = ReferenceSample(ZERO, np.array([0, 0.1 * turn[0], 0, 0, 0]), ZERO)
+        out = layer.compute(k * 1e-3, measurement(q), ref)
+    assert layer.friction_estimate == pytest.approx(1.1, rel=0.02)
+    assert out.diagnostics["friction"][1] == layer.friction_estimate
+    layer.friction_range = (0.05, 0.9)
+    layer.reset(1e-3)
+    for k in range(8000):
+        turn[0] = 1.0 if (k // 2000) % 2 == 0 else -1.0
+        layer.compute(k * 1e-3, measurement(q),
+                      ReferenceSample(ZERO, np.array([0, 0.1 * turn[0], 0, 0, 0]), ZERO))
+    assert layer.friction_estimate == 0.9  # projected
+
+
+def test_a_differential_drive_keeps_its_guess():
+    """No turning moment: nothing to learn from, the guess stays; the layer still bounds."""
+    tiago = mm.load_robot("tiago")
+    layer = make_controller("slip-gpi", tiago, friction_guess=0.6)
+    layer.reset(1e-3)
+    q = tiago.home()
+    n = tiago.nv
+    ref = ReferenceSample(np.zeros(n), np.r_[0.0, 0.5, np.zeros(n - 2)], np.zeros(n))
+    for k in range(50):
+        layer.compute(k * 1e-3, Measurement(np.r_[0.0, q[2:]], q), ref)
+    assert not layer.learns and layer.friction_estimate == 0.6
+
+
+def test_the_built_ins_take_the_layers_keywords(table2):
+    assert controller_options("slip-gpi")[:3] == ("omega", "zeta", "p")
+    assert "friction_guess" in controller_options("slip-bspline")
+    ctrl = make_controller("slip-bspline", table2, friction_guess=0.4, omega=25.0)
+    assert ctrl.friction_guess == 0.4 and ctrl.inner.omega[0] == 25.0
+    assert ctrl.diagnostics == ("omega", "zeta", "P", "friction")
+    with pytest.raises(ParameterError) as info:
+        make_controller("slip-gpi", table2, friction=0.8)
+    assert info.value.field == "slip-gpi.friction"
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    ({"friction_guess": 3.0}, "friction_guess"),
+    ({"friction_guess": float("nan")}, "friction_guess"),
+    ({"friction_range": (0.0, 1.0)}, "friction_range[0]"),
+    ({"friction_range": 1.0}, "friction_range"),
+    ({"friction_rate": -1.0}, "friction_rate"),
+    ({"sign_width": 0.0}, "sign_width"),
+    ({"top_speed": -5.0}, "top_speed"),
+    ({"disturbance_bounds": (1.0,)}, "disturbance_bounds"),
+    ({"compensation": True}, "compensation"),
+])
+def test_bad_settings_get_one_line(table2, kwargs, field):
+    with pytest.raises(ParameterError) as info:
+        make_controller("slip-gpi", table2, **kwargs)
+    assert info.value.field == field
