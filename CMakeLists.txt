@@ -73,6 +73,8 @@ nanobind_add_module(_core NOMINSIZE
     cpp/bezier_reference.cpp
     cpp/cartesian_path.cpp
     cpp/disturbance_profile.cpp
+    cpp/slip_layer.cpp
+    cpp/slip_bindings.cpp
 )
 target_include_directories(_core PRIVATE ${PINOCCHIO_INCLUDE_DIRS})
 target_compile_definitions(_core PRIVATE ${PINOCCHIO_DEFINITIONS})

@@ -13,6 +13,8 @@ from .pd import PDLike
 from .slip_gpi import SlipBSpline, SlipGPI
 from .slip_layer import SlipLayer
 
+#: The paper's three designs: what ``compare``, ``demo`` and a sweep run unless told otherwise.
+PAPER_CONTROLLERS = ("pd", "gpi", "bspline")
 #: The built-in controllers by their command-line name.
 CONTROLLERS: dict[str, type[Controller]] = {
     PDLike.name: PDLike, RobustGPI.name: RobustGPI, AdaptiveGPI.name: AdaptiveGPI,
@@ -22,6 +24,6 @@ CONTROLLERS: dict[str, type[Controller]] = {
 __all__ = [
     "Controller", "ControlOutput", "Measurement", "ReferenceSample", "AXES",
     "PDLike", "RobustGPI", "AdaptiveGPI", "BSplineNetwork", "CONTROLLERS",
-    "SlipLayer", "SlipGPI", "SlipBSpline",
+    "SlipLayer", "SlipGPI", "SlipBSpline", "PAPER_CONTROLLERS",
     "gpi_gains", "characteristic_roots", "is_hurwitz",
 ]

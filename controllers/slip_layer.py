@@ -31,11 +31,23 @@ input; a controller without the GPI's ``integral_input`` contributes its whole y
 the tanh above. While |omega*| > ``learning_gate`` and tau_a was not bounded, the running
 average of the turning direction d = sign(omega*) follows dY_d/dt = gamma (d y - Y_d)
 (gamma = ``friction_rate``, 1/s; explicit Euler at the control period); mu_hat = (Y_+ + Y_-)
-/ (2 M_hat/mu), projected onto ``friction_range``. The two directions' mean cancels a constant
+/ (2 sigma M_hat/mu), projected onto ``friction_range``. sigma = ``sliding_share`` (0.75) is
+the share of M_hat the drive supplies while the base turns: the drive's own wheel forces use
+part of the sliding wheels' friction (the breakaway is 0.62 M_hat on the pyramidal cone,
+:meth:`~mobman_pin.robot.traction.Traction.breakaway_torque`; scenario 2 on the contact plant
+reads 0.70-0.88 M_hat while turning at friction 0.3, 0.8, 1.5). With k = sigma the
+compensation feeds forward the learned moment itself. The two directions' mean cancels a constant
 yaw disturbance (eq 37's bias), which a single average would absorb. A base with no turning
 moment (a differential drive) gives no reading: mu_hat stays at the guess, and the layer is
-the gravity feed-forward and the bounds. The loads (hence M_hat / mu, W) are those of the arm
-pose at the first tick.
+the gravity feed-forward and the bounds. The loads (hence M_hat / mu, W) are those of the
+model's home pose (:meth:`~mobman_pin.robot.model.MobileManipulator.home`). Before the second
+direction has been read, mu_hat is the first direction's average alone (and that direction's
+average starts from the other's when it is first read).
+
+The torque-speed line (4) is off by default (``top_speed=None``): the layer sees the wheels'
+spin only through the base's motion, and on the contact plant the line then buys nothing and
+can let a wheel run away (scenario 2 at friction 0.3); a motor's own line, which acts on the
+true spin, is the plant's ``wheel_top_speed``.
 """
 
 from __future__ import annotations
@@ -77,6 +89,7 @@ class SlipLayer(Controller):
         friction_range: (lowest, highest) the estimate is projected onto [-].
         friction_rate: gamma of the running averages [1/s] (0: no learning).
         learning_gate: smallest |omega*| at which it learns [rad/s].
+        sliding_share: sigma, the share of M_hat the drive supplies while turning [-].
         bound_floor: the traction bounds use max(mu_hat, bound_floor) [-].
         compensation: k, the fraction of M_hat fed forward [-].
         heading_gain: k_phi [1/s]. sign_width: w, the tanh's width [rad/s].
@@ -90,9 +103,9 @@ class SlipLayer(Controller):
     def __init__(self, inner: Controller, *, model: MobileManipulator | None = None,
                  friction_guess: float = 0.8, friction_range: tuple[float, float] = (0.05, 2.0),
                  friction_rate: float = 1.0, learning_gate: float = 0.02,
-                 bound_floor: float = 0.8, compensation: float = 0.75,
+                 sliding_share: float = 0.75, bound_floor: float = 0.8, compensation: float = 0.75,
                  heading_gain: float = 20.0, sign_width: float = 0.01,
-                 top_speed: float | None = 30.0,
+                 top_speed: float | None = None,
                  disturbance_bounds: tuple[float, float] = DISTURBANCE_BOUNDS,
                  pivot: float | None = None) -> None:
         if not isinstance(inner, Controller):
@@ -105,6 +118,7 @@ class SlipLayer(Controller):
         self.diagnostics = (*inner.diagnostics, "friction")
         self.friction_guess, self.friction_range = friction_guess, friction_range
         self.friction_rate, self.learning_gate = friction_rate, learning_gate
+        self.sliding_share = sliding_share
         self.bound_floor, self.compensation = bound_floor, compensation
         self.heading_gain, self.sign_width = heading_gain, sign_width
         self.top_speed, self.disturbance_bounds, self.pivot = top_speed, disturbance_bounds, pivot
@@ -123,6 +137,8 @@ class SlipLayer(Controller):
         self.friction_guess = _number("friction_guess", self.friction_guess, low, high)
         self.friction_rate = _number("friction_rate", self.friction_rate, 0.0, unit="[1/s]")
         self.learning_gate = _number("learning_gate", self.learning_gate, 0.0, unit="[rad/s]")
+        self.sliding_share = _number("sliding_share", self.sliding_share, 0.0, 1.0,
+                                     open_low=True)
         self.bound_floor = _number("bound_floor", self.bound_floor, 0.0)
         self.compensation = _number("compensation", self.compensation, 0.0, 2.0)
         self.heading_gain = _number("heading_gain", self.heading_gain, 0.0, unit="[1/s]")
@@ -142,9 +158,11 @@ class SlipLayer(Controller):
         super().reset(dt)
         self.inner.reset(dt)
         self._read_settings()
-        self.traction = None  # the loads of the first tick's arm pose
+        self.traction = traction(self.model, pivot=self.pivot)  # at the home pose
         self.friction_estimate = self.friction_guess
-        self._averages = [0.0, 0.0]  # Y_+, Y_- [N m], set at the first tick
+        guess = self.friction_guess * self.sliding_share * self.traction.moment_per_friction
+        self._averages = [guess, guess]  # Y_+, Y_- [N m]
+        self._seen = [False, False]  # whether each direction has been read
         self._saturated = np.zeros(self.model.nv, dtype=bool)
         self._last_p: np.ndarray | None = None
 
@@ -156,10 +174,6 @@ class SlipLayer(Controller):
     def compute(self, t: float, measurement: Measurement, reference: ReferenceSample
                 ) -> ControlOutput:
         q = measurement.q
-        if self.traction is None:
-            self.traction = traction(self.model, q, pivot=self.pivot)
-            guess = self.friction_guess * self.traction.moment_per_friction
-            self._averages = [guess, guess]
         held = getattr(self.inner, "held", None)
         if held is not None:
             held[:] = self._saturated
@@ -222,8 +236,12 @@ class SlipLayer(Controller):
         y = fed + held_input - float(D[1] @ reference.ddp)
         d = 0 if omega_ref > 0 else 1
         sign = 1.0 if d == 0 else -1.0
-        Y = self._averages
+        Y, seen = self._averages, self._seen
+        if not seen[d]:  # a direction's first reading starts from the other's average
+            Y[d] = Y[1 - d] if seen[1 - d] else Y[d]
+            seen[d] = True
         Y[d] += self.dt * self.friction_rate * (sign * y - Y[d])
         low, high = self.friction_range
-        mu = 0.5 * (Y[0] + Y[1]) / self.traction.moment_per_friction
+        mean = 0.5 * (Y[0] + Y[1]) if seen[1 - d] else Y[d]
+        mu = mean / (self.sliding_share * self.traction.moment_per_friction)
         self.friction_estimate = min(max(mu, low), high)

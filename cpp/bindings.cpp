@@ -577,4 +577,5 @@ NB_MODULE(_core, m) {
         "ee_error"_a.noconvert().none(),
         "Run ticks k0 .. k0 + n - 1 of a closed loop; returns (ticks, status, axis, value).");
   bind_contact_loop(m);
+  bind_slip_layer(m);
 }

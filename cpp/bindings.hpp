@@ -81,5 +81,7 @@ void check_chunk(std::int64_t nq, std::int64_t nv, Controller& controller,
 
 // The contact plant's closed loop, _core.ContactLoop (cpp/contact_bindings.cpp).
 void bind_contact_loop(nanobind::module_& m);
+// The slip layer around a compiled GPI (cpp/slip_bindings.cpp).
+void bind_slip_layer(nanobind::module_& m);
 
 }  // namespace mobman

@@ -17,7 +17,8 @@ void gpi_gains(const VectorXd& omega, const VectorXd& zeta, const VectorXd& p, M
 RobustGPI::RobustGPI(const RobotDynamics& model, const VectorXd& omega, const VectorXd& zeta,
                      const VectorXd& p, double dt, const GPIState& state)
     : model_(model), omega_(omega), zeta_(zeta), p_(p), betas_(omega.size(), 5), dt_(dt),
-      state_(state), D_bar_(model.nv(), model.nv()), w_(model.nv()) {
+      state_(state), held_(Eigen::Array<bool, Eigen::Dynamic, 1>::Constant(model.nv(), false)),
+      D_bar_(MatrixXd::Zero(model.nv(), model.nv())), w_(model.nv()) {
   gpi_gains(omega_, zeta_, p_, betas_);
 }
 
@@ -36,10 +37,12 @@ void RobustGPI::compute(double, const Measurement& m, const ReferenceSample& ref
     const double A = b0 / b4, B = (b1 - A) / b4, C = b2 - b3 * b4 - B;
     const double fA = A * e[i], fB = B * e[i];
     if (state_.started) {  // the trapezoidal rule on J, I_A, I_B and x' = -b4 x + e
-      const double J_new = J[i] + h * (fA + gA[i]);
-      IA[i] += h * (J_new + gJ[i]);
-      J[i] = J_new;
-      IB[i] += h * (fB + gB[i]);
+      if (!held_[i]) {
+        const double J_new = J[i] + h * (fA + gA[i]);
+        IA[i] += h * (J_new + gJ[i]);
+        J[i] = J_new;
+        IB[i] += h * (fB + gB[i]);
+      }
       X[i] = ((1.0 - b4 * h) * X[i] + h * (e[i] + ge[i])) / (1.0 + b4 * h);
     }
     gA[i] = fA;
@@ -54,6 +57,10 @@ void RobustGPI::compute(double, const Measurement& m, const ReferenceSample& ref
   diagnostics.row(0) = omega_.transpose();
   diagnostics.row(1) = zeta_.transpose();
   diagnostics.row(2) = p_.transpose();
+}
+
+VectorXd RobustGPI::integral_input() const {
+  return -(D_bar_ * (state_.states.row(1) + state_.states.row(2)).transpose());
 }
 
 }  // namespace mobman

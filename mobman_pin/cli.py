@@ -19,6 +19,9 @@ from mobman_pin.errors import MobmanError, ParameterError
 from mobman_pin.sim.options import add_realism_options
 from mobman_pin.sim.user_controllers import add_controller_args_option
 
+#: The built-ins that start from a weights file (--weights).
+_WEIGHTED = frozenset({"bspline", "slip-bspline"})
+
 __all__ = ["main", "build_parser"]
 
 
@@ -139,7 +142,9 @@ def _user_controllers(args: argparse.Namespace, specs: Sequence[str]) -> dict:
              for spec in specs}
     uc.check_tables_used(tables, specs)
     names = [user.name for user in users.values()]
-    if len(set(names)) != len(names) or set(names) & {"pd", "gpi", "bspline"}:
+    from mobman_pin.controllers import CONTROLLERS
+
+    if len(set(names)) != len(names) or set(names) & set(CONTROLLERS):
         raise ParameterError("controllers", names, "distinct names")
     return users
 
@@ -227,7 +232,7 @@ def _run_keeping_partial(args: argparse.Namespace, scenario: str, controller: st
 def _controller_gains(args: argparse.Namespace, controller: str) -> dict:
     """The keyword arguments of ``controller`` from --gains FILE and --weights FILE."""
     gains = dict(args.controller_gains.get(controller, {}))
-    if args.weights is not None and controller == "bspline":
+    if args.weights is not None and controller in _WEIGHTED:
         gains["weights"] = args.weights
     return gains
 
@@ -240,8 +245,9 @@ def _check_controller_options(args: argparse.Namespace, controllers: Sequence[st
     args.user_controllers = _user_controllers(args, [c for c in controllers if is_spec(c)])
     controllers = [c for c in controllers if not is_spec(c)]
     if args.weights is not None:
-        if "bspline" not in controllers:
-            raise ParameterError("weights", args.weights, "only with the bspline controller")
+        if not _WEIGHTED & set(controllers):
+            raise ParameterError("weights", args.weights,
+                                 "only with the bspline or slip-bspline controller")
         if not Path(args.weights).is_file():
             raise ParameterError("weights", args.weights,
                                  "an existing .npz file written by mobman train")
@@ -307,11 +313,12 @@ def _compare(args: argparse.Namespace, scenario: str, out: Path, duration: float
 
 def _cmd_compare(args: argparse.Namespace) -> int:
     from mobman_pin._io import atomic_folder
-    from mobman_pin.controllers import CONTROLLERS
+    from mobman_pin.controllers import PAPER_CONTROLLERS
     from mobman_pin.scenarios.paper import get_scenario
 
     get_scenario(args.scenario)
-    controllers = [c.strip() for c in (args.controllers or ",".join(CONTROLLERS)).split(",")]
+    given = args.controllers or ",".join(PAPER_CONTROLLERS)
+    controllers = [c.strip() for c in given.split(",")]
     _check_controller_options(args, controllers)
     out = Path(args.out or _default_out(args, f"compare-{args.scenario}"))
     with atomic_folder(out, overwrite=args.overwrite) as staging:  # swapped in whole at the end
@@ -337,14 +344,15 @@ def _cmd_list(args: argparse.Namespace) -> int:
 def _cmd_demo(args: argparse.Namespace) -> int:
     """The README's main job: scenario 2 compared across controllers, a shortened scenario 3."""
     from mobman_pin._io import atomic_folder
-    from mobman_pin.controllers import CONTROLLERS
+    from mobman_pin.controllers import PAPER_CONTROLLERS
 
-    _check_controller_options(args, list(CONTROLLERS))
+    _check_controller_options(args, list(PAPER_CONTROLLERS))
     out = Path(args.out or _default_out(args, "demo"))
     with atomic_folder(out, overwrite=args.overwrite) as staging:  # swapped in whole at the end
-        diverged = _compare(args, "scenario2", staging / "scenario2", None, list(CONTROLLERS))
+        diverged = _compare(args, "scenario2", staging / "scenario2", None,
+                            list(PAPER_CONTROLLERS))
         diverged += _compare(args, "scenario3", staging / "scenario3", args.scenario3_duration,
-                             list(CONTROLLERS))
+                             list(PAPER_CONTROLLERS))
     print(f"\nwrote results and figures to {out}")
     return 2 if diverged else 0
 
@@ -485,7 +493,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("run", help="run one scenario with one controller")
     p.add_argument("scenario", help="scenario1 .. scenario4 (see mobman list)")
     p.add_argument("--controller", default="bspline",
-                   help="pd, gpi, bspline, or your own: module:Class or path/to/file.py:Class "
+                   help="pd, gpi, bspline, slip-gpi, slip-bspline, or your own: module:Class "
+                        "or path/to/file.py:Class "
                         "(a mobman_pin.Controller subclass)")
     _add_run_options(p)
     add_controller_args_option(p)

@@ -131,9 +131,9 @@ def test_the_torque_speed_line_is_the_plants_law(table2):
 
 def test_two_directions_cancel_a_constant_bias(table2):
     """Held yaw inputs d M + b (friction moment M, bias b) while turning either way: the
-    estimate goes to M / (M_hat / mu), not (M + b) / ...; outside the gate nothing moves."""
+    estimate goes to M / (sigma M_hat / mu), not (M + b) / ...; outside the gate nothing moves."""
     unit = traction(table2).moment_per_friction
-    M, bias, turn = 1.1 * unit, 1.5, [1.0]
+    M, bias, turn = 0.75 * 1.1 * unit, 1.5, [1.0]  # sigma M_hat at friction 1.1
     inner = Constant(table2, ZERO, held_yaw=lambda: turn[0] * M + bias)
     layer = SlipLayer(inner, friction_guess=0.4, compensation=0.0, top_speed=None,
                       friction_rate=2.0)

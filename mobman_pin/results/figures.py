@@ -61,9 +61,12 @@ _ROW_HEIGHT = 2.35  # height of one row of panels [in]
 _REF_STYLE = {"color": "k", "linestyle": "--", "linewidth": 1.1}
 _ACT_STYLE = {"color": "tab:blue", "linewidth": 1.4}
 _CONTROLLER_NAMES = {"pd": "nonlinear PD-like (eq 41)", "gpi": "robust GPI",
-                     "bspline": "B-spline neural adaptive GPI"}
+                     "bspline": "B-spline neural adaptive GPI",
+                     "slip-gpi": "robust GPI + slip layer",
+                     "slip-bspline": "adaptive GPI + slip layer"}
 #: One colour per built-in controller, the same in every figure (and in the README's).
-CONTROLLER_COLORS = {"pd": "tab:blue", "gpi": "tab:orange", "bspline": "tab:green"}
+CONTROLLER_COLORS = {"pd": "tab:blue", "gpi": "tab:orange", "bspline": "tab:green",
+                     "slip-gpi": "tab:red", "slip-bspline": "tab:purple"}
 _PREFIXES = ((1.0, ""), (1e3, "m"), (1e6, "µ"), (1e9, "n"))
 
 
@@ -106,7 +109,7 @@ def _joint_text(k: int, name: str, unit: str) -> _AxisText:
                      "driving torque", f"angular motion of manipulator link {k}{named}")
 
 # (symbol, unit) of the adaptive parameters, in the paper's panel order (d-f / e-g).
-_DIAGNOSTICS = (("omega", "rad/s"), ("zeta", "-"), ("P", "rad/s"))
+_DIAGNOSTICS = (("omega", "rad/s"), ("zeta", "-"), ("P", "rad/s"), ("friction", "-"))
 #: Labels of the base's disturbance channels (the joints': tau_d1 .. tau_dn [N m]).
 _DISTURBANCE_LABELS = ("F_dL [N]", "tau_dA [N m]")
 

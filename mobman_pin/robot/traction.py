@@ -182,6 +182,6 @@ def _static_loads(points: np.ndarray, weight: float, com: np.ndarray) -> np.ndar
 
 def arm_gravity(robot: MobileManipulator, q: np.ndarray) -> np.ndarray:
     """The arm part of G_bar(q) (eq 17) as an input (nv,): zeros on F, tau_a [N, N m]."""
-    G = robot.reduced_dynamics(q, np.zeros(robot.nv)).G
+    G = robot.reduced_mass_and_bias(q, np.zeros(robot.nv))[1]  # C_bar v + G_bar at v = 0
     G[:2] = 0.0
     return G

@@ -28,6 +28,8 @@ from mobman_pin.controllers.adaptive_gpi import AdaptiveGPI
 from mobman_pin.controllers.base import Controller
 from mobman_pin.controllers.gpi import RobustGPI
 from mobman_pin.controllers.pd import PDLike
+from mobman_pin.controllers.slip_gpi import SlipBSpline, SlipGPI
+from mobman_pin.controllers.slip_layer import SlipLayer
 from mobman_pin.errors import ParameterError
 from mobman_pin.robot.core_model import robot_arrays, unsupported
 from mobman_pin.robot.model import MobileManipulator
@@ -56,7 +58,7 @@ __all__ = ["available", "robot_dynamics", "robot_arrays", "unsupported", "plant"
            "COMPILED_CONTROLLERS"]
 
 #: The controllers with a compiled twin (matched by exact type).
-COMPILED_CONTROLLERS = (PDLike, RobustGPI, AdaptiveGPI)
+COMPILED_CONTROLLERS = (PDLike, RobustGPI, AdaptiveGPI, SlipGPI, SlipBSpline)
 
 
 def available() -> bool:
@@ -211,6 +213,8 @@ def controller(ctrl: Controller) -> _core.Controller:
                              f"one of {', '.join(c.__name__ for c in COMPILED_CONTROLLERS)} "
                              "(exact type) for the compiled engine")
     nv = ctrl.model.nv
+    if isinstance(ctrl, SlipLayer):
+        return _slip_layer(ctrl, controller(ctrl.inner))
     model = robot_dynamics(ctrl.model)
     if kind is PDLike:
         return _core.PDLike(model, kp=_read("kp", ctrl.kp, (nv,)), kd=_read("kd", ctrl.kd, (nv,)))
@@ -244,6 +248,37 @@ def controller(ctrl: Controller) -> _core.Controller:
             -1, net.n_outputs),
         n_inputs=net.n_inputs, n_outputs=net.n_outputs,
     )
+
+
+def _slip_layer(ctrl: SlipLayer, inner: _core.RobustGPI) -> _core.SlipLayer:
+    """The compiled twin of a built-in slip controller around its compiled GPI ``inner``, in
+    the state ``ctrl`` is in (after reset); every array checked against ``ctrl.model``."""
+    nv, t = ctrl.model.nv, ctrl.traction
+    desc = ctrl.model.description
+    last = ctrl._last_p
+    return _core.SlipLayer(
+        inner, robot_dynamics(ctrl.model), dt=_period("dt", ctrl.dt),
+        friction_range=_read("friction_range", ctrl.friction_range, (2,)),
+        friction_rate=float(ctrl.friction_rate), learning_gate=float(ctrl.learning_gate),
+        sliding_share=float(ctrl.sliding_share), bound_floor=float(ctrl.bound_floor),
+        compensation=float(ctrl.compensation), heading_gain=float(ctrl.heading_gain),
+        sign_width=_period("sign_width", ctrl.sign_width),
+        top_speed=0.0 if ctrl.top_speed is None else _period("top_speed", ctrl.top_speed),
+        disturbance_bounds=_read("disturbance_bounds", ctrl.disturbance_bounds, (2,)),
+        moment_per_friction=float(t.moment_per_friction), weight=float(t.weight),
+        half_track=float(t.half_track), wheel_radius=float(desc.wheel_radius),
+        estimate=float(ctrl.friction_estimate),
+        averages=_read("averages", ctrl._averages, (2,)), seen=tuple(map(bool, ctrl._seen)),
+        saturated=_flags("saturated", ctrl._saturated, nv),
+        last_p=np.zeros(2) if last is None else _read("last_p", last, (2,)),
+        has_last_p=last is not None)
+
+
+def _flags(field: str, value: object, size: int) -> np.ndarray:
+    """``value`` as the core reads a flag per axis: a bool array of shape (size,)."""
+    if not (isinstance(value, np.ndarray) and value.dtype == np.bool_ and value.shape == (size,)):
+        raise ParameterError(field, _shown(value), f"a bool array of shape ({size},)")
+    return np.ascontiguousarray(value)
 
 
 def kinematic_loop(loop: KinematicLoop) -> _core.KinematicLoop:
@@ -378,6 +413,12 @@ class ContactLoop:
 def write_back(ctrl: Controller, core_ctrl: _core.Controller, loop: KinematicLoop | None,
                core_loop: _core.KinematicLoop | None) -> None:
     """Put a compiled run's final state into the Python objects, as a Python run leaves it."""
+    if isinstance(core_ctrl, _core.SlipLayer):
+        estimate, averages, seen, saturated, last_p, has_last_p = core_ctrl.state
+        ctrl.friction_estimate, ctrl._averages, ctrl._seen = estimate, list(averages), list(seen)
+        ctrl._saturated[:] = saturated
+        ctrl._last_p = last_p if has_last_p else None
+        write_back(ctrl.inner, core_ctrl.inner, None, None)
     if isinstance(core_ctrl, _core.RobustGPI):
         ctrl.states[...], ctrl.integrands[...], ctrl.started = core_ctrl.state
     if isinstance(core_ctrl, _core.AdaptiveGPI):

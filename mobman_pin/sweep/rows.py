@@ -31,7 +31,7 @@ def _gains(settings: SweepSettings, controller: str, weights_file: str | None
            ) -> dict[str, Any]:
     """run_scenario's ``gains`` for ``controller``: the sweep's initial weights for bspline,
     checked against the digest in the settings (a worker may see another file there)."""
-    if controller != "bspline" or settings.weights is None:
+    if controller not in ("bspline", "slip-bspline") or settings.weights is None:
         return {}
     if weights_file is None:
         raise ParameterError("weights", None, f"the weights file of this sweep (SHA-256 "

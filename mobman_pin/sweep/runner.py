@@ -222,7 +222,7 @@ def sweep(scenario: str, *, controllers: str | Sequence[Any] = ("pd", "gpi", "bs
         friction=friction, delay=delay, sensing=sensing, actuator_lag=actuator_lag,
         motor_limits=motor_limits, wheel_top_speed=wheel_top_speed)
     names, users = _resolve_controllers(controllers, controller_args, settings)
-    if weights_file is not None and "bspline" in names:
+    if weights_file is not None and {"bspline", "slip-bspline"} & set(names):
         from mobman_pin.controllers import BSplineNetwork
 
         BSplineNetwork.load(weights_file)  # a file that is not a network fails here, not in tasks

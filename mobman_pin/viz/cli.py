@@ -56,7 +56,8 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--live", metavar="SCENARIO", default=None,
                         help="simulate SCENARIO (scenario1 .. scenario4) and show it as it runs")
     parser.add_argument("--controller", default="bspline",
-                        help="with --live: pd, gpi or bspline (default bspline)")
+                        help="with --live: pd, gpi, bspline, slip-gpi or slip-bspline "
+                             "(default bspline)")
     parser.add_argument("--robot", default=None, metavar="NAME|FILE",
                         help="a robot of `mobman robots` or a robot's .toml/.urdf description: "
                              "with --live, the robot that runs the scenario (default: the "

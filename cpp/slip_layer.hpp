@@ -1,0 +1,65 @@
+// The slip layer around a GPI (mirrors controllers/slip_layer.py, which documents it): friction
+// compensation tau_a += k M_hat tanh((omega* - k_phi e_phi) / w), the arm rows of G_bar (eq 17),
+// traction bounds |F| <= mu_b W + d_F, |tau_a| <= mu_b W c + d_a holding the GPI's integrators
+// on a bounded axis, the wheel driver's torque-speed line, and the friction estimate from two
+// running averages dY_d/dt = gamma (d y - Y_d) of y = k M_hat s - D_bar_1 (I_A + I_B) -
+// D_bar_1 p*'', mu_hat = (Y_+ + Y_-) / (2 sigma M_hat / mu).
+#pragma once
+
+#include "gpi.hpp"
+
+namespace mobman {
+
+// The layer's settings and the robot's traction numbers (mobman_pin/robot/traction.py).
+struct SlipSettings {
+  double friction_lo, friction_hi;    // the estimate's range [-]
+  double friction_rate;               // gamma [1/s]
+  double learning_gate;               // smallest |omega*| it learns at [rad/s]
+  double sliding_share;               // sigma: the share of M_hat the drive supplies [-]
+  double bound_floor;                 // mu_b = max(mu_hat, bound_floor) [-]
+  double compensation;                // k [-]
+  double heading_gain, sign_width;    // k_phi [1/s], w [rad/s]
+  double top_speed;                   // the wheels' top speed [rad/s]; 0: no line
+  double d_F, d_a;                    // disturbance bounds [N], [N m]
+  double moment_per_friction;         // M_hat / mu [N m]
+  double weight, half_track, wheel_radius;  // W [N], c [m], r [m]
+};
+
+// What the layer carries from tick to tick (as the Python twin keeps it).
+struct SlipState {
+  double estimate;                            // mu_hat [-]
+  Eigen::Vector2d averages;                   // Y_+, Y_- [N m]
+  Eigen::Array<bool, 2, 1> seen;              // each direction read yet
+  Eigen::Array<bool, Eigen::Dynamic, 1> saturated;  // per axis, bounded at the last tick
+  Eigen::Vector2d last_p;                     // p_ml, phi of the last tick (the speed line)
+  bool has_last_p;
+};
+
+class SlipLayer : public Controller {
+ public:
+  // ``inner`` is held by reference (its Python object is kept alive by the binding).
+  SlipLayer(RobustGPI& inner, const RobotDynamics& model, const SlipSettings& settings,
+            const SlipState& state, double dt);
+
+  void compute(double t, const Measurement& m, const ReferenceSample& ref, VectorXd& tau,
+               Eigen::Ref<MatrixXd> diagnostics) override;
+  int n_diagnostics() const override { return inner_.n_diagnostics() + 1; }  // + friction
+  int nv() const override { return model_.nv(); }
+  const SlipState& state() const { return state_; }
+  RobustGPI& inner() { return inner_; }
+
+ private:
+  void bound(VectorXd& tau);
+  void speed_line(VectorXd& tau, const VectorXd& p);
+  void learn(const ReferenceSample& ref, double fed);
+
+  RobustGPI& inner_;
+  RobotDynamics model_;
+  SlipSettings settings_;
+  SlipState state_;
+  double dt_;
+  MatrixXd D_scratch_;
+  VectorXd gravity_, zero_v_;
+};
+
+}  // namespace mobman
