@@ -68,7 +68,8 @@ class Controller(ABC):
 
     Subclasses set :attr:`name`, :attr:`measures_velocity`, :attr:`diagnostics` (the keys of
     ``ControlOutput.diagnostics``) and implement :meth:`compute`; stateful ones override
-    :meth:`reset`, which the simulator calls once before the first tick with the period.
+    :meth:`reset`, which the simulator calls once before the first tick with the period, and
+    may override :meth:`start`, called next with the start configuration.
     """
 
     name: ClassVar[str] = "controller"
@@ -80,6 +81,11 @@ class Controller(ABC):
         if not (isinstance(dt, (int, float)) and np.isfinite(dt) and dt > 0):
             raise ParameterError("dt", dt, "a finite control period > 0 [s]")
         self.dt = float(dt)
+
+    def start(self, q: np.ndarray) -> None:
+        """Called once after :meth:`reset`, before the first tick, with the run's start
+        configuration q (nq,) [m, rad]; a controller that reads the start pose overrides it."""
+        return None
 
     @abstractmethod
     def compute(self, t: float, measurement: Measurement, reference: ReferenceSample

@@ -7,7 +7,7 @@ controller (the robust GPI of eqs 23-31, the adaptive GPI of eqs 32-33 or a user
 tick, with the inner input tau = [F, tau_a, tau_1..n] [N, N m]:
 
 1. **friction compensation in the direction the loop wants to turn** (no velocity needed):
-   tau_a += k M_hat tanh((omega* - k_phi e_phi) / w), k = 0.75, k_phi = 20 1/s, w = 0.01
+   tau_a += k M_hat tanh((omega* - k_phi e_phi) / w), k = 0.75, k_phi = 80 1/s, w = 0.01
    rad/s; M_hat = mu_hat sum_i N_i |x_i - x_P| the skid-steer turning moment
    (:mod:`mobman_pin.robot.traction`) at the estimated friction mu_hat;
 2. **arm gravity feed-forward**: tau_1..n += the arm rows of G_bar(q) (eq 17);
@@ -40,7 +40,8 @@ compensation feeds forward the learned moment itself. The two directions' mean c
 yaw disturbance (eq 37's bias), which a single average would absorb. A base with no turning
 moment (a differential drive) gives no reading: mu_hat stays at the guess, and the layer is
 the gravity feed-forward and the bounds. The loads (hence M_hat / mu, W) are those of the
-model's home pose (:meth:`~mobman_pin.robot.model.MobileManipulator.home`). Before the second
+run's start pose (:meth:`SlipLayer.start`; the first measured q when a caller never calls it),
+held for the run: re-evaluating M_hat as the arm moves over-compensates. Before the second
 direction has been read, mu_hat is the first direction's average alone (and that direction's
 average starts from the other's when it is first read).
 
@@ -104,7 +105,7 @@ class SlipLayer(Controller):
                  friction_guess: float = 0.8, friction_range: tuple[float, float] = (0.05, 2.0),
                  friction_rate: float = 1.0, learning_gate: float = 0.02,
                  sliding_share: float = 0.75, bound_floor: float = 0.8, compensation: float = 0.75,
-                 heading_gain: float = 20.0, sign_width: float = 0.01,
+                 heading_gain: float = 80.0, sign_width: float = 0.01,
                  top_speed: float | None = None,
                  disturbance_bounds: tuple[float, float] = DISTURBANCE_BOUNDS,
                  pivot: float | None = None) -> None:
@@ -158,13 +159,19 @@ class SlipLayer(Controller):
         super().reset(dt)
         self.inner.reset(dt)
         self._read_settings()
-        self.traction = traction(self.model, pivot=self.pivot)  # at the home pose
+        self.traction: Traction | None = None  # set by start(q) or the first tick
         self.friction_estimate = self.friction_guess
-        guess = self.friction_guess * self.sliding_share * self.traction.moment_per_friction
-        self._averages = [guess, guess]  # Y_+, Y_- [N m]
+        self._averages = [0.0, 0.0]  # Y_+, Y_- [N m], set with the traction
         self._seen = [False, False]  # whether each direction has been read
         self._saturated = np.zeros(self.model.nv, dtype=bool)
         self._last_p: np.ndarray | None = None
+
+    def start(self, q: np.ndarray) -> None:
+        """The loads, M_hat / mu and W at the start pose q (nq,); the averages at the guess."""
+        self.inner.start(q)
+        self.traction = traction(self.model, q, pivot=self.pivot)
+        guess = self.friction_guess * self.sliding_share * self.traction.moment_per_friction
+        self._averages = [guess, guess]
 
     @property
     def learns(self) -> bool:
@@ -174,6 +181,8 @@ class SlipLayer(Controller):
     def compute(self, t: float, measurement: Measurement, reference: ReferenceSample
                 ) -> ControlOutput:
         q = measurement.q
+        if self.traction is None:
+            self.start(q)
         held = getattr(self.inner, "held", None)
         if held is not None:
             held[:] = self._saturated

@@ -77,10 +77,11 @@ def test_a_held_gpi_axis_keeps_its_integrators(table2):
 
 
 def test_compensation_and_gravity_feed_forward(table2):
-    """tau = inner + [0, 0.75 M_hat tanh((omega* - 20 e_phi) / 0.01), G_bar's arm rows]."""
+    """tau = inner + [0, 0.75 M_hat tanh((omega* - k_phi e_phi) / 0.01), G_bar's arm rows], here
+    with k_phi = 20 1/s."""
     q = table2.home()
     layer = SlipLayer(Constant(table2, [1.0, 0.5, 0.1, 0.2, 0.3]), friction_guess=0.6,
-                      top_speed=None)
+                      heading_gain=20.0)
     layer.reset(1e-3)
     p = np.array([0.0, 0.0003, 0.0, 0.0, 0.0])
     ref = ReferenceSample(ZERO, np.array([0.0, 0.01, 0, 0, 0]), ZERO)

@@ -254,6 +254,9 @@ def _slip_layer(ctrl: SlipLayer, inner: _core.RobustGPI) -> _core.SlipLayer:
     """The compiled twin of a built-in slip controller around its compiled GPI ``inner``, in
     the state ``ctrl`` is in (after reset); every array checked against ``ctrl.model``."""
     nv, t = ctrl.model.nv, ctrl.traction
+    if t is None:
+        raise ParameterError("controller", ctrl.name, "a slip controller started (start(q) after "
+                             "reset) before its compiled twin is built")
     desc = ctrl.model.description
     last = ctrl._last_p
     return _core.SlipLayer(

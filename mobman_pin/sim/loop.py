@@ -181,6 +181,7 @@ def simulate(plant: MobileManipulator | Plant, controller: Controller,
     _check_record(n_ticks // stride + 1, record_period, n_ticks * dt, cartesian,
                   controller.diagnostics, nq, nv)
     controller.reset(dt)
+    controller.start(q.copy())
     if cartesian:
         reference.reset(np.concatenate([[0.0], q[2:]]))
     x = np.concatenate([q, v, [0.0]])  # the plant state [q, v, p_ml]
