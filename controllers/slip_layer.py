@@ -102,7 +102,7 @@ class SlipLayer(Controller):
     name = "slip"
 
     def __init__(self, inner: Controller, *, model: MobileManipulator | None = None,
-                 friction_guess: float = 0.8, friction_range: tuple[float, float] = (0.05, 2.0),
+                 friction_guess: float = 0.8, friction_range: tuple[float, float] = (0.0, 2.0),
                  friction_rate: float = 1.0, learning_gate: float = 0.02,
                  sliding_share: float = 0.75, bound_floor: float = 0.8, compensation: float = 0.75,
                  heading_gain: float = 80.0, sign_width: float = 0.01,
@@ -132,7 +132,7 @@ class SlipLayer(Controller):
         rng = self.friction_range
         if not (isinstance(rng, (tuple, list)) and len(rng) == 2):
             raise ParameterError("friction_range", rng, "(lowest, highest) friction [-]")
-        low = _number("friction_range[0]", rng[0], 0.0, open_low=True)
+        low = _number("friction_range[0]", rng[0], 0.0)
         high = _number("friction_range[1]", rng[1], low)
         self.friction_range = (low, high)
         self.friction_guess = _number("friction_guess", self.friction_guess, low, high)
@@ -161,7 +161,7 @@ class SlipLayer(Controller):
         self._read_settings()
         self.traction: Traction | None = None  # set by start(q) or the first tick
         self.friction_estimate = self.friction_guess
-        self._averages = [0.0, 0.0]  # Y_+, Y_- [N m], set with the traction
+        self._averages = [0.0, 0.0]  # Y_+, Y_- [N m]
         self._seen = [False, False]  # whether each direction has been read
         self._saturated = np.zeros(self.model.nv, dtype=bool)
         self._last_p: np.ndarray | None = None
@@ -170,8 +170,7 @@ class SlipLayer(Controller):
         """The loads, M_hat / mu and W at the start pose q (nq,); the averages at the guess."""
         self.inner.start(q)
         self.traction = traction(self.model, q, pivot=self.pivot)
-        guess = self.friction_guess * self.sliding_share * self.traction.moment_per_friction
-        self._averages = [guess, guess]
+        self._averages = [0.0, 0.0]  # no moment is fed forward before one is read
 
     @property
     def learns(self) -> bool:
@@ -189,7 +188,8 @@ class SlipLayer(Controller):
         out = self.inner.compute(t, measurement, reference)
         tau = np.array(out.tau, dtype=float)
         inner_yaw = float(tau[1])
-        moment = self.friction_estimate * self.traction.moment_per_friction
+        learned = self._seen[0] or self._seen[1]
+        moment = self.friction_estimate * self.traction.moment_per_friction if learned else 0.0
         e_phi = float(measurement.p[1] - reference.p[1])
         s = math.tanh((float(reference.dp[1]) - self.heading_gain * e_phi) / self.sign_width)
         tau[1] += self.compensation * moment * s  # 1: toward where the loop turns

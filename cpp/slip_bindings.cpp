@@ -44,10 +44,10 @@ void bind_slip_layer(nb::module_& m) {
              positive("dt", dt);
              shape("friction_range", friction_range, {kPair}, "(lowest, highest)");
              finite("friction_range", friction_range.data(), kPair);
-             require(friction_range.data()[0] > 0.0 &&
+             require(friction_range.data()[0] >= 0.0 &&
                          friction_range.data()[1] >= friction_range.data()[0],
                      "friction_range", std::to_string(friction_range.data()[0]),
-                     "0 < lowest <= highest");
+                     "0 <= lowest <= highest");
              for (const auto& [name, value] :
                   {std::pair{"friction_rate", friction_rate}, {"learning_gate", learning_gate},
                    {"bound_floor", bound_floor}, {"compensation", compensation},

@@ -16,7 +16,8 @@ void SlipLayer::compute(double t, const Measurement& m, const ReferenceSample& r
   const SlipSettings& s = settings_;
   inner_.held() = state_.saturated;  // anti-windup: the axes bounded at the last tick
   inner_.compute(t, m, ref, tau, diagnostics.topRows(inner_.n_diagnostics()));
-  const double moment = state_.estimate * s.moment_per_friction;
+  const bool learned = state_.seen[0] || state_.seen[1];  // nothing fed forward before a reading
+  const double moment = learned ? state_.estimate * s.moment_per_friction : 0.0;
   const double e_phi = m.p[1] - ref.p[1];
   const double sign = std::tanh((ref.dp[1] - s.heading_gain * e_phi) / s.sign_width);
   const double fed = s.compensation * moment * sign;

@@ -78,16 +78,20 @@ def test_a_held_gpi_axis_keeps_its_integrators(table2):
 
 def test_compensation_and_gravity_feed_forward(table2):
     """tau = inner + [0, 0.75 M_hat tanh((omega* - k_phi e_phi) / 0.01), G_bar's arm rows], here
-    with k_phi = 20 1/s."""
+    with k_phi = 20 1/s, once a moment has been read (before: no compensation)."""
     q = table2.home()
     layer = SlipLayer(Constant(table2, [1.0, 0.5, 0.1, 0.2, 0.3]), friction_guess=0.6,
                       heading_gain=20.0)
     layer.reset(1e-3)
+    layer.start(q)
     p = np.array([0.0, 0.0003, 0.0, 0.0, 0.0])
-    ref = ReferenceSample(ZERO, np.array([0.0, 0.01, 0, 0, 0]), ZERO)
+    ref = ReferenceSample(ZERO, np.array([0.0, 0.01, 0, 0, 0]), ZERO)  # under the gate
+    expected = np.array([1.0, 0.5, 0.1, 0.2, 0.3]) + arm_gravity(table2, q)
+    tau = layer.compute(0.0, measurement(q, p), ref).tau
+    np.testing.assert_allclose(tau, expected, rtol=1e-14)  # no moment fed before one is read
+    layer._seen[0] = True  # as after a first reading, the estimate still the guess
     tau = layer.compute(0.0, measurement(q, p), ref).tau
     moment = traction(table2, q).turning_moment(0.6)
-    expected = np.array([1.0, 0.5, 0.1, 0.2, 0.3]) + arm_gravity(table2, q)
     expected[1] += 0.75 * moment * math.tanh((0.01 - 20 * 0.0003) / 0.01)
     np.testing.assert_allclose(tau, expected, rtol=1e-14)
 
@@ -150,7 +154,7 @@ def test_two_directions_cancel_a_constant_bias(table2):
         out = layer.compute(k * 1e-3, measurement(q), ref)
     assert layer.friction_estimate == pytest.approx(1.1, rel=0.02)
     assert out.diagnostics["friction"][1] == layer.friction_estimate
-    layer.friction_range = (0.05, 0.9)
+    layer.friction_range = (0.0, 0.9)
     layer.reset(1e-3)
     for k in range(8000):
         turn[0] = 1.0 if (k // 2000) % 2 == 0 else -1.0
@@ -186,7 +190,7 @@ def test_the_built_ins_take_the_layers_keywords(table2):
 @pytest.mark.parametrize("kwargs, field", [
     ({"friction_guess": 3.0}, "friction_guess"),
     ({"friction_guess": float("nan")}, "friction_guess"),
-    ({"friction_range": (0.0, 1.0)}, "friction_range[0]"),
+    ({"friction_range": (-0.1, 1.0)}, "friction_range[0]"),
     ({"friction_range": 1.0}, "friction_range"),
     ({"friction_rate": -1.0}, "friction_rate"),
     ({"sign_width": 0.0}, "sign_width"),

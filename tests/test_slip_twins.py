@@ -38,7 +38,7 @@ def test_reduced_plant_runs_agree(scenario, controller, learns):
                              duration=6.0)
     _assert_same(python, compiled)
     friction = python.diagnostics["friction"][:, 0]
-    assert abs(friction[0] - 0.4) < 0.01 and (np.ptp(friction) > 0.01) == learns
+    assert (np.abs(friction - 0.4).max() > 0.01) == learns  # moved from the guess 0.4
 
 
 def test_mismatch_noise_and_disturbance_agree():
@@ -115,7 +115,7 @@ def test_arrays_into_the_core_are_checked_on_both_sides():
                      saturated=np.zeros(5, dtype=bool), last_p=np.zeros(2), has_last_p=False)
     core = _compiled.robot_dynamics(robot)
     for field, value in (("saturated", np.zeros(3, dtype=bool)),
-                         ("friction_range", np.array([0.0, 1.0])),
+                         ("friction_range", np.array([-0.1, 1.0])),
                          ("sliding_share", 1.5), ("last_p", np.zeros(3))):
         with pytest.raises(ValueError, match=field):
             mm._core.SlipLayer(twin.inner, core, **{**arguments, field: value})
