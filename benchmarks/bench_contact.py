@@ -1,6 +1,6 @@
 """Speed of the contact plant beside the reduced plant: µs per control period and real-time factor.
 
-    python benchmarks/bench_contact.py            # scenario 2 on the paper's robot, 3 controllers
+    python benchmarks/bench_contact.py            # scenario 2 on the paper's robot, 5 controllers
     python benchmarks/bench_engines.py            # prints the same table among its own
 
 Per control period (1 ms, one MuJoCo step of 1 ms): the reduced plant's whole compiled tick
@@ -28,7 +28,7 @@ from mobman_pin.robot.registry import load_robot
 from mobman_pin.sim.contact import ContactPlant, ContactStepper
 from mobman_pin.sim.run import run_scenario
 
-CONTROLLERS = ("pd", "gpi", "bspline")
+CONTROLLERS = ("pd", "gpi", "bspline", "slip-gpi", "slip-bspline")
 
 
 def _run_cpu(controller: str, plant, engine: str, duration: float) -> tuple[float, str]:
@@ -83,14 +83,14 @@ def contact(duration: float = 5.0, repeats: int = 3) -> None:
     print(f"\ncontact plant vs reduced plant, scenario 2 ({duration:g} s), paper's robot, "
           f"CPU µs per 1 ms tick (real-time factor); load average {os.getloadavg()[0]:.1f} "
           f"on {os.cpu_count()} CPUs")
-    print(f"{'controller':<10} {'reduced, compiled':>22} {'contact, hybrid':>22} "
+    print(f"{'controller':<12} {'reduced, compiled':>22} {'contact, hybrid':>22} "
           f"{'contact, python':>22}")
     for ctrl in CONTROLLERS:
         cells = []
         for label in ("reduced, compiled", "contact, hybrid", "contact, python"):
             us = statistics.median(rows[ctrl, label])
             cells.append(f"{us:8.1f} µs {1e3 / us:6.1f}x")
-        print(f"{ctrl:<10} " + " ".join(f"{c:>22}" for c in cells))
+        print(f"{ctrl:<12} " + " ".join(f"{c:>22}" for c in cells))
     print(f"floor: bare mj_step {bare:.1f} µs ({1e3 / bare:.0f}x), ContactStepper.advance "
           f"{advance:.1f} µs ({1e3 / advance:.0f}x)")
 
