@@ -61,8 +61,8 @@ def test_bench_ranks_a_user_controller_among_the_built_ins_and_reruns_identicall
     printed = capsys.readouterr().out
     board = json.loads((out / "leaderboard.json").read_text())
     ranking = {entry["name"]: entry for entry in board["ranking"]}
-    assert set(ranking) == {"pd", "gpi", "bspline", "joint-pd"}
-    assert sorted(e["rank"] for e in ranking.values()) == [1, 2, 3, 4]
+    assert set(ranking) == {"pd", "gpi", "bspline", "slip-gpi", "slip-bspline", "joint-pd"}
+    assert sorted(e["rank"] for e in ranking.values()) == [1, 2, 3, 4, 5, 6]
     assert [e["name"] for e in board["ranking"]] == sorted(
         ranking, key=lambda n: ranking[n]["aggregate"])
     assert ranking["pd"]["aggregate"] == 1.0  # the baseline

@@ -34,7 +34,7 @@ from mobman_pin.robot.params import MAX_PARAMS_BYTES
 __all__ = ["bench", "BenchResult", "BUILT_INS"]
 
 #: The controllers every leaderboard ranks (PD-like first: the baseline).
-BUILT_INS = ("pd", "gpi", "bspline")
+BUILT_INS = ("pd", "gpi", "bspline", "slip-gpi", "slip-bspline")
 
 
 @dataclasses.dataclass(frozen=True)
