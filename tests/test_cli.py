@@ -71,7 +71,7 @@ def test_run_uses_the_weights_it_is_given(trained, tmp_path):
 
 
 @pytest.mark.parametrize(("extra", "needle"), [
-    (["--controller", "pd", "--weights", "{w}"], "only with the bspline or slip-bspline controller"),
+    (["--controller", "pd", "--weights", "{w}"], "only with the bspline or slip-bspline"),
     (["--weights", "{missing}"], "an existing .npz file"),
 ], ids=["weights-with-pd", "missing-weights"])
 def test_bad_weights_are_one_line(extra, needle, trained, tmp_path, capsys):

@@ -68,3 +68,17 @@ def test_the_same_controller_learns_each_plant_in_turn():
     for friction in (0.3, 1.5, 0.8):
         _scenario2(ctrl, friction, 14.5)
         assert ctrl.friction_estimate == pytest.approx(friction, rel=0.25), friction
+
+
+@pytest.mark.parametrize("friction", [0.8, 1.5])
+def test_tiago_holds_scenario3_on_the_contact_plant(friction):
+    """TIAGo (a differential drive: no turning moment, the layer is the gravity feed-forward and
+    the bounds): the robust GPI tips the base or spins a wheel within 0.6 s; slip-gpi runs 3 s
+    with its errors small."""
+    plant = ContactPlant(friction=friction)
+    with pytest.raises(mm.DivergenceError):
+        run_scenario("scenario3", robot="tiago", plant=plant, controller="gpi", duration=3.0,
+                     progress=False)
+    result = run_scenario("scenario3", robot="tiago", plant=plant, controller="slip-gpi",
+                          duration=3.0, progress=False)
+    assert result.t[-1] == pytest.approx(3.0) and np.abs(result.e).max() < 0.05

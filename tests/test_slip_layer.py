@@ -202,3 +202,19 @@ def test_bad_settings_get_one_line(table2, kwargs, field):
     with pytest.raises(ParameterError) as info:
         make_controller("slip-gpi", table2, **kwargs)
     assert info.value.field == field
+
+
+def test_a_users_controller_runs_inside_the_layer(table2):
+    """SlipLayer around a controller of the user's own (here the PD-like, which measures
+    velocities): the Python loop runs it on the contact plant, records the estimate, and its
+    yaw input (no integral_input hook) feeds the estimator."""
+    from mobman_pin.controllers import PDLike
+    from mobman_pin.sim.contact import ContactPlant
+
+    layer = SlipLayer(PDLike(table2), friction_guess=0.5)
+    assert layer.measures_velocity and layer.diagnostics == ("friction",)
+    result = mm.run_scenario("scenario2", controller=layer, duration=3.0, progress=False,
+                             plant=ContactPlant(friction=0.8, settle_time=0.1))
+    assert result.engine == "python" and np.isfinite(result.e).all()
+    friction = result.diagnostics["friction"][:, 0]
+    assert friction[0] == 0.5 and friction[-1] != 0.5  # it learned from the PD's yaw input
