@@ -6,6 +6,15 @@ a force beyond their traction and the motors lose torque with speed. Around any 
 controller (the robust GPI of eqs 23-31, the adaptive GPI of eqs 32-33 or a user's), each
 tick, with the inner input tau = [F, tau_a, tau_1..n] [N, N m]:
 
+0. **a reference governor on the linear axis**: the inner controller tracks p_g = p*_ml + e_p,
+   v_g = v* + e_v, a_g = clip(a* - 40 e_v - 400 e_p, +-a_max) (e'_v = a_g - a*, e'_p = e_v,
+   semi-implicit Euler; started at v_g = 0), a_max = ``accel_share`` max(mu_hat, guess) g
+   (accel_share 0.25; the guess is the least friction it assumes: a plant where nothing
+   slips reads a turning moment near 0, not a traction near 0): exact
+   (e = 0) while the reference asks for less than a_max from rest, as scenario 2's Bézier
+   references do; scenario 3's kinematic loop starts the base at ~0.2 m/s, a step the GPI's
+   linear row would answer with ~240 N against ~30-40 N of traction;
+
 1. **friction compensation in the direction the loop wants to turn** (no velocity needed):
    tau_a += k M_hat tanh((omega* - k_phi e_phi) / w), k = 0.75, k_phi = 80 1/s, w = 0.01
    rad/s; M_hat = mu_hat sum_i N_i |x_i - x_P| the skid-steer turning moment
@@ -43,7 +52,10 @@ the gravity feed-forward and the bounds. The loads (hence M_hat / mu, W) are tho
 run's start pose (:meth:`SlipLayer.start`; the first measured q when a caller never calls it),
 held for the run: re-evaluating M_hat as the arm moves over-compensates. Before the second
 direction has been read, mu_hat is the first direction's average alone (and that direction's
-average starts from the other's when it is first read).
+average starts from the other's when it is first read). The averages start at the guess's
+moment (mu_hat, which sets the bounds and the governor, starts at the guess); the moment fed
+forward (1) comes from the same averages started at 0, so nothing is fed forward before a
+moment has been read, and on a plant where nothing slips almost nothing ever is.
 
 The torque-speed line (4) is off by default (``top_speed=None``): the layer sees the wheels'
 spin only through the base's motion, and on the contact plant the line then buys nothing and
@@ -92,6 +104,7 @@ class SlipLayer(Controller):
         learning_gate: smallest |omega*| at which it learns [rad/s].
         sliding_share: sigma, the share of M_hat the drive supplies while turning [-].
         bound_floor: the traction bounds use max(mu_hat, bound_floor) [-].
+        accel_share: the governor's a_max / (mu_hat g) [-] (0: no governor).
         compensation: k, the fraction of M_hat fed forward [-].
         heading_gain: k_phi [1/s]. sign_width: w, the tanh's width [rad/s].
         top_speed: the wheel driver's top speed [rad/s]; None: ideal torque sources.
@@ -104,7 +117,8 @@ class SlipLayer(Controller):
     def __init__(self, inner: Controller, *, model: MobileManipulator | None = None,
                  friction_guess: float = 0.8, friction_range: tuple[float, float] = (0.0, 2.0),
                  friction_rate: float = 1.0, learning_gate: float = 0.02,
-                 sliding_share: float = 0.75, bound_floor: float = 0.8, compensation: float = 0.75,
+                 sliding_share: float = 0.75, accel_share: float = 0.25,
+                 bound_floor: float = 0.8, compensation: float = 0.75,
                  heading_gain: float = 80.0, sign_width: float = 0.01,
                  top_speed: float | None = None,
                  disturbance_bounds: tuple[float, float] = DISTURBANCE_BOUNDS,
@@ -119,7 +133,7 @@ class SlipLayer(Controller):
         self.diagnostics = (*inner.diagnostics, "friction")
         self.friction_guess, self.friction_range = friction_guess, friction_range
         self.friction_rate, self.learning_gate = friction_rate, learning_gate
-        self.sliding_share = sliding_share
+        self.sliding_share, self.accel_share = sliding_share, accel_share
         self.bound_floor, self.compensation = bound_floor, compensation
         self.heading_gain, self.sign_width = heading_gain, sign_width
         self.top_speed, self.disturbance_bounds, self.pivot = top_speed, disturbance_bounds, pivot
@@ -140,6 +154,7 @@ class SlipLayer(Controller):
         self.learning_gate = _number("learning_gate", self.learning_gate, 0.0, unit="[rad/s]")
         self.sliding_share = _number("sliding_share", self.sliding_share, 0.0, 1.0,
                                      open_low=True)
+        self.accel_share = _number("accel_share", self.accel_share, 0.0)
         self.bound_floor = _number("bound_floor", self.bound_floor, 0.0)
         self.compensation = _number("compensation", self.compensation, 0.0, 2.0)
         self.heading_gain = _number("heading_gain", self.heading_gain, 0.0, unit="[1/s]")
@@ -161,16 +176,21 @@ class SlipLayer(Controller):
         self._read_settings()
         self.traction: Traction | None = None  # set by start(q) or the first tick
         self.friction_estimate = self.friction_guess
-        self._averages = [0.0, 0.0]  # Y_+, Y_- [N m]
+        self._averages = [0.0, 0.0]  # Y_+, Y_- [N m], from the guess (start)
+        self._measured = [0.0, 0.0]  # the same averages from 0: what is fed forward
+        self._fed_friction = 0.0  # their estimate [-]
         self._seen = [False, False]  # whether each direction has been read
         self._saturated = np.zeros(self.model.nv, dtype=bool)
         self._last_p: np.ndarray | None = None
+        self._governor: list[float] | None = None  # e_p [m], e_v [m/s]; set at the first tick
+        self._gravity = float(np.linalg.norm(self.model.model.gravity.linear))  # g [m/s^2]
 
     def start(self, q: np.ndarray) -> None:
         """The loads, M_hat / mu and W at the start pose q (nq,); the averages at the guess."""
         self.inner.start(q)
         self.traction = traction(self.model, q, pivot=self.pivot)
-        self._averages = [0.0, 0.0]  # no moment is fed forward before one is read
+        guess = self.friction_guess * self.sliding_share * self.traction.moment_per_friction
+        self._averages = [guess, guess]
 
     @property
     def learns(self) -> bool:
@@ -185,11 +205,11 @@ class SlipLayer(Controller):
         held = getattr(self.inner, "held", None)
         if held is not None:
             held[:] = self._saturated
+        reference = self._govern(reference)  # 0
         out = self.inner.compute(t, measurement, reference)
         tau = np.array(out.tau, dtype=float)
         inner_yaw = float(tau[1])
-        learned = self._seen[0] or self._seen[1]
-        moment = self.friction_estimate * self.traction.moment_per_friction if learned else 0.0
+        moment = self._fed_friction * self.traction.moment_per_friction  # 0 until read
         e_phi = float(measurement.p[1] - reference.p[1])
         s = math.tanh((float(reference.dp[1]) - self.heading_gain * e_phi) / self.sign_width)
         tau[1] += self.compensation * moment * s  # 1: toward where the loop turns
@@ -201,6 +221,24 @@ class SlipLayer(Controller):
         diagnostics: dict[str, Any] = dict(out.diagnostics)
         diagnostics["friction"] = np.full(self.model.nv, self.friction_estimate)
         return ControlOutput(tau, diagnostics)
+
+    def _govern(self, reference: ReferenceSample) -> ReferenceSample:
+        """The governed reference (the linear axis), the governor's state stepped."""
+        if self.accel_share == 0.0:
+            return reference
+        if self._governor is None:
+            self._governor = [0.0, -float(reference.dp[0])]  # from rest at p*(0)
+        e_p, e_v = self._governor
+        a_ref = float(reference.ddp[0])
+        limit = self.accel_share * max(self.friction_estimate, self.friction_guess) * self._gravity
+        a = min(max(a_ref - 40.0 * e_v - 400.0 * e_p, -limit), limit)
+        p, dp, ddp = reference.p.copy(), reference.dp.copy(), reference.ddp.copy()
+        p[0] += e_p
+        dp[0] += e_v
+        ddp[0] = a
+        e_v += self.dt * (a - a_ref)
+        self._governor = [e_p + self.dt * e_v, e_v]
+        return ReferenceSample(p, dp, ddp)
 
     def _bound(self, tau: np.ndarray) -> None:
         """|F| <= mu_b W + d_F, |tau_a| <= mu_b W c + d_a in place; the bounded axes kept."""
@@ -245,12 +283,16 @@ class SlipLayer(Controller):
         y = fed + held_input - float(D[1] @ reference.ddp)
         d = 0 if omega_ref > 0 else 1
         sign = 1.0 if d == 0 else -1.0
-        Y, seen = self._averages, self._seen
-        if not seen[d]:  # a direction's first reading starts from the other's average
-            Y[d] = Y[1 - d] if seen[1 - d] else Y[d]
-            seen[d] = True
-        Y[d] += self.dt * self.friction_rate * (sign * y - Y[d])
+        seen, first = self._seen, not self._seen[d]
+        seen[d] = True
+        rate = self.dt * self.friction_rate
+        unit = self.sliding_share * self.traction.moment_per_friction
         low, high = self.friction_range
-        mean = 0.5 * (Y[0] + Y[1]) if seen[1 - d] else Y[d]
-        mu = mean / (self.sliding_share * self.traction.moment_per_friction)
-        self.friction_estimate = min(max(mu, low), high)
+        estimates = []
+        for Y in (self._averages, self._measured):  # from the guess, from 0
+            if first and seen[1 - d]:  # a direction's first reading starts from the other's
+                Y[d] = Y[1 - d]
+            Y[d] += rate * (sign * y - Y[d])
+            mean = 0.5 * (Y[0] + Y[1]) if seen[1 - d] else Y[d]
+            estimates.append(min(max(mean / unit, low), high))
+        self.friction_estimate, self._fed_friction = estimates

@@ -31,13 +31,17 @@ void at_least(const char* name, double value, double low) {
 void bind_slip_layer(nb::module_& m) {
   nb::class_<SlipLayer, Controller>(m, "SlipLayer")
       .def("__init__", [](SlipLayer* self, RobustGPI& inner, const RobotDynamics& model,
-                          double dt, const In<1>& friction_range, double friction_rate,
-                          double learning_gate, double sliding_share, double bound_floor, double compensation,
+                          double dt, const In<1>& friction_range, double friction_guess,
+                          double friction_rate,
+                          double learning_gate, double sliding_share, double accel_share,
+                          double gravity, double bound_floor, double compensation,
                           double heading_gain, double sign_width, double top_speed,
                           const In<1>& disturbance_bounds, double moment_per_friction,
                           double weight, double half_track, double wheel_radius,
-                          double estimate, const In<1>& averages, std::tuple<bool, bool> seen,
-                          const BoolIn& saturated, const In<1>& last_p, bool has_last_p) {
+                          double estimate, const In<1>& averages, double fed_estimate,
+                          const In<1>& measured, std::tuple<bool, bool> seen,
+                          const BoolIn& saturated, const In<1>& last_p, bool has_last_p,
+                          const In<1>& governor, bool governed) {
              const std::int64_t nv = model.nv();
              require(inner.nv() == nv, "inner.nv", std::to_string(inner.nv()),
                      ("the model's nv = " + std::to_string(nv)).c_str());
@@ -50,7 +54,8 @@ void bind_slip_layer(nb::module_& m) {
                      "0 <= lowest <= highest");
              for (const auto& [name, value] :
                   {std::pair{"friction_rate", friction_rate}, {"learning_gate", learning_gate},
-                   {"bound_floor", bound_floor}, {"compensation", compensation},
+                   {"bound_floor", bound_floor}, {"accel_share", accel_share},
+                   {"gravity", gravity}, {"friction_guess", friction_guess}, {"compensation", compensation},
                    {"heading_gain", heading_gain}, {"top_speed", top_speed},
                    {"moment_per_friction", moment_per_friction}, {"weight", weight}}) {
                at_least(name, value, 0.0);
@@ -65,35 +70,46 @@ void bind_slip_layer(nb::module_& m) {
              finite("estimate", estimate);
              shape("averages", averages, {kPair}, "(Y_+, Y_-)");
              finite("averages", averages.data(), kPair);
+             finite("fed_estimate", fed_estimate);
+             shape("measured", measured, {kPair}, "(Y_+, Y_-) from 0");
+             finite("measured", measured.data(), kPair);
              shape("saturated", saturated, {nv}, "one per axis of the model");
              shape("last_p", last_p, {kPair}, "(p_ml, phi)");
              finite("last_p", last_p.data(), kPair);
+             shape("governor", governor, {kPair}, "(e_p, e_v)");
+             finite("governor", governor.data(), kPair);
              const SlipSettings settings{
-                 friction_range.data()[0], friction_range.data()[1], friction_rate,
-                 learning_gate, sliding_share, bound_floor, compensation, heading_gain, sign_width, top_speed,
+                 friction_range.data()[0], friction_range.data()[1], friction_guess, friction_rate,
+                 learning_gate, sliding_share, accel_share, gravity, bound_floor, compensation, heading_gain, sign_width, top_speed,
                  disturbance_bounds.data()[0], disturbance_bounds.data()[1],
                  moment_per_friction, weight, half_track, wheel_radius};
-             SlipState state{estimate, Eigen::Vector2d(vec(averages)), {}, {},
-                             Eigen::Vector2d(vec(last_p)), has_last_p};
+             SlipState state{estimate, Eigen::Vector2d(vec(averages)), fed_estimate,
+                             Eigen::Vector2d(vec(measured)), {}, {},
+                             Eigen::Vector2d(vec(last_p)), has_last_p,
+                             Eigen::Vector2d(vec(governor)), governed};
              state.seen << std::get<0>(seen), std::get<1>(seen);
              state.saturated = Eigen::Map<const Eigen::Array<bool, Eigen::Dynamic, 1>>(
                  saturated.data(), nv);
              new (self) SlipLayer(inner, model, settings, state, dt);
            },
-           "inner"_a, "model"_a, "dt"_a, "friction_range"_a, "friction_rate"_a,
-           "learning_gate"_a, "sliding_share"_a, "bound_floor"_a, "compensation"_a, "heading_gain"_a,
+           "inner"_a, "model"_a, "dt"_a, "friction_range"_a, "friction_guess"_a,
+           "friction_rate"_a,
+           "learning_gate"_a, "sliding_share"_a, "accel_share"_a, "gravity"_a, "bound_floor"_a, "compensation"_a, "heading_gain"_a,
            "sign_width"_a, "top_speed"_a, "disturbance_bounds"_a, "moment_per_friction"_a,
            "weight"_a, "half_track"_a, "wheel_radius"_a, "estimate"_a, "averages"_a,
-           "seen"_a, "saturated"_a, "last_p"_a, "has_last_p"_a, nb::keep_alive<1, 2>())
+           "fed_estimate"_a, "measured"_a, "seen"_a, "saturated"_a, "last_p"_a, "has_last_p"_a, "governor"_a, "governed"_a,
+           nb::keep_alive<1, 2>())
       .def_prop_ro("inner", [](SlipLayer& c) -> RobustGPI& { return c.inner(); },
                    nb::rv_policy::reference_internal)
       .def_prop_ro("state", [](const SlipLayer& c) {
         const SlipState& s = c.state();
-        return std::make_tuple(s.estimate, VectorXd(s.averages),
+        return std::make_tuple(s.estimate, VectorXd(s.averages), s.fed_estimate,
+                               VectorXd(s.measured),
                                std::make_tuple(bool(s.seen[0]), bool(s.seen[1])),
                                std::vector<bool>(s.saturated.data(),
                                                  s.saturated.data() + s.saturated.size()),
-                               VectorXd(s.last_p), s.has_last_p);
+                               VectorXd(s.last_p), s.has_last_p, VectorXd(s.governor),
+                               s.governed);
       });
 }
 

@@ -11,13 +11,13 @@ SlipLayer::SlipLayer(RobustGPI& inner, const RobotDynamics& model, const SlipSet
       D_scratch_(model.nv(), model.nv()), gravity_(model.nv()),
       zero_v_(VectorXd::Zero(model.nv())) {}
 
-void SlipLayer::compute(double t, const Measurement& m, const ReferenceSample& ref, VectorXd& tau,
-                        Eigen::Ref<MatrixXd> diagnostics) {
+void SlipLayer::compute(double t, const Measurement& m, const ReferenceSample& given,
+                        VectorXd& tau, Eigen::Ref<MatrixXd> diagnostics) {
   const SlipSettings& s = settings_;
   inner_.held() = state_.saturated;  // anti-windup: the axes bounded at the last tick
+  const ReferenceSample& ref = govern(given);  // 0
   inner_.compute(t, m, ref, tau, diagnostics.topRows(inner_.n_diagnostics()));
-  const bool learned = state_.seen[0] || state_.seen[1];  // nothing fed forward before a reading
-  const double moment = learned ? state_.estimate * s.moment_per_friction : 0.0;
+  const double moment = state_.fed_estimate * s.moment_per_friction;  // 0 until read
   const double e_phi = m.p[1] - ref.p[1];
   const double sign = std::tanh((ref.dp[1] - s.heading_gain * e_phi) / s.sign_width);
   const double fed = s.compensation * moment * sign;
@@ -28,6 +28,27 @@ void SlipLayer::compute(double t, const Measurement& m, const ReferenceSample& r
   if (s.top_speed > 0.0) speed_line(tau, m.p);  // 4
   learn(ref, fed);
   diagnostics.row(inner_.n_diagnostics()).setConstant(state_.estimate);
+}
+
+const ReferenceSample& SlipLayer::govern(const ReferenceSample& ref) {
+  if (settings_.accel_share == 0.0) return ref;
+  if (!state_.governed) {  // from rest at p*(0)
+    state_.governor << 0.0, -ref.dp[0];
+    state_.governed = true;
+  }
+  const double e_p = state_.governor[0];
+  double e_v = state_.governor[1];
+  const double a_ref = ref.ddp[0];
+  const double limit =
+      settings_.accel_share * std::max(state_.estimate, settings_.friction_guess) * settings_.gravity;
+  const double a = std::min(std::max(a_ref - 40.0 * e_v - 400.0 * e_p, -limit), limit);
+  governed_ = ref;
+  governed_.p[0] += e_p;
+  governed_.dp[0] += e_v;
+  governed_.ddp[0] = a;
+  e_v += dt_ * (a - a_ref);
+  state_.governor << e_p + dt_ * e_v, e_v;
+  return governed_;
 }
 
 void SlipLayer::bound(VectorXd& tau) {
@@ -72,15 +93,19 @@ void SlipLayer::learn(const ReferenceSample& ref, double fed) {
   const double y = fed + held_input - inner_.mass().row(1).dot(ref.ddp);
   const int d = omega_ref > 0 ? 0 : 1;
   const double sign = d == 0 ? 1.0 : -1.0;
-  Eigen::Vector2d& Y = state_.averages;
-  if (!state_.seen[d]) {  // a direction's first reading starts from the other's average
-    if (state_.seen[1 - d]) Y[d] = Y[1 - d];
-    state_.seen[d] = true;
+  const bool first = !state_.seen[d];
+  state_.seen[d] = true;
+  const double rate = dt_ * s.friction_rate;
+  const double unit = s.sliding_share * s.moment_per_friction;
+  Eigen::Vector2d* averages[2] = {&state_.averages, &state_.measured};  // from the guess, from 0
+  double* estimates[2] = {&state_.estimate, &state_.fed_estimate};
+  for (int k = 0; k < 2; ++k) {
+    Eigen::Vector2d& Y = *averages[k];
+    if (first && state_.seen[1 - d]) Y[d] = Y[1 - d];  // a first reading starts from the other's
+    Y[d] += rate * (sign * y - Y[d]);
+    const double mean = state_.seen[1 - d] ? 0.5 * (Y[0] + Y[1]) : Y[d];
+    *estimates[k] = std::min(std::max(mean / unit, s.friction_lo), s.friction_hi);
   }
-  Y[d] += dt_ * s.friction_rate * (sign * y - Y[d]);
-  const double mean = state_.seen[1 - d] ? 0.5 * (Y[0] + Y[1]) : Y[d];
-  const double mu = mean / (s.sliding_share * s.moment_per_friction);
-  state_.estimate = std::min(std::max(mu, s.friction_lo), s.friction_hi);
 }
 
 }  // namespace mobman

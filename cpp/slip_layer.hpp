@@ -1,4 +1,5 @@
-// The slip layer around a GPI (mirrors controllers/slip_layer.py, which documents it): friction
+// The slip layer around a GPI (mirrors controllers/slip_layer.py, which documents it): a reference
+// governor on the linear axis, a_g = clip(a* - 40 e_v - 400 e_p, +-accel_share mu_hat g), friction
 // compensation tau_a += k M_hat tanh((omega* - k_phi e_phi) / w), the arm rows of G_bar (eq 17),
 // traction bounds |F| <= mu_b W + d_F, |tau_a| <= mu_b W c + d_a holding the GPI's integrators
 // on a bounded axis, the wheel driver's torque-speed line, and the friction estimate from two
@@ -13,9 +14,12 @@ namespace mobman {
 // The layer's settings and the robot's traction numbers (mobman_pin/robot/traction.py).
 struct SlipSettings {
   double friction_lo, friction_hi;    // the estimate's range [-]
+  double friction_guess;              // the least friction the governor assumes [-]
   double friction_rate;               // gamma [1/s]
   double learning_gate;               // smallest |omega*| it learns at [rad/s]
   double sliding_share;               // sigma: the share of M_hat the drive supplies [-]
+  double accel_share;                 // the governor's a_max / (mu_hat g) [-]; 0: no governor
+  double gravity;                     // g [m/s^2]
   double bound_floor;                 // mu_b = max(mu_hat, bound_floor) [-]
   double compensation;                // k [-]
   double heading_gain, sign_width;    // k_phi [1/s], w [rad/s]
@@ -28,11 +32,15 @@ struct SlipSettings {
 // What the layer carries from tick to tick (as the Python twin keeps it).
 struct SlipState {
   double estimate;                            // mu_hat [-]
-  Eigen::Vector2d averages;                   // Y_+, Y_- [N m]
+  Eigen::Vector2d averages;                   // Y_+, Y_- [N m], from the guess
+  double fed_estimate;                        // the fed-forward moment's mu [-]
+  Eigen::Vector2d measured;                   // the same averages from 0 [N m]
   Eigen::Array<bool, 2, 1> seen;              // each direction read yet
   Eigen::Array<bool, Eigen::Dynamic, 1> saturated;  // per axis, bounded at the last tick
   Eigen::Vector2d last_p;                     // p_ml, phi of the last tick (the speed line)
   bool has_last_p;
+  Eigen::Vector2d governor;                   // e_p [m], e_v [m/s] of the linear reference
+  bool governed;                              // the governor started
 };
 
 class SlipLayer : public Controller {
@@ -49,6 +57,7 @@ class SlipLayer : public Controller {
   RobustGPI& inner() { return inner_; }
 
  private:
+  const ReferenceSample& govern(const ReferenceSample& ref);
   void bound(VectorXd& tau);
   void speed_line(VectorXd& tau, const VectorXd& p);
   void learn(const ReferenceSample& ref, double fed);
@@ -58,6 +67,7 @@ class SlipLayer : public Controller {
   SlipSettings settings_;
   SlipState state_;
   double dt_;
+  ReferenceSample governed_;
   MatrixXd D_scratch_;
   VectorXd gravity_, zero_v_;
 };

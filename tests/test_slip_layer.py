@@ -89,7 +89,7 @@ def test_compensation_and_gravity_feed_forward(table2):
     expected = np.array([1.0, 0.5, 0.1, 0.2, 0.3]) + arm_gravity(table2, q)
     tau = layer.compute(0.0, measurement(q, p), ref).tau
     np.testing.assert_allclose(tau, expected, rtol=1e-14)  # no moment fed before one is read
-    layer._seen[0] = True  # as after a first reading, the estimate still the guess
+    layer._fed_friction = 0.6  # as after readings of friction 0.6
     tau = layer.compute(0.0, measurement(q, p), ref).tau
     moment = traction(table2, q).turning_moment(0.6)
     expected[1] += 0.75 * moment * math.tanh((0.01 - 20 * 0.0003) / 0.01)
@@ -218,3 +218,37 @@ def test_a_users_controller_runs_inside_the_layer(table2):
     assert result.engine == "python" and np.isfinite(result.e).all()
     friction = result.diagnostics["friction"][:, 0]
     assert friction[0] == 0.5 and friction[-1] != 0.5  # it learned from the PD's yaw input
+
+
+class Recorder(Constant):
+    """A constant input that keeps the references it was given."""
+
+    def compute(self, t, measurement, reference):
+        self.given = reference
+        return super().compute(t, measurement, reference)
+
+
+def test_the_governor_is_exact_from_rest_and_bounds_a_step(table2):
+    """A smooth reference from rest reaches the inner controller unchanged (bit for bit); a
+    velocity step (0.2 m/s at t = 0, as scenario 3's kinematic loop starts) is followed at
+    |a| <= accel_share max(mu_hat, guess) g and caught up within a second."""
+    q = table2.home()
+    inner = Recorder(table2, ZERO)
+    layer = SlipLayer(inner, friction_guess=0.4)
+    layer.reset(1e-3)
+    for k in range(200):  # p* = 0.25 t^2 (a* = 0.5 m/s^2 < 0.25 * 0.4 * g)
+        t = k * 1e-3
+        ref = ReferenceSample(np.r_[0.25 * t * t, ZERO[1:]], np.r_[0.5 * t, ZERO[1:]],
+                              np.r_[0.5, ZERO[1:]])
+        layer.compute(t, measurement(q), ref)
+        for mine, given in zip(inner.given, ref):
+            np.testing.assert_array_equal(mine, given)
+    layer.reset(1e-3)
+    limit = 0.25 * 0.4 * 9.81
+    for k in range(1000):
+        t = k * 1e-3
+        ref = ReferenceSample(np.r_[0.2 * t, ZERO[1:]], np.r_[0.2, ZERO[1:]], ZERO)
+        layer.compute(t, measurement(q), ref)
+        assert abs(inner.given.ddp[0]) <= limit * (1 + 1e-12)
+    assert abs(inner.given.ddp[0]) < 1e-3 and abs(inner.given.dp[0] - 0.2) < 1e-3
+    assert abs(inner.given.p[0] - ref.p[0]) < 1e-3

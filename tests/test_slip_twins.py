@@ -106,17 +106,22 @@ def test_arrays_into_the_core_are_checked_on_both_sides():
     ctrl.reset(1e-3)
     ctrl.start(robot.home())
     twin = _compiled.controller(ctrl)
-    arguments = dict(dt=1e-3, friction_range=np.array([0.05, 2.0]), friction_rate=1.0,
-                     learning_gate=0.02, sliding_share=0.75, bound_floor=0.8,
+    arguments = dict(dt=1e-3, friction_range=np.array([0.05, 2.0]), friction_guess=0.8,
+                     friction_rate=1.0,
+                     learning_gate=0.02, sliding_share=0.75, accel_share=0.25,
+                     gravity=9.81, bound_floor=0.8,
                      compensation=0.75, heading_gain=20.0, sign_width=0.01, top_speed=0.0,
                      disturbance_bounds=np.array([3.5, 4.5]), moment_per_friction=6.0,
                      weight=97.5, half_track=0.19, wheel_radius=0.06, estimate=0.8,
-                     averages=np.zeros(2), seen=(False, False),
-                     saturated=np.zeros(5, dtype=bool), last_p=np.zeros(2), has_last_p=False)
+                     averages=np.zeros(2), fed_estimate=0.0, measured=np.zeros(2),
+                     seen=(False, False),
+                     saturated=np.zeros(5, dtype=bool), last_p=np.zeros(2), has_last_p=False,
+                     governor=np.zeros(2), governed=False)
     core = _compiled.robot_dynamics(robot)
     for field, value in (("saturated", np.zeros(3, dtype=bool)),
                          ("friction_range", np.array([-0.1, 1.0])),
-                         ("sliding_share", 1.5), ("last_p", np.zeros(3))):
+                         ("sliding_share", 1.5), ("last_p", np.zeros(3)),
+                         ("governor", np.zeros(1)), ("accel_share", -1.0)):
         with pytest.raises(ValueError, match=field):
             mm._core.SlipLayer(twin.inner, core, **{**arguments, field: value})
     tiago = _compiled.controller(_reset(make_controller("gpi", mm.load_robot("tiago"))))

@@ -258,12 +258,14 @@ def _slip_layer(ctrl: SlipLayer, inner: _core.RobustGPI) -> _core.SlipLayer:
         raise ParameterError("controller", ctrl.name, "a slip controller started (start(q) after "
                              "reset) before its compiled twin is built")
     desc = ctrl.model.description
-    last = ctrl._last_p
+    last, governor = ctrl._last_p, ctrl._governor
     return _core.SlipLayer(
         inner, robot_dynamics(ctrl.model), dt=_period("dt", ctrl.dt),
         friction_range=_read("friction_range", ctrl.friction_range, (2,)),
-        friction_rate=float(ctrl.friction_rate), learning_gate=float(ctrl.learning_gate),
-        sliding_share=float(ctrl.sliding_share), bound_floor=float(ctrl.bound_floor),
+        friction_guess=float(ctrl.friction_guess), friction_rate=float(ctrl.friction_rate),
+        learning_gate=float(ctrl.learning_gate),
+        sliding_share=float(ctrl.sliding_share), accel_share=float(ctrl.accel_share),
+        gravity=float(ctrl._gravity), bound_floor=float(ctrl.bound_floor),
         compensation=float(ctrl.compensation), heading_gain=float(ctrl.heading_gain),
         sign_width=_period("sign_width", ctrl.sign_width),
         top_speed=0.0 if ctrl.top_speed is None else _period("top_speed", ctrl.top_speed),
@@ -271,10 +273,14 @@ def _slip_layer(ctrl: SlipLayer, inner: _core.RobustGPI) -> _core.SlipLayer:
         moment_per_friction=float(t.moment_per_friction), weight=float(t.weight),
         half_track=float(t.half_track), wheel_radius=float(desc.wheel_radius),
         estimate=float(ctrl.friction_estimate),
-        averages=_read("averages", ctrl._averages, (2,)), seen=tuple(map(bool, ctrl._seen)),
+        averages=_read("averages", ctrl._averages, (2,)),
+        fed_estimate=float(ctrl._fed_friction),
+        measured=_read("measured", ctrl._measured, (2,)), seen=tuple(map(bool, ctrl._seen)),
         saturated=_flags("saturated", ctrl._saturated, nv),
         last_p=np.zeros(2) if last is None else _read("last_p", last, (2,)),
-        has_last_p=last is not None)
+        has_last_p=last is not None,
+        governor=np.zeros(2) if governor is None else _read("governor", governor, (2,)),
+        governed=governor is not None)
 
 
 def _flags(field: str, value: object, size: int) -> np.ndarray:
@@ -417,10 +423,13 @@ def write_back(ctrl: Controller, core_ctrl: _core.Controller, loop: KinematicLoo
                core_loop: _core.KinematicLoop | None) -> None:
     """Put a compiled run's final state into the Python objects, as a Python run leaves it."""
     if isinstance(core_ctrl, _core.SlipLayer):
-        estimate, averages, seen, saturated, last_p, has_last_p = core_ctrl.state
+        (estimate, averages, fed, measured, seen, saturated, last_p, has_last_p, governor,
+         governed) = core_ctrl.state
         ctrl.friction_estimate, ctrl._averages, ctrl._seen = estimate, list(averages), list(seen)
+        ctrl._fed_friction, ctrl._measured = fed, list(measured)
         ctrl._saturated[:] = saturated
         ctrl._last_p = last_p if has_last_p else None
+        ctrl._governor = list(governor) if governed else None
         write_back(ctrl.inner, core_ctrl.inner, None, None)
     if isinstance(core_ctrl, _core.RobustGPI):
         ctrl.states[...], ctrl.integrands[...], ctrl.started = core_ctrl.state
