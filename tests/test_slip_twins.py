@@ -133,3 +133,19 @@ def _reset(ctrl):
     ctrl.reset(1e-3)
     ctrl.start(ctrl.model.home())
     return ctrl
+
+
+def test_bounded_runs_agree():
+    """Tight traction bounds (friction 0.1, no floor, d = 1 N, 1 N m; the governor off): F and
+    tau_a sit on their bounds for part of scenario 3, the GPI holding its integrators there;
+    the twins agree through every bounded tick."""
+    gains = {"friction_guess": 0.1, "bound_floor": 0.0, "accel_share": 0.0,
+             "disturbance_bounds": (1.0, 1.0), "friction_rate": 0.0}
+    python, compiled = _both("scenario3", "slip-bspline", gains, duration=3.0)
+    _assert_same(python, compiled)
+    robot = mm.load_robot("table2")
+    ctrl = make_controller("slip-bspline", robot, **gains)
+    ctrl.start(robot.home())
+    F_max, tau_a_max = ctrl.traction.bounds(0.1, (1.0, 1.0))
+    bounded = np.isclose(np.abs(python.tau[:, 0]), F_max, rtol=1e-12)
+    assert 0.05 < bounded.mean() < 0.95, bounded.mean()
