@@ -98,13 +98,14 @@ class SlipLayer(Controller):
     Args:
         inner: the controller it wraps (its ``model`` is used unless ``model`` is given).
         model: the nominal model (loads, turning moment, G_bar); default ``inner.model``.
-        friction_guess: the friction coefficient it starts from [-].
+        friction_guess: the friction coefficient it starts from, and the least the governor
+            assumes [-].
         friction_range: (lowest, highest) the estimate is projected onto [-].
         friction_rate: gamma of the running averages [1/s] (0: no learning).
         learning_gate: smallest |omega*| at which it learns [rad/s].
         sliding_share: sigma, the share of M_hat the drive supplies while turning [-].
         bound_floor: the traction bounds use max(mu_hat, bound_floor) [-].
-        accel_share: the governor's a_max / (mu_hat g) [-] (0: no governor).
+        accel_share: the governor's a_max / (max(mu_hat, friction_guess) g) [-] (0: none).
         compensation: k, the fraction of M_hat fed forward [-].
         heading_gain: k_phi [1/s]. sign_width: w, the tanh's width [rad/s].
         top_speed: the wheel driver's top speed [rad/s]; None: ideal torque sources.
@@ -126,7 +127,7 @@ class SlipLayer(Controller):
         if not isinstance(inner, Controller):
             raise ParameterError("inner", type(inner).__name__, "a Controller")
         self.inner = inner
-        self.model = inner.model if model is None else model
+        self.model = getattr(inner, "model", None) if model is None else model
         if not isinstance(self.model, MobileManipulator):
             raise ParameterError("model", type(self.model).__name__, "a MobileManipulator")
         self.measures_velocity = inner.measures_velocity
