@@ -101,7 +101,8 @@ class SlipLayer(Controller):
         friction_guess: the friction coefficient it starts from, and the least the governor
             assumes [-].
         friction_range: (lowest, highest) the estimate is projected onto [-].
-        friction_rate: gamma of the running averages [1/s] (0: no learning).
+        friction_rate: gamma of the running averages [1/s] (0: no learning, the guess's
+            moment fed forward from the start).
         learning_gate: smallest |omega*| at which it learns [rad/s].
         sliding_share: sigma, the share of M_hat the drive supplies while turning [-].
         bound_floor: the traction bounds use max(mu_hat, bound_floor) [-].
@@ -210,7 +211,8 @@ class SlipLayer(Controller):
         out = self.inner.compute(t, measurement, reference)
         tau = np.array(out.tau, dtype=float)
         inner_yaw = float(tau[1])
-        moment = self._fed_friction * self.traction.moment_per_friction  # 0 until read
+        fed_friction = self.friction_estimate if self.friction_rate == 0.0 else self._fed_friction
+        moment = fed_friction * self.traction.moment_per_friction  # 0 until read, if learning
         e_phi = float(measurement.p[1] - reference.p[1])
         s = math.tanh((float(reference.dp[1]) - self.heading_gain * e_phi) / self.sign_width)
         tau[1] += self.compensation * moment * s  # 1: toward where the loop turns

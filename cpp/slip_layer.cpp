@@ -17,7 +17,8 @@ void SlipLayer::compute(double t, const Measurement& m, const ReferenceSample& g
   inner_.held() = state_.saturated;  // anti-windup: the axes bounded at the last tick
   const ReferenceSample& ref = govern(given);  // 0
   inner_.compute(t, m, ref, tau, diagnostics.topRows(inner_.n_diagnostics()));
-  const double moment = state_.fed_estimate * s.moment_per_friction;  // 0 until read
+  const double fed_estimate = s.friction_rate == 0.0 ? state_.estimate : state_.fed_estimate;
+  const double moment = fed_estimate * s.moment_per_friction;  // 0 until read, if learning
   const double e_phi = m.p[1] - ref.p[1];
   const double sign = std::tanh((ref.dp[1] - s.heading_gain * e_phi) / s.sign_width);
   const double fed = s.compensation * moment * sign;

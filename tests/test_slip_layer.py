@@ -252,3 +252,15 @@ def test_the_governor_is_exact_from_rest_and_bounds_a_step(table2):
         assert abs(inner.given.ddp[0]) <= limit * (1 + 1e-12)
     assert abs(inner.given.ddp[0]) < 1e-3 and abs(inner.given.dp[0] - 0.2) < 1e-3
     assert abs(inner.given.p[0] - ref.p[0]) < 1e-3
+
+
+def test_a_fixed_friction_is_fed_forward_from_the_start(table2):
+    """friction_rate = 0: no learning, the guess's moment fed forward from the first tick."""
+    q = table2.home()
+    layer = SlipLayer(Constant(table2, ZERO), friction_guess=0.6, friction_rate=0.0)
+    layer.reset(1e-3)
+    ref = ReferenceSample(ZERO, np.array([0.0, 0.5, 0, 0, 0]), ZERO)
+    tau = layer.compute(0.0, measurement(q), ref).tau
+    moment = traction(table2, q).turning_moment(0.6)
+    assert tau[1] == pytest.approx(0.75 * moment * math.tanh(0.5 / 0.01), rel=1e-14)
+    assert layer.friction_estimate == 0.6
