@@ -56,6 +56,10 @@ average starts from the other's when it is first read). The averages start at th
 moment (mu_hat, which sets the bounds and the governor, starts at the guess); the moment fed
 forward (1) comes from the same averages started at 0, so nothing is fed forward before a
 moment has been read, and on a plant where nothing slips almost nothing ever is.
+``feed_guess=True`` feeds the guess's moment from the start instead: on the contact plant far
+better where turns are slow (scenario 3 at friction 1.5: heading 5.4e-4 against 1.6e-2 rad),
+but on a plant without friction a relay of the guess's moment on a free yaw (the reduced plant:
+scenario 1's heading 95x the GPI's; scenario 4 on Table 3 diverges at 1.2 s).
 
 The torque-speed line (4) is off by default (``top_speed=None``): the layer sees the wheels'
 spin only through the base's motion, and on the contact plant the line then buys nothing and
@@ -112,6 +116,8 @@ class SlipLayer(Controller):
         top_speed: the wheel driver's top speed [rad/s]; None: ideal torque sources.
         disturbance_bounds: (d_F [N], d_a [N m]) added to the traction bounds.
         pivot: the turning centre along the heading [m]; None: where the load split puts it.
+        feed_guess: feed the guess's moment forward from the start (the fed averages start at
+            the guess, as the estimate's do) instead of from the first reading.
     """
 
     name = "slip"
@@ -124,7 +130,7 @@ class SlipLayer(Controller):
                  heading_gain: float = 80.0, sign_width: float = 0.01,
                  top_speed: float | None = None,
                  disturbance_bounds: tuple[float, float] = DISTURBANCE_BOUNDS,
-                 pivot: float | None = None) -> None:
+                 pivot: float | None = None, feed_guess: bool = False) -> None:
         if not isinstance(inner, Controller):
             raise ParameterError("inner", type(inner).__name__, "a Controller")
         self.inner = inner
@@ -139,6 +145,7 @@ class SlipLayer(Controller):
         self.bound_floor, self.compensation = bound_floor, compensation
         self.heading_gain, self.sign_width = heading_gain, sign_width
         self.top_speed, self.disturbance_bounds, self.pivot = top_speed, disturbance_bounds, pivot
+        self.feed_guess = feed_guess
         self._read_settings()
         self.traction: Traction | None = None
         self.friction_estimate = self.friction_guess
@@ -165,6 +172,8 @@ class SlipLayer(Controller):
         if self.top_speed is not None:
             self.top_speed = _number("top_speed", self.top_speed, 0.0, unit="[rad/s]",
                                      open_low=True)
+        if not isinstance(self.feed_guess, bool):
+            raise ParameterError("feed_guess", self.feed_guess, "True or False")
         d = self.disturbance_bounds
         if not (isinstance(d, (tuple, list)) and len(d) == 2):
             raise ParameterError("disturbance_bounds", d, "(d_F [N], d_a [N m])")
@@ -193,6 +202,8 @@ class SlipLayer(Controller):
         self.traction = traction(self.model, q, pivot=self.pivot)
         guess = self.friction_guess * self.sliding_share * self.traction.moment_per_friction
         self._averages = [guess, guess]
+        if self.feed_guess:
+            self._measured, self._fed_friction = [guess, guess], self.friction_guess
 
     @property
     def learns(self) -> bool:

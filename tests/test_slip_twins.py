@@ -55,7 +55,8 @@ def test_mismatch_noise_and_disturbance_agree():
 @pytest.mark.parametrize("controller, gains", [
     ("slip-bspline", {"friction_guess": 0.4}),
     ("slip-gpi", {"top_speed": 30.0, "bound_floor": 0.3, "friction_guess": 0.3}),
-], ids=["learning", "speed-line-bounds"])
+    ("slip-bspline", {"feed_guess": True}),
+], ids=["learning", "speed-line-bounds", "guess-fed"])
 def test_contact_plant_runs_agree(controller, gains):
     """The hybrid loop (compiled controller) equals the Python loop on the contact plant."""
     runs = [run_scenario("scenario2", plant=ContactPlant(settle_time=0.1, friction=1.5),
