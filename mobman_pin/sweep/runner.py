@@ -246,7 +246,7 @@ def sweep(scenario: str, *, controllers: str | Sequence[Any] = ("pd", "gpi", "bs
         motor_limits=motor_limits, wheel_top_speed=wheel_top_speed)
     names, users = _resolve_controllers(controllers, controller_args, settings,
                                         stored_users(Path(out_dir)))
-    if weights_file is not None and "bspline" in names:
+    if weights_file is not None and {"bspline", "slip-bspline"} & set(names):
         from mobman_pin.controllers import BSplineNetwork
 
         BSplineNetwork.load(weights_file)  # a file that is not a network fails here, not in tasks
