@@ -362,7 +362,8 @@ def test_an_unbounded_tick_count_is_refused(duration, dt):
         except ParameterError as exc:
             print("ParameterError", exc.field)
         """, timeout=10)
-    assert proc.returncode == 0 and re.search(r"ParameterError (dt|duration)", proc.stdout), \
+    assert proc.returncode == 0 and re.search(r"ParameterError (Integration\.dt|duration)",
+                                                    proc.stdout), \
         proc.stdout + proc.stderr
 
 

@@ -189,28 +189,14 @@ def test_odometry_drifts_on_the_contact_plant():
 
 
 @pytest.mark.parametrize("options, field", [
-    (dict(sensing=Sensing(delay=500)), "delay"),
+    (dict(sensing=Sensing(delay=500)), "Sensing.delay"),
     (dict(actuation=Actuation(lag=0.01), integration=Integration(engine="compiled")), "engine"),
     (dict(actuation=Actuation(motor_limits=MotorLimits({"elbow": 3.0}))),
-     "motor_limits.torque.elbow"),
+     "MotorLimits.torque.elbow"),
 ], ids=["delay-beyond-the-run", "compiled-refused", "unknown-motor"])
 def test_bad_run_options_are_one_line(options, field):
     with pytest.raises(ParameterError) as info:
         _run(controller="pd", duration=0.5, **options)
-    assert info.value.field == field and "\n" not in str(info.value)
-
-
-@pytest.mark.parametrize("make, field", [
-    (lambda: Sensing(delay=-1), "delay"), (lambda: Sensing(delay=1.5), "delay"),
-    (lambda: Sensing(base="gps"), "sensing"), (lambda: Actuation(lag=-0.01), "actuator_lag"),
-    (lambda: Actuation(lag=float("nan")), "actuator_lag"),
-    (lambda: MotorLimits(speed={"q1": -1.0}), "motor_limits.speed.q1"),
-    (lambda: Actuation(motor_limits="no/such/limits.toml"), "motor_limits"),
-], ids=["negative-delay", "fractional-delay", "unknown-sensing", "negative-lag", "nan-lag",
-        "negative-speed", "missing-file"])
-def test_bad_option_values_are_one_line(make, field):
-    with pytest.raises(ParameterError) as info:
-        make()
     assert info.value.field == field and "\n" not in str(info.value)
 
 

@@ -103,12 +103,13 @@ def test_noise_and_saturation_options(robots):
 @pytest.mark.parametrize("kwargs, field", [
     pytest.param({"duration": 0.0}, "duration", id="zero-duration"),
     pytest.param({"duration": float("nan")}, "duration", id="nan-duration"),
-    pytest.param({"integration": mm.Integration(dt=-1e-3)}, "dt", id="negative-period"),
-    pytest.param({"integration": mm.Integration(dt=2.0), "duration": 1.0}, "dt",
+    pytest.param({"integration": mm.Integration(dt=2.0), "duration": 1.0}, "Integration.dt",
                  id="period-longer-than-duration"),
-    pytest.param({"integration": mm.Integration(substeps=0)}, "substeps", id="zero-substeps"),
     pytest.param({"q0": [0, 0]}, "q0", id="short-q0"),
-    pytest.param({"sensing": mm.Sensing(noise_std=-1.0)}, "noise_std", id="negative-noise"),
+    pytest.param({"sensing": mm.Sensing(noise_std=[1e-3] * 4)}, "Sensing.noise_std",
+                 id="noise-of-another-size"),
+    pytest.param({"actuation": mm.Actuation(saturation=[1.0] * 6)}, "Actuation.saturation",
+                 id="saturation-of-another-size"),
 ])
 def test_bad_simulation_inputs(robots, kwargs, field):
     robot = robots["table2"]

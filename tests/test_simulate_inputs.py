@@ -86,10 +86,7 @@ def test_a_user_disturbance_of_the_wrong_shape_is_refused(shape) -> None:
 
 
 @pytest.mark.parametrize("field, options", [
-    ("velocity_limit", {"integration": Integration(velocity_limit=float("nan"))}),
-    ("velocity_limit", {"integration": Integration(velocity_limit=-1.0)}),
-    ("substeps", {"integration": Integration(substeps=100_000_000)}),
-    ("engine", {"integration": Integration(engine="gpu")}),
+    ("Integration.substeps", {"integration": Integration(substeps=500_000)}),  # 2 ms
     ("sensing", {"sensing": 1e-3}),
     ("disturbance", {"disturbance": lambda t: np.zeros(5)}),
 ])

@@ -57,21 +57,25 @@ from mobman_pin.sim.kinematic_loop import KinematicLoop
 from mobman_pin.sim.options import ENGINES, Actuation, Integration, Sensing
 from mobman_pin.sim.plant import Plant, ReducedPlant
 from mobman_pin.sim.realism import Realism, RealismCompiledLoop, realism_engine, realism_pieces
-from mobman_pin.sim.tables import Sample, Tables, builtin_disturbance, describe
+from mobman_pin.sim.tables import (
+    Sample,
+    Tables,
+    builtin_disturbance,
+    check_table_memory,
+    describe,
+)
 
 __all__ = ["simulate", "ENGINES"]
 
 #: Most plant RK4 steps (ticks x substeps) one run may take.
 MAX_PLANT_STEPS = 400_000_000
-#: Shortest control period [s].
-MIN_DT = 1e-6
 #: Ticks per chunk: tables sampled ahead, metrics and record taken, Ctrl-C seen, between chunks.
 CHUNK_TICKS = 2000
 
 
 
-def _vector(name: str, value: float | Sequence[float] | np.ndarray, size: int,
-            minimum: float | None = None) -> np.ndarray:
+def _vector(name: str, value: float | Sequence[float] | np.ndarray, size: int) -> np.ndarray:
+    """A finite number or ``size`` of them, as an array (size,)."""
     try:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -80,21 +84,15 @@ def _vector(name: str, value: float | Sequence[float] | np.ndarray, size: int,
         array = np.full(size, float(array))
     if array.shape != (size,) or not np.isfinite(array).all():
         raise ParameterError(name, np.asarray(value).tolist(), f"a finite number or {size} of them")
-    if minimum is not None and (array < minimum).any():
-        raise ParameterError(name, array.tolist(), f">= {minimum}")
     return array
 
 
-def _saturation(value: float | Sequence[float] | np.ndarray, size: int) -> np.ndarray:
-    """|tau_i| <= value_i (size,): numbers >= 0, inf for an axis left free."""
-    try:
-        array = np.broadcast_to(np.asarray(value, dtype=float), (size,)).copy()
-    except (TypeError, ValueError):
-        array = np.full(size, np.nan)
-    if np.isnan(array).any() or (array < 0).any():
-        raise ParameterError("saturation", np.asarray(value).tolist() if np.ndim(value) else
-                             value, f"a number >= 0 or {size} of them [N, N m] (inf: no limit)")
-    return array
+def _saturation(value: float | tuple[float, ...], size: int) -> np.ndarray:
+    """|tau_i| <= value_i (size,) from an :class:`Actuation`'s (checked) saturation."""
+    if isinstance(value, tuple) and len(value) != size:
+        raise ParameterError("Actuation.saturation", list(value), f"a number >= 0 or {size} of "
+                             "them [N, N m] (inf: no limit)")
+    return np.broadcast_to(np.asarray(value, dtype=float), (size,)).copy()
 
 
 def simulate(plant: MobileManipulator | Plant, controller: Controller,
@@ -135,29 +133,23 @@ def simulate(plant: MobileManipulator | Plant, controller: Controller,
     noise_std, saturation = sensing.noise_std, actuation.saturation
     nq, nv = plant.nq, plant.nv
     duration = check_positive("duration", duration)
-    dt = check_positive("dt", dt)
     if dt > duration:
-        raise ParameterError("dt", dt, f"<= duration = {duration} s")
-    if dt < MIN_DT:
-        raise ParameterError("dt", dt, f">= {MIN_DT:g} s")
+        raise ParameterError("Integration.dt", dt, f"<= duration = {duration} s")
     if duration / dt > MAX_TICKS:
         raise ParameterError("duration", duration, f"<= {MAX_TICKS * dt:.6g} s at dt = {dt:g} s "
                              f"(at most {MAX_TICKS:.0e} control periods)")
-    if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
-        raise ParameterError("substeps", substeps, "an integer >= 1")
     n_ticks = int(round(duration / dt))
     if n_ticks * substeps > MAX_PLANT_STEPS:
-        raise ParameterError("substeps", substeps, f"<= {MAX_PLANT_STEPS // n_ticks} for "
-                             f"{n_ticks} control periods (at most {MAX_PLANT_STEPS:.0e} plant "
+        raise ParameterError("Integration.substeps", substeps, f"<= {MAX_PLANT_STEPS // n_ticks} "
+                             f"for {n_ticks} control periods (at most {MAX_PLANT_STEPS:.0e} plant "
                              "steps a run)")
-    record_period = check_positive("record_period", record_period)
-    velocity_limit = check_positive("velocity_limit", velocity_limit, "[m/s, rad/s]")
+    check_table_memory(substeps, nv, min(CHUNK_TICKS, n_ticks + 1))
     q = _vector("q0", np.zeros(nq) if q0 is None else q0, nq)
     v = _vector("v0", np.zeros(nv) if v0 is None else v0, nv)
     if (np.abs(v) > velocity_limit).any():  # such a run has diverged before its first tick
         raise ParameterError("v0", v.tolist(), f"|v0_i| <= velocity_limit = {velocity_limit:g} "
                              "[m/s, rad/s]")
-    noise = _vector("noise_std", noise_std, nv, minimum=0.0)
+    noise = _vector("Sensing.noise_std", noise_std, nv)
     limits = None if saturation is None else _saturation(saturation, nv)
     if not isinstance(controller, Controller):
         raise ParameterError("controller", type(controller).__name__, "a Controller")
@@ -338,8 +330,6 @@ def _choose_engine(engine: str, kind: Plant, plant: MobileManipulator, controlle
                    reference: JointReference | KinematicLoop, disturbance: Disturbance | None
                    ) -> str:
     """``"compiled"``, ``"hybrid"`` or ``"python"`` for the requested ``engine``."""
-    if engine not in ENGINES:
-        raise ParameterError("engine", engine, f"one of {', '.join(ENGINES)}")
     if engine == "python" or (engine == "auto" and not _compiled.available()):
         return "python"
     if not kind.compiled:

@@ -8,20 +8,22 @@
   period, divergence bound).
 
 Each is a frozen value with the defaults of the paper's scenarios, so ``Sensing()``,
-``Actuation()`` and ``Integration()`` leave a run as the paper has it. The sizes (one value
-per axis) are checked against the plant by :func:`~mobman_pin.sim.loop.simulate`; the rest
-when the value is made. The delay, odometry, lag and motor limits (issue 15) act in the
-Python loop (:mod:`mobman_pin.sim.realism`): with any of them on, ``engine="auto"`` runs it
-(hybrid: the compiled plant) and ``engine="compiled"`` is refused.
+``Actuation()`` and ``Integration()`` leave a run as the paper has it. Each checks itself when
+it is made (``__post_init__``: a bad value is one :class:`~mobman_pin.errors.ParameterError`
+naming the Python field, e.g. ``Actuation.lag``) and holds its numbers as floats or tuples of
+floats; what needs the robot (one value per axis, the memory of a chunk's tables, a delay
+shorter than the run) is checked by the run plan (:func:`~mobman_pin.sim.plan.plan`).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from mobman_pin.errors import ParameterError
 
@@ -37,6 +39,37 @@ Numbers = float | Sequence[float]
 BASE_SENSING = ("truth", "odometry")
 #: Largest measurement delay [control periods] (the ring buffer is that long).
 MAX_DELAY = 1_000_000
+#: Shortest control period [s].
+MIN_DT = 1e-6
+#: Most RK4 sub-steps per control period (the robot-dependent bound, the memory of a chunk's
+#: disturbance table, is the run plan's).
+MAX_SUBSTEPS = 1_000_000
+
+
+def _number(field: str, value: object, allowed: str, ok: Callable[[float], bool]) -> float:
+    """``value`` as a float when it is a real number (not a bool) for which ``ok`` holds."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+            or not ok(float(value)):
+        raise ParameterError(field, value, allowed)
+    return float(value)
+
+
+def _numbers(field: str, value: object, allowed: str, ok: Callable[[float], bool]
+             ) -> float | tuple[float, ...]:
+    """One number or a flat sequence of numbers for which ``ok`` holds, as a float or a tuple
+    of floats (the size, one per axis, is checked against the robot by the run plan)."""
+    if isinstance(value, (str, bytes, Mapping)) or isinstance(value, bool):
+        raise ParameterError(field, value, allowed)
+    try:
+        array = np.asarray(value)
+    except (TypeError, ValueError):  # ragged
+        raise ParameterError(field, repr(value)[:80], allowed) from None
+    if array.dtype.kind not in "iuf" or array.ndim > 1 or array.size == 0 and array.ndim \
+            or not all(ok(x) for x in array.astype(float).reshape(-1).tolist()):
+        shown = array.tolist() if array.dtype.kind in "biuf" else repr(value)[:80]
+        raise ParameterError(field, shown, allowed)
+    values = array.astype(float)
+    return float(values) if values.ndim == 0 else tuple(values.tolist())
 
 
 @dataclasses.dataclass(frozen=True)
@@ -61,12 +94,16 @@ class Sensing:
     base: str = "truth"
 
     def __post_init__(self) -> None:
-        if isinstance(self.delay, bool) or not isinstance(self.delay, int) \
+        object.__setattr__(self, "noise_std", _numbers(
+            "Sensing.noise_std", self.noise_std, "a finite number >= 0 or one per axis "
+            "[m, rad (/s)]", lambda x: math.isfinite(x) and x >= 0))
+        if isinstance(self.delay, bool) or not isinstance(self.delay, (int, np.integer)) \
                 or not 0 <= self.delay <= MAX_DELAY:
-            raise ParameterError("delay", self.delay, f"an integer in [0, {MAX_DELAY}] "
+            raise ParameterError("Sensing.delay", self.delay, f"an integer in [0, {MAX_DELAY}] "
                                  "[control periods]")
-        if self.base not in BASE_SENSING:
-            raise ParameterError("sensing", self.base, f"one of {', '.join(BASE_SENSING)}")
+        object.__setattr__(self, "delay", int(self.delay))
+        if not isinstance(self.base, str) or self.base not in BASE_SENSING:
+            raise ParameterError("Sensing.base", self.base, f"one of {', '.join(BASE_SENSING)}")
 
     def settings(self) -> dict[str, Any]:
         """What a result records (metrics.json ``sensing``)."""
@@ -103,13 +140,13 @@ class MotorLimits:
         for field in ("torque", "speed"):
             value = getattr(self, field)
             if not isinstance(value, Mapping):
-                raise ParameterError(f"motor_limits.{field}", value, "a table of joint name "
+                raise ParameterError(f"MotorLimits.{field}", value, "a table of joint name "
                                      "(or wheels) to a number")
             for name, number in value.items():
                 if not isinstance(name, str) or isinstance(number, bool) \
                         or not isinstance(number, (int, float)) or math.isnan(number) \
                         or number <= 0:
-                    raise ParameterError(f"motor_limits.{field}.{name}", number,
+                    raise ParameterError(f"MotorLimits.{field}.{name}", number,
                                          "a number > 0 (inf: no limit) [N m, N; rad/s, m/s]")
             # frozen: a sorted tuple of pairs, read back as a mapping
             object.__setattr__(self, field, _Frozen(sorted((k, float(v))
@@ -123,10 +160,10 @@ class MotorLimits:
         from mobman_pin._reading import load_toml
         from mobman_pin.robot.params import MAX_PARAMS_BYTES
 
-        data = load_toml(Path(path), field="motor_limits", limit=MAX_PARAMS_BYTES)
+        data = load_toml(Path(path), field="Actuation.motor_limits", limit=MAX_PARAMS_BYTES)
         unknown = sorted(set(data) - {"torque", "speed"})
         if unknown:
-            raise ParameterError("motor_limits", str(path), "a TOML file of [torque] and "
+            raise ParameterError("Actuation.motor_limits", str(path), "a TOML file of [torque] and "
                                  "[speed] tables only", hint=f"unknown: {', '.join(unknown)}")
         return cls(torque=data.get("torque", {}), speed=data.get("speed", {}))
 
@@ -189,17 +226,22 @@ class Actuation:
     motor_limits: None | str | Path | MotorLimits = None
 
     def __post_init__(self) -> None:
-        if isinstance(self.lag, bool) or not isinstance(self.lag, (int, float)) \
-                or not math.isfinite(self.lag) or self.lag < 0:
-            raise ParameterError("actuator_lag", self.lag, "a finite number >= 0 [s] (0: none)")
+        if self.saturation is not None and not (isinstance(self.saturation, str)
+                                                and self.saturation == "urdf"):
+            object.__setattr__(self, "saturation", _numbers(
+                "Actuation.saturation", self.saturation, "None, urdf, a number >= 0 or one per "
+                "axis [N, N m] (inf: no limit)", lambda x: x >= 0))
+        object.__setattr__(self, "lag", _number(
+            "Actuation.lag", self.lag, "a finite number >= 0 [s] (0: none)",
+            lambda x: math.isfinite(x) and x >= 0))
         limits = self.motor_limits
         if isinstance(limits, Path) or (isinstance(limits, str) and limits != "urdf"):
             object.__setattr__(self, "motor_limits", MotorLimits.from_toml(limits))
         elif limits == "urdf":
             object.__setattr__(self, "motor_limits", MotorLimits())
         elif limits is not None and not isinstance(limits, MotorLimits):
-            raise ParameterError("motor_limits", limits, "None, urdf, a MotorLimits or the "
-                                 "path of a TOML file")
+            raise ParameterError("Actuation.motor_limits", limits, "None, urdf, a MotorLimits "
+                                 "or the path of a TOML file")
 
     def settings(self) -> dict[str, Any]:
         """What a result records (metrics.json ``actuation``; the motor lines as resolved
@@ -227,6 +269,23 @@ class Integration:
     engine: str = "auto"
     record_period: float = 0.01
     velocity_limit: float = 100.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "dt", _number(
+            "Integration.dt", self.dt, f"a finite number >= {MIN_DT:g} [s]",
+            lambda x: math.isfinite(x) and x >= MIN_DT))
+        if isinstance(self.substeps, bool) or not isinstance(self.substeps, (int, np.integer)) \
+                or not 1 <= self.substeps <= MAX_SUBSTEPS:
+            raise ParameterError("Integration.substeps", self.substeps,
+                                 f"an integer in [1, {MAX_SUBSTEPS}]")
+        object.__setattr__(self, "substeps", int(self.substeps))
+        if not isinstance(self.engine, str) or self.engine not in ENGINES:
+            raise ParameterError("Integration.engine", self.engine,
+                                 f"one of {', '.join(ENGINES)}")
+        for field, unit in (("record_period", "[s]"), ("velocity_limit", "[m/s, rad/s]")):
+            object.__setattr__(self, field, _number(
+                f"Integration.{field}", getattr(self, field), f"a finite number > 0 {unit}",
+                lambda x: math.isfinite(x) and x > 0))
 
 
 def add_realism_options(parser: Any) -> None:

@@ -66,7 +66,7 @@ def realism_engine(engine: str, chosen: str, plant_compiled: bool, pieces: list[
                              "between controller and plant); use engine='auto' (hybrid) or "
                              "'python'")
     if delay >= n_ticks:
-        raise ParameterError("delay", delay, f"< {n_ticks} control periods (the run's "
+        raise ParameterError("Sensing.delay", delay, f"< {n_ticks} control periods (the run's "
                              "duration / dt)")
     compiled_controller = chosen == "compiled" or (chosen == "hybrid" and not plant_compiled)
     return ("hybrid" if chosen == "compiled" else chosen), compiled_controller
@@ -236,7 +236,7 @@ class MotorLines:
                     arm_values[arm.index(name)] = value
                 else:
                     motors = ", ".join(["wheels", *wheels, *arm])
-                    raise ParameterError(f"motor_limits.{field}.{name}", value,
+                    raise ParameterError(f"MotorLimits.{field}.{name}", value,
                                          f"a motor of the robot: one of {motors}")
         self.arm_on = bool(np.isfinite(self.arm_stall).any() or np.isfinite(self.arm_top).any())
         self.wheels_on = bool(np.isfinite(self.wheel_stall).any()
@@ -312,8 +312,8 @@ class Realism:
     def __init__(self, robot: MobileManipulator, stepper: Any, sensing: Sensing,
                  actuation: Actuation, dt: float, n_ticks: int | None) -> None:
         if n_ticks is not None and sensing.delay >= n_ticks:
-            raise ParameterError("delay", sensing.delay, f"< {n_ticks} control periods (the "
-                                 f"run's duration / dt = {n_ticks})")
+            raise ParameterError("Sensing.delay", sensing.delay, f"< {n_ticks} control periods "
+                                 f"(the run's duration / dt = {n_ticks})")
         self.nq, self.nv = robot.nq, robot.nv
         self.p_index = np.r_[robot.nq + robot.nv, 2:robot.nq]
         self.delay = sensing.delay

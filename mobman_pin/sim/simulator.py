@@ -46,7 +46,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from mobman_pin._values import check_positive, check_seed
+from mobman_pin._values import check_seed
 from mobman_pin.controllers.base import Measurement
 from mobman_pin.errors import DivergenceError, ParameterError
 from mobman_pin.robot.model import MobileManipulator
@@ -54,11 +54,11 @@ from mobman_pin.robot.registry import RobotSpec, load_robot
 from mobman_pin.scenarios.disturbances import Disturbance
 from mobman_pin.sim import compiled as _compiled
 from mobman_pin.sim import loop as _loop
-from mobman_pin.sim.options import ENGINES, Actuation, Integration, Sensing
+from mobman_pin.sim.options import Actuation, Integration, Sensing
 from mobman_pin.sim.plant import PlantSpec, resolve_plant
 from mobman_pin.sim.realism import Realism, realism_pieces
 from mobman_pin.sim.run import _urdf_limits
-from mobman_pin.sim.tables import sampled_disturbance
+from mobman_pin.sim.tables import check_table_memory, sampled_disturbance
 
 __all__ = ["Simulator", "Observation"]
 
@@ -126,16 +126,12 @@ class Simulator:
         sensing = _loop._option(sensing, Sensing, "sensing")
         actuation = _urdf_limits(_loop._option(actuation, Actuation, "actuation"), model)
         self._nq, self._nv = nq, nv = model.nq, model.nv
-        self._dt = dt = check_positive("dt", integration.dt)
-        if dt < _loop.MIN_DT:
-            raise ParameterError("dt", dt, f">= {_loop.MIN_DT:g} s")
+        self._dt = dt = integration.dt
         substeps = integration.substeps
-        if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
-            raise ParameterError("substeps", substeps, "an integer >= 1")
+        check_table_memory(substeps, nv, _loop.CHUNK_TICKS)
         self._substeps, self._h = substeps, dt / substeps
-        self._velocity_limit = check_positive("velocity_limit", integration.velocity_limit,
-                                             "[m/s, rad/s]")
-        noise = _loop._vector("noise_std", sensing.noise_std, nv, minimum=0.0)
+        self._velocity_limit = integration.velocity_limit
+        noise = _loop._vector("Sensing.noise_std", sensing.noise_std, nv)
         self._noise_std = noise if noise.any() else None
         self._limits = (None if actuation.saturation is None
                         else _loop._saturation(actuation.saturation, nv))
@@ -357,8 +353,6 @@ class Simulator:
 
 def _choose_engine(engine: str, kind: Any, model: MobileManipulator) -> str:
     """``"hybrid"`` (the compiled plant) or ``"python"`` for the requested ``engine``."""
-    if engine not in ENGINES:
-        raise ParameterError("engine", engine, f"one of {', '.join(ENGINES)}")
     if engine == "python" or (engine == "auto" and not _compiled.available()):
         return "python"
     why = (f"the {kind.kind} plant runs in Python" if not kind.compiled

@@ -28,10 +28,13 @@ from mobman_pin.scenarios.references import BezierReference, JointReference, Sin
 from mobman_pin.sim import compiled as _compiled
 from mobman_pin.sim.kinematic_loop import KinematicLoop
 
-__all__ = ["Sample", "Tables", "sampled_disturbance", "builtin_disturbance", "describe"]
+__all__ = ["Sample", "Tables", "sampled_disturbance", "builtin_disturbance", "describe",
+           "check_table_memory"]
 
 #: The disturbances sampled vectorised (exact types: a subclass is the user's own).
 BUILTIN_DISTURBANCES = (NoDisturbance, Sinusoid, Step, SinusoidBank)
+#: Most bytes of one chunk's tables (the disturbance at every RK4 stage dominates).
+MAX_TABLE_BYTES = 2**28
 #: Whether the engines on the compiled core sample the built-ins by their C++ twins (False:
 #: by numpy in every engine; tests and benchmarks compare the two).
 COMPILED_SAMPLING = True
@@ -41,6 +44,18 @@ def builtin_disturbance(disturbance: Disturbance) -> bool:
     if type(disturbance) is SumDisturbance:
         return all(builtin_disturbance(term) for term in disturbance.terms)
     return type(disturbance) in BUILTIN_DISTURBANCES
+
+
+def check_table_memory(substeps: int, nv: int, ticks: int) -> None:
+    """Refuse, before anything is allocated, sub-steps whose chunk of ``ticks`` control periods
+    would need a disturbance table (ticks, 2 substeps + 1, nv) above :data:`MAX_TABLE_BYTES`."""
+    need = ticks * (2 * substeps + 1) * nv * 8
+    if need > MAX_TABLE_BYTES:
+        most = max(1, (MAX_TABLE_BYTES // (ticks * nv * 8) - 1) // 2)
+        raise ParameterError("Integration.substeps", substeps, f"<= {most} for nv = {nv} (a "
+                             f"chunk's disturbance table of {ticks} control periods would take "
+                             f"{need / 2**30:.3g} GiB; at most {MAX_TABLE_BYTES / 2**20:.0f} "
+                             "MiB)")
 
 
 # -- tables ------------------------------------------------------------------------

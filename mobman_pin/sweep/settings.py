@@ -4,10 +4,11 @@ sweep may ask for and its limits."""
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -149,13 +150,14 @@ class SweepSettings:
         if self.motor_limits is not None and not isinstance(self.motor_limits, MotorLimits):
             raise ParameterError("motor_limits", self.motor_limits, "None or a MotorLimits "
                                  "(for_scenario and sweep() also take urdf or a TOML file)")
-        sensing = Sensing(delay=self.delay, base=self.sensing)
-        actuation = Actuation(lag=self.actuator_lag, motor_limits=self.motor_limits)
-        object.__setattr__(self, "actuator_lag", float(self.actuator_lag))
-        pieces = realism_pieces(sensing, actuation)
-        if pieces:  # refuses engine="compiled", and a delay as long as the run
-            realism_engine(self.engine, self.engine, False, pieces, self.delay,
-                           int(round(self.duration / self.dt)))
+        with _named_as_sweep_fields():
+            sensing = Sensing(delay=self.delay, base=self.sensing)
+            actuation = Actuation(lag=self.actuator_lag, motor_limits=self.motor_limits)
+            object.__setattr__(self, "actuator_lag", float(self.actuator_lag))
+            pieces = realism_pieces(sensing, actuation)
+            if pieces:  # refuses engine="compiled", and a delay as long as the run
+                realism_engine(self.engine, self.engine, False, pieces, self.delay,
+                               int(round(self.duration / self.dt)))
         if self.wheel_top_speed is not None:
             top = self.wheel_top_speed
             if isinstance(top, bool) or not isinstance(top, (int, float)) \
@@ -214,13 +216,14 @@ class SweepSettings:
             is_file = isinstance(robot, Path) or str(robot).endswith((".toml", ".urdf"))
             robot_name = str(Path(robot).resolve()) if is_file else str(robot)
             params, robot_digest = None, load_robot(robot_name).digest()
+        with _named_as_sweep_fields():
+            motor_limits = Actuation(motor_limits=motor_limits).motor_limits
         return cls(scenario=scenario, seed=seed, uncertainty=uncertainty, noise_std=noise_std,
                    duration=spec.duration if duration is None else duration, dt=dt,
                    disturbance_scale=disturbance_scale, params=params, engine=engine,
                    weights=weights, robot=robot_name, robot_digest=robot_digest,
                    friction=friction, delay=delay, sensing=sensing, actuator_lag=actuator_lag,
-                   motor_limits=Actuation(motor_limits=motor_limits).motor_limits,
-                   wheel_top_speed=wheel_top_speed)
+                   motor_limits=motor_limits, wheel_top_speed=wheel_top_speed)
 
     @property
     def label(self) -> str:
@@ -259,6 +262,23 @@ class SweepSettings:
 
 
 #: The fields of sweep.json that older sweeps do not have (left out at their defaults).
+#: The run options' fields by the sweep's own (flat) names for them.
+_SWEEP_FIELDS = {"Sensing.delay": "delay", "Sensing.base": "sensing",
+                 "Actuation.lag": "actuator_lag", "Actuation.motor_limits": "motor_limits"}
+
+
+@contextlib.contextmanager
+def _named_as_sweep_fields() -> Iterator[None]:
+    """A run option's ParameterError with the field named as the sweep names it."""
+    try:
+        yield
+    except ParameterError as exc:
+        if exc.field not in _SWEEP_FIELDS:
+            raise
+        raise ParameterError(_SWEEP_FIELDS[exc.field], exc.value, exc.allowed,
+                             hint=exc.hint) from None
+
+
 _OPTIONAL_FIELDS = ("robot", "robot_digest", "friction", "delay", "sensing", "actuator_lag",
                     "motor_limits", "wheel_top_speed")
 
