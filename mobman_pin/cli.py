@@ -264,9 +264,18 @@ def _cmd_run(args: argparse.Namespace) -> int:
     result = _run_keeping_partial(args, args.scenario, args.controller, out)
     paths = result.save(out, plots=not args.no_plot, overwrite=args.overwrite)
     print(summary_table([result]))
+    if args.verbose and result.run_plan is not None:
+        print(_plan_lines(result.run_plan))
     print(f"real-time factor {result.metrics()['real_time_factor']:.1f}; wrote "
           f"{len(paths)} files to {out}")
     return 0
+
+
+def _plan_lines(run_plan: dict) -> str:
+    """The run plan of metrics.json, for a reader: engine, sides, reasons."""
+    sides = ", ".join(f"{piece} {side}" for piece, side in run_plan["sides"].items())
+    return "\n".join([f"engine {run_plan['engine']} (loop {run_plan['loop']}): {sides}",
+                      *(f"  because {reason}" for reason in run_plan["reasons"])])
 
 
 def _compare(args: argparse.Namespace, scenario: str, out: Path, duration: float | None,
@@ -489,6 +498,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "(a mobman_pin.Controller subclass)")
     _add_run_options(p)
     add_controller_args_option(p)
+    p.add_argument("-v", "--verbose", action="store_true",
+                   help="print the run plan: the engine, which side (C++ or Python) runs each "
+                        "piece, and why")
     p.set_defaults(func=_cmd_run)
 
     p = add("compare", help="run one scenario with every controller")

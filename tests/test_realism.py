@@ -190,7 +190,8 @@ def test_odometry_drifts_on_the_contact_plant():
 
 @pytest.mark.parametrize("options, field", [
     (dict(sensing=Sensing(delay=500)), "Sensing.delay"),
-    (dict(actuation=Actuation(lag=0.01), integration=Integration(engine="compiled")), "engine"),
+    (dict(actuation=Actuation(lag=0.01), integration=Integration(engine="compiled")),
+     "Integration.engine"),
     (dict(actuation=Actuation(motor_limits=MotorLimits({"elbow": 3.0}))),
      "MotorLimits.torque.elbow"),
 ], ids=["delay-beyond-the-run", "compiled-refused", "unknown-motor"])

@@ -47,10 +47,10 @@ _OLD_LABELS = ("params", "plant_params")
 #: The labels of metrics.json (the rest are the running metrics).
 _META_KEYS = ("scenario", "controller", "duration_s", "dt_s", "wall_time_s", "engine",
               "real_time_factor", "units", "robot", "robot_digest", "plant", "sensing",
-              "actuation", *_OLD_LABELS)
+              "actuation", "run_plan", *_OLD_LABELS)
 # Labels that runs saved by earlier versions may lack (and the old labels, no longer written).
 _OPTIONAL_META_KEYS = ("engine", "real_time_factor", "units", "robot", "robot_digest", "plant",
-                       "sensing", "actuation", *_OLD_LABELS)
+                       "sensing", "actuation", "run_plan", *_OLD_LABELS)
 #: Most control periods one run may take (~28 h of simulated time at 1 ms): the simulator's
 #: bound, and what a loaded run may claim.
 MAX_TICKS = 100_000_000
@@ -166,7 +166,9 @@ class Result:
         "seed": 3}}``). None where a run did not say (:func:`simulate` of a robot object).
         sensing, actuation: the run's options (:mod:`mobman_pin.sim.options`: noise, delay,
         base pose source; saturation, lag, motor lines as resolved), None in runs saved
-        before they were recorded. arm_axes: the arm's axis names (n,), the robot's
+        before they were recorded. run_plan: how the run went (:class:`~mobman_pin.sim.plan.
+        RunPlan`'s settings: engine, loop, the side of each piece, the reasons), None in runs
+        saved before it was recorded. arm_axes: the arm's axis names (n,), the robot's
         ``axes[2:]`` (the CSV's and metrics' names); None: q1..qn.
         base_pose (N, 7), wheel_angles: wheel joint -> (N,): the contact plant's base where
         MuJoCo put it (its free joint, the yaw joint's frame in the world: x, y, z [m],
@@ -205,6 +207,7 @@ class Result:
     plant: dict[str, Any] | None = None
     sensing: dict[str, Any] | None = None
     actuation: dict[str, Any] | None = None
+    run_plan: dict[str, Any] | None = None
     arm_axes: tuple[str, ...] | None = None
     base_pose: np.ndarray | None = None
     wheel_angles: dict[str, np.ndarray] | None = None
@@ -251,7 +254,7 @@ class Result:
         """The run's metrics, JSON-ready (the README's "Metrics" section lists them).
 
         Keys: scenario, controller; duration_s, dt_s, wall_time_s, real_time_factor; engine,
-        units, robot, robot_digest, plant, sensing, actuation; ``axes``: per axis of
+        units, robot, robot_digest, plant, sensing, actuation, run_plan; ``axes``: per axis of
         :attr:`axes`, over every control tick of the whole run, ``rms`` and ``max`` of |e|
         and ``final`` |e| [m or rad], ``effort_rms`` of tau
         [N or N m]; for Cartesian runs ``ee``: rms, max, final of |h - h*| [m]. With
@@ -264,7 +267,8 @@ class Result:
                "real_time_factor": self.duration / self.wall_time_s if self.wall_time_s else None,
                "engine": self.engine, "units": list(self.axis_units), "robot": self.robot,
                "robot_digest": self.robot_digest, "plant": self.plant,
-               "sensing": self.sensing, "actuation": self.actuation, **self.running}
+               "sensing": self.sensing, "actuation": self.actuation,
+               "run_plan": self.run_plan, **self.running}
         if self.since is not None and len(self.t) and self.t[-1] >= self.since:
             window = self.window_rms(self.since)
             out["rms_since_s"] = self.since
@@ -391,7 +395,7 @@ class Result:
             units=None if metrics.get("units") is None else tuple(metrics["units"]),
             robot=metrics.get("robot"), robot_digest=metrics.get("robot_digest"),
             plant=metrics.get("plant"), sensing=metrics.get("sensing"),
-            actuation=metrics.get("actuation"), arm_axes=arm,
+            actuation=metrics.get("actuation"), run_plan=metrics.get("run_plan"), arm_axes=arm,
             base_pose=None if contact is None else np.column_stack(
                 [columns[name] for name in _POSE_NAMES]),
             wheel_angles=None if contact is None else {
@@ -490,7 +494,7 @@ def _check_loaded(metrics: dict[str, Any], columns: dict[str, np.ndarray],
     if metrics.get("plant") is not None and not (
             isinstance(metrics["plant"], dict) and isinstance(metrics["plant"].get("kind"), str)):
         raise bad(f"metrics.json: plant = {metrics['plant']!r:.60} is not a plant's settings")
-    for key in ("sensing", "actuation"):
+    for key in ("sensing", "actuation", "run_plan"):
         if metrics.get(key) is not None and not isinstance(metrics[key], dict):
             raise bad(f"metrics.json: {key} = {metrics[key]!r:.60} is not the run's options")
     for key in ("dt_s", "duration_s", "wall_time_s"):

@@ -34,65 +34,26 @@ from typing import Any
 
 import numpy as np
 
-from mobman_pin._values import check_positive, check_seed
+from mobman_pin._values import check_seed
 from mobman_pin.controllers.base import Controller, ControlOutput, Measurement, ReferenceSample
 from mobman_pin.errors import DivergenceError, ParameterError
 from mobman_pin.results.plant_series import PlantSeries
-from mobman_pin.results.result import (
-    MAX_RECORD_BYTES,
-    MAX_TICKS,
-    JointLimits,
-    Result,
-    RunningMetrics,
-)
+from mobman_pin.results.result import MAX_RECORD_BYTES, JointLimits, Result, RunningMetrics
 from mobman_pin.robot.model import MobileManipulator
 from mobman_pin.robot.registry import load_robot
-from mobman_pin.scenarios.disturbances import (
-    Disturbance,
-)
-from mobman_pin.scenarios.references import BezierReference, JointReference, SinusoidalPath
+from mobman_pin.scenarios.disturbances import Disturbance
+from mobman_pin.scenarios.references import JointReference
 from mobman_pin.sim import compiled as _compiled
 from mobman_pin.sim.contact_loop import ContactCompiledLoop
 from mobman_pin.sim.kinematic_loop import KinematicLoop
 from mobman_pin.sim.options import ENGINES, Actuation, Integration, Sensing
+from mobman_pin.sim.plan import CHUNK_TICKS, MAX_PLANT_STEPS, RunPlan, vector
+from mobman_pin.sim.plan import plan as make_plan
 from mobman_pin.sim.plant import Plant, ReducedPlant
-from mobman_pin.sim.realism import Realism, RealismCompiledLoop, realism_engine, realism_pieces
-from mobman_pin.sim.tables import (
-    Sample,
-    Tables,
-    builtin_disturbance,
-    check_table_memory,
-    describe,
-)
+from mobman_pin.sim.realism import Realism, RealismCompiledLoop
+from mobman_pin.sim.tables import Sample, Tables, describe
 
-__all__ = ["simulate", "ENGINES"]
-
-#: Most plant RK4 steps (ticks x substeps) one run may take.
-MAX_PLANT_STEPS = 400_000_000
-#: Ticks per chunk: tables sampled ahead, metrics and record taken, Ctrl-C seen, between chunks.
-CHUNK_TICKS = 2000
-
-
-
-def _vector(name: str, value: float | Sequence[float] | np.ndarray, size: int) -> np.ndarray:
-    """A finite number or ``size`` of them, as an array (size,)."""
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ParameterError(name, value, f"a finite number or {size} of them") from None
-    if array.ndim == 0:
-        array = np.full(size, float(array))
-    if array.shape != (size,) or not np.isfinite(array).all():
-        raise ParameterError(name, np.asarray(value).tolist(), f"a finite number or {size} of them")
-    return array
-
-
-def _saturation(value: float | tuple[float, ...], size: int) -> np.ndarray:
-    """|tau_i| <= value_i (size,) from an :class:`Actuation`'s (checked) saturation."""
-    if isinstance(value, tuple) and len(value) != size:
-        raise ParameterError("Actuation.saturation", list(value), f"a number >= 0 or {size} of "
-                             "them [N, N m] (inf: no limit)")
-    return np.broadcast_to(np.asarray(value, dtype=float), (size,)).copy()
+__all__ = ["simulate", "ENGINES", "CHUNK_TICKS", "MAX_PLANT_STEPS"]
 
 
 def simulate(plant: MobileManipulator | Plant, controller: Controller,
@@ -115,127 +76,148 @@ def simulate(plant: MobileManipulator | Plant, controller: Controller,
         q0, v0: initial configuration (nq,) and velocity (nv,) (default zero).
         disturbance: tau_d(t) (nv,) [N, N m] acting on the plant (eq 18).
         seed: seed of the measurement noise.
-        sensing: :class:`~mobman_pin.sim.options.Sensing` (noise); default none.
-        actuation: :class:`~mobman_pin.sim.options.Actuation` (limits); default none;
-            ``saturation=[inf, inf, *plant.effort_limits]`` applies the URDF's effort limits.
+        sensing: :class:`~mobman_pin.sim.options.Sensing` (noise, delay, odometry); default
+            none.
+        actuation: :class:`~mobman_pin.sim.options.Actuation` (limits, lag, motor lines);
+            default none; ``saturation="urdf"`` keeps each arm joint within its URDF effort
+            limit, the base free.
         integration: :class:`~mobman_pin.sim.options.Integration` (dt 1 ms, RK4 sub-steps,
             engine, record period, divergence bound); the result's ``engine`` says which ran
-            (``"compiled"``, ``"hybrid"`` or ``"python"``, see the module docstring).
+            and its ``run_plan`` why (:func:`~mobman_pin.sim.plan.plan`).
         progress: show a progress bar; default: only when standard error is a terminal.
         scenario: label stored in the result.
     """
-    kind, plant = _plant_kind(plant, controller)
-    sensing = _option(sensing, Sensing, "sensing")
-    actuation = _option(actuation, Actuation, "actuation")
-    integration = _option(integration, Integration, "integration")
-    dt, substeps, engine = integration.dt, integration.substeps, integration.engine
-    record_period, velocity_limit = integration.record_period, integration.velocity_limit
-    noise_std, saturation = sensing.noise_std, actuation.saturation
-    nq, nv = plant.nq, plant.nv
-    duration = check_positive("duration", duration)
-    if dt > duration:
-        raise ParameterError("Integration.dt", dt, f"<= duration = {duration} s")
-    if duration / dt > MAX_TICKS:
-        raise ParameterError("duration", duration, f"<= {MAX_TICKS * dt:.6g} s at dt = {dt:g} s "
-                             f"(at most {MAX_TICKS:.0e} control periods)")
-    n_ticks = int(round(duration / dt))
-    if n_ticks * substeps > MAX_PLANT_STEPS:
-        raise ParameterError("Integration.substeps", substeps, f"<= {MAX_PLANT_STEPS // n_ticks} "
-                             f"for {n_ticks} control periods (at most {MAX_PLANT_STEPS:.0e} plant "
-                             "steps a run)")
-    check_table_memory(substeps, nv, min(CHUNK_TICKS, n_ticks + 1))
-    q = _vector("q0", np.zeros(nq) if q0 is None else q0, nq)
-    v = _vector("v0", np.zeros(nv) if v0 is None else v0, nv)
+    kind, robot = _plant_kind(plant, controller)
+    _check_pieces(robot, controller, reference, disturbance)
+    run_plan = make_plan(robot, kind, controller=controller, reference=reference,
+                         disturbance=disturbance, sensing=sensing, actuation=actuation,
+                         integration=integration, duration=duration)
+    nq, nv = robot.nq, robot.nv
+    q = vector("q0", np.zeros(nq) if q0 is None else q0, nq)
+    v = vector("v0", np.zeros(nv) if v0 is None else v0, nv)
+    velocity_limit = run_plan.integration.velocity_limit
     if (np.abs(v) > velocity_limit).any():  # such a run has diverged before its first tick
         raise ParameterError("v0", v.tolist(), f"|v0_i| <= velocity_limit = {velocity_limit:g} "
                              "[m/s, rad/s]")
-    noise = _vector("Sensing.noise_std", noise_std, nv)
-    limits = None if saturation is None else _saturation(saturation, nv)
+    return _Run(run_plan, controller, reference, disturbance, q, v, seed, scenario).drive(
+        sys.stderr.isatty() if progress is None else progress)
+
+
+def _check_pieces(robot: MobileManipulator, controller: Controller,
+                  reference: JointReference | KinematicLoop, disturbance: Disturbance | None
+                  ) -> None:
+    """The pieces' types, and the models' sizes against the plant's."""
     if not isinstance(controller, Controller):
         raise ParameterError("controller", type(controller).__name__, "a Controller")
-    cartesian = isinstance(reference, KinematicLoop)
-    if not cartesian and not isinstance(reference, JointReference):
+    if not isinstance(reference, (KinematicLoop, JointReference)):
         raise ParameterError("reference", type(reference).__name__,
                              "a JointReference or a KinematicLoop")
     if disturbance is not None and not isinstance(disturbance, Disturbance):
         raise ParameterError("disturbance", type(disturbance).__name__,
                              "a Disturbance (FunctionDisturbance wraps a function) or None")
-    _check_pairing(plant, controller, reference)
-    chosen = _choose_engine(engine, kind, plant, controller, reference, disturbance)
-    realism = realism_pieces(sensing, actuation)  # delay, odometry, lag, motor limits
-    compiled_controller = False
-    if realism:
-        chosen, compiled_controller = realism_engine(engine, chosen, kind.compiled, realism,
-                                                     sensing.delay, n_ticks)
+    _check_pairing(robot, controller, reference)
 
-    rng = np.random.default_rng(check_seed(seed))
-    stride = max(1, int(round(record_period / dt)))
-    _check_record(n_ticks // stride + 1, record_period, n_ticks * dt, cartesian,
-                  controller.diagnostics, nq, nv)
-    controller.reset(dt)
-    if cartesian:
-        reference.reset(np.concatenate([[0.0], q[2:]]))
-    x = np.concatenate([q, v, [0.0]])  # the plant state [q, v, p_ml]
-    tables = Tables(reference, disturbance, noise if noise.any() else None, rng, dt, substeps,
-                     nv, path_ahead=chosen == "compiled" or (chosen == "hybrid"
-                                                             and not kind.compiled),
-                     compiled=chosen != "python")  # the built-ins sampled by their C++ twins
-    if compiled_controller:  # the core's kinematic loop reads the path sampled ahead
-        tables.path_ahead = True
-    stepper = None  # (the compiled engine's plant is inside the core)
-    if chosen == "compiled":
-        loop: _PythonLoop | _CompiledLoop = _CompiledLoop(plant, controller, reference)
-    else:
-        stepper = kind.stepper(plant, chosen)
-        if hasattr(stepper, "reset"):
-            stepper.reset(x)
-        if hasattr(stepper, "record_poses"):  # the contact plant: base pose, wheel angles
-            stepper.record_poses(stride)
-        if chosen == "hybrid" and not kind.compiled:  # the controller compiled, not the plant
-            loop = ContactCompiledLoop(plant, controller, reference, stepper)
-        else:
-            loop = _PythonLoop(plant, controller, reference, stepper.advance)
-    if realism:  # sensing and actuation between controller and plant (sim/realism.py)
-        loop = _realism_loop(plant, controller, reference, stepper, Realism(
-            plant, stepper, sensing, actuation, dt, n_ticks), compiled_controller)
-    recorder = Result.recorder(n_ticks // stride + 1, cartesian=cartesian,
-                               diagnostics=controller.diagnostics, nq=nq, nv=nv)
-    metrics = RunningMetrics(cartesian=cartesian, size=nv, axes=plant.axes, limits=JointLimits(
-        plant.arm_joints, plant.position_limits, plant.velocity_limits, plant.effort_limits))
-    show = sys.stderr.isatty() if progress is None else progress
-    bar = _progress_bar(n_ticks, show, f"{scenario}/{controller.name}")
-    labels = dict(scenario=scenario, controller=controller.name, dt=dt, params=_label(controller),
-                  plant_params=_label(plant), engine=chosen, units=plant.axis_units,
-                  arm_axes=plant.axes[2:],
-                  plant=kind.settings(), sensing=sensing.settings(),
-                  actuation=actuation.settings())
-    if realism:
-        labels.update(loop.realism.settings())  # the motor lines as resolved
-    started = time.perf_counter()
-    try:
-        for k0 in range(0, n_ticks + 1, CHUNK_TICKS):
-            n = min(CHUNK_TICKS, n_ticks + 1 - k0)
-            chunk = _Chunk(n, nq, nv, len(controller.diagnostics), cartesian)
-            sample = tables.chunk(k0, n)
-            done, status, axis, value = loop.run(x, k0, n, n_ticks, stride, velocity_limit,
-                                                 limits, sample, chunk)
-            _take(chunk, sample, done, k0, dt, stride, metrics, recorder, controller)
-            if status != _OK:
-                k = k0 + done
-                partial = recorder.finish(duration=max(k - 1, 0) * dt,
-                                          wall_time_s=time.perf_counter() - started,
-                                          running=metrics, **_measured(labels, stepper))
-                _raise_stop(status, k, dt, x, plant, axis, value, velocity_limit, controller,
-                            partial, getattr(loop, "error", None))
+
+class _Run:
+    """One run carried out as its plan says: the tables, the loop, the record, the metrics."""
+
+    def __init__(self, run_plan: RunPlan, controller: Controller,
+                 reference: JointReference | KinematicLoop, disturbance: Disturbance | None,
+                 q: np.ndarray, v: np.ndarray, seed: int, scenario: str) -> None:
+        self.plan, self.controller = run_plan, controller
+        robot, dt, n_ticks = run_plan.robot, run_plan.dt, run_plan.n_ticks
+        cartesian = isinstance(reference, KinematicLoop)
+        self.cartesian = cartesian
+        rng = np.random.default_rng(check_seed(seed))
+        _check_record(n_ticks // run_plan.stride + 1, run_plan.integration.record_period,
+                      n_ticks * dt, cartesian, controller.diagnostics, robot.nq, robot.nv)
+        controller.reset(dt)
+        if cartesian:
+            reference.reset(np.concatenate([[0.0], q[2:]]))
+        self.x = np.concatenate([q, v, [0.0]])  # the plant state [q, v, p_ml]
+        self.tables = Tables(reference, disturbance, run_plan.noise_std, rng, dt,
+                             run_plan.substeps, robot.nv, path_ahead=run_plan.path_ahead,
+                             compiled=run_plan.compiled_sampling)
+        self.stepper, self.loop = _make_loop(run_plan, controller, reference, self.x)
+        self.recorder = Result.recorder(n_ticks // run_plan.stride + 1, cartesian=cartesian,
+                                        diagnostics=controller.diagnostics, nq=robot.nq,
+                                        nv=robot.nv)
+        self.metrics = RunningMetrics(cartesian=cartesian, size=robot.nv, axes=robot.axes,
+                                      limits=JointLimits(robot.arm_joints, robot.position_limits,
+                                                         robot.velocity_limits,
+                                                         robot.effort_limits))
+        self.label = f"{scenario}/{controller.name}"
+        self.labels = dict(scenario=scenario, controller=controller.name, dt=dt,
+                           params=_label(controller), plant_params=_label(robot),
+                           engine=run_plan.engine, units=robot.axis_units, arm_axes=robot.axes[2:],
+                           plant=run_plan.kind.settings(), sensing=run_plan.sensing.settings(),
+                           actuation=run_plan.actuation.settings(),
+                           run_plan=run_plan.settings())
+        realism = getattr(self.loop, "realism", None)
+        if realism is not None:
+            self.labels.update(realism.settings())  # the motor lines as resolved
+
+    def drive(self, show: bool) -> Result:
+        """Every chunk of the run; the result, or the DivergenceError carrying the run up to
+        where it stopped."""
+        run_plan, n_ticks, dt = self.plan, self.plan.n_ticks, self.plan.dt
+        nq, nv = run_plan.robot.nq, run_plan.robot.nv
+        bar = _progress_bar(n_ticks, show, self.label)
+        started = time.perf_counter()
+        try:
+            for k0 in range(0, n_ticks + 1, CHUNK_TICKS):
+                n = min(CHUNK_TICKS, n_ticks + 1 - k0)
+                chunk = _Chunk(n, nq, nv, len(self.controller.diagnostics), self.cartesian)
+                sample = self.tables.chunk(k0, n)
+                done, status, axis, value = self.loop.run(
+                    self.x, k0, n, n_ticks, run_plan.stride, run_plan.integration.velocity_limit,
+                    run_plan.saturation, sample, chunk)
+                _take(chunk, sample, done, k0, dt, run_plan.stride, self.metrics,
+                      self.recorder, self.controller)
+                if status != _OK:
+                    self._stop(status, k0 + done, axis, value, started)
+                if bar is not None:
+                    bar.update(n)
+        finally:
             if bar is not None:
-                bar.update(n)
-    finally:
-        if bar is not None:
-            bar.close()
-        loop.finish()
-    _check_metrics(metrics, n_ticks * dt)
-    return recorder.finish(duration=n_ticks * dt, wall_time_s=time.perf_counter() - started,
-                           running=metrics, **_measured(labels, stepper))
+                bar.close()
+            self.loop.finish()
+        _check_metrics(self.metrics, n_ticks * dt)
+        return self.recorder.finish(duration=n_ticks * dt,
+                                    wall_time_s=time.perf_counter() - started,
+                                    running=self.metrics, **_measured(self.labels, self.stepper))
+
+    def _stop(self, status: int, k: int, axis: int, value: float, started: float) -> None:
+        """Raise the DivergenceError of a run stopped at tick k, with the run up to there."""
+        partial = self.recorder.finish(duration=max(k - 1, 0) * self.plan.dt,
+                                       wall_time_s=time.perf_counter() - started,
+                                       running=self.metrics,
+                                       **_measured(self.labels, self.stepper))
+        _raise_stop(status, k, self.plan, self.x, axis, value, self.controller, partial,
+                    getattr(self.loop, "error", None))
+
+
+def _make_loop(run_plan: RunPlan, controller: Controller,
+               reference: JointReference | KinematicLoop, x: np.ndarray) -> tuple[Any, Any]:
+    """(the plant's stepper or None, the loop) that carry ``run_plan`` out from state x."""
+    robot = run_plan.robot
+    if run_plan.loop == "compiled":  # (the compiled engine's plant is inside the core)
+        return None, _CompiledLoop(robot, controller, reference)
+    stepper = run_plan.kind.stepper(robot, run_plan.engine)
+    if hasattr(stepper, "reset"):
+        stepper.reset(x)
+    if hasattr(stepper, "record_poses"):  # the contact plant: base pose, wheel angles
+        stepper.record_poses(run_plan.stride)
+    if run_plan.loop == "contact":  # the controller compiled, not the plant
+        return stepper, ContactCompiledLoop(robot, controller, reference, stepper)
+    if not run_plan.realism:
+        return stepper, _PythonLoop(robot, controller, reference, stepper.advance)
+    realism = Realism(robot, stepper, run_plan.sensing, run_plan.actuation, run_plan.dt)
+    if run_plan.loop == "realism":
+        return stepper, RealismCompiledLoop(robot, controller, reference, stepper, realism)
+    loop = _PythonLoop(robot, controller, reference, stepper.advance)
+    loop.realism = realism
+    return stepper, loop
 
 
 def _measured(labels: dict[str, Any], stepper: Any) -> dict[str, Any]:
@@ -271,15 +253,6 @@ def _plant_kind(plant: MobileManipulator | Plant, controller: Controller
     return plant, plant.model(load_robot(plant.robot))
 
 
-def _option(value: object, kind: type, field: str):
-    """An option object (``kind()`` when None), or ParameterError naming ``field``."""
-    if value is None:
-        return kind()
-    if not isinstance(value, kind):
-        raise ParameterError(field, type(value).__name__, f"a {kind.__name__}(...) or None")
-    return value
-
-
 def _check_record(samples: int, record_period: float, duration: float, cartesian: bool,
                   diagnostics: tuple[str, ...], nq: int, nv: int) -> None:
     """The record is kept in memory, chunk by chunk as it is taken: a run whose record would
@@ -305,73 +278,6 @@ def _check_pairing(plant: MobileManipulator, controller: Controller,
                                  f"{', '.join(model.axes)})", f"a model of the plant's size, "
                                  f"nv = {plant.nv} ({_label(plant)}, axes "
                                  f"{', '.join(plant.axes)})")
-
-
-# -- the engine choice -------------------------------------------------------------------------
-def _python_pieces(controller: Controller, reference: JointReference | KinematicLoop,
-                   disturbance: Disturbance | None) -> list[str]:
-    """The pieces that have no compiled twin, named for an error message."""
-    pieces = []
-    if type(controller) not in _compiled.COMPILED_CONTROLLERS:
-        pieces.append(f"controller {type(controller).__name__}")
-    if isinstance(reference, KinematicLoop):
-        if type(reference) is not KinematicLoop:
-            pieces.append(f"reference {type(reference).__name__}")
-        elif type(reference.path) is not SinusoidalPath:
-            pieces.append(f"path {type(reference.path).__name__}")
-    elif type(reference) is not BezierReference:
-        pieces.append(f"reference {type(reference).__name__}")
-    if disturbance is not None and not builtin_disturbance(disturbance):
-        pieces.append(f"disturbance {type(disturbance).__name__}")
-    return pieces
-
-
-def _choose_engine(engine: str, kind: Plant, plant: MobileManipulator, controller: Controller,
-                   reference: JointReference | KinematicLoop, disturbance: Disturbance | None
-                   ) -> str:
-    """``"compiled"``, ``"hybrid"`` or ``"python"`` for the requested ``engine``."""
-    if engine == "python" or (engine == "auto" and not _compiled.available()):
-        return "python"
-    if not kind.compiled:
-        if engine == "compiled":
-            raise ParameterError("engine", "compiled", "a plant the compiled core can run",
-                                 hint=f"the {kind.kind} plant runs in the Python loop: use "
-                                 "engine='auto' or 'python'")
-        # its controller compiled, the plant stepped from Python (sim/contact_loop.py)
-        model = getattr(controller, "model", None)
-        if getattr(kind, "compiled_controller", False) and isinstance(model, MobileManipulator) \
-                and not (_python_pieces(controller, reference, disturbance)
-                         or _compiled.unsupported(plant) or _compiled.unsupported(model)):
-            return "hybrid"
-        return "python"
-    _compiled.require()
-    why = _compiled.unsupported(plant)
-    if why:
-        if engine == "compiled":
-            raise ParameterError("engine", "compiled", "a plant the compiled core can run",
-                                 hint=why)
-        return "python"
-    pieces = _python_pieces(controller, reference, disturbance)
-    model = getattr(controller, "model", None)
-    if isinstance(model, MobileManipulator) and model is not plant \
-            and _compiled.unsupported(model):
-        pieces.append(f"the controller's model {_label(controller)}")
-    if engine == "compiled" and pieces:
-        raise ParameterError("engine", "compiled", "pieces that all have a compiled twin",
-                             hint=f"{', '.join(pieces)} runs in Python only: use engine='auto' "
-                             "(hybrid: compiled plant, your piece in Python) or 'python'")
-    return "hybrid" if pieces else "compiled"
-
-
-def _realism_loop(plant: MobileManipulator, controller: Controller,
-                  reference: JointReference | KinematicLoop, stepper: Any, realism: Realism,
-                  compiled_controller: bool) -> Any:
-    """The loop of a run with realism: the compiled controller's, or the Python loop's."""
-    if compiled_controller:
-        return RealismCompiledLoop(plant, controller, reference, stepper, realism)
-    loop = _PythonLoop(plant, controller, reference, stepper.advance)
-    loop.realism = realism
-    return loop
 
 
 # -- the loops -----------------------------------------------------------------------------------
@@ -562,17 +468,22 @@ def _check_metrics(metrics: RunningMetrics, t: float) -> None:
                                       "robot's parameters (gravity, masses) and the gains")
 
 
-def _raise_stop(status: int, k: int, dt: float, x: np.ndarray, plant: MobileManipulator,
-                axis: int, value: float, velocity_limit: float, controller: Controller,
-                partial: Result, error: DivergenceError | None = None) -> None:
+def _raise_stop(status: int, k: int, run_plan: RunPlan, x: np.ndarray, axis: int,
+                value: float, controller: Controller, partial: Result,
+                error: DivergenceError | None = None) -> None:
     """The DivergenceError of a run stopped at tick k (the plant's own, when its stepper
-    raised one: a runaway wheel, MuJoCo's bad state), carrying the run up to there."""
-    axes = plant.axes
+    raised one: a runaway wheel, MuJoCo's bad state), carrying the run up to there; the
+    realism options in force named as the likely cause."""
+    robot, t = run_plan.robot, k * run_plan.dt
     if error is None and status == _BAD_INPUT:
-        error = DivergenceError(k * dt, axes[axis], value, what="control input",
+        error = DivergenceError(t, robot.axes[axis], value, what="control input",
                                 advice=f"{controller.name}.compute() returned it at tick {k}")
     elif error is None:
-        error = _divergence(k * dt, x, plant.nq, axes, velocity_limit)
+        error = _divergence(t, x, robot.nq, robot.axes, run_plan.integration.velocity_limit)
+    causes = run_plan.likely_causes()
+    if causes and status != _BAD_INPUT:
+        error.args = (f"{error.args[0]}; likely cause: the realism options in force: {causes} "
+                      "(reduce them, or retune the controller for them)",)
     error.result = partial
     raise error
 

@@ -35,41 +35,20 @@ from mobman_pin.errors import ParameterError
 from mobman_pin.robot.model import MobileManipulator
 from mobman_pin.sim.options import Actuation, MotorLimits, Sensing
 
-__all__ = ["Realism", "RealismCompiledLoop", "Encoders", "Odometry", "Lag", "MotorLines",
-           "realism_pieces", "realism_engine"]
+__all__ = ["Realism", "RealismCompiledLoop", "Encoders", "Odometry", "Lag", "MotorLines"]
 
 
-def realism_pieces(sensing: Sensing, actuation: Actuation) -> list[str]:
-    """The options that are on and have no compiled twin, named for an error message."""
-    pieces = []
-    if sensing.delay:
-        pieces.append(f"Sensing.delay = {sensing.delay}")
-    if sensing.base != "truth":
-        pieces.append(f"Sensing.base = {sensing.base!r}")
-    if actuation.lag:
-        pieces.append(f"Actuation.lag = {actuation.lag:g}")
-    if actuation.motor_limits is not None:
-        pieces.append("Actuation.motor_limits")
-    return pieces
+def __getattr__(name: str) -> Any:
+    """``realism_pieces`` moved to :mod:`mobman_pin.sim.plan` (the run plan decides)."""
+    if name == "realism_pieces":
+        import warnings
 
+        from mobman_pin.sim import plan
 
-def realism_engine(engine: str, chosen: str, plant_compiled: bool, pieces: list[str],
-                   delay: int, n_ticks: int) -> tuple[str, bool]:
-    """(engine, whether the controller is the compiled one) when a realism option is on (they
-    act between controller and plant in Python): the compiled engine's run becomes hybrid
-    (the compiled controller and plant, the realism in Python: :class:`RealismCompiledLoop`);
-    ``engine="compiled"`` is refused naming the options; a delay must be shorter than the
-    run (n_ticks control periods)."""
-    if engine == "compiled":
-        raise ParameterError("engine", "compiled", "options that all have a compiled twin",
-                             hint=f"{', '.join(pieces)}: no compiled twin (acts in Python "
-                             "between controller and plant); use engine='auto' (hybrid) or "
-                             "'python'")
-    if delay >= n_ticks:
-        raise ParameterError("Sensing.delay", delay, f"< {n_ticks} control periods (the run's "
-                             "duration / dt)")
-    compiled_controller = chosen == "compiled" or (chosen == "hybrid" and not plant_compiled)
-    return ("hybrid" if chosen == "compiled" else chosen), compiled_controller
+        warnings.warn("mobman_pin.sim.realism.realism_pieces moved: use "
+                      "mobman_pin.sim.plan.realism_pieces", DeprecationWarning, stacklevel=2)
+        return lambda sensing, actuation: list(plan.realism_pieces(sensing, actuation).values())
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def _wheel_map(robot: MobileManipulator) -> np.ndarray:
@@ -304,16 +283,12 @@ class Realism:
 
     Args:
         robot: the simulated robot. stepper: the plant's stepper (its encoders are read).
-        sensing, actuation: the run's options. dt: control period [s]. n_ticks: the run's last
-            tick (a delay must be shorter); None for a run without an end (the steppable
-            :class:`~mobman_pin.sim.simulator.Simulator`).
+        sensing, actuation: the run's options (checked against the run by its plan).
+            dt: control period [s].
     """
 
     def __init__(self, robot: MobileManipulator, stepper: Any, sensing: Sensing,
-                 actuation: Actuation, dt: float, n_ticks: int | None) -> None:
-        if n_ticks is not None and sensing.delay >= n_ticks:
-            raise ParameterError("Sensing.delay", sensing.delay, f"< {n_ticks} control periods "
-                                 f"(the run's duration / dt = {n_ticks})")
+                 actuation: Actuation, dt: float) -> None:
         self.nq, self.nv = robot.nq, robot.nv
         self.p_index = np.r_[robot.nq + robot.nv, 2:robot.nq]
         self.delay = sensing.delay

@@ -15,8 +15,6 @@ import inspect
 from collections.abc import Mapping
 from typing import Any
 
-import numpy as np
-
 from mobman_pin.controllers import CONTROLLERS, AdaptiveGPI, Controller
 from mobman_pin.controllers.adaptive_gpi import TRAINED_WEIGHTS
 from mobman_pin.errors import DivergenceError, ParameterError
@@ -99,7 +97,7 @@ def run_scenario(name: str, *, robot: RobotSpec | None = None, plant: PlantSpec 
         disturbance_scale: multiplies the scenario's disturbances (eqs 36-40).
         sensing, actuation, integration: the run's options (:mod:`mobman_pin.sim.options`);
             ``Actuation(saturation="urdf")`` keeps each arm joint within its URDF effort
-            limit, the base free.
+            limit, the base free (as in :func:`~mobman_pin.sim.loop.simulate`).
         null_space_gain: k0 of the kinematic loop's null-space joint centring (Cartesian
             scenarios; :class:`~mobman_pin.sim.kinematic_loop.KinematicLoop`) [rad²/s]; 0
             (default) is eq 42 as the paper has it.
@@ -126,7 +124,7 @@ def run_scenario(name: str, *, robot: RobotSpec | None = None, plant: PlantSpec 
                              "(the kinematic loop of scenarios 3-4 has the null-space term)")
     reference = (KinematicLoop(nominal, path, kp=scenario.kp, k0=null_space_gain)
                  if path is not None else target)
-    actuation = _urdf_limits(actuation, plant_model)
+    labels = dict(since=scenario.since, robot=robot_label(spec), robot_digest=nominal.digest())
     try:
         result = simulate(dataclasses.replace(kind, robot=plant_model, mismatch=None), ctrl,
                           reference,
@@ -138,11 +136,18 @@ def run_scenario(name: str, *, robot: RobotSpec | None = None, plant: PlantSpec 
     except DivergenceError as exc:
         if paper and plant_model.params is not None:
             _name_likely_cause(exc, plant_model, nominal, contact=kind.kind != "reduced")
+        if getattr(exc, "result", None) is not None:  # the run up to there knows its robot
+            exc.result = _labelled(exc.result, kind, labels)
         raise
+    return _labelled(result, kind, labels)
+
+
+def _labelled(result: Result, kind: Any, labels: dict[str, Any]) -> Result:
+    """``result`` with the scenario's window, the robot as asked for and the plant's settings
+    (with what the contact plant measured)."""
     measured = (result.plant or {}).get("measured")  # the contact plant's slip, contact
-    return dataclasses.replace(result, since=scenario.since, robot=robot_label(spec),
-                               robot_digest=nominal.digest(), plant=kind.settings() if
-                               measured is None else {**kind.settings(), "measured": measured})
+    return dataclasses.replace(result, **labels, plant=kind.settings() if measured is None
+                               else {**kind.settings(), "measured": measured})
 
 
 def scenario_inputs(name: str, robot: MobileManipulator, disturbance_scale: float = 1.0
@@ -168,18 +173,6 @@ def scenario_inputs(name: str, robot: MobileManipulator, disturbance_scale: floa
                            if scenario.disturbed else None)
 
 
-def _urdf_limits(actuation: Actuation | None, plant: MobileManipulator) -> Actuation | None:
-    """``Actuation(saturation="urdf")`` as numbers: each arm joint within its URDF effort
-    limit, the base axes free."""
-    if actuation is None or not isinstance(actuation.saturation, str):
-        return actuation
-    if actuation.saturation != "urdf":
-        raise ParameterError("saturation", actuation.saturation,
-                             "urdf, a number or one per axis")
-    return dataclasses.replace(actuation, saturation=np.concatenate(
-        [[np.inf, np.inf], plant.effort_limits]))
-
-
 def _name_likely_cause(exc: DivergenceError, plant: MobileManipulator,
                        nominal: MobileManipulator, *, contact: bool = False) -> None:
     """Add to a divergence's message the parameter in which the plant differs most from the
@@ -192,7 +185,7 @@ def _name_likely_cause(exc: DivergenceError, plant: MobileManipulator,
     difference = (f"the plant ({plant.params.name}, {plant.params.total_mass:.3g} kg) differs "
                   f"from the controller's nominal model ({nominal.params.name}, "
                   f"{nominal.params.total_mass:.3g} kg) by up to {change:.0%} (in {field})")
-    if contact:
+    if contact or "likely cause" in exc.args[0]:  # the plant's own or the realism's first
         exc.args = (f"{exc.args[0]}; also, {difference}",)
     else:
         exc.args = (f"{exc.args[0].split('; ')[0]}; likely cause: {difference}: give the "

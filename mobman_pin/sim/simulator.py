@@ -52,13 +52,13 @@ from mobman_pin.errors import DivergenceError, ParameterError
 from mobman_pin.robot.model import MobileManipulator
 from mobman_pin.robot.registry import RobotSpec, load_robot
 from mobman_pin.scenarios.disturbances import Disturbance
-from mobman_pin.sim import compiled as _compiled
 from mobman_pin.sim import loop as _loop
 from mobman_pin.sim.options import Actuation, Integration, Sensing
+from mobman_pin.sim.plan import CHUNK_TICKS, RunPlan, vector
+from mobman_pin.sim.plan import plan as make_plan
 from mobman_pin.sim.plant import PlantSpec, resolve_plant
-from mobman_pin.sim.realism import Realism, realism_pieces
-from mobman_pin.sim.run import _urdf_limits
-from mobman_pin.sim.tables import check_table_memory, sampled_disturbance
+from mobman_pin.sim.realism import Realism
+from mobman_pin.sim.tables import sampled_disturbance
 
 __all__ = ["Simulator", "Observation"]
 
@@ -122,30 +122,24 @@ class Simulator:
                  seed: int = 0) -> None:
         kind = resolve_plant(plant)
         self._model = model = kind.model(load_robot(robot))
-        integration = _loop._option(integration, Integration, "integration")
-        sensing = _loop._option(sensing, Sensing, "sensing")
-        actuation = _urdf_limits(_loop._option(actuation, Actuation, "actuation"), model)
-        self._nq, self._nv = nq, nv = model.nq, model.nv
-        self._dt = dt = integration.dt
-        substeps = integration.substeps
-        check_table_memory(substeps, nv, _loop.CHUNK_TICKS)
-        self._substeps, self._h = substeps, dt / substeps
-        self._velocity_limit = integration.velocity_limit
-        noise = _loop._vector("Sensing.noise_std", sensing.noise_std, nv)
-        self._noise_std = noise if noise.any() else None
-        self._limits = (None if actuation.saturation is None
-                        else _loop._saturation(actuation.saturation, nv))
         if disturbance is not None and not isinstance(disturbance, Disturbance):
             raise ParameterError("disturbance", type(disturbance).__name__,
                                  "a Disturbance (FunctionDisturbance wraps a function) or None")
+        self._plan = run_plan = make_plan(model, kind, sensing=sensing, actuation=actuation,
+                                          integration=integration)
+        self._nq, self._nv = nq, nv = model.nq, model.nv
+        self._dt = dt = run_plan.dt
+        self._substeps = substeps = run_plan.substeps
+        self._h = dt / substeps
+        self._velocity_limit = run_plan.integration.velocity_limit
+        self._noise_std, self._limits = run_plan.noise_std, run_plan.saturation
         self._disturbance = disturbance
         self._seed = check_seed(seed)
-        self._engine = _choose_engine(integration.engine, kind, model)
+        self._engine = run_plan.engine
         self._stepper = kind.stepper(model, self._engine)
         self._advance = self._stepper.advance
         # delay, odometry, lag, motor lines (sim/realism.py): checked now, made at every reset
-        self._options = (sensing, actuation) if realism_pieces(sensing, actuation) else None
-        self._realism = None if self._options is None else self._new_realism()
+        self._realism = self._new_realism()
         self._stages = np.arange(2 * substeps + 1) * (0.5 * dt / substeps)  # as the loop's
         self._shape, self._v_slice = (nv,), slice(nq, nq + nv)
         self._q, self._v, self._p = slice(0, nq), slice(nq, nq + nv), slice(nq + nv, nq + 2 * nv)
@@ -184,6 +178,12 @@ class Simulator:
         return self._substeps
 
     @property
+    def plan(self) -> RunPlan:
+        """How the simulator runs (:class:`~mobman_pin.sim.plan.RunPlan`: the engine, the side
+        of each piece, why)."""
+        return self._plan
+
+    @property
     def engine(self) -> str:
         """``"hybrid"`` (the compiled plant stepped from Python) or ``"python"`` (numpy)."""
         return self._engine
@@ -198,8 +198,8 @@ class Simulator:
         ``seed`` restarts the noise generator (one seed, one trajectory); None keeps the
         generator going (the constructor's seed at the first reset), as Gymnasium does.
         """
-        q = _loop._vector("q0", np.zeros(self._nq) if q0 is None else q0, self._nq)
-        v = _loop._vector("v0", np.zeros(self._nv) if v0 is None else v0, self._nv)
+        q = vector("q0", np.zeros(self._nq) if q0 is None else q0, self._nq)
+        v = vector("v0", np.zeros(self._nv) if v0 is None else v0, self._nv)
         if (np.abs(v) > self._velocity_limit).any():
             raise ParameterError("v0", v.tolist(), f"|v0_i| <= velocity_limit = "
                                  f"{self._velocity_limit:g} [m/s, rad/s]")
@@ -210,8 +210,7 @@ class Simulator:
         if hasattr(self._stepper, "reset"):
             self._stepper.reset(x)  # a contact plant settles and writes x back
         self._x = x
-        if self._options is not None:  # a new lag, delay line, odometry from this start
-            self._realism = self._new_realism()
+        self._realism = self._new_realism()  # a new lag, delay line, odometry from here
         self._sample(0)
         self._k = 0
         return self._observe()
@@ -284,13 +283,18 @@ class Simulator:
             self._k = -2
             raise _loop._divergence(k * self._dt, x, self._nq, self._model.axes,
                                     self._velocity_limit)
-        if k - self._k0 == _loop.CHUNK_TICKS:
+        if k - self._k0 == CHUNK_TICKS:
             self._sample(k)
         return self._observe()
 
-    def _new_realism(self) -> Realism:
-        """The run's sensing and actuation from this reset (no end: a delay of any length)."""
-        return Realism(self._model, self._stepper, *self._options, self._dt, None)
+    def _new_realism(self) -> Realism | None:
+        """The run's sensing and actuation from this reset (no end: a delay of any length),
+        None when every realism option is off."""
+        run_plan = self._plan
+        if not run_plan.realism:
+            return None
+        return Realism(self._model, self._stepper, run_plan.sensing, run_plan.actuation,
+                       self._dt)
 
     def _require_running(self, field: str) -> int:
         """The tick k, or ParameterError before a reset or after a divergence."""
@@ -321,7 +325,7 @@ class Simulator:
         """The disturbance (at every RK4 stage) and the noise of ticks k0 .. k0 + CHUNK_TICKS
         - 1: the arrays the closed loop samples for its chunk starting there
         (:class:`~mobman_pin.sim.tables.Tables`), drawn in the same order."""
-        n = _loop.CHUNK_TICKS
+        n = CHUNK_TICKS
         ts = np.arange(k0, k0 + n) * self._dt
         stages = (ts[:, None] + self._stages).reshape(-1)
         if self._disturbance is None:
@@ -349,17 +353,3 @@ class Simulator:
             v += n_v
         # (tuple.__new__: the NamedTuples without their Python-level constructors)
         return _new(Observation, (_new(Measurement, (p, q, v)), state, self._k * self._dt))
-
-
-def _choose_engine(engine: str, kind: Any, model: MobileManipulator) -> str:
-    """``"hybrid"`` (the compiled plant) or ``"python"`` for the requested ``engine``."""
-    if engine == "python" or (engine == "auto" and not _compiled.available()):
-        return "python"
-    why = (f"the {kind.kind} plant runs in Python" if not kind.compiled
-           else _compiled.unsupported(model) if _compiled.available() else "")
-    if engine == "compiled":
-        _compiled.require()
-        if why:
-            raise ParameterError("engine", "compiled", "a plant the compiled core can run",
-                                 hint=f"{why}: use engine='auto' or 'python'")
-    return "python" if why else "hybrid"

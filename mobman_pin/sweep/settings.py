@@ -145,7 +145,7 @@ class SweepSettings:
         """The closed loop's realism options, checked by their own classes (and with the
         engine and the run's length as the loop checks them); wheel_top_speed with friction."""
         from mobman_pin.sim.options import Actuation, MotorLimits, Sensing
-        from mobman_pin.sim.realism import realism_engine, realism_pieces
+        from mobman_pin.sim.plan import check_realism
 
         if self.motor_limits is not None and not isinstance(self.motor_limits, MotorLimits):
             raise ParameterError("motor_limits", self.motor_limits, "None or a MotorLimits "
@@ -154,10 +154,7 @@ class SweepSettings:
             sensing = Sensing(delay=self.delay, base=self.sensing)
             actuation = Actuation(lag=self.actuator_lag, motor_limits=self.motor_limits)
             object.__setattr__(self, "actuator_lag", float(self.actuator_lag))
-            pieces = realism_pieces(sensing, actuation)
-            if pieces:  # refuses engine="compiled", and a delay as long as the run
-                realism_engine(self.engine, self.engine, False, pieces, self.delay,
-                               int(round(self.duration / self.dt)))
+            check_realism(self.engine, sensing, actuation, int(round(self.duration / self.dt)))
         if self.wheel_top_speed is not None:
             top = self.wheel_top_speed
             if isinstance(top, bool) or not isinstance(top, (int, float)) \
@@ -261,10 +258,10 @@ class SweepSettings:
         return cls(**values)
 
 
-#: The fields of sweep.json that older sweeps do not have (left out at their defaults).
 #: The run options' fields by the sweep's own (flat) names for them.
 _SWEEP_FIELDS = {"Sensing.delay": "delay", "Sensing.base": "sensing",
-                 "Actuation.lag": "actuator_lag", "Actuation.motor_limits": "motor_limits"}
+                 "Integration.engine": "engine", "Actuation.lag": "actuator_lag",
+                 "Actuation.motor_limits": "motor_limits"}
 
 
 @contextlib.contextmanager
@@ -279,6 +276,7 @@ def _named_as_sweep_fields() -> Iterator[None]:
                              hint=exc.hint) from None
 
 
+#: The fields of sweep.json that older sweeps do not have (left out at their defaults).
 _OPTIONAL_FIELDS = ("robot", "robot_digest", "friction", "delay", "sensing", "actuator_lag",
                     "motor_limits", "wheel_top_speed")
 
