@@ -20,9 +20,9 @@ from mobman_pin import _core
 from mobman_pin.controllers.pd import PDLike
 from mobman_pin.errors import DivergenceError, ParameterError
 from mobman_pin.sim import compiled as _compiled
-from mobman_pin.sim import loop as _loop
+from mobman_pin.sim.loop import driver as _loop
 from mobman_pin.sim.contact import ContactPlant, ContactStepper
-from mobman_pin.sim.contact_loop import ContactCompiledLoop
+from mobman_pin.sim.loop.contact import ContactCompiledLoop
 
 
 class _PreviousLoop(ContactCompiledLoop):

@@ -52,7 +52,7 @@ from mobman_pin.errors import DivergenceError, ParameterError
 from mobman_pin.robot.model import MobileManipulator
 from mobman_pin.robot.registry import RobotSpec, load_robot
 from mobman_pin.scenarios.disturbances import Disturbance
-from mobman_pin.sim import loop as _loop
+from mobman_pin.sim.loop import driver as _loop
 from mobman_pin.sim.options import Actuation, Integration, Sensing
 from mobman_pin.sim.plan import CHUNK_TICKS, RunPlan, vector
 from mobman_pin.sim.plan import plan as make_plan

@@ -44,7 +44,7 @@ from mobman_pin.robot.registry import load_robot
 from mobman_pin.scenarios.disturbances import Disturbance
 from mobman_pin.scenarios.references import JointReference
 from mobman_pin.sim import compiled as _compiled
-from mobman_pin.sim.contact_loop import ContactCompiledLoop
+from mobman_pin.sim.loop.contact import ContactCompiledLoop
 from mobman_pin.sim.kinematic_loop import KinematicLoop
 from mobman_pin.sim.options import ENGINES, Actuation, Integration, Sensing
 from mobman_pin.sim.plan import CHUNK_TICKS, MAX_PLANT_STEPS, RunPlan, vector
