@@ -70,6 +70,12 @@ nanobind_add_module(_core NOMINSIZE
     cpp/contact_coupling.cpp
     cpp/contact_loop.cpp
     cpp/contact_bindings.cpp
+    cpp/delay_line.cpp
+    cpp/wheel_odometry.cpp
+    cpp/actuator_lag.cpp
+    cpp/motor_lines.cpp
+    cpp/realism.cpp
+    cpp/realism_bindings.cpp
     cpp/bezier_reference.cpp
     cpp/cartesian_path.cpp
     cpp/disturbance_profile.cpp

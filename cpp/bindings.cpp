@@ -543,7 +543,10 @@ NB_MODULE(_core, m) {
            const In<1>& saturation, long k0, long n, Out<1> x, const In<3>& reference,
            const In<3>& tau_d, std::optional<In<3>> noise, Out<2> q, Out<2> v, Out<2> p,
            Out<2> p_ref, Out<2> tau, Out<3> diagnostics, std::optional<Out<2>> h,
-           std::optional<Out<2>> h_ref, std::optional<Out<2>> ee_error) {
+           std::optional<Out<2>> h_ref, std::optional<Out<2>> ee_error, Realism* realism) {
+          require(realism == nullptr || (realism->nq() == plant.robot().nq() &&
+                                         realism->nv() == plant.robot().nv()),
+                  "realism", "of another size", "a Realism(nq, nv) of the plant's sizes");
           check_chunk(plant.robot().nq(), plant.robot().nv(), controller, kinematic_loop, dt,
                       substeps, k0, n, stride, static_cast<std::int64_t>(saturation.shape(0)),
                       x, reference, tau_d, noise, q, v, p, p_ref, tau, diagnostics, h, h_ref,
@@ -563,7 +566,7 @@ NB_MODULE(_core, m) {
           {
             nb::gil_scoped_release release;  // the loop touches no Python object
             result = run_chunk(plant, controller, kinematic_loop, settings, k0, n, xv, tables,
-                               out);
+                               out, realism);
           }
           state = xv;
           return std::make_tuple(result.ticks, static_cast<int>(result.status), result.axis,
@@ -574,7 +577,8 @@ NB_MODULE(_core, m) {
         "x"_a.noconvert(), "reference"_a, "tau_d"_a, "noise"_a.none(), "q"_a.noconvert(),
         "v"_a.noconvert(), "p"_a.noconvert(), "p_ref"_a.noconvert(), "tau"_a.noconvert(),
         "diagnostics"_a.noconvert(), "h"_a.noconvert().none(), "h_ref"_a.noconvert().none(),
-        "ee_error"_a.noconvert().none(),
+        "ee_error"_a.noconvert().none(), "realism"_a.none() = nb::none(),
         "Run ticks k0 .. k0 + n - 1 of a closed loop; returns (ticks, status, axis, value).");
   bind_contact_loop(m);
+  bind_realism(m);
 }

@@ -82,4 +82,7 @@ void check_chunk(std::int64_t nq, std::int64_t nv, Controller& controller,
 // The contact plant's closed loop, _core.ContactLoop (cpp/contact_bindings.cpp).
 void bind_contact_loop(nanobind::module_& m);
 
+// The compiled realism, _core.Realism, and the status codes (cpp/realism_bindings.cpp).
+void bind_realism(nanobind::module_& m);
+
 }  // namespace mobman

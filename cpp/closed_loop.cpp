@@ -13,15 +13,22 @@ ControlScratch::ControlScratch(int nq, int nv, int n_diagnostics)
 ChunkResult control_tick(RobotDynamics& robot, Controller& controller,
                          KinematicLoop* kinematic_loop, const LoopSettings& settings, long k,
                          long i, const Eigen::Ref<const VectorXd>& x, const ChunkTables& tables,
-                         const ChunkOutputs& out, ControlScratch& s) {
+                         const ChunkOutputs& out, ControlScratch& s, Realism* realism) {
   const int nq = robot.nq(), nv = robot.nv(), nd = controller.n_diagnostics();
   const double t = k * settings.dt;
   s.q = x.head(nq);
   s.v = x.segment(nq, nv);
   s.p << x[nq + nv], s.q.tail(nq - 2);  // p = [p_ml, phi, q1..qn] (eq 21)
-  s.p_meas = s.p;
-  s.q_meas = s.q;
-  s.v_meas = s.v;
+  const VectorXd* measured = realism != nullptr ? realism->measure(k, x) : nullptr;
+  if (measured != nullptr) {  // odometry, delay: the state the controller is given
+    s.q_meas = measured->head(nq);
+    s.v_meas = measured->segment(nq, nv);
+    s.p_meas << (*measured)[nq + nv], s.q_meas.tail(nq - 2);
+  } else {
+    s.p_meas = s.p;
+    s.q_meas = s.q;
+    s.v_meas = s.v;
+  }
   if (tables.noise != nullptr) {  // the same noise on phi in p and in q
     const Eigen::Map<const VectorXd> n_p(tables.noise + i * 2 * nv, nv),
         n_v(tables.noise + (i * 2 + 1) * nv, nv);
@@ -54,6 +61,7 @@ ChunkResult control_tick(RobotDynamics& robot, Controller& controller,
   for (int a = 0; a < nv; ++a) {
     if (!std::isfinite(tau[a])) return {0, ChunkStatus::bad_input, a, tau[a]};
   }
+  if (realism != nullptr) realism->actuate(tau, x);  // lag, motor lines: what the plant gets
   Eigen::Map<VectorXd>(out.q + i * nq, nq) = s.q;
   Eigen::Map<VectorXd>(out.v + i * nv, nv) = s.v;
   Eigen::Map<VectorXd>(out.p + i * nv, nv) = s.p;
@@ -68,7 +76,7 @@ ChunkResult control_tick(RobotDynamics& robot, Controller& controller,
 
 ChunkResult run_chunk(Plant& plant, Controller& controller, KinematicLoop* kinematic_loop,
                       const LoopSettings& settings, long k0, long n, VectorXd& x,
-                      const ChunkTables& tables, const ChunkOutputs& out) {
+                      const ChunkTables& tables, const ChunkOutputs& out, Realism* realism) {
   RobotDynamics& robot = plant.robot();
   const int nq = robot.nq(), nv = robot.nv();
   const int stages = 2 * settings.substeps + 1;
@@ -77,7 +85,7 @@ ChunkResult run_chunk(Plant& plant, Controller& controller, KinematicLoop* kinem
   for (long i = 0; i < n; ++i) {
     const long k = k0 + i;
     const ChunkResult control = control_tick(robot, controller, kinematic_loop, settings, k, i,
-                                             x, tables, out, scratch);
+                                             x, tables, out, scratch, realism);
     if (control.status != ChunkStatus::ok) return {i, control.status, control.axis,
                                                    control.value};
     if (k == settings.n_ticks) return {i + 1, ChunkStatus::ok, 0, 0.0};

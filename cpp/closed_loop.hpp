@@ -1,4 +1,4 @@
-// The closed loop at the control period (mirrors the tick loop of mobman_pin/simulate.py): measure
+// The closed loop at the control period (mirrors mobman_pin/sim/loop/python.py): measure
 // (with the noise drawn beforehand), take the reference (a joint-space table, or the kinematic loop
 // of eq 42 on a path table), compute tau, saturate, hold it while the plant advances (eq 18, RK4).
 // It runs one chunk of ticks; Python samples the tables, keeps the metrics and the record.
@@ -6,7 +6,9 @@
 
 #include "controller.hpp"
 #include "kinematic_loop.hpp"
+#include "loop_status.hpp"
 #include "plant.hpp"
+#include "realism.hpp"
 
 namespace mobman {
 
@@ -31,8 +33,6 @@ struct ChunkOutputs {
   double *h, *h_ref, *ee_error;                   // Cartesian runs: (n, 3) each, else nullptr
 };
 
-enum class ChunkStatus { ok = 0, bad_input = 1, diverged = 2 };
-
 struct ChunkResult {
   long ticks;          // ticks completed and written
   ChunkStatus status;  // bad_input: tau non-finite at the next tick; diverged: after the last
@@ -40,9 +40,11 @@ struct ChunkResult {
   double value;        // ... and its value
 };
 
+// realism: the delay, odometry, lag and motor lines between controller and plant, or nullptr.
 ChunkResult run_chunk(Plant& plant, Controller& controller, KinematicLoop* kinematic_loop,
                       const LoopSettings& settings, long k0, long n, VectorXd& x,
-                      const ChunkTables& tables, const ChunkOutputs& out);
+                      const ChunkTables& tables, const ChunkOutputs& out,
+                      Realism* realism = nullptr);
 
 // The working vectors of one tick's control, sized from the model once.
 struct ControlScratch {
@@ -52,13 +54,15 @@ struct ControlScratch {
   MatrixXd diagnostics;
 };
 
-// The control half of tick k (row i of the chunk): measure x (noise added), take the reference,
-// compute tau, saturate, write row i of the outputs; tau is left in scratch.tau. Returns ok, or
-// bad_input (ticks = 0) when tau is not finite. run_chunk and the contact loop
-// (cpp/contact_loop.hpp) both run it; the plant step after it is theirs.
+// The control half of tick k (row i of the chunk): measure x (the realism's odometry and delay,
+// then the noise), take the reference, compute tau, saturate, actuate (the realism's lag and
+// motor lines), write row i of the outputs (q, v, p: the plant's truth); tau is left in
+// scratch.tau. Returns ok, or bad_input (ticks = 0) when tau is not finite. run_chunk and the
+// contact loop (cpp/contact_loop.hpp) both run it; the plant step after it is theirs.
 ChunkResult control_tick(RobotDynamics& robot, Controller& controller,
                          KinematicLoop* kinematic_loop, const LoopSettings& settings, long k,
                          long i, const Eigen::Ref<const VectorXd>& x, const ChunkTables& tables,
-                         const ChunkOutputs& out, ControlScratch& scratch);
+                         const ChunkOutputs& out, ControlScratch& scratch,
+                         Realism* realism = nullptr);
 
 }  // namespace mobman

@@ -1,5 +1,5 @@
 // The closed loop on the contact plant, one control period at a time (mirrors
-// mobman_pin/sim/contact_loop.py, whose Python loop steps MuJoCo between the two calls): control()
+// mobman_pin/sim/loop/contact.py, whose Python loop steps MuJoCo between the two calls): control()
 // runs the tick's control half (cpp/closed_loop.hpp, control_tick) on the measured x and writes
 // MuJoCo's ctrl; after each MuJoCo sub-step, stepped() measures (cpp/contact_coupling.hpp),
 // integrates p_ml and checks the period's end as ContactStepper.advance does. MuJoCo's state is
@@ -11,10 +11,6 @@
 #include "contact_coupling.hpp"
 
 namespace mobman {
-
-// What stepped() found (bit flags): the stepper's end of the period is due (a sample to record,
-// or a tilt or wheel spin beyond its limit, which the stepper reports), and/or v diverged.
-enum ContactStep : int { kStepOk = 0, kPeriodEnd = 1, kDiverged = 2 };
 
 struct ContactLimits {
   double wheel_speed;  // a wheel spinning faster has run away [rad/s]
