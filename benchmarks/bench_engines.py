@@ -7,6 +7,7 @@ scenario x controller at full length (python engine optional: it takes minutes).
     python benchmarks/bench_engines.py --sweep-runs 1000   # the sweep of 3 x N runs (default 40)
     python benchmarks/bench_engines.py --no-contact    # without the contact plant's table
     python benchmarks/bench_engines.py --model         # only the model API against Pinocchio
+    python benchmarks/bench_engines.py --realism       # only the realism options' cost
 
 The contact plant's table (benchmarks/bench_contact.py): µs per tick of the MuJoCo plant beside
 the reduced plant's compiled tick, per controller. The model API's table
@@ -20,12 +21,13 @@ are noisy). The README's speed table comes from this script.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import statistics
 import time
 
 import numpy as np
 
-from mobman_pin import Integration
+from mobman_pin import Actuation, Integration, Sensing
 from mobman_pin.controllers.base import Controller, ControlOutput
 from mobman_pin.controllers.gpi import RobustGPI
 from mobman_pin.robot.model import MobileManipulator
@@ -362,6 +364,61 @@ def samplers(repeats: int = 7) -> None:
               f"({(1 - c[True] / c[False]) * 100:4.1f} %)")
 
 
+#: The realism options timed by :func:`realism` (scenario 2, gpi, 20 s).
+REALISM_OPTIONS = {
+    "plain": {},
+    "Sensing(delay=1)": {"sensing": Sensing(delay=1)},
+    "Actuation(lag=0.005)": {"actuation": Actuation(lag=0.005)},
+    'Sensing(base="odometry")': {"sensing": Sensing(base="odometry")},
+    'Actuation(motor_limits="urdf")': {"actuation": Actuation(motor_limits="urdf")},
+    "all four": {"sensing": Sensing(delay=1, base="odometry"),
+                 "actuation": Actuation(lag=0.005, motor_limits="urdf")},
+}
+
+
+def realism(repeats: int = 7, duration: float = 20.0) -> None:
+    """Scenario 2, gpi, 20 s: the plain run beside each realism option and all four together,
+    in the compiled tick (the realism's C++ twins, ``cpp/realism.hpp``) and on the route they
+    took before it (the compiled controller called tick by tick, the realism in Python around
+    the compiled plant: ``sim/loop/realism.py``), best of ``repeats`` CPU times of this thread
+    (the run's, set-up included: a loaded machine disturbs it far less than wall time),
+    interleaved, in this one process."""
+    from mobman_pin.sim.loop import driver
+
+    plan = driver.make_plan
+
+    def before(*args, **kwargs):  # the plan as it was: the realism in Python
+        decided = plan(*args, **kwargs)
+        if decided.realism and decided.loop == "compiled":
+            return dataclasses.replace(decided, engine="hybrid", loop="realism")
+        return decided
+
+    best: dict[tuple[str, str], float] = {}
+    for _ in range(repeats):
+        for label, options in REALISM_OPTIONS.items():
+            for route in ("compiled tick", "realism in Python"):
+                if route == "realism in Python" and not options:
+                    continue
+                driver.make_plan = before if route == "realism in Python" else plan
+                start = time.thread_time()
+                try:
+                    run_scenario("scenario2", controller="gpi", duration=duration,
+                                 progress=False, **options)
+                finally:
+                    driver.make_plan = plan
+                key = (label, route)
+                best[key] = min(best.get(key, np.inf), time.thread_time() - start)
+    plain = best["plain", "compiled tick"]
+    print(f"\nrealism options, scenario 2, gpi, {duration:g} s (best of {repeats} CPU times)")
+    print("option                            compiled tick [s]  x plain  x real   "
+          "realism in Python [s]  x plain")
+    for label in REALISM_OPTIONS:
+        fast = best[label, "compiled tick"]
+        slow = best.get((label, "realism in Python"))
+        tail = "" if slow is None else f"   {slow:14.3f}  {slow / plain:7.1f}"
+        print(f"  {label:<31} {fast:15.3f}  {fast / plain:7.2f}  {duration / fast:6.0f}{tail}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--python", action="store_true", help="also time the python engine")
@@ -378,11 +435,16 @@ def main() -> None:
                         help="skip the contact plant's table (bench_contact.py)")
     parser.add_argument("--model", action="store_true",
                         help="only the model API against raw Pinocchio (bench_model.py)")
+    parser.add_argument("--realism", action="store_true",
+                        help="only the realism options beside the plain run")
     args = parser.parse_args()
     if args.model:
         model_api()
         return
     _compiled.require()
+    if args.realism:
+        realism()
+        return
     if args.samplers:
         samplers()
         return
@@ -397,6 +459,7 @@ def main() -> None:
 
         contact(repeats=1)
     simulator_step()
+    realism()
     if not args.no_scenarios:
         scenarios(["compiled", "python"] if args.python else ["compiled"])
     if args.robots:

@@ -29,9 +29,10 @@ class _PreviousLoop(ContactCompiledLoop):
     """The route before the compiled contact loop: the compiled controller for one tick (the
     run's last, so that the core's own plant never steps), then the stepper's ``advance``."""
 
-    def run(self, x, k0, n, n_ticks, stride, velocity_limit, limits, sample, out):
-        dt, nq, nv = self.controller.dt, self.robot.nq, self.robot.nv
-        substeps = sample.tau_d.shape[1] // 2
+    def run(self, x, k0, n, sample, out):
+        s, nq, nv = self.settings, self.robot.nq, self.robot.nv
+        dt, substeps, n_ticks, stride = s.dt, s.substeps, s.n_ticks, s.stride
+        velocity_limit, limits = s.velocity_limit, s.saturation
         plant = _compiled.plant(self.robot)
         cartesian = self.core_loop is not None
         for i in range(n):

@@ -112,3 +112,35 @@ def test_a_diverged_run_keeps_its_robot_and_names_the_delay():
     partial = info.value.result
     assert (partial.robot, partial.robot_digest) == ("table2", ROBOT.digest())
     assert "likely cause" in str(info.value) and "Sensing.delay = 20" in str(info.value)
+
+
+@pytest.mark.parametrize("module, name, new", [
+    ("mobman_pin.sim.realism", "RealismCompiledLoop", "mobman_pin.sim.loop.realism"),
+    ("mobman_pin.sim.realism", "realism_pieces", "mobman_pin.sim.plan"),
+])
+def test_moved_names_import_from_their_old_place_with_a_warning(module, name, new):
+    import importlib
+
+    with pytest.warns(DeprecationWarning, match=new):
+        assert getattr(importlib.import_module(module), name) is not None
+
+
+def test_the_contact_loop_module_moved_with_a_warning():
+    import importlib
+    import sys
+
+    sys.modules.pop("mobman_pin.sim.contact_loop", None)
+    with pytest.warns(DeprecationWarning, match="mobman_pin.sim.loop.contact"):
+        old = importlib.import_module("mobman_pin.sim.contact_loop")
+    from mobman_pin.sim.loop.contact import ContactCompiledLoop
+
+    assert old.ContactCompiledLoop is ContactCompiledLoop
+
+
+def test_the_status_codes_are_the_cores():
+    """One status enum: the Python names and numbers are the C++ header's."""
+    from mobman_pin import _core
+    from mobman_pin.sim.loop.base import Status, StepFlag
+
+    assert dict(_core.CHUNK_STATUS) == {s.name: s.value for s in Status}
+    assert dict(_core.CONTACT_STEP) == {s.name: s.value for s in StepFlag}

@@ -3,8 +3,8 @@ actuator lag, a measurement delay of k control periods, the base pose from wheel
 
 - each is off by default: the paper's runs take the compiled engine and are unchanged
   (``tests/test_run_paths.py`` checks their numbers);
-- the fast path (compiled controller, realism in Python: ``RealismCompiledLoop``) agrees with
-  the Python reference loop to rounding;
+- the compiled tick with the realism's C++ twins agrees with the Python reference loop to
+  rounding (each piece alone: tests/test_realism_compiled.py);
 - delay k shifts what the controller is given by exactly k ticks; delay and lag change the
   closed loop, the errors growing with the delay;
 - the lag's step response is first order (63 % at one time constant, to the tick);
@@ -83,7 +83,7 @@ def test_the_compiled_controller_path_agrees_with_the_python_loop(name, controll
                          integration=Integration(engine=engine), **options)
             for engine in ("python", "auto")}
     python, fast = runs["python"], runs["auto"]
-    assert (python.engine, fast.engine) == ("python", "hybrid")
+    assert (python.engine, fast.engine) == ("python", "compiled")
     for field in ("e", "tau", "q", "v"):
         a, b = getattr(python, field), getattr(fast, field)
         assert np.abs(a - b).max() <= 1e-9 * max(np.abs(a).max(), 1e-12), field
@@ -172,7 +172,7 @@ def test_the_torque_speed_line_holds_under_a_hard_push():
 
 def test_odometry_equals_the_truth_on_the_reduced_plant():
     result = _run(controller="bspline", duration=8.0, sensing=Sensing(base="odometry"))
-    assert result.engine == "hybrid"
+    assert result.engine == "compiled"
     drift = result.metrics()["sensing"]["odometry_drift"]
     assert drift["position_max"] < 1e-6 and drift["heading_max"] < 1e-9, drift
     assert np.ptp(result.q[:, 0]) > 0.5  # the base moved (and turned: phi up to 0.785)
@@ -190,11 +190,9 @@ def test_odometry_drifts_on_the_contact_plant():
 
 @pytest.mark.parametrize("options, field", [
     (dict(sensing=Sensing(delay=500)), "Sensing.delay"),
-    (dict(actuation=Actuation(lag=0.01), integration=Integration(engine="compiled")),
-     "Integration.engine"),
     (dict(actuation=Actuation(motor_limits=MotorLimits({"elbow": 3.0}))),
      "MotorLimits.torque.elbow"),
-], ids=["delay-beyond-the-run", "compiled-refused", "unknown-motor"])
+], ids=["delay-beyond-the-run", "unknown-motor"])
 def test_bad_run_options_are_one_line(options, field):
     with pytest.raises(ParameterError) as info:
         _run(controller="pd", duration=0.5, **options)
@@ -209,7 +207,7 @@ def test_command_line_flags(tmp_path, capsys):
                      "--delay", "2", "--actuator-lag", "0.01", "--sensing", "odometry",
                      "--motor-limits", str(limits), "--no-plot", "--out", str(out)]) == 0
     metrics = json.loads((out / "metrics.json").read_text())
-    assert metrics["engine"] == "hybrid"
+    assert metrics["engine"] == "compiled"
     assert (metrics["sensing"]["delay"], metrics["sensing"]["base"]) == (2, "odometry")
     assert metrics["actuation"]["lag"] == 0.01
     lines = metrics["actuation"]["motor_limits"]

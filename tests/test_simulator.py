@@ -241,14 +241,89 @@ def test_observations_are_the_callers():
             setattr(sim, name, 1)
 
 
-def test_a_failed_reset_leaves_no_half_started_run():
-    bad = FunctionDisturbance(lambda t: np.zeros(5) if t < 1.0 else np.full(5, np.nan))
+def test_a_failed_step_leaves_the_simulator_where_it_was():
+    bad = FunctionDisturbance(lambda t: np.zeros(5) if t < 0.01 else np.full(5, np.nan))
     sim = Simulator("table2", disturbance=bad)
-    with pytest.raises(ParameterError) as info:
-        sim.reset()
-    assert info.value.field.endswith("(1.0)")  # the disturbance at the time it failed
-    with pytest.raises(ParameterError, match="before reset"):
+    sim.reset()
+    for _ in range(9):
         sim.step(np.zeros(5))
+    state = sim.state
+    with pytest.raises(ParameterError) as info:
+        sim.step(np.zeros(5))  # the stages of tick 9 reach t = 0.01
+    assert "(0.01" in info.value.field  # the disturbance at the time it failed
+    assert sim.time == pytest.approx(0.009) and np.array_equal(sim.state, state)
+
+
+def test_a_user_disturbance_is_evaluated_at_the_tick_it_acts():
+    """A user's disturbance is called at the RK4 stages of the tick being stepped, not a chunk
+    ahead: a change made between two steps acts at the next one, and a reset calls it never."""
+    calls, push = [], {"F": 0.0}
+
+    def tau_d(t: float) -> np.ndarray:
+        calls.append(t)
+        return np.array([push["F"], 0.0, 0.0, 0.0, 0.0])
+
+    sim, calm = (Simulator("table2", disturbance=FunctionDisturbance(f))
+                 for f in (tau_d, lambda t: np.zeros(5)))
+    sim.reset()
+    calm.reset()
+    assert calls == []
+    for _ in range(100):
+        sim.step(np.zeros(5))
+        calm.step(np.zeros(5))
+    assert len(calls) == 300 and max(calls) == pytest.approx(0.1)
+    push["F"] = 50.0  # [N] from t = 0.1 s on
+    u, u_calm = (s.step(np.zeros(5)).state[sim.nq] for s in (sim, calm))
+    assert abs(u - u_calm) > 1e-3  # the push acts on the base at once
+
+
+def test_after_a_divergence_the_time_is_where_it_diverged():
+    sim = Simulator("table2", integration=mm.Integration(velocity_limit=5.0))
+    sim.reset([0, 0, 0, 0, 0.5, -1.0])
+    with pytest.raises(DivergenceError) as info:
+        for _ in range(1000):
+            sim.step(np.array([0.0, 0.0, 0.0, 0.0, 500.0]))
+    assert sim.time == pytest.approx(info.value.time) and sim.time > 0
+
+
+def test_steps_from_several_threads_are_serialised():
+    """Four threads stepping one simulator: one plant period at a time (the plant's advance
+    made slow, releasing the interpreter, so that unserialised steps would overlap), every step
+    counted once."""
+    import threading
+    import time
+
+    sim = Simulator("table2", integration=mm.Integration(engine="python"))
+    sim.reset([0, 0, 0, 0, 0.5, -1.0])
+    advance, inside, most = sim._advance, [0], [0]
+
+    def slow_advance(*args):
+        inside[0] += 1
+        most[0] = max(most[0], inside[0])
+        time.sleep(1e-4)  # another thread runs meanwhile
+        advance(*args)
+        inside[0] -= 1
+
+    sim._advance = slow_advance
+    threads = [threading.Thread(target=lambda: [sim.step(np.zeros(5)) for _ in range(25)])
+               for _ in range(4)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert most[0] == 1 and sim.time == pytest.approx(100 * sim.dt)
+
+
+def test_a_contact_simulator_keeps_no_records():
+    pytest.importorskip("mujoco")
+    from mobman_pin.sim.contact import ContactPlant
+
+    sim = Simulator("table2", ContactPlant(record_period=1e-3))
+    sim.reset([0, 0, 0, 0, 0.5, -1.0])
+    for _ in range(50):
+        sim.step(np.zeros(5))
+    t, values = sim._stepper.recorded()
+    assert len(t) == 0 and values.shape[0] == 0
 
 
 def test_divergence_is_reported_and_needs_a_reset():

@@ -88,11 +88,10 @@ def test_motor_limits_from_a_file_are_stored_as_their_tables(tmp_path):
     ({"actuator_lag": math.nan}, "actuator_lag"),
     ({"motor_limits": "no-such-file.toml"}, "motor_limits"),
     ({"motor_limits": {"torque": {"wheels": 1.0}}}, "motor_limits"),
-    ({"delay": 2, "engine": "compiled"}, "engine"),
     ({"wheel_top_speed": 30.0}, "wheel_top_speed"),  # the reduced plant has no wheel motors
     ({"wheel_top_speed": 0.0, "friction": 0.8}, "wheel_top_speed"),
 ], ids=["negative-delay", "fractional-delay", "delay-as-long-as-the-run", "unknown-sensing",
-        "negative-lag", "nan-lag", "missing-motor-file", "motor-table", "compiled-engine",
+        "negative-lag", "nan-lag", "missing-motor-file", "motor-table",
         "top-speed-without-contact", "zero-top-speed"])
 def test_a_bad_option_is_refused_in_one_line_naming_it(options, field):
     with pytest.raises(ParameterError) as info:

@@ -51,7 +51,7 @@ else:
     IMPORT_ERROR = ""
 
 __all__ = ["available", "robot_dynamics", "robot_arrays", "unsupported", "plant", "Plant",
-           "PlantBatch", "controller",
+           "PlantBatch", "controller", "realism",
            "kinematic_loop", "run_chunk", "ContactLoop", "write_back", "sampler", "sample",
            "COMPILED_CONTROLLERS"]
 
@@ -268,12 +268,16 @@ def run_chunk(plant: Plant, core_ctrl: _core.Controller, core_loop: _core.Kinema
               reference: np.ndarray, tau_d: np.ndarray, noise: np.ndarray | None,
               q: np.ndarray, v: np.ndarray, p: np.ndarray, p_ref: np.ndarray, tau: np.ndarray,
               diagnostics: np.ndarray, h: np.ndarray | None, h_ref: np.ndarray | None,
-              ee_error: np.ndarray | None) -> tuple[int, int, int, float]:
+              ee_error: np.ndarray | None, realism: _core.Realism | None = None
+              ) -> tuple[int, int, int, float]:
     """Ticks k0 .. k0 + n - 1 of the compiled loop (``cpp/closed_loop.cpp``); every table and
-    output checked against the plant (nq, nv), the controller and n first. Returns (ticks done,
+    output checked against the plant (nq, nv), the controller and n first; ``realism``: the
+    compiled twin of the run's realism (:func:`realism`), or None. Returns (ticks done,
     status, axis, value)."""
     nq, nv = plant.nq, plant.nv
     _check_twins(core_ctrl, core_loop, nv)
+    if realism is not None and (realism.nq, realism.nv) != (nq, nv):
+        raise ParameterError("realism", f"of nv = {realism.nv}", f"the plant's size, nv = {nv}")
     substeps, n, k0 = _count("substeps", substeps, 1), _count("n", n, 0), _count("k0", k0, 0)
     stride, n_ticks = _count("stride", stride, 1), _count("n_ticks", n_ticks, 0)
     return _core.run_chunk(
@@ -283,7 +287,39 @@ def run_chunk(plant: Plant, core_ctrl: _core.Controller, core_loop: _core.Kinema
         **_chunk_arrays(nq, nv, core_ctrl.n_diagnostics, core_loop is not None, substeps, n,
                         reference=reference, tau_d=tau_d, noise=noise, q=q, v=v, p=p,
                         p_ref=p_ref, tau=tau, diagnostics=diagnostics, h=h, h_ref=h_ref,
-                        ee_error=ee_error))
+                        ee_error=ee_error), realism=realism)
+
+
+def realism(twin: Any) -> _core.Realism:
+    """The compiled twin of a run's :class:`~mobman_pin.sim.realism.Realism` on the reduced
+    plant (its encoders: eq 3 integrated), each piece's tables checked against the robot."""
+    require()
+    nq, nv = twin.nq, twin.nv
+    core = _core.Realism(nq, nv, twin.delay)
+    encoders, n_wheels = twin.encoders, 0
+    if encoders is not None:
+        if encoders.measured:
+            raise ParameterError("realism", "a plant's own encoders", "the reduced plant's "
+                                 "(eq 3 integrated) in the compiled tick")
+        n_wheels = len(encoders.W)
+        core.use_encoders(_read("wheel_map", encoders.W, (n_wheels, 2)))
+    if twin.odometry is not None:
+        core.use_odometry(_read("inverse", twin.odometry.inverse, (2, n_wheels)),
+                          float(twin.odometry.l_p))
+    if twin.lag is not None:
+        core.use_lag(float(twin.lag.decay), float(twin.lag.mean))
+    lines = twin.lines
+    if lines is not None:
+        wheels = lines.wheels_on and n_wheels > 0
+        w = n_wheels if wheels else 0  # the wheels' lines, when they act
+        core.use_motor_lines(
+            _read("arm_stall", lines.arm_stall, (nv - 2,)),
+            _read("arm_inverse_top", 1.0 / lines.arm_top, (nv - 2,)),
+            _read("wheel_stall", lines.wheel_stall[:w], (w,)),
+            _read("wheel_inverse_top", 1.0 / lines.wheel_top[:w], (w,)),
+            _read("to_wheels", lines.to_wheels[:w], (w, 2)),
+            _read("from_wheels", lines.from_wheels[:, :w], (2, w)), lines.arm_on, wheels)
+    return core
 
 
 def _check_twins(core_ctrl: _core.Controller, core_loop: _core.KinematicLoop | None,

@@ -370,13 +370,17 @@ class ContactStepper:
         x[self.nq + self.nv] = self.p_ml
         self.end_period()
 
+    #: Whether :meth:`end_period` keeps records (a steppable simulator, which records
+    #: nothing, turns it off: its records would grow for as long as it steps).
+    recording = True
+
     def end_period(self) -> None:
         """After a control period's steps (x measured): the tilt and wheel spin checks
         (DivergenceError), the period counted, the state recorded every ``record_every``."""
         if self._upright < self._upright_limit:
             self._tipped(self.mj_data.time)
         self._ticks += 1
-        if self._ticks % self.record_every == 0:
+        if self.recording and self._ticks % self.record_every == 0:
             self._record()
         if self._n_wheels:  # (NaN shows in x and in MuJoCo's warnings of the next step)
             spin = self._qvel[self._wheel_v].tolist()

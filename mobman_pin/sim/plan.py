@@ -40,7 +40,7 @@ from mobman_pin.sim.options import Actuation, Integration, Sensing
 from mobman_pin.sim.plant import Plant
 from mobman_pin.sim.tables import builtin_disturbance, check_table_memory
 
-__all__ = ["RunPlan", "plan", "check_realism", "realism_pieces", "LOOPS", "CHUNK_TICKS",
+__all__ = ["RunPlan", "plan", "check_delay", "realism_pieces", "LOOPS", "CHUNK_TICKS",
            "MAX_PLANT_STEPS"]
 
 #: Most plant RK4 steps (ticks x substeps) one run may take.
@@ -52,9 +52,6 @@ CHUNK_TICKS = 2000
 #: the contact plant, the compiled controller with realism acting in Python, and the caller's
 #: own loop (:class:`~mobman_pin.sim.simulator.Simulator`).
 LOOPS = ("compiled", "python", "contact", "realism", "stepper")
-#: The realism pieces that act inside the compiled tick (``cpp/realism_*``).
-COMPILED_REALISM: frozenset[str] = frozenset()
-
 CPP, PYTHON = "C++", "Python"
 
 
@@ -151,7 +148,7 @@ def plan(robot: MobileManipulator, kind: Plant, *, controller: Controller | None
     n_ticks = None if duration is None else _ticks(duration, dt, substeps)
     check_table_memory(substeps, nv, CHUNK_TICKS if n_ticks is None
                        else min(CHUNK_TICKS, n_ticks + 1))
-    check_realism(integration.engine, sensing, actuation, n_ticks)
+    check_delay(sensing, n_ticks)
     noise = vector("Sensing.noise_std", sensing.noise_std, nv)
     saturation = None if actuation.saturation is None else _saturation(actuation.saturation, nv)
     if controller is None:
@@ -259,17 +256,8 @@ def realism_pieces(sensing: Sensing, actuation: Actuation) -> dict[str, str]:
     return pieces
 
 
-def check_realism(engine: str, sensing: Sensing, actuation: Actuation, n_ticks: int | None
-                  ) -> None:
-    """Refuse ``engine="compiled"`` with a realism piece that has no compiled twin, and a
-    delay as long as the run (``n_ticks`` control periods; None: no end)."""
-    in_python = [name for piece, name in realism_pieces(sensing, actuation).items()
-                 if piece not in COMPILED_REALISM]
-    if engine == "compiled" and in_python:
-        raise ParameterError("Integration.engine", "compiled", "options that all have a "
-                             "compiled twin", hint=f"{', '.join(in_python)}: no compiled twin "
-                             "(acts in Python between controller and plant); use "
-                             "engine='auto' (hybrid) or 'python'")
+def check_delay(sensing: Sensing, n_ticks: int | None) -> None:
+    """Refuse a delay as long as the run (``n_ticks`` control periods; None: no end)."""
     if n_ticks is not None and sensing.delay >= n_ticks:
         raise ParameterError("Sensing.delay", sensing.delay, f"< {n_ticks} control periods "
                              f"(the run's duration / dt = {n_ticks})")
@@ -305,14 +293,18 @@ class _Decision:
                  controller: Controller, reference: Any, disturbance: Disturbance | None,
                  sensing: Sensing, actuation: Actuation) -> _Decision:
         """A closed loop's: the engine the pieces allow (module docstring), then the realism
-        pieces, which run in Python unless they have a compiled twin."""
+        pieces: inside the compiled tick (``cpp/realism.hpp``) when the whole tick is compiled,
+        else in Python between the controller and the plant."""
         decision = cls._pieces(engine, kind, robot, controller, reference, disturbance)
         realism = realism_pieces(sensing, actuation)
-        in_python = [name for piece, name in realism.items() if piece not in COMPILED_REALISM]
         decision.realism = realism
-        if not in_python:
+        names = ", ".join(realism.values())
+        if not realism:
             return decision
-        why = f"{', '.join(in_python)} acts in Python between the controller and the plant"
+        if decision.loop == "compiled":
+            decision.reasons.append(f"{names}: inside the compiled tick (their C++ twins)")
+            return decision
+        why = f"{names} acts in Python between the controller and the plant"
         if decision.loop in ("compiled", "contact"):  # the compiled controller stays
             return cls("hybrid", "realism", ["the controller and the reference have compiled "
                                              "twins (the core computes tau)", why], realism)
@@ -377,8 +369,7 @@ class _Decision:
             out.append(("disturbance", CPP if sampled and builtin_disturbance(disturbance)
                         else PYTHON))
         for piece in self.realism:
-            out.append((piece, CPP if piece in COMPILED_REALISM and self.loop == "compiled"
-                        else PYTHON))
+            out.append((piece, CPP if self.loop == "compiled" else PYTHON))
         out.append(("plant", CPP if kind.compiled and self.engine != "python" else PYTHON))
         return tuple(out)
 

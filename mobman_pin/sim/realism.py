@@ -35,11 +35,21 @@ from mobman_pin.errors import ParameterError
 from mobman_pin.robot.model import MobileManipulator
 from mobman_pin.sim.options import Actuation, MotorLimits, Sensing
 
-__all__ = ["Realism", "RealismCompiledLoop", "Encoders", "Odometry", "Lag", "MotorLines"]
+__all__ = ["Realism", "Encoders", "Odometry", "Lag", "MotorLines"]
 
 
 def __getattr__(name: str) -> Any:
-    """``realism_pieces`` moved to :mod:`mobman_pin.sim.plan` (the run plan decides)."""
+    """The names that moved: ``realism_pieces`` to :mod:`mobman_pin.sim.plan` (the run plan
+    decides), ``RealismCompiledLoop`` to :mod:`mobman_pin.sim.loop.realism`."""
+    if name == "RealismCompiledLoop":
+        import warnings
+
+        from mobman_pin.sim.loop import realism
+
+        warnings.warn("mobman_pin.sim.realism.RealismCompiledLoop moved: use "
+                      "mobman_pin.sim.loop.realism.RealismCompiledLoop", DeprecationWarning,
+                      stacklevel=2)
+        return realism.RealismCompiledLoop
     if name == "realism_pieces":
         import warnings
 
@@ -359,95 +369,25 @@ class Realism:
         if self.lag is not None:
             tau = self.lag.step(tau)
         if self.lines is not None:
-            if "time_constant_s" not in self._settings["actuation"]["motor_limits"]:
-                self._settings["actuation"]["motor_limits"]["time_constant_s"] = \
-                    self.lines.time_constants(self.robot, x[:self.nq])  # at the start
+            self.note_start(x)
             tau = self.lines.clip(tau, x[self.nq:self.nq + self.nv], self._rates)
         return tau
+
+    def note_start(self, x: np.ndarray) -> None:
+        """The motor lines' time constants at the start state x, for the record (once)."""
+        limits = self._settings["actuation"]["motor_limits"]
+        if self.lines is not None and "time_constant_s" not in limits:
+            limits["time_constant_s"] = self.lines.time_constants(self.robot, x[:self.nq])
+
+    def take_drift(self, drift: tuple[float, float, float, float]) -> None:
+        """Odometry's drift as the compiled twin measured it (position max, final [m],
+        heading max, final [rad]) into :meth:`settings`."""
+        if self.odometry is not None:
+            self.drift.update(zip(("position_max", "position_final", "heading_max",
+                                   "heading_final"), drift))
 
     def settings(self) -> dict[str, Any]:
         """{"sensing": ..., "actuation": ...} as metrics.json records them; with odometry,
         ``sensing["odometry_drift"]``: the largest and the final distance of the odometric
         base point from the true one [m] and heading error [rad] (kept up to date)."""
         return self._settings
-
-
-class RealismCompiledLoop:
-    """The closed loop with realism and a compiled controller: each tick the core
-    (:func:`~mobman_pin.sim.compiled.run_chunk`, called as the run's last tick so that it never
-    steps its plant) computes tau from the measured state, then the torque goes through the
-    lag and the motor lines and the plant's stepper (the compiled reduced plant, or the
-    contact plant) advances the true state. Agrees with the Python loop to rounding (tests).
-
-    Args:
-        robot: the simulated robot. controller: a built-in controller (reset). reference: a
-            joint reference or a :class:`KinematicLoop` (reset). stepper: the plant's stepper
-            (reset). realism: the run's :class:`Realism`.
-    """
-
-    def __init__(self, robot: MobileManipulator, controller: Any, reference: Any,
-                 stepper: Any, realism: Realism) -> None:
-        from mobman_pin.sim import compiled
-        from mobman_pin.sim.kinematic_loop import KinematicLoop
-
-        self._compiled = compiled
-        self.robot, self.controller, self.realism = robot, controller, realism
-        self.reference = reference if isinstance(reference, KinematicLoop) else None
-        self.core_plant = compiled.plant(robot)  # the controller's sizes: never advanced
-        self.core_controller = compiled.controller(controller)
-        self.core_loop = (None if self.reference is None
-                          else compiled.kinematic_loop(self.reference))
-        self.stepper, self.advance = stepper, stepper.advance
-        self.error: Any = None  # the plant's own DivergenceError, when it raised one
-
-    def run(self, x: np.ndarray, k0: int, n: int, n_ticks: int, stride: int,
-            velocity_limit: float, limits: np.ndarray | None, sample: Any, out: Any
-            ) -> tuple[int, int, int, float]:
-        """Ticks k0 .. k0 + n - 1; returns (ticks done, status, axis, value) like the core."""
-        from mobman_pin.errors import DivergenceError
-
-        dt = self.controller.dt
-        substeps = sample.tau_d.shape[1] // 2
-        nq, nv = self.robot.nq, self.robot.nv
-        realism, run_chunk = self.realism, self._compiled.run_chunk
-        cartesian = self.core_loop is not None
-        p_index = realism.p_index
-        for i in range(n):
-            k = k0 + i
-            rows = slice(i, i + 1)
-            measured = realism.measured_state(k, x)
-            xm = x.copy() if measured is None else measured.copy()  # the core may write it
-            done, status, axis, value = run_chunk(
-                self.core_plant, self.core_controller, self.core_loop, dt=dt,
-                substeps=substeps, n_ticks=k, stride=stride, velocity_limit=velocity_limit,
-                saturation=limits, k0=k, n=1, x=xm, reference=sample.reference[rows],
-                tau_d=sample.tau_d[rows],
-                noise=None if sample.noise is None else sample.noise[rows], q=out.q[rows],
-                v=out.v[rows], p=out.p[rows], p_ref=out.p_ref[rows], tau=out.tau[rows],
-                diagnostics=out.diagnostics[rows], h=out.h[rows] if cartesian else None,
-                h_ref=out.h_ref[rows] if cartesian else None,
-                ee_error=out.ee_error[rows] if cartesian else None)
-            # the record is the plant's truth, not what the controller measured
-            out.q[i], out.v[i], out.p[i] = x[:nq], x[nq:nq + nv], x[p_index]
-            if cartesian and k % stride == 0:
-                out.h[i] = self.robot.ee_position(out.q[i])
-            if status != 0:
-                return i + done, status, axis, value
-            tau = realism.actuate(out.tau[i].copy(), x)
-            out.tau[i] = tau
-            if k == n_ticks:
-                return i + 1, 0, 0, 0.0
-            try:
-                self.advance(x, tau, sample.tau_d[i], substeps, dt / substeps)
-            except DivergenceError as error:  # the plant's own finding (contact plant)
-                self.error = error
-                return i + 1, 2, 0, 0.0
-            slow_enough = np.abs(x[nq:nq + nv]).max() <= velocity_limit  # False for NaN
-            if not (slow_enough and np.isfinite(x).all()):
-                return i + 1, 2, 0, 0.0
-        return n, 0, 0, 0.0
-
-    def finish(self) -> None:
-        """The compiled controller's final state into the Python objects."""
-        self._compiled.write_back(self.controller, self.core_controller, self.reference,
-                                  self.core_loop)

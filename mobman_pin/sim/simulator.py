@@ -41,6 +41,7 @@ Example::
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Sequence
 from typing import Any, NamedTuple
 
@@ -52,13 +53,13 @@ from mobman_pin.errors import DivergenceError, ParameterError
 from mobman_pin.robot.model import MobileManipulator
 from mobman_pin.robot.registry import RobotSpec, load_robot
 from mobman_pin.scenarios.disturbances import Disturbance
-from mobman_pin.sim.loop import driver as _loop
+from mobman_pin.sim.loop.base import diverged, divergence
 from mobman_pin.sim.options import Actuation, Integration, Sensing
 from mobman_pin.sim.plan import CHUNK_TICKS, RunPlan, vector
 from mobman_pin.sim.plan import plan as make_plan
 from mobman_pin.sim.plant import PlantSpec, resolve_plant
 from mobman_pin.sim.realism import Realism
-from mobman_pin.sim.tables import sampled_disturbance
+from mobman_pin.sim.tables import Sample, Tables, builtin_disturbance
 
 __all__ = ["Simulator", "Observation"]
 
@@ -137,10 +138,15 @@ class Simulator:
         self._seed = check_seed(seed)
         self._engine = run_plan.engine
         self._stepper = kind.stepper(model, self._engine)
+        if hasattr(self._stepper, "recording"):  # the contact plant's: nothing is recorded
+            self._stepper.recording = False
         self._advance = self._stepper.advance
+        # a built-in disturbance sampled ahead with the noise, a user's own at its tick
+        self._per_tick = disturbance is not None and not builtin_disturbance(disturbance)
+        self._tables: Tables | None = None
+        self._lock = threading.Lock()  # one step at a time: steps from threads serialise
         # delay, odometry, lag, motor lines (sim/realism.py): checked now, made at every reset
         self._realism = self._new_realism()
-        self._stages = np.arange(2 * substeps + 1) * (0.5 * dt / substeps)  # as the loop's
         self._shape, self._v_slice = (nv,), slice(nq, nq + nv)
         self._q, self._v, self._p = slice(0, nq), slice(nq, nq + nv), slice(nq + nv, nq + 2 * nv)
         self._s = slice(nq + 2 * nv, None)
@@ -148,9 +154,10 @@ class Simulator:
         self._gather = np.r_[0:nq + nv, nq + nv, 2:nq, 0:nq + nv + 1]
         self._rng: np.random.Generator | None = None
         self._x = np.zeros(nq + nv + 1)
-        self._k = -1  # ticks done; -1: not reset, -2: diverged
-        self._k0 = 0  # first tick of the tables below
-        self._tau_d = self._noise = np.empty((0,))
+        self._k = -1  # ticks done; -1: not reset
+        self._diverged = False  # after a divergence only reset() is allowed
+        self._k0 = 0  # first tick of the chunk's tables below
+        self._chunk: Sample | None = None
 
     @property
     def model(self) -> MobileManipulator:
@@ -205,7 +212,10 @@ class Simulator:
                                  f"{self._velocity_limit:g} [m/s, rad/s]")
         if seed is not None or self._rng is None:
             self._rng = np.random.default_rng(self._seed if seed is None else check_seed(seed))
-        self._k = -1  # until the new start is complete
+            self._tables = Tables(None, None if self._per_tick else self._disturbance,
+                                  self._noise_std, self._rng, self._dt, self._substeps,
+                                  self._nv, path_ahead=False)
+        self._k, self._diverged = -1, False  # until the new start is complete
         x = np.concatenate([q, v, [0.0]])
         if hasattr(self._stepper, "reset"):
             self._stepper.reset(x)  # a contact plant settles and writes x back
@@ -221,13 +231,14 @@ class Simulator:
         Raises ParameterError for a tau of another shape, not real or not finite, or a step
         before :meth:`reset`; DivergenceError when the plant diverges.
         """
-        applied, tau_d = self.begin_step(tau)
-        try:
-            self._advance(self._x, applied, tau_d, self._substeps, self._h)
-        except DivergenceError:  # a plant that sees its own (the contact plant's MuJoCo)
-            self._k = -2
-            raise
-        return self._advanced()
+        with self._lock:
+            applied, tau_d = self.begin_step(tau)
+            try:
+                self._advance(self._x, applied, tau_d, self._substeps, self._h)
+            except DivergenceError:  # a plant that sees its own (the contact plant's MuJoCo)
+                self._diverged = True
+                raise
+            return self._advanced()
 
     def begin_step(self, tau: np.ndarray | Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
         """The first half of :meth:`step`, for a plant stepped elsewhere (a batched plant):
@@ -244,7 +255,9 @@ class Simulator:
             tau = np.minimum(np.maximum(tau, -self._limits), self._limits)
         if self._realism is not None:  # lag, motor lines at the rates of the step's start
             tau = self._realism.actuate(tau, self._x)
-        return tau, self._tau_d[k - self._k0]
+        if self._per_tick:  # the user's disturbance at the stages of this tick
+            return tau, self._tables.tick_disturbance(self._disturbance, k)
+        return tau, self._chunk.tau_d[k - self._k0]
 
     def end_step(self, x: np.ndarray) -> Observation:
         """The second half of :meth:`step`: the plant's state x (nq + nv + 1,) one control
@@ -266,7 +279,8 @@ class Simulator:
 
     @property
     def time(self) -> float:
-        """The simulated time t = k dt [s] after k steps."""
+        """The simulated time t = k dt [s] after k steps (after a divergence: where it
+        diverged)."""
         self._require_reset("Simulator.time")
         return self._k * self._dt
 
@@ -277,12 +291,9 @@ class Simulator:
         x = self._x
         # diverged: a velocity beyond the limit or a non-finite entry, as the loop checks it
         # (a finite sum means finite entries; the exact check only when it overflows)
-        values = x.tolist()
-        if not (max(map(abs, values[self._v_slice])) <= self._velocity_limit
-                and (math.isfinite(sum(values)) or all(map(math.isfinite, values)))):
-            self._k = -2
-            raise _loop._divergence(k * self._dt, x, self._nq, self._model.axes,
-                                    self._velocity_limit)
+        if diverged(x, self._nq, self._nv, self._velocity_limit):
+            self._diverged = True
+            raise divergence(k * self._dt, x, self._nq, self._model.axes, self._velocity_limit)
         if k - self._k0 == CHUNK_TICKS:
             self._sample(k)
         return self._observe()
@@ -299,8 +310,8 @@ class Simulator:
     def _require_running(self, field: str) -> int:
         """The tick k, or ParameterError before a reset or after a divergence."""
         k = self._k
-        if k < 0:
-            raise ParameterError(field, "before reset()" if k == -1 else "after a divergence",
+        if k < 0 or self._diverged:
+            raise ParameterError(field, "before reset()" if k < 0 else "after a divergence",
                                  "a call of reset(q0, v0) first")
         return k
 
@@ -322,19 +333,10 @@ class Simulator:
         return array.astype(np.float64)
 
     def _sample(self, k0: int) -> None:
-        """The disturbance (at every RK4 stage) and the noise of ticks k0 .. k0 + CHUNK_TICKS
-        - 1: the arrays the closed loop samples for its chunk starting there
-        (:class:`~mobman_pin.sim.tables.Tables`), drawn in the same order."""
-        n = CHUNK_TICKS
-        ts = np.arange(k0, k0 + n) * self._dt
-        stages = (ts[:, None] + self._stages).reshape(-1)
-        if self._disturbance is None:
-            tau_d = np.zeros((stages.size, self._nv))
-        else:
-            tau_d = sampled_disturbance(self._disturbance, stages, self._nv)
-        self._tau_d = tau_d.reshape(n, self._stages.size, self._nv)
-        if self._noise_std is not None:
-            self._noise = self._rng.standard_normal((n, 2, self._nv)) * self._noise_std
+        """The tables of ticks k0 .. k0 + CHUNK_TICKS - 1 (a built-in disturbance at every
+        RK4 stage, the noise): those the closed loop samples for its chunk starting there
+        (:class:`~mobman_pin.sim.tables.Tables`, the same draws in the same order)."""
+        self._chunk = self._tables.chunk(k0, CHUNK_TICKS)
         self._k0 = k0
 
     def _observe(self) -> Observation:
@@ -347,7 +349,7 @@ class Simulator:
                 out[:self._s.start] = measured[self._gather[:self._s.start]]
         q, v, p, state = out[self._q], out[self._v], out[self._p], out[self._s]
         if self._noise_std is not None:  # the same noise on phi in p and in q, as the loop
-            n_p, n_v = self._noise[self._k - self._k0]
+            n_p, n_v = self._chunk.noise[self._k - self._k0]
             p += n_p
             q[2:] += n_p[1:]
             v += n_v

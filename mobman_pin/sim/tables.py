@@ -70,9 +70,10 @@ class Sample:
 
 
 class Tables:
-    """Samples the reference, the disturbance and the noise of each chunk, ahead of the loop."""
+    """Samples the reference, the disturbance and the noise of each chunk, ahead of the loop
+    (``reference`` None: none, for the steppable simulator, whose caller has the reference)."""
 
-    def __init__(self, reference: JointReference | KinematicLoop,
+    def __init__(self, reference: JointReference | KinematicLoop | None,
                  disturbance: Disturbance | None, noise_std: np.ndarray | None,
                  rng: np.random.Generator, dt: float, substeps: int, nv: int, *,
                  path_ahead: bool, compiled: bool = False) -> None:
@@ -84,13 +85,16 @@ class Tables:
         cartesian = isinstance(reference, KinematicLoop)
         twins = compiled and COMPILED_SAMPLING
         self.reference_twin = _compiled.sampler(reference.path if cartesian else reference,
-                                                3 if cartesian else nv) if twins else None
+                                                3 if cartesian else nv) \
+            if twins and reference is not None else None
         self.disturbance_twin = (_compiled.sampler(disturbance, nv)
                                  if twins and disturbance is not None else None)
 
     def chunk(self, k0: int, n: int) -> Sample:
         ts = np.arange(k0, k0 + n) * self.dt
-        if isinstance(self.reference, KinematicLoop) and not self.path_ahead:
+        if self.reference is None:
+            reference = None
+        elif isinstance(self.reference, KinematicLoop) and not self.path_ahead:
             reference = np.zeros((n, 2, 3))
         elif self.reference_twin is not None:
             reference = _compiled.sample(self.reference_twin, ts)
@@ -110,8 +114,13 @@ class Tables:
         noise = None
         if self.noise_std is not None:  # the same draws, in the same order, as tick by tick
             noise = self.rng.standard_normal((n, 2, self.nv)) * self.noise_std
-        return Sample(np.ascontiguousarray(reference),
-                       tau_d.reshape(n, self.stage_offsets.size, self.nv), noise)
+        return Sample(None if reference is None else np.ascontiguousarray(reference),
+                      tau_d.reshape(n, self.stage_offsets.size, self.nv), noise)
+
+    def tick_disturbance(self, disturbance: Disturbance, k: int) -> np.ndarray:
+        """tau_d (2 substeps + 1, nv) at the RK4 stages of tick k, evaluated now (a user's
+        disturbance, called at the tick it acts at rather than a chunk ahead)."""
+        return sampled_disturbance(disturbance, k * self.dt + self.stage_offsets, self.nv)
 
 
 def _sampled(source: Any, ts: np.ndarray, shape: tuple[int, ...], field: str

@@ -145,16 +145,16 @@ class SweepSettings:
         """The closed loop's realism options, checked by their own classes (and with the
         engine and the run's length as the loop checks them); wheel_top_speed with friction."""
         from mobman_pin.sim.options import Actuation, MotorLimits, Sensing
-        from mobman_pin.sim.plan import check_realism
+        from mobman_pin.sim.plan import check_delay
 
         if self.motor_limits is not None and not isinstance(self.motor_limits, MotorLimits):
             raise ParameterError("motor_limits", self.motor_limits, "None or a MotorLimits "
                                  "(for_scenario and sweep() also take urdf or a TOML file)")
         with _named_as_sweep_fields():
             sensing = Sensing(delay=self.delay, base=self.sensing)
-            actuation = Actuation(lag=self.actuator_lag, motor_limits=self.motor_limits)
+            Actuation(lag=self.actuator_lag, motor_limits=self.motor_limits)
             object.__setattr__(self, "actuator_lag", float(self.actuator_lag))
-            check_realism(self.engine, sensing, actuation, int(round(self.duration / self.dt)))
+            check_delay(sensing, int(round(self.duration / self.dt)))
         if self.wheel_top_speed is not None:
             top = self.wheel_top_speed
             if isinstance(top, bool) or not isinstance(top, (int, float)) \

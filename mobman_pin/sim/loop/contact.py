@@ -17,7 +17,7 @@ and the controller needs each tick's measurement.
 The core's measurement and torque map are the twins of
 :class:`~mobman_pin.sim.contact.ContactStepper`'s (``_measure``, ``advance``); the stepper stays
 the reference the python engine steps, and gets the measurement state back after every chunk.
-The loop has the interface of the closed loop's engines (``run`` over a chunk of tables
+The loop implements :class:`~mobman_pin.sim.loop.base.Loop` (``run`` over a chunk of tables
 sampled ahead, ``finish``), so :func:`~mobman_pin.sim.loop.simulate` chooses it when every
 piece has a compiled twin and the plant is the contact plant.
 """
@@ -32,14 +32,10 @@ import numpy as np
 from mobman_pin.errors import DivergenceError
 from mobman_pin.sim import compiled as _compiled
 from mobman_pin.sim.kinematic_loop import KinematicLoop
+from mobman_pin.sim.loop.base import Chunk, LoopSettings, Status, StepFlag
+from mobman_pin.sim.tables import Sample
 
 __all__ = ["ContactCompiledLoop"]
-
-#: The core's chunk status codes (``ChunkStatus`` in ``cpp/closed_loop.hpp``).
-_OK, _BAD_INPUT, _DIVERGED = 0, 1, 2
-#: ``stepped``'s flags (``ContactStep`` in ``cpp/contact_loop.hpp``).
-_PERIOD_END, _V_DIVERGED = 1, 2
-
 
 class ContactCompiledLoop:
     """Compiled controller (and kinematic loop), contact plant stepped from Python.
@@ -48,12 +44,14 @@ class ContactCompiledLoop:
         robot: the simulated robot (its sizes and reduced dynamics for the core's outputs).
             controller: a built-in controller, reset. reference: a joint reference or a
             :class:`KinematicLoop` (reset). stepper: the contact plant's stepper, reset.
+            settings: the run's.
 
     ``error`` holds the DivergenceError the stepper raised, when ``run`` returned diverged.
     """
 
-    def __init__(self, robot: Any, controller: Any, reference: Any, stepper: Any) -> None:
-        self.robot = robot
+    def __init__(self, robot: Any, controller: Any, reference: Any, stepper: Any,
+                 settings: LoopSettings) -> None:
+        self.robot, self.settings = robot, settings
         self.controller = controller
         self.reference = reference if isinstance(reference, KinematicLoop) else None
         self.core_controller = _compiled.controller(controller)
@@ -64,19 +62,17 @@ class ContactCompiledLoop:
         self.compiled: _compiled.ContactLoop | None = None
         self.error: DivergenceError | None = None
 
-    def run(self, x: np.ndarray, k0: int, n: int, n_ticks: int, stride: int,
-            velocity_limit: float, limits: np.ndarray | None, sample: Any, out: Any
-            ) -> tuple[int, int, int, float]:
+    def run(self, x: np.ndarray, k0: int, n: int, sample: Sample, out: Chunk
+            ) -> tuple[int, Status, int, float]:
         """Ticks k0 .. k0 + n - 1; returns (ticks done, status, axis, value) like the core."""
-        stepper = self.stepper
-        dt = self.controller.dt
-        substeps = sample.tau_d.shape[1] // 2
-        stepper.set_step(substeps, dt / substeps)
+        stepper, s = self.stepper, self.settings
+        substeps, n_ticks = s.substeps, s.n_ticks
+        stepper.set_step(substeps, s.h)
         if self.compiled is None:
             self.compiled = _compiled.ContactLoop(
-                self.robot, self.core_controller, self.core_loop, stepper, x, dt=dt,
-                substeps=substeps, n_ticks=n_ticks, stride=stride,
-                velocity_limit=velocity_limit, saturation=limits)
+                self.robot, self.core_controller, self.core_loop, stepper, x, dt=s.dt,
+                substeps=substeps, n_ticks=n_ticks, stride=s.stride,
+                velocity_limit=s.velocity_limit, saturation=s.saturation)
         loop = self.compiled
         loop.bind(k0=k0, n=n, reference=sample.reference, tau_d=sample.tau_d,
                   noise=sample.noise, q=out.q, v=out.v, p=out.p, p_ref=out.p_ref, tau=out.tau,
@@ -88,26 +84,26 @@ class ContactCompiledLoop:
         try:
             for i in range(n):
                 _, status, axis, value = control(i)
-                if status != _OK:
-                    return i, status, axis, value
+                if status != Status.OK:
+                    return i, Status(status), axis, value
                 if k0 + i == n_ticks:
-                    return i + 1, _OK, 0, 0.0
+                    return i + 1, Status.OK, 0, 0.0
                 for j in range(substeps):
                     step(m, d, split)
                     if w0.number or w1.number or w2.number or w3.number:
                         stepper.check_warnings(d.time)
                     flags = stepped(i, j)
-                    if flags & _PERIOD_END:  # a sample to record, or a tilt or spin limit
+                    if flags & StepFlag.PERIOD_END:  # a sample to record, a tilt or spin limit
                         self._hand_over(loop, counted=False)
                         stepper.end_period()
-                    if flags & _V_DIVERGED:
-                        return i + 1, _DIVERGED, 0, 0.0
+                    if flags & StepFlag.DIVERGED:
+                        return i + 1, Status.DIVERGED, 0, 0.0
         except DivergenceError as error:  # the stepper's own finding
             self.error = error
-            return i + 1, _DIVERGED, 0, 0.0
+            return i + 1, Status.DIVERGED, 0, 0.0
         finally:
             self._hand_over(loop)
-        return n, _OK, 0, 0.0
+        return n, Status.OK, 0, 0.0
 
     def _hand_over(self, loop: _compiled.ContactLoop, counted: bool = True) -> None:
         """The core's measurement state into the stepper (``counted``: with this period)."""

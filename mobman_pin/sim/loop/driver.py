@@ -9,19 +9,14 @@ evaluated at every RK4 stage. Divergence (NaN, inf, or a velocity beyond ``veloc
 stops the run with :class:`~mobman_pin.errors.DivergenceError` naming the time and axis; the
 error's ``result`` holds the run up to there.
 
-Engines. The run goes in chunks of ticks: for each chunk the reference, the disturbance (at every
-RK4 stage) and the measurement noise are sampled ahead, then a loop runs the chunk, and the
-metrics and the record are taken from what it wrote. Two loops do that:
-
-- ``"python"``: :class:`_PythonLoop`, the readable reference implementation;
-- ``"compiled"``: the C++ twin in :mod:`mobman_pin._core` (``cpp/closed_loop.cpp``), for the
-  built-in controllers and the kinematic loop of eq 42, with the GIL released; Ctrl-C is seen
-  between chunks;
-- ``"auto"`` (default) picks ``"compiled"`` when every piece has a compiled twin (exact type:
-  a subclass of a built-in is the user's own), else runs **hybrid**: the Python loop on the
-  compiled plant, calling the user's controller (reference, disturbance) from Python.
-
-Both loops see identical tables, so they agree to rounding (tests: 1e-9 relative).
+The run goes in chunks of ticks: for each chunk the reference, the disturbance (at every RK4
+stage) and the measurement noise are sampled ahead (:mod:`mobman_pin.sim.tables`), then the
+loop the run plan names (:func:`~mobman_pin.sim.plan.plan`: :mod:`~mobman_pin.sim.loop.python`,
+:mod:`~mobman_pin.sim.loop.compiled`, :mod:`~mobman_pin.sim.loop.contact` or
+:mod:`~mobman_pin.sim.loop.realism`, one :class:`~mobman_pin.sim.loop.base.Loop` protocol)
+runs the chunk, and the metrics and the record are taken from what it wrote; Ctrl-C is seen
+between chunks. Every loop sees identical tables, so they agree to rounding (tests: 1e-9
+relative).
 """
 
 from __future__ import annotations
@@ -29,13 +24,13 @@ from __future__ import annotations
 import math
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from mobman_pin._values import check_seed
-from mobman_pin.controllers.base import Controller, ControlOutput, Measurement, ReferenceSample
+from mobman_pin.controllers.base import Controller
 from mobman_pin.errors import DivergenceError, ParameterError
 from mobman_pin.results.plant_series import PlantSeries
 from mobman_pin.results.result import MAX_RECORD_BYTES, JointLimits, Result, RunningMetrics
@@ -43,15 +38,18 @@ from mobman_pin.robot.model import MobileManipulator
 from mobman_pin.robot.registry import load_robot
 from mobman_pin.scenarios.disturbances import Disturbance
 from mobman_pin.scenarios.references import JointReference
-from mobman_pin.sim import compiled as _compiled
-from mobman_pin.sim.loop.contact import ContactCompiledLoop
 from mobman_pin.sim.kinematic_loop import KinematicLoop
+from mobman_pin.sim.loop.base import Chunk, Loop, LoopSettings, Status, divergence
+from mobman_pin.sim.loop.compiled import CompiledLoop
+from mobman_pin.sim.loop.contact import ContactCompiledLoop
+from mobman_pin.sim.loop.python import PythonLoop
+from mobman_pin.sim.loop.realism import RealismCompiledLoop
 from mobman_pin.sim.options import ENGINES, Actuation, Integration, Sensing
 from mobman_pin.sim.plan import CHUNK_TICKS, MAX_PLANT_STEPS, RunPlan, vector
 from mobman_pin.sim.plan import plan as make_plan
 from mobman_pin.sim.plant import Plant, ReducedPlant
-from mobman_pin.sim.realism import Realism, RealismCompiledLoop
-from mobman_pin.sim.tables import Sample, Tables, describe
+from mobman_pin.sim.realism import Realism
+from mobman_pin.sim.tables import Sample, Tables
 
 __all__ = ["simulate", "ENGINES", "CHUNK_TICKS", "MAX_PLANT_STEPS"]
 
@@ -167,14 +165,12 @@ class _Run:
         try:
             for k0 in range(0, n_ticks + 1, CHUNK_TICKS):
                 n = min(CHUNK_TICKS, n_ticks + 1 - k0)
-                chunk = _Chunk(n, nq, nv, len(self.controller.diagnostics), self.cartesian)
+                chunk = Chunk(n, nq, nv, len(self.controller.diagnostics), self.cartesian)
                 sample = self.tables.chunk(k0, n)
-                done, status, axis, value = self.loop.run(
-                    self.x, k0, n, n_ticks, run_plan.stride, run_plan.integration.velocity_limit,
-                    run_plan.saturation, sample, chunk)
+                done, status, axis, value = self.loop.run(self.x, k0, n, sample, chunk)
                 _take(chunk, sample, done, k0, dt, run_plan.stride, self.metrics,
                       self.recorder, self.controller)
-                if status != _OK:
+                if status != Status.OK:
                     self._stop(status, k0 + done, axis, value, started)
                 if bar is not None:
                     bar.update(n)
@@ -198,26 +194,30 @@ class _Run:
 
 
 def _make_loop(run_plan: RunPlan, controller: Controller,
-               reference: JointReference | KinematicLoop, x: np.ndarray) -> tuple[Any, Any]:
+               reference: JointReference | KinematicLoop, x: np.ndarray) -> tuple[Any, Loop]:
     """(the plant's stepper or None, the loop) that carry ``run_plan`` out from state x."""
     robot = run_plan.robot
+    settings = LoopSettings(dt=run_plan.dt, substeps=run_plan.substeps,
+                            n_ticks=run_plan.n_ticks, stride=run_plan.stride,
+                            velocity_limit=run_plan.integration.velocity_limit,
+                            saturation=run_plan.saturation)
     if run_plan.loop == "compiled":  # (the compiled engine's plant is inside the core)
-        return None, _CompiledLoop(robot, controller, reference)
+        realism = (Realism(robot, None, run_plan.sensing, run_plan.actuation, run_plan.dt)
+                   if run_plan.realism else None)
+        return None, CompiledLoop(robot, controller, reference, settings, realism, x)
     stepper = run_plan.kind.stepper(robot, run_plan.engine)
     if hasattr(stepper, "reset"):
         stepper.reset(x)
     if hasattr(stepper, "record_poses"):  # the contact plant: base pose, wheel angles
         stepper.record_poses(run_plan.stride)
     if run_plan.loop == "contact":  # the controller compiled, not the plant
-        return stepper, ContactCompiledLoop(robot, controller, reference, stepper)
-    if not run_plan.realism:
-        return stepper, _PythonLoop(robot, controller, reference, stepper.advance)
-    realism = Realism(robot, stepper, run_plan.sensing, run_plan.actuation, run_plan.dt)
+        return stepper, ContactCompiledLoop(robot, controller, reference, stepper, settings)
+    realism = (Realism(robot, stepper, run_plan.sensing, run_plan.actuation, run_plan.dt)
+               if run_plan.realism else None)
     if run_plan.loop == "realism":
-        return stepper, RealismCompiledLoop(robot, controller, reference, stepper, realism)
-    loop = _PythonLoop(robot, controller, reference, stepper.advance)
-    loop.realism = realism
-    return stepper, loop
+        return stepper, RealismCompiledLoop(robot, controller, reference, stepper, settings,
+                                            realism)
+    return stepper, PythonLoop(robot, controller, reference, stepper.advance, settings, realism)
 
 
 def _measured(labels: dict[str, Any], stepper: Any) -> dict[str, Any]:
@@ -281,164 +281,7 @@ def _check_pairing(plant: MobileManipulator, controller: Controller,
 
 
 # -- the loops -----------------------------------------------------------------------------------
-_OK, _BAD_INPUT, _DIVERGED = 0, 1, 2
-
-
-class _Chunk:
-    """What a loop writes for each tick of a chunk (n rows)."""
-
-    def __init__(self, n: int, nq: int, nv: int, n_diagnostics: int, cartesian: bool) -> None:
-        self.q = np.zeros((n, nq))
-        self.v, self.p, self.p_ref, self.tau = (np.zeros((n, nv)) for _ in range(4))
-        self.diagnostics = np.full((n, n_diagnostics, nv), np.nan)
-        self.h = self.h_ref = self.ee_error = None
-        if cartesian:
-            self.h, self.h_ref, self.ee_error = (np.zeros((n, 3)) for _ in range(3))
-
-
-class _PythonLoop:
-    """The closed loop tick by tick in Python: the reference implementation of
-    ``cpp/closed_loop.cpp``, and the hybrid engine when ``advance`` is the compiled plant's."""
-
-    def __init__(self, plant: MobileManipulator, controller: Controller,
-                 reference: JointReference | KinematicLoop,
-                 advance: Callable[[np.ndarray, np.ndarray, np.ndarray, int, float], None]):
-        self.plant, self.controller, self.reference = plant, controller, reference
-        self.advance = advance
-        self.error: DivergenceError | None = None  # the plant's own, when it raised one
-        #: Sensing and actuation between controller and plant (sim/realism.py), or None.
-        self.realism: Realism | None = None
-
-    def run(self, x: np.ndarray, k0: int, n: int, n_ticks: int, stride: int,
-            velocity_limit: float, limits: np.ndarray | None, sample: Sample, out: _Chunk
-            ) -> tuple[int, int, int, float]:
-        """Ticks k0 .. k0 + n - 1; returns (ticks done, status, axis, value) like the core."""
-        plant, controller, reference = self.plant, self.controller, self.reference
-        nq, nv = plant.nq, plant.nv
-        dt = controller.dt
-        substeps = sample.tau_d.shape[1] // 2
-        cartesian = isinstance(reference, KinematicLoop)
-        p_index = np.r_[nq + nv, 2:nq]  # p = [p_ml, phi, q1..qn] (eq 21) in x
-        diagnostic_names = list(enumerate(controller.diagnostics))
-        realism = self.realism
-        for i in range(n):
-            k = k0 + i
-            t = k * dt
-            out.q[i], out.v[i], out.p[i] = x[:nq], x[nq:nq + nv], x[p_index]
-            q, v, p = out.q[i], out.v[i], out.p[i]  # rows of the output: x moves on
-            p_meas, q_meas, v_meas = p, q, v
-            if realism is not None:  # odometry, delay
-                p_meas, q_meas, v_meas = realism.measure(k, x, p, q, v)
-            if sample.noise is not None:  # the same noise on phi in p and in q
-                n_p, n_v = sample.noise[i]
-                p_meas = p_meas + n_p
-                q_meas = q_meas.copy()
-                q_meas[2:] += n_p[1:]
-                v_meas = v_meas + n_v
-            if cartesian:  # the public step(), which a user's subclass may override
-                ref = reference.step(t, q_meas, dt)
-                out.h_ref[i] = reference.h_ref
-                out.ee_error[i] = reference.h - reference.h_ref
-                if k % stride == 0:
-                    out.h[i] = plant.ee_position(q)
-            else:
-                ref = ReferenceSample(*sample.reference[i])
-            measurement = Measurement(p_meas, q_meas,
-                                      v_meas if controller.measures_velocity else None)
-            tau, diagnostics = _control_input(controller, t, k, measurement, ref, nv)
-            if limits is not None:
-                tau = np.minimum(np.maximum(tau, -limits), limits)
-            if not math.isfinite(tau.sum()):  # (a sum of finite values can overflow too)
-                bad = np.flatnonzero(~np.isfinite(tau))
-                if bad.size:
-                    return i, _BAD_INPUT, int(bad[0]), float(tau[bad[0]])
-            if realism is not None:  # lag, motor lines: tau is what reaches the plant
-                tau = realism.actuate(tau, x)
-            out.p_ref[i], out.tau[i] = ref.p, tau
-            if k % stride == 0:  # diagnostics are recorded only
-                for j, name in diagnostic_names:
-                    if name in diagnostics:
-                        out.diagnostics[i, j] = diagnostics[name]
-            if k == n_ticks:
-                return i + 1, _OK, 0, 0.0
-            try:
-                self.advance(x, tau, sample.tau_d[i], substeps, dt / substeps)
-            except DivergenceError as error:  # the plant's own finding (contact plant)
-                self.error = error
-                return i + 1, _DIVERGED, 0, 0.0
-            slow_enough = np.abs(x[nq:nq + nv]).max() <= velocity_limit  # False for NaN
-            # a finite sum means finite entries (the exact check only when it overflows)
-            if not (slow_enough and (math.isfinite(x.sum()) or np.isfinite(x).all())):
-                return i + 1, _DIVERGED, 0, 0.0
-        return n, _OK, 0, 0.0
-
-    def finish(self) -> None:
-        """Nothing to write back: the Python objects hold their own state."""
-
-
-class _CompiledLoop:
-    """The closed loop in C++ (:mod:`mobman_pin._core`), the GIL released, state written back."""
-
-    def __init__(self, plant: MobileManipulator, controller: Controller,
-                 reference: JointReference | KinematicLoop) -> None:
-        self.controller = controller
-        self.reference = reference if isinstance(reference, KinematicLoop) else None
-        self.core_plant = _compiled.plant(plant)
-        self.core_controller = _compiled.controller(controller)
-        self.core_loop = (None if self.reference is None
-                          else _compiled.kinematic_loop(self.reference))
-
-    def run(self, x: np.ndarray, k0: int, n: int, n_ticks: int, stride: int,
-            velocity_limit: float, limits: np.ndarray | None, sample: Sample, out: _Chunk
-            ) -> tuple[int, int, int, float]:
-        substeps = sample.tau_d.shape[1] // 2
-        return _compiled.run_chunk(
-            self.core_plant, self.core_controller, self.core_loop, dt=self.controller.dt,
-            substeps=substeps, n_ticks=n_ticks, stride=stride, velocity_limit=velocity_limit,
-            saturation=limits, k0=k0, n=n, x=x,
-            reference=sample.reference, tau_d=sample.tau_d, noise=sample.noise, q=out.q,
-            v=out.v, p=out.p, p_ref=out.p_ref, tau=out.tau, diagnostics=out.diagnostics,
-            h=out.h, h_ref=out.h_ref, ee_error=out.ee_error)
-
-    def finish(self) -> None:
-        _compiled.write_back(self.controller, self.core_controller, self.reference,
-                             self.core_loop)
-
-
-def _control_input(controller: Controller, t: float, k: int, measurement: Measurement,
-                   ref: ReferenceSample, nv: int) -> tuple[np.ndarray, Any]:
-    """tau (nv,) and the diagnostics from the controller, or a ParameterError that says what
-    it should have returned. A bare array (or sequence) of nv numbers is taken as tau."""
-    try:
-        output = controller.compute(t, measurement, ref)
-    except TypeError as exc:
-        if measurement.v is None and "NoneType" in str(exc):
-            raise ParameterError(f"{type(controller).__name__}.measures_velocity", False,
-                                 "True to be given measurement.v (it is None for a controller "
-                                 "that measures positions only)",
-                                 hint=f"{_where(controller, t, k)}: {exc}") from exc
-        raise
-    if type(output) is ControlOutput:
-        tau, diagnostics = output.tau, output.diagnostics
-        if type(tau) is np.ndarray and tau.shape == (nv,) and tau.dtype == np.float64:
-            return tau, diagnostics  # the usual case, checked cheaply
-    else:
-        tau, diagnostics = output, {}
-    try:
-        tau = np.asarray(tau, dtype=float)
-    except (TypeError, ValueError):
-        tau = None
-    if tau is None or tau.shape != (nv,):
-        raise ParameterError(_where(controller, t, k), describe(output),
-                             f"ControlOutput(tau) or an array tau of shape ({nv},) [N, N m]")
-    return tau, diagnostics
-
-
-def _where(controller: Controller, t: float, k: int) -> str:
-    return f"{controller.name}.compute() at tick {k} (t = {t:g} s)"
-
-
-def _take(chunk: _Chunk, sample: Sample, done: int, k0: int, dt: float, stride: int,
+def _take(chunk: Chunk, sample: Sample, done: int, k0: int, dt: float, stride: int,
           metrics: RunningMetrics, recorder: Any, controller: Controller) -> None:
     """Metrics of every tick the loop completed, and the record at the record period."""
     if done == 0:
@@ -475,29 +318,17 @@ def _raise_stop(status: int, k: int, run_plan: RunPlan, x: np.ndarray, axis: int
     raised one: a runaway wheel, MuJoCo's bad state), carrying the run up to there; the
     realism options in force named as the likely cause."""
     robot, t = run_plan.robot, k * run_plan.dt
-    if error is None and status == _BAD_INPUT:
+    if error is None and status == Status.BAD_INPUT:
         error = DivergenceError(t, robot.axes[axis], value, what="control input",
                                 advice=f"{controller.name}.compute() returned it at tick {k}")
     elif error is None:
-        error = _divergence(t, x, robot.nq, robot.axes, run_plan.integration.velocity_limit)
+        error = divergence(t, x, robot.nq, robot.axes, run_plan.integration.velocity_limit)
     causes = run_plan.likely_causes()
-    if causes and status != _BAD_INPUT:
+    if causes and status != Status.BAD_INPUT:
         error.args = (f"{error.args[0]}; likely cause: the realism options in force: {causes} "
                       "(reduce them, or retune the controller for them)",)
     error.result = partial
     raise error
-
-
-def _divergence(t: float, x: np.ndarray, nq: int, axes: tuple[str, ...],
-                velocity_limit: float) -> DivergenceError:
-    state_axes = ("x", "y", "phi", *axes[2:])
-    for axis, value in zip(state_axes, x[:nq]):
-        if not math.isfinite(value):
-            return DivergenceError(t, axis, float(value), what="position")
-    for axis, value in zip(axes, x[nq:-1]):
-        if not math.isfinite(value) or abs(value) > velocity_limit:
-            return DivergenceError(t, axis, float(value), what="velocity")
-    return DivergenceError(t, "linear", float(x[-1]), what="odometry")
 
 
 def _label(obj: object) -> str:
