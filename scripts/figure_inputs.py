@@ -36,7 +36,8 @@ INPUTS: dict[str, tuple[str, ...]] = {
 EXCLUDED = frozenset(f"mobman_pin/{name}" for name in (
     "__init__.py", "_io.py", "_version.py", "errors.py", "cli.py", "robot/urdf_check.py",
     "robot/checks.py", "results/result.py", "results/figures.py", "sim/gains_file.py",
-    "sim/training.py", "sim/contact.py", "sim/contact_loop.py", "sim/simulator.py",
+    "sim/training.py", "sim/contact.py", "sim/contact_loop.py", "sim/loop/contact.py",
+    "sim/loop/realism.py", "sim/simulator.py",
     "viz/", "sweep/", "bench/", "envs/"))
 
 

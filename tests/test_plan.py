@@ -144,3 +144,34 @@ def test_the_status_codes_are_the_cores():
 
     assert dict(_core.CHUNK_STATUS) == {s.name: s.value for s in Status}
     assert dict(_core.CONTACT_STEP) == {s.name: s.value for s in StepFlag}
+
+
+@pytest.mark.parametrize("make", [
+    lambda: simulate(ROBOT, PDLike(ROBOT), REFERENCE, duration=2.0,
+                     integration=mm.Integration(substeps=200_000)),
+    lambda: Simulator("table2", integration=mm.Integration(substeps=100_000)),
+    lambda: __import__("mobman_pin.envs", fromlist=["TrackingEnv"]).TrackingEnv(
+        substeps=100_000),
+], ids=["simulate", "Simulator", "TrackingEnv"])
+def test_sub_steps_are_bounded_by_their_memory_before_any_allocation(make):
+    """A chunk's disturbance table of 2 substeps + 1 stages would take gigabytes: refused in
+    one line naming the field and the bound, before numpy is asked for it."""
+    import tracemalloc
+
+    tracemalloc.start()
+    try:
+        with pytest.raises(ParameterError) as info:
+            make()
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert info.value.field == "Integration.substeps" and "GiB" in str(info.value)
+    assert "\n" not in str(info.value) and peak < 2**27
+
+
+def test_the_command_line_refuses_huge_sub_steps_in_one_line(tmp_path, capsys):
+    assert cli.main(["run", "scenario1", "--substeps", "200000", "--duration", "2",
+                     "--no-plot", "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("mobman: error: Integration.substeps") and err.count("\n") == 1
+    assert not (tmp_path / "run").exists()
