@@ -175,3 +175,13 @@ def test_the_command_line_refuses_huge_sub_steps_in_one_line(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith("mobman: error: Integration.substeps") and err.count("\n") == 1
     assert not (tmp_path / "run").exists()
+
+
+def test_a_contact_record_period_longer_than_any_run_records_nothing():
+    """record_period=1e300 raised OverflowError once the run had finished, losing it."""
+    pytest.importorskip("mujoco")
+    from mobman_pin.sim.contact import ContactPlant
+
+    result = mm.run_scenario("scenario2", controller="pd", duration=0.05, progress=False,
+                             plant=ContactPlant(record_period=1e300))
+    assert result.plant["measured"]["samples"] == 0 and len(result.t) == 6

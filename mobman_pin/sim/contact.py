@@ -27,6 +27,7 @@ import mujoco
 import numpy as np
 
 from mobman_pin.errors import DivergenceError, ParameterError
+from mobman_pin.results.result import MAX_TICKS
 from mobman_pin.sim.contact_spec import CONES, INTEGRATORS, SOLVERS, build_spec
 from mobman_pin.sim.plant import Plant
 
@@ -337,7 +338,9 @@ class ContactStepper:
         self._split = split
         self.mj_model.opt.timestep = h / split
         self._h = h
-        self.record_every = max(1, round(self.plant.record_period / (substeps * h)))
+        # (a period longer than any run records nothing: bounded, so that counts stay int64)
+        self.record_every = max(1, min(round(self.plant.record_period / (substeps * h)),
+                                       MAX_TICKS + 1))
 
     def advance(self, x: np.ndarray, tau: np.ndarray, tau_d: np.ndarray, substeps: int,
                 h: float) -> None:
