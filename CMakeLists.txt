@@ -69,6 +69,7 @@ nanobind_add_module(_core NOMINSIZE
     cpp/closed_loop.cpp
     cpp/contact_coupling.cpp
     cpp/contact_loop.cpp
+    cpp/chunk_bindings.cpp
     cpp/contact_bindings.cpp
     cpp/delay_line.cpp
     cpp/wheel_odometry.cpp

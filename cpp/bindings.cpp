@@ -43,10 +43,6 @@ namespace {
 // The core's fixed sizes (the Python twins use the same): rows of the GPI state, of the
 // reference tables, of the noise table; the adaptive network's inputs and outputs.
 constexpr std::int64_t kGPIRows = 4;        // J, I_A, I_B, x and their integrands (gpi.hpp)
-constexpr std::int64_t kJointReference = 3;  // p*, p*', p*'' (closed_loop.hpp)
-constexpr std::int64_t kPathReference = 2;   // h*, h*' (closed_loop.hpp)
-constexpr std::int64_t kNoiseRows = 2;       // position, velocity noise (closed_loop.hpp)
-constexpr std::int64_t kSpace = 3;           // x, y, z [m]
 constexpr std::int64_t kRotation = 9;        // a 3x3 rotation, row-major
 constexpr std::int64_t kNetworkInputs = 2;   // e and e_f' (adaptive_gpi.hpp)
 constexpr std::int64_t kNetworkOutputs = 3;  // omega, zeta, P (adaptive_gpi.hpp)
@@ -159,57 +155,6 @@ GPIState gpi_state(const RobotDynamics& model, const In<1>& omega, const In<1>& 
 }
 
 }  // namespace
-
-void mobman::check_chunk(std::int64_t nq, std::int64_t nv, Controller& controller,
-                         KinematicLoop* kinematic_loop, double dt, int substeps, long k0, long n,
-                         long stride, std::int64_t limits, const Out<1>& x,
-                         const In<3>& reference, const In<3>& tau_d,
-                         const std::optional<In<3>>& noise, const Out<2>& q, const Out<2>& v,
-                         const Out<2>& p, const Out<2>& p_ref, const Out<2>& tau,
-                         const Out<3>& diagnostics, const std::optional<Out<2>>& h,
-                         const std::optional<Out<2>>& h_ref,
-                         const std::optional<Out<2>>& ee_error) {
-  require(controller.nv() == nv, "controller", "a model of nv " + std::to_string(controller.nv()),
-          ("the plant's nv = " + std::to_string(nv)).c_str());
-  if (kinematic_loop != nullptr) {
-    require(kinematic_loop->nv() == nv, "kinematic_loop",
-            "a model of nv " + std::to_string(kinematic_loop->nv()),
-            ("the plant's nv = " + std::to_string(nv)).c_str());
-  }
-  positive("dt", dt);
-  require(substeps >= 1, "substeps", std::to_string(substeps), "an integer >= 1");
-  require(k0 >= 0, "k0", std::to_string(k0), "a tick >= 0");
-  require(n >= 0, "n", std::to_string(n), "a number of ticks >= 0");
-  require(stride >= 1, "stride", std::to_string(stride), "an integer >= 1");
-  require(limits == 0 || limits == nv, "saturation", std::to_string(limits) + " entries",
-          ("none or one per axis, nv = " + std::to_string(nv)).c_str());
-  shape("x", x, {nq + nv + 1}, "the plant state [q (nq), v (nv), p_ml]");
-  if (kinematic_loop != nullptr) {
-    shape("reference", reference, {n, kPathReference, kSpace}, "(n, 2, 3): h*, h*' per tick");
-  } else {
-    shape("reference", reference, {n, kJointReference, nv}, "(n, 3, nv): p*, p*', p*'' per tick");
-  }
-  const std::int64_t stages = 2 * static_cast<std::int64_t>(substeps) + 1;
-  shape("tau_d", tau_d, {n, stages, nv}, "(n, 2 substeps + 1, nv): at every RK4 stage");
-  if (noise.has_value()) shape("noise", *noise, {n, kNoiseRows, nv}, "(n, 2, nv) or None");
-  shape("q", q, {n, nq}, "(n, nq)");
-  shape("v", v, {n, nv}, "(n, nv)");
-  shape("p", p, {n, nv}, "(n, nv)");
-  shape("p_ref", p_ref, {n, nv}, "(n, nv)");
-  shape("tau", tau, {n, nv}, "(n, nv)");
-  shape("diagnostics", diagnostics, {n, controller.n_diagnostics(), nv},
-        "(n, the controller's diagnostics, nv)");
-  const char* cartesian = "(n, 3) for a run with a kinematic loop (None is allowed without)";
-  const std::optional<Out<2>>* path_outputs[] = {&h, &h_ref, &ee_error};
-  const char* names[] = {"h", "h_ref", "ee_error"};
-  for (int i = 0; i < 3; ++i) {
-    if (path_outputs[i]->has_value()) {
-      shape(names[i], **path_outputs[i], {n, kSpace}, cartesian);
-    } else {
-      require(kinematic_loop == nullptr, names[i], "None", cartesian);
-    }
-  }
-}
 
 namespace {
 
@@ -537,48 +482,7 @@ NB_MODULE(_core, m) {
              d.sample(ts.data(), static_cast<long>(ts.shape(0)), out.data());
            }, "ts"_a, "out"_a.noconvert(), "Eqs 36-40 at ts [s] into out (n, nv).");
 
-  m.def("run_chunk",
-        [](Plant& plant, Controller& controller, KinematicLoop* kinematic_loop, double dt,
-           int substeps, long n_ticks, long stride, double velocity_limit,
-           const In<1>& saturation, long k0, long n, Out<1> x, const In<3>& reference,
-           const In<3>& tau_d, std::optional<In<3>> noise, Out<2> q, Out<2> v, Out<2> p,
-           Out<2> p_ref, Out<2> tau, Out<3> diagnostics, std::optional<Out<2>> h,
-           std::optional<Out<2>> h_ref, std::optional<Out<2>> ee_error, Realism* realism) {
-          require(realism == nullptr || (realism->nq() == plant.robot().nq() &&
-                                         realism->nv() == plant.robot().nv()),
-                  "realism", "of another size", "a Realism(nq, nv) of the plant's sizes");
-          check_chunk(plant.robot().nq(), plant.robot().nv(), controller, kinematic_loop, dt,
-                      substeps, k0, n, stride, static_cast<std::int64_t>(saturation.shape(0)),
-                      x, reference, tau_d, noise, q, v, p, p_ref, tau, diagnostics, h, h_ref,
-                      ee_error);
-          // (an ndarray, not an Eigen caster: that one memcpy's from a null pointer when empty,
-          // undefined behaviour UndefinedBehaviorSanitizer reports)
-          const LoopSettings settings{dt, substeps, n_ticks, stride, velocity_limit,
-                                      Eigen::VectorXd(vec(saturation))};
-          const ChunkTables tables{reference.data(), tau_d.data(),
-                                   noise.has_value() ? noise->data() : nullptr};
-          const ChunkOutputs out{q.data(), v.data(), p.data(), p_ref.data(), tau.data(),
-                                 diagnostics.data(), data_or_null(h), data_or_null(h_ref),
-                                 data_or_null(ee_error)};
-          Eigen::Map<Eigen::VectorXd> state(x.data(), plant.state_size());
-          Eigen::VectorXd xv = state;
-          ChunkResult result;
-          {
-            nb::gil_scoped_release release;  // the loop touches no Python object
-            result = run_chunk(plant, controller, kinematic_loop, settings, k0, n, xv, tables,
-                               out, realism);
-          }
-          state = xv;
-          return std::make_tuple(result.ticks, static_cast<int>(result.status), result.axis,
-                                 result.value);
-        },
-        "plant"_a, "controller"_a, "kinematic_loop"_a.none(), "dt"_a, "substeps"_a,
-        "n_ticks"_a, "stride"_a, "velocity_limit"_a, "saturation"_a, "k0"_a, "n"_a,
-        "x"_a.noconvert(), "reference"_a, "tau_d"_a, "noise"_a.none(), "q"_a.noconvert(),
-        "v"_a.noconvert(), "p"_a.noconvert(), "p_ref"_a.noconvert(), "tau"_a.noconvert(),
-        "diagnostics"_a.noconvert(), "h"_a.noconvert().none(), "h_ref"_a.noconvert().none(),
-        "ee_error"_a.noconvert().none(), "realism"_a.none() = nb::none(),
-        "Run ticks k0 .. k0 + n - 1 of a closed loop; returns (ticks, status, axis, value).");
+  bind_chunk(m);
   bind_contact_loop(m);
   bind_realism(m);
 }

@@ -69,15 +69,42 @@ double* data_or_null(const std::optional<A>& a) {
   return a.has_value() ? const_cast<double*>(a->data()) : nullptr;
 }
 
-// A chunk's tables and outputs, checked against the plant's sizes (nq, nv), the controller, the
-// kinematic loop and n (limits: the saturation's entries, 0 or nv); cpp/bindings.cpp.
+// Rows of a chunk's tables (cpp/closed_loop.hpp) and the Cartesian space's size.
+inline constexpr std::int64_t kJointReference = 3;  // p*, p*', p*''
+inline constexpr std::int64_t kPathReference = 2;   // h*, h*'
+inline constexpr std::int64_t kNoiseRows = 2;       // position, velocity noise
+inline constexpr std::int64_t kSpace = 3;           // x, y, z [m]
+
+// A chunk's tables as Python hands them over (_core.ChunkTables): ticks k0 .. k0 + n - 1, the
+// arrays kept alive while the core reads them.
+struct ChunkTablesIn {
+  long k0, n;
+  In<3> reference, tau_d;
+  std::optional<In<3>> noise;
+  ChunkTables view() const {
+    return {reference.data(), tau_d.data(), noise.has_value() ? noise->data() : nullptr};
+  }
+};
+
+// A chunk's outputs as Python hands them over (_core.ChunkOutputs), written in place.
+struct ChunkOutputsIn {
+  Out<2> q, v, p, p_ref, tau;
+  Out<3> diagnostics;
+  std::optional<Out<2>> h, h_ref, ee_error;
+  ChunkOutputs view() const {
+    return {q.data(), v.data(), p.data(), p_ref.data(), tau.data(), diagnostics.data(),
+            data_or_null(h), data_or_null(h_ref), data_or_null(ee_error)};
+  }
+};
+
+// A chunk's settings, tables, outputs and state, checked once against the plant's sizes
+// (nq, nv), the controller and the kinematic loop (cpp/chunk_bindings.cpp).
 void check_chunk(std::int64_t nq, std::int64_t nv, Controller& controller,
-                 KinematicLoop* kinematic_loop, double dt, int substeps, long k0, long n,
-                 long stride, std::int64_t limits, const Out<1>& x, const In<3>& reference,
-                 const In<3>& tau_d, const std::optional<In<3>>& noise, const Out<2>& q,
-                 const Out<2>& v, const Out<2>& p, const Out<2>& p_ref, const Out<2>& tau,
-                 const Out<3>& diagnostics, const std::optional<Out<2>>& h,
-                 const std::optional<Out<2>>& h_ref, const std::optional<Out<2>>& ee_error);
+                 KinematicLoop* kinematic_loop, const LoopSettings& settings,
+                 const ChunkTablesIn& tables, const ChunkOutputsIn& outputs, const Out<1>& x);
+
+// _core.LoopSettings, ChunkTables, ChunkOutputs and run_chunk (cpp/chunk_bindings.cpp).
+void bind_chunk(nanobind::module_& m);
 
 // The contact plant's closed loop, _core.ContactLoop (cpp/contact_bindings.cpp).
 void bind_contact_loop(nanobind::module_& m);

@@ -27,19 +27,12 @@ constexpr std::int64_t kPlane = 2;       // x, y [m]
 
 // The contact loop (cpp/contact_loop.hpp) with the arrays whose pointers it holds: MuJoCo's
 // views and x for the run, the bound chunk's tables and outputs until the next bind.
-struct ContactChunkArrays {
-  In<3> reference, tau_d;
-  std::optional<In<3>> noise;
-  Out<2> q, v, p, p_ref, tau;
-  Out<3> diagnostics;
-  std::optional<Out<2>> h, h_ref, ee_error;
-};
-
 struct BoundContactLoop {
   ContactLoop loop;
   In<1> qpos, qvel;
   Out<1> ctrl, x;
-  std::optional<ContactChunkArrays> chunk;
+  std::optional<ChunkTablesIn> tables;
+  std::optional<ChunkOutputsIn> outputs;
 };
 
 // A MuJoCo address table, checked: `size` entries, each inside an array of `extent`.
@@ -69,9 +62,8 @@ void check_row(const ContactLoop& loop, long i, int j) {
 void bind_contact_loop(nb::module_& m) {
   nb::class_<BoundContactLoop>(m, "ContactLoop")
       .def("__init__", [](BoundContactLoop* self, const RobotDynamics& robot,
-                          Controller& controller, KinematicLoop* kinematic_loop, double dt,
-                          int substeps, long n_ticks, long stride, double velocity_limit,
-                          const In<1>& saturation, const In<1>& offset, double yaw0,
+                          Controller& controller, KinematicLoop* kinematic_loop,
+                          const LoopSettings& settings, const In<1>& offset, double yaw0,
                           const IntIn& arm_q, const IntIn& arm_v, const IntIn& wheel_v,
                           const In<2>& A, double top_speed, double wheel_speed_limit,
                           double upright_limit, long record_every, In<1> qpos, In<1> qvel,
@@ -82,11 +74,7 @@ void bind_contact_loop(nb::module_& m) {
                      "a model of nv " + std::to_string(controller.nv()), "the robot's nv");
              require(kinematic_loop == nullptr || kinematic_loop->nv() == nv, "kinematic_loop",
                      "another model's", "the robot's nv");
-             positive("dt", dt);
-             require(substeps >= 1, "substeps", std::to_string(substeps), "an integer >= 1");
-             require(stride >= 1, "stride", std::to_string(stride), "an integer >= 1");
-             require(n_ticks >= 0, "n_ticks", std::to_string(n_ticks), "a tick >= 0");
-             const std::int64_t limits = static_cast<std::int64_t>(saturation.shape(0));
+             const std::int64_t limits = settings.saturation.size();
              require(limits == 0 || limits == nv, "saturation", std::to_string(limits) +
                      " entries", "none or one per axis (nv)");
              shape("x", x, {nq + nv + 1}, "the plant state [q (nq), v (nv), p_ml]");
@@ -117,46 +105,30 @@ void bind_contact_loop(nb::module_& m) {
              ContactLayout layout{static_cast<int>(nq), static_cast<int>(nv), offset.data()[0],
                                   offset.data()[1], yaw0, arm_qs, arm_vs, wheels, mat(A),
                                   top_speed};
-             const LoopSettings settings{dt, substeps, n_ticks, stride, velocity_limit,
-                                         Eigen::VectorXd(vec(saturation))};
              new (self) BoundContactLoop{
                  ContactLoop(robot, controller, kinematic_loop, settings,
                              ContactCoupling(std::move(layout), phi),
                              ContactLimits{wheel_speed_limit, upright_limit, record_every},
                              ContactArrays{qpos.data(), qvel.data(), ctrl.data(), x.data()},
                              u, p_ml, periods),
-                 qpos, qvel, ctrl, x, std::nullopt};
+                 qpos, qvel, ctrl, x, std::nullopt, std::nullopt};
            },
-           "robot"_a, "controller"_a, "kinematic_loop"_a.none(), "dt"_a, "substeps"_a,
-           "n_ticks"_a, "stride"_a, "velocity_limit"_a, "saturation"_a, "offset"_a, "yaw0"_a,
+           "robot"_a, "controller"_a, "kinematic_loop"_a.none(), "settings"_a, "offset"_a,
+           "yaw0"_a,
            "arm_q"_a, "arm_v"_a, "wheel_v"_a, "A"_a, "top_speed"_a, "wheel_speed_limit"_a,
            "upright_limit"_a, "record_every"_a, "qpos"_a.noconvert(), "qvel"_a.noconvert(),
            "ctrl"_a.noconvert(), "x"_a.noconvert(), "phi"_a, "u"_a, "p_ml"_a, "periods"_a,
            nb::keep_alive<1, 3>(), nb::keep_alive<1, 4>())
-      .def("bind", [](BoundContactLoop& self, long k0, long n, const In<3>& reference,
-                      const In<3>& tau_d, std::optional<In<3>> noise, Out<2> q, Out<2> v,
-                      Out<2> p, Out<2> p_ref, Out<2> tau, Out<3> diagnostics,
-                      std::optional<Out<2>> h, std::optional<Out<2>> h_ref,
-                      std::optional<Out<2>> ee_error) {
+      .def("bind", [](BoundContactLoop& self, const ChunkTablesIn& tables,
+                      const ChunkOutputsIn& outputs) {
              ContactLoop& loop = self.loop;
-             const LoopSettings& s = loop.settings();
              check_chunk(loop.robot().nq(), loop.robot().nv(), loop.controller(),
-                         loop.kinematic_loop(), s.dt, s.substeps, k0, n, s.stride,
-                         static_cast<std::int64_t>(s.saturation.size()), self.x, reference, tau_d, noise, q, v, p, p_ref, tau, diagnostics, h,
-                         h_ref, ee_error);
-             self.chunk = ContactChunkArrays{reference, tau_d, noise, q, v, p, p_ref, tau,
-                                             diagnostics, h, h_ref, ee_error};
-             loop.bind(k0, n, ChunkTables{reference.data(), tau_d.data(),
-                                          noise.has_value() ? noise->data() : nullptr},
-                       ChunkOutputs{q.data(), v.data(), p.data(), p_ref.data(), tau.data(),
-                                    diagnostics.data(), data_or_null(h), data_or_null(h_ref),
-                                    data_or_null(ee_error)});
-           },
-           "k0"_a, "n"_a, "reference"_a, "tau_d"_a, "noise"_a.none(), "q"_a.noconvert(),
-           "v"_a.noconvert(), "p"_a.noconvert(), "p_ref"_a.noconvert(), "tau"_a.noconvert(),
-           "diagnostics"_a.noconvert(), "h"_a.noconvert().none(), "h_ref"_a.noconvert().none(),
-           "ee_error"_a.noconvert().none(),
-           "Bind the chunk of ticks k0 .. k0 + n - 1: its tables and outputs, checked once.")
+                         loop.kinematic_loop(), loop.settings(), tables, outputs, self.x);
+             self.tables.emplace(tables);
+             self.outputs.emplace(outputs);
+             loop.bind(tables.k0, tables.n, tables.view(), outputs.view());
+           }, "tables"_a, "outputs"_a,
+           "Bind a chunk: its tables and outputs (ChunkTables, ChunkOutputs), checked once.")
       .def("control", [](BoundContactLoop& self, long i) {
              check_row(self.loop, i, 0);
              const ChunkResult r = self.loop.control(i);

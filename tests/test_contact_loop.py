@@ -10,6 +10,7 @@ bound chunk and MuJoCo arrays of other sizes.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -20,9 +21,11 @@ from mobman_pin import _core
 from mobman_pin.controllers.pd import PDLike
 from mobman_pin.errors import DivergenceError, ParameterError
 from mobman_pin.sim import compiled as _compiled
-from mobman_pin.sim.loop import driver as _loop
 from mobman_pin.sim.contact import ContactPlant, ContactStepper
+from mobman_pin.sim.loop import driver as _loop
+from mobman_pin.sim.loop.base import Chunk, LoopSettings
 from mobman_pin.sim.loop.contact import ContactCompiledLoop
+from mobman_pin.sim.tables import Sample
 
 
 class _PreviousLoop(ContactCompiledLoop):
@@ -31,21 +34,14 @@ class _PreviousLoop(ContactCompiledLoop):
 
     def run(self, x, k0, n, sample, out):
         s, nq, nv = self.settings, self.robot.nq, self.robot.nv
-        dt, substeps, n_ticks, stride = s.dt, s.substeps, s.n_ticks, s.stride
-        velocity_limit, limits = s.velocity_limit, s.saturation
+        dt, substeps, n_ticks = s.dt, s.substeps, s.n_ticks
+        velocity_limit = s.velocity_limit
         plant = _compiled.plant(self.robot)
-        cartesian = self.core_loop is not None
         for i in range(n):
-            k, rows = k0 + i, slice(i, i + 1)
+            k = k0 + i
             done, status, axis, value = _compiled.run_chunk(
-                plant, self.core_controller, self.core_loop, dt=dt, substeps=substeps,
-                n_ticks=k, stride=stride, velocity_limit=velocity_limit, saturation=limits,
-                k0=k, n=1, x=x, reference=sample.reference[rows], tau_d=sample.tau_d[rows],
-                noise=None if sample.noise is None else sample.noise[rows], q=out.q[rows],
-                v=out.v[rows], p=out.p[rows], p_ref=out.p_ref[rows], tau=out.tau[rows],
-                diagnostics=out.diagnostics[rows], h=out.h[rows] if cartesian else None,
-                h_ref=out.h_ref[rows] if cartesian else None,
-                ee_error=out.ee_error[rows] if cartesian else None)
+                plant, self.core_controller, dataclasses.replace(s, n_ticks=k), sample.row(i),
+                out.row(i), x, self.core_loop)
             if status != 0:
                 return i + done, status, axis, value
             if k == n_ticks:
@@ -131,19 +127,17 @@ def _pd_twin(stepper: ContactStepper) -> _core.Controller:
 
 def _core_loop(stepper: ContactStepper, x: np.ndarray) -> _compiled.ContactLoop:
     """The compiled contact loop over the stepper, a PD controller's twin, 1 ms, 1 sub-step."""
-    return _compiled.ContactLoop(stepper.robot, _pd_twin(stepper), None, stepper, x, dt=1e-3,
-                                 substeps=1, n_ticks=10, stride=1, velocity_limit=1e3,
-                                 saturation=None)
+    return _compiled.ContactLoop(stepper.robot, _pd_twin(stepper), None, stepper, x,
+                                 LoopSettings(dt=1e-3, substeps=1, n_ticks=10, stride=1,
+                                              velocity_limit=1e3, saturation=None))
 
 
-def _chunk(stepper: ContactStepper, **tables: np.ndarray) -> dict[str, np.ndarray | None]:
+def _chunk(stepper: ContactStepper, **tables: np.ndarray) -> tuple[Sample, Chunk]:
     """A one-tick chunk's tables (zeros unless given) and outputs, as ContactLoop.bind takes."""
-    nq, nv = stepper.nq, stepper.nv
-    arrays = dict(reference=np.zeros((1, 3, nv)), tau_d=np.zeros((1, 3, nv)), noise=None,
-                  q=np.zeros((1, nq)), v=np.zeros((1, nv)), p=np.zeros((1, nv)),
-                  p_ref=np.zeros((1, nv)), tau=np.zeros((1, nv)),
-                  diagnostics=np.zeros((1, 0, nv)), h=None, h_ref=None, ee_error=None)
-    return dict(arrays, **tables)
+    nv = stepper.nv
+    arrays = {"reference": np.zeros((1, 3, nv)), "tau_d": np.zeros((1, 3, nv)),
+              "noise": None, **tables}
+    return Sample(**arrays), Chunk(1, stepper.nq, nv, 0, False)
 
 
 def test_the_measurement_equals_the_steppers_across_the_heading_wrap():
@@ -152,7 +146,7 @@ def test_the_measurement_equals_the_steppers_across_the_heading_wrap():
     stepper, x, rng = _stepper(0)
     nq, nv = stepper.nq, stepper.nv
     loop = _core_loop(stepper, x)
-    loop.bind(k0=0, n=1, **_chunk(stepper))
+    loop.bind(*_chunk(stepper))
     qpos, qvel = stepper.mj_data.qpos, stepper.mj_data.qvel
     reference = x.copy()
     for k in range(40):
@@ -179,11 +173,11 @@ def test_the_torque_map_and_top_speed_equal_the_steppers():
         tau_d = rng.normal(size=(1, 3, nv)) * 10
         stepper.mj_data.qvel[:] = rng.normal(size=len(stepper.mj_data.qvel)) * 20
         reference = rng.normal(size=(1, 3, nv)) * 0.1
-        arrays = _chunk(stepper, reference=reference, tau_d=tau_d)
-        loop.bind(k0=0, n=1, **arrays)
+        sample, out = _chunk(stepper, reference=reference, tau_d=tau_d)
+        loop.bind(sample, out)
         assert loop.control(0)[1] == 0
         ctrl = stepper.mj_data.ctrl.copy()
-        np.subtract(arrays["tau"][0], tau_d[0, 0], out=stepper._net)
+        np.subtract(out.tau[0], tau_d[0, 0], out=stepper._net)
         np.dot(stepper._A, stepper._net, out=stepper._ctrl)
         stepper._limit_speed(stepper.plant.wheel_top_speed)
         np.testing.assert_allclose(ctrl, stepper.mj_data.ctrl, rtol=1e-15, atol=1e-12)
@@ -194,13 +188,13 @@ def test_rows_outside_the_bound_chunk_and_wrong_mujoco_arrays_are_refused():
     loop = _core_loop(stepper, x)
     with pytest.raises(ValueError, match="row of the bound chunk"):
         loop.control(0)  # nothing bound yet: n = 0
-    loop.bind(k0=0, n=1, **_chunk(stepper))
+    loop.bind(*_chunk(stepper))
     with pytest.raises(ValueError, match="row of the bound chunk"):
         loop.control(1)
     with pytest.raises(ValueError, match="sub-step"):
         loop.stepped(0, 1)
     with pytest.raises(ParameterError, match="tau_d"):
-        loop.bind(k0=0, n=1, **_chunk(stepper, tau_d=np.zeros((1, 5, stepper.nv))))
+        loop.bind(*_chunk(stepper, tau_d=np.zeros((1, 5, stepper.nv))))
     coupling = stepper.coupling()
     for field, value in (("qpos", np.zeros(3)), ("ctrl", coupling["ctrl"].copy()[::2]),
                          ("arm_q", np.array([0, 1, 10_000], dtype=np.int32))):
@@ -210,8 +204,9 @@ def test_rows_outside_the_bound_chunk_and_wrong_mujoco_arrays_are_refused():
             _core_loop(stepper, x)
     with pytest.raises(ValueError, match="qpos"):  # the core's own check, past Python's
         _core.ContactLoop(
-            _compiled.robot_dynamics(stepper.robot), _pd_twin(stepper), None, dt=1e-3,
-            substeps=1, n_ticks=1, stride=1, velocity_limit=1.0, saturation=np.zeros(0),
+            _compiled.robot_dynamics(stepper.robot), _pd_twin(stepper), None,
+            settings=_core.LoopSettings(dt=1e-3, substeps=1, n_ticks=1, stride=1,
+                                        velocity_limit=1.0, saturation=np.zeros(0)),
             offset=np.zeros(2), yaw0=0.0, arm_q=coupling["arm_q"], arm_v=coupling["arm_v"],
             wheel_v=coupling["wheel_v"], A=coupling["A"], top_speed=0.0, wheel_speed_limit=1.0,
             upright_limit=0.5, record_every=1, qpos=np.zeros(3), qvel=coupling["qvel"],

@@ -26,7 +26,9 @@ from mobman_pin.robot.model import MobileManipulator
 from mobman_pin.scenarios.references import BezierReference
 from mobman_pin.sim import compiled
 from mobman_pin.sim.loop import simulate as _simulate
+from mobman_pin.sim.loop.base import Chunk, LoopSettings
 from mobman_pin.sim.options import Actuation, Integration, Sensing
+from mobman_pin.sim.tables import Sample
 
 # No skip when the core is missing: a missing build must fail here, not pass quietly.
 compiled.require()
@@ -279,7 +281,16 @@ class _Chunk:
             diagnostics=np.zeros((n, diagnostics, NV)), h=None, h_ref=None, ee_error=None)
 
     def run(self, **changes):
-        return _core.run_chunk(**{**self.args, **changes})
+        """The call with ``changes``, through the core's three structs."""
+        a = {**self.args, **changes}
+        settings = _core.LoopSettings(**{k: a[k] for k in (
+            "dt", "substeps", "n_ticks", "stride", "velocity_limit", "saturation")})
+        tables = _core.ChunkTables(**{k: a[k] for k in ("k0", "n", "reference", "tau_d",
+                                                          "noise")})
+        outputs = _core.ChunkOutputs(**{k: a[k] for k in (
+            "q", "v", "p", "p_ref", "tau", "diagnostics", "h", "h_ref", "ee_error")})
+        return _core.run_chunk(a["plant"], a["controller"], settings, tables, outputs, a["x"],
+                               kinematic_loop=a["kinematic_loop"])
 
 
 def test_a_valid_chunk_runs() -> None:
@@ -328,10 +339,14 @@ def test_a_cartesian_chunk_needs_its_path_outputs(panda) -> None:
     other.reset(1e-3)
     with pytest.raises(ValueError, match="controller"):
         chunk.run(controller=compiled.controller(other))
+    a = chunk.args
     with pytest.raises(ParameterError, match="controller.model"):
-        compiled.run_chunk(chunk.plant, compiled.controller(other), None, **{
-            k: v for k, v in chunk.args.items() if k not in ("plant", "controller",
-                                                               "kinematic_loop")})
+        compiled.run_chunk(
+            chunk.plant, compiled.controller(other),
+            LoopSettings(a["dt"], a["substeps"], a["n_ticks"], a["stride"],
+                         a["velocity_limit"], None),
+            Sample(a["reference"], a["tau_d"], a["noise"], a["k0"]),
+            Chunk(a["n"], NQ, NV, 0, False), a["x"])
 
 
 # -- the fuzz ----------------------------------------------------------------------------------
@@ -474,3 +489,34 @@ def test_fuzz_runs_end_with_the_same_error_or_the_same_numbers(inputs) -> None:
     assert not isinstance(compiled_run, Exception), compiled_run
     for name in ("q", "v", "tau"):
         assert _relative(getattr(python, name), getattr(compiled_run, name)) < RTOL, name
+
+
+def test_the_run_entry_points_take_structs_not_arrays() -> None:
+    """run_chunk and ContactLoop.bind take a settings, a tables and an outputs struct: at most
+    8 arguments (they took 24 positional arrays and numbers); the Python bridge likewise."""
+    import inspect
+    import re
+
+    for entry in (_core.run_chunk, _core.ContactLoop.bind):
+        signature = entry.__nb_signature__[0][0]
+        parameters = re.findall(r"(\w+): ", signature.split("(", 1)[1].rsplit(") ->", 1)[0])
+        assert 0 < len(parameters) <= 8, (entry.__name__, parameters)
+    for bridge in (compiled.run_chunk, compiled.ContactLoop.bind):
+        assert len(inspect.signature(bridge).parameters) <= 8
+
+
+@pytest.mark.parametrize("make", [
+    lambda: _core.LoopSettings(dt=0.0, substeps=1, n_ticks=1, stride=1, velocity_limit=1.0,
+                               saturation=np.zeros(0)),
+    lambda: _core.LoopSettings(dt=1e-3, substeps=0, n_ticks=1, stride=1, velocity_limit=1.0,
+                               saturation=np.zeros(0)),
+    lambda: _core.LoopSettings(dt=1e-3, substeps=1, n_ticks=1, stride=1, velocity_limit=1.0,
+                               saturation=np.array([1.0, np.nan])),
+    lambda: _core.ChunkTables(k0=-1, n=1, reference=np.zeros((1, 3, NV)),
+                              tau_d=np.zeros((1, 3, NV))),
+    lambda: _core.ChunkOutputs(*(np.zeros((1, NV), dtype=np.float32),) * 5,
+                               np.zeros((1, 0, NV))),
+], ids=["zero-dt", "zero-substeps", "nan-saturation", "negative-k0", "float32-outputs"])
+def test_the_structs_check_themselves_when_made(make) -> None:
+    with pytest.raises(CLEAN):
+        make()

@@ -103,13 +103,17 @@ def test_the_core_refuses_a_bad_realism_table_in_one_line(use, message):
 
 def test_the_bridge_refuses_a_realism_of_another_size():
     from mobman_pin import _core
+    from mobman_pin.sim.loop.base import Chunk, LoopSettings
+    from mobman_pin.sim.tables import Sample
 
     robot = mm.load_robot("table2")
+    from mobman_pin.controllers import PDLike
+
+    ctrl = PDLike(robot)
+    ctrl.reset(1e-3)
     with pytest.raises(ParameterError, match="realism"):
-        _compiled.run_chunk(_compiled.plant(robot), None, None, dt=1e-3, substeps=1,
-                            n_ticks=1, stride=1, velocity_limit=1.0, saturation=None, k0=0,
-                            n=1, x=np.zeros(12), reference=np.zeros((1, 3, 5)),
-                            tau_d=np.zeros((1, 3, 5)), noise=None, q=np.zeros((1, 6)),
-                            v=np.zeros((1, 5)), p=np.zeros((1, 5)), p_ref=np.zeros((1, 5)),
-                            tau=np.zeros((1, 5)), diagnostics=np.zeros((1, 0, 5)), h=None,
-                            h_ref=None, ee_error=None, realism=_core.Realism(10, 9, 0))
+        _compiled.run_chunk(_compiled.plant(robot), _compiled.controller(ctrl),
+                            LoopSettings(1e-3, 1, 1, 1, 1.0, None),
+                            Sample(np.zeros((1, 3, 5)), np.zeros((1, 3, 5)), None),
+                            Chunk(1, 6, 5, 0, False), np.zeros(12),
+                            realism=_core.Realism(10, 9, 0))

@@ -14,8 +14,8 @@ from mobman_pin.errors import ParameterError
 from mobman_pin.results.result import MAX_RECORD_BYTES, Result
 from mobman_pin.robot.model import MobileManipulator
 from mobman_pin.scenarios.references import BezierReference
-from mobman_pin.sim.loop import driver as loop
 from mobman_pin.sim.loop import CHUNK_TICKS, simulate
+from mobman_pin.sim.loop import driver as loop
 from mobman_pin.sim.options import Integration
 
 ROBOT = MobileManipulator.from_params("table2")

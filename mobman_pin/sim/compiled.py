@@ -262,32 +262,56 @@ def kinematic_loop(loop: KinematicLoop) -> _core.KinematicLoop:
         has_prev=started)
 
 
-def run_chunk(plant: Plant, core_ctrl: _core.Controller, core_loop: _core.KinematicLoop | None,
-              *, dt: float, substeps: int, n_ticks: int, stride: int, velocity_limit: float,
-              saturation: np.ndarray | None, k0: int, n: int, x: np.ndarray,
-              reference: np.ndarray, tau_d: np.ndarray, noise: np.ndarray | None,
-              q: np.ndarray, v: np.ndarray, p: np.ndarray, p_ref: np.ndarray, tau: np.ndarray,
-              diagnostics: np.ndarray, h: np.ndarray | None, h_ref: np.ndarray | None,
-              ee_error: np.ndarray | None, realism: _core.Realism | None = None
-              ) -> tuple[int, int, int, float]:
-    """Ticks k0 .. k0 + n - 1 of the compiled loop (``cpp/closed_loop.cpp``); every table and
-    output checked against the plant (nq, nv), the controller and n first; ``realism``: the
-    compiled twin of the run's realism (:func:`realism`), or None. Returns (ticks done,
-    status, axis, value)."""
+def loop_settings(settings: Any, nv: int) -> _core.LoopSettings:
+    """The core's settings of a run from the loop's (:class:`~mobman_pin.sim.loop.base.
+    LoopSettings`: dt, substeps, n_ticks, stride, velocity_limit, saturation or None)."""
+    require()
+    return _core.LoopSettings(
+        dt=_period("dt", settings.dt), substeps=_count("substeps", settings.substeps, 1),
+        n_ticks=_count("n_ticks", settings.n_ticks, 0),
+        stride=_count("stride", settings.stride, 1),
+        velocity_limit=float(settings.velocity_limit),
+        saturation=_saturation(settings.saturation, nv))
+
+
+def chunk(nq: int, nv: int, n_diagnostics: int, cartesian: bool, substeps: int, tables: Any,
+          outputs: Any) -> tuple[_core.ChunkTables, _core.ChunkOutputs]:
+    """The core's tables and outputs of a chunk: ``tables`` (k0, reference, tau_d, noise: a
+    :class:`~mobman_pin.sim.tables.Sample`), ``outputs`` (q, v, p, p_ref, tau, diagnostics,
+    h, h_ref, ee_error: a :class:`~mobman_pin.sim.loop.base.Chunk`), every array checked
+    against (nq, nv), the controller's diagnostics, the kinematic loop's presence and n."""
+    n = _count("n", len(getattr(tables, "tau_d", ())), 0)
+    arrays = _chunk_arrays(nq, nv, n_diagnostics, cartesian, substeps, n,
+                           **{name: getattr(tables, name) for name in _TABLES},
+                           **{name: getattr(outputs, name) for name in _OUTPUTS})
+    return (_core.ChunkTables(_count("k0", tables.k0, 0), n,
+                              **{name: arrays[name] for name in _TABLES}),
+            _core.ChunkOutputs(**{name: arrays[name] for name in _OUTPUTS}))
+
+
+_TABLES = ("reference", "tau_d", "noise")
+_OUTPUTS = ("q", "v", "p", "p_ref", "tau", "diagnostics", "h", "h_ref", "ee_error")
+
+
+def run_chunk(plant: Plant, core_ctrl: _core.Controller, settings: Any, tables: Any,
+              outputs: Any, x: np.ndarray, core_loop: _core.KinematicLoop | None = None,
+              realism: _core.Realism | None = None) -> tuple[int, int, int, float]:
+    """The ticks of ``tables`` (a :class:`~mobman_pin.sim.tables.Sample`: k0 and n rows) of
+    the compiled loop (``cpp/closed_loop.cpp``) on x in place, writing ``outputs`` (a
+    :class:`~mobman_pin.sim.loop.base.Chunk`); ``settings``: the run's (see
+    :func:`loop_settings`); ``realism``: the compiled twin of the run's realism
+    (:func:`realism`), or None. Every array is checked against the plant (nq, nv), the
+    controller and n first. Returns (ticks done, status, axis, value)."""
     nq, nv = plant.nq, plant.nv
     _check_twins(core_ctrl, core_loop, nv)
     if realism is not None and (realism.nq, realism.nv) != (nq, nv):
         raise ParameterError("realism", f"of nv = {realism.nv}", f"the plant's size, nv = {nv}")
-    substeps, n, k0 = _count("substeps", substeps, 1), _count("n", n, 0), _count("k0", k0, 0)
-    stride, n_ticks = _count("stride", stride, 1), _count("n_ticks", n_ticks, 0)
-    return _core.run_chunk(
-        plant.core, core_ctrl, core_loop, dt=_period("dt", dt), substeps=substeps,
-        n_ticks=n_ticks, stride=stride, velocity_limit=float(velocity_limit),
-        saturation=_saturation(saturation, nv), k0=k0, n=n, x=_written("x", x, (nq + nv + 1,)),
-        **_chunk_arrays(nq, nv, core_ctrl.n_diagnostics, core_loop is not None, substeps, n,
-                        reference=reference, tau_d=tau_d, noise=noise, q=q, v=v, p=p,
-                        p_ref=p_ref, tau=tau, diagnostics=diagnostics, h=h, h_ref=h_ref,
-                        ee_error=ee_error), realism=realism)
+    core_settings = loop_settings(settings, nv)
+    core_tables, core_outputs = chunk(nq, nv, core_ctrl.n_diagnostics, core_loop is not None,
+                                      core_settings.substeps, tables, outputs)
+    return _core.run_chunk(plant.core, core_ctrl, core_settings, core_tables, core_outputs,
+                           _written("x", x, (nq + nv + 1,)), kinematic_loop=core_loop,
+                           realism=realism)
 
 
 def realism(twin: Any) -> _core.Realism:
@@ -372,22 +396,20 @@ class ContactLoop:
     row numbers only (checked by the core against the bound chunk)."""
 
     def __init__(self, robot: MobileManipulator, core_ctrl: _core.Controller,
-                 core_loop: _core.KinematicLoop | None, stepper: Any, x: np.ndarray, *,
-                 dt: float, substeps: int, n_ticks: int, stride: int, velocity_limit: float,
-                 saturation: np.ndarray | None) -> None:
+                 core_loop: _core.KinematicLoop | None, stepper: Any, x: np.ndarray,
+                 settings: Any) -> None:
         require()
         nq, nv = robot.nq, robot.nv
         _check_twins(core_ctrl, core_loop, nv)
         c, m = stepper.coupling(), stepper.mj_model
-        self.nq, self.nv, self.substeps = nq, nv, _count("substeps", substeps, 1)
+        core_settings = loop_settings(settings, nv)
+        self.nq, self.nv, self.substeps = nq, nv, core_settings.substeps
         self.n_diagnostics, self.cartesian = core_ctrl.n_diagnostics, core_loop is not None
         numbers = {name: float(c[name]) for name in (
             "yaw0", "top_speed", "wheel_speed_limit", "upright_limit", "phi", "u", "p_ml")}
         self.core = _core.ContactLoop(
-            robot_dynamics(robot), core_ctrl, core_loop, dt=_period("dt", dt),
-            substeps=self.substeps, n_ticks=_count("n_ticks", n_ticks, 0),
-            stride=_count("stride", stride, 1), velocity_limit=float(velocity_limit),
-            saturation=_saturation(saturation, nv), offset=_read("offset", c["offset"], (2,)),
+            robot_dynamics(robot), core_ctrl, core_loop, settings=core_settings,
+            offset=_read("offset", c["offset"], (2,)),
             arm_q=_addresses("arm_q", c["arm_q"], robot.n_arm, m.nq),
             arm_v=_addresses("arm_v", c["arm_v"], robot.n_arm, m.nv),
             wheel_v=_addresses("wheel_v", c["wheel_v"], None, m.nv),
@@ -398,12 +420,12 @@ class ContactLoop:
             periods=_count("periods", c["periods"], 0), **numbers)
         self.control, self.stepped = self.core.control, self.core.stepped
 
-    def bind(self, *, k0: int, n: int, **arrays: Any) -> None:
-        """The chunk of ticks k0 .. k0 + n - 1: reference, tau_d, noise (tables), q, v, p,
-        p_ref, tau, diagnostics, h, h_ref, ee_error (outputs), as :func:`run_chunk` takes them."""
-        n = _count("n", n, 0)
-        self.core.bind(_count("k0", k0, 0), n, **_chunk_arrays(
-            self.nq, self.nv, self.n_diagnostics, self.cartesian, self.substeps, n, **arrays))
+    def bind(self, tables: Any, outputs: Any) -> None:
+        """The chunk of ``tables`` (a :class:`~mobman_pin.sim.tables.Sample`) and its
+        ``outputs`` (a :class:`~mobman_pin.sim.loop.base.Chunk`), as :func:`run_chunk` takes
+        them: checked here and once more by the core."""
+        self.core.bind(*chunk(self.nq, self.nv, self.n_diagnostics, self.cartesian,
+                              self.substeps, tables, outputs))
 
     def state(self) -> tuple[float, float, float, float, int]:
         """(phi [rad], u [m/s], p_ml [m], cos(tilt), periods advanced): the stepper's share."""

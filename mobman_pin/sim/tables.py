@@ -60,13 +60,22 @@ def check_table_memory(substeps: int, nv: int, ticks: int) -> None:
 
 # -- tables ------------------------------------------------------------------------
 class Sample:
-    """The inputs of one chunk of n ticks (row-major, as the compiled loop reads them; the
-    Python loop's kinematic loop evaluates its own path)."""
+    """The inputs of one chunk of n ticks k0 .. k0 + n - 1 (row-major, as the compiled loop
+    reads them; the Python loop's kinematic loop evaluates its own path)."""
 
-    def __init__(self, reference: np.ndarray, tau_d: np.ndarray, noise: np.ndarray | None):
+    def __init__(self, reference: np.ndarray | None, tau_d: np.ndarray,
+                 noise: np.ndarray | None, k0: int = 0) -> None:
         self.reference = reference  # joint: (n, 3, nv) p*, ṗ*, p̈*; Cartesian: (n, 2, 3) h*, ḣ*
         self.tau_d = tau_d          # (n, 2 substeps + 1, nv) at t_k + m h / 2
         self.noise = noise          # (n, 2, nv) position then velocity noise, or None
+        self.k0 = k0                # the first row's tick
+
+    def row(self, i: int) -> Sample:
+        """Row i alone (tick k0 + i), as views."""
+        rows = slice(i, i + 1)
+        return Sample(None if self.reference is None else self.reference[rows],
+                      self.tau_d[rows], None if self.noise is None else self.noise[rows],
+                      self.k0 + i)
 
 
 class Tables:
@@ -115,7 +124,7 @@ class Tables:
         if self.noise_std is not None:  # the same draws, in the same order, as tick by tick
             noise = self.rng.standard_normal((n, 2, self.nv)) * self.noise_std
         return Sample(None if reference is None else np.ascontiguousarray(reference),
-                      tau_d.reshape(n, self.stage_offsets.size, self.nv), noise)
+                      tau_d.reshape(n, self.stage_offsets.size, self.nv), noise, k0)
 
     def tick_disturbance(self, disturbance: Disturbance, k: int) -> np.ndarray:
         """tau_d (2 substeps + 1, nv) at the RK4 stages of tick k, evaluated now (a user's

@@ -75,6 +75,14 @@ class Chunk:
         if cartesian:
             self.h, self.h_ref, self.ee_error = (np.zeros((n, 3)) for _ in range(3))
 
+    def row(self, i: int) -> Chunk:
+        """Row i alone, as views (written through)."""
+        rows = slice(i, i + 1)
+        view = Chunk.__new__(Chunk)
+        for name, value in vars(self).items():
+            setattr(view, name, None if value is None else value[rows])
+        return view
+
 
 class Loop(Protocol):
     """A closed loop over chunks of ticks (the module docstring)."""

@@ -50,14 +50,9 @@ class CompiledLoop:
     def run(self, x: np.ndarray, k0: int, n: int, sample: Sample, out: Chunk
             ) -> tuple[int, Status, int, float]:
         """Ticks k0 .. k0 + n - 1 in one core call."""
-        s = self.settings
         done, status, axis, value = _compiled.run_chunk(
-            self.core_plant, self.core_controller, self.core_loop, dt=s.dt,
-            substeps=s.substeps, n_ticks=s.n_ticks, stride=s.stride,
-            velocity_limit=s.velocity_limit, saturation=s.saturation, k0=k0, n=n, x=x,
-            reference=sample.reference, tau_d=sample.tau_d, noise=sample.noise, q=out.q,
-            v=out.v, p=out.p, p_ref=out.p_ref, tau=out.tau, diagnostics=out.diagnostics,
-            h=out.h, h_ref=out.h_ref, ee_error=out.ee_error, realism=self.core_realism)
+            self.core_plant, self.core_controller, self.settings, sample, out, x,
+            self.core_loop, self.core_realism)
         if self.core_realism is not None:
             self.realism.take_drift(self.core_realism.drift)
         return done, Status(status), axis, value

@@ -69,14 +69,10 @@ class ContactCompiledLoop:
         substeps, n_ticks = s.substeps, s.n_ticks
         stepper.set_step(substeps, s.h)
         if self.compiled is None:
-            self.compiled = _compiled.ContactLoop(
-                self.robot, self.core_controller, self.core_loop, stepper, x, dt=s.dt,
-                substeps=substeps, n_ticks=n_ticks, stride=s.stride,
-                velocity_limit=s.velocity_limit, saturation=s.saturation)
+            self.compiled = _compiled.ContactLoop(self.robot, self.core_controller,
+                                                  self.core_loop, stepper, x, s)
         loop = self.compiled
-        loop.bind(k0=k0, n=n, reference=sample.reference, tau_d=sample.tau_d,
-                  noise=sample.noise, q=out.q, v=out.v, p=out.p, p_ref=out.p_ref, tau=out.tau,
-                  diagnostics=out.diagnostics, h=out.h, h_ref=out.h_ref, ee_error=out.ee_error)
+        loop.bind(sample, out)
         control, stepped = loop.control, loop.stepped
         m, d, split, step = stepper.mj_model, stepper.mj_data, stepper.split, mujoco.mj_step
         w0, w1, w2, w3 = stepper.warnings

@@ -10,6 +10,7 @@ Python loop to rounding (tests/test_realism.py).
 
 from __future__ import annotations
 
+import dataclasses
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -77,22 +78,18 @@ class RealismCompiledLoop:
         q, v, p are the plant's truth."""
         s, nq, nv = self.settings, self.robot.nq, self.robot.nv
         cartesian = self.core_loop is not None
-        rows = slice(i, i + 1)
         measured = self.realism.measured_state(k, x)
         xm = x.copy() if measured is None else measured.copy()  # the core may write it
-        result = _compiled.run_chunk(
-            self.core_plant, self.core_controller, self.core_loop, dt=s.dt,
-            substeps=s.substeps, n_ticks=k, stride=s.stride, velocity_limit=s.velocity_limit,
-            saturation=s.saturation, k0=k, n=1, x=xm, reference=sample.reference[rows],
-            tau_d=sample.tau_d[rows], noise=None if sample.noise is None else sample.noise[rows],
-            q=out.q[rows], v=out.v[rows], p=out.p[rows], p_ref=out.p_ref[rows],
-            tau=out.tau[rows], diagnostics=out.diagnostics[rows],
-            h=out.h[rows] if cartesian else None, h_ref=out.h_ref[rows] if cartesian else None,
-            ee_error=out.ee_error[rows] if cartesian else None)
+        result = _compiled.run_chunk(self.core_plant, self.core_controller, self._last_tick(k),
+                                     sample.row(i), out.row(i), xm, self.core_loop)
         out.q[i], out.v[i], out.p[i] = x[:nq], x[nq:nq + nv], x[self.realism.p_index]
         if cartesian and k % s.stride == 0:
             out.h[i] = self.robot.ee_position(out.q[i])
         return result
+
+    def _last_tick(self, k: int) -> LoopSettings:
+        """The run's settings with tick k its last: the core computes tau, steps nothing."""
+        return dataclasses.replace(self.settings, n_ticks=k)
 
     def finish(self) -> None:
         """The compiled controller's final state into the Python objects."""
