@@ -41,6 +41,7 @@ if [ "$#" -eq 0 ]; then
         "tests/test_engines.py::test_state_written_back" \
         "tests/test_engines.py::test_divergence_is_the_same_error" \
         "tests/test_contact_loop.py" \
+        "tests/test_realism_compiled.py" \
         "tests/test_compiled_model_api.py" \
         "tests/test_vector_env.py::test_the_batched_plant_is_n_single_plants" \
         "tests/test_vector_env.py::test_the_batch_boundary_refuses_on_both_sides" \

@@ -15,14 +15,15 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
 from mobman_pin.errors import DivergenceError
 from mobman_pin.sim.tables import Sample
 
-__all__ = ["Loop", "LoopSettings", "Status", "StepFlag", "Chunk", "diverged", "divergence"]
+__all__ = ["Loop", "LoopSettings", "Status", "StepFlag", "Chunk", "diverged", "divergence",
+           "step_plant"]
 
 
 class Status(enum.IntEnum):
@@ -107,6 +108,22 @@ def diverged(x: np.ndarray, nq: int, nv: int, velocity_limit: float) -> bool:
     values = x.tolist()
     slow_enough = max(map(abs, values[nq:nq + nv])) <= velocity_limit  # False for NaN
     return not (slow_enough and (math.isfinite(sum(values)) or all(map(math.isfinite, values))))
+
+
+def step_plant(loop: Any, x: np.ndarray, tau: np.ndarray, tau_d: np.ndarray, k: int,
+               settings: LoopSettings, nq: int, nv: int) -> Status | None:
+    """The plant half of tick k for a loop that steps its plant from Python (``loop.advance``,
+    tau (nv,) held, tau_d (2 substeps + 1, nv)): None while the run goes on; OK at the run's
+    last tick (no step after it); DIVERGED when the plant raised its own DivergenceError
+    (kept in ``loop.error``: the contact plant's) or the state diverged."""
+    if k == settings.n_ticks:
+        return Status.OK
+    try:
+        loop.advance(x, tau, tau_d, settings.substeps, settings.h)
+    except DivergenceError as error:
+        loop.error = error
+        return Status.DIVERGED
+    return Status.DIVERGED if diverged(x, nq, nv, settings.velocity_limit) else None
 
 
 def divergence(t: float, x: np.ndarray, nq: int, axes: tuple[str, ...],

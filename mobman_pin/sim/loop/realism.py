@@ -19,7 +19,7 @@ from mobman_pin.errors import DivergenceError
 from mobman_pin.robot.model import MobileManipulator
 from mobman_pin.sim import compiled as _compiled
 from mobman_pin.sim.kinematic_loop import KinematicLoop
-from mobman_pin.sim.loop.base import Chunk, LoopSettings, Status, diverged
+from mobman_pin.sim.loop.base import Chunk, LoopSettings, Status, step_plant
 from mobman_pin.sim.tables import Sample
 
 if TYPE_CHECKING:
@@ -61,15 +61,9 @@ class RealismCompiledLoop:
                 return i + done, Status(status), axis, value
             tau = self.realism.actuate(out.tau[i].copy(), x)
             out.tau[i] = tau
-            if k == s.n_ticks:
-                return i + 1, Status.OK, 0, 0.0
-            try:
-                self.advance(x, tau, sample.tau_d[i], s.substeps, s.h)
-            except DivergenceError as error:  # the plant's own finding (contact plant)
-                self.error = error
-                return i + 1, Status.DIVERGED, 0, 0.0
-            if diverged(x, nq, nv, s.velocity_limit):
-                return i + 1, Status.DIVERGED, 0, 0.0
+            end = step_plant(self, x, tau, sample.tau_d[i], k, s, nq, nv)
+            if end is not None:
+                return i + 1, end, 0, 0.0
         return n, Status.OK, 0, 0.0
 
     def _control(self, x: np.ndarray, k: int, i: int, sample: Sample, out: Chunk
