@@ -72,7 +72,7 @@ def require() -> None:
 
 
 #: Whether a robot of the paper's topology gets the generated reduced dynamics
-#: (cpp/generated_dynamics.*, issue 18); False runs the Pinocchio route everywhere (benchmarks).
+#: (cpp/generated_dynamics.*); False runs the Pinocchio route everywhere (benchmarks).
 GENERATED_DYNAMICS = True
 
 
@@ -91,7 +91,7 @@ def robot_dynamics(robot: MobileManipulator, *, generated: bool | None = None
     return core
 
 
-# -- the checked boundary (issue 19) ------------------------------------------------------------
+# -- the checked boundary ----------------------------------------------------------------------
 # Every call into the core goes through this section: each array is checked against the model it
 # is for (nq, nv, n arm joints, 2 substeps + 1 RK4 stages, the chunk's n ticks), with one
 # ParameterError line naming the field, before the core sees it. The core checks the same again
@@ -451,7 +451,7 @@ def write_back(ctrl: Controller, core_ctrl: _core.Controller, loop: KinematicLoo
         loop.h, loop.damped = h, damped
 
 
-# -- the samplers of the loop's input tables (issue 18) -----------------------------------------
+# -- the samplers of the loop's input tables ----------------------------------------------------
 # The built-in references, paths and disturbances, described to the core by their parameters:
 # each C++ sampler is the twin of the Python class's vectorised sample() (cpp/bezier_reference.*,
 # cpp/cartesian_path.*, cpp/disturbance_profile.*; tests/test_samplers.py compares them).

@@ -1,11 +1,12 @@
-"""Actuator and sensing realism between the controller and the plant (issue 15, item 4).
+"""Actuator and sensing realism between the controller and the plant, in Python.
 
 The loop calls :meth:`Realism.measured_state` once per tick before the controller and
-:meth:`Realism.actuate` once per tick on its tau: the Python loop (:class:`~mobman_pin.sim.
-loop._PythonLoop`, the reference) or, when every piece has a compiled twin,
-:class:`RealismCompiledLoop` (the compiled controller and plant, equal to it to rounding); the
-steppable :class:`~mobman_pin.sim.simulator.Simulator` calls them the same way around the
-caller's tau:
+:meth:`Realism.actuate` once per tick on its tau: the Python loop (:mod:`mobman_pin.sim.loop.
+python`, the reference) or, on the contact plant, the compiled controller's loop
+(:mod:`mobman_pin.sim.loop.realism`); the steppable :class:`~mobman_pin.sim.simulator.
+Simulator` calls them the same way around the caller's tau. On the reduced plant with every
+other piece compiled, their C++ twins run inside the compiled tick (``cpp/realism.hpp``, made
+from these objects by :func:`mobman_pin.sim.compiled.realism`; equal to rounding):
 
 - sensing (plant -> controller): the base pose from wheel odometry (dead reckoning of the
   encoders, :class:`Odometry`) instead of the plant's state, then a delay of k control

@@ -18,14 +18,17 @@ Engines: ``"python"``, the numpy plant (:class:`~mobman_pin.sim.plant.PythonPlan
 loop calls ``"hybrid"`` (:attr:`Simulator.engine` says so); ``"auto"``, the compiled plant when
 the build has it and it can run the robot and the plant kind, else the numpy one.
 
-The realism options (issue 15) act as in the loop, by the loop's own
+The realism options act as in the loop, by the loop's own
 :class:`~mobman_pin.sim.realism.Realism` (made again at every reset): the measurement of tick k
 is the one of tick k - ``Sensing.delay`` (the one at t = 0 before), its base pose from wheel
 odometry with ``Sensing.base="odometry"``; the applied tau goes through the saturation, the
 ``Actuation.lag`` and the ``Actuation.motor_limits`` lines at the rates of the step's start.
 
-The loop's private helpers (:mod:`mobman_pin.sim.loop`) check the options and sample the
-disturbance here too, so the two cannot drift apart. A plant stepped elsewhere (the vector
+The run plan (:func:`~mobman_pin.sim.plan.plan`, :attr:`Simulator.plan`) checks the options and
+picks the engine, :class:`~mobman_pin.sim.tables.Tables` samples the noise and a built-in
+disturbance, and :func:`~mobman_pin.sim.loop.base.diverged` checks the state, as for the loop,
+so the two cannot drift apart; a user's own disturbance is called at the tick it acts. Steps
+from several threads are serialised (one at a time). A plant stepped elsewhere (the vector
 environment's batched plant) is reached through the two halves of :meth:`Simulator.step`,
 :meth:`Simulator.begin_step` and :meth:`Simulator.end_step`.
 

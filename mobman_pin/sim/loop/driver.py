@@ -301,7 +301,7 @@ def _take(chunk: Chunk, sample: Sample, done: int, k0: int, dt: float, stride: i
 
 def _check_metrics(metrics: RunningMetrics, t: float) -> None:
     """A metric that overflowed float64 (sum of tau^2 with g = 1e300 [m/s^2]) is a divergence,
-    never an Infinity in metrics.json (issue 19); the error carries no partial result, whose
+    never an Infinity in metrics.json; the error carries no partial result, whose
     metrics would hold it."""
     for axis, values in metrics.as_dict()["axes"].items():
         for key, value in values.items():
