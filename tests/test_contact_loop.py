@@ -203,11 +203,8 @@ def test_rows_outside_the_bound_chunk_and_wrong_mujoco_arrays_are_refused():
         with pytest.raises(ParameterError, match=field):
             _core_loop(stepper, x)
     with pytest.raises(ValueError, match="qpos"):  # the core's own check, past Python's
-        _core.ContactLoop(
-            _compiled.robot_dynamics(stepper.robot), _pd_twin(stepper), None,
-            settings=_core.LoopSettings(dt=1e-3, substeps=1, n_ticks=1, stride=1,
-                                        velocity_limit=1.0, saturation=np.zeros(0)),
+        _core.ContactCoupling(
             offset=np.zeros(2), yaw0=0.0, arm_q=coupling["arm_q"], arm_v=coupling["arm_v"],
             wheel_v=coupling["wheel_v"], A=coupling["A"], top_speed=0.0, wheel_speed_limit=1.0,
             upright_limit=0.5, record_every=1, qpos=np.zeros(3), qvel=coupling["qvel"],
-            ctrl=coupling["ctrl"], x=x, phi=0.0, u=0.0, p_ml=0.0, periods=0)
+            ctrl=coupling["ctrl"], phi=0.0, u=0.0, p_ml=0.0, periods=0)

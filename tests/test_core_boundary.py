@@ -492,12 +492,13 @@ def test_fuzz_runs_end_with_the_same_error_or_the_same_numbers(inputs) -> None:
 
 
 def test_the_run_entry_points_take_structs_not_arrays() -> None:
-    """run_chunk and ContactLoop.bind take a settings, a tables and an outputs struct: at most
-    8 arguments (they took 24 positional arrays and numbers); the Python bridge likewise."""
+    """run_chunk and ContactLoop.bind take a settings, a tables and an outputs struct, the
+    ContactLoop a settings and a coupling struct: at most 8 arguments (they took 24 positional
+    arrays and numbers); the Python bridge likewise."""
     import inspect
     import re
 
-    for entry in (_core.run_chunk, _core.ContactLoop.bind):
+    for entry in (_core.run_chunk, _core.ContactLoop.bind, _core.ContactLoop.__init__):
         signature = entry.__nb_signature__[0][0]
         parameters = re.findall(r"(\w+): ", signature.split("(", 1)[1].rsplit(") ->", 1)[0])
         assert 0 < len(parameters) <= 8, (entry.__name__, parameters)

@@ -407,17 +407,18 @@ class ContactLoop:
         self.n_diagnostics, self.cartesian = core_ctrl.n_diagnostics, core_loop is not None
         numbers = {name: float(c[name]) for name in (
             "yaw0", "top_speed", "wheel_speed_limit", "upright_limit", "phi", "u", "p_ml")}
-        self.core = _core.ContactLoop(
-            robot_dynamics(robot), core_ctrl, core_loop, settings=core_settings,
-            offset=_read("offset", c["offset"], (2,)),
+        coupling = _core.ContactCoupling(
+            qpos=_written("qpos", c["qpos"], (m.nq,)), qvel=_written("qvel", c["qvel"], (m.nv,)),
+            ctrl=_written("ctrl", c["ctrl"], (m.nu,)),
             arm_q=_addresses("arm_q", c["arm_q"], robot.n_arm, m.nq),
             arm_v=_addresses("arm_v", c["arm_v"], robot.n_arm, m.nv),
             wheel_v=_addresses("wheel_v", c["wheel_v"], None, m.nv),
-            A=_read("A", c["A"], (m.nu, nv)), record_every=_count("record_every",
-                                                                 c["record_every"], 1),
-            qpos=_written("qpos", c["qpos"], (m.nq,)), qvel=_written("qvel", c["qvel"], (m.nv,)),
-            ctrl=_written("ctrl", c["ctrl"], (m.nu,)), x=_written("x", x, (nq + nv + 1,)),
+            A=_read("A", c["A"], (m.nu, nv)), offset=_read("offset", c["offset"], (2,)),
+            record_every=_count("record_every", c["record_every"], 1),
             periods=_count("periods", c["periods"], 0), **numbers)
+        self.core = _core.ContactLoop(robot_dynamics(robot), core_ctrl, core_settings,
+                                      coupling, _written("x", x, (nq + nv + 1,)),
+                                      kinematic_loop=core_loop)
         self.control, self.stepped = self.core.control, self.core.stepped
 
     def bind(self, tables: Any, outputs: Any) -> None:
