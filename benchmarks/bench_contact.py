@@ -5,7 +5,7 @@
 
 Per control period (1 ms, one MuJoCo step of 1 ms): the reduced plant's whole compiled tick
 (closed loop in C++), the contact plant with the compiled contact loop (engine "hybrid",
-:mod:`mobman_pin.sim.contact_loop`: controller, measurement and torque map in C++, two core
+:mod:`mobman_pin.sim.loop.contact`: controller, measurement and torque map in C++, two core
 calls and ``mj_step`` a period from Python), the contact plant on the Python loop (engine
 "python": the controller in numpy, the stepper's measurement and torque map in numpy), and the
 floor: a bare ``mujoco.mj_step`` of the same model, and the contact stepper's ``advance`` (the
