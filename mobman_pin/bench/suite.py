@@ -98,7 +98,7 @@ class Task:
         """Build the task's sweep settings once, as its sweep will (the robot loaded, every
         value in range, the run length within the loop's bound): a bad task is refused before
         any task of its suite runs, naming the task."""
-        from mobman_pin.sim.loop import MAX_TICKS
+        from mobman_pin.results.result import MAX_TICKS
         from mobman_pin.sweep.settings import MAX_RUNS, SweepSettings
 
         options = self.sweep_options()

@@ -27,6 +27,7 @@ import mujoco
 import numpy as np
 
 from mobman_pin.errors import DivergenceError, ParameterError
+from mobman_pin.results.result import MAX_TICKS
 from mobman_pin.sim.contact_spec import CONES, INTEGRATORS, SOLVERS, build_spec
 from mobman_pin.sim.plant import Plant
 
@@ -357,7 +358,9 @@ class ContactStepper:
         self._split = split
         self.mj_model.opt.timestep = h / split
         self._h = h
-        self.record_every = max(1, round(self.plant.record_period / (substeps * h)))
+        # (a period longer than any run records nothing: bounded, so that counts stay int64)
+        self.record_every = max(1, min(round(self.plant.record_period / (substeps * h)),
+                                       MAX_TICKS + 1))
 
     def advance(self, x: np.ndarray, tau: np.ndarray, tau_d: np.ndarray, substeps: int,
                 h: float) -> None:
@@ -390,13 +393,17 @@ class ContactStepper:
         x[self.nq + self.nv] = self.p_ml
         self.end_period()
 
+    #: Whether :meth:`end_period` keeps records (a steppable simulator, which records
+    #: nothing, turns it off: its records would grow for as long as it steps).
+    recording = True
+
     def end_period(self) -> None:
         """After a control period's steps (x measured): the tilt and wheel spin checks
         (DivergenceError), the period counted, the state recorded every ``record_every``."""
         if self._upright < self._upright_limit:
             self._tipped(self.mj_data.time)
         self._ticks += 1
-        if self._ticks % self.record_every == 0:
+        if self.recording and self._ticks % self.record_every == 0:
             self._record()
         if self._n_wheels:  # (NaN shows in x and in MuJoCo's warnings of the next step)
             spin = self._qvel[self._wheel_v].tolist()

@@ -4,10 +4,11 @@ sweep may ask for and its limits."""
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -149,18 +150,16 @@ class SweepSettings:
         """The closed loop's realism options, checked by their own classes (and with the
         engine and the run's length as the loop checks them); wheel_top_speed with friction."""
         from mobman_pin.sim.options import Actuation, MotorLimits, Sensing
-        from mobman_pin.sim.realism import realism_engine, realism_pieces
+        from mobman_pin.sim.plan import check_delay
 
         if self.motor_limits is not None and not isinstance(self.motor_limits, MotorLimits):
             raise ParameterError("motor_limits", self.motor_limits, "None or a MotorLimits "
                                  "(for_scenario and sweep() also take urdf or a TOML file)")
-        sensing = Sensing(delay=self.delay, base=self.sensing)
-        actuation = Actuation(lag=self.actuator_lag, motor_limits=self.motor_limits)
-        object.__setattr__(self, "actuator_lag", float(self.actuator_lag))
-        pieces = realism_pieces(sensing, actuation)
-        if pieces:  # refuses engine="compiled", and a delay as long as the run
-            realism_engine(self.engine, self.engine, False, pieces, self.delay,
-                           int(round(self.duration / self.dt)))
+        with _named_as_sweep_fields():
+            sensing = Sensing(delay=self.delay, base=self.sensing)
+            Actuation(lag=self.actuator_lag, motor_limits=self.motor_limits)
+            object.__setattr__(self, "actuator_lag", float(self.actuator_lag))
+            check_delay(sensing, int(round(self.duration / self.dt)))
         if self.wheel_top_speed is not None:
             top = self.wheel_top_speed
             if isinstance(top, bool) or not isinstance(top, (int, float)) \
@@ -219,13 +218,14 @@ class SweepSettings:
             is_file = isinstance(robot, Path) or str(robot).endswith((".toml", ".urdf"))
             robot_name = str(Path(robot).resolve()) if is_file else str(robot)
             params, robot_digest = None, load_robot(robot_name).digest()
+        with _named_as_sweep_fields():
+            motor_limits = Actuation(motor_limits=motor_limits).motor_limits
         return cls(scenario=scenario, seed=seed, uncertainty=uncertainty, noise_std=noise_std,
                    duration=spec.duration if duration is None else duration, dt=dt,
                    disturbance_scale=disturbance_scale, params=params, engine=engine,
                    weights=weights, robot=robot_name, robot_digest=robot_digest,
                    friction=friction, delay=delay, sensing=sensing, actuator_lag=actuator_lag,
-                   motor_limits=Actuation(motor_limits=motor_limits).motor_limits,
-                   wheel_top_speed=wheel_top_speed)
+                   motor_limits=motor_limits, wheel_top_speed=wheel_top_speed)
 
     @property
     def label(self) -> str:
@@ -261,6 +261,24 @@ class SweepSettings:
         values = {f.name: data.get(f.name, f.default) for f in fields}
         values["motor_limits"] = _motor_limits(values["motor_limits"])
         return cls(**values)
+
+
+#: The run options' fields by the sweep's own (flat) names for them.
+_SWEEP_FIELDS = {"Sensing.delay": "delay", "Sensing.base": "sensing",
+                 "Integration.engine": "engine", "Actuation.lag": "actuator_lag",
+                 "Actuation.motor_limits": "motor_limits"}
+
+
+@contextlib.contextmanager
+def _named_as_sweep_fields() -> Iterator[None]:
+    """A run option's ParameterError with the field named as the sweep names it."""
+    try:
+        yield
+    except ParameterError as exc:
+        if exc.field not in _SWEEP_FIELDS:
+            raise
+        raise ParameterError(_SWEEP_FIELDS[exc.field], exc.value, exc.allowed,
+                             hint=exc.hint) from None
 
 
 #: The fields of sweep.json that older sweeps do not have (left out at their defaults).

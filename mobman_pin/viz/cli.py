@@ -59,7 +59,8 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--live", metavar="SCENARIO", default=None,
                         help="simulate SCENARIO (scenario1 .. scenario4) and show it as it runs")
     parser.add_argument("--controller", default="bspline",
-                        help="with --live: pd, gpi, bspline, slip-gpi, slip-bspline, or your own: module:Class or "
+                        help="with --live: pd, gpi, bspline, slip-gpi, slip-bspline, or your own: "
+                             "module:Class or "
                              "path/to/file.py:Class (a mobman_pin.Controller subclass, as mobman "
                              "run takes it; default bspline)")
     add_controller_args_option(parser)
