@@ -10,7 +10,9 @@ scenario's end and terminated by a divergence; the package imports without Gymna
 
 from __future__ import annotations
 
+import copy
 import importlib.metadata
+import pickle
 import subprocess
 import sys
 import warnings
@@ -22,16 +24,22 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import mobman_pin as mm
-from mobman_pin.envs import TRACKING_ID, TrackingEnv, register_envs
+from mobman_pin.envs import (
+    EPISODE_SECONDS,
+    TRACKING_ID,
+    TRACKING_V0_ID,
+    TrackingEnv,
+    TrackingVectorEnv,
+    register_envs,
+)
 from mobman_pin.errors import ParameterError
 from mobman_pin.scenarios.disturbances import Sinusoid
 
 ROOT = Path(__file__).resolve().parents[1]
 DT = 1e-3  # [s]
-#: What check_env says of any unbounded observation and of an action in physical units.
+#: What check_env says of any unbounded observation (the actions are normalised: no warning).
 KNOWN_WARNINGS = ("observation space minimum value is -infinity",
-                  "observation space maximum value is infinity",
-                  "we recommend using a symmetric and normalized space")
+                  "observation space maximum value is infinity")
 
 
 def _env(**kwargs) -> gym.Env:
@@ -63,28 +71,39 @@ def test_registered_by_import_module_id_and_entry_point():
     assert points.get("mobman") == "mobman_pin.envs:register_envs", points
     assert 'mobman = "mobman_pin.envs:register_envs"' in (ROOT / "pyproject.toml").read_text()
     del gym.registry[TRACKING_ID]
+    del gym.registry[TRACKING_V0_ID]
     register_envs()  # what the entry point calls
     assert gym.registry[TRACKING_ID].entry_point == "mobman_pin.envs.tracking:TrackingEnv"
 
 
+@pytest.mark.parametrize("scale", ["physical", "normalized"])
 @pytest.mark.parametrize("scenario", ["scenario2", "scenario3"])
-def test_replays_the_closed_loop(scenario):
-    """The loop's tau as actions: the loop's errors; the PD-like gains as actions: its tau."""
+def test_replays_the_closed_loop(scenario, scale):
+    """The loop's tau as actions: the loop's errors; the PD-like gains as actions: its tau
+    (a normalised action a stands for tau = a tau_range, kp = (a + 1) kp_max / 2)."""
     integration = mm.Integration(dt=DT, record_period=DT, engine="python")
     push = sum(Sinusoid(i, 0.01 * i, bias=0.2, amplitude=0.5, omega=7.0, size=5)
                for i in range(5))  # tau_d on every axis from the first ticks [N, N m]
     result = mm.run_scenario(scenario, controller="pd", duration=0.3, integration=integration,
                              disturbance=push, progress=False)
     for action in ("tau", "gains"):
+        ranges = dict(tau_range=1e6) if scale == "normalized" and action == "tau" else {}
         env = TrackingEnv("table2", scenario, action=action, duration=0.3, engine="python",
-                          tau_limit=1e6, disturbance=push)
+                          tau_limit=1e6, disturbance=push, action_scale=scale, **ranges)
         obs, info = env.reset(seed=0)
         nv = env.simulator.nv
         assert np.abs(obs[:nv] - result.e[0]).max() <= 1e-12
         worst_e = worst_tau = 0.0
+        if action == "tau":
+            unit = 1e6 if scale == "normalized" else 1.0  # [N, N m] per unit of action
+        else:
+            gains = np.r_[np.full(nv, 400.0), np.full(nv, 40.0)]
+            high = np.r_[np.full(nv, 2500.0), np.full(nv, 100.0)]  # kp_max, kd_max
         for k in range(1, len(result.t)):
-            act = result.tau[k - 1] if action == "tau" else np.r_[np.full(nv, 400.0),
-                                                                   np.full(nv, 40.0)]
+            if action == "tau":
+                act = result.tau[k - 1] / unit
+            else:
+                act = 2 * gains / high - 1 if scale == "normalized" else gains
             obs, reward, terminated, truncated, info = env.step(act)
             assert info["time"] == pytest.approx(result.t[k], abs=1e-12)
             assert not terminated and truncated == (k == len(result.t) - 1)
@@ -156,7 +175,7 @@ def test_truncated_at_the_scenarios_end():
 
 
 def test_a_divergence_terminates():
-    env = TrackingEnv("table2", "scenario2", divergence_penalty=5.0)
+    env = TrackingEnv("table2", "scenario2", divergence_penalty=5.0, action_scale="physical")
     obs, _ = env.reset(seed=0)
     full = env.action_space.high  # 1000 N m on every arm joint spins the arm away
     k = 0
@@ -211,3 +230,92 @@ def test_the_package_imports_without_gymnasium():
                           timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert "pip install 'mobman_pin[gym]'" in proc.stdout
+
+
+@pytest.mark.parametrize("robot, scenario, action", [
+    ("table2", "scenario2", "tau"), ("table2", "scenario3", "tau"),
+    ("tiago-3dof", "scenario2", "tau"), ("table2", "scenario2", "gains")])
+def test_a_random_policy_runs_a_registered_episode(robot, scenario, action):
+    """-v1: action_space.sample() for a whole episode of EPISODE_SECONDS (3000 steps, the
+    registered max_episode_steps) without a divergence (in N, N m it diverged in 16 ms)."""
+    env = gym.make(TRACKING_ID, robot=robot, scenario=scenario, action=action)
+    assert env.spec.max_episode_steps == round(EPISODE_SECONDS / DT) == 3000
+    assert env.unwrapped.max_steps == 3000
+    assert (env.action_space.low == -1).all() and (env.action_space.high == 1).all()
+    env.reset(seed=1)
+    env.action_space.seed(1)
+    for k in range(1, 3001):
+        _, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        assert not terminated, info.get("divergence")
+        assert np.isfinite(reward) and truncated == (k == 3000)
+    assert info["time"] == pytest.approx(EPISODE_SECONDS)
+
+
+def test_normalised_actions_stand_for_documented_ranges():
+    """a = +-1 is +-tau_range (gravity at the start plus 10 rad/s^2 of each axis alone, at most
+    tau_max); the gains' a = -1, 1 are 0 and kp_max, kd_max; -v0 keeps N and N m."""
+    env = TrackingEnv("table2", "scenario2", duration=0.01)
+    model = env.simulator.model
+    q0 = env._q0  # the scenario's start
+    D_bar, g = model.reduced_mass_and_bias(q0, np.zeros(5))
+    expected = np.minimum(np.abs(g) + 10.0 * np.diag(D_bar), [100, 100, 1000, 1000, 1000])
+    low, high = env.action_range
+    assert np.allclose(high, expected, rtol=1e-12) and np.array_equal(low, -high)
+    assert high[0] == 100.0 and 1.0 < high[2] < 2.0  # the base's F capped; q1 light
+    env.reset(seed=0)
+    info = env.step(np.array([1.0, -1.0, 0.5, 2.0, 0.0]))[4]  # 2.0 clipped to 1
+    assert np.allclose(info["tau"], [high[0], -high[1], 0.5 * high[2], high[3], 0.0],
+                       rtol=1e-15)
+    mine = TrackingEnv(duration=0.01, tau_range=[1, 2, 3, 4, 5000])
+    assert mine.action_range[1].tolist() == [1, 2, 3, 4, 1000]  # at most tau_limit
+    gains = TrackingEnv(duration=0.01, action="gains", kp_max=900.0, kd_max=60.0)
+    assert gains.action_range[0].tolist() == [0.0] * 10
+    assert gains.action_range[1].tolist() == [900.0] * 5 + [60.0] * 5
+    old = gym.make(TRACKING_V0_ID, duration=0.01)
+    assert old.spec.max_episode_steps is None and old.unwrapped.action_scale == "physical"
+    assert old.action_space.high.tolist() == [100, 100, 1000, 1000, 1000]
+    with pytest.raises(ParameterError, match="action_scale"):
+        TrackingEnv(action_scale="unit")
+    with pytest.raises(ParameterError, match="tau_range"):
+        TrackingEnv(action_scale="physical", tau_range=1.0)
+    with pytest.raises(ParameterError, match="tau_range"):
+        TrackingEnv(tau_range=[1.0, -2.0, 1.0, 1.0, 1.0])
+
+
+@pytest.mark.parametrize("vector", [False, True], ids=["single", "vector"])
+def test_gains_giving_a_non_finite_tau_end_the_episode(vector):
+    """kp_max = 1e308: an in-range action overflows kp e; the episode terminates (info says
+    why), it does not raise."""
+    kwargs = dict(duration=0.05, action="gains", kp_max=1e308, kd_max=1e308)
+    env = TrackingVectorEnv(2, **kwargs) if vector else TrackingEnv(**kwargs)
+    env.reset(seed=0)
+    action = np.ones(env.action_space.shape)
+    for _ in range(10):
+        _, reward, terminated, truncated, info = env.step(action)
+        if np.all(terminated):
+            break
+    assert np.all(terminated) and not np.any(truncated)
+    message = info["divergence"][0] if vector else info["divergence"]
+    assert "the gains' tau" in message and "kp_max" in message
+    assert np.all(np.asarray(reward) <= -10.0)  # the divergence penalty
+
+
+def test_bad_options_copies_and_actions_are_refused_in_one_line():
+    env = TrackingEnv(duration=0.01)
+    with pytest.raises(ParameterError, match="options = 'abc'.*mapping of q0, v0"):
+        env.reset(options="abc")
+    env.reset(seed=0)
+    for copier in (copy.deepcopy, copy.copy, pickle.dumps):
+        with pytest.raises(TypeError, match="TrackingEnv cannot be copied or pickled") as info:
+            copier(env)
+        assert "\n" not in str(info.value)
+    with pytest.raises(TypeError, match="cannot be copied"):
+        copy.deepcopy(gym.make(TRACKING_ID, duration=0.01))  # through Gymnasium's wrappers
+    for bad in (np.full(5, 0.5 + 0.5j), ["0.5"] * 5, np.array(["0.5"] * 5), [True] * 5,
+                [0.5, 0.5, 0.5, 0.5, 1j]):
+        with pytest.raises(ParameterError, match="finite real numbers"):
+            env.step(bad)
+    with pytest.raises(ParameterError, match="tau_limit"):
+        TrackingEnv(tau_limit="100")
+    env.step(np.array([0.5] * 5, dtype=object))  # numbers in an object array are numbers
+    env.step([np.float32(0.5), 1, 0, 0, 0])

@@ -1,4 +1,4 @@
-"""The batched vector environment (``mobman/Tracking-v0``'s vector entry point, issue 17 item 4)
+"""The batched vector environment (``mobman/Tracking-v1``'s vector entry point)
 against its Python twin, N single environments.
 
 The batched compiled plant (``cpp/plant_batch.cpp``) gives N single compiled plants' states bit
@@ -18,7 +18,7 @@ import pytest
 from gymnasium.vector import AutoresetMode
 
 import mobman_pin as mm
-from mobman_pin.envs import TRACKING_ID, TrackingEnv
+from mobman_pin.envs import TRACKING_ID, TRACKING_V0_ID, TrackingEnv
 from mobman_pin.envs.vector import TrackingVectorEnv
 from mobman_pin.errors import ParameterError
 from mobman_pin.sim import compiled
@@ -27,6 +27,7 @@ from mobman_pin.sim import compiled
 compiled.require()
 
 TOL = 1e-12
+pytestmark = pytest.mark.filterwarnings("ignore:.*Tracking-v0 is out of date")
 
 
 @pytest.mark.parametrize("robot_name, substeps", [("table2", 1), ("table2+panda", 2)])
@@ -78,10 +79,11 @@ def test_the_batch_boundary_refuses_on_both_sides(field, change):
 
 
 def _pair(n: int, mode: AutoresetMode, **kwargs):
-    """(the batched vector env, Gymnasium's SyncVectorEnv of N TrackingEnv) of kwargs."""
-    batched = gym.make_vec(TRACKING_ID, num_envs=n, vectorization_mode="vector_entry_point",
+    """(the batched vector env, Gymnasium's SyncVectorEnv of N TrackingEnv) of kwargs
+    (``-v0``: actions in N and N m, so that full torque diverges)."""
+    batched = gym.make_vec(TRACKING_V0_ID, num_envs=n, vectorization_mode="vector_entry_point",
                            autoreset_mode=mode, **kwargs)
-    sync = gym.make_vec(TRACKING_ID, num_envs=n, vectorization_mode="sync",
+    sync = gym.make_vec(TRACKING_V0_ID, num_envs=n, vectorization_mode="sync",
                         vector_kwargs={"autoreset_mode": mode}, **kwargs)
     return batched, sync
 
@@ -192,3 +194,40 @@ def test_bad_inputs_name_the_field(make, field):
     with pytest.raises(ParameterError) as info:
         make()
     assert info.value.field == field
+
+
+@pytest.mark.parametrize("key, value", [("frame_skip", 3), ("dt", 2e-3), ("substeps", 2)])
+def test_overrides_of_what_the_batch_shares_are_refused(key, value):
+    """dt, frame_skip, substeps: one per batch; another in overrides is refused at once (it
+    was used as environment 0's, or broke at the first step); the common value is accepted."""
+    with pytest.raises(ParameterError) as info:
+        TrackingVectorEnv(2, overrides=[{}, {key: value}], duration=0.01)
+    assert info.value.field == f"overrides[1].{key}" and "every environment" in str(info.value)
+    same = TrackingVectorEnv(2, overrides=[{key: value}, {key: value}], duration=0.01,
+                             **{key: value})
+    assert all(getattr(env.simulator, key, None) in (value, None) for env in same.envs)
+
+
+@pytest.mark.parametrize("engine", ["auto", "python"], ids=["batched", "one-by-one"])
+def test_an_environment_reset_or_stepped_by_itself_keeps_its_row(engine):
+    """venv.envs[i].reset() restarts row i of the batch (its time and its state), and a step of
+    envs[i] alone moves its row: the next vector steps equal a single environment's."""
+    kwargs = dict(duration=0.05, noise_std=1e-3, init_noise=0.05, engine=engine)
+    vec, single = TrackingVectorEnv(2, **kwargs), TrackingEnv(**kwargs)
+    assert vec.batched == (engine == "auto")
+    vec.reset(seed=[1, 2])
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        vec.step(rng.uniform(-1, 1, (2, 5)))
+    expected = [single.reset(seed=9)[0]]
+    assert np.array_equal(vec.envs[1].reset(seed=9)[0], expected[0])
+    solo = rng.uniform(-1, 1, 5)
+    expected.append(single.step(solo)[0])
+    assert np.array_equal(vec.envs[1].step(solo)[0], expected[1])
+    for _ in range(5):
+        actions = rng.uniform(-1, 1, (2, 5))
+        obs, rewards, _, _, infos = vec.step(actions)
+        o, r, _, _, info = single.step(actions[1])
+        assert np.abs(obs[1] - o).max() <= TOL and rewards[1] == pytest.approx(r, abs=TOL)
+        assert infos["time"][1] == pytest.approx(info["time"], abs=1e-12)
+    assert infos["time"][1] == pytest.approx(6e-3) and infos["time"][0] == pytest.approx(1e-2)

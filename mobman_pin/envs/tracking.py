@@ -1,4 +1,4 @@
-"""The paper's tracking task as a Gymnasium environment (``mobman/Tracking-v0``).
+"""The paper's tracking task as a Gymnasium environment (``mobman/Tracking-v1``, docs/gym.md).
 
 One episode is one of the paper's scenarios (:func:`~mobman_pin.sim.run.scenario_inputs`: the
 paper's robot runs the paper's scenario, any other robot the same carried over), simulated by
@@ -18,15 +18,23 @@ kinematic loop of eq 42 (:class:`~mobman_pin.sim.kinematic_loop.KinematicLoop`, 
 the control period from the measured q, as the closed loop does) and ``info["ee_error"]`` is
 h - h* (3,) [m].
 
-Action (``Box``, float64):
+Action (``Box``, float64; docs/gym.md has the tables):
 
-- ``action="tau"`` (default): tau (nv,) [N, N m] in [-tau_max, tau_max], held for the step
-  (zero-order hold); tau_max is ``tau_limit``, by default the URDF effort limits of the arm
-  joints and :data:`BASE_LIMITS` for the base (:data:`JOINT_LIMIT` for a joint whose URDF has
-  none). An action outside the box is clipped to it before the plant.
+- ``action="tau"`` (default): tau (nv,) [N, N m], held for the step (zero-order hold).
+  With ``action_scale="normalized"`` (default) the action a is in [-1, 1] and
+  tau = a * tau_range; tau_range is ``tau_range`` (at most tau_max), by default
+  :func:`default_tau_range`: per axis the gravity at the start plus the input that gives the
+  axis alone :data:`RANGE_ACCELERATION` (table2: [100 N, 5.0, 1.3, 5.1, 1.8 N m]), so that
+  a random action (``action_space.sample()``) does not make the plant diverge. With
+  ``action_scale="physical"`` (``mobman/Tracking-v0``) the action is tau itself in
+  [-tau_max, tau_max]. tau_max is ``tau_limit``, by default the URDF effort limits of the
+  arm joints and :data:`BASE_LIMITS` for the base (:data:`JOINT_LIMIT` for a joint whose
+  URDF has none). An action outside the box is clipped to it before the plant.
 - ``action="gains"``: the gains of the PD-like controller (eq 41, on the nominal model)
   ``[kp (nv) [1/s^2], kd (nv) [1/s]]`` in [0, kp_max] x [0, kd_max] (the paper's are 400 and
-  40); the controller computes tau every control period with them, clipped to tau_max.
+  40): normalised, kp = (a + 1) / 2 kp_max (a in [-1, 1], and kd alike); physical, the gains
+  themselves. The controller computes tau every control period with them, clipped to
+  tau_max; gains so large that tau is not finite end the episode as a divergence does.
 
 Reward of one step, over its ``frame_skip`` control periods k of length dt [s]::
 
@@ -52,7 +60,7 @@ perturbation ``init_noise`` are drawn from the environment's generator); ``optio
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -69,7 +77,8 @@ from mobman_pin.sim.plant import PlantSpec
 from mobman_pin.sim.run import make_controller, scenario_inputs
 from mobman_pin.sim.simulator import Observation, Simulator
 
-__all__ = ["TrackingEnv", "BASE_LIMITS", "JOINT_LIMIT", "ACTIONS"]
+__all__ = ["TrackingEnv", "BASE_LIMITS", "JOINT_LIMIT", "ACTIONS", "ACTION_SCALES",
+           "RANGE_ACCELERATION", "default_tau_range"]
 
 #: Default |F| [N] and |tau_a| [N m] of the base (a URDF gives no limit there).
 BASE_LIMITS = (100.0, 100.0)
@@ -77,6 +86,11 @@ BASE_LIMITS = (100.0, 100.0)
 JOINT_LIMIT = 100.0
 #: The action kinds.
 ACTIONS = ("tau", "gains")
+#: How an action maps to tau or the gains: from [-1, 1] (default), or in physical units.
+ACTION_SCALES = ("normalized", "physical")
+#: The acceleration [m/s^2, rad/s^2] of each axis alone that the default normalised tau range
+#: gives beyond the gravity at the start (:func:`default_tau_range`).
+RANGE_ACCELERATION = 10.0
 _OPTIONS = frozenset({"q0", "v0"})
 
 
@@ -119,6 +133,8 @@ class TrackingEnv(gym.Env):
                  disturbance_scale: float = 1.0, noise_std: float | Sequence[float] = 0.0,
                  init_noise: float = 0.0, tau_limit: float | Sequence[float] | None = None,
                  kp_max: float = 2500.0, kd_max: float = 100.0,
+                 action_scale: str = "normalized",
+                 tau_range: float | Sequence[float] | None = None,
                  error_weights: float | Sequence[float] = 1.0, effort_weight: float = 1e-4,
                  divergence_penalty: float = 10.0, velocity_limit: float = 100.0,
                  render_mode: str | None = None) -> None:
@@ -159,20 +175,15 @@ class TrackingEnv(gym.Env):
                                                                   JOINT_LIMIT)])
         else:
             self._tau_max = _real("tau_limit", tau_limit, nv, positive=True)
+        if action_scale not in ACTION_SCALES:
+            raise ParameterError("action_scale", action_scale,
+                                 f"one of {', '.join(ACTION_SCALES)}")
+        self.action_scale = action_scale
         self._weights = _real("error_weights", error_weights, nv, minimum=0.0)
         self._effort = _at_least("effort_weight", effort_weight, 0.0, "[1/(N m)^2]")
         self._penalty = _at_least("divergence_penalty", divergence_penalty, 0.0, "")
-        if action == "gains":
-            bounds = np.concatenate([np.full(nv, _at_least("kp_max", kp_max, 0.0, "[1/s^2]",
-                                                           strict=True)),
-                                     np.full(nv, _at_least("kd_max", kd_max, 0.0, "[1/s]",
-                                                           strict=True))])
-            self.action_space = gym.spaces.Box(np.zeros(2 * nv), bounds, dtype=np.float64)
-            self._controller = make_controller("pd", nominal)
-        else:
-            self.action_space = gym.spaces.Box(-self._tau_max, self._tau_max.copy(),
-                                               dtype=np.float64)
-            self._controller = None
+        self._controller = make_controller("pd", nominal) if action == "gains" else None
+        self.action_space = self._action_box(nominal, tau_range, kp_max, kd_max)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (4 * nv,), dtype=np.float64)
         self._p_true = np.r_[nq + nv, 2:nq]  # p = [p_ml, phi, q1..qn] (eq 21) in x
         self._k = -1  # steps done; -1: not reset, -2: ended
@@ -181,6 +192,9 @@ class TrackingEnv(gym.Env):
         self._obs = np.zeros(4 * nv)
         self._act = self._tau = np.zeros(nv)  # the step's action and last tau
         self._reward = 0.0  # the step's reward so far
+        # called with (observation, ended) after reset() and step(): a TrackingVectorEnv
+        # keeps its row of the batch in line with an environment reset or stepped directly
+        self._on_change: Callable[[np.ndarray, bool], None] | None = None
 
     # -- what it is ----------------------------------------------------------------------
     @property
@@ -203,10 +217,45 @@ class TrackingEnv(gym.Env):
         """Steps in an episode that does not diverge (the last one is truncated)."""
         return self._n_steps
 
+    @property
+    def action_range(self) -> tuple[np.ndarray, np.ndarray]:
+        """(low, high) of the physical action, tau [N, N m] or the gains [1/s^2, 1/s], that
+        the action space's low and high stand for (the space itself when physical)."""
+        return self._center - self._half, self._center + self._half
+
+    def _action_box(self, nominal: Any, tau_range: Any, kp_max: Any, kd_max: Any
+                    ) -> gym.spaces.Box:
+        """The action space; sets the map a -> center + half a of a normalised action."""
+        nv = self._nv
+        if self.action == "gains":
+            bounds = np.concatenate([
+                np.full(nv, _at_least("kp_max", kp_max, 0.0, "[1/s^2]", strict=True)),
+                np.full(nv, _at_least("kd_max", kd_max, 0.0, "[1/s]", strict=True))])
+            self._center = self._half = bounds / 2
+        else:
+            self._center = np.zeros(nv)
+            if self.action_scale == "physical":
+                if tau_range is not None:
+                    raise ParameterError("tau_range", tau_range, "None with action_scale="
+                                         "'physical' (the action box is +-tau_limit)")
+                self._half = self._tau_max.copy()
+            elif tau_range is None:
+                self._half = default_tau_range(nominal, self._q0, self._tau_max)
+            else:
+                self._half = np.minimum(_real("tau_range", tau_range, nv, positive=True),
+                                        self._tau_max)
+        if self.action_scale == "normalized":
+            return gym.spaces.Box(-1.0, 1.0, self._center.shape, dtype=np.float64)
+        return gym.spaces.Box(self._center - self._half, self._center + self._half,
+                              dtype=np.float64)
+
     # -- the Gymnasium interface -----------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: Mapping[str, Any] | None = None
               ) -> tuple[np.ndarray, dict[str, Any]]:
         """Start the scenario again at t = 0; returns (observation, info)."""
+        if options is not None and not isinstance(options, Mapping):
+            raise ParameterError("options", options, "None or a mapping of "
+                                 + ", ".join(sorted(_OPTIONS)))
         super().reset(seed=seed)
         options = dict(options or {})
         unknown = sorted(set(options) - _OPTIONS)
@@ -232,6 +281,8 @@ class TrackingEnv(gym.Env):
         self._now, self._ref = now, self._reference_at(0.0, now)
         self._k = 0
         self._obs = self._observation()
+        if self._on_change is not None:
+            self._on_change(self._obs, False)
         return self._obs.copy(), self._info()
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -242,9 +293,20 @@ class TrackingEnv(gym.Env):
             try:
                 now = self._sim.step(self._command())
             except DivergenceError as error:
-                return self._diverged(error)
+                result = self._diverged(error)
+                break
             self._period(now)
-        return self._end()
+        else:
+            result = self._end()
+        if self._on_change is not None:
+            self._on_change(result[0], result[2] or result[3])
+        return result
+
+    def __reduce_ex__(self, protocol: Any) -> Any:
+        """Refused: an environment holds a compiled plant in the middle of an episode."""
+        raise TypeError(f"{type(self).__name__} cannot be copied or pickled (it holds a "
+                        "compiled plant mid-episode): make another with the same keywords "
+                        "(gymnasium.make, or pickle the function that makes it)")
 
     # -- one step in phases (step() above; the batched TrackingVectorEnv steps the plant
     # between _command and _period for all its environments at once) ------------------------
@@ -258,11 +320,19 @@ class TrackingEnv(gym.Env):
 
     def _command(self) -> np.ndarray:
         """tau (nv,) [N, N m] of the next control period: the action, or eq 41 with the
-        action's gains from the current measurement, clipped to tau_max."""
+        action's gains from the current measurement, clipped to tau_max; DivergenceError
+        when the gains give a non-finite tau (gains so large that kp e overflows)."""
         if self._controller is not None:
             nv = self._nv
             self._controller.kp, self._controller.kd = self._act[:nv], self._act[nv:]
-            tau = self._controller.compute(self._now.time, self._now.measurement, self._ref).tau
+            with np.errstate(over="ignore", invalid="ignore"):  # refused just below
+                tau = self._controller.compute(self._now.time, self._now.measurement,
+                                               self._ref).tau
+            bad = np.flatnonzero(~np.isfinite(tau))
+            if bad.size:
+                raise DivergenceError(self._now.time, self._sim.model.axes[bad[0]],
+                                      float(tau[bad[0]]), what="the gains' tau",
+                                      advice="lower kp_max or kd_max")
             self._tau = np.minimum(np.maximum(tau, -self._tau_max), self._tau_max)
         return self._tau
 
@@ -311,27 +381,45 @@ class TrackingEnv(gym.Env):
         return info
 
     def _checked_action(self, action: Any) -> np.ndarray:
-        """The action as float64 within the action box (a new array), or ParameterError."""
+        """The physical action (tau or the gains, float64, a new array) of an action clipped
+        into the action box, or ParameterError."""
         space = self.action_space
-        try:
-            array = np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError):
-            array = np.empty(0)
+        array = _numbers(action)
         values = array.tolist() if array.shape == space.shape else [math.nan]
         # (a finite sum means finite entries; the exact check only when it overflows)
         if not math.isfinite(sum(values)) and not all(map(math.isfinite, values)):
             raise ParameterError("action", getattr(action, "shape", action),
-                                 f"{space.shape[0]} finite numbers ({self.action})")
-        return np.minimum(np.maximum(array, space.low), space.high)
+                                 f"{space.shape[0]} finite real numbers ({self.action})")
+        clipped = np.minimum(np.maximum(array, space.low), space.high)
+        if self.action_scale == "normalized":
+            return self._center + self._half * clipped
+        return clipped
+
+
+def default_tau_range(robot: Any, q0: np.ndarray, tau_max: np.ndarray) -> np.ndarray:
+    """The default tau range (nv,) [N, N m] of a normalised action: per axis, the gravity at
+    the start plus the input that gives the axis alone :data:`RANGE_ACCELERATION`,
+    ``|g_i(q0)| + RANGE_ACCELERATION * D_bar_ii(q0)`` (eq 18 at v = 0), at most tau_max."""
+    D_bar, g = robot.reduced_mass_and_bias(q0, np.zeros(robot.nv))
+    return np.minimum(np.abs(g) + RANGE_ACCELERATION * np.diag(D_bar), tau_max)
+
+
+def _numbers(value: Any) -> np.ndarray:
+    """value as a float64 array when it holds only integers and reals (not complex numbers,
+    strings or booleans); an empty array otherwise."""
+    try:
+        array = np.asarray(value)
+        if array.dtype == object:  # a list of numpy scalars, a row of an object array
+            array = np.asarray(array.tolist())
+    except (TypeError, ValueError):  # ragged
+        return np.empty(0)
+    return array.astype(np.float64) if array.dtype.kind in "iuf" else np.empty(0)
 
 
 def _real(field: str, value: Any, size: int, *, minimum: float | None = None,
           positive: bool = False) -> np.ndarray:
     """A finite float array (size,) from a number or ``size`` of them, or ParameterError."""
-    try:
-        array = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        array = np.empty(0)
+    array = _numbers(value)
     if array.ndim == 0:
         array = np.full(size, float(array))
     if (array.shape != (size,) or not np.isfinite(array).all()

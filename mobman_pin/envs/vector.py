@@ -28,6 +28,8 @@ ended it (``info["final_obs"]``, ``info["final_info"]`` hold the ended episode's
 
 from __future__ import annotations
 
+import functools
+import inspect
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -43,6 +45,8 @@ from mobman_pin.sim import compiled as _compiled
 __all__ = ["TrackingVectorEnv"]
 
 _Step = tuple[np.ndarray, float, bool, bool, dict[str, Any]]
+#: TrackingEnv keywords every environment of the batch shares (one period, one step).
+SHARED = ("dt", "frame_skip", "substeps")
 
 
 class TrackingVectorEnv(gym.vector.VectorEnv):
@@ -55,7 +59,10 @@ class TrackingVectorEnv(gym.vector.VectorEnv):
             (``"NextStep"``, ``"SameStep"``, ``"Disabled"``).
         overrides: one mapping per environment of TrackingEnv keywords replacing ``kwargs``
             for it (domain randomisation: e.g. ``[{"plant": mm.Mismatch(0.2, seed=i)} for i
-            in range(N)]``, each plant its own in the batch); the spaces must agree.
+            in range(N)]``, each plant its own in the batch); the spaces must agree, and
+            :data:`SHARED` keywords (one control period and step for the batch) cannot vary.
+        max_episode_steps: None, or an episode truncated after that many steps (as
+            Gymnasium's ``TimeLimit``; ``gymnasium.make_vec`` passes the registered one).
         **kwargs: the keywords of :class:`~mobman_pin.envs.tracking.TrackingEnv`, the same
             for every environment.
 
@@ -67,7 +74,7 @@ class TrackingVectorEnv(gym.vector.VectorEnv):
 
     def __init__(self, num_envs: int, *, autoreset_mode: str | AutoresetMode =
                  AutoresetMode.NEXT_STEP, overrides: Sequence[Mapping[str, Any]] | None = None,
-                 **kwargs: Any) -> None:
+                 max_episode_steps: int | None = None, **kwargs: Any) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
             raise ParameterError("num_envs", num_envs, "an integer >= 1")
         try:
@@ -81,7 +88,15 @@ class TrackingVectorEnv(gym.vector.VectorEnv):
                 and all(isinstance(o, Mapping) for o in overrides)):
             raise ParameterError("overrides", type(overrides).__name__,
                                  f"{num_envs} mappings of TrackingEnv keywords, one per env")
+        _check_shared(kwargs, overrides)
         self._envs = tuple(TrackingEnv(**{**kwargs, **o}) for o in overrides)
+        if max_episode_steps is not None:  # Gymnasium's TimeLimit, as gymnasium.make adds
+            if (isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, int)
+                    or max_episode_steps < 1):
+                raise ParameterError("max_episode_steps", max_episode_steps,
+                                     "None or an integer >= 1")
+            for env in self._envs:
+                env._n_steps = min(env._n_steps, max_episode_steps)
         first = self._envs[0]
         for i, env in enumerate(self._envs):
             if (env.observation_space, env.action_space) != (first.observation_space,
@@ -107,6 +122,8 @@ class TrackingVectorEnv(gym.vector.VectorEnv):
         self._tau_d = np.zeros((num_envs, 2 * substeps + 1, nv))
         self._obs = np.zeros((num_envs, *first.observation_space.shape))
         self._ended = np.zeros(num_envs, dtype=bool)  # episodes that ended in the last step
+        for i, env in enumerate(self._envs):  # envs[i].reset() / step() called directly
+            env._on_change = functools.partial(self._row_changed, i)
 
     @property
     def envs(self) -> tuple[TrackingEnv, ...]:
@@ -161,7 +178,8 @@ class TrackingVectorEnv(gym.vector.VectorEnv):
             raise ParameterError("TrackingVectorEnv.step", f"environments "
                                  f"{np.flatnonzero(self._ended).tolist()} ended",
                                  "reset(options={'reset_mask': mask}) of them first")
-        resetting = self._ended if mode is AutoresetMode.NEXT_STEP else np.zeros(n, bool)
+        resetting = (self._ended.copy() if mode is AutoresetMode.NEXT_STEP
+                     else np.zeros(n, bool))
         stepping = ~resetting
         results: list[_Step | None] = [None] * n
         if self._batch is not None:
@@ -189,10 +207,14 @@ class TrackingVectorEnv(gym.vector.VectorEnv):
     # -- inside -----------------------------------------------------------------------------
     def _reset_one(self, i: int, seed: int | None, options: Mapping[str, Any] | None
                    ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Environment i reset; its plant's row of the batch from its new start."""
-        obs, info = self._envs[i].reset(seed=seed, options=options)
+        """Environment i reset (its row of the batch follows, :meth:`_row_changed`)."""
+        return self._envs[i].reset(seed=seed, options=options)
+
+    def _row_changed(self, i: int, obs: np.ndarray, ended: bool) -> None:
+        """Environment i was reset or stepped by itself: its plant's row of the batch from
+        its simulator's state, its observation and end as it left them."""
         self._x[i] = self._sims[i].state
-        return obs, info
+        self._obs[i], self._ended[i] = obs, ended
 
     def _batched_step(self, actions: Any, stepping: np.ndarray, results: list) -> None:
         """The environments ``stepping`` through their step's control periods, the plants of
@@ -203,8 +225,13 @@ class TrackingVectorEnv(gym.vector.VectorEnv):
         for i in rows:
             envs[i]._begin(actions[i])
         for _ in range(self._frame_skip):
-            for i in rows:
-                tau[i], tau_d[i] = sims[i].begin_step(envs[i]._command())
+            for i in list(rows):
+                try:
+                    tau[i], tau_d[i] = sims[i].begin_step(envs[i]._command())
+                except DivergenceError as error:  # the gains' tau not finite
+                    results[i] = envs[i]._diverged(error)
+                    running[i] = False
+                    rows.remove(i)
             self._batch.advance(x, tau, tau_d, running, self._substeps, self._h)
             alive = []
             for i in rows:
@@ -219,3 +246,17 @@ class TrackingVectorEnv(gym.vector.VectorEnv):
             rows = alive
         for i in rows:
             results[i] = envs[i]._end()
+
+
+def _check_shared(kwargs: Mapping[str, Any], overrides: Sequence[Mapping[str, Any]]) -> None:
+    """ParameterError for an override of a :data:`SHARED` keyword that differs from the
+    common value (the batch advances every plant by one period, one step at a time)."""
+    defaults = inspect.signature(TrackingEnv).parameters
+    for i, override in enumerate(overrides):
+        for key in SHARED:
+            common = kwargs.get(key, defaults[key].default)
+            if key in override and override[key] != common:
+                raise ParameterError(f"overrides[{i}].{key}", override[key],
+                                     f"{common!r}, the value of every environment ({key} "
+                                     "is one for the batch: give it as a keyword of "
+                                     "TrackingVectorEnv)")
