@@ -34,7 +34,8 @@ def _run(script: str, *args: str, cwd: Path) -> str:
 def test_the_examples_are_there_and_documented():
     names = [path.name for path in SCRIPTS]
     assert names == ["01_load_robot.py", "02_run_and_plot.py", "03_custom_controller.py",
-                     "04_sweep.py", "05_export_viewer.py", "06_gym_random_policy.py"]
+                     "04_sweep.py", "05_export_viewer.py", "06_gym_random_policy.py",
+                     "07_train_linear_policy.py"]
     for path in SCRIPTS:
         doc = path.read_text(encoding="utf-8").split('"""')[1]
         assert f"python examples/{path.name}" in doc, path.name
