@@ -94,6 +94,7 @@ from mobman_pin.sweep.rerun import replay
 from mobman_pin.sweep.rows import run_one
 from mobman_pin.sweep.runner import (
     MAX_GROUP,
+    SchedulerLost,
     SweepInterrupted,
     SweepResult,
     group_size,
@@ -102,7 +103,8 @@ from mobman_pin.sweep.runner import (
 from mobman_pin.sweep.settings import ENGINES, MAX_RUNS, SweepSettings
 from mobman_pin.sweep.storage import read_rows
 
-__all__ = ["SweepSettings", "SweepResult", "SweepInterrupted", "RunDraw", "sweep", "replay",
+__all__ = ["SweepSettings", "SweepResult", "SweepInterrupted", "SchedulerLost", "RunDraw",
+           "sweep", "replay",
            "run_seeds", "draw_disturbance", "draw_run", "sweep_robot", "axes", "axis_units",
            "run_one", "read_rows", "summarise",
            "summary_markdown", "code_fingerprint", "source_fingerprint", "group_size",

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from mobman_pin._io import FOLDER_MARK, atomic_write_text
-from mobman_pin.errors import ParameterError
+from mobman_pin.errors import MobmanError, ParameterError
 from mobman_pin.sweep.cluster import (
     _WORKERS_PER_CPU,
     CONNECT_TIMEOUT,
@@ -83,6 +83,31 @@ class SweepResult:
     def markdown(self) -> str:
         """The summary as a Markdown table."""
         return summary_markdown(self.summary, self.settings)
+
+
+class SchedulerLost(MobmanError, RuntimeError):
+    """The sweep's scheduler stopped answering (its client gave up reconnecting, after
+    ``connect_timeout``); every finished row is stored and the outputs are written.
+
+    Attributes:
+        out_dir: the sweep's folder. stored: the valid rows it holds. scheduler: the address.
+    """
+
+    def __init__(self, out_dir: Path, stored: int, scheduler: str | None) -> None:
+        self.out_dir, self.stored, self.scheduler = out_dir, stored, scheduler
+        super().__init__(f"lost the scheduler {scheduler}; {stored} pairs kept in {out_dir}: "
+                         "start a scheduler and its workers, then rerun the same command to "
+                         "resume")
+
+
+class _SchedulerGone(Exception):
+    """Inside :func:`_compute`: the client closed because its scheduler is gone."""
+
+
+#: How often a sweep waiting for its tasks checks that its client is still connected [s].
+_POLL_S = 1.0
+#: Client states after its scheduler is gone for good.
+_GONE = ("closing", "closed")
 
 
 class SweepInterrupted(KeyboardInterrupt):
@@ -350,7 +375,7 @@ def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...],
     elif total:
         client, cluster = _open_client(workers, scheduler, security, connect_timeout)
     failed: list[tuple[int, str, str]] = []
-    interrupted = False
+    interrupted = lost = False
     written = previous == folder
 
     def prepare() -> None:
@@ -381,6 +406,8 @@ def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...],
                                   {u.name: u for u in users})
         except KeyboardInterrupt:
             interrupted = True
+        except _SchedulerGone:
+            lost = True
         finally:
             if client is not None and given_client is None:
                 _close(client, cluster, interrupted)
@@ -388,6 +415,8 @@ def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...],
                 rows, summary, files = _write_outputs(out, settings, found, plots=plots)
     if interrupted:
         raise SweepInterrupted(out, len(rows))
+    if lost:
+        raise SchedulerLost(out, len(rows), scheduler)
     return SweepResult(out, settings, names, tuple(rows), tuple(summary), total - len(failed),
                        skipped, tuple(failed), tuple(rejected), time.perf_counter() - started,
                        tuple(files))
@@ -425,6 +454,28 @@ def _task(settings: SweepSettings, pairs: Sequence[tuple[int, str]], weights_fil
     return done, refused
 
 
+def _finished(client: Any, pending: Mapping[Any, Any]) -> Iterator[Any]:
+    """The futures of ``pending`` as they finish (``pending`` may grow meanwhile); raises
+    _SchedulerGone once the client has closed."""
+    import asyncio
+
+    from distributed import wait
+
+    while pending:
+        try:
+            with client.as_current():  # (wait() takes the default client)
+                done = wait(list(pending), timeout=_POLL_S, return_when="FIRST_COMPLETED").done
+        except (TimeoutError, asyncio.TimeoutError):
+            done = ()
+        except Exception:
+            if client.status == "running":
+                raise
+            done = ()  # failed as the client reconnects or closes
+        if client.status in _GONE:
+            raise _SchedulerGone
+        yield from [future for future in done if future in pending]
+
+
 def _compute(out: Path, settings: SweepSettings, todo: Iterable[tuple[int, str]], total: int,
              client, code: str, retries: int, group: int | None, weights_file: str | None,
              found: dict[tuple[int, str], tuple[dict, dict]], prepare: Callable[[], None],
@@ -434,14 +485,13 @@ def _compute(out: Path, settings: SweepSettings, todo: Iterable[tuple[int, str]]
     at most two per worker thread in flight. Each row is written as its task ends (after
     ``prepare()``) and added to ``found``; returns the failed pairs. A pair refused for
     one of the settings (a ParameterError naming a SweepSettings field: every run would be)
-    stops the sweep with that error; refused for its own draw, it is a failed pair."""
-    from distributed import as_completed
-
+    stops the sweep with that error; refused for its own draw, it is a failed pair. When the
+    client closes (its scheduler gone past ``connect_timeout``), raises _SchedulerGone within
+    :data:`_POLL_S` (waiting on the futures alone would wait forever)."""
     threads = sum(client.nthreads().values()) or 1
     groups = _groups(todo, total, threads, group)
     token = f"{settings.scenario}-{uuid.uuid4().hex[:10]}"
     pending: dict[Any, list[tuple[int, str]]] = {}
-    running = as_completed(loop=client.loop)
     failed: list[tuple[int, str, str]] = []
 
     def submit() -> None:
@@ -452,11 +502,10 @@ def _compute(out: Path, settings: SweepSettings, todo: Iterable[tuple[int, str]]
             future = client.submit(_task, settings, pairs, weights_file, mine, retries=retries,
                                    key=f"mobman-{token}-{run}-{name}-{len(pairs)}", pure=False)
             pending[future] = pairs
-            running.add(future)
 
     for _ in range(2 * threads):
         submit()
-    for future in running:
+    for future in _finished(client, pending):
         pairs = pending.pop(future)
         try:
             results, refused = future.result()
