@@ -271,7 +271,8 @@ def test_normalised_actions_stand_for_documented_ranges():
     gains = TrackingEnv(duration=0.01, action="gains", kp_max=900.0, kd_max=60.0)
     assert gains.action_range[0].tolist() == [0.0] * 10
     assert gains.action_range[1].tolist() == [900.0] * 5 + [60.0] * 5
-    old = gym.make(TRACKING_V0_ID, duration=0.01)
+    with pytest.warns(DeprecationWarning, match="out of date"):  # Gymnasium's, for -v0
+        old = gym.make(TRACKING_V0_ID, duration=0.01)
     assert old.spec.max_episode_steps is None and old.unwrapped.action_scale == "physical"
     assert old.action_space.high.tolist() == [100, 100, 1000, 1000, 1000]
     with pytest.raises(ParameterError, match="action_scale"):
