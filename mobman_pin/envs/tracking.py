@@ -119,6 +119,10 @@ class TrackingEnv(gym.Env):
             into their position limits (0: the scenario's start exactly).
         tau_limit: |tau_i| bound [N, N m], a number or nv (default in the module docstring).
         kp_max, kd_max: the gains' upper bounds [1/s^2], [1/s] (``action="gains"``).
+        action_scale: ``"normalized"`` (actions in [-1, 1]) or ``"physical"`` (tau or the
+            gains themselves, ``mobman/Tracking-v0``'s); module docstring.
+        tau_range: |tau_i| [N, N m] of a normalised action of 1, a number or nv (default
+            :func:`default_tau_range`; at most tau_max).
         error_weights, effort_weight, divergence_penalty: the reward's w, c and penalty.
         velocity_limit: the divergence bound on |v_i| [m/s, rad/s].
         render_mode: None (nothing is rendered; :mod:`mobman_pin.viz` views saved runs).
