@@ -1,7 +1,7 @@
-"""N tracking environments stepped in one call of the compiled plant (``mobman/Tracking-v0``'s
-vector entry point, issue 17 item 4).
+"""N tracking environments stepped in one call of the compiled plant (``mobman/Tracking-v1``'s
+and ``-v0``'s vector entry point).
 
-``gymnasium.make_vec("mobman/Tracking-v0", num_envs=N)`` (``vectorization_mode=
+``gymnasium.make_vec("mobman/Tracking-v1", num_envs=N)`` (``vectorization_mode=
 "vector_entry_point"``, Gymnasium's default when an environment has one) gives a
 :class:`TrackingVectorEnv`: N :class:`~mobman_pin.envs.tracking.TrackingEnv` of the same
 keywords, whose observations, rewards, ends and infos it returns, as
@@ -18,6 +18,10 @@ environment (as SyncVectorEnv).
 Shapes: observations (N, 4 nv), actions (N, nv) or (N, 2 nv) (``action="gains"``), rewards,
 terminations, truncations (N,); infos batched by Gymnasium's rule (``info[key]`` and the mask
 ``info["_" + key]``).
+
+The environments may differ (``overrides``: a drawn plant each, other noise, ...) but for
+:data:`SHARED` (the control period, ``frame_skip``, the sub-steps), one for the batch.
+``envs[i].reset()`` and ``envs[i].step()`` called directly move row i of the batch with them.
 
 Autoreset (``autoreset_mode``, Gymnasium 1.x's :class:`gymnasium.vector.AutoresetMode`):
 ``NEXT_STEP`` (default) resets an ended environment in the next step (its action ignored,
@@ -42,7 +46,7 @@ from mobman_pin.envs.tracking import TrackingEnv
 from mobman_pin.errors import DivergenceError, ParameterError
 from mobman_pin.sim import compiled as _compiled
 
-__all__ = ["TrackingVectorEnv"]
+__all__ = ["TrackingVectorEnv", "SHARED"]
 
 _Step = tuple[np.ndarray, float, bool, bool, dict[str, Any]]
 #: TrackingEnv keywords every environment of the batch shares (one period, one step).
