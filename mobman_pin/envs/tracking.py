@@ -144,6 +144,10 @@ class TrackingEnv(gym.Env):
                  render_mode: str | None = None) -> None:
         if action not in ACTIONS:
             raise ParameterError("action", action, f"one of {', '.join(ACTIONS)}")
+        if action_scale not in ACTION_SCALES:
+            raise ParameterError("action_scale", action_scale,
+                                 f"one of {', '.join(ACTION_SCALES)}")
+        self.action_scale = action_scale
         if render_mode is not None:
             raise ParameterError("render_mode", render_mode, "None (the environment renders "
                                  "nothing; mobman view shows a saved run)")
@@ -179,10 +183,6 @@ class TrackingEnv(gym.Env):
                                                                   JOINT_LIMIT)])
         else:
             self._tau_max = _real("tau_limit", tau_limit, nv, positive=True)
-        if action_scale not in ACTION_SCALES:
-            raise ParameterError("action_scale", action_scale,
-                                 f"one of {', '.join(ACTION_SCALES)}")
-        self.action_scale = action_scale
         self._weights = _real("error_weights", error_weights, nv, minimum=0.0)
         self._effort = _at_least("effort_weight", effort_weight, 0.0, "[1/(N m)^2]")
         self._penalty = _at_least("divergence_penalty", divergence_penalty, 0.0, "")
