@@ -193,15 +193,17 @@ def test_three_hosts_give_a_local_sweeps_rows_with_a_worker_host_cut_off(
                                  hosts[worker]))
         out = tmp_path / "sweep"
         client = _start([sys.executable, "-c", _SWEEP_IN_S.format(
-            address=address, security=certs["config"], out=str(out), small=SMALL)],
+            address=address, security=certs["config"], out=str(out), small=SMALL,
+            signals=str(tmp_path))],
             tmp_path / "client.log", hosts["S"])
         procs.append(client)
         deadline, cut = time.monotonic() + 90, False
         while client.poll() is None and time.monotonic() < deadline:
-            if not cut and len(list((out / "rows").glob("r*.json"))) >= 2:
+            if not cut and (tmp_path / "cut-now").is_file():  # the first row is in
                 _ip("-n", hosts["S"], "link", "set", f"{tag}a2", "down")  # W2 cut off
+                (tmp_path / "cut-done").touch()
                 cut = True
-            time.sleep(0.2)
+            time.sleep(0.1)
         log = (tmp_path / "client.log").read_text()
         assert client.poll() == 0, log
         assert cut, "the sweep ended before the cut: " + log
@@ -215,13 +217,24 @@ def test_three_hosts_give_a_local_sweeps_rows_with_a_worker_host_cut_off(
             _stop(proc)
 
 
-# The client, on the scheduler host: waits for both worker hosts, then sweeps.
+# The client, on the scheduler host: waits for both worker hosts, then sweeps; at its first
+# row it asks for the cut and waits for it (the tasks in flight meanwhile finish, W2's results
+# stay on W2: the cut loses them, and they run again on W1).
 _SWEEP_IN_S = """
+import pathlib, time
 from distributed import Client
 from mobman_pin.sweep import sweep
 from mobman_pin.sweep.cluster import _security_from_file
 with Client("{address}", timeout="30s", security=_security_from_file("{security}")) as c:
     c.wait_for_workers(2, timeout=60)
+signals = pathlib.Path("{signals}")
+def first_row(row, timing):
+    if not (signals / "cut-now").exists():
+        (signals / "cut-now").touch()
+        deadline = time.monotonic() + 30
+        while not (signals / "cut-done").exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(0.5)  # the tasks in flight finish
 sweep("scenario2", runs=12, scheduler="{address}", security="{security}", out_dir="{out}",
-      plots=False, **{small})
+      plots=False, on_row=first_row, **{small})
 """
