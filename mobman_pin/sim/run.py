@@ -15,8 +15,6 @@ import inspect
 from collections.abc import Mapping
 from typing import Any
 
-import numpy as np
-
 from mobman_pin.controllers import CONTROLLERS, AdaptiveGPI, Controller, SlipBSpline
 from mobman_pin.controllers.adaptive_gpi import TRAINED_WEIGHTS
 from mobman_pin.controllers.slip_gpi import layer_options
