@@ -21,8 +21,8 @@ def replay(out_dir: str | Path, run: int, *, controllers: Sequence[str] | None =
     """Recompute run ``run`` of the sweep in ``out_dir`` here, from its seed.
 
     Returns (new row, valid stored row or None) per controller (default: every built-in
-    controller with a stored row for this run; every built-in when the run has no row). A user controller is
-    replayed only when named here by its spec (``path/file.py:Class``, ``module:Class``): a
+    controller with a stored row for this run; every built-in when the run has no row). A user
+    controller is replayed only when named here by its spec (``path/file.py:Class``, ``module:Class``): a
     folder names no code to run. Its code is compared with the folder's digest before it is
     imported (:func:`~mobman_pin.sim.user_controllers.stored_as`); one stored as a factory
     cannot be replayed here. ``weights``: the bspline
