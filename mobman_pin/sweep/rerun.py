@@ -22,10 +22,10 @@ def replay(out_dir: str | Path, run: int, *, controllers: Sequence[str] | None =
 
     Returns (new row, valid stored row or None) per controller (default: every built-in
     controller with a stored row for this run; every built-in when the run has no row). A user
-    controller is replayed only when named here by its spec (``path/file.py:Class``, ``module:Class``): a
-    folder names no code to run. Its code is compared with the folder's digest before it is
-    imported (:func:`~mobman_pin.sim.user_controllers.stored_as`); one stored as a factory
-    cannot be replayed here. ``weights``: the bspline
+    controller is replayed only when named here by its spec (``path/file.py:Class``,
+    ``module:Class``): a folder names no code to run. Its code is compared with the folder's
+    digest before it is imported (:func:`~mobman_pin.sim.user_controllers.stored_as`); one
+    stored as a factory cannot be replayed here. ``weights``: the bspline
     weights file when the sweep used one (default: the path stored in sweep.json). With
     ``save``, each run's full Result is also saved under ``save/CONTROLLER`` (time series,
     metrics, figures).
