@@ -175,8 +175,8 @@ def test_a_robot_file_with_an_unknown_key_names_it_and_both_kinds(text, key, tmp
 
 
 def test_the_gym_render_mode_error_names_the_viewer_command():
-    from mobman_pin.errors import ParameterError
     from mobman_pin.envs.tracking import TrackingEnv
+    from mobman_pin.errors import ParameterError
 
     with pytest.raises(ParameterError, match="mobman viz shows a saved run"):
         TrackingEnv("scenario1", render_mode="human")
