@@ -1,6 +1,6 @@
-"""The ``mobman`` command: ``mobman urdf``, ``mobman info``, ``mobman demo`` and the scenario
-commands added by later modules. Every error the package raises on purpose is printed as one
-line (``mobman: error: ...``) with exit status 2, never as a traceback."""
+"""The ``mobman`` command: ``mobman urdf``, ``mobman mjcf``, ``mobman info``, ``mobman demo``
+and the scenario commands added by later modules. Every error the package raises on purpose is
+printed as one line (``mobman: error: ...``) with exit status 2, never as a traceback."""
 
 from __future__ import annotations
 
@@ -36,6 +36,19 @@ def _cmd_urdf(args: argparse.Namespace) -> int:
         return 0
     path = write_urdf(params, Path(args.output))
     print(f"wrote {path}")
+    return 0
+
+
+def _cmd_mjcf(args: argparse.Namespace) -> int:
+    from mobman_pin._io import atomic_write_text
+    from mobman_pin.sim.contact import ContactPlant
+
+    plant = ContactPlant() if args.friction is None else ContactPlant(friction=args.friction)
+    text = plant.mjcf(_load_robot(args.robot))
+    if args.output in (None, "-"):
+        sys.stdout.write(text)
+        return 0
+    print(f"wrote {atomic_write_text(Path(args.output), text)}")
     return 0
 
 
@@ -460,6 +473,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="output file ('-' or none: standard output)")
     p.add_argument("--all", action="store_true", help="regenerate every file under urdf/")
     p.set_defaults(func=_cmd_urdf)
+
+    p = add("mjcf", help="write the contact plant's MuJoCo model (MJCF) of a robot")
+    p.add_argument("--robot", default=None, metavar="NAME|FILE",
+                   help="a robot of `mobman robots` or a .toml / .urdf file; default: table2")
+    p.add_argument("--friction", type=float, default=None, metavar="MU",
+                   help="sliding friction of the wheel-ground contact [-] (default: the "
+                        "contact plant's, 0.8)")
+    p.add_argument("-o", "--output", default=None,
+                   help="output file ('-' or none: standard output)")
+    p.set_defaults(func=_cmd_mjcf)
 
     p = add("info", help="model sizes, masses and a dynamics/Jacobian self-check")
     p.add_argument("--robot", "--params", dest="robot", default=None, metavar="NAME|FILE",

@@ -162,7 +162,7 @@ def test_version_and_help_show_what_a_newcomer_asks(capsys):
     assert "(default: 10)" in texts["info"]
     assert "(default: 12)" in texts["train"] and "(default: bspline_weights.npz)" in texts["train"]
     assert "(default: 0.001)" in texts["run"] and "(default: None)" not in texts["run"]
-    for name in ("urdf", "info", "list", "run", "compare", "demo", "train"):
+    for name in ("urdf", "mjcf", "info", "list", "run", "compare", "demo", "train"):
         for action in sub[name]._actions:
             assert action.help, f"mobman {name} {'/'.join(action.option_strings)}: no help"
 

@@ -131,10 +131,51 @@ class ContactPlant(Plant):
         out["mujoco"] = mujoco.__version__
         return out
 
+    def mujoco_spec(self, robot: MobileManipulator, *, step: float = 1e-3) -> mujoco.MjSpec:
+        """The MuJoCo spec (not compiled) of :meth:`mujoco_model`, to edit or write as MJCF."""
+        spec, _ = build_spec(robot, self)
+        spec.option.timestep = step / _split(self.timestep, step)
+        return spec
+
+    def mujoco_model(self, robot: MobileManipulator, *, step: float = 1e-3) -> mujoco.MjModel:
+        """The MuJoCo model a run of ``robot`` on this plant steps (with a mismatch, pass the
+        robot the run draws): its bodies, geoms, motors and options as the stepper compiles
+        them, MuJoCo's timestep ``step`` or the plant's ``timestep`` dividing it.
+
+        Args:
+            robot: the robot the model is built from (:mod:`mobman_pin.sim.contact_spec`).
+            step: the loop's sub-step h = dt / substeps [s] (the default: Integration's).
+
+        Raises ParameterError when ``step`` is not a number > 0 or ``timestep`` does not divide
+        it, UrdfError when the robot cannot be a free-floating MuJoCo model.
+        """
+        return self.mujoco_spec(robot, step=step).compile()
+
+    def mjcf(self, robot: MobileManipulator, *, step: float = 1e-3) -> str:
+        """:meth:`mujoco_model` as MJCF text (``mujoco.MjModel.from_xml_string`` loads it back
+        into an equal model; MuJoCo's viewer opens it: ``python -m mujoco.viewer``)."""
+        spec = self.mujoco_spec(robot, step=step)
+        spec.compile()
+        return spec.to_xml()
+
     def stepper(self, robot: MobileManipulator, engine: str) -> ContactStepper:
         """The stepper simulating ``robot`` (the simulated robot, mismatch drawn), for either
         engine (the loop picks the controller's side)."""
         return ContactStepper(robot, self)
+
+
+def _split(timestep: float | None, h: float) -> int:
+    """MuJoCo steps per loop sub-step h [s]: 1, or h / ``timestep`` (ContactPlant.timestep),
+    which must be a whole number."""
+    if not (_number(h) and h > 0):
+        raise ParameterError("step", h, "a finite number > 0 [s] (the loop's dt / substeps)")
+    if timestep is None:
+        return 1
+    split = int(round(h / timestep))
+    if split < 1 or abs(split * timestep - h) > 1e-9 * h:
+        raise ParameterError("timestep", timestep, f"a divisor of the loop's sub-step "
+                             f"h = {h:g} s (dt / substeps)")
+    return split
 
 
 # -- the stepper ---------------------------------------------------------------------------------
@@ -329,12 +370,7 @@ class ContactStepper:
         the plant's timestep dividing it) and :attr:`record_every`; set by the first advance."""
         if h == self._h:
             return
-        timestep = self.plant.timestep
-        split = 1 if timestep is None else int(round(h / timestep))
-        if timestep is not None and (split < 1 or abs(split * timestep - h) > 1e-9 * h):
-            raise ParameterError("timestep", timestep, f"a divisor of the loop's sub-step "
-                                 f"h = {h:g} s (dt / substeps)")
-        self._split = split
+        self._split = split = _split(self.plant.timestep, h)
         self.mj_model.opt.timestep = h / split
         self._h = h
         self.record_every = max(1, round(self.plant.record_period / (substeps * h)))
