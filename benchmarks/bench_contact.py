@@ -12,6 +12,10 @@ floor: a bare ``mujoco.mj_step`` of the same model, and the contact stepper's ``
 step plus the torque map and the measurement in Python, as the python engine pays them). CPU
 time of this thread (the machine is shared), interleaved repeats, medians; the load average is
 printed with the table.
+
+Then side by side (:func:`side_by_side`): the hybrid run's tick against a bare ``mj_step`` of
+the model it steps (``ContactPlant.mujoco_model``) on the same trajectory (the run's controls
+replayed from its first state, checked to end where the run ended).
 """
 
 from __future__ import annotations
@@ -63,6 +67,74 @@ def _floor_cpu(number: int = 2000) -> tuple[float, float]:
     return bare / number * 1e6, advance / number * 1e6
 
 
+def _recorded(controller: str, duration: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A hybrid run's MuJoCo state before its first step (mjSTATE_FULLPHYSICS), the ctrl of
+    every step (steps, nu) and qpos after the last: mj_step wrapped for one untimed run."""
+    first, controls, last = [], [], []
+    real = mujoco.mj_step
+    full = mujoco.mjtState.mjSTATE_FULLPHYSICS
+
+    def step(m, d, nstep=1):
+        if not first:
+            state = np.zeros(mujoco.mj_stateSize(m, full))
+            mujoco.mj_getState(m, d, state, full)
+            first.append((state, d.qacc_warmstart.copy()))
+        controls.append(d.ctrl.copy())
+        real(m, d, nstep)
+        last[:] = [d.qpos.copy()]
+
+    mujoco.mj_step = step
+    try:
+        run_scenario("scenario2", controller=controller, plant=ContactPlant(settle_time=0.0),
+                     duration=duration, progress=False)
+    finally:
+        mujoco.mj_step = real
+    return first[0], np.array(controls), last[0]
+
+
+def _bare_cpu(start: tuple[np.ndarray, np.ndarray], controls: np.ndarray,
+              end: np.ndarray) -> float:
+    """CPU µs per step of a bare Python loop of ``mj_step`` on ``ContactPlant.mujoco_model``,
+    replaying a run's controls from its start (the same trajectory: checked at the end)."""
+    m = ContactPlant(settle_time=0.0).mujoco_model(load_robot("table2"))
+    d = mujoco.MjData(m)
+    mujoco.mj_setState(m, d, start[0], mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    d.qacc_warmstart[:] = start[1]
+    step, ctrl = mujoco.mj_step, d.ctrl
+    begin = time.thread_time()
+    for row in controls:
+        ctrl[:] = row
+        step(m, d)
+    elapsed = time.thread_time() - begin
+    if not np.array_equal(d.qpos, end):
+        raise RuntimeError("the replay left the run's trajectory: not the run's model")
+    return elapsed / len(controls) * 1e6
+
+
+def side_by_side(duration: float = 5.0, repeats: int = 5) -> dict[str, tuple[float, float]]:
+    """Per controller: (the hybrid contact run's CPU µs per 1 ms tick, a bare mj_step's on the
+    same model and trajectory). The tick is the difference of a ``duration`` run and a
+    ``duration / 5`` run over the ticks between them (the build and the first chunk's set-up
+    cancel); the bare step replays the run's controls on ``ContactPlant.mujoco_model``."""
+    out = {}
+    short = duration / 5
+    for ctrl in CONTROLLERS:
+        start, controls, end = _recorded(ctrl, duration)
+        ticks, bare = [], []
+        for _ in range(repeats):
+            long_us = _run_cpu(ctrl, ContactPlant(settle_time=0.0), "auto", duration)[0]
+            short_us = _run_cpu(ctrl, ContactPlant(settle_time=0.0), "auto", short)[0]
+            ticks.append((long_us * duration - short_us * short) / (duration - short))
+            bare.append(_bare_cpu(start, controls, end))
+        out[ctrl] = statistics.median(ticks), statistics.median(bare)
+    print(f"\ncontact tick beside a bare mj_step of the same model (ContactPlant.mujoco_model)"
+          f", scenario 2, the same trajectory, CPU µs; load average {os.getloadavg()[0]:.1f}")
+    print(f"{'controller':<10} {'hybrid tick':>12} {'bare mj_step':>13} {'ratio':>6}")
+    for ctrl, (tick, bare) in out.items():
+        print(f"{ctrl:<10} {tick:9.2f} µs {bare:10.2f} µs {tick / bare:6.2f}")
+    return out
+
+
 def contact(duration: float = 5.0, repeats: int = 3) -> None:
     """The table: per controller, µs per tick and real-time factor of each route."""
     unsettled = ContactPlant(settle_time=0.0)
@@ -97,3 +169,4 @@ def contact(duration: float = 5.0, repeats: int = 3) -> None:
 
 if __name__ == "__main__":
     contact()
+    side_by_side()
