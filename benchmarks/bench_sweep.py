@@ -25,6 +25,9 @@ running too).
 
 Run: python benchmarks/bench_sweep.py [--scenario scenario2] [--duration 40] [--runs 8]
      [--serial-runs 2] [--repeats 3] [--workers N] [--group G] [--engine auto]
+With ``--placement 8 40``: the whole wall time of a sweep of 8 and of 40 runs (24 and 120
+pairs) with the default placement (the sweep decides where to run, :mod:`mobman_pin.sweep.
+placement`; a cluster's start-up and closing included) against the same pairs in one process.
 The issue's long measurement: --runs 1000 --serial-runs 2 --repeats 1.
 """
 
@@ -91,6 +94,32 @@ def bench_sweep(args: argparse.Namespace, settings: SweepSettings
             (workers + main) / len(finished))
 
 
+def bench_placement(args: argparse.Namespace, settings: SweepSettings, sizes: list[int]
+                    ) -> None:
+    """For each number of runs: the wall time of its pairs in one process against
+    :func:`~mobman_pin.sweep.sweep` with the default placement (the sweep decides: this
+    process, or a local cluster it starts meanwhile), everything included (a cluster's start-up
+    and closing, the output files); interleaved repeats, medians, the load average."""
+    for runs in sizes:
+        serial, whole = [], []
+        for _ in range(args.repeats):
+            pairs_per_s, _ = bench_serial(settings, runs)
+            serial.append(runs * len(CONTROLLERS) / pairs_per_s)
+            with tempfile.TemporaryDirectory(prefix="bench-sweep-") as out:
+                started = time.perf_counter()
+                result = sweep(args.scenario, controllers=CONTROLLERS, runs=runs,
+                               uncertainty=0.3, seed=args.seed, out_dir=out,
+                               duration=args.duration, engine=args.engine, plots=False)
+                whole.append(time.perf_counter() - started)
+            if result.failed:
+                raise SystemExit(f"{len(result.failed)} pairs failed: {result.failed[0]}")
+        one, many = statistics.median(serial), statistics.median(whole)
+        print(f"{runs * len(CONTROLLERS)} pairs: one process {one:.2f} s, sweep (default "
+              f"placement) {many:.2f} s wall: {one / many:.2f}x; each repeat "
+              + ", ".join(f"{a:.2f}/{b:.2f} s" for a, b in zip(serial, whole))
+              + f"; load {_load()}")
+
+
 def _burn(n: int) -> float:
     started = time.perf_counter()
     total = 0
@@ -129,9 +158,19 @@ def main() -> None:
     parser.add_argument("--group", type=int, default=None,
                         help="pairs per task (default: the guided sizes)")
     parser.add_argument("--engine", default="auto", choices=ENGINES)
+    parser.add_argument("--placement", type=int, nargs="+", default=None, metavar="RUNS",
+                        help="instead: for each RUNS, the whole wall time of a sweep with the "
+                             "default placement against one process (the sweep decides "
+                             "where to run: 8 and 40 runs are 24 and 120 pairs)")
     args = parser.parse_args()
     settings = SweepSettings.for_scenario(args.scenario, seed=args.seed, uncertainty=0.3,
                                           duration=args.duration, engine=args.engine)
+    if args.placement:
+        print(f"{args.scenario}, {settings.duration:g} s simulated per run, engine "
+              f"{args.engine}, {os.cpu_count()} CPUs; load average before: {_load()}")
+        run_one(settings, 0, "pd")  # imports, compiled core, robots: not measured
+        bench_placement(args, settings, args.placement)
+        return
     workers = args.workers or default_workers()
     print(f"{args.scenario}, {settings.duration:g} s simulated per run, engine {args.engine}, "
           f"{os.cpu_count()} CPUs, {workers} workers; load average before: {_load()}")

@@ -1,9 +1,9 @@
 """The house rules of the package (README, "Design"): no import circle, no module over 700
 lines, data flowing one way (robot -> scenarios -> sim -> results -> sweep, viewer, command line).
 
-The import graph is read from the sources (every ``import`` of a package module, at module level
-or inside a function; ``if TYPE_CHECKING:`` blocks excluded), so a circle hidden in a function
-body counts too.
+The import graph is read from the sources (every ``import`` of a package module, at module level,
+inside a function or in an ``if TYPE_CHECKING:`` block), so a circle hidden in a function body
+or in type hints counts too.
 """
 
 from __future__ import annotations
@@ -50,13 +50,9 @@ EXTENSIONS = frozenset({"mobman_pin._core"})
 
 def _imports(name: str, path: Path) -> set[str]:
     tree = ast.parse(path.read_text())
-    hidden = {id(node) for branch in ast.walk(tree) if isinstance(branch, ast.If)
-              and "TYPE_CHECKING" in ast.unparse(branch.test) for node in ast.walk(branch)}
     package = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
     deps = set()
     for node in ast.walk(tree):
-        if id(node) in hidden:
-            continue
         if isinstance(node, ast.Import):
             targets = [alias.name for alias in node.names]
         elif isinstance(node, ast.ImportFrom):

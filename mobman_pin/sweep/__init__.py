@@ -22,8 +22,10 @@ at most two tasks per worker thread in flight, so even a sweep of :data:`MAX_RUN
 only a handful of tasks at a time and stops at once on Ctrl-C. Rows do not depend on the
 grouping or the cluster's layout.
 
-By default the tasks run on a :class:`distributed.LocalCluster` of worker processes on this
-machine, authenticated and encrypted with throw-away TLS certificates
+By default the work decides where the pairs run (:mod:`~mobman_pin.sweep.placement`): in this
+process, until those left are worth a local cluster's start-up, which then starts meanwhile and
+takes the rest, so a small sweep is never slower than one process. The local cluster is a
+:class:`distributed.LocalCluster` of worker processes on this machine, authenticated and encrypted with throw-away TLS certificates
 (:meth:`distributed.security.Security.temporary`): another local user or process cannot run
 code on it. With ``scheduler="tls://HOST:PORT"`` they run on an existing cluster with the TLS
 settings of the Dask configuration (``distributed.comm.tls.*``, or a YAML file given as
@@ -67,7 +69,8 @@ sweep), :mod:`~mobman_pin.sweep.draws` (everything random about a run, the sweep
 :mod:`~mobman_pin.sweep.fingerprint` (which code computed a row),
 :mod:`~mobman_pin.sweep.rows` (one run's row), :mod:`~mobman_pin.sweep.storage` (the folder,
 its lock, the checks of stored rows), :mod:`~mobman_pin.sweep.report` (CSV files, summary,
-figure), :mod:`~mobman_pin.sweep.cluster` (where the tasks run),
+figure), :mod:`~mobman_pin.sweep.placement` (this process or a cluster),
+:mod:`~mobman_pin.sweep.cluster` (where the tasks run),
 :mod:`~mobman_pin.sweep.runner` (the sweep), :mod:`~mobman_pin.sweep.rerun` (replay),
 :mod:`~mobman_pin.sweep.cli` (``mobman sweep``, ``mobman replay``).
 """

@@ -25,8 +25,10 @@ from mobman_pin.sweep.cluster import (
     _open_client,
     _quiet_after_sigint,
     _security_from_file,
+    default_workers,
 )
 from mobman_pin.sweep.fingerprint import file_sha256, source_fingerprint
+from mobman_pin.sweep.placement import ClusterStart, worth_a_cluster
 from mobman_pin.sweep.report import _write_outputs, summary_markdown
 from mobman_pin.sweep.rows import run_one
 from mobman_pin.sweep.settings import (
@@ -165,9 +167,11 @@ def sweep(scenario: str, *, controllers: str | Sequence[Any] = ("pd", "gpi", "bs
             ±uncertainty of nominal, a fraction in [0, 1).
         noise_std: measurement noise standard deviation [m, rad].
         seed: the sweep's seed (integer >= 0).
-        workers: worker processes of the local cluster (default: one per CPU this process
-            may run on, :func:`~mobman_pin.sweep.cluster.default_workers`); not with
-            ``scheduler``.
+        workers: worker processes of a local cluster; not with ``scheduler``. Default: the
+            work decides (:mod:`mobman_pin.sweep.placement`): the pairs run in this process,
+            and once those left are worth it, on a local cluster of one worker per CPU this
+            process may run on (:func:`~mobman_pin.sweep.cluster.default_workers`), started
+            meanwhile.
         scheduler: address of an existing Dask scheduler ("tls://HOST:PORT"; "tcp://" works
             but lets anyone who reaches the port run code on the cluster).
         security: a Dask configuration YAML file with the client's TLS settings for
@@ -344,12 +348,12 @@ def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...],
     total = runs * len(names) - skipped
     folder = _Folder(settings, max(runs, previous.runs if previous else 0), weights_file,
                      folder_users)
-    client = cluster = None
+    client = cluster = start = None
+    here_first = given_client is None and workers is None and scheduler is None  # the default
     if total and given_client is not None:
         client = given_client() if callable(given_client) else given_client
-    elif total:
+    elif total and not here_first:
         client, cluster = _open_client(workers, scheduler, security, connect_timeout)
-    failed: list[tuple[int, str, str]] = []
     interrupted = False
     written = previous == folder
 
@@ -369,25 +373,36 @@ def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...],
     rows: list[dict] = []
     summary: list[dict] = []
     files: list[Path] = []
+    store = _Rows(out, settings, code, found, prepare, on_row)
+    by_name = {u.name: u for u in users}
     with _quiet_after_sigint():
         try:
-            if client is not None:
+            if total:
                 if on_start is not None:
                     on_start(total)
                 todo = ((run, name) for run in range(runs) for name in names
                         if (run, name) not in found)
-                failed = _compute(out, settings, todo, total, client, code, retries, group,
-                                  weights_file, found, prepare, on_row,
-                                  {u.name: u for u in users})
+                left = total
+                if client is None:  # this process first, a cluster when the rest is worth it
+                    left, start = _here_first(todo, total, store, settings, weights_file,
+                                              by_name, connect_timeout)
+                    if left:
+                        client, cluster = start.result()
+                if left:
+                    _compute(todo, left, client, store, settings, retries, group,
+                             weights_file, by_name)
         except KeyboardInterrupt:
             interrupted = True
         finally:
             if client is not None and given_client is None:
                 _close(client, cluster, interrupted)
+            elif start is not None:
+                start.close(interrupted)
             if written:
                 rows, summary, files = _write_outputs(out, settings, found, plots=plots)
     if interrupted:
         raise SweepInterrupted(out, len(rows))
+    failed = store.failed
     return SweepResult(out, settings, names, tuple(rows), tuple(summary), total - len(failed),
                        skipped, tuple(failed), tuple(rejected), time.perf_counter() - started,
                        tuple(files))
@@ -425,16 +440,84 @@ def _task(settings: SweepSettings, pairs: Sequence[tuple[int, str]], weights_fil
     return done, refused
 
 
-def _compute(out: Path, settings: SweepSettings, todo: Iterable[tuple[int, str]], total: int,
-             client, code: str, retries: int, group: int | None, weights_file: str | None,
-             found: dict[tuple[int, str], tuple[dict, dict]], prepare: Callable[[], None],
-             on_row: Callable[[dict, dict], None] | None,
-             users: Mapping[str, Any] | None = None) -> list[tuple[int, str, str]]:
+class _Rows:
+    """Where computed pairs go, from a worker or from this process: each row written (after
+    ``prepare()``, the sweep's files with the first row) and added to ``found``; the pairs
+    that failed kept in :attr:`failed`. A pair refused for one of the settings (a
+    ParameterError naming a SweepSettings field: every run would be) stops the sweep with
+    that error; refused for its own draw, it is a failed pair."""
+
+    def __init__(self, out: Path, settings: SweepSettings, code: str,
+                 found: dict[tuple[int, str], tuple[dict, dict]], prepare: Callable[[], None],
+                 on_row: Callable[[dict, dict], None] | None) -> None:
+        self.out, self.settings, self.code, self.found = out, settings, code, found
+        self.prepare, self.on_row = prepare, on_row
+        self.failed: list[tuple[int, str, str]] = []
+
+    def lost(self, pairs: Sequence[tuple[int, str]], exc: BaseException) -> None:
+        """``pairs`` failed: their task raised ``exc`` (after its retries, or KilledWorker)."""
+        self.failed += [(run, name, f"{type(exc).__name__}: {exc}") for run, name in pairs]
+
+    def take(self, results: list[tuple[dict, dict]],
+             refused: list[tuple[int, str, str, Any, str, str]]) -> None:
+        """What :func:`_task` returned for a group of pairs."""
+        for run, name, field, value, allowed, message in refused:
+            if field in _SETTINGS_FIELDS or field == "controller":  # wrong for every run: stop
+                error = ParameterError(field, value, allowed)
+                error.args = (message,)  # with the worker's hint
+                raise error
+            self.failed.append((run, name, f"ParameterError: {message}"))
+        for row, timing in results:
+            run, name = row["run"], row["controller"]
+            if timing["code"] != self.code:
+                self.failed.append((run, name, f"the worker runs other code ({timing['code']}; "
+                                               f"this process runs {self.code})"))
+                continue
+            self.prepare()
+            atomic_write_text(_row_path(self.out, run, name), json.dumps(
+                {"format": _FORMAT, "settings": self.settings.digest(), "row": row,
+                 "timing": timing}) + "\n")
+            self.found[(run, name)] = (row, timing)
+            if self.on_row is not None:
+                self.on_row(row, timing)
+
+
+def _here_first(todo: Iterator[tuple[int, str]], total: int, store: _Rows,
+                settings: SweepSettings, weights_file: str | None, users: Mapping[str, Any],
+                connect_timeout: float) -> tuple[int, ClusterStart | None]:
+    """Pairs of ``todo`` (``total`` of them) computed in this process, one at a time, until
+    they are done or a local cluster is up; the cluster is started (in the background) once
+    the pairs left are worth it (:func:`~mobman_pin.sweep.placement.worth_a_cluster`, their
+    time estimated from the pairs done). Returns (pairs left, the cluster's start or None)."""
+    workers, start, done = default_workers(), None, 0
+    began = time.perf_counter()
+    try:
+        for pair in todo:
+            try:
+                results, refused = _task(settings, [pair], weights_file, users)
+            except Exception as exc:  # as a task that raised on a worker
+                store.lost([pair], exc)
+            else:
+                store.take(results, refused)
+            done += 1
+            left = total - done
+            if start is None and left and worth_a_cluster(
+                    (time.perf_counter() - began) / done * left, workers):
+                start = ClusterStart(connect_timeout)
+            if left and start is not None and start.ready():
+                return left, start
+    except BaseException as exc:  # Ctrl-C, a refused setting: the cluster's start closed
+        if start is not None:
+            start.close(isinstance(exc, KeyboardInterrupt))
+        raise
+    return 0, start
+
+
+def _compute(todo: Iterable[tuple[int, str]], total: int, client: Any, store: _Rows,
+             settings: SweepSettings, retries: int, group: int | None,
+             weights_file: str | None, users: Mapping[str, Any] | None = None) -> None:
     """Compute the pairs ``todo`` (``total`` of them) on ``client``: tasks of ``group`` pairs,
-    at most two per worker thread in flight. Each row is written as its task ends (after
-    ``prepare()``) and added to ``found``; returns the failed pairs. A pair refused for
-    one of the settings (a ParameterError naming a SweepSettings field: every run would be)
-    stops the sweep with that error; refused for its own draw, it is a failed pair."""
+    at most two per worker thread in flight, each task's pairs into ``store`` as it ends."""
     from distributed import as_completed
 
     threads = sum(client.nthreads().values()) or 1
@@ -442,7 +525,6 @@ def _compute(out: Path, settings: SweepSettings, todo: Iterable[tuple[int, str]]
     token = f"{settings.scenario}-{uuid.uuid4().hex[:10]}"
     pending: dict[Any, list[tuple[int, str]]] = {}
     running = as_completed(loop=client.loop)
-    failed: list[tuple[int, str, str]] = []
 
     def submit() -> None:
         pairs = next(groups, None)
@@ -461,27 +543,8 @@ def _compute(out: Path, settings: SweepSettings, todo: Iterable[tuple[int, str]]
         try:
             results, refused = future.result()
         except Exception as exc:  # the task raised after its retries, or KilledWorker
-            failed += [(run, name, f"{type(exc).__name__}: {exc}") for run, name in pairs]
+            store.lost(pairs, exc)
             results, refused = [], []
         future.release()  # not on Ctrl-C: closing the client releases every future quietly
-        for run, name, field, value, allowed, message in refused:
-            if field in _SETTINGS_FIELDS or field == "controller":  # wrong for every run: stop
-                error = ParameterError(field, value, allowed)
-                error.args = (message,)  # with the worker's hint
-                raise error
-            failed.append((run, name, f"ParameterError: {message}"))
-        for row, timing in results:
-            run, name = row["run"], row["controller"]
-            if timing["code"] != code:
-                failed.append((run, name, f"the worker runs other code ({timing['code']}; "
-                                          f"this process runs {code})"))
-                continue
-            prepare()
-            atomic_write_text(_row_path(out, run, name), json.dumps(
-                {"format": _FORMAT, "settings": settings.digest(), "row": row,
-                 "timing": timing}) + "\n")
-            found[(run, name)] = (row, timing)
-            if on_row is not None:
-                on_row(row, timing)
+        store.take(results, refused)
         submit()
-    return failed
