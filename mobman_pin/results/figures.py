@@ -26,9 +26,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -40,8 +40,28 @@ from mobman_pin.controllers.base import AXES
 from mobman_pin.errors import ParameterError
 from mobman_pin.robot.params import NAMED_PARAMS
 
-if TYPE_CHECKING:  # the figures read a result; the result module saves them (no circle)
-    from mobman_pin.results.result import Result
+
+class Run(Protocol):
+    """What the figures read of a run: a :class:`~mobman_pin.results.result.Result`, which
+    saves them (so this module does not import it). Arrays (N, ...) per recorded sample."""
+
+    t: np.ndarray  # (N,) [s]
+    p: np.ndarray  # (N, nv) the controlled positions p [m, rad]
+    p_ref: np.ndarray  # (N, nv) the reference p*
+    e: np.ndarray  # (N, nv) p - p*
+    v: np.ndarray  # (N, nv) the velocities [m/s, rad/s]
+    tau: np.ndarray  # (N, nv) [N, N m]
+    tau_d: np.ndarray  # (N, nv) the disturbance [N, N m]
+    h: np.ndarray | None  # (N, 3) the end effector (Cartesian runs) [m]
+    h_ref: np.ndarray | None  # (N, 3) its reference [m]
+    diagnostics: Mapping[str, np.ndarray]
+    axes: tuple[str, ...]
+    axis_units: tuple[str, ...]
+    cartesian: bool
+    scenario: str
+    controller: str
+    params: str
+    plant_params: str
 
 __all__ = [
     "axis_figure", "disturbance_figure", "cartesian_figure", "compare_figure",
@@ -132,7 +152,7 @@ def paper_figure_number(scenario: str, controller: str, what: str) -> int | None
     return None if first is None or what not in AXES else first + AXES.index(what)
 
 
-def _paper_figure(result: Result, what: str) -> int | None:
+def _paper_figure(result: Run, what: str) -> int | None:
     """:func:`paper_figure_number` for a run of the paper's robot (a controller on table2 or
     table3), None for any other robot."""
     if result.params not in NAMED_PARAMS:
@@ -143,7 +163,7 @@ def _paper_figure(result: Result, what: str) -> int | None:
 # --------------------------------------------------------------------------- helpers
 
 
-def _check_axis(axis: str, result: Result) -> _AxisText:
+def _check_axis(axis: str, result: Run) -> _AxisText:
     axes = result.axes
     if not isinstance(axis, str) or axis not in axes:
         raise ParameterError("axis", axis, f"one of {', '.join(axes)}")
@@ -157,7 +177,7 @@ _RESULT_FIELDS = ("t", "q", "e", "p", "p_ref", "tau", "tau_d", "diagnostics", "h
                   "axes", "axis_units", "metrics", "scenario", "controller")
 
 
-def _check_result(result: object) -> Result:
+def _check_result(result: object) -> Run:
     if not all(hasattr(result, name) for name in _RESULT_FIELDS):
         raise ParameterError("result", type(result).__name__, "a mobman_pin.results.result.Result")
     if len(result.t) == 0:
@@ -234,7 +254,7 @@ def _panel(ax: Axes, letter: int, title: str, ylabel: str) -> None:
     ax.set_ylabel(ylabel, fontsize=9)
 
 
-def _run_name(result: Result) -> str:
+def _run_name(result: Run) -> str:
     name = _CONTROLLER_NAMES.get(result.controller, result.controller)
     params = result.params if result.plant_params == result.params else (
         f"{result.params}, plant {result.plant_params}")
@@ -248,7 +268,7 @@ def _suptitle(fig: Figure, what: str, run: str, number: int | None) -> None:
     fig.suptitle(f"{what}\n{run}", fontsize=11, y=1 - 0.1 / fig.get_figheight(), va="top")
 
 
-def _diagnostic_columns(result: Result, index: int) -> list[tuple[str, str, np.ndarray]]:
+def _diagnostic_columns(result: Run, index: int) -> list[tuple[str, str, np.ndarray]]:
     """(name, unit, values (N,)) of the adaptive parameters recorded with a finite value."""
     out = []
     for name, unit in _DIAGNOSTICS:
@@ -264,7 +284,7 @@ def _diagnostic_columns(result: Result, index: int) -> list[tuple[str, str, np.n
 # --------------------------------------------------------------------------- figures
 
 
-def axis_figure(result: Result, axis: str) -> Figure:
+def axis_figure(result: Run, axis: str) -> Figure:
     """One axis in the paper's panel layout (cf. Figs 8-12, 14-23, 26-30, 32-36).
 
     Panels: position p vs reference p*; the velocity (v column) for Cartesian runs; the
@@ -312,7 +332,7 @@ def axis_figure(result: Result, axis: str) -> Figure:
     return fig
 
 
-def disturbance_figure(result: Result) -> Figure:
+def disturbance_figure(result: Run) -> Figure:
     """The disturbance channels tau_d [N, N m], one per axis (cf. Fig. 13, eqs 36-40)."""
     result = _check_result(result)
     size = len(result.axes)
@@ -334,7 +354,7 @@ def disturbance_figure(result: Result) -> Figure:
     return fig
 
 
-def cartesian_figure(result: Result) -> Figure:
+def cartesian_figure(result: Run) -> Figure:
     """The end effector's path h vs h* [m] in 3-D (start: red dot) and per axis (cf. Fig. 25).
 
     Panels: (a) the 3-D path; (b, d, f) x, y, z tracking; (c, e, g) x, y, z error h - h*.
@@ -387,7 +407,7 @@ def cartesian_figure(result: Result) -> Figure:
     return fig
 
 
-def _labels(results: Sequence[Result]) -> list[str]:
+def _labels(results: Sequence[Run]) -> list[str]:
     """Legend labels: the controller's name, made unique with parameters and scenario."""
     base = [r.controller for r in results]
     if len(set(base)) == len(base):
@@ -409,7 +429,7 @@ def _floor(ax: Axes, decades: float) -> None:
         ax.set_ylim(max(low, max(peaks) * 10.0 ** -decades), high)
 
 
-def _colors(results: Sequence[Result]) -> list[str | None]:
+def _colors(results: Sequence[Run]) -> list[str | None]:
     """Each run's line colour: its controller's when every run has its own built-in
     controller, else None (matplotlib's colour cycle)."""
     names = [r.controller for r in results]
@@ -418,14 +438,14 @@ def _colors(results: Sequence[Result]) -> list[str | None]:
     return [None] * len(names)
 
 
-def _check_results(results: Sequence[Result]) -> list[Result]:
+def _check_results(results: Sequence[Run]) -> list[Run]:
     results = list(results)
     if not results:
         raise ParameterError("results", 0, "at least one Result to compare")
     return [_check_result(r) for r in results]
 
 
-def compare_figure(results: Sequence[Result], axis: str) -> Figure:
+def compare_figure(results: Sequence[Run], axis: str) -> Figure:
     """Several runs overlaid on one axis: (a) position vs the (first run's) reference,
     (b) |Err| = |p - p*| on a log scale (errors 100 times apart stay apart), (c) computed
     force/torque. Built-in controllers keep their :data:`CONTROLLER_COLORS`.
@@ -462,7 +482,7 @@ def compare_figure(results: Sequence[Result], axis: str) -> Figure:
     return fig
 
 
-def _compare_ee_figure(results: Sequence[Result]) -> Figure:
+def _compare_ee_figure(results: Sequence[Run]) -> Figure:
     """End-effector error norm |h - h*| [m] of the Cartesian runs, linear and log scale."""
     fig = _new_figure(_ROW_HEIGHT * 2 + 0.8)
     panels = _panel_grid(fig, 2, ncols=1)
@@ -507,7 +527,7 @@ def _folder(out_dir: str | Path) -> Path:
     return out
 
 
-def save_figures(result: Result, out_dir: str | Path) -> list[Path]:
+def save_figures(result: Run, out_dir: str | Path) -> list[Path]:
     """Write the run's figures as PNGs into ``out_dir``; returns their paths.
 
     Files: ``axis_<axis>.png`` for every axis of ``result.axes``; ``disturbances.png`` when any
@@ -524,7 +544,7 @@ def save_figures(result: Result, out_dir: str | Path) -> list[Path]:
     return written
 
 
-def save_compare_figures(results: Sequence[Result], out_dir: str | Path) -> list[Path]:
+def save_compare_figures(results: Sequence[Run], out_dir: str | Path) -> list[Path]:
     """Write ``compare_<axis>.png`` for every axis (and ``compare_ee.png`` with the
     end-effector error norm when some runs are Cartesian) into ``out_dir``; returns the paths.
     """

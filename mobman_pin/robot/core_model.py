@@ -11,7 +11,7 @@ pure-Python routes run.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 import pinocchio as pin
@@ -19,17 +19,25 @@ import pinocchio as pin
 from mobman_pin.errors import ParameterError
 from mobman_pin.robot.params import MAX_LENGTH
 
-if TYPE_CHECKING:
-    from mobman_pin.robot.model import MobileManipulator
-
 __all__ = ["robot_arrays", "unsupported", "routes"]
+
+
+class _Robot(Protocol):
+    """What the core's twin reads of a :class:`~mobman_pin.robot.model.MobileManipulator`
+    (which builds its compiled routes here, so this module does not import it)."""
+
+    model: pin.Model
+    description: Any  # a RobotDescription
+    nv: int
+    _wheel_v: list[int]  # the wheels' velocity indices in Pinocchio's v
+    _S0: np.ndarray  # (Pinocchio nv, nv) the velocity map at phi = 0
 
 
 #: Joint kinds of the core's robot description (cpp/robot_dynamics.hpp, JointSpec::Kind).
 _REVOLUTE, _PRISMATIC, _PLANAR = 0, 1, 2
 
 
-def robot_arrays(robot: MobileManipulator) -> dict[str, Any]:
+def robot_arrays(robot: _Robot) -> dict[str, Any]:
     """The arrays the core rebuilds ``robot``'s model from (``_core.RobotDynamics``'s keywords).
 
     The model is ``robot``'s with the wheels folded into the chassis and the x, y, yaw base
@@ -96,7 +104,7 @@ def robot_arrays(robot: MobileManipulator) -> dict[str, Any]:
         l_p=float(robot.description.l_p), wheel_inertia=_wheel_spin_inertia(robot))
 
 
-def unsupported(robot: MobileManipulator) -> str:
+def unsupported(robot: _Robot) -> str:
     """Why the core cannot run ``robot`` ("" when it can): its base must be the chain that one
     planar joint replaces (every robot built by this package's registry is)."""
     folded = _wheels_folded(robot)
@@ -108,7 +116,7 @@ def unsupported(robot: MobileManipulator) -> str:
     return ""
 
 
-def _wheels_folded(robot: MobileManipulator) -> pin.Model:
+def _wheels_folded(robot: _Robot) -> pin.Model:
     """``robot``'s model with its wheel joints locked: their bodies join the chassis."""
     model = robot.model
     wheels = [model.getJointId(w.joint) for w in robot.description.wheels]
@@ -153,7 +161,7 @@ def _check_lengths(model: pin.Model) -> None:
                                      f"within {MAX_LENGTH:g} m (for the compiled engine)")
 
 
-def _wheel_spin_inertia(robot: MobileManipulator) -> np.ndarray:
+def _wheel_spin_inertia(robot: _Robot) -> np.ndarray:
     """The wheels' spin term of D_bar: sum of I_spin s_w s_w^T (nv, nv) [kg, kg m, kg m^2]."""
     model = robot.model
     data = model.createData()
@@ -168,7 +176,7 @@ def _wheel_spin_inertia(robot: MobileManipulator) -> np.ndarray:
     return term
 
 
-def routes(robot: MobileManipulator) -> tuple[Any, Any]:
+def routes(robot: _Robot) -> tuple[Any, Any]:
     """The compiled routes of ``robot``'s hot model calls, from one twin of its model
     (Pinocchio's algorithms everywhere, no generated dynamics): (``_core.RobotDynamics.
     ee_jacobian``, ``_core.Plant.forward_dynamics``), each writing its result into an array.
