@@ -27,10 +27,15 @@ def on_cluster(tmp_path_factory):
     return sweep("scenario2", out_dir=tmp_path_factory.mktemp("cluster"), workers=2, **SMALL)
 
 
-def test_the_decision_weighs_the_work_left_against_the_start_up():
-    assert not placement.worth_a_cluster(placement.CLUSTER_WORTH_S * 0.99, 2)
-    assert placement.worth_a_cluster(placement.CLUSTER_WORTH_S * 1.01, 2)
-    assert not placement.worth_a_cluster(1e6, 1)  # one worker never beats this process
+def test_the_decision_weighs_the_gain_against_the_start_up():
+    cost = placement.START_COST_S
+    assert placement.speed_up(2, load=1.0, cpus=2) == 2.0  # this process alone on 2 CPUs
+    assert placement.speed_up(4, load=2.5, cpus=4) == 2.5
+    assert placement.speed_up(2, load=6.0, cpus=2) == 1.0  # others take every CPU
+    assert not placement.worth_a_cluster(2 * cost * 0.99, 2, load=1.0, cpus=2)
+    assert placement.worth_a_cluster(2 * cost * 1.01, 2, load=1.0, cpus=2)
+    assert not placement.worth_a_cluster(1e6, 1, load=0.0, cpus=2)  # one worker never wins
+    assert not placement.worth_a_cluster(1e6, 2, load=3.0, cpus=2)  # nor on a busy machine
 
 
 def test_a_small_sweep_runs_in_this_process_with_the_clusters_rows(on_cluster, tmp_path):
@@ -44,15 +49,15 @@ def test_a_small_sweep_runs_in_this_process_with_the_clusters_rows(on_cluster, t
 
 def test_a_large_sweep_hands_the_rest_to_a_cluster_started_meanwhile(on_cluster, tmp_path,
                                                                      monkeypatch):
-    """Every sweep "large" (the threshold 0) and the cluster up as soon as it is started: the
-    first pair here, the other eight on the cluster's workers, the rows the same."""
+    """Every sweep worth a cluster, the cluster up as soon as it is started: the first pair
+    here, the other eight on the cluster's workers, the rows the same."""
 
     class UpAtOnce(placement.ClusterStart):
         def __init__(self, connect_timeout: float) -> None:
             super().__init__(connect_timeout)
             self._thread.join()
 
-    monkeypatch.setattr(placement, "CLUSTER_WORTH_S", 0.0)
+    monkeypatch.setattr(runner, "worth_a_cluster", lambda *args: True)
     monkeypatch.setattr(runner, "ClusterStart", UpAtOnce)
     for module in (runner, placement):
         monkeypatch.setattr(module, "default_workers", lambda: 2)

@@ -27,9 +27,10 @@ process, until those left are worth a local cluster's start-up, which then start
 takes the rest, so a small sweep is never slower than one process. The local cluster is a
 :class:`distributed.LocalCluster` of worker processes on this machine, authenticated and
 encrypted with throw-away TLS certificates (:meth:`distributed.security.Security.temporary`):
-another local user or process cannot run code on it. With ``scheduler="tls://HOST:PORT"`` they run on an existing cluster with the TLS
-settings of the Dask configuration (``distributed.comm.tls.*``, or a YAML file given as
-``security``); a plain ``tcp://`` cluster runs whatever anyone who reaches its port sends it.
+another local user or process cannot run code on it. With ``scheduler="tls://HOST:PORT"``
+they run on an existing cluster with the TLS settings of the Dask configuration
+(``distributed.comm.tls.*``, or a YAML file given as ``security``); a plain ``tcp://`` cluster
+runs whatever anyone who reaches its port sends it.
 A run that diverges is a result (a row with ``diverged = 1`` and the message); a worker that dies
 is not: the scheduler reschedules its tasks on another worker (up to
 ``distributed.scheduler.allowed-failures`` deaths, 3 by default, then the task fails with

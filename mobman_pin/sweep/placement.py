@@ -2,14 +2,16 @@
 ``client``): in this process first, and on a local cluster only when the work left is worth
 the cluster's start-up.
 
-On 2 CPUs a local cluster takes ~1 s to start, ~1 s more while its workers import the package,
-and ~0.4 s to close, while a scenario-2 pair takes 0.05-0.1 s: a sweep of a few dozen pairs is
-over in one process before a cluster is up. So :func:`~mobman_pin.sweep.sweep` computes pairs
-here, one at a time, timing them; once the pairs left are estimated to take longer here than
-:data:`CLUSTER_WORTH_S`, a :class:`ClusterStart` opens the cluster in a background thread while
-this process goes on, and the cluster takes the pairs left when its workers are up. A small
-sweep never pays the start-up; a large one pays it while this process computes. Either way a
-pair is :func:`~mobman_pin.sweep.rows.run_one` of the same arguments: the rows are the same.
+On 2 quiet CPUs a local cluster takes ~1 s to start, ~1 s more while its workers import the
+package, and ~0.4 s to close, while a scenario-2 pair takes 0.05-0.1 s: a sweep of a few dozen
+pairs is over in one process before a cluster is up. So :func:`~mobman_pin.sweep.sweep`
+computes pairs here, one at a time, timing them; once the pairs left are estimated to gain more
+on a cluster than its start-up costs (:func:`worth_a_cluster`), a :class:`ClusterStart` opens
+the cluster in a background thread while this process goes on, and the cluster takes the pairs
+left when its workers are up. What a cluster can gain is bounded by the CPUs that other
+processes leave idle (the load average): on a busy machine the sweep stays here. A small sweep
+never pays the start-up; a large one pays it while this process computes. Either way a pair is
+:func:`~mobman_pin.sweep.rows.run_one` of the same arguments: the rows are the same.
 """
 
 from __future__ import annotations
@@ -20,19 +22,24 @@ from typing import Any
 
 from mobman_pin.sweep.cluster import _close, _open_client, default_workers
 
-__all__ = ["CLUSTER_WORTH_S", "worth_a_cluster", "ClusterStart"]
+__all__ = ["START_COST_S", "speed_up", "worth_a_cluster", "ClusterStart"]
 
-#: Estimated time of the pairs left in this process [s] beyond which a local cluster starts.
-#: With start-up S (~2 s with the workers' imports, this process slowed meanwhile), closing C
-#: (~0.4 s) and w workers, the cluster wins when the work left R > S + C w / (w - 1): ~3 s on
-#: 2 CPUs, rounded up so that a sweep near the break-even stays here.
-CLUSTER_WORTH_S = 4.0
+#: What a local cluster costs on 2 quiet CPUs: starting, its workers' imports and closing [s].
+START_COST_S = 2.5
 
 
-def worth_a_cluster(left_s: float, workers: int) -> bool:
-    """Whether pairs estimated to take ``left_s`` [s] in this process are worth starting a
-    local cluster of ``workers`` processes (never for one: it cannot beat this process)."""
-    return workers > 1 and left_s > CLUSTER_WORTH_S
+def speed_up(workers: int, load: float, cpus: int) -> float:
+    """How many times faster ``workers`` processes can be than this one on ``cpus`` CPUs at a
+    load average ``load`` (this process included): the CPUs others leave idle, at least 1."""
+    return max(1.0, min(float(workers), cpus - load + 1.0))
+
+
+def worth_a_cluster(left_s: float, workers: int, load: float, cpus: int) -> bool:
+    """Whether pairs estimated to take ``left_s`` [s] in this process gain more on a local
+    cluster of ``workers`` processes than :data:`START_COST_S`: left_s (1 - 1/w) with w the
+    :func:`speed_up` (never with one worker or no idle CPU)."""
+    w = speed_up(workers, load, cpus)
+    return w > 1.0 and left_s * (1.0 - 1.0 / w) > START_COST_S
 
 
 def _warm() -> None:

@@ -488,7 +488,8 @@ def _here_first(todo: Iterator[tuple[int, str]], total: int, store: _Rows,
     """Pairs of ``todo`` (``total`` of them) computed in this process, one at a time, until
     they are done or a local cluster is up; the cluster is started (in the background) once
     the pairs left are worth it (:func:`~mobman_pin.sweep.placement.worth_a_cluster`, their
-    time estimated from the pairs done). Returns (pairs left, the cluster's start or None)."""
+    time estimated from the pairs done, the machine's load read now). Returns (pairs left,
+    the cluster's start or None)."""
     workers, start, done = default_workers(), None, 0
     began = time.perf_counter()
     try:
@@ -502,7 +503,8 @@ def _here_first(todo: Iterator[tuple[int, str]], total: int, store: _Rows,
             done += 1
             left = total - done
             if start is None and left and worth_a_cluster(
-                    (time.perf_counter() - began) / done * left, workers):
+                    (time.perf_counter() - began) / done * left, workers, os.getloadavg()[0],
+                    os.cpu_count() or 1):
                 start = ClusterStart(connect_timeout)
             if left and start is not None and start.ready():
                 return left, start
