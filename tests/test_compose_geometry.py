@@ -10,6 +10,7 @@ import pytest
 import mobman_pin as mm
 from mobman_pin.robot.catalog import ARMS, arm_spec
 from mobman_pin.robot.compose import _arm_model
+from mobman_pin.robot.params import load_params
 
 
 def _arm_configuration(arm: pin.Model, names: tuple[str, ...], values: np.ndarray) -> np.ndarray:
@@ -48,5 +49,5 @@ def test_each_visual_sits_on_its_link_frame_as_in_the_arm_alone(name):
         assert relative.isApprox(expected, 1e-9), own.name
         # and the same pose relative to the arm's root, mounted at h_p on the chassis
         mount = data.oMf[model.getFrameId("base_link")] * pin.SE3(
-            np.eye(3), np.array([0.0, 0.0, mm.load_params("table2").l]))
+            np.eye(3), np.array([0.0, 0.0, load_params("table2").l]))
         assert mount.actInv(geometry.oMg[i]).isApprox(arm_geometry.oMg[k], 1e-9), own.name

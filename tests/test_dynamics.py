@@ -8,6 +8,8 @@ import pytest
 from conftest import rk4_energy_drift
 
 import mobman_pin as mm
+from mobman_pin.robot.params import TABLE2
+from mobman_pin.robot.urdf import urdf_string
 
 
 def test_projection_is_eq16(paper_robot, rng):
@@ -216,7 +218,7 @@ def test_reduced_dynamics_do_not_depend_on_the_base_pose(robot, rng):
 
 
 def test_a_base_joint_along_the_wrong_axis_is_rejected():
-    xml = mm.urdf_string(mm.TABLE2).replace('<axis xyz="1 0 0"/>', '<axis xyz="0 0 1"/>', 1)
+    xml = urdf_string(TABLE2).replace('<axis xyz="1 0 0"/>', '<axis xyz="0 0 1"/>', 1)
     description = mm.MobileManipulator.from_params("table2").description
     with pytest.raises(mm.UrdfError, match="base_x.*prismatic along world x"):
         mm.MobileManipulator.from_urdf(xml, description)

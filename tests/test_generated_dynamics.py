@@ -20,6 +20,7 @@ from conftest import load_script
 import mobman_pin as mm
 from mobman_pin import _core
 from mobman_pin.robot.paper_parameters import PARAMETER_NAMES, paper_parameters, why_not_paper
+from mobman_pin.robot.params import TABLE2, TABLE3
 from mobman_pin.scenarios.paper import perturb_params
 from mobman_pin.sim import compiled
 
@@ -58,8 +59,8 @@ def test_checked_in_file_equals_a_regeneration(tmp_path):
 
 
 def _paper_robots():
-    draws = [perturb_params(mm.TABLE2, 0.3, seed) for seed in (1, 2)]
-    draws += [perturb_params(mm.TABLE3, 0.5, 3)]
+    draws = [perturb_params(TABLE2, 0.3, seed) for seed in (1, 2)]
+    draws += [perturb_params(TABLE3, 0.5, 3)]
     specs = ["table2", "table3", *draws]
     robots = {getattr(s, "name", s): mm.MobileManipulator.from_params(s) for s in specs}
     robots["table2-physical"] = mm.MobileManipulator.from_params("table2",
@@ -98,8 +99,8 @@ def test_parameters_come_from_the_model_not_the_parameter_set():
     P = dict(zip((name for name, _ in PARAMETER_NAMES), paper_parameters(robot)))
     assert len(P) == len(PARAMETER_NAMES) == _core_parameters()
     assert P["m_p"] == robot.model.inertias[robot.model.getJointId("base_yaw")].mass
-    assert P["x_p"] == pytest.approx(-mm.TABLE2.l_p) and P["l_p"] == mm.TABLE2.l_p
-    assert P["g"] == mm.TABLE2.g
+    assert P["x_p"] == pytest.approx(-TABLE2.l_p) and P["l_p"] == TABLE2.l_p
+    assert P["g"] == TABLE2.g
 
 
 def _core_parameters() -> int:

@@ -26,8 +26,16 @@ from hypothesis import strategies as st
 
 import mobman_pin as mm
 from mobman_pin import cli
-from mobman_pin.errors import DivergenceError, MobmanError, ParameterError, UrdfError
-from mobman_pin.robot.params import TABLE2, RobotParams, load_params
+from mobman_pin.errors import (
+    DivergenceError,
+    MobmanError,
+    ParameterError,
+    SingularConfigurationError,
+    UrdfError,
+)
+from mobman_pin.robot.kinematics import damped_pinv, pinv
+from mobman_pin.robot.model import RobotDescription, Wheel
+from mobman_pin.robot.params import TABLE2, TABLE3, RobotParams, load_params
 from mobman_pin.robot.urdf import ARM_JOINTS, BASE_JOINTS, EE_FRAME, WHEEL_JOINTS, urdf_string
 from mobman_pin.robot.urdf_check import MAX_URDF_BYTES, build_model_from_xml, read_urdf_text
 from mobman_pin.scenarios.paper import SCENARIOS
@@ -210,7 +218,7 @@ def test_built_in_names_mean_the_built_in_sets_whatever_the_current_folder_holds
             Path(name).write_text('base = "table2"\nm3 = 3.9\n', encoding="utf-8")
         else:
             Path(name).mkdir()
-    assert load_params("table2") is mm.TABLE2 and load_params("table3") is mm.TABLE3
+    assert load_params("table2") is TABLE2 and load_params("table3") is TABLE3
     assert load_params("table2:physical").mass_placement == "physical"
     assert cli.main(["urdf", "--params", "table3"]) == 0
     if shadow == "file":  # the file is reached by a path
@@ -369,10 +377,10 @@ def test_an_unbounded_tick_count_is_refused(duration, dt):
 # --------------------------------------------------------------------------- URDFs
 
 GOOD = urdf_string(TABLE2)
-DESCRIPTION = mm.RobotDescription(
+DESCRIPTION = RobotDescription(
     base_joints=BASE_JOINTS, arm_joints=ARM_JOINTS, ee_frame=EE_FRAME, l_p=TABLE2.l_p,
     wheel_radius=TABLE2.r, half_track=TABLE2.c,
-    wheels=tuple(mm.Wheel(name, side) for name, side in WHEEL_JOINTS))
+    wheels=tuple(Wheel(name, side) for name, side in WHEEL_JOINTS))
 LINK2_INERTIA = 'ixx="0.0041" ixy="0" ixz="0" iyy="0.0054" iyz="0" izz="0.0013"'
 LINK3_INERTIA = 'ixx="0.0032" ixy="0" ixz="0" iyy="0.0031" iyz="0" izz="0.0032"'
 Q1_LIMIT = '<axis xyz="0 0 1"/>\n    <limit lower="-3.141592654"'
@@ -537,11 +545,10 @@ URDF_KNOWN_BAD = {
 }
 _BATTERY = """
 import json, sys
-import mobman_pin as mm
 from mobman_pin.robot.urdf_check import build_model_from_xml
-from mobman_pin.robot.model import MobileManipulator
+from mobman_pin.robot.model import MobileManipulator, RobotDescription, Wheel
 cases = json.loads(sys.stdin.read())
-description = mm.RobotDescription(**DESCRIPTION)
+description = RobotDescription(**DESCRIPTION)
 for name, text in cases.items():
     out = {}
     print(json.dumps({"case": name, "start": True}), flush=True)
@@ -575,7 +582,7 @@ def _battery(cases: dict[str, str]) -> dict[str, dict]:
 
 def _description_literal() -> str:
     d = DESCRIPTION
-    wheels = ", ".join(f"mm.Wheel({w.joint!r}, {w.side})" for w in d.wheels)
+    wheels = ", ".join(f"Wheel({w.joint!r}, {w.side})" for w in d.wheels)
     return (f"{{'base_joints': {d.base_joints!r}, 'arm_joints': {d.arm_joints!r}, "
             f"'ee_frame': {d.ee_frame!r}, 'l_p': {d.l_p!r}, 'wheel_radius': {d.wheel_radius!r},"
             f" 'half_track': {d.half_track!r}, 'wheels': ({wheels},)}}")
@@ -738,9 +745,9 @@ def table2_robot() -> mm.MobileManipulator:
 def test_damped_pinv_at_a_singular_pose_is_bounded_by_one_over_two_lambda(pose, table2_robot):
     J = table2_robot.ee_jacobian(np.array(SINGULAR_POSES[pose]))
     assert np.linalg.svd(J, compute_uv=False)[-1] < 1e-12  # really singular
-    with pytest.raises(mm.SingularConfigurationError):
-        mm.pinv(J)
-    inverse = mm.damped_pinv(J, epsilon=EPSILON, lambda_max=LAMBDA_MAX)
+    with pytest.raises(SingularConfigurationError):
+        pinv(J)
+    inverse = damped_pinv(J, epsilon=EPSILON, lambda_max=LAMBDA_MAX)
     assert inverse.damped and inverse.damping == pytest.approx(LAMBDA_MAX**2, rel=1e-6)
     rng = np.random.default_rng(7)
     for hdot in [np.array([0.0, 0.0, 1.0]), *rng.normal(size=(200, 3))]:
@@ -758,7 +765,7 @@ def test_damped_pinv_near_a_singular_pose_is_uniformly_bounded(pose, table2_robo
     worst = 0.0
     for dq in np.linspace(-0.2, 0.2, 801):
         J = table2_robot.ee_jacobian(q + np.array([0, 0, 0, 0, dq, 0]))
-        worst = max(worst, np.linalg.norm(mm.damped_pinv(J).matrix, 2))
+        worst = max(worst, np.linalg.norm(damped_pinv(J).matrix, 2))
     assert worst <= bound * (1 + 1e-9)
     assert worst > 1 / (2 * LAMBDA_MAX)  # the at-the-singularity bound is not uniform
 

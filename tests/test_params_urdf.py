@@ -11,26 +11,27 @@ import pytest
 import yourdfpy
 
 import mobman_pin as mm
-from mobman_pin.robot.urdf import committed_urdf_path
+from mobman_pin.robot.params import NAMED_PARAMS, TABLE2, TABLE3, RobotParams, load_params
+from mobman_pin.robot.urdf import committed_urdf_path, urdf_string
 
 
 def test_tables_hold_the_paper_values():
-    assert (mm.TABLE2.c, mm.TABLE2.r, mm.TABLE2.l_p, mm.TABLE2.l3) == (0.192, 0.06, 0.1, 0.3018)
-    assert (mm.TABLE2.m_p, mm.TABLE2.I_zp, mm.TABLE2.I_z3) == (7.1368, 0.2308, 0.0032)
-    table3 = (mm.TABLE3.m_p, mm.TABLE3.l_p, mm.TABLE3.I_zw, mm.TABLE3.l1)
+    assert (TABLE2.c, TABLE2.r, TABLE2.l_p, TABLE2.l3) == (0.192, 0.06, 0.1, 0.3018)
+    assert (TABLE2.m_p, TABLE2.I_zp, TABLE2.I_z3) == (7.1368, 0.2308, 0.0032)
+    table3 = (TABLE3.m_p, TABLE3.l_p, TABLE3.I_zw, TABLE3.l1)
     assert table3 == (19.2372, 0.27, 0.003, 0.2)
 
 
 def test_params_are_frozen():
     with pytest.raises(dataclasses.FrozenInstanceError):
-        mm.TABLE2.m1 = 1.0  # type: ignore[misc]
+        TABLE2.m1 = 1.0  # type: ignore[misc]
 
 
 @pytest.mark.parametrize("placement, expected", [("paper", (0.0645, 0.2031, 0.3018)),
                                                  ("physical", (0.03225, 0.10155, 0.1509))])
 def test_mass_placement_variants(placement, expected):
-    assert mm.load_params("table2", mass_placement=placement).lc == pytest.approx(expected)
-    assert mm.load_params(f"table2:{placement}").lc == pytest.approx(expected)
+    assert load_params("table2", mass_placement=placement).lc == pytest.approx(expected)
+    assert load_params(f"table2:{placement}").lc == pytest.approx(expected)
 
 
 @pytest.mark.parametrize("field, value, allowed", [
@@ -47,45 +48,45 @@ def test_mass_placement_variants(placement, expected):
 ])
 def test_bad_values_name_the_field_and_range(field, value, allowed):
     with pytest.raises(mm.ParameterError, match=allowed.replace("(", r"\(")) as info:
-        mm.TABLE2.replace(**{field: value})
+        TABLE2.replace(**{field: value})
     assert info.value.field == field
 
 
 def test_triangle_inequality_is_enforced():
     with pytest.raises(mm.ParameterError, match="triangle") as info:
-        mm.TABLE2.replace(I_x2=0.001)  # 0.001 + 0.0013 < 0.0054
+        TABLE2.replace(I_x2=0.001)  # 0.001 + 0.0013 < 0.0054
     assert info.value.field == "I_x2"
 
 
 def test_unknown_and_missing_keys(tmp_path):
-    data = mm.TABLE2.to_dict()
+    data = TABLE2.to_dict()
     with pytest.raises(mm.ParameterError, match="RobotParams field") as info:
-        mm.RobotParams.from_mapping({**data, "mass_of_moon": 1.0})
+        RobotParams.from_mapping({**data, "mass_of_moon": 1.0})
     assert info.value.field == "mass_of_moon"
     del data["m3"]
     with pytest.raises(mm.ParameterError, match="missing") as info:
-        mm.RobotParams.from_mapping(data)
+        RobotParams.from_mapping(data)
     assert info.value.field == "m3"
 
 
 def test_toml_file_round_trip_and_base_override(tmp_path):
     path = tmp_path / "mine.toml"
     path.write_text('base = "table3"\nm3 = 2.0\nmass_placement = "physical"\n')
-    params = mm.load_params(path)
-    assert params.name == "mine" and params.m3 == 2.0 and params.m2 == mm.TABLE3.m2
+    params = load_params(path)
+    assert params.name == "mine" and params.m3 == 2.0 and params.m2 == TABLE3.m2
     assert params.mass_placement == "physical"
     bad = tmp_path / "bad.toml"
     bad.write_text("m3 = [1, \n")
     with pytest.raises(mm.ParameterError, match="valid TOML"):
-        mm.load_params(bad)
+        load_params(bad)
     with pytest.raises(mm.ParameterError, match="table2, table3"):
-        mm.load_params(tmp_path / "missing.toml")
+        load_params(tmp_path / "missing.toml")
 
 
 @pytest.mark.parametrize("name", ["table2", "table3"])
 def test_committed_urdf_matches_generator(name):
     """Fails when urdf/ drifts from the generator: regenerate with `mobman urdf`."""
-    assert committed_urdf_path(name).read_text() == mm.urdf_string(mm.NAMED_PARAMS[name])
+    assert committed_urdf_path(name).read_text() == urdf_string(NAMED_PARAMS[name])
 
 
 @pytest.mark.parametrize("name", ["table2", "table3"])
@@ -108,6 +109,6 @@ def test_yourdfpy_forward_kinematics_equals_pinocchio(name, robots, rng):
 
 
 def test_urdf_is_deterministic_and_names_its_source():
-    text = mm.urdf_string(mm.TABLE2)
-    assert text == mm.urdf_string(mm.TABLE2)
+    text = urdf_string(TABLE2)
+    assert text == urdf_string(TABLE2)
     assert 'parameter set "table2"' in text and "mass placement: paper" in text

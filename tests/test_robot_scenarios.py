@@ -9,7 +9,7 @@ import mobman_pin as mm
 from mobman_pin.robot.registry import ROBOT_NAMES
 from mobman_pin.scenarios import carry_over as rs
 from mobman_pin.scenarios.disturbances import Sinusoid, SinusoidBank, paper_disturbance
-from mobman_pin.scenarios.paper import Q0
+from mobman_pin.scenarios.paper import Q0, SCENARIOS
 from mobman_pin.scenarios.references import eq45_path, eq46_path
 
 OTHERS = [name for name in ROBOT_NAMES if name not in rs.PAPER_ROBOTS]
@@ -34,7 +34,7 @@ def test_joint_references_stay_inside_the_limits(registry, name, scenario):
 
 
 def test_base_profiles_are_the_papers(registry):
-    paper = mm.SCENARIOS["scenario2"].joint_reference()
+    paper = SCENARIOS["scenario2"].joint_reference()
     robot = registry["tiago"]
     ref = rs.joint_reference("scenario2", robot, robot.home())
     assert ref.axes[:2] == paper.axes[:2]

@@ -12,7 +12,9 @@ import mobman_pin as mm
 from mobman_pin.cli import main
 from mobman_pin.robot.catalog import ARMS, arm_spec, example_robot_data_dir
 from mobman_pin.robot.compose import ArmSpec, on_paper_base, paper_base_urdf
+from mobman_pin.robot.params import TABLE2
 from mobman_pin.robot.registry import ROBOT_NAMES
+from mobman_pin.robot.urdf import urdf_string
 from mobman_pin.robot.urdf_check import build_model_from_xml, read_urdf_text
 
 COMPOSED = [name for name in ROBOT_NAMES if "+" in name]
@@ -164,7 +166,7 @@ def test_continuous_joints_have_infinite_position_limits_and_keep_their_effort(r
 def test_limits_the_urdf_does_not_give_are_infinite():
     """urdfdom needs effort and velocity in a <limit>: "none" is a continuous joint without
     <limit>, or a limit of 0."""
-    xml = mm.urdf_string(mm.TABLE2).replace('effort="1000" velocity="100"',
+    xml = urdf_string(TABLE2).replace('effort="1000" velocity="100"',
                                             'effort="0" velocity="0"')
     xml = xml.replace('<joint name="q1" type="revolute">', '<joint name="q1" type="continuous">')
     xml = xml.replace('<limit lower="-3.141592654" upper="3.141592654" effort="0" '
@@ -214,11 +216,11 @@ def _arm_configuration(model: pin.Model, ids: list[int], angles: np.ndarray) -> 
 
 @pytest.mark.parametrize("name", COMPOSED)
 def test_composed_mass_is_base_plus_arm(registry, name):
-    base = build_model_from_xml(paper_base_urdf(mm.TABLE2))
+    base = build_model_from_xml(paper_base_urdf(TABLE2))
     arm, _ = _fixed_arm(name.split("+")[1])
     total = sum(i.mass for i in registry[name].model.inertias)
     base_mass = sum(i.mass for i in base.inertias)
-    assert base_mass == pytest.approx(mm.TABLE2.m_p + 4 * mm.TABLE2.m_w, rel=1e-12)
+    assert base_mass == pytest.approx(TABLE2.m_p + 4 * TABLE2.m_w, rel=1e-12)
     assert total == pytest.approx(base_mass + sum(i.mass for i in arm.inertias), rel=1e-12)
 
 
@@ -230,7 +232,7 @@ def test_composition_equals_the_fixed_base_arm(registry, name, rng):
     arm, ids = _fixed_arm(name.split("+")[1])
     data = arm.createData()
     ee = arm.getFrameId(robot.description.ee_frame)
-    mount = pin.SE3(np.eye(3), np.array([0.0, 0.0, mm.TABLE2.l]))
+    mount = pin.SE3(np.eye(3), np.array([0.0, 0.0, TABLE2.l]))
     base_link = robot.model.getFrameId("base_link")
     for _ in range(3):
         q = robot.random_configuration(rng)
@@ -275,7 +277,7 @@ def test_a_missing_mount_frame_is_refused():
 
     base = mm.load_robot("table2+ur5").description
     with pytest.raises(mm.UrdfError, match="mount frame 'deck'"):
-        compose(paper_base_urdf(mm.TABLE2), base, arm_spec("ur5"), mount_frame="deck",
+        compose(paper_base_urdf(TABLE2), base, arm_spec("ur5"), mount_frame="deck",
                 mount=pin.SE3.Identity())
 
 
@@ -293,7 +295,7 @@ def test_a_bad_description_names_the_field(change, field):
 
 
 def test_an_arm_joint_that_is_not_one_dof_is_refused():
-    xml = mm.urdf_string(mm.TABLE2).replace('name="q2" type="revolute"', 'name="q2" type="planar"')
+    xml = urdf_string(TABLE2).replace('name="q2" type="revolute"', 'name="q2" type="planar"')
     with pytest.raises(mm.UrdfError, match="'q2' must have one degree of freedom"):
         mm.MobileManipulator.from_urdf(xml, mm.MobileManipulator.from_params().description)
 
@@ -348,7 +350,7 @@ def test_a_bad_toml_description_names_the_field(tmp_path, change, field):
 
 def test_a_urdf_without_its_toml_is_refused(tmp_path):
     path = tmp_path / "robot.urdf"
-    path.write_text(mm.urdf_string(mm.TABLE2))
+    path.write_text(urdf_string(TABLE2))
     with pytest.raises(mm.ParameterError, match="robot.toml"):
         mm.load_robot(path)
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import mobman_pin as mm
+from mobman_pin.robot.params import TABLE2, TABLE3
 from mobman_pin.scenarios.paper import SCENARIOS, get_scenario, perturb_params
 from mobman_pin.sim.run import run_scenario
 
@@ -56,13 +57,13 @@ def test_cartesian_end_effector_error_converges():
 
 
 def test_mismatch_is_seeded_and_valid():
-    a, b = perturb_params(mm.TABLE2, 0.2, 7), perturb_params(mm.TABLE2, 0.2, 7)
-    c = perturb_params(mm.TABLE2, 0.2, 8)
+    a, b = perturb_params(TABLE2, 0.2, 7), perturb_params(TABLE2, 0.2, 7)
+    c = perturb_params(TABLE2, 0.2, 8)
     assert a == b and a != c
     for field in ("m1", "l2", "I_y2", "c"):
-        ratio = getattr(a, field) / getattr(mm.TABLE2, field)
+        ratio = getattr(a, field) / getattr(TABLE2, field)
         assert 0.8 <= ratio <= 1.2
-    for table in (mm.TABLE2, mm.TABLE3):  # triangle inequalities survive any draw
+    for table in (TABLE2, TABLE3):  # triangle inequalities survive any draw
         for seed in range(50):
             perturb_params(table, 0.3, seed)
 

@@ -22,6 +22,7 @@ from mobman_pin.scenarios import carry_over
 from mobman_pin.scenarios.disturbances import Disturbance, FunctionDisturbance, Sinusoid
 from mobman_pin.scenarios.paper import get_scenario
 from mobman_pin.sim import compiled as _compiled
+from mobman_pin.sim.options import MotorLimits
 from mobman_pin.sim.run import make_controller
 from mobman_pin.sim.simulator import Observation, Simulator
 
@@ -135,7 +136,7 @@ def test_a_controller_closed_around_the_simulator_is_the_loop():
 _DELAYED_ODOMETRY = dict(sensing=mm.Sensing(noise_std=1e-4, delay=3, base="odometry"))
 _LAGGED_MOTORS = dict(actuation=mm.Actuation(
     saturation=[60.0, 20.0, 40.0, 40.0, 40.0], lag=0.01,
-    motor_limits=mm.MotorLimits({"wheels": 3.0, "q2": 25.0}, {"wheels": 25.0, "q1": 0.5})))
+    motor_limits=MotorLimits({"wheels": 3.0, "q2": 25.0}, {"wheels": 25.0, "q1": 0.5})))
 
 
 @pytest.mark.parametrize("plant, engine, options, duration", [
@@ -312,7 +313,7 @@ def test_step_before_reset_is_named():
     (dict(integration={"dt": 1e-3}), "integration"),
     (dict(sensing=mm.Sensing(noise_std=-1.0)), "noise_std"),
     (dict(sensing=mm.Sensing(noise_std=[0.1, 0.1])), "noise_std"),
-    (dict(actuation=mm.Actuation(motor_limits=mm.MotorLimits({"q9": 1.0}))),
+    (dict(actuation=mm.Actuation(motor_limits=MotorLimits({"q9": 1.0}))),
      "motor_limits.torque.q9"),
     (dict(actuation=mm.Actuation(saturation=-1.0)), "saturation"),
     (dict(disturbance=lambda t: np.zeros(5)), "disturbance"),

@@ -12,6 +12,7 @@ import pytest
 import mobman_pin as mm
 from mobman_pin import cli
 from mobman_pin.errors import ParameterError
+from mobman_pin.robot.params import RobotParams
 from mobman_pin.scenarios import carry_over as robot_scenarios
 from mobman_pin.sim.run import run_scenario
 from mobman_pin.sweep import (
@@ -158,7 +159,7 @@ def test_the_paper_robot_keeps_its_settings_and_digest():
     assert SweepSettings.from_dict(settings.to_dict()) == settings
     table3 = SweepSettings.for_scenario("scenario2", robot="table3")
     assert table3.params == "table3" and table3.robot is None
-    assert isinstance(draw_run(table3, 0).plant, mm.RobotParams)
+    assert isinstance(draw_run(table3, 0).plant, RobotParams)
     row, _, _ = run_one(SweepSettings.for_scenario("scenario1", duration=0.05), 0, "pd")
     assert "robot" not in row and [k[4:] for k in row if k.startswith("rms_")] == list(AXES)
 
