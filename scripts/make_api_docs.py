@@ -25,6 +25,9 @@ import pdoc  # noqa: E402
 import mobman_pin
 import mobman_pin.controllers
 
+#: Deprecated aliases of moved modules (kept for one release): no page of their own.
+DEPRECATED_MODULES = ("mobman_pin.params", "mobman_pin.references", "mobman_pin.urdf")
+
 
 def public_modules() -> list[str]:
     """``mobman_pin``, its controllers and every public submodule, by name.
@@ -35,14 +38,15 @@ def public_modules() -> list[str]:
     for package in (mobman_pin, mobman_pin.controllers):
         folder = [str(Path(package.__file__).parent)]
         names += [info.name for info in pkgutil.walk_packages(folder, package.__name__ + ".")
-                  if not any(part.startswith("_") for part in info.name.split("."))]
+                  if not any(part.startswith("_") for part in info.name.split("."))
+                  and info.name not in DEPRECATED_MODULES]
     return names
 
 
 def private_modules() -> list[str]:
     """The package's private submodules (a part starting with an underscore), which pdoc would
-    otherwise render as pages of their package."""
-    names = []
+    otherwise render as pages of their package, and the deprecated aliases."""
+    names = list(DEPRECATED_MODULES)
     for package in (mobman_pin, mobman_pin.controllers):
         folder = [str(Path(package.__file__).parent)]
         names += [info.name for info in pkgutil.walk_packages(folder, package.__name__ + ".")

@@ -102,11 +102,16 @@ def test_no_import_circle():
             visit(name)
 
 
+#: Deprecated aliases at a moved name's old place, for one release: the only imports allowed
+#: against the flow (``mobman_pin.scenarios.run_scenario``, once a function of that module).
+DEPRECATED_UPWARD = frozenset({("mobman_pin.scenarios", "mobman_pin.sim.run")})
+
+
 def test_data_flows_one_way():
     """A lower layer never imports a higher one (a result does not draw its own figures from
     the simulation, the simulation does not read sweeps, nothing below the top imports it)."""
     upward = [f"{name} -> {dep}" for name, deps in GRAPH.items() for dep in deps
-              if _layer(dep) > _layer(name)]
+              if _layer(dep) > _layer(name) and (name, dep) not in DEPRECATED_UPWARD]
     assert not upward, "imports against the flow: " + "; ".join(sorted(upward))
 
 

@@ -28,6 +28,7 @@ from mobman_pin.scenarios.disturbances import Disturbance
 from mobman_pin.scenarios.paper import get_scenario, model_difference
 from mobman_pin.scenarios.references import CartesianReference, JointReference
 from mobman_pin.sim.kinematic_loop import KinematicLoop
+from mobman_pin.sim.legacy import legacy_keywords
 from mobman_pin.sim.loop import simulate
 from mobman_pin.sim.options import Actuation, Integration, Sensing
 from mobman_pin.sim.plant import PlantSpec, resolve_plant
@@ -73,7 +74,8 @@ def run_scenario(name: str, *, robot: RobotSpec | None = None, plant: PlantSpec 
                  seed: int = 0, disturbance: Disturbance | None = None,
                  disturbance_scale: float = 1.0, sensing: Sensing | None = None,
                  actuation: Actuation | None = None, integration: Integration | None = None,
-                 null_space_gain: float = 0.0, progress: bool | None = None) -> Result:
+                 null_space_gain: float = 0.0, progress: bool | None = None,
+                 **legacy: Any) -> Result:
     """Run one of the paper's scenarios.
 
     Args:
@@ -103,11 +105,13 @@ def run_scenario(name: str, *, robot: RobotSpec | None = None, plant: PlantSpec 
         null_space_gain: k0 of the kinematic loop's null-space joint centring (Cartesian
             scenarios; :class:`~mobman_pin.sim.kinematic_loop.KinematicLoop`) [rad²/s]; 0
             (default) is eq 42 as the paper has it.
+        legacy: ``mismatch=``, ``engine=``, deprecated (:mod:`mobman_pin.sim.legacy`).
 
     The result records the robot (``robot``: the name or path as given, ``robot_digest``) and
     the plant (``plant``: kind and settings), so that viewing and replaying it needs nothing
     more.
     """
+    plant, integration = legacy_keywords(legacy, plant, integration, seed)
     scenario = get_scenario(name)
     spec = scenario.params if robot is None else robot
     nominal = load_robot(spec)
