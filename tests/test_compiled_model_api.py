@@ -1,7 +1,7 @@
 """The model API's compiled routes against their numpy twins (issue 18 item 5): J(q) of eq 6
-from ``_core.RobotDynamics.ee_jacobian`` equals :meth:`MobileManipulator.ee_jacobian_python`,
+from ``_core.RobotDynamics.ee_jacobian`` equals its numpy twin ``_ee_jacobian_numpy``,
 v̇ of eq 18 from ``_core.Plant.forward_dynamics`` equals
-:meth:`MobileManipulator.forward_dynamics_python`, to rounding, on the paper's robot, TIAGo and
+``_forward_dynamics_numpy``, to rounding, on the paper's robot, TIAGo and
 a composed robot; a bad argument is the same one-line ParameterError; without the core (or a
 robot it cannot run) the numpy routes run."""
 
@@ -42,7 +42,7 @@ def test_ee_jacobian_takes_the_core_route_and_equals_numpy(robot):
         q = robot.random_configuration(rng, extent=5.0)
         J = robot.ee_jacobian(q)
         assert J.shape == (3, robot.nv) and J.dtype == np.float64 and J.flags.c_contiguous
-        assert _relative(J, robot.ee_jacobian_python(q)) < RELATIVE
+        assert _relative(J, robot._ee_jacobian_numpy(q)) < RELATIVE
     assert robot._core_jacobian is not None  # the compiled route ran
     J = robot.ee_jacobian(q)
     assert robot.ee_jacobian(q) is not J  # a new array each call, the caller's to keep
@@ -58,7 +58,7 @@ def test_ee_jacobian_refuses_a_bad_q_in_one_line(robot):
     np.testing.assert_array_equal(robot.ee_jacobian(as_list),
                                   robot.ee_jacobian(np.array(as_list)))
     assert _relative(robot.ee_jacobian(as_list),
-                     robot.ee_jacobian_python(np.array(as_list))) < RELATIVE
+                     robot._ee_jacobian_numpy(np.array(as_list))) < RELATIVE
 
 
 def test_forward_dynamics_takes_the_core_route_and_equals_numpy(robot):
@@ -69,7 +69,7 @@ def test_forward_dynamics_takes_the_core_route_and_equals_numpy(robot):
         for disturbance in (tau_d, None):
             v_dot = robot.forward_dynamics(q, v, tau, disturbance)
             assert v_dot.shape == (robot.nv,) and v_dot.flags.c_contiguous
-            assert _relative(v_dot, robot.forward_dynamics_python(q, v, tau, disturbance)) \
+            assert _relative(v_dot, robot._forward_dynamics_numpy(q, v, tau, disturbance)) \
                 < RELATIVE
     assert robot._core_dynamics is not None
 
@@ -85,7 +85,7 @@ def test_forward_dynamics_refuses_bad_arguments_and_keeps_numpys_answers(robot):
     # a NaN gives numpy's answer too (the core's non-finite result falls back to numpy's route)
     for nan_q, nan_v in ((q, np.full(robot.nv, np.nan)), (np.full(robot.nq, np.nan), v)):
         np.testing.assert_array_equal(robot.forward_dynamics(nan_q, nan_v, tau),
-                                      robot.forward_dynamics_python(nan_q, nan_v, tau))
+                                      robot._forward_dynamics_numpy(nan_q, nan_v, tau))
 
 
 def test_without_the_core_both_calls_are_numpy(monkeypatch):
@@ -93,9 +93,9 @@ def test_without_the_core_both_calls_are_numpy(monkeypatch):
     robot = mm.MobileManipulator.from_params("table2")
     rng = np.random.default_rng(5)
     q, v, tau = robot.random_configuration(rng), rng.normal(size=5), rng.normal(size=5)
-    np.testing.assert_array_equal(robot.ee_jacobian(q), robot.ee_jacobian_python(q))
+    np.testing.assert_array_equal(robot.ee_jacobian(q), robot._ee_jacobian_numpy(q))
     np.testing.assert_array_equal(robot.forward_dynamics(q, v, tau),
-                                  robot.forward_dynamics_python(q, v, tau))
+                                  robot._forward_dynamics_numpy(q, v, tau))
     assert robot._core_jacobian is None and robot._core_dynamics is None and robot._core_tried
 
 

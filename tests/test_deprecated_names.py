@@ -103,3 +103,17 @@ def test_run_scenario_engine_keyword_is_the_integrations_engine():
     assert np.array_equal(_series(old), _series(new))
     with pytest.raises(TypeError, match="unexpected keyword argument 'noise_std'"):
         sim_run.run_scenario("scenario2", noise_std=0.1)
+
+
+def test_the_models_old_members_warn_and_give_the_one_routes_values():
+    robot = mm.load_robot("table2")
+    rng = np.random.default_rng(5)
+    q, v, tau = robot.random_configuration(rng), rng.normal(size=5), rng.normal(size=5)
+    cases = [("qdot", (q, v), robot.S(q) @ v),
+             ("bias", (q, v), robot.reduced_mass_and_bias(q, v)[1]),
+             ("ee_jacobian_python", (q,), robot.ee_jacobian(q)),
+             ("forward_dynamics_python", (q, v, tau), robot.forward_dynamics(q, v, tau))]
+    for name, args, expected in cases:
+        with pytest.warns(DeprecationWarning, match=f"MobileManipulator.{name}"):
+            value = getattr(robot, name)(*args)
+        np.testing.assert_allclose(value, expected, rtol=1e-9, atol=1e-12, err_msg=name)

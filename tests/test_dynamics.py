@@ -8,6 +8,7 @@ import pytest
 from conftest import rk4_energy_drift
 
 import mobman_pin as mm
+from mobman_pin.robot.checks import rnea_bias
 from mobman_pin.robot.params import TABLE2
 from mobman_pin.robot.urdf import urdf_string
 
@@ -55,7 +56,7 @@ def test_coriolis_and_gravity_two_routes_agree(robot, rng):
     for _ in range(20):
         q, v = robot.random_configuration(rng), rng.normal(size=5)
         dyn = robot.reduced_dynamics(q, v)
-        np.testing.assert_allclose(dyn.C @ v + dyn.G, robot.bias(q, v), atol=1e-10)
+        np.testing.assert_allclose(dyn.C @ v + dyn.G, rnea_bias(robot, q, v), atol=1e-10)
 
 
 def test_forward_dynamics_inverts_eq18(robot, rng):

@@ -9,11 +9,22 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pinocchio as pin
 
 from mobman_pin.robot.kinematics import paper_jacobian
 from mobman_pin.robot.model import MobileManipulator
 
-__all__ = ["SelfCheck", "self_check"]
+__all__ = ["SelfCheck", "self_check", "rnea_bias"]
+
+
+def rnea_bias(robot: MobileManipulator, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """C_bar v + G_bar (nv,) by the general formula at the caller's pose (eq 17):
+    S^T rnea(q, S v, Ṡ v), with S and Ṡ over Pinocchio's coordinates: the reference the
+    model's own route (``reduced_mass_and_bias``, the base at the origin) is checked against."""
+    S = robot.S_full(q)
+    tau = pin.rnea(robot.model, robot.model.createData(), robot.pin_configuration(q), S @ v,
+                   robot.S_dot_full(q, v) @ v)
+    return S.T @ tau
 
 
 @dataclasses.dataclass(frozen=True)
@@ -90,7 +101,7 @@ def self_check(robot: MobileManipulator, *, samples: int = 10, seed: int = 0) ->
         N = D_dot - 2 * dyn.C
         worst["skew"] = max(worst["skew"], float(np.abs(N + N.T).max()))
         worst["bias"] = max(worst["bias"],
-                            float(np.abs(dyn.C @ v + dyn.G - robot.bias(q, v)).max()))
+                            float(np.abs(dyn.C @ v + dyn.G - rnea_bias(robot, q, v)).max()))
         if chassis:
             worst["lat"] = max(worst["lat"], abs(float(robot.frame_velocity(q, v, chassis)[1])))
     return SelfCheck(

@@ -33,6 +33,7 @@ import pinocchio as pin
 from scipy.linalg import lapack
 
 from mobman_pin.errors import ParameterError, UrdfError
+from mobman_pin.robot._deprecated import DeprecatedMembers
 from mobman_pin.robot._prepare import (
     check_planar_base,
     lock_joints,
@@ -75,7 +76,7 @@ class ReducedDynamics:
     E: np.ndarray
 
 
-class MobileManipulator:
+class MobileManipulator(DeprecatedMembers):
     """A Pinocchio model of a wheeled mobile manipulator in the paper's coordinates.
 
     Build it with :meth:`from_params` (the paper's robot), :meth:`from_urdf` (any robot with a
@@ -416,11 +417,6 @@ class MobileManipulator:
         q, v = self._check(q, v)
         return self._projection.dot_paper(float(q[2]), float(v[1]))
 
-    def qdot(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """q̇ = S(q) v (nq,): [ẋ, ẏ, φ̇, q̇1, ..., q̇n] (eq 16)."""
-        q, v = self._check(q, v)
-        return self._projection.paper(float(q[2])) @ v
-
     def wheel_rates(self, v: np.ndarray) -> np.ndarray:
         """Spin rates of the wheels [rad/s] (n_wheels,), in ``description.wheels`` order."""
         return self._S[self._wheel_v] @ np.asarray(v, dtype=float)
@@ -473,14 +469,6 @@ class MobileManipulator:
             self._reduced(M), S0T.dot(M.dot(self._S0_dot_per_omega) * float(v[1]) + Cf.dot(S0)),
             S0T.dot(G), self._E_bar.copy())
 
-    def bias(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """C_bar v + G_bar (nv,) from one RNEA call: S^T rnea(q, S v, Ṡ v)."""
-        q, v = self._check(q, v)
-        S = self.S_full(q)
-        tau = pin.rnea(self.model, self.data, self.pin_configuration(q), S @ v,
-                       self.S_dot_full(q, v) @ v)
-        return S.T @ tau
-
     def reduced_mass(self, q: np.ndarray) -> np.ndarray:
         """D_bar(q) = S^T D S (nv, nv) from one CRBA: what a positions-only controller needs."""
         (q,) = self._check(q)
@@ -532,7 +520,7 @@ class MobileManipulator:
         the identity for this input (:meth:`reduced_dynamics` computes it; a test checks it),
         so E_bar tau = tau. One CRBA, one RNEA and a Cholesky solve: in the compiled core when
         it is built (``_core.Plant.forward_dynamics``), else in numpy (LAPACK dposv,
-        :meth:`forward_dynamics_python`); a test compares them.
+        ``_forward_dynamics_numpy``); a test compares them.
         """
         q, v = self._check(q, v)
         shape = self._shape_v
@@ -552,7 +540,7 @@ class MobileManipulator:
             return self._forward_dynamics(q, v, tau, tau_d)
         return v_dot
 
-    def forward_dynamics_python(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+    def _forward_dynamics_numpy(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                                 tau_d: np.ndarray | None = None) -> np.ndarray:
         """:meth:`forward_dynamics` in numpy (nv,), its arguments converted as there."""
         q, v = self._check(q, v)
@@ -598,12 +586,13 @@ class MobileManipulator:
     def ee_jacobian(self, q: np.ndarray) -> np.ndarray:
         """J(q) of eq 6, ḣ = J v (3, nv) [m/s per unit of v]: the compiled core's frame
         Jacobian times S when the core is built (``_core.RobotDynamics.ee_jacobian``, equal to
-        :meth:`ee_jacobian_python` to rounding; a test compares them), else that method."""
+        its numpy twin ``_ee_jacobian_numpy`` to rounding; a test compares them), else
+        that twin."""
         if type(q) is not _NDARRAY or q.dtype is not _F64 or q.shape != self._shape_q:
             q = self._converted("q", q, self._shape_q)
         core = self._core_jacobian
         if core is None:
-            return self.ee_jacobian(q) if self._build_core() else self.ee_jacobian_python(q)
+            return self.ee_jacobian(q) if self._build_core() else self._ee_jacobian_numpy(q)
         J = _empty(self._shape_J)
         core(q, J)  # writes J
         return J
@@ -626,7 +615,7 @@ class MobileManipulator:
         state.update(_core_jacobian=None, _core_dynamics=None, _core_tried=False)
         return state
 
-    def ee_jacobian_python(self, q: np.ndarray) -> np.ndarray:
+    def _ee_jacobian_numpy(self, q: np.ndarray) -> np.ndarray:
         """:meth:`ee_jacobian` in numpy: Pinocchio's LOCAL_WORLD_ALIGNED frame Jacobian
         composed with S_full(q) (eq 6) (3, nv)."""
         (q,) = self._check(q)
