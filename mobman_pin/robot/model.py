@@ -465,7 +465,7 @@ class MobileManipulator(DeprecatedMembers):
         M = pin.crba(self.model, self.data, qp)
         Cf = pin.computeCoriolisMatrix(self.model, self.data, qp, S0.dot(v))
         G = pin.computeGeneralizedGravity(self.model, self.data, qp)
-        return ReducedDynamics(  # D, C, G, E by position: 1 µs less than by keyword
+        return ReducedDynamics(  # D, C, G, E
             self._reduced(M), S0T.dot(M.dot(self._S0_dot_per_omega) * float(v[1]) + Cf.dot(S0)),
             S0T.dot(G), self._E_bar.copy())
 

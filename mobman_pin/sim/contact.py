@@ -4,7 +4,7 @@ The reduced plant (eq 18) is the dynamics the controllers were derived on: the w
 slip. Here the robot is a free-floating rigid-body tree on a plane; the base moves only through
 the friction of its wheels, so a skid-steer base (four wheels, the paper's robot) slides its
 wheels sideways to turn, wheels can lose contact and spin, and the heading rate is not
-``(u_R - u_L) / 2c`` any more (issue 15).
+``(u_R - u_L) / 2c`` any more.
 
 Building (:mod:`mobman_pin.sim.contact_spec`): the MuJoCo model is made from the robot's
 Pinocchio model, so the two plants carry the same bodies; wheel cylinders, frictionless
@@ -47,7 +47,7 @@ def _number(value: object) -> bool:
 
 @dataclasses.dataclass(frozen=True)
 class ContactPlant(Plant):
-    """The contact plant kind: the robot on MuJoCo, its wheels on a ground plane (issue 15).
+    """The contact plant kind: the robot on MuJoCo, its wheels on a ground plane.
 
     The Python loop steps it (engine ``"python"``), or, when every piece has a compiled twin,
     the compiled controller with MuJoCo stepped from Python (``"hybrid"``,
@@ -72,8 +72,8 @@ class ContactPlant(Plant):
             [rad], in (0, pi/2].
         wheel_top_speed: the wheel motors' top speed [rad/s], or None (ideal torque sources):
             a motor's torque falls linearly to zero at this speed in its own direction
-            (braking is never limited), the simplest torque-speed line. The loop's motor
-            limits of issue 15 item 4 (for either plant) will supersede it.
+            (braking is never limited), the simplest torque-speed line (the loop's
+            ``Actuation(motor_limits=...)`` gives every motor its own, on either plant).
         record_period: time between two samples of what the ideal plant cannot have (slip,
             contact, spin: ``metrics.json`` plant.measured, :meth:`ContactStepper.recorded`)
             [s]; each sample costs an mj_forward when the run ends.

@@ -1,4 +1,4 @@
-"""The contact plant's MuJoCo model, built from the robot's Pinocchio model (issue 15).
+"""The contact plant's MuJoCo model, built from the robot's Pinocchio model.
 
 :func:`build_spec` makes the :class:`mujoco.MjSpec` that :class:`~mobman_pin.sim.contact.
 ContactStepper` compiles: the x, y, yaw joints one free joint at the yaw joint's frame (the arm
