@@ -101,3 +101,16 @@ def test_mobman_mjcf_to_standard_output_and_bad_friction(capsys):
     assert cli.main(["mjcf", "--friction", "-1"]) == 2
     error = capsys.readouterr().err.strip()
     assert "friction" in error and "\n" not in error
+
+
+def test_the_bad_state_counts_are_a_live_view_of_mujocos_warnings():
+    """What both contact loops read after each step: any() turns true when MuJoCo flags a bad
+    state (here a qacc beyond its 1e10 from a huge wrist torque), as check_warnings names it."""
+    robot = mm.load_robot("table2")
+    stepper = run_model(robot, ContactPlant(settle_time=0.0))
+    assert not any(stepper.bad_counts)
+    stepper.mj_data.ctrl[-1] = 1e12  # [N m]
+    mujoco.mj_step(stepper.mj_model, stepper.mj_data)
+    assert any(stepper.bad_counts)
+    with pytest.raises(mm.DivergenceError, match="mjWARN_BAD"):
+        stepper.check_warnings(stepper.time)

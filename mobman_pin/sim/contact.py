@@ -178,6 +178,15 @@ def _split(timestep: float | None, h: float) -> int:
     return split
 
 
+def _bad_counts(data: mujoco.MjData) -> memoryview:
+    """A live view of ``data``'s counts of the :data:`_BAD` warnings (consecutive in
+    mjtWarning): ``any()`` of it reads them in C, without an attribute access per warning."""
+    first, last = min(int(w) for w in _BAD), max(int(w) for w in _BAD)
+    if last - first + 1 != len(_BAD):  # pragma: no cover - MuJoCo renumbered its warnings
+        raise RuntimeError("MuJoCo's bad-state warnings are not consecutive")
+    return memoryview(data.warning.number)[first:last + 1]
+
+
 # -- the stepper ---------------------------------------------------------------------------------
 def _index(addresses: list[int]) -> slice | np.ndarray:
     """A slice when the addresses are consecutive (cheaper to read and write), else an array."""
@@ -237,6 +246,7 @@ class ContactStepper:
         self._S_const[self._wheel_v] = W
         self._S_const[[int(j.dofadr[0]) for j in joints], 2 + np.arange(n)] = 1.0
         self._warnings = [d.warning[int(w)] for w in _BAD]
+        self._bad_counts = _bad_counts(d)
         self._qpos, self._qvel, self._ctrl = d.qpos, d.qvel, d.ctrl  # views, cached
         self._net = np.zeros(self.nv)  # tau - tau_d of a sub-step
         self._velocity = np.zeros((n_wheels, 6))  # the wheels' velocities (write_extras)
@@ -387,7 +397,7 @@ class ContactStepper:
         self.set_step(substeps, h)
         m, d, A, ctrl, split = self.mj_model, self.mj_data, self._A, self._ctrl, self._split
         net = self._net
-        w0, w1, w2, w3 = self._warnings
+        bad = self._bad_counts
         u = self._u
         top_speed = self.plant.wheel_top_speed
         last = substeps - 1
@@ -397,7 +407,7 @@ class ContactStepper:
             if top_speed is not None:
                 self._limit_speed(top_speed)
             mujoco.mj_step(m, d, split)
-            if w0.number or w1.number or w2.number or w3.number:
+            if any(bad):
                 self.check_warnings(d.time)
             u_next = self._measure(x) if j == last else self._forward_speed()
             self.p_ml += 0.5 * h * (u + u_next)
@@ -443,9 +453,10 @@ class ContactStepper:
         return self._split
 
     @property
-    def warnings(self) -> tuple[Any, ...]:
-        """MuJoCo's warning counters that mean a bad state (``check_warnings`` names them)."""
-        return tuple(self._warnings)
+    def bad_counts(self) -> memoryview:
+        """MuJoCo's counts of the warnings that mean a bad state, live (``any(bad_counts)``
+        after a step: ``check_warnings`` names the cause)."""
+        return self._bad_counts
 
     def set_measured(self, phi: float, u: float, p_ml: float, upright: float,
                      periods: int) -> None:

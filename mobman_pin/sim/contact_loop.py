@@ -6,7 +6,7 @@ wheel-torque map of eq 3 transposed); Python calls ``mujoco.mj_step`` (C) and re
 bad-state warnings; the core then measures the new state from MuJoCo's qpos and qvel (views of
 its MjData, bound once a run), integrates p_ml and checks the period's end. Per period that is
 two core calls taking row numbers only (the chunk's tables and outputs are bound and checked
-once a chunk), one ``mj_step`` and four counter reads.
+once a chunk), one ``mj_step`` and one read of MuJoCo's bad-state counts.
 
 Why a Python loop around MuJoCo's C step rather than a C++ loop: with the measurement, the
 torque map and the controller in C++, what stays in Python costs a few µs a period beside
@@ -83,7 +83,7 @@ class ContactCompiledLoop:
                   diagnostics=out.diagnostics, h=out.h, h_ref=out.h_ref, ee_error=out.ee_error)
         control, stepped = loop.control, loop.stepped
         m, d, split, step = stepper.mj_model, stepper.mj_data, stepper.split, mujoco.mj_step
-        w0, w1, w2, w3 = stepper.warnings
+        bad = stepper.bad_counts
         i = 0
         try:
             for i in range(n):
@@ -94,7 +94,7 @@ class ContactCompiledLoop:
                     return i + 1, _OK, 0, 0.0
                 for j in range(substeps):
                     step(m, d, split)
-                    if w0.number or w1.number or w2.number or w3.number:
+                    if any(bad):
                         stepper.check_warnings(d.time)
                     flags = stepped(i, j)
                     if flags & _PERIOD_END:  # a sample to record, or a tilt or spin limit
