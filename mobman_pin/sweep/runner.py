@@ -394,10 +394,15 @@ def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...],
         except KeyboardInterrupt:
             interrupted = True
         finally:
-            if client is not None and given_client is None:
-                _close(client, cluster, interrupted)
-            elif start is not None:
-                start.close(interrupted)
+            try:
+                store.close(interrupted)
+            except KeyboardInterrupt:  # Ctrl-C in the last row's on_row
+                interrupted = True
+            finally:
+                if client is not None and given_client is None:
+                    _close(client, cluster, interrupted)
+                elif start is not None:
+                    start.close(interrupted)
             if written:
                 rows, summary, files = _write_outputs(out, settings, found, plots=plots)
     if interrupted:
@@ -445,14 +450,23 @@ class _Rows:
     ``prepare()``, the sweep's files with the first row) and added to ``found``; the pairs
     that failed kept in :attr:`failed`. A pair refused for one of the settings (a
     ParameterError naming a SweepSettings field: every run would be) stops the sweep with
-    that error; refused for its own draw, it is a failed pair."""
+    that error; refused for its own draw, it is a failed pair.
+
+    A row file is written (and synced) by a writer thread while the next pair computes, one
+    file at a time; a row joins ``found`` and goes to ``on_row`` once its file is whole, before
+    the next file is written (so an interrupt in ``on_row`` leaves the rows it was told of), or
+    at :meth:`close`."""
 
     def __init__(self, out: Path, settings: SweepSettings, code: str,
                  found: dict[tuple[int, str], tuple[dict, dict]], prepare: Callable[[], None],
                  on_row: Callable[[dict, dict], None] | None) -> None:
+        from concurrent.futures import ThreadPoolExecutor
+
         self.out, self.settings, self.code, self.found = out, settings, code, found
         self.prepare, self.on_row = prepare, on_row
         self.failed: list[tuple[int, str, str]] = []
+        self._writer = ThreadPoolExecutor(1, thread_name_prefix="mobman-rows")
+        self._pending: list[tuple[Any, dict, dict]] = []
 
     def lost(self, pairs: Sequence[tuple[int, str]], exc: BaseException) -> None:
         """``pairs`` failed: their task raised ``exc`` (after its retries, or KilledWorker)."""
@@ -461,6 +475,7 @@ class _Rows:
     def take(self, results: list[tuple[dict, dict]],
              refused: list[tuple[int, str, str, Any, str, str]]) -> None:
         """What :func:`_task` returned for a group of pairs."""
+        self._settle(notify=True)
         for run, name, field, value, allowed, message in refused:
             if field in _SETTINGS_FIELDS or field == "controller":  # wrong for every run: stop
                 error = ParameterError(field, value, allowed)
@@ -474,12 +489,29 @@ class _Rows:
                                                f"this process runs {self.code})"))
                 continue
             self.prepare()
-            atomic_write_text(_row_path(self.out, run, name), json.dumps(
-                {"format": _FORMAT, "settings": self.settings.digest(), "row": row,
-                 "timing": timing}) + "\n")
-            self.found[(run, name)] = (row, timing)
-            if self.on_row is not None:
+            text = json.dumps({"format": _FORMAT, "settings": self.settings.digest(),
+                               "row": row, "timing": timing}) + "\n"
+            self._settle(notify=True)  # one file in writing: none ahead of an unseen row
+            future = self._writer.submit(atomic_write_text, _row_path(self.out, run, name), text)
+            self._pending.append((future, row, timing))
+
+    def _settle(self, notify: bool) -> None:
+        """Wait for the row files in writing; each row into ``found`` (and to ``on_row`` when
+        ``notify``), in order; a failed write raises here."""
+        while self._pending:
+            future, row, timing = self._pending.pop(0)
+            future.result()
+            self.found[(row["run"], row["controller"])] = (row, timing)
+            if notify and self.on_row is not None:
                 self.on_row(row, timing)
+
+    def close(self, interrupted: bool) -> None:
+        """Every row in writing stored (``on_row`` told unless ``interrupted``), the writer
+        stopped."""
+        try:
+            self._settle(notify=not interrupted)
+        finally:
+            self._writer.shutdown(wait=True)
 
 
 def _here_first(todo: Iterator[tuple[int, str]], total: int, store: _Rows,
