@@ -27,7 +27,8 @@ Run: python benchmarks/bench_sweep.py [--scenario scenario2] [--duration 40] [--
      [--serial-runs 2] [--repeats 3] [--workers N] [--group G] [--engine auto]
 With ``--placement 8 40``: the whole wall time of a sweep of 8 and of 40 runs (24 and 120
 pairs) with the default placement (the sweep decides where to run, :mod:`mobman_pin.sweep.
-placement`; a cluster's start-up and closing included) against the same pairs in one process.
+placement`; a cluster's start-up and closing included) and on a cluster from the start
+(``--workers``), against the same pairs in one process.
 The issue's long measurement: --runs 1000 --serial-runs 2 --repeats 1.
 """
 
@@ -94,29 +95,39 @@ def bench_sweep(args: argparse.Namespace, settings: SweepSettings
             (workers + main) / len(finished))
 
 
+def _whole_sweep(args: argparse.Namespace, runs: int, workers: int | None) -> float:
+    """Wall time [s] of one :func:`~mobman_pin.sweep.sweep` of ``runs`` runs, everything
+    included (a cluster's start-up and closing, the output files)."""
+    with tempfile.TemporaryDirectory(prefix="bench-sweep-") as out:
+        started = time.perf_counter()
+        result = sweep(args.scenario, controllers=CONTROLLERS, runs=runs, uncertainty=0.3,
+                       seed=args.seed, out_dir=out, duration=args.duration, engine=args.engine,
+                       workers=workers, plots=False)
+        wall = time.perf_counter() - started
+    if result.failed:
+        raise SystemExit(f"{len(result.failed)} pairs failed: {result.failed[0]}")
+    return wall
+
+
 def bench_placement(args: argparse.Namespace, settings: SweepSettings, sizes: list[int]
                     ) -> None:
-    """For each number of runs: the wall time of its pairs in one process against
-    :func:`~mobman_pin.sweep.sweep` with the default placement (the sweep decides: this
-    process, or a local cluster it starts meanwhile), everything included (a cluster's start-up
-    and closing, the output files); interleaved repeats, medians, the load average."""
+    """For each number of runs, interleaved repeats of: its pairs in one process; a sweep with
+    the default placement (the sweep decides: this process, or a local cluster it starts
+    meanwhile); a sweep on a cluster of one worker per CPU from the start (``workers=``, the
+    default before). Whole wall times, medians, the load average."""
+    workers = args.workers or default_workers()
     for runs in sizes:
-        serial, whole = [], []
+        serial, placed, cluster = [], [], []
         for _ in range(args.repeats):
             pairs_per_s, _ = bench_serial(settings, runs)
             serial.append(runs * len(CONTROLLERS) / pairs_per_s)
-            with tempfile.TemporaryDirectory(prefix="bench-sweep-") as out:
-                started = time.perf_counter()
-                result = sweep(args.scenario, controllers=CONTROLLERS, runs=runs,
-                               uncertainty=0.3, seed=args.seed, out_dir=out,
-                               duration=args.duration, engine=args.engine, plots=False)
-                whole.append(time.perf_counter() - started)
-            if result.failed:
-                raise SystemExit(f"{len(result.failed)} pairs failed: {result.failed[0]}")
-        one, many = statistics.median(serial), statistics.median(whole)
-        print(f"{runs * len(CONTROLLERS)} pairs: one process {one:.2f} s, sweep (default "
-              f"placement) {many:.2f} s wall: {one / many:.2f}x; each repeat "
-              + ", ".join(f"{a:.2f}/{b:.2f} s" for a, b in zip(serial, whole))
+            placed.append(_whole_sweep(args, runs, None))
+            cluster.append(_whole_sweep(args, runs, workers))
+        one, many, first = (statistics.median(x) for x in (serial, placed, cluster))
+        print(f"{runs * len(CONTROLLERS)} pairs: one process {one:.2f} s; sweep, default "
+              f"placement {many:.2f} s ({one / many:.2f}x); sweep on {workers} workers from the "
+              f"start {first:.2f} s ({one / first:.2f}x); each repeat (one/default/cluster) "
+              + ", ".join(f"{a:.2f}/{b:.2f}/{c:.2f} s" for a, b, c in zip(serial, placed, cluster))
               + f"; load {_load()}")
 
 
