@@ -39,8 +39,9 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
                    help="measurement noise standard deviation [m, rad]")
     p.add_argument("--seed", type=int, default=0, help="the sweep's seed (default 0)")
     p.add_argument("--workers", type=int, default=None,
-                   help="worker processes of the local Dask cluster (default: one per CPU; "
-                        "it uses TLS with throw-away certificates)")
+                   help="worker processes of a local Dask cluster from the start (TLS with "
+                        "throw-away certificates); default: this process while the work is "
+                        "small, then a cluster of one worker per CPU")
     p.add_argument("--scheduler", default=None,
                    help="address of an existing Dask scheduler, tls://HOST:PORT (a tcp:// "
                         "cluster runs code from anyone who reaches its port)")
