@@ -348,7 +348,7 @@ def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...],
     total = runs * len(names) - skipped
     folder = _Folder(settings, max(runs, previous.runs if previous else 0), weights_file,
                      folder_users)
-    client = cluster = start = None
+    client = cluster = None
     here_first = given_client is None and workers is None and scheduler is None  # the default
     if total and given_client is not None:
         client = given_client() if callable(given_client) else given_client
@@ -374,35 +374,17 @@ def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...],
     summary: list[dict] = []
     files: list[Path] = []
     store = _Rows(out, settings, code, found, prepare, on_row)
-    by_name = {u.name: u for u in users}
     with _quiet_after_sigint():
         try:
             if total:
-                if on_start is not None:
-                    on_start(total)
                 todo = ((run, name) for run in range(runs) for name in names
                         if (run, name) not in found)
-                left = total
-                if client is None:  # this process first, a cluster when the rest is worth it
-                    left, start = _here_first(todo, total, store, settings, weights_file,
-                                              by_name, connect_timeout)
-                    if left:
-                        client, cluster = start.result()
-                if left:
-                    _compute(todo, left, client, store, settings, retries, group,
-                             weights_file, by_name)
-        except KeyboardInterrupt:
-            interrupted = True
+                interrupted = _run_pairs(
+                    todo, total, store, client, cluster, owned=given_client is None,
+                    settings=settings, retries=retries, group=group, weights_file=weights_file,
+                    users={u.name: u for u in users}, connect_timeout=connect_timeout,
+                    on_start=on_start)
         finally:
-            try:
-                store.close(interrupted)
-            except KeyboardInterrupt:  # Ctrl-C in the last row's on_row
-                interrupted = True
-            finally:
-                if client is not None and given_client is None:
-                    _close(client, cluster, interrupted)
-                elif start is not None:
-                    start.close(interrupted)
             if written:
                 rows, summary, files = _write_outputs(out, settings, found, plots=plots)
     if interrupted:
@@ -411,6 +393,41 @@ def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...],
     return SweepResult(out, settings, names, tuple(rows), tuple(summary), total - len(failed),
                        skipped, tuple(failed), tuple(rejected), time.perf_counter() - started,
                        tuple(files))
+
+
+def _run_pairs(todo: Iterator[tuple[int, str]], total: int, store: _Rows, client: Any,
+               cluster: Any, *, owned: bool, settings: SweepSettings, retries: int,
+               group: int | None, weights_file: str | None, users: Mapping[str, Any],
+               connect_timeout: float, on_start: Callable[[int], None] | None) -> bool:
+    """The ``total`` pairs of ``todo`` computed into ``store``: on ``client`` when there is
+    one, else in this process first (:func:`_here_first`) and the rest on the local cluster it
+    started; every row stored, the clusters opened for this sweep (``owned``) closed. Returns
+    whether Ctrl-C stopped it."""
+    start, interrupted = None, False
+    try:
+        if on_start is not None:
+            on_start(total)
+        left = total
+        if client is None:  # this process first, a cluster when the rest is worth it
+            left, start = _here_first(todo, total, store, settings, weights_file, users,
+                                      connect_timeout)
+            if left:
+                client, cluster = start.result()
+        if left:
+            _compute(todo, left, client, store, settings, retries, group, weights_file, users)
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        try:
+            store.close(interrupted)
+        except KeyboardInterrupt:  # Ctrl-C in the last row's on_row
+            interrupted = True
+        finally:
+            if client is not None and owned:
+                _close(client, cluster, interrupted)
+            elif start is not None:
+                start.close(interrupted)
+    return interrupted
 
 
 def _groups(pairs: Iterable[tuple[int, str]], total: int, threads: int, size: int | None
