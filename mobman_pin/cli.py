@@ -11,6 +11,7 @@ import re
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -451,19 +452,8 @@ class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
         return super()._get_help_string(action) or ""
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``mobman`` (subcommands)."""
-    parser = argparse.ArgumentParser(
-        prog="mobman", formatter_class=_HelpFormatter,
-        description="Mobile manipulator model, simulator and controllers "
-        "(Pinocchio). Parameters: table2, table3, a TOML file; 'tiago' where a robot is asked.")
-    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    subparsers = parser.add_subparsers(dest="command", required=True)
-
-    def add(name: str, help: str) -> argparse.ArgumentParser:
-        return subparsers.add_parser(name, help=help, description=help,
-                                     formatter_class=_HelpFormatter)
-
+def _add_robot_commands(add: Any) -> None:
+    """``mobman urdf``, ``mjcf`` (a robot's model written as a file), ``info`` and ``robots``."""
     p = add("urdf", help="write the robot's URDF for a parameter set")
     p.add_argument("--params", default="table2", help="table2, table3 or a TOML file")
     p.add_argument("--mass-placement", choices=["paper", "physical"], default=None,
@@ -501,6 +491,22 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("robots", help="the registered robots, one a line: name, arm joints, wheels, "
             "source")
     p.set_defaults(func=_cmd_robots)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``mobman`` (subcommands)."""
+    parser = argparse.ArgumentParser(
+        prog="mobman", formatter_class=_HelpFormatter,
+        description="Mobile manipulator model, simulator and controllers "
+        "(Pinocchio). Parameters: table2, table3, a TOML file; 'tiago' where a robot is asked.")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    subparsers = parser.add_subparsers(dest="command", required=True)
+
+    def add(name: str, help: str) -> argparse.ArgumentParser:
+        return subparsers.add_parser(name, help=help, description=help,
+                                     formatter_class=_HelpFormatter)
+
+    _add_robot_commands(add)
 
     p = add("list", help="the scenarios and controllers")
     p.set_defaults(func=_cmd_list)
