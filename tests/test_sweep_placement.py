@@ -8,6 +8,7 @@ import os
 
 import pytest
 
+from mobman_pin.errors import ParameterError
 from mobman_pin.sweep import placement, runner, sweep
 
 # Tiny runs (as test_sweep.py's SMALL): scenario 2 for 0.3 s, three runs, three controllers.
@@ -81,3 +82,22 @@ def test_an_interrupt_in_this_process_keeps_whole_rows_and_resumes(on_cluster, t
     assert len(list((tmp_path / "rows").glob("r*.json"))) == 2
     again = sweep("scenario2", out_dir=tmp_path, **SMALL)
     assert again.ran == 7 and again.skipped == 2 and again.rows == on_cluster.rows
+
+
+def test_a_cluster_that_cannot_start_leaves_the_sweep_in_this_process(on_cluster, tmp_path,
+                                                                      monkeypatch):
+    class UpAtOnce(placement.ClusterStart):
+        def __init__(self, connect_timeout: float) -> None:
+            super().__init__(connect_timeout)
+            self._thread.join()
+
+    def no_cluster(*args):
+        raise ParameterError("scheduler", None, "an installed Dask distributed")
+
+    monkeypatch.setattr(runner, "worth_a_cluster", lambda *args: True)
+    monkeypatch.setattr(runner, "ClusterStart", UpAtOnce)
+    monkeypatch.setattr(placement, "_open_client", no_cluster)
+    with pytest.warns(RuntimeWarning, match="did not start .*Dask distributed"):
+        here = sweep("scenario2", out_dir=tmp_path, **SMALL)
+    assert here.ran == 9 and not here.failed and here.rows == on_cluster.rows
+    assert set(_workers(tmp_path)) == {str(os.getpid())}

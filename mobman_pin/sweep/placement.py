@@ -69,8 +69,13 @@ class ClusterStart:
             self._error = exc
 
     def ready(self) -> bool:
-        """The cluster is up with its workers warmed (or its start failed)."""
+        """The cluster is up with its workers warmed (or its start failed: :attr:`error`)."""
         return not self._thread.is_alive()
+
+    @property
+    def error(self) -> BaseException | None:
+        """What the start raised, once :meth:`ready` (None: up, or still starting)."""
+        return None if self._thread.is_alive() else self._error
 
     def result(self) -> tuple[Any, Any]:
         """(client, cluster), once up."""

@@ -12,6 +12,7 @@ import math
 import os
 import time
 import uuid
+import warnings
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -537,8 +538,9 @@ def _here_first(todo: Iterator[tuple[int, str]], total: int, store: _Rows,
     """Pairs of ``todo`` (``total`` of them) computed in this process, one at a time, until
     they are done or a local cluster is up; the cluster is started (in the background) once
     the pairs left are worth it (:func:`~mobman_pin.sweep.placement.worth_a_cluster`, their
-    time estimated from the pairs done, the machine's load read now). Returns (pairs left,
-    the cluster's start or None)."""
+    time estimated from the pairs done, the machine's load read now); a cluster that cannot
+    start is a RuntimeWarning, the pairs staying here. Returns (pairs left, the cluster's start
+    or None)."""
     workers, start, done = default_workers(), None, 0
     began = time.perf_counter()
     try:
@@ -556,7 +558,13 @@ def _here_first(todo: Iterator[tuple[int, str]], total: int, store: _Rows,
                     os.cpu_count() or 1):
                 start = ClusterStart(connect_timeout)
             if left and start is not None and start.ready():
-                return left, start
+                if start.error is None:
+                    return left, start
+                warnings.warn(f"the local cluster did not start ({type(start.error).__name__}: "
+                              f"{start.error}); the sweep goes on in this process",
+                              RuntimeWarning, stacklevel=4)
+                start.close(False)
+                start, workers = None, 1  # (one worker: never worth another try)
     except BaseException as exc:  # Ctrl-C, a refused setting: the cluster's start closed
         if start is not None:
             start.close(isinstance(exc, KeyboardInterrupt))
