@@ -128,10 +128,11 @@ def test_a_robot_scenario_runs_and_tracks(registry):
 
 
 @pytest.mark.parametrize("old", [{"params": "table2"}, {"plant_params": "table3"},
-                                 {"mismatch": 0.1}, {"dt": 1e-3}, {"engine": "python"},
-                                 {"noise_std": 0.0}, {"saturation": "urdf"}], ids=str)
+                                 {"dt": 1e-3}, {"noise_std": 0.0}, {"saturation": "urdf"}],
+                         ids=str)
 def test_the_old_keywords_are_gone(old):
-    """One way to say it: robot=, plant= and the option objects (sim/options.py)."""
+    """One way to say it: robot=, plant= and the option objects (sim/options.py); mismatch=
+    and engine= still work for one release, deprecated (tests/test_deprecated_names.py)."""
     with pytest.raises(TypeError, match=next(iter(old))):
         mm.run_scenario("scenario1", duration=0.01, **old)
 
