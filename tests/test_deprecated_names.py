@@ -34,9 +34,10 @@ def test_the_top_level_is_what_the_readme_teaches():
 def test_a_name_moved_from_the_top_level_warns_and_is_the_same_object(name):
     module = mm._MOVED[name]
     assert name not in mm.__all__
-    with pytest.warns(DeprecationWarning, match=re.escape(f"{module}.{name}")):
+    with pytest.warns(DeprecationWarning, match=re.escape(f"{module}.{name}")) as record:
         value = getattr(mm, name)
     assert value is getattr(importlib.import_module(module), name)
+    assert record[0].filename == __file__
 
 
 def test_from_import_of_a_moved_name_warns_and_a_wrong_name_is_an_attribute_error():
@@ -53,9 +54,10 @@ def test_from_import_of_a_moved_name_warns_and_a_wrong_name_is_an_attribute_erro
                                       ("mobman_pin.urdf", "mobman_pin.robot.urdf")])
 def test_a_moved_module_imports_with_a_warning_naming_its_place(old, new, monkeypatch):
     monkeypatch.delitem(sys.modules, old, raising=False)
-    with pytest.warns(DeprecationWarning, match=re.escape(new)):
-        alias = importlib.import_module(old)
-    target = importlib.import_module(new)
+    with pytest.warns(DeprecationWarning, match=re.escape(new)) as record:
+        __import__(old)  # as an import statement would
+    assert record[0].filename == __file__  # shown at the importer's line
+    alias, target = sys.modules[old], importlib.import_module(new)
     assert alias.__all__ == target.__all__
     assert all(getattr(alias, name) is getattr(target, name) for name in target.__all__)
 
