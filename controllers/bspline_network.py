@@ -369,7 +369,7 @@ class BSplineNetwork:
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> BSplineNetwork:
         """Read a network written by :meth:`save`; inconsistent contents raise ParameterError."""
-        # headers, dtypes and sizes checked before any array is loaded (issue 19)
+        # headers, dtypes and sizes checked before any array is loaded
         fields = load_npz(path, field="path", limit=MAX_WEIGHTS_BYTES)
         for key in ("order", "n_intervals", "n_inputs", "input_range", "output_bounds",
                     "learning_rate", "weights"):

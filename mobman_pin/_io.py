@@ -61,7 +61,7 @@ def atomic_open(path: Path, mode: str = "w") -> Iterator[IO]:
 
 def _through_link(path: Path) -> Path:
     """The file a write to ``path`` replaces: a symbolic link's target (the link itself is
-    never replaced, issue 19), which must be a regular file or not exist yet."""
+    never replaced), which must be a regular file or not exist yet."""
     if not path.is_symlink():
         return path
     target = Path(os.path.realpath(path))
@@ -73,7 +73,7 @@ def _through_link(path: Path) -> Path:
 
 # Files and folders are created with explicit modes, 0o666 and 0o777 less the process's umask
 # as the kernel applies it: the umask is never read by changing it (os.umask sets it), which
-# would let another thread's file come out world-writable for an instant (issue 19).
+# would let another thread's file come out world-writable for an instant.
 def _new_file(folder: Path, prefix: str, suffix: str) -> tuple[int, str]:
     """A new file of a random name in ``folder``, opened for writing: (fd, path)."""
     for _ in range(_TRIES):

@@ -1,4 +1,4 @@
-"""Bounded reads of the files the package accepts (issue 19): JSON (sweep rows, sweep.json,
+"""Bounded reads of the files the package accepts: JSON (sweep rows, sweep.json,
 metrics.json), TOML (gains, robot descriptions, parameter sets, run options) and ``.npz``
 (network weights).
 

@@ -78,7 +78,7 @@ def _check_folder(out: Path, suite: Suite) -> None:
     path = out / "suite.json"
     text = json.dumps({"suite": suite.to_dict(), "mobman_pin": __version__}, indent=2) + "\n"
     if path.exists() or path.is_symlink():
-        try:  # bounded: a FIFO or a link to /dev/zero is one line (issue 19)
+        try:  # bounded: a FIFO or a link to /dev/zero is one line
             stored = load_json(path, field="suite.json", limit=MAX_PARAMS_BYTES)["suite"]
         except (ParameterError, KeyError, TypeError) as exc:
             raise ParameterError("out", str(out), "a bench folder with a readable suite.json",

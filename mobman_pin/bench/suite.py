@@ -190,7 +190,7 @@ def load_suite(path: str | Path) -> Suite:
     """A suite from a TOML file: ``name``, ``version`` and ``[[task]]`` tables of
     :class:`Task`'s fields."""
     file = Path(path)
-    data = load_toml(file, field="suite", limit=MAX_PARAMS_BYTES)  # bounded (issue 19)
+    data = load_toml(file, field="suite", limit=MAX_PARAMS_BYTES)  # bounded
     fields = {f.name for f in dataclasses.fields(Task)}
     tasks = []
     for table in data.get("task", []):

@@ -1,5 +1,5 @@
 """N tracking environments stepped in one call of the compiled plant (``mobman/Tracking-v0``'s
-vector entry point, issue 17 item 4).
+vector entry point).
 
 ``gymnasium.make_vec("mobman/Tracking-v0", num_envs=N)`` (``vectorization_mode=
 "vector_entry_point"``, Gymnasium's default when an environment has one) gives a

@@ -1,4 +1,4 @@
-"""What the contact plant measured at each of its samples (issue 15): the time series behind
+"""What the contact plant measured at each of its samples: the time series behind
 ``metrics.json``'s ``plant.measured``, kept on :attr:`Result.plant_series
 <mobman_pin.results.result.Result.plant_series>` and saved as ``contact.csv`` (a ``t`` column,
 then the named columns). The reduced plant has none.

@@ -319,7 +319,7 @@ class Result:
         if missing:
             raise bad(f"{' and '.join(missing)} missing")
         for path, limit in ((csv, MAX_TIMESERIES_BYTES), (meta, MAX_METRICS_BYTES)):
-            if not is_regular_file(path):  # a FIFO or device is never opened (issue 19)
+            if not is_regular_file(path):  # a FIFO or device is never opened
                 raise bad(f"{path.name} is not a regular file")
             if path.stat().st_size > limit:
                 raise bad(f"{path.name} is {path.stat().st_size} bytes, more than the {limit} "

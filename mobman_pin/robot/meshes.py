@@ -1,4 +1,4 @@
-"""The mesh files a robot's visuals read, checked before anything reads them (issue 19), and
+"""The mesh files a robot's visuals read, checked before anything reads them, and
 where example-robot-data keeps its robots (:func:`example_robot_data_dir`).
 
 Pinocchio (coal's assimp loader) reads every visual mesh a URDF names when it builds the visual

@@ -327,7 +327,7 @@ def _load_toml(path: Path) -> RobotParams:
         if not path.is_file():
             raise ParameterError("params", str(path), _PARAMS_ALLOWED,
                                  hint="no such file" if not path.exists() else "not a file")
-        # bounded (issue 19); a field's too big integer is named by the field's own check
+        # bounded; a field's too big integer is named by the field's own check
         data = load_toml(path, field="params", limit=MAX_PARAMS_BYTES, int64=False)
     except (ValueError, UnicodeDecodeError, RecursionError, OSError) as exc:
         if isinstance(exc, ParameterError):

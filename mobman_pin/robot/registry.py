@@ -212,7 +212,7 @@ def load_robot_toml(path: Path) -> MobileManipulator:
     if not toml.is_file():
         raise ParameterError("robot", str(path), "a registered name or a robot file with its "
                              f"TOML description (missing: {toml})")
-    data = load_toml(toml, field="robot", limit=MAX_PARAMS_BYTES)  # bounded (issue 19)
+    data = load_toml(toml, field="robot", limit=MAX_PARAMS_BYTES)  # bounded
     unknown = sorted(set(data) - set(_TOML_KEYS))
     if unknown:
         raise ParameterError(unknown[0], data[unknown[0]],
@@ -249,7 +249,7 @@ WHEEL_MATCH = 0.05
 
 
 def _check_wheels(robot: MobileManipulator, toml: Path) -> None:
-    """The description's wheel radius r and half track c against its URDF's wheels (issue 19):
+    """The description's wheel radius r and half track c against its URDF's wheels:
     r against each wheel link's cylinder (or sphere) radius, c against each wheel joint's
     distance from the base's x axis at the neutral configuration; one line when they
     disagree, nothing where the URDF gives no wheel geometry."""

@@ -112,7 +112,7 @@ def read_urdf_text(urdf: str | Path) -> str:
         raise UrdfError("the URDF is empty")
     if isinstance(urdf, str) and urdf.lstrip().startswith("<"):
         text = urdf
-    else:  # bounded (issue 19): a regular file within MAX_URDF_BYTES, no FIFO or device
+    else:  # bounded: a regular file within MAX_URDF_BYTES, no FIFO or device
         try:
             data = read_bytes(urdf, field="urdf", limit=MAX_URDF_BYTES)
         except ParameterError as exc:
@@ -383,8 +383,8 @@ def mimic_pairs(text: str) -> list[tuple[str, str]]:
 
 def refuse_moving_mimics(xml: str, description: RobotDescription) -> None:
     """A ``<mimic>`` joint couples two joints, which this model does not: one that is simulated
-    (an arm or wheel joint, or the joint it mimics) would move independently, so it is refused
-    (issue 19); a pair of locked joints stays where it is locked, as the URDF has it."""
+    (an arm or wheel joint, or the joint it mimics) would move independently, so it is
+    refused; a pair of locked joints stays where it is locked, as the URDF has it."""
     moving = set(description.arm_joints) | {wheel.joint for wheel in description.wheels}
     for follower, leader in mimic_pairs(xml):
         if {follower, leader} & moving:

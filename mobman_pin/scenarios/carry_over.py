@@ -1,4 +1,4 @@
-"""The paper's scenarios carried over to any robot of the registry (issue 9 item 6).
+"""The paper's scenarios carried over to any robot of the registry.
 
 The paper's robot (table2, table3) runs the scenarios exactly as :mod:`.scenarios` defines
 them. For any other robot the same scenarios are built by these documented rules:

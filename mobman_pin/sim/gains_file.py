@@ -45,7 +45,7 @@ def load_gains(path: str | Path) -> Gains:
     Raises ParameterError naming the file, the controller and the key that is wrong.
     """
     path = Path(path)
-    data = load_toml(path, field="gains", limit=MAX_PARAMS_BYTES)  # bounded (issue 19)
+    data = load_toml(path, field="gains", limit=MAX_PARAMS_BYTES)  # bounded
     gains: Gains = {}
     for name, table in data.items():
         if name not in CONTROLLERS:

@@ -353,7 +353,7 @@ def load_controller_args(path: str | Path | None) -> dict[str, dict[str, Any]]:
     if path is None:
         return {}
     file = Path(path)
-    data = load_toml(file, field="controller-args", limit=MAX_PARAMS_BYTES)  # bounded (issue 19)
+    data = load_toml(file, field="controller-args", limit=MAX_PARAMS_BYTES)  # bounded
     for key, table in data.items():
         if not isinstance(table, dict):
             raise ParameterError(f"{file.name}: {key}", table, f"a table [{key}] of keyword "

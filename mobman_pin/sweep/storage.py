@@ -65,7 +65,7 @@ def _load_folder(out: Path) -> _Folder | None:
         return None
     allowed = f"a sweep folder with a readable {_SETTINGS_FILE} of format {_FORMAT}"
     try:
-        data = load_json(path, field=_SETTINGS_FILE, limit=_FILE_BYTES)  # bounded (issue 19)
+        data = load_json(path, field=_SETTINGS_FILE, limit=_FILE_BYTES)  # bounded
         if data.get("format") != _FORMAT:
             raise ValueError(f"format {data.get('format')!r}: written by another version of "
                              "mobman_pin; sweep into a new folder")
@@ -200,7 +200,7 @@ def _scan_rows(out: Path, settings: SweepSettings, code: str | None, users: tupl
             rejected.append((path.name, f"unknown controller {controller}"))
             continue
         try:
-            # a FIFO, a device or a row over the cap is refused unread (issue 19)
+            # a FIFO, a device or a row over the cap is refused unread
             data = load_json(path, field=path.name, limit=_FILE_BYTES)
         except (OSError, ValueError) as exc:
             rejected.append((path.name, f"unreadable: {exc}"))

@@ -50,7 +50,7 @@ from pathlib import Path
 #: Unsent bytes a browser may have queued before it is dropped as too slow (one message
 #: larger than this, such as a long animation, is still sent to a client with nothing queued).
 MAX_PENDING_BYTES = 64_000_000
-#: Unsent bytes all browsers together may have queued (issue 19: 60 clients that never read
+#: Unsent bytes all browsers together may have queued (60 clients that never read
 #: grew the server from 62 to 340 MB, each within its own cap): a client whose next message
 #: would pass it is dropped, as one past its own cap is.
 MAX_TOTAL_PENDING_BYTES = 2 * MAX_PENDING_BYTES
