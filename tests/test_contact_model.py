@@ -114,3 +114,13 @@ def test_the_bad_state_counts_are_a_live_view_of_mujocos_warnings():
     assert any(stepper.bad_counts)
     with pytest.raises(mm.DivergenceError, match="mjWARN_BAD"):
         stepper.check_warnings(stepper.time)
+
+
+def test_a_mismatched_plant_shows_the_drawn_robots_model():
+    """With a mismatch the run steps the drawn robot: so does mujoco_model of the nominal."""
+    nominal = mm.load_robot("table2")
+    plant = ContactPlant(mismatch=mm.Mismatch(0.2, seed=3), settle_time=0.01)
+    drawn = plant.model(nominal)
+    assert_same_model(run_model(drawn, plant).mj_model, plant.mujoco_model(nominal))
+    plain = ContactPlant().mujoco_model(nominal)
+    assert not np.allclose(plant.mujoco_model(nominal).body_mass, plain.body_mass)

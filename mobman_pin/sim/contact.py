@@ -133,17 +133,19 @@ class ContactPlant(Plant):
 
     def mujoco_spec(self, robot: MobileManipulator, *, step: float = 1e-3) -> mujoco.MjSpec:
         """The MuJoCo spec (not compiled) of :meth:`mujoco_model`, to edit or write as MJCF."""
-        spec, _ = build_spec(robot, self)
+        spec, _ = build_spec(self.model(robot), self)
         spec.option.timestep = step / _split(self.timestep, step)
         return spec
 
     def mujoco_model(self, robot: MobileManipulator, *, step: float = 1e-3) -> mujoco.MjModel:
-        """The MuJoCo model a run of ``robot`` on this plant steps (with a mismatch, pass the
-        robot the run draws): its bodies, geoms, motors and options as the stepper compiles
-        them, MuJoCo's timestep ``step`` or the plant's ``timestep`` dividing it.
+        """The MuJoCo model a run of ``robot`` on this plant steps: its bodies, geoms, motors
+        and options as the stepper compiles them, MuJoCo's timestep ``step`` or the plant's
+        ``timestep`` dividing it.
 
         Args:
-            robot: the robot the model is built from (:mod:`mobman_pin.sim.contact_spec`).
+            robot: the controllers' robot, as ``run_scenario(robot=...)``: the plant's own
+                ``robot`` and ``mismatch`` apply as in a run (:meth:`model`), and the MuJoCo
+                model is built from the simulated robot (:mod:`mobman_pin.sim.contact_spec`).
             step: the loop's sub-step h = dt / substeps [s] (the default: Integration's).
 
         Raises ParameterError when ``step`` is not a number > 0 or ``timestep`` does not divide
