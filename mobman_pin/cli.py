@@ -1,7 +1,8 @@
-"""The ``mobman`` command: ``mobman urdf``, ``mobman info``, ``mobman demo`` and the scenario
-commands added by later modules. Every error the package raises on purpose is printed as one
-line (``mobman: error: ...``), never as a traceback unless ``--debug`` (or ``MOBMAN_DEBUG=1``)
-asks for it, with an exit status that tells the failures apart (:data:`EXIT_STATUSES`)."""
+"""The ``mobman`` command: ``mobman urdf``, ``mobman mjcf``, ``mobman info``, ``mobman demo``
+and the scenario commands added by later modules. Every error the package raises on purpose is
+printed as one line (``mobman: error: ...``), never as a traceback unless ``--debug`` (or
+``MOBMAN_DEBUG=1``) asks for it, with an exit status that tells the failures apart
+(:data:`EXIT_STATUSES`)."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ import sys
 import traceback
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -42,6 +44,19 @@ def _cmd_urdf(args: argparse.Namespace) -> int:
         return 0
     path = write_urdf(params, Path(args.output))
     print(f"wrote {path}")
+    return 0
+
+
+def _cmd_mjcf(args: argparse.Namespace) -> int:
+    from mobman_pin._io import atomic_write_text
+    from mobman_pin.sim.contact import ContactPlant
+
+    plant = ContactPlant() if args.friction is None else ContactPlant(friction=args.friction)
+    text = plant.mjcf(_load_robot(args.robot))
+    if args.output in (None, "-"):
+        sys.stdout.write(text)
+        return 0
+    print(f"wrote {atomic_write_text(Path(args.output), text)}")
     return 0
 
 
@@ -528,24 +543,8 @@ class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
         return super()._get_help_string(action) or ""
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``mobman`` (subcommands)."""
-    parser = argparse.ArgumentParser(
-        prog="mobman", formatter_class=_HelpFormatter,
-        description="Mobile manipulator model, simulator and controllers "
-        "(Pinocchio). Parameters: table2, table3, a TOML file; 'tiago' where a robot is asked.",
-        epilog="exit status: " + "; ".join(f"{k} {v}" for k, v in EXIT_STATUSES.items()))
-    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    parser.add_argument("--debug", action="store_true", help=_DEBUG_HELP)
-    subparsers = parser.add_subparsers(dest="command", required=True)
-
-    def add(name: str, help: str) -> argparse.ArgumentParser:
-        sub = subparsers.add_parser(name, help=help, description=help,
-                                    formatter_class=_HelpFormatter)
-        sub.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
-                         help=_DEBUG_HELP)
-        return sub
-
+def _add_robot_commands(add: Any) -> None:
+    """``mobman urdf``, ``mjcf`` (a robot's model written as a file), ``info`` and ``robots``."""
     p = add("urdf", help="write the robot's URDF for a parameter set")
     p.add_argument("--params", default="table2", help="table2, table3 or a TOML file")
     p.add_argument("--mass-placement", choices=["paper", "physical"], default=None,
@@ -555,6 +554,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="output file ('-' or none: standard output)")
     p.add_argument("--all", action="store_true", help="regenerate every file under urdf/")
     p.set_defaults(func=_cmd_urdf)
+
+    p = add("mjcf", help="write the contact plant's MuJoCo model (MJCF) of a robot")
+    p.add_argument("--robot", default=None, metavar="NAME|FILE",
+                   help="a robot of `mobman robots` or a .toml / .urdf file; default: table2")
+    p.add_argument("--friction", type=float, default=None, metavar="MU",
+                   help="sliding friction of the wheel-ground contact [-] (default: the "
+                        "contact plant's, 0.8)")
+    p.add_argument("-o", "--output", default=None,
+                   help="output file ('-' or none: standard output)")
+    p.set_defaults(func=_cmd_mjcf)
 
     p = add("info", help="model sizes, masses and a dynamics/Jacobian self-check")
     p.add_argument("--robot", "--params", dest="robot", default=None, metavar="NAME|FILE",
@@ -573,6 +582,27 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("robots", help="the registered robots, one a line: name, arm joints, wheels, "
             "source")
     p.set_defaults(func=_cmd_robots)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``mobman`` (subcommands)."""
+    parser = argparse.ArgumentParser(
+        prog="mobman", formatter_class=_HelpFormatter,
+        description="Mobile manipulator model, simulator and controllers "
+        "(Pinocchio). Parameters: table2, table3, a TOML file; 'tiago' where a robot is asked.",
+        epilog="exit status: " + "; ".join(f"{k} {v}" for k, v in EXIT_STATUSES.items()))
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    parser.add_argument("--debug", action="store_true", help=_DEBUG_HELP)
+    subparsers = parser.add_subparsers(dest="command", required=True)
+
+    def add(name: str, help: str) -> argparse.ArgumentParser:
+        sub = subparsers.add_parser(name, help=help, description=help,
+                                    formatter_class=_HelpFormatter)
+        sub.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                         help=_DEBUG_HELP)
+        return sub
+
+    _add_robot_commands(add)
 
     p = add("list", help="the scenarios and controllers")
     p.set_defaults(func=_cmd_list)

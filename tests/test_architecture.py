@@ -1,9 +1,9 @@
 """The house rules of the package (README, "Design"): no import circle, no module over 700
 lines, data flowing one way (robot -> scenarios -> sim -> results -> sweep, viewer, command line).
 
-The import graph is read from the sources (every ``import`` of a package module, at module level
-or inside a function; ``if TYPE_CHECKING:`` blocks excluded), so a circle hidden in a function
-body counts too.
+The import graph is read from the sources (every ``import`` of a package module, at module level,
+inside a function or in an ``if TYPE_CHECKING:`` block), so a circle hidden in a function body
+or in type hints counts too.
 """
 
 from __future__ import annotations
@@ -50,13 +50,9 @@ EXTENSIONS = frozenset({"mobman_pin._core"})
 
 def _imports(name: str, path: Path) -> set[str]:
     tree = ast.parse(path.read_text())
-    hidden = {id(node) for branch in ast.walk(tree) if isinstance(branch, ast.If)
-              and "TYPE_CHECKING" in ast.unparse(branch.test) for node in ast.walk(branch)}
     package = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
     deps = set()
     for node in ast.walk(tree):
-        if id(node) in hidden:
-            continue
         if isinstance(node, ast.Import):
             targets = [alias.name for alias in node.names]
         elif isinstance(node, ast.ImportFrom):
@@ -106,11 +102,16 @@ def test_no_import_circle():
             visit(name)
 
 
+#: Deprecated aliases at a moved name's old place, for one release: the only imports allowed
+#: against the flow (``mobman_pin.scenarios.run_scenario``, once a function of that module).
+DEPRECATED_UPWARD = frozenset({("mobman_pin.scenarios", "mobman_pin.sim.run")})
+
+
 def test_data_flows_one_way():
     """A lower layer never imports a higher one (a result does not draw its own figures from
     the simulation, the simulation does not read sweeps, nothing below the top imports it)."""
     upward = [f"{name} -> {dep}" for name, deps in GRAPH.items() for dep in deps
-              if _layer(dep) > _layer(name)]
+              if _layer(dep) > _layer(name) and (name, dep) not in DEPRECATED_UPWARD]
     assert not upward, "imports against the flow: " + "; ".join(sorted(upward))
 
 

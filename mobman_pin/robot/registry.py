@@ -228,7 +228,7 @@ def load_robot_toml(path: Path) -> MobileManipulator:
     if not toml.is_file():
         raise ParameterError("robot", str(path), "a registered name or a robot file with its "
                              f"TOML description (missing: {toml})")
-    data = load_toml(toml, field="robot", limit=MAX_PARAMS_BYTES)  # bounded (issue 19)
+    data = load_toml(toml, field="robot", limit=MAX_PARAMS_BYTES)  # bounded
     unknown = sorted(set(data) - set(_TOML_KEYS))
     if unknown:
         raise ParameterError(unknown[0], data[unknown[0]],

@@ -4,7 +4,7 @@ The reduced plant (eq 18) is the dynamics the controllers were derived on: the w
 slip. Here the robot is a free-floating rigid-body tree on a plane; the base moves only through
 the friction of its wheels, so a skid-steer base (four wheels, the paper's robot) slides its
 wheels sideways to turn, wheels can lose contact and spin, and the heading rate is not
-``(u_R - u_L) / 2c`` any more (issue 15).
+``(u_R - u_L) / 2c`` any more.
 
 Building (:mod:`mobman_pin.sim.contact_spec`): the MuJoCo model is made from the robot's
 Pinocchio model, so the two plants carry the same bodies; wheel cylinders, frictionless
@@ -66,7 +66,7 @@ def _within(field: str, value: Any, low: float, high: float, unit: str, *,
 
 @dataclasses.dataclass(frozen=True)
 class ContactPlant(Plant):
-    """The contact plant kind: the robot on MuJoCo, its wheels on a ground plane (issue 15).
+    """The contact plant kind: the robot on MuJoCo, its wheels on a ground plane.
 
     The Python loop steps it (engine ``"python"``), or, when every piece has a compiled twin,
     the compiled controller with MuJoCo stepped from Python (``"hybrid"``,
@@ -93,8 +93,8 @@ class ContactPlant(Plant):
             [rad], in (0, pi/2].
         wheel_top_speed: the wheel motors' top speed [rad/s], or None (ideal torque sources):
             a motor's torque falls linearly to zero at this speed in its own direction
-            (braking is never limited), the simplest torque-speed line. The loop's motor
-            limits of issue 15 item 4 (for either plant) will supersede it.
+            (braking is never limited), the simplest torque-speed line (the loop's
+            ``Actuation(motor_limits=...)`` gives every motor its own, on either plant).
         record_period: time between two samples of what the ideal plant cannot have (slip,
             contact, spin: ``metrics.json`` plant.measured, :meth:`ContactStepper.recorded`)
             [s], at most :data:`MAX_RECORD_PERIOD`; each sample costs an mj_forward when the
@@ -152,10 +152,62 @@ class ContactPlant(Plant):
         out["mujoco"] = mujoco.__version__
         return out
 
+    def mujoco_spec(self, robot: MobileManipulator, *, step: float = 1e-3) -> mujoco.MjSpec:
+        """The MuJoCo spec (not compiled) of :meth:`mujoco_model`, to edit or write as MJCF."""
+        spec, _ = build_spec(self.model(robot), self)
+        spec.option.timestep = step / _split(self.timestep, step)
+        return spec
+
+    def mujoco_model(self, robot: MobileManipulator, *, step: float = 1e-3) -> mujoco.MjModel:
+        """The MuJoCo model a run of ``robot`` on this plant steps: its bodies, geoms, motors
+        and options as the stepper compiles them, MuJoCo's timestep ``step`` or the plant's
+        ``timestep`` dividing it.
+
+        Args:
+            robot: the controllers' robot, as ``run_scenario(robot=...)``: the plant's own
+                ``robot`` and ``mismatch`` apply as in a run (:meth:`model`), and the MuJoCo
+                model is built from the simulated robot (:mod:`mobman_pin.sim.contact_spec`).
+            step: the loop's sub-step h = dt / substeps [s] (the default: Integration's).
+
+        Raises ParameterError when ``step`` is not a number > 0 or ``timestep`` does not divide
+        it, UrdfError when the robot cannot be a free-floating MuJoCo model.
+        """
+        return self.mujoco_spec(robot, step=step).compile()
+
+    def mjcf(self, robot: MobileManipulator, *, step: float = 1e-3) -> str:
+        """:meth:`mujoco_model` as MJCF text (``mujoco.MjModel.from_xml_string`` loads it back
+        into an equal model; MuJoCo's viewer opens it: ``python -m mujoco.viewer``)."""
+        spec = self.mujoco_spec(robot, step=step)
+        spec.compile()
+        return spec.to_xml()
+
     def stepper(self, robot: MobileManipulator, engine: str) -> ContactStepper:
         """The stepper simulating ``robot`` (the simulated robot, mismatch drawn), for either
         engine (the loop picks the controller's side)."""
         return ContactStepper(robot, self)
+
+
+def _split(timestep: float | None, h: float) -> int:
+    """MuJoCo steps per loop sub-step h [s]: 1, or h / ``timestep`` (ContactPlant.timestep),
+    which must be a whole number."""
+    if not (_number(h) and h > 0):
+        raise ParameterError("step", h, "a finite number > 0 [s] (the loop's dt / substeps)")
+    if timestep is None:
+        return 1
+    split = int(round(h / timestep))
+    if split < 1 or abs(split * timestep - h) > 1e-9 * h:
+        raise ParameterError("timestep", timestep, f"a divisor of the loop's sub-step "
+                             f"h = {h:g} s (dt / substeps)")
+    return split
+
+
+def _bad_counts(data: mujoco.MjData) -> memoryview:
+    """A live view of ``data``'s counts of the :data:`_BAD` warnings (consecutive in
+    mjtWarning): ``any()`` of it reads them in C, without an attribute access per warning."""
+    first, last = min(int(w) for w in _BAD), max(int(w) for w in _BAD)
+    if last - first + 1 != len(_BAD):  # pragma: no cover - MuJoCo renumbered its warnings
+        raise RuntimeError("MuJoCo's bad-state warnings are not consecutive")
+    return memoryview(data.warning.number)[first:last + 1]
 
 
 # -- the stepper ---------------------------------------------------------------------------------
@@ -217,6 +269,7 @@ class ContactStepper:
         self._S_const[self._wheel_v] = W
         self._S_const[[int(j.dofadr[0]) for j in joints], 2 + np.arange(n)] = 1.0
         self._warnings = [d.warning[int(w)] for w in _BAD]
+        self._bad_counts = _bad_counts(d)
         self._qpos, self._qvel, self._ctrl = d.qpos, d.qvel, d.ctrl  # views, cached
         self._net = np.zeros(self.nv)  # tau - tau_d of a sub-step
         self._velocity = np.zeros((n_wheels, 6))  # the wheels' velocities (write_extras)
@@ -350,12 +403,7 @@ class ContactStepper:
         the plant's timestep dividing it) and :attr:`record_every`; set by the first advance."""
         if h == self._h:
             return
-        timestep = self.plant.timestep
-        split = 1 if timestep is None else int(round(h / timestep))
-        if timestep is not None and (split < 1 or abs(split * timestep - h) > 1e-9 * h):
-            raise ParameterError("timestep", timestep, f"a divisor of the loop's sub-step "
-                                 f"h = {h:g} s (dt / substeps)")
-        self._split = split
+        self._split = split = _split(self.plant.timestep, h)
         self.mj_model.opt.timestep = h / split
         self._h = h
         # (a period longer than any run records nothing: bounded, so that counts stay int64)
@@ -374,7 +422,7 @@ class ContactStepper:
         self.set_step(substeps, h)
         m, d, A, ctrl, split = self.mj_model, self.mj_data, self._A, self._ctrl, self._split
         net = self._net
-        w0, w1, w2, w3 = self._warnings
+        bad = self._bad_counts
         u = self._u
         top_speed = self.plant.wheel_top_speed
         last = substeps - 1
@@ -384,7 +432,7 @@ class ContactStepper:
             if top_speed is not None:
                 self._limit_speed(top_speed)
             mujoco.mj_step(m, d, split)
-            if w0.number or w1.number or w2.number or w3.number:
+            if any(bad):
                 self.check_warnings(d.time)
             u_next = self._measure(x) if j == last else self._forward_speed()
             self.p_ml += 0.5 * h * (u + u_next)
@@ -434,9 +482,10 @@ class ContactStepper:
         return self._split
 
     @property
-    def warnings(self) -> tuple[Any, ...]:
-        """MuJoCo's warning counters that mean a bad state (``check_warnings`` names them)."""
-        return tuple(self._warnings)
+    def bad_counts(self) -> memoryview:
+        """MuJoCo's counts of the warnings that mean a bad state, live (``any(bad_counts)``
+        after a step: ``check_warnings`` names the cause)."""
+        return self._bad_counts
 
     def set_measured(self, phi: float, u: float, p_ml: float, upright: float,
                      periods: int) -> None:
