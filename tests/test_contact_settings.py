@@ -64,5 +64,5 @@ def test_inf_in_a_motor_limit_file_removes_the_limit(tmp_path):
     assert limits == MotorLimits(torque={"wheels": 20.0, "q1": math.inf}, speed={"q1": np.inf})
     for bad in ("nan", "-inf"):
         path.write_text(f"[torque]\nq1 = {bad}\n")
-        with pytest.raises(ParameterError, match="motor_limits.torque.q1"):
+        with pytest.raises(ParameterError, match="MotorLimits.torque.q1"):
             Actuation(motor_limits=path)

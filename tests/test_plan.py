@@ -178,10 +178,11 @@ def test_the_command_line_refuses_huge_sub_steps_in_one_line(tmp_path, capsys):
 
 
 def test_a_contact_record_period_longer_than_any_run_records_nothing():
-    """record_period=1e300 raised OverflowError once the run had finished, losing it."""
+    """A record period longer than the run records nothing (and 1e300, which raised
+    OverflowError once the run had finished, is refused before it: test_contact_settings)."""
     pytest.importorskip("mujoco")
     from mobman_pin.sim.contact import ContactPlant
 
     result = mm.run_scenario("scenario2", controller="pd", duration=0.05, progress=False,
-                             plant=ContactPlant(record_period=1e300))
+                             plant=ContactPlant(record_period=1e6))
     assert result.plant["measured"]["samples"] == 0 and len(result.t) == 6

@@ -114,12 +114,13 @@ class SweepLostScheduler(MobmanError, RuntimeError):
 
     Attributes:
         out_dir: the sweep's folder. stored: the valid rows it holds (rerun to resume).
+        scheduler: the lost scheduler's address (None: the sweep's own local cluster).
     """
 
-    def __init__(self, out_dir: Path, stored: int) -> None:
-        self.out_dir = out_dir
-        self.stored = stored
-        super().__init__(f"the sweep lost its scheduler (it died or cannot be reached); the "
+    def __init__(self, out_dir: Path, stored: int, scheduler: str | None = None) -> None:
+        self.out_dir, self.stored, self.scheduler = out_dir, stored, scheduler
+        lost = f"its scheduler {scheduler}" if scheduler else "its scheduler"
+        super().__init__(f"the sweep lost {lost} (it died or cannot be reached); the "
                          f"{stored} pairs stored in {out_dir} are kept: rerun the same command "
                          "with a running scheduler to resume")
 
@@ -420,7 +421,7 @@ def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...],
     if interrupted:
         raise SweepInterrupted(out, len(rows))
     if lost:
-        raise SweepLostScheduler(out, len(rows))
+        raise SweepLostScheduler(out, len(rows), scheduler)
     failed = store.failed
     return SweepResult(out, settings, names, tuple(rows), tuple(summary), total - len(failed),
                        skipped, tuple(failed), tuple(rejected), time.perf_counter() - started,
