@@ -115,6 +115,30 @@ def test_the_paper_robot_turns_about_its_front_axle():
         t.loads @ np.abs(x - x.mean()), rel=1e-12)
 
 
+def test_other_loads_move_the_pivot_and_scale_the_moment():
+    """with_loads: its own loads give itself back; twice the loads twice M_hat and tau_break at
+    the same pivot; the rear wheels loaded most move the pivot to the rear axle, where M_hat =
+    mu (N_fl + N_fr)(a + b) (the loads a log measures, ``mobman identify``)."""
+    t = traction(robot("table2"))
+    same = t.with_loads(t.loads.copy())
+    assert (same.pivot, same.moment_per_friction, same.breakaway_per_friction, same.weight) == (
+        t.pivot, t.moment_per_friction, t.breakaway_per_friction, t.weight)
+    double = t.with_loads(2 * t.loads)
+    assert double.pivot == t.pivot and double.moment_per_friction == pytest.approx(
+        2 * t.moment_per_friction, rel=1e-12)
+    assert double.breakaway_per_friction == pytest.approx(2 * t.breakaway_per_friction)
+    x = t.points[:, 0]
+    rear = (x == x[t.driven].min()) & t.driven
+    loads = np.where(rear, 100.0, 10.0)
+    back = t.with_loads(loads)
+    assert back.pivot == x[t.driven].min()
+    front = t.driven & ~rear
+    assert back.moment_per_friction == pytest.approx(
+        loads[front].sum() * (x[t.driven].max() - x[t.driven].min()), rel=1e-12)
+    with pytest.raises(ParameterError, match="loads"):
+        t.with_loads(-t.loads)
+
+
 @pytest.mark.parametrize("friction", [0.3, 0.8, 1.5])
 def test_breakaway_torque_matches_the_contact_plant(friction):
     """Ramping tau_a on the paper's robot: the base breaks away at the predicted torque, 15 %."""

@@ -1,9 +1,9 @@
 """The base's friction from a log of the contact plant (or a real base): the friction
 coefficient mu, the turning moment and its pivot, the longitudinal resistance.
 
-The model is the skid-steer turning moment of the slip layer (mobman_pin/robot/traction.py,
-docs/identify.md): turning in place, the wheels slide sideways about a pivot x_P on the
-heading, so the ground resists with
+The model is the slip layer's, defined once in :mod:`mobman_pin.robot.traction` (its
+contact points, static loads, pivot, M_hat and breakaway; docs/identify.md): turning in
+place, the wheels slide sideways about a pivot x_P on the heading, so the ground resists with
 
     M_hat = mu sum_i N_i |x_i - x_P|
 
@@ -18,7 +18,8 @@ rad/s, |u| < 0.02 m/s; in a ``mobman excite`` log, its breakaway phase) r_tau_a 
 gives M by least squares; the pivot from the lateral slip of O when the log has it
 (v_lat(O) = omega (x_O - x_P)), else where lateral force balance puts it (the load-weighted
 median of the wheels' x); the loads from the log's normal forces when it has them, else the
-static loads of the model; then mu = M (1 + sum |x_i - x_P| / (2 c n_s)) / sum N_i |x_i - x_P|.
+static loads of the model (:meth:`Traction.with_loads`); then mu = M / (tau_break / mu), i.e.
+mu = M (1 + sum |x_i - x_P| / (2 c n_s)) / sum N_i |x_i - x_P|.
 The longitudinal resistance: r_F = F_r sign(u) while the base moves (|u| > 0.05 m/s).
 """
 
@@ -29,17 +30,17 @@ import math
 from typing import TYPE_CHECKING
 
 import numpy as np
-import pinocchio as pin
 from scipy.signal import savgol_filter
 
 from mobman_pin.errors import ParameterError
 from mobman_pin.identify.excitation import TURN_TIME
 from mobman_pin.robot.model import MobileManipulator
+from mobman_pin.robot.traction import Traction, traction
 
 if TYPE_CHECKING:
     from mobman_pin.results.result import Result
 
-__all__ = ["FrictionFit", "fit_friction", "wheel_positions"]
+__all__ = ["FrictionFit", "fit_friction"]
 
 #: The smoothing window of v and tau [s] (Savitzky-Golay, cubic).
 SMOOTHING = 0.15
@@ -74,17 +75,6 @@ class FrictionFit:
                 f"{self.resistance:.4g} N; wheel loads [N]: {loads}"]
 
 
-def wheel_positions(robot: MobileManipulator) -> np.ndarray:
-    """The wheels' centres (w, 2) x, y in the heading frame at h_p [m], at the home pose."""
-    model = robot.model
-    data = model.createData()
-    q = robot.home()
-    q[:3] = 0.0
-    pin.forwardKinematics(model, data, robot.pin_configuration(q))
-    return np.array([data.oMi[model.getJointId(w.joint)].translation[:2]
-                     for w in robot.description.wheels])
-
-
 def fit_friction(log: Result, robot: MobileManipulator, *,
                  turning: tuple[float, float] | None = None) -> FrictionFit:
     """mu, the turning moment, its pivot and the longitudinal resistance of ``robot``'s base
@@ -95,16 +85,16 @@ def fit_friction(log: Result, robot: MobileManipulator, *,
     window = 2 * int(SMOOTHING / (2 * log.dt)) + 1
     if len(log.t) < 3 * window:
         raise ParameterError("log", f"{len(log.t)} samples", f"at least {3 * window} samples "
-                             "(the friction's smoothing window is {SMOOTHING} s)")
+                             f"(the friction's smoothing window is {SMOOTHING} s)")
     step = float(np.median(np.diff(log.t)))
     v = savgol_filter(log.v, window, 3, axis=0)
     v_dot = savgol_filter(log.v, window, 3, deriv=1, delta=step, axis=0)
     y = savgol_filter(log.tau - log.tau_d, window, 3, axis=0)
     inner = slice(window, -window)
     t, q, v, v_dot, y = log.t[inner], log.q[inner], v[inner], v_dot[inner], y[inner]
-    model = np.array([robot.reduced_mass(qi) @ ai + robot.bias(qi, vi)
-                      for qi, vi, ai in zip(q, v, v_dot)])
-    r = y - model
+    modelled = np.array([robot.reduced_mass(qi) @ ai + robot.bias(qi, vi)
+                         for qi, vi, ai in zip(q, v, v_dot)])
+    r = y - modelled
     u, omega = v[:, 0], v[:, 1]
     spin = (np.abs(omega) > _TURNING) & (np.abs(u) < _STILL) & (t >= turning[0]) \
         & (t <= turning[1])
@@ -116,48 +106,36 @@ def fit_friction(log: Result, robot: MobileManipulator, *,
     M, M_se = float(s.mean()), float(s.std() / math.sqrt(len(s)))
     moving = np.abs(u) > _MOVING
     resistance = float(np.mean(r[moving, 0] * np.sign(u[moving]))) if moving.any() else 0.0
-    xy = wheel_positions(robot)
-    loads = _loads(log, robot, xy, turning)
-    pivot = _pivot(log, robot, xy[:, 0], loads, turning)
-    arms = np.abs(xy[:, 0] - pivot)
-    sides = [w.side for w in robot.description.wheels]
-    share = 1.0 + arms.sum() / (2.0 * robot.description.half_track
-                                * max(sides.count(1), sides.count(-1)))
-    denominator = float(loads @ arms)
-    if denominator <= 0:
+    static = traction(robot)
+    ground = static.with_loads(_loads(log, static, robot, turning), _pivot(log, robot, turning))
+    if ground.breakaway_per_friction <= 0:
         raise ParameterError("robot", robot.model.name, "a base whose wheels slide to turn "
                              "(a differential drive has no turning moment to fit)")
-    return FrictionFit(float(M * share / denominator), M, M_se, float(M * share), pivot,
-                       resistance,
-                       dict(zip((w.joint for w in robot.description.wheels), loads.tolist())),
-                       int(spin.sum()))
+    friction = M / ground.breakaway_per_friction
+    driven = ground.driven
+    return FrictionFit(float(friction), M, M_se, ground.turning_moment(friction), ground.pivot,
+                       resistance, dict(zip(np.array(ground.names)[driven].tolist(),
+                                            ground.loads[driven].tolist())), int(spin.sum()))
 
 
-def _loads(log: Result, robot: MobileManipulator, xy: np.ndarray,
+def _loads(log: Result, static: Traction, robot: MobileManipulator,
            turning: tuple[float, float]) -> np.ndarray:
-    """N_i (w,) [N]: the log's normal forces (mean over the turning span) when it has them,
-    else the wheels' static loads (least-norm solution of the weight's force and moment
-    balance, the arm at home)."""
+    """N_i (k,) on ``static``'s contact points [N]: its static loads, the driven wheels'
+    replaced by the log's normal forces (mean over the turning span) when it has them."""
+    loads = static.loads.copy()
     series = log.plant_series
     wheels = [w.joint for w in robot.description.wheels]
     if series is not None and all(f"normal_force_{w}" in series for w in wheels):
         span = (series.t >= turning[0]) & (series.t <= turning[1])
         span = span if span.any() else np.ones(len(series.t), dtype=bool)
-        return np.array([series[f"normal_force_{w}"][span].mean() for w in wheels])
-    model = robot.model
-    data = model.createData()
-    q = robot.home()
-    q[:3] = 0.0
-    com = pin.centerOfMass(model, data, robot.pin_configuration(q))
-    weight = pin.computeTotalMass(model) * float(np.linalg.norm(model.gravity.linear))
-    A = np.vstack([np.ones(len(xy)), xy.T])
-    return np.linalg.lstsq(A, weight * np.array([1.0, com[0], com[1]]), rcond=None)[0]
+        loads[:len(wheels)] = [series[f"normal_force_{w}"][span].mean() for w in wheels]
+    return loads
 
 
-def _pivot(log: Result, robot: MobileManipulator, x: np.ndarray, loads: np.ndarray,
-           turning: tuple[float, float]) -> float:
-    """x_P [m]: from the lateral slip of O while turning (v_lat(O) = omega (x_O - x_P)) when
-    the log has it, else the load-weighted median of the wheels' x."""
+def _pivot(log: Result, robot: MobileManipulator, turning: tuple[float, float]
+           ) -> float | None:
+    """x_P [m] from the lateral slip of O while turning (v_lat(O) = omega (x_O - x_P)) when
+    the log has it, else None (where the loads put it)."""
     series = log.plant_series
     if series is not None and "slip_lateral_O" in series:
         omega = np.interp(series.t, log.t, log.v[:, 1])
@@ -166,6 +144,4 @@ def _pivot(log: Result, robot: MobileManipulator, x: np.ndarray, loads: np.ndarr
             slip = series["slip_lateral_O"][span]
             x_O = -robot.description.l_p
             return float(x_O - slip @ omega[span] / (omega[span] @ omega[span]))
-    order = np.argsort(x, kind="stable")
-    half = np.searchsorted(np.cumsum(loads[order]), 0.5 * loads.sum())
-    return float(x[order][min(half, len(x) - 1)])
+    return None

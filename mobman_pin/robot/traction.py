@@ -70,6 +70,7 @@ class Traction:
         breakaway_per_friction: tau_break / mu on the pyramidal cone [N m].
         weight: W, the load on the driven wheels [N].
         half_track: c [m].
+        per_side: n_s, the most driven wheels on one side.
     """
 
     names: tuple[str, ...]
@@ -81,6 +82,7 @@ class Traction:
     breakaway_per_friction: float
     weight: float
     half_track: float
+    per_side: int
 
     def turning_moment(self, friction: float) -> float:
         """M_hat = mu sum_i N_i |x_i - x_P| [N m] at friction coefficient ``friction``."""
@@ -97,6 +99,16 @@ class Traction:
         mu = _friction(friction)
         d_F, d_a = disturbance
         return mu * self.weight + d_F, mu * self.weight * self.half_track + d_a
+
+    def with_loads(self, loads: np.ndarray, pivot: float | None = None) -> Traction:
+        """These contact points under other normal loads (k,) [N] (a log's measured ones):
+        the pivot (None: the loads' weighted median), M_hat / mu and tau_break / mu again."""
+        loads = np.asarray(loads, dtype=float)
+        if loads.shape != self.loads.shape or not np.all(np.isfinite(loads) & (loads >= 0)):
+            raise ParameterError("loads", loads.shape, f"shape {self.loads.shape}, finite, "
+                                 ">= 0 [N]")
+        return _turning(self.names, self.points, loads, self.driven, pivot, self.half_track,
+                        self.per_side)
 
 
 def _friction(value: float) -> float:
@@ -128,6 +140,14 @@ def traction(robot: MobileManipulator, q: np.ndarray | None = None, *,
     weight = pin.computeTotalMass(model) * float(np.linalg.norm(model.gravity.linear))
     com = pin.centerOfMass(model, data, robot.pin_configuration(q))
     loads = _static_loads(points, weight, com[:2])
+    per_side = max(sum(w.side == 1 for w in desc.wheels), sum(w.side == -1 for w in desc.wheels))
+    return _turning(names, points, loads, driven, pivot, float(desc.half_track), per_side)
+
+
+def _turning(names: tuple[str, ...], points: np.ndarray, loads: np.ndarray, driven: np.ndarray,
+             pivot: float | None, half_track: float, per_side: int) -> Traction:
+    """The Traction of contacts ``points`` (k, 2) under ``loads`` (k,): the pivot (None: the
+    driven loads' weighted median), M_hat / mu = sum N_i |x_i - x_P| and tau_break / mu."""
     x, N = points[driven, 0], loads[driven]
     if pivot is None:
         order = np.argsort(x, kind="stable")
@@ -136,11 +156,10 @@ def traction(robot: MobileManipulator, q: np.ndarray | None = None, *,
     elif isinstance(pivot, bool) or not (isinstance(pivot, (int, float)) and math.isfinite(pivot)):
         raise ParameterError("pivot", pivot, "a finite distance along the heading [m], or None")
     arms = np.abs(x - pivot)
-    per_side = max(sum(w.side == 1 for w in desc.wheels), sum(w.side == -1 for w in desc.wheels))
-    share = 1.0 + arms.sum() / (2.0 * desc.half_track * per_side)
+    share = 1.0 + arms.sum() / (2.0 * half_track * per_side)
     moment = float(N @ arms)
     return Traction(names, points, loads, driven, float(pivot), moment, moment / share,
-                    float(N.sum()), float(desc.half_track))
+                    float(N.sum()), half_track, per_side)
 
 
 def _contacts(robot: MobileManipulator, q: np.ndarray) -> tuple[tuple[str, ...], np.ndarray,
