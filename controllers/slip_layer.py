@@ -30,8 +30,9 @@ tick, with the inner input tau = [F, tau_a, tau_1..n] [N, N m]:
    ``wheel_top_speed`` law), mapped back to F = (tau_L + tau_R) / r, tau_a = c (tau_R - tau_L)
    / r.
 
-**Friction learned online, never told.** The layer starts from ``friction_guess`` and reads the
-yaw friction moment off the inner controller's own yaw row,
+**Friction learned online, never told.** The layer starts from ``friction_guess`` (unless given:
+the robot's identified friction, the ``friction`` key ``mobman identify`` writes in a robot file,
+else 0.8) and reads the yaw friction moment off the inner controller's own yaw row,
 
     y = k M_hat s - D_bar_1 (I_A + I_B) - D_bar_1 p̈*     [N m]
 
@@ -80,7 +81,10 @@ from mobman_pin.robot.traction import DISTURBANCE_BOUNDS, Traction, arm_gravity,
 
 from .base import Controller, ControlOutput, Measurement, ReferenceSample
 
-__all__ = ["SlipLayer"]
+__all__ = ["SlipLayer", "DEFAULT_FRICTION_GUESS"]
+
+#: The friction the layer starts from on a model with no identified friction [-].
+DEFAULT_FRICTION_GUESS = 0.8
 
 
 def _number(field: str, value: object, low: float, high: float = math.inf, *,
@@ -103,7 +107,9 @@ class SlipLayer(Controller):
         inner: the controller it wraps (its ``model`` is used unless ``model`` is given).
         model: the nominal model (loads, turning moment, G_bar); default ``inner.model``.
         friction_guess: the friction coefficient it starts from, and the least the governor
-            assumes [-].
+            assumes [-]; None: the model's identified friction (``model.description.
+            friction``, a robot file's ``friction`` key, projected onto friction_range) when
+            it has one, else :data:`DEFAULT_FRICTION_GUESS`.
         friction_range: (lowest, highest) the estimate is projected onto [-].
         friction_rate: gamma of the running averages [1/s] (0: no learning, the guess's
             moment fed forward from the start).
@@ -123,7 +129,8 @@ class SlipLayer(Controller):
     name = "slip"
 
     def __init__(self, inner: Controller, *, model: MobileManipulator | None = None,
-                 friction_guess: float = 0.8, friction_range: tuple[float, float] = (0.0, 2.0),
+                 friction_guess: float | None = None,
+                 friction_range: tuple[float, float] = (0.0, 2.0),
                  friction_rate: float = 1.0, learning_gate: float = 0.02,
                  sliding_share: float = 0.75, accel_share: float = 0.25,
                  bound_floor: float = 0.8, compensation: float = 0.75,
@@ -158,6 +165,10 @@ class SlipLayer(Controller):
         low = _number("friction_range[0]", rng[0], 0.0)
         high = _number("friction_range[1]", rng[1], low)
         self.friction_range = (low, high)
+        if self.friction_guess is None:
+            known = self.model.description.friction
+            self.friction_guess = (DEFAULT_FRICTION_GUESS if known is None
+                                   else min(max(float(known), low), high))
         self.friction_guess = _number("friction_guess", self.friction_guess, low, high)
         self.friction_rate = _number("friction_rate", self.friction_rate, 0.0, unit="[1/s]")
         self.learning_gate = _number("learning_gate", self.learning_gate, 0.0, unit="[rad/s]")

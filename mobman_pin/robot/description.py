@@ -69,6 +69,10 @@ class RobotDescription:
             lateral velocity the constraint keeps at zero), if the model has one.
         home: a start pose of the arm, by joint name [rad or m] (joints not named: as in
             :meth:`MobileManipulator.neutral`).
+        friction: the base's wheel-ground friction coefficient as identified (``mobman
+            identify``), the slip layer's starting estimate when its ``friction_guess`` is not
+            given [-]; None: not known. Not part of the repr (nor the digest): it changes no
+            plant.
     """
 
     base_joints: tuple[str, str, str]
@@ -81,6 +85,7 @@ class RobotDescription:
     locked: Mapping[str, float] = dataclasses.field(default_factory=dict)
     chassis_frame: str | None = None
     home: Mapping[str, float] = dataclasses.field(default_factory=dict)
+    friction: float | None = dataclasses.field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         for field, allowed in (("base_joints", "three joint names"),
@@ -105,6 +110,10 @@ class RobotDescription:
                 raise ParameterError(field, value, "a finite number > 0 [m]")
         if not (isinstance(self.l_p, (int, float)) and math.isfinite(self.l_p)):
             raise ParameterError("l_p", self.l_p, "a finite number [m]")
+        if self.friction is not None and not (
+                isinstance(self.friction, (int, float)) and not isinstance(self.friction, bool)
+                and math.isfinite(self.friction) and self.friction >= 0):
+            raise ParameterError("friction", self.friction, "a finite number >= 0 [-], or None")
         for wheel in self.wheels:
             if wheel.side not in (1, -1):
                 raise ParameterError(f"wheels[{wheel.joint}].side", wheel.side, "+1 or -1")

@@ -23,6 +23,8 @@ reads ``FILE.toml`` beside it. The TOML keys (lengths in m)::
     planar_base_at = "base_footprint"   # the root link to put on an added x-y-yaw base
     # or, if the URDF already has one: base_joints = ["x", "y", "yaw"]
     chassis_frame = "base_footprint"    # optional: a frame at O, x along the heading
+    friction = 0.8                # optional: the base's friction (``mobman identify`` writes
+                                  #   it): the slip controllers' friction_guess unless given
     [locked]                      # optional: every other movable joint, with its value
     head_joint = 0.0
     [home]                        # optional: a start pose of arm joints
@@ -196,7 +198,7 @@ _TOML_KEYS = {
     "locked": ("values", "a table joint = value [rad or m]"),
     "home": ("values", "a table joint = value [rad or m]"),
     # mobman identify: the base's identified friction, the slip layer's starting estimate
-    "friction": ("number", "a finite friction coefficient [-]"),
+    "friction": ("friction", "a finite friction coefficient >= 0 [-]"),
 }
 
 
@@ -219,6 +221,8 @@ def _valid(kind: str, value: object) -> bool:
         return _number(value) and value > 0  # type: ignore[operator]
     if kind == "number":
         return _number(value)
+    if kind == "friction":
+        return _number(value) and value >= 0  # type: ignore[operator]
     return isinstance(value, dict) and all(map(_number, value.values()))
 
 
@@ -251,7 +255,7 @@ def load_robot_toml(path: Path) -> MobileManipulator:
         arm_joints=tuple(data["arm_joints"]), ee_frame=data["ee_frame"],
         l_p=data.get("l_p", 0.0), wheel_radius=data["r"], half_track=data["c"], wheels=wheels,
         locked=data.get("locked", {}), chassis_frame=data.get("chassis_frame"),
-        home=data.get("home", {}),
+        home=data.get("home", {}), friction=data.get("friction"),
     )
     robot = MobileManipulator.from_urdf(urdf, description,
                                         add_planar_base_at=data.get("planar_base_at"))

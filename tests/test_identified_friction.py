@@ -1,0 +1,83 @@
+"""The identified friction feeds the slip layer: a robot file's ``friction`` key (what ``mobman
+identify`` writes) is the slip controllers' ``friction_guess`` unless one is given, and
+``slip-bspline`` built on the identified robot settles within 10 % of the plant's friction no
+later than the default-built one (scenario 2 on the contact plant, its first turns)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import mobman_pin as mm
+from mobman_pin.controllers.slip_layer import DEFAULT_FRICTION_GUESS
+from mobman_pin.identify import excite, identify
+from mobman_pin.sim.contact import ContactPlant
+from mobman_pin.sim.run import make_controller, run_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+#: The plant's friction: off the default guess (0.8) by half its value.
+FRICTION = 1.2
+
+
+def _settling_time(run: mm.Result, friction: float) -> float:
+    """The first time [s] from which the run's friction estimate stays within 10 % of
+    ``friction`` to the run's end (inf: it ends outside)."""
+    estimate = run.diagnostics["friction"][:, 0]
+    outside = np.flatnonzero(np.abs(estimate - friction) > 0.1 * friction)
+    if not len(outside):
+        return 0.0
+    return math.inf if outside[-1] == len(estimate) - 1 else float(run.t[outside[-1] + 1])
+
+
+def test_slip_bspline_from_the_identified_friction_settles_no_later(tmp_path):
+    """excite -> identify -> the robot file at friction 1.2; slip-bspline built on the file's
+    robot, no friction_guess given, starts from the identified friction and is within 10 % for
+    good from t = 0, the default-built one (0.8) from ~4.9 s (scenario 2, 6 s)."""
+    table2 = mm.load_robot("table2")
+    plant = ContactPlant(friction=FRICTION)
+    found = identify(excite(table2, plant=plant, duration=4.5, progress=False), table2)
+    identified = mm.load_robot(str(found.write(tmp_path / "identified.toml")))
+    assert identified.description.friction == found.friction.friction
+    times = {}
+    for label, robot in (("default", table2), ("identified", identified)):
+        ctrl = make_controller("slip-bspline", robot)
+        run = run_scenario("scenario2", robot="table2", plant=plant, controller=ctrl,
+                           duration=6.0)
+        assert run.diagnostics["friction"][0, 0] == ctrl.friction_guess
+        times[label] = _settling_time(run, FRICTION)
+    assert ctrl.friction_guess == found.friction.friction != DEFAULT_FRICTION_GUESS
+    assert times["identified"] <= times["default"] and math.isfinite(times["identified"])
+
+
+@pytest.fixture()
+def robot_file(tmp_path):
+    """The example URDF's description with ``friction = 2.5`` (above the layer's range)."""
+    examples = ROOT / "examples"
+    text = (examples / "my_robot_description.toml").read_text()
+    text = text.replace("[locked]", "friction = 2.5\n[locked]", 1).replace(
+        'urdf = "', f'urdf = "{examples.as_posix()}/', 1)
+    assert "friction = 2.5" in text
+    path = tmp_path / "my_robot.toml"
+    path.write_text(text)
+    return path
+
+
+def test_the_robot_files_friction_is_the_guess_unless_one_is_given(robot_file):
+    """The file's friction projected onto friction_range (2.5 -> 2.0, or 3.0 with a wider
+    range); a given friction_guess wins; a robot without one starts from 0.8."""
+    robot = mm.load_robot(str(robot_file))
+    assert robot.description.friction == 2.5
+    assert make_controller("slip-gpi", robot).friction_guess == 2.0
+    assert make_controller("slip-gpi", robot, friction_range=(0.0, 3.0)).friction_guess == 2.5
+    assert make_controller("slip-bspline", robot, friction_guess=0.4).friction_guess == 0.4
+    assert make_controller("slip-gpi", mm.load_robot("tiago")).friction_guess == 0.8
+
+
+def test_a_negative_friction_in_a_robot_file_is_refused(robot_file):
+    robot_file.write_text(robot_file.read_text().replace("friction = 2.5", "friction = -0.1"))
+    with pytest.raises(mm.ParameterError) as info:
+        mm.load_robot(str(robot_file))
+    assert info.value.field == "friction" and "\n" not in str(info.value)
