@@ -78,6 +78,7 @@ import numpy as np
 from mobman_pin.errors import ParameterError
 from mobman_pin.robot.model import MobileManipulator
 from mobman_pin.robot.traction import DISTURBANCE_BOUNDS, Traction, arm_gravity, traction
+from mobman_pin.robot.wheel_map import side_torque
 
 from .base import Controller, ControlOutput, Measurement, ReferenceSample
 
@@ -284,8 +285,8 @@ class SlipLayer(Controller):
         u, omega = (float(p[0]) - last[0]) / self.dt, (float(p[1]) - last[1]) / self.dt
         F, tau_a = float(tau[0]), float(tau[1])
         sides = []
-        for side in (1.0, -1.0):  # left, right: (u - side c omega) / r, r/2 (F - side tau_a/c)
-            torque = 0.5 * r * (F - side * tau_a / c)
+        for side in (1, -1):  # left, right: spin (u - side c omega) / r, eq 3 transposed
+            torque = side_torque(F, tau_a, side, r, c)
             spin = (u - side * c * omega) / r
             scale = 1.0 - math.copysign(1.0, torque) * spin / self.top_speed
             sides.append(torque * min(max(scale, 0.0), 1.0))

@@ -7,12 +7,12 @@ URDF's terms, from a :class:`~mobman_pin.robot.model.MobileManipulator`.
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 import pinocchio as pin
 
 from mobman_pin.robot.model import MobileManipulator
+from mobman_pin.robot.wheel_map import spin_matrix, torque_map
 
 __all__ = ["BagRobot"]
 
@@ -24,8 +24,8 @@ class BagRobot:
     Attributes: arm (n,) and wheels (w,) joint names; base_link: the link the yaw joint moves
     (its origin is h_p, x along the heading); l_p [m]; W (w, nv): the wheels' spin at no slip
     per v (eq 3) [rad/s per m/s, rad/s]; A (w, 2): the wheel torques per [F, tau_a], each side's
-    share of eq 3 transposed (the contact plant's map) [m, -]; links: per arm and wheel joint
-    (parent link, child link, joint id).
+    share of eq 3 transposed [m, -] (both :mod:`mobman_pin.robot.wheel_map`'s); links: per arm
+    and wheel joint (parent link, child link, joint id).
     """
 
     arm: tuple[str, ...]
@@ -40,19 +40,12 @@ class BagRobot:
     def of(cls, robot: MobileManipulator) -> BagRobot:
         model, desc = robot.model, robot.description
         yaw = model.getJointId(desc.base_joints[2])
-        W = np.column_stack([robot.wheel_rates(e) for e in np.eye(robot.nv)]).reshape(
-            len(desc.wheels), robot.nv)
-        r, c = desc.wheel_radius, desc.half_track
-        sides = [wheel.side for wheel in desc.wheels]
-        A = np.zeros((len(sides), 2))
-        for k, side in enumerate(sides):
-            share = math.copysign(1.0, W[k, 0]) / sides.count(side)
-            A[k] = share * 0.5 * r, -share * side * 0.5 * r / c
         links = tuple((_link_of(model, model.parents[j]), _link_of(model, j), j)
                       for j in (model.getJointId(name) for name in
                                 (*desc.arm_joints, *(w.joint for w in desc.wheels))))
         return cls(arm=tuple(desc.arm_joints), wheels=tuple(w.joint for w in desc.wheels),
-                   base_link=_link_of(model, yaw), l_p=float(desc.l_p), W=W, A=A, links=links)
+                   base_link=_link_of(model, yaw), l_p=float(desc.l_p), W=spin_matrix(robot),
+                   A=torque_map(robot), links=links)
 
     def link_transforms(self, robot: MobileManipulator, q: np.ndarray,
                         wheel_angles: np.ndarray) -> list[pin.SE3]:

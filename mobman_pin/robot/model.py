@@ -46,6 +46,7 @@ from mobman_pin.robot.params import RobotParams, load_params
 from mobman_pin.robot.projection import Projection
 from mobman_pin.robot.urdf import ARM_JOINTS, BASE_JOINTS, EE_FRAME, WHEEL_JOINTS, urdf_string
 from mobman_pin.robot.urdf_check import build_model_from_xml, refuse_moving_mimics
+from mobman_pin.robot.wheel_map import side_torque
 
 __all__ = ["RobotDescription", "Wheel", "ReducedDynamics", "MobileManipulator"]
 
@@ -586,8 +587,7 @@ class MobileManipulator:
     def potential_energy(self, q: np.ndarray) -> float:
         """P = Σ m_i g z_i [J], zero at ground level."""
         (q,) = self._check(q)
-        return float(pin.computePotentialEnergy(self.model, self.data,
-                                                self.pin_configuration(q)))
+        return float(pin.computePotentialEnergy(self.model, self.data, self.pin_configuration(q)))
 
     # -- kinematics ---------------------------------------------------------------------------
     def ee_position(self, q: np.ndarray) -> np.ndarray:
@@ -661,10 +661,10 @@ class MobileManipulator:
     # -- inputs -------------------------------------------------------------------------------
     def wheel_torques(self, tau: np.ndarray) -> tuple[float, float]:
         """Left and right side wheel torques [N m] giving tau[:2] = [F, tau_a] (eq 3
-        transposed): tau_L = r/2 (F - tau_a / c), tau_R = r/2 (F + tau_a / c)."""
+        transposed, :func:`~mobman_pin.robot.wheel_map.side_torque`)."""
         r, c = self.description.wheel_radius, self.description.half_track
         F, ta = float(tau[0]), float(tau[1])
-        return 0.5 * r * (F - ta / c), 0.5 * r * (F + ta / c)
+        return side_torque(F, ta, 1, r, c), side_torque(F, ta, -1, r, c)
 
     def summary(self) -> str:
         """A few lines describing the model (sizes, masses, joints)."""
