@@ -78,7 +78,8 @@ def _inertial(body: pin.Inertia) -> ET.Element:
 def write_robot_file(robot: MobileManipulator, path: str | Path, *,
                      friction: float | None = None, report: str = "") -> Path:
     """Write ``robot`` (an :func:`identified_robot`) as ``path`` (.toml) and the URDF beside
-    it (same name, .urdf); ``report`` goes in the TOML's leading comments. Returns the TOML."""
+    it (same name, .urdf); ``report`` goes in the TOML's leading comments; ``friction``
+    (None: the robot's own, if it has one) as the key ``friction``. Returns the TOML."""
     toml = Path(path)
     if toml.suffix != ".toml":
         raise ParameterError("output", str(toml), "a .toml file (the URDF is written beside it)")
@@ -102,6 +103,7 @@ def write_robot_file(robot: MobileManipulator, path: str | Path, *,
         lines.append(f"planar_base_at = {value(_root_link(urdf_text))}")
     if desc.chassis_frame:
         lines.append(f"chassis_frame = {value(desc.chassis_frame)}")
+    friction = desc.friction if friction is None else friction
     if friction is not None:
         lines.append(f"friction = {float(friction)!r}")
     for table in ("locked", "home"):
