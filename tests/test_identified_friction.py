@@ -14,6 +14,7 @@ import pytest
 import mobman_pin as mm
 from mobman_pin.controllers.slip_layer import DEFAULT_FRICTION_GUESS
 from mobman_pin.identify import excite, identify
+from mobman_pin.identify.robot_file import write_robot_file
 from mobman_pin.sim.contact import ContactPlant
 from mobman_pin.sim.run import make_controller, run_scenario
 
@@ -35,21 +36,27 @@ def _settling_time(run: mm.Result, friction: float) -> float:
 def test_slip_bspline_from_the_identified_friction_settles_no_later(tmp_path):
     """excite -> identify -> the robot file at friction 1.2; slip-bspline built on the file's
     robot, no friction_guess given, starts from the identified friction and is within 10 % for
-    good from t = 0, the default-built one (0.8) from ~4.9 s (scenario 2, 6 s)."""
+    good from t = 0; the same robot's from the default guess 0.8 from 3.1 s, the default-built
+    one (Table 2, 0.8) from 4.9 s (scenario 2, 6 s: its first turns)."""
     table2 = mm.load_robot("table2")
     plant = ContactPlant(friction=FRICTION)
     found = identify(excite(table2, plant=plant, duration=4.5, progress=False), table2)
     identified = mm.load_robot(str(found.write(tmp_path / "identified.toml")))
     assert identified.description.friction == found.friction.friction
+    again = mm.load_robot(str(write_robot_file(identified, tmp_path / "again.toml")))
+    assert again.description.friction == found.friction.friction  # kept when written again
     times = {}
-    for label, robot in (("default", table2), ("identified", identified)):
-        ctrl = make_controller("slip-bspline", robot)
+    for label, robot, gains in (("default", table2, {}),
+                                ("from 0.8", identified, {"friction_guess": 0.8}),
+                                ("identified", identified, {})):
+        ctrl = make_controller("slip-bspline", robot, **gains)
         run = run_scenario("scenario2", robot="table2", plant=plant, controller=ctrl,
                            duration=6.0)
         assert run.diagnostics["friction"][0, 0] == ctrl.friction_guess
         times[label] = _settling_time(run, FRICTION)
     assert ctrl.friction_guess == found.friction.friction != DEFAULT_FRICTION_GUESS
-    assert times["identified"] <= times["default"] and math.isfinite(times["identified"])
+    assert math.isfinite(times["identified"])
+    assert times["identified"] <= min(times["default"], times["from 0.8"])
 
 
 @pytest.fixture()
