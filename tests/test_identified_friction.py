@@ -8,8 +8,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import numpy as np
 import pytest
+from conftest import load_script
 
 import mobman_pin as mm
 from mobman_pin.controllers.slip_layer import DEFAULT_FRICTION_GUESS
@@ -19,18 +19,10 @@ from mobman_pin.sim.contact import ContactPlant
 from mobman_pin.sim.run import make_controller, run_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
+#: The study's settling time (scripts/identified_friction.py): within 10 % to the run's end.
+settling_time = load_script("identified_friction").settling_time
 #: The plant's friction: off the default guess (0.8) by half its value.
 FRICTION = 1.2
-
-
-def _settling_time(run: mm.Result, friction: float) -> float:
-    """The first time [s] from which the run's friction estimate stays within 10 % of
-    ``friction`` to the run's end (inf: it ends outside)."""
-    estimate = run.diagnostics["friction"][:, 0]
-    outside = np.flatnonzero(np.abs(estimate - friction) > 0.1 * friction)
-    if not len(outside):
-        return 0.0
-    return math.inf if outside[-1] == len(estimate) - 1 else float(run.t[outside[-1] + 1])
 
 
 def test_slip_bspline_from_the_identified_friction_settles_no_later(tmp_path):
@@ -53,7 +45,7 @@ def test_slip_bspline_from_the_identified_friction_settles_no_later(tmp_path):
         run = run_scenario("scenario2", robot="table2", plant=plant, controller=ctrl,
                            duration=6.0)
         assert run.diagnostics["friction"][0, 0] == ctrl.friction_guess
-        times[label] = _settling_time(run, FRICTION)
+        times[label] = settling_time(run, FRICTION)
     assert ctrl.friction_guess == found.friction.friction != DEFAULT_FRICTION_GUESS
     assert math.isfinite(times["identified"])
     assert times["identified"] <= min(times["default"], times["from 0.8"])
