@@ -11,6 +11,7 @@ import math
 import os
 import time
 import uuid
+import warnings
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -28,8 +29,10 @@ from mobman_pin.sweep.cluster import (
     _quiet_after_sigint,
     _security_from_file,
     _silence_workers,
+    default_workers,
 )
 from mobman_pin.sweep.fingerprint import file_sha256, source_fingerprint
+from mobman_pin.sweep.placement import ClusterStart, worth_a_cluster
 from mobman_pin.sweep.report import _write_outputs, summary_markdown
 from mobman_pin.sweep.rows import run_one
 from mobman_pin.sweep.settings import (
@@ -188,9 +191,11 @@ def sweep(scenario: str, *, controllers: str | Sequence[Any] = ("pd", "gpi", "bs
             ±uncertainty of nominal, a fraction in [0, 1).
         noise_std: measurement noise standard deviation [m, rad].
         seed: the sweep's seed (integer >= 0).
-        workers: worker processes of the local cluster (default: one per CPU this process
-            may run on, :func:`~mobman_pin.sweep.cluster.default_workers`); not with
-            ``scheduler``.
+        workers: worker processes of a local cluster; not with ``scheduler``. Default: the
+            work decides (:mod:`mobman_pin.sweep.placement`): the pairs run in this process,
+            and once those left are worth it, on a local cluster of one worker per CPU this
+            process may run on (:func:`~mobman_pin.sweep.cluster.default_workers`), started
+            meanwhile.
         scheduler: address of an existing Dask scheduler ("tls://HOST:PORT"; "tcp://" works
             but lets anyone who reaches the port run code on the cluster).
         security: a Dask configuration YAML file with the client's TLS settings for
@@ -374,11 +379,11 @@ def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...],
                      folder_users)
     _folder_text(folder)  # a sweep.json over its read cap is refused before any run
     client = cluster = None
+    here_first = given_client is None and workers is None and scheduler is None  # the default
     if total and given_client is not None:
         client = given_client() if callable(given_client) else given_client
-    elif total:
+    elif total and not here_first:
         client, cluster = _open_client(workers, scheduler, security, connect_timeout)
-    failed: list[tuple[int, str, str]] = []
     interrupted = lost = False
     written = previous == folder
 
@@ -398,35 +403,69 @@ def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...],
     rows: list[dict] = []
     summary: list[dict] = []
     files: list[Path] = []
+    store = _Rows(out, settings, code, found, prepare, on_row)
     with _quiet_after_sigint():
         try:
-            if client is not None:
-                if on_start is not None:
-                    on_start(total)
+            if total:
                 todo = ((run, name) for run in range(runs) for name in names
                         if (run, name) not in found)
-                failed = _compute(out, settings, todo, total, client, code, retries, group,
-                                  weights_file, found, prepare, on_row,
-                                  {u.name: u for u in users},
-                                  patience=connect_timeout + SCHEDULER_PATIENCE)
-        except KeyboardInterrupt:
-            interrupted = True
-            if client is not None and given_client is not None:  # the caller's cluster
-                _silence_workers(client)  # before this sweep's futures are dropped
-        except SchedulerLost:
-            lost = True
+                interrupted, lost = _run_pairs(
+                    todo, total, store, client, cluster, owned=given_client is None,
+                    settings=settings, retries=retries, group=group, weights_file=weights_file,
+                    users={u.name: u for u in users}, connect_timeout=connect_timeout,
+                    on_start=on_start)
         finally:
-            if client is not None and given_client is None:
-                _close(client, cluster, interrupted, lost)
             if written:
                 rows, summary, files = _write_outputs(out, settings, found, plots=plots)
     if interrupted:
         raise SweepInterrupted(out, len(rows))
     if lost:
         raise SweepLostScheduler(out, len(rows))
+    failed = store.failed
     return SweepResult(out, settings, names, tuple(rows), tuple(summary), total - len(failed),
                        skipped, tuple(failed), tuple(rejected), time.perf_counter() - started,
                        tuple(files))
+
+
+def _run_pairs(todo: Iterator[tuple[int, str]], total: int, store: _Rows, client: Any,
+               cluster: Any, *, owned: bool, settings: SweepSettings, retries: int,
+               group: int | None, weights_file: str | None, users: Mapping[str, Any],
+               connect_timeout: float, on_start: Callable[[int], None] | None
+               ) -> tuple[bool, bool]:
+    """The ``total`` pairs of ``todo`` computed into ``store``: on ``client`` when there is
+    one, else in this process first (:func:`_here_first`) and the rest on the local cluster it
+    started; every row stored, the clusters opened for this sweep (``owned``) closed. Returns
+    whether Ctrl-C stopped it and whether the scheduler was lost (:class:`SchedulerLost`)."""
+    start, interrupted, lost = None, False, False
+    try:
+        if on_start is not None:
+            on_start(total)
+        left = total
+        if client is None:  # this process first, a cluster when the rest is worth it
+            left, start = _here_first(todo, total, store, settings, weights_file, users,
+                                      connect_timeout)
+            if left:
+                client, cluster = start.result()
+        if left:
+            _compute(todo, left, client, store, settings, retries, group, weights_file, users,
+                     patience=connect_timeout + SCHEDULER_PATIENCE)
+    except KeyboardInterrupt:
+        interrupted = True
+        if client is not None and not owned:  # the caller's cluster
+            _silence_workers(client)  # before this sweep's futures are dropped
+    except SchedulerLost:
+        lost = True
+    finally:
+        try:
+            store.close(interrupted)
+        except KeyboardInterrupt:  # Ctrl-C in the last row's on_row
+            interrupted = True
+        finally:
+            if client is not None and owned:
+                _close(client, cluster, interrupted, lost)
+            elif start is not None:
+                start.close(interrupted)
+    return interrupted, lost
 
 
 def _groups(pairs: Iterable[tuple[int, str]], total: int, threads: int, size: int | None
@@ -461,18 +500,123 @@ def _task(settings: SweepSettings, pairs: Sequence[tuple[int, str]], weights_fil
     return done, refused
 
 
-def _compute(out: Path, settings: SweepSettings, todo: Iterable[tuple[int, str]], total: int,
-             client, code: str, retries: int, group: int | None, weights_file: str | None,
-             found: dict[tuple[int, str], tuple[dict, dict]], prepare: Callable[[], None],
-             on_row: Callable[[dict, dict], None] | None,
-             users: Mapping[str, Any] | None = None, patience: float = 60.0
-             ) -> list[tuple[int, str, str]]:
+class _Rows:
+    """Where computed pairs go, from a worker or from this process: each row written (after
+    ``prepare()``, the sweep's files with the first row) and added to ``found``; the pairs
+    that failed kept in :attr:`failed`. A pair refused for one of the settings (a
+    ParameterError naming a SweepSettings field: every run would be) stops the sweep with
+    that error; refused for its own draw, it is a failed pair.
+
+    A row file is written (and synced) by a writer thread while the next pair computes, one
+    file at a time; a row joins ``found`` and goes to ``on_row`` once its file is whole, before
+    the next file is written (so an interrupt in ``on_row`` leaves the rows it was told of), or
+    at :meth:`close`."""
+
+    def __init__(self, out: Path, settings: SweepSettings, code: str,
+                 found: dict[tuple[int, str], tuple[dict, dict]], prepare: Callable[[], None],
+                 on_row: Callable[[dict, dict], None] | None) -> None:
+        from concurrent.futures import ThreadPoolExecutor
+
+        self.out, self.settings, self.code, self.found = out, settings, code, found
+        self.prepare, self.on_row = prepare, on_row
+        self.failed: list[tuple[int, str, str]] = []
+        self._writer = ThreadPoolExecutor(1, thread_name_prefix="mobman-rows")
+        self._pending: list[tuple[Any, dict, dict]] = []
+
+    def lost(self, pairs: Sequence[tuple[int, str]], exc: BaseException) -> None:
+        """``pairs`` failed: their task raised ``exc`` (after its retries, or KilledWorker)."""
+        self.failed += [(run, name, f"{type(exc).__name__}: {exc}") for run, name in pairs]
+
+    def take(self, results: list[tuple[dict, dict]],
+             refused: list[tuple[int, str, str, Any, str, str]]) -> None:
+        """What :func:`_task` returned for a group of pairs."""
+        self._settle(notify=True)
+        for run, name, field, value, allowed, message in refused:
+            if field in _SETTINGS_FIELDS or field == "controller":  # wrong for every run: stop
+                error = ParameterError(field, value, allowed)
+                error.args = (message,)  # with the worker's hint
+                raise error
+            self.failed.append((run, name, f"ParameterError: {message}"))
+        for row, timing in results:
+            run, name = row["run"], row["controller"]
+            if timing["code"] != self.code:
+                self.failed.append((run, name, f"the worker runs other code ({timing['code']}; "
+                                               f"this process runs {self.code})"))
+                continue
+            self.prepare()
+            path = _row_path(self.out, run, name)
+            text = bounded_json({"format": _FORMAT, "settings": self.settings.digest(),
+                                 "row": row, "timing": timing}, path.name)
+            self._settle(notify=True)  # one file in writing: none ahead of an unseen row
+            future = self._writer.submit(atomic_write_text, path, text)
+            self._pending.append((future, row, timing))
+
+    def _settle(self, notify: bool) -> None:
+        """Wait for the row files in writing; each row into ``found`` (and to ``on_row`` when
+        ``notify``), in order; a failed write raises here."""
+        while self._pending:
+            future, row, timing = self._pending.pop(0)
+            future.result()
+            self.found[(row["run"], row["controller"])] = (row, timing)
+            if notify and self.on_row is not None:
+                self.on_row(row, timing)
+
+    def close(self, interrupted: bool) -> None:
+        """Every row in writing stored (``on_row`` told unless ``interrupted``), the writer
+        stopped."""
+        try:
+            self._settle(notify=not interrupted)
+        finally:
+            self._writer.shutdown(wait=True)
+
+
+def _here_first(todo: Iterator[tuple[int, str]], total: int, store: _Rows,
+                settings: SweepSettings, weights_file: str | None, users: Mapping[str, Any],
+                connect_timeout: float) -> tuple[int, ClusterStart | None]:
+    """Pairs of ``todo`` (``total`` of them) computed in this process, one at a time, until
+    they are done or a local cluster is up; the cluster is started (in the background) once
+    the pairs left are worth it (:func:`~mobman_pin.sweep.placement.worth_a_cluster`, their
+    time estimated from the pairs done, the machine's load read now); a cluster that cannot
+    start is a RuntimeWarning, the pairs staying here. Returns (pairs left, the cluster's start
+    or None)."""
+    workers, start, done = default_workers(), None, 0
+    began = time.perf_counter()
+    try:
+        for pair in todo:
+            try:
+                results, refused = _task(settings, [pair], weights_file, users)
+            except Exception as exc:  # as a task that raised on a worker
+                store.lost([pair], exc)
+            else:
+                store.take(results, refused)
+            done += 1
+            left = total - done
+            if start is None and left and worth_a_cluster(
+                    (time.perf_counter() - began) / done * left, workers, os.getloadavg()[0],
+                    os.cpu_count() or 1):
+                start = ClusterStart(connect_timeout)
+            if left and start is not None and start.ready():
+                if start.error is None:
+                    return left, start
+                warnings.warn(f"the local cluster did not start ({type(start.error).__name__}: "
+                              f"{start.error}); the sweep goes on in this process",
+                              RuntimeWarning, stacklevel=4)
+                start.close(False)
+                start, workers = None, 1  # (one worker: never worth another try)
+    except BaseException as exc:  # Ctrl-C, a refused setting: the cluster's start closed
+        if start is not None:
+            start.close(isinstance(exc, KeyboardInterrupt))
+        raise
+    return 0, start
+
+
+def _compute(todo: Iterable[tuple[int, str]], total: int, client: Any, store: _Rows,
+             settings: SweepSettings, retries: int, group: int | None,
+             weights_file: str | None, users: Mapping[str, Any] | None = None,
+             patience: float = 60.0) -> None:
     """Compute the pairs ``todo`` (``total`` of them) on ``client``: tasks of ``group`` pairs,
-    at most two per worker thread in flight. Each row is written as its task ends (after
-    ``prepare()``) and added to ``found``; returns the failed pairs. A pair refused for
-    one of the settings (a ParameterError naming a SweepSettings field: every run would be)
-    stops the sweep with that error; refused for its own draw, it is a failed pair. A client
-    without its scheduler for ``patience`` seconds raises SchedulerLost."""
+    at most two per worker thread in flight, each task's pairs into ``store`` as it ends. A
+    client without its scheduler for ``patience`` seconds raises SchedulerLost."""
     import asyncio
 
     from distributed import as_completed
@@ -482,7 +626,6 @@ def _compute(out: Path, settings: SweepSettings, todo: Iterable[tuple[int, str]]
     token = f"{settings.scenario}-{uuid.uuid4().hex[:10]}"
     pending: dict[Any, list[tuple[int, str]]] = {}
     running = as_completed(loop=client.loop)
-    failed: list[tuple[int, str, str]] = []
 
     def submit() -> None:
         pairs = next(groups, None)
@@ -509,27 +652,8 @@ def _compute(out: Path, settings: SweepSettings, todo: Iterable[tuple[int, str]]
         except (Exception, asyncio.CancelledError) as exc:  # raised after its retries, or
             if client.status != "running":  # KilledWorker; cancelled: the scheduler was lost
                 raise SchedulerLost from None
-            failed += [(run, name, f"{type(exc).__name__}: {exc}") for run, name in pairs]
+            store.lost(pairs, exc)
             results, refused = [], []
         future.release()  # not on Ctrl-C: closing the client releases every future quietly
-        for run, name, field, value, allowed, message in refused:
-            if field in _SETTINGS_FIELDS or field == "controller":  # wrong for every run: stop
-                error = ParameterError(field, value, allowed)
-                error.args = (message,)  # with the worker's hint
-                raise error
-            failed.append((run, name, f"ParameterError: {message}"))
-        for row, timing in results:
-            run, name = row["run"], row["controller"]
-            if timing["code"] != code:
-                failed.append((run, name, f"the worker runs other code ({timing['code']}; "
-                                          f"this process runs {code})"))
-                continue
-            prepare()
-            atomic_write_text(_row_path(out, run, name), bounded_json(
-                {"format": _FORMAT, "settings": settings.digest(), "row": row,
-                 "timing": timing}, _row_path(out, run, name).name))
-            found[(run, name)] = (row, timing)
-            if on_row is not None:
-                on_row(row, timing)
+        store.take(results, refused)
         submit()
-    return failed
