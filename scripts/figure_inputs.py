@@ -36,7 +36,7 @@ INPUTS: dict[str, tuple[str, ...]] = {
 #: own figures (the README's are drawn by their scripts, with figures.CONTROLLER_COLORS only).
 #: Often edited, they would make a fresh figure look stale. Files, or folders ending in "/".
 EXCLUDED = frozenset(f"mobman_pin/{name}" for name in (
-    "__init__.py", "_io.py", "_version.py", "errors.py", "cli.py", "robot/urdf_check.py",
+    "__init__.py", "_io.py", "_version.py", "errors.py", "cli/", "robot/urdf_check.py",
     "robot/checks.py", "results/result.py", "results/figures.py", "sim/gains_file.py",
     "sim/training.py", "sim/contact.py", "sim/contact_loop.py", "sim/simulator.py",
     "sim/user_controllers.py", "viz/", "sweep/", "bench/", "envs/", "logs/", "identify/"))

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from mobman_pin import __version__, cli
+from mobman_pin.cli import demo as cli_demo
 from mobman_pin.controllers import BSplineNetwork
 from mobman_pin.controllers.adaptive_gpi import TRAINED_WEIGHTS
 from mobman_pin.results.result import Result
@@ -257,7 +258,7 @@ def test_a_diverged_run_keeps_its_time_series_flagged(tmp_path, capsys, monkeypa
 
 def test_demo_compares_every_controller_in_both_scenarios(tmp_path, monkeypatch):
     calls = []
-    monkeypatch.setattr(cli, "_compare", lambda args, scenario, out, duration, controllers:
+    monkeypatch.setattr(cli_demo, "_compare", lambda args, scenario, out, duration, controllers:
                         calls.append((scenario, tuple(controllers))) or [])
     assert cli.main(["demo", "--out", str(tmp_path / "demo")]) == 0
     assert calls == [("scenario2", ("pd", "gpi", "bspline")),

@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from mobman_pin import cli
+from mobman_pin.cli import demo as cli_demo
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -75,7 +76,7 @@ def test_default_run_folders_tell_runs_apart_and_are_never_replaced(tmp_path, mo
 
 
 def test_demo_replaces_its_own_folder_saying_so(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(cli, "_compare", lambda *args: [])
+    monkeypatch.setattr(cli_demo, "_compare", lambda *args: [])
     monkeypatch.chdir(tmp_path)
     assert cli.main(["demo"]) == 0
     assert "replacing" not in capsys.readouterr().out

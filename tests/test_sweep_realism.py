@@ -11,6 +11,7 @@ import math
 import pytest
 
 from mobman_pin import cli
+from mobman_pin.cli.run_options import _plant
 from mobman_pin.errors import ParameterError
 from mobman_pin.sim.options import Actuation, Integration, MotorLimits, Sensing
 from mobman_pin.sim.run import run_scenario
@@ -149,8 +150,8 @@ def test_mobman_run_takes_the_wheel_top_speed_of_the_contact_plant():
     parser = cli.build_parser()
     args = parser.parse_args(["run", "scenario2", "--plant", "contact", "--wheel-top-speed",
                               "30", "--friction", "0.6"])
-    plant = cli._plant(args)
+    plant = _plant(args)
     assert (plant.kind, plant.friction, plant.wheel_top_speed) == ("contact", 0.6, 30.0)
     args = parser.parse_args(["run", "scenario2", "--wheel-top-speed", "30"])
     with pytest.raises(ParameterError, match="wheel_top_speed.*--plant contact"):
-        cli._plant(args)
+        _plant(args)

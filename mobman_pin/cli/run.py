@@ -1,0 +1,29 @@
+"""``mobman run``: one scenario with one controller, saved to its folder."""
+
+from __future__ import annotations
+
+import argparse
+
+from mobman_pin.cli.run_folders import _default_out, _refuse_replacing
+from mobman_pin.cli.run_options import _check_controller_options, _shown
+from mobman_pin.cli.running import _run_keeping_partial
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from mobman_pin._io import check_result_folder
+    from mobman_pin.results.result import summary_table
+    from mobman_pin.scenarios.paper import get_scenario
+
+    get_scenario(args.scenario)
+    _check_controller_options(args, [args.controller])  # fail fast on a bad name or gain
+    out = check_result_folder(args.out or _default_out(
+        args, f"{args.scenario}-{_shown(args, args.controller)}", args.scenario),
+                              overwrite=args.overwrite)  # creates nothing before the run
+    _refuse_replacing(out, args.overwrite)
+    result = _run_keeping_partial(args, args.scenario, args.controller, out)
+    paths = result.save(out, plots=not args.no_plot, overwrite=args.overwrite)
+    print(summary_table([result]))
+    print(f"real-time factor {result.metrics()['real_time_factor']:.1f}; wrote "
+          f"{len(paths)} files to {out}")
+    return 0
+
