@@ -14,9 +14,9 @@ import math
 import os
 import shutil
 import tempfile
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -25,10 +25,35 @@ from mobman_pin.logs.frames import BagRobot
 from mobman_pin.logs.topics import ODOM_FRAME, TYPES, Topics, stamp_ns
 
 if TYPE_CHECKING:
-    from mobman_pin.results.result import Result
+    from mobman_pin.results.plant_series import PlantSeries
     from mobman_pin.robot.model import MobileManipulator
 
 __all__ = ["write_bag", "typestore", "require_rosbags", "STORAGES"]
+
+
+class Run(Protocol):
+    """What a bag is written from: a :class:`~mobman_pin.results.result.Result`, which writes
+    its bags (so this module does not import it). Arrays (N, ...) per recorded sample."""
+
+    t: np.ndarray  # (N,) [s]
+    q: np.ndarray  # (N, nq) [m, rad]
+    v: np.ndarray  # (N, nv) [m/s, rad/s]
+    p: np.ndarray  # (N, nv) the controlled positions p
+    p_ref: np.ndarray  # (N, nv) the reference p*
+    e: np.ndarray  # (N, nv) p - p*
+    tau: np.ndarray  # (N, nv) [N, N m]
+    tau_d: np.ndarray  # (N, nv) the disturbance [N, N m]
+    h: np.ndarray | None  # (N, 3) the end effector (Cartesian runs) [m]
+    h_ref: np.ndarray | None  # (N, 3) its reference [m]
+    diagnostics: Mapping[str, np.ndarray]
+    axes: tuple[str, ...]
+    robot: str | None  # what the controllers modelled (a registered name or a file)
+    base_pose: np.ndarray | None  # (N, 7) the contact plant's base [x, y, z, qw, qx, qy, qz]
+    wheel_angles: Mapping[str, np.ndarray] | None  # wheel joint -> (N,) [rad]
+    plant_series: PlantSeries | None  # the contact plant's own samples
+
+    def metrics(self) -> dict[str, Any]: ...
+
 
 #: Storage plugins: name -> what is written.
 STORAGES = {"mcap": "one .mcap file", "sqlite3": "a rosbag2 folder (metadata.yaml, .db3)"}
@@ -56,7 +81,7 @@ def typestore() -> Any:
     return get_typestore(Stores.ROS2_JAZZY)
 
 
-def write_bag(result: Result, path: str | Path, *, robot: MobileManipulator | None = None,
+def write_bag(result: Run, path: str | Path, *, robot: MobileManipulator | None = None,
               storage: str = "mcap", topics: Topics | None = None,
               overwrite: bool = False) -> Path:
     """Write ``result`` as a ROS 2 bag at ``path``; returns it.
@@ -97,7 +122,7 @@ def write_bag(result: Result, path: str | Path, *, robot: MobileManipulator | No
     return target
 
 
-def _robot_of(result: Result, robot: MobileManipulator | None) -> MobileManipulator:
+def _robot_of(result: Run, robot: MobileManipulator | None) -> MobileManipulator:
     from mobman_pin.robot.registry import load_robot
 
     chosen = robot if robot is not None else load_robot(result.robot or "table2")
@@ -107,7 +132,7 @@ def _robot_of(result: Result, robot: MobileManipulator | None) -> MobileManipula
     return chosen
 
 
-def _write(writer: Any, result: Result, robot: MobileManipulator, topics: Topics) -> None:
+def _write(writer: Any, result: Run, robot: MobileManipulator, topics: Topics) -> None:
     """Every topic's messages, sample by sample, then the run's metrics."""
     from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
     from rosbags.interfaces import QosTime as T
@@ -136,7 +161,7 @@ def _write(writer: Any, result: Result, robot: MobileManipulator, topics: Topics
     emit(topics.run, "run", t0, m.string(json.dumps(run, sort_keys=True)), latch=True)
 
 
-def _samples(result: Result, robot: MobileManipulator, m: _Messages, topics: Topics
+def _samples(result: Run, robot: MobileManipulator, m: _Messages, topics: Topics
              ) -> Iterator[tuple[int, str, str, Any]]:
     """(time stamp [ns], topic kind, topic, message) of every recorded sample, in time order
     (the contact plant's samples merged in at their own times)."""
@@ -181,7 +206,7 @@ def _samples(result: Result, robot: MobileManipulator, m: _Messages, topics: Top
         yield stamp, "contact", topics.contact, m.array(data[row], columns)
 
 
-def _wheel_motion(result: Result, names: BagRobot) -> tuple[np.ndarray, np.ndarray]:
+def _wheel_motion(result: Run, names: BagRobot) -> tuple[np.ndarray, np.ndarray]:
     """The wheels' angles [rad] and spin rates [rad/s] at each sample (N, w): the contact
     plant's measured angles and their time derivative, or on the reduced plant the no-slip
     spin W v (eq 3) and its trapezoidal integral from 0."""
