@@ -4,8 +4,9 @@ printed as one line (``mobman: error: ...``), never as a traceback unless ``--de
 ``MOBMAN_DEBUG=1``) asks for it, with an exit status that tells the failures apart
 (:data:`EXIT_STATUSES`).
 
-One module per command (``mobman_pin.cli.run``, ``.compare``, ``.info``, ...); the
-parser in :mod:`mobman_pin.cli.parser`; the sub-packages' commands are plugins of it."""
+One module per command (``mobman_pin.cli.run``, ``.compare``, ``.info``, ...), each with its
+``configure_parser(parser)`` and ``command(args) -> int``; :mod:`mobman_pin.cli.parser` gathers
+them and the sub-packages' commands (plugins of the same two functions)."""
 
 from __future__ import annotations
 

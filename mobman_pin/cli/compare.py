@@ -8,8 +8,21 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from mobman_pin.cli.run_folders import _default_out, _refuse_replacing
-from mobman_pin.cli.run_options import _check_controller_options, _shown
+from mobman_pin.cli.run_options import _add_run_options, _check_controller_options, _shown
 from mobman_pin.cli.running import _run_keeping_partial
+from mobman_pin.sim.user_controllers import add_controller_args_option
+
+__all__ = ["configure_parser", "command"]
+
+
+def configure_parser(p: argparse.ArgumentParser) -> None:
+    """Options of ``mobman compare``."""
+    p.add_argument("scenario", help="scenario1 .. scenario4")
+    _add_run_options(p)
+    p.add_argument("--controllers", default=None,
+                   help="comma-separated controllers: built-in names or your own, module:Class "
+                        "or path/to/file.py:Class (default: pd,gpi,bspline)")
+    add_controller_args_option(p)
 
 
 def _compare(args: argparse.Namespace, scenario: str, out: Path, duration: float | None,
@@ -48,7 +61,9 @@ def _compare(args: argparse.Namespace, scenario: str, out: Path, duration: float
     return diverged
 
 
-def _cmd_compare(args: argparse.Namespace) -> int:
+def command(args: argparse.Namespace) -> int:
+    """``mobman compare``: every controller's run and the overlays, swapped in whole; 3 when
+    one diverged."""
     from mobman_pin._io import atomic_folder, check_result_folder
     from mobman_pin.controllers import PAPER_CONTROLLERS
     from mobman_pin.scenarios.paper import get_scenario

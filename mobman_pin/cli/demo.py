@@ -8,10 +8,19 @@ from pathlib import Path
 
 from mobman_pin.cli.compare import _compare
 from mobman_pin.cli.run_folders import _label
-from mobman_pin.cli.run_options import _check_controller_options
+from mobman_pin.cli.run_options import _add_run_options, _check_controller_options
+
+__all__ = ["configure_parser", "command"]
 
 
-def _cmd_demo(args: argparse.Namespace) -> int:
+def configure_parser(p: argparse.ArgumentParser) -> None:
+    """Options of ``mobman demo``."""
+    _add_run_options(p)
+    p.add_argument("--scenario3-duration", type=float, default=40.0,
+                   help="length of the shortened scenario 3 [s]")
+
+
+def command(args: argparse.Namespace) -> int:
     """The README's main job: scenario 2 compared across controllers, a shortened scenario 3."""
     from mobman_pin._io import atomic_folder
     from mobman_pin.controllers import PAPER_CONTROLLERS

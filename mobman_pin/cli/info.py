@@ -9,8 +9,26 @@ import numpy as np
 
 from mobman_pin.cli.robot_option import _load_robot
 
+__all__ = ["configure_parser", "command"]
 
-def _cmd_info(args: argparse.Namespace) -> int:
+
+def configure_parser(p: argparse.ArgumentParser) -> None:
+    """Options of ``mobman info``."""
+    p.add_argument("--robot", "--params", dest="robot", default=None, metavar="NAME|FILE",
+                   help="a robot of `mobman robots` (table2, table3, tiago, ...) or a .toml "
+                        "(robot description or parameter set) / .urdf file; default: table2 "
+                        "(--params is the same option)")
+    p.add_argument("--mass-placement", choices=["paper", "physical"], default=None,
+                   help="link masses at the tips (paper, eq 14) or mid-link (physical); "
+                        "default: the parameter set's")
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the random configuration shown and of the self-check's samples")
+    p.add_argument("--samples", type=int, default=10,
+                   help="random (q, v) pairs the self-check compares at")
+
+
+def command(args: argparse.Namespace) -> int:
+    """``mobman info``: the summary and self-check; 1 when the self-check fails."""
     from mobman_pin.robot.checks import self_check
 
     robot = _load_robot(args.robot, args.mass_placement)

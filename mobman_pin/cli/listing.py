@@ -4,8 +4,15 @@ from __future__ import annotations
 
 import argparse
 
+__all__ = ["configure_parser", "command"]
 
-def _cmd_list(args: argparse.Namespace) -> int:
+
+def configure_parser(p: argparse.ArgumentParser) -> None:
+    """``mobman list`` has no options."""
+
+
+def command(args: argparse.Namespace) -> int:
+    """``mobman list``: the scenarios and the built-in controllers, one a line."""
     from mobman_pin.controllers import CONTROLLERS
     from mobman_pin.scenarios.paper import SCENARIOS
 

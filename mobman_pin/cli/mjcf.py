@@ -8,8 +8,22 @@ from pathlib import Path
 
 from mobman_pin.cli.robot_option import _load_robot
 
+__all__ = ["configure_parser", "command"]
 
-def _cmd_mjcf(args: argparse.Namespace) -> int:
+
+def configure_parser(p: argparse.ArgumentParser) -> None:
+    """Options of ``mobman mjcf``."""
+    p.add_argument("--robot", default=None, metavar="NAME|FILE",
+                   help="a robot of `mobman robots` or a .toml / .urdf file; default: table2")
+    p.add_argument("--friction", type=float, default=None, metavar="MU",
+                   help="sliding friction of the wheel-ground contact [-] (default: the "
+                        "contact plant's, 0.8)")
+    p.add_argument("-o", "--output", default=None,
+                   help="output file ('-' or none: standard output)")
+
+
+def command(args: argparse.Namespace) -> int:
+    """``mobman mjcf``: the MJCF to standard output or ``--output``."""
     from mobman_pin._io import atomic_write_text
     from mobman_pin.sim.contact import ContactPlant
 

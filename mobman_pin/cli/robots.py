@@ -4,8 +4,15 @@ from __future__ import annotations
 
 import argparse
 
+__all__ = ["configure_parser", "command"]
 
-def _cmd_robots(args: argparse.Namespace) -> int:
+
+def configure_parser(p: argparse.ArgumentParser) -> None:
+    """``mobman robots`` has no options."""
+
+
+def command(args: argparse.Namespace) -> int:
+    """``mobman robots``: one line per registered robot."""
     from mobman_pin.robot.registry import robots
 
     for record in robots():

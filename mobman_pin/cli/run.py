@@ -5,11 +5,26 @@ from __future__ import annotations
 import argparse
 
 from mobman_pin.cli.run_folders import _default_out, _refuse_replacing
-from mobman_pin.cli.run_options import _check_controller_options, _shown
+from mobman_pin.cli.run_options import _add_run_options, _check_controller_options, _shown
 from mobman_pin.cli.running import _run_keeping_partial
+from mobman_pin.sim.user_controllers import add_controller_args_option
+
+__all__ = ["configure_parser", "command"]
 
 
-def _cmd_run(args: argparse.Namespace) -> int:
+def configure_parser(p: argparse.ArgumentParser) -> None:
+    """Options of ``mobman run``."""
+    p.add_argument("scenario", help="scenario1 .. scenario4 (see mobman list)")
+    p.add_argument("--controller", default="bspline",
+                   help="pd, gpi, bspline, slip-gpi, slip-bspline, or your own: module:Class "
+                        "or path/to/file.py:Class "
+                        "(a mobman_pin.Controller subclass)")
+    _add_run_options(p)
+    add_controller_args_option(p)
+
+
+def command(args: argparse.Namespace) -> int:
+    """``mobman run``: the run saved to ``--out`` (default runs/...) and its summary table."""
     from mobman_pin._io import check_result_folder
     from mobman_pin.results.result import summary_table
     from mobman_pin.scenarios.paper import get_scenario

@@ -6,8 +6,22 @@ import argparse
 import sys
 from pathlib import Path
 
+__all__ = ["configure_parser", "command"]
 
-def _cmd_urdf(args: argparse.Namespace) -> int:
+
+def configure_parser(p: argparse.ArgumentParser) -> None:
+    """Options of ``mobman urdf``."""
+    p.add_argument("--params", default="table2", help="table2, table3 or a TOML file")
+    p.add_argument("--mass-placement", choices=["paper", "physical"], default=None,
+                   help="link masses at the tips (paper, eq 14) or mid-link (physical); "
+                        "default: the parameter set's")
+    p.add_argument("-o", "--output", default=None,
+                   help="output file ('-' or none: standard output)")
+    p.add_argument("--all", action="store_true", help="regenerate every file under urdf/")
+
+
+def command(args: argparse.Namespace) -> int:
+    """``mobman urdf``: the URDF to standard output or ``--output``, or ``--all`` of urdf/."""
     from mobman_pin.robot.params import load_params
     from mobman_pin.robot.urdf import regenerate_committed, urdf_string, write_urdf
 
