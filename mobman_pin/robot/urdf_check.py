@@ -165,6 +165,20 @@ def check_urdf(text: str) -> ET.Element:
     masses (>= 0); inertias with finite entries, principal moments >= 0 (point masses are
     allowed) obeying the triangle inequality.
     """
+    root = _robot_element(text)
+    links = _check_links(root)
+    joints, parent_of = _check_joints(root, links)
+    for joint in root.findall("joint"):
+        mimic = joint.find("mimic")
+        if mimic is not None and mimic.get("joint") not in joints - {joint.get("name")}:
+            raise UrdfError(f"joint {joint.get('name')!r} <mimic joint={mimic.get('joint')!r}> "
+                            "must name another joint of the URDF")
+    _check_tree(links, parent_of)
+    return root
+
+
+def _robot_element(text: str) -> ET.Element:
+    """The ``<robot>`` element of well-formed XML (no DOCTYPE), named, of URDF's vocabulary."""
     _refuse_doctype(text)
     try:
         root = ET.fromstring(text)
@@ -176,6 +190,11 @@ def check_urdf(text: str) -> ET.Element:
     if not root.get("name"):
         raise UrdfError("the <robot> element has no name")
     _check_vocabulary(root, "<robot>")
+    return root
+
+
+def _check_links(root: ET.Element) -> dict[str, ET.Element]:
+    """name -> ``<link>``: at least one, each named once, each inertial checked."""
     links: dict[str, ET.Element] = {}
     for link in root.findall("link"):
         name = link.get("name", "")
@@ -187,6 +206,13 @@ def check_urdf(text: str) -> ET.Element:
         _check_inertial(link, name)
     if not links:
         raise UrdfError("URDF has no <link>")
+    return links
+
+
+def _check_joints(root: ET.Element, links: dict[str, ET.Element]
+                  ) -> tuple[set[str], dict[str, str]]:
+    """The joints' names and child link -> parent link, each ``<joint>`` checked
+    (:func:`_check_joint`) in order."""
     joints: set[str] = set()
     parent_of: dict[str, str] = {}
     for joint in root.findall("joint"):
@@ -196,44 +222,52 @@ def check_urdf(text: str) -> ET.Element:
         if name in joints:
             raise UrdfError(f"joint name {name!r} appears twice")
         joints.add(name)
-        kind = joint.get("type")
-        if kind not in _JOINT_TYPES:
-            raise UrdfError(f"joint {name!r}: type {kind!r} is not one of "
-                            f"{', '.join(sorted(_JOINT_TYPES))}")
-        ends = {}
-        for end in ("parent", "child"):
-            element = joint.find(end)
-            link_name = None if element is None else element.get("link")
-            if link_name is None:
-                raise UrdfError(f"joint {name!r} has no <{end} link=...>")
-            if link_name not in links:
-                raise UrdfError(f"joint {name!r}: {end} link {link_name!r} does not exist")
-            ends[end] = link_name
-        if ends["child"] in parent_of:
-            raise UrdfError(f"link {ends['child']!r} has two parent joints")
-        if ends["child"] == ends["parent"]:
-            raise UrdfError(f"joint {name!r} connects link {ends['child']!r} to itself")
-        parent_of[ends["child"]] = ends["parent"]
-        origin = joint.find("origin")
-        if origin is not None:
-            _numbers(origin, "xyz", 3, f"joint {name!r} <origin>", bound=MAX_LENGTH)
-            _numbers(origin, "rpy", 3, f"joint {name!r} <origin>")
-        limit = joint.find("limit")
-        if limit is not None:
-            bounds = [_numbers(limit, key, 1, f"joint {name!r} <limit>")[0]
-                      for key in ("lower", "upper")]
-            if bounds[0] > bounds[1]:
-                raise UrdfError(f"joint {name!r} <limit>: lower {bounds[0]} > upper {bounds[1]}")
-        axis = joint.find("axis")
-        if axis is not None and kind != "fixed":
-            xyz = _numbers(axis, "xyz", 3, f"joint {name!r} <axis>")
-            if math.hypot(*xyz) < 1e-12:
-                raise UrdfError(f"joint {name!r}: axis is zero")
-    for joint in root.findall("joint"):
-        mimic = joint.find("mimic")
-        if mimic is not None and mimic.get("joint") not in joints - {joint.get("name")}:
-            raise UrdfError(f"joint {joint.get('name')!r} <mimic joint={mimic.get('joint')!r}> "
-                            "must name another joint of the URDF")
+        _check_joint(joint, name, links, parent_of)
+    return joints, parent_of
+
+
+def _check_joint(joint: ET.Element, name: str, links: dict[str, ET.Element],
+                 parent_of: dict[str, str]) -> None:
+    """One joint: a known type, parent and child links that exist (the child of no other
+    joint, not its own parent; added to ``parent_of``), finite origin, ordered limits and a
+    non-zero axis."""
+    kind = joint.get("type")
+    if kind not in _JOINT_TYPES:
+        raise UrdfError(f"joint {name!r}: type {kind!r} is not one of "
+                        f"{', '.join(sorted(_JOINT_TYPES))}")
+    ends = {}
+    for end in ("parent", "child"):
+        element = joint.find(end)
+        link_name = None if element is None else element.get("link")
+        if link_name is None:
+            raise UrdfError(f"joint {name!r} has no <{end} link=...>")
+        if link_name not in links:
+            raise UrdfError(f"joint {name!r}: {end} link {link_name!r} does not exist")
+        ends[end] = link_name
+    if ends["child"] in parent_of:
+        raise UrdfError(f"link {ends['child']!r} has two parent joints")
+    if ends["child"] == ends["parent"]:
+        raise UrdfError(f"joint {name!r} connects link {ends['child']!r} to itself")
+    parent_of[ends["child"]] = ends["parent"]
+    origin = joint.find("origin")
+    if origin is not None:
+        _numbers(origin, "xyz", 3, f"joint {name!r} <origin>", bound=MAX_LENGTH)
+        _numbers(origin, "rpy", 3, f"joint {name!r} <origin>")
+    limit = joint.find("limit")
+    if limit is not None:
+        bounds = [_numbers(limit, key, 1, f"joint {name!r} <limit>")[0]
+                  for key in ("lower", "upper")]
+        if bounds[0] > bounds[1]:
+            raise UrdfError(f"joint {name!r} <limit>: lower {bounds[0]} > upper {bounds[1]}")
+    axis = joint.find("axis")
+    if axis is not None and kind != "fixed":
+        xyz = _numbers(axis, "xyz", 3, f"joint {name!r} <axis>")
+        if math.hypot(*xyz) < 1e-12:
+            raise UrdfError(f"joint {name!r}: axis is zero")
+
+
+def _check_tree(links: dict[str, ET.Element], parent_of: dict[str, str]) -> None:
+    """The links form one tree (one root, no cycle) at most :data:`MAX_TREE_DEPTH` deep."""
     roots = [n for n in links if n not in parent_of]
     if len(roots) != 1:
         raise UrdfError(f"URDF must form one tree; root links: {roots or 'none (a cycle)'}")
@@ -251,7 +285,6 @@ def check_urdf(text: str) -> ET.Element:
     if reached != len(links):
         loop = next(n for n in parent_of if n not in _reachable(roots[0], children))
         raise UrdfError(f"the joints form a cycle through link {loop!r}")
-    return root
 
 
 def _refuse_doctype(text: str) -> None:
