@@ -12,7 +12,7 @@ import json
 import math
 import re
 import warnings
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -312,35 +312,7 @@ class Result:
         def bad(hint: str) -> ParameterError:
             return ParameterError("result_dir", str(folder), allowed, hint=hint)
 
-        if not folder.is_dir():
-            raise bad("it is a file, not a folder" if folder.exists() else "no such folder")
-        csv, meta = folder / "timeseries.csv", folder / "metrics.json"
-        missing = [path.name for path in (csv, meta) if not path.is_file()]
-        if missing:
-            raise bad(f"{' and '.join(missing)} missing")
-        for path, limit in ((csv, MAX_TIMESERIES_BYTES), (meta, MAX_METRICS_BYTES)):
-            if not is_regular_file(path):  # a FIFO or device is never opened
-                raise bad(f"{path.name} is not a regular file")
-            if path.stat().st_size > limit:
-                raise bad(f"{path.name} is {path.stat().st_size} bytes, more than the {limit} "
-                          "read")
-        try:
-            metrics = load_json(meta, field="metrics.json", limit=MAX_METRICS_BYTES, nan=True)
-            with csv.open(encoding="utf-8") as handle:
-                header = handle.readline().strip().split(",")
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", UserWarning)  # "input contained no data"
-                data = np.loadtxt(csv, delimiter=",", skiprows=1, ndmin=2)
-        except (OSError, ValueError, RecursionError) as exc:
-            raise bad(f"unreadable: {str(exc)[:200]}") from None
-        if not isinstance(metrics, dict):
-            raise bad("metrics.json is not a JSON object")
-        if len(set(header)) != len(header):
-            raise bad("timeseries.csv names a column twice")
-        if data.size == 0:
-            raise bad("timeseries.csv has no samples")
-        if data.shape[1] != len(header):
-            raise bad(f"timeseries.csv has {len(header)} names but {data.shape[1]} columns")
+        metrics, header, data = _read_run_files(folder, bad)
         columns = dict(zip(header, data.T))
         if "dphi" not in columns and _OLD_HEADING_RATE in columns:
             columns["dphi"] = columns.pop(_OLD_HEADING_RATE)
@@ -465,6 +437,43 @@ _POSE_NAMES = ("base_x", "base_y", "base_z", "base_qw", "base_qx", "base_qy", "b
 #: Largest files :meth:`Result.load` reads [bytes] (a 450 s run recorded every 10 ms is 20 MB).
 MAX_TIMESERIES_BYTES = 2_000_000_000
 MAX_METRICS_BYTES = 5_000_000
+
+
+def _read_run_files(folder: Path, bad: Callable[[str], ParameterError]
+                    ) -> tuple[dict[str, Any], list[str], np.ndarray]:
+    """metrics.json, timeseries.csv's header and its samples (N, columns) of a run's
+    ``folder``, each file regular and within its read cap; ``bad(hint)`` is the error raised
+    for a folder that is not a run's."""
+    if not folder.is_dir():
+        raise bad("it is a file, not a folder" if folder.exists() else "no such folder")
+    csv, meta = folder / "timeseries.csv", folder / "metrics.json"
+    missing = [path.name for path in (csv, meta) if not path.is_file()]
+    if missing:
+        raise bad(f"{' and '.join(missing)} missing")
+    for path, limit in ((csv, MAX_TIMESERIES_BYTES), (meta, MAX_METRICS_BYTES)):
+        if not is_regular_file(path):  # a FIFO or device is never opened
+            raise bad(f"{path.name} is not a regular file")
+        if path.stat().st_size > limit:
+            raise bad(f"{path.name} is {path.stat().st_size} bytes, more than the {limit} "
+                      "read")
+    try:
+        metrics = load_json(meta, field="metrics.json", limit=MAX_METRICS_BYTES, nan=True)
+        with csv.open(encoding="utf-8") as handle:
+            header = handle.readline().strip().split(",")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # "input contained no data"
+            data = np.loadtxt(csv, delimiter=",", skiprows=1, ndmin=2)
+    except (OSError, ValueError, RecursionError) as exc:
+        raise bad(f"unreadable: {str(exc)[:200]}") from None
+    if not isinstance(metrics, dict):
+        raise bad("metrics.json is not a JSON object")
+    if len(set(header)) != len(header):
+        raise bad("timeseries.csv names a column twice")
+    if data.size == 0:
+        raise bad("timeseries.csv has no samples")
+    if data.shape[1] != len(header):
+        raise bad(f"timeseries.csv has {len(header)} names but {data.shape[1]} columns")
+    return metrics, header, data
 
 
 def _labels(metrics: dict[str, Any]) -> dict[str, str]:
