@@ -45,7 +45,9 @@ import signal
 import socket
 import sys
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 #: Unsent bytes a browser may have queued before it is dropped as too slow (one message
 #: larger than this, such as a long animation, is still sent to a client with nothing queued).
@@ -120,29 +122,13 @@ class _PortsBusy(Exception):
     pass
 
 
-def _make_bridge(host: str, port: int, tries: int, max_pending: int = MAX_PENDING_BYTES,
-                 max_total: int = MAX_TOTAL_PENDING_BYTES):
-    import tornado.httpserver
-    import tornado.ioloop
+def _page_handlers(refuse_without_token: Callable[[Any], None], page: str
+                   ) -> tuple[type, type, type]:
+    """The bridge's HTTP handlers, (Page, Assets, Forbidden): meshcat's page for a request
+    with the token, its scripts (never its pages, which would connect without the token), and
+    403 for a request whose Host is not this server's."""
     import tornado.web
-    import zmq
-    from meshcat.servers.tree import SceneTree
-    from meshcat.servers.zmqserver import (
-        VIEWER_HTML,
-        VIEWER_ROOT,
-        StaticFileHandlerNoCache,
-        WebSocketHandler,
-        ZMQWebSocketBridge,
-    )
-    from tornado.routing import AnyMatches, HostMatches, Rule
-
-    secret = secrets.token_urlsafe(32).encode("ascii")  # 256 random bits
-    page = _viewer_page(Path(VIEWER_ROOT, VIEWER_HTML))
-
-    def refuse_without_token(handler: tornado.web.RequestHandler) -> None:
-        given = handler.get_query_argument("token", "").encode("utf-8")
-        if not hmac.compare_digest(given, secret):
-            raise tornado.web.HTTPError(403, "this server's token is missing or wrong")
+    from meshcat.servers.zmqserver import StaticFileHandlerNoCache
 
     class Page(tornado.web.RequestHandler):
         """meshcat's page (see :func:`_viewer_page`), for a request with the token."""
@@ -169,6 +155,15 @@ def _make_bridge(host: str, port: int, tries: int, max_pending: int = MAX_PENDIN
 
         def prepare(self) -> None:
             raise tornado.web.HTTPError(403, "this server answers for its own address only")
+
+    return Page, Assets, Forbidden
+
+
+def _bounded_websocket(refuse_without_token: Callable[[Any], None], max_pending: int,
+                       max_total: int) -> type:
+    """meshcat's websocket handler with a bounded queue (per client ``max_pending`` bytes, all
+    clients ``max_total``) that refuses an upgrade without the token."""
+    from meshcat.servers.zmqserver import WebSocketHandler
 
     class BoundedWebSocket(WebSocketHandler):
         """meshcat's websocket with a bounded queue: a client with more than ``max_pending``
@@ -205,6 +200,32 @@ def _make_bridge(host: str, port: int, tries: int, max_pending: int = MAX_PENDIN
 
         def on_close(self) -> None:
             self.bridge.websocket_pool.discard(self)
+
+    return BoundedWebSocket
+
+
+def _make_bridge(host: str, port: int, tries: int, max_pending: int = MAX_PENDING_BYTES,
+                 max_total: int = MAX_TOTAL_PENDING_BYTES):
+    """meshcat's ZMQ-to-websocket bridge bound to ``host`` (the first free port from ``port``,
+    ``tries`` of them), its page and websocket behind a fresh 256-bit token."""
+    import tornado.httpserver
+    import tornado.ioloop
+    import tornado.web
+    import zmq
+    from meshcat.servers.tree import SceneTree
+    from meshcat.servers.zmqserver import VIEWER_HTML, VIEWER_ROOT, ZMQWebSocketBridge
+    from tornado.routing import AnyMatches, HostMatches, Rule
+
+    secret = secrets.token_urlsafe(32).encode("ascii")  # 256 random bits
+
+    def refuse_without_token(handler: tornado.web.RequestHandler) -> None:
+        given = handler.get_query_argument("token", "").encode("utf-8")
+        if not hmac.compare_digest(given, secret):
+            raise tornado.web.HTTPError(403, "this server's token is missing or wrong")
+
+    Page, Assets, Forbidden = _page_handlers(refuse_without_token,
+                                             _viewer_page(Path(VIEWER_ROOT, VIEWER_HTML)))
+    BoundedWebSocket = _bounded_websocket(refuse_without_token, max_pending, max_total)
 
     class LoopbackBridge(ZMQWebSocketBridge):
         """meshcat's bridge with our binding (its ``__init__`` would listen everywhere), host
