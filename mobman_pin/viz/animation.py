@@ -6,6 +6,7 @@ Cartesian runs; :func:`live` shows a scenario while it is being simulated."""
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -81,7 +82,6 @@ def live(scenario: str, *, controller: str | Controller = "bspline",
     from mobman_pin.controllers.base import Controller
     from mobman_pin.robot.model import MobileManipulator
     from mobman_pin.robot.registry import load_robot
-    from mobman_pin.scenarios import carry_over as robot_scenarios
     from mobman_pin.scenarios.paper import get_scenario
     from mobman_pin.sim.run import make_controller, run_scenario
 
@@ -94,25 +94,47 @@ def live(scenario: str, *, controller: str | Controller = "bspline",
         robot = MobileManipulator.from_params(spec.params)
     elif not isinstance(robot, MobileManipulator):
         robot = load_robot(robot)
-    paper = robot_scenarios.is_paper_robot(robot)
     inner = controller if isinstance(controller, Controller) else make_controller(controller,
                                                                                   robot)
     if viewer is None:
         viewer = open_viewer(zmq_url=zmq_url, host=host, port=port)
     scene = RobotScene(robot, viewer)
+    _show_start(scene, spec, robot, total)
+    on_tick = _live_ticks(scene, robot, cartesian=spec.kind == "cartesian", speed=speed,
+                          fps=fps)
+    result = run_scenario(scenario, controller=_observed(inner, on_tick), duration=total,
+                          progress=False, robot=robot)
+    scene.show(result, speed=speed, fps=fps, play=False, frame=False)
+    return result
+
+
+def _show_start(scene: RobotScene, spec: Any, robot: MobileManipulator, total: float) -> None:
+    """The scenario ``spec`` before it runs: the robot at its q0, the camera framing the
+    reference over ``total`` seconds (h* drawn for a Cartesian scenario; a joint one's base
+    path by dead reckoning); on another robot than the paper's, the scenario carried over."""
+    from mobman_pin.scenarios import carry_over as robot_scenarios
+
+    paper = robot_scenarios.is_paper_robot(robot)
     times = np.linspace(0.0, total, max(2, int(total * 4) + 1))
     q0 = np.asarray(spec.q0, dtype=float) if paper else robot.home()
     if spec.kind == "cartesian":
-        path = spec.path() if paper else robot_scenarios.cartesian_path(scenario, robot, q0)
+        path = spec.path() if paper else robot_scenarios.cartesian_path(spec.name, robot, q0)
         h_ref = path.sample(times)[0]
         scene.draw_path("reference", h_ref, _REFERENCE_COLOR)
         scene.frame(scene._points_of(q0[None, :], h_ref))
     else:
         reference = (spec.joint_reference() if paper
-                     else robot_scenarios.joint_reference(scenario, robot, q0))
+                     else robot_scenarios.joint_reference(spec.name, robot, q0))
         scene.frame(scene._points_of(_dead_reckoning(reference, times, q0)))
     scene.display(q0, np.zeros(len(robot.description.wheels)))
 
+
+def _live_ticks(scene: RobotScene, robot: MobileManipulator, *, cartesian: bool, speed: float,
+                fps: int) -> Callable[[float, np.ndarray, np.ndarray], None]:
+    """``on_tick(t, p, q)`` for every control tick of a live run: every ``speed / fps``
+    simulated seconds it places the robot (and its wheels, turned from the first tick's p),
+    sleeping while the simulation runs ahead of ``speed`` x real time; a Cartesian run's h
+    path is redrawn at most twice a second."""
     state: dict[str, Any] = {"next": 0.0, "start": None, "p0": None, "h": [], "drawn": 0.0}
     step = speed / fps
 
@@ -128,11 +150,20 @@ def live(scenario: str, *, controller: str | Controller = "bspline",
             time.sleep(ahead)
         scene.display(q, wheel_angles(robot, np.vstack([state["p0"], p]))[1])
         scene.set_clock(t)
-        if spec.kind == "cartesian":
+        if cartesian:
             state["h"].append(robot.ee_position(q))
             if time.perf_counter() - state["drawn"] > 0.5:
                 scene.draw_path("actual", np.array(state["h"]), _ACTUAL_COLOR)
                 state["drawn"] = time.perf_counter()
+
+    return on_tick
+
+
+def _observed(inner: Controller, on_tick: Callable[[float, np.ndarray, np.ndarray], None]
+              ) -> Controller:
+    """A Controller that computes as ``inner`` (its name, measurements and diagnostics) and
+    calls ``on_tick(t, p, q)`` after each of its ticks."""
+    from mobman_pin.controllers.base import Controller
 
     class Observed(Controller):
         name = inner.name
@@ -151,10 +182,7 @@ def live(scenario: str, *, controller: str | Controller = "bspline",
             on_tick(t, measurement.p, measurement.q)
             return out
 
-    result = run_scenario(scenario, controller=Observed(), duration=total, progress=False,
-                          robot=robot)
-    scene.show(result, speed=speed, fps=fps, play=False, frame=False)
-    return result
+    return Observed()
 
 
 def _dead_reckoning(reference: Any, times: np.ndarray, q0: np.ndarray) -> np.ndarray:
