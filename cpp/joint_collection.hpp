@@ -1,8 +1,8 @@
 // The joint types of the robots the core rebuilds (cpp/robot_dynamics.cpp; mobman_pin/sim/
 // compiled.py writes only these kinds): Pinocchio's algorithms visit a variant of these instead
 // of its default collection of 25 (spherical, free-flyer, helical, universal, composite...), which
-// roughly halves the compile time and peak memory of the translation unit that instantiates them
-// (issue 18, item 4). Pinocchio's Model and Data refer to the mimic joint, so it is kept.
+// roughly halves the compile time and peak memory of the translation unit that instantiates
+// them. Pinocchio's Model and Data refer to the mimic joint, so it is kept.
 #pragma once
 
 #include <pinocchio/multibody.hpp>

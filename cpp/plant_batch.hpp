@@ -1,4 +1,4 @@
-// N reduced plants stepped in one call (the vector environment, issue 17 item 4; mirrors N
+// N reduced plants stepped in one call (the vector environment, mobman_pin/envs; mirrors N
 // mobman_pin/sim/compiled.py Plant objects): each its own robot (parameters, a drawn mismatch)
 // and its own disturbance table, each advanced by Plant::advance (eq 18 by RK4), so a batch
 // gives N single plants' states bit for bit. A batch holds one scratch state for all its rows:

@@ -81,7 +81,7 @@ struct RobotDynamics::Impl {
 
   // pinocchio::Data is built in place from the model, never copied or assigned: its
   // Eigen::LLT members hold an indeterminate ComputationInfo until computed, and copying one
-  // reads it (undefined behaviour; UndefinedBehaviorSanitizer found it, issue 19).
+  // reads it (undefined behaviour, which UndefinedBehaviorSanitizer reports).
   explicit Impl(const RobotSpec& spec)
       : model(build_model(spec)), data(model), arm_q(spec.arm_q), l_p(spec.l_p),
         wheel_inertia(spec.wheel_inertia), ee(model.getFrameId("end_effector")) {
@@ -178,7 +178,7 @@ void RobotDynamics::reduced_mass(const VectorXd& q, MatrixXd& D_bar) {
 
 // One Jacobian route (computeJointJacobians, then the frame's columns) for both entry points:
 // Pinocchio's computeFrameJacobian would instantiate a second forward pass over the joint
-// variant, ~140 MB more to compile this file (issue 18, item 4; docs/speed.md, Install).
+// variant, ~140 MB more to compile this file (docs/speed.md, Install).
 Vector3d RobotDynamics::Impl::ee_frame_jacobian(const VectorXd& q) {
   full(q);
   pinocchio::computeJointJacobians(model, data, q_pin);

@@ -99,8 +99,8 @@ class RunningMetrics:
         """Add consecutive ticks: e, tau, v (m, nv); q (m, nq); ee (m, 3) the end-effector
         error or None (q and v are needed only with limits)."""
         self.n += len(e)
-        # one contiguous row per axis: numpy reduces (m, nv) along axis 0 ~3x slower than
-        # (nv, m) along axis 1 (a chunk of 1 905 ticks: 873 -> 307 µs with the limits)
+        # one contiguous row per axis: numpy reduces (nv, m) along axis 1 faster than (m, nv)
+        # along axis 0 (docs/speed.md)
         abs_e = np.abs(np.ascontiguousarray(e.T))
         tau_t = np.ascontiguousarray(tau.T)
         with np.errstate(over="ignore"):  # a diverging run's last tau may square to inf

@@ -226,8 +226,8 @@ class SinusoidBank(Disturbance):
     """Many :class:`Sinusoid` terms held as arrays and evaluated in one pass.
 
     Equal to ``sum(terms)`` but cheaper; :func:`paper_disturbance` is one of these. A single call
-    loops over the active terms on floats (about 1 us for eqs 36-40, three times faster than numpy
-    ufuncs on arrays this small); :meth:`sample` is vectorised over times and terms.
+    loops over the active terms on floats (on arrays this small numpy's ufuncs cost more than
+    the arithmetic); :meth:`sample` is vectorised over times and terms.
 
     Attributes:
         terms: the K terms, any axes, any onsets, all of the same ``size``.
