@@ -1,5 +1,6 @@
 """The house rules of the package (README, "Design"): no import circle, no module over 700
-lines, data flowing one way (robot -> scenarios -> sim -> results -> sweep, viewer, command line).
+lines, no function over 80, data flowing one way (robot -> scenarios -> sim -> results -> sweep,
+viewer, command line).
 
 The import graph is read from the sources (every ``import`` of a package module, at module level,
 inside a function or in an ``if TYPE_CHECKING:`` block), so a circle hidden in a function body
@@ -119,6 +120,42 @@ def test_data_flows_one_way():
 def test_module_is_short(name):
     lines = len(MODULES[name].read_text().splitlines())
     assert lines <= MAX_LINES, f"{MODULES[name].relative_to(ROOT)}: {lines} lines > {MAX_LINES}"
+
+
+MAX_FUNCTION_LINES = 80
+#: Functions over MAX_FUNCTION_LINES in modules that other branches were rewriting when this
+#: rule came in (the simulation loop, the contact plant's spec, the sweep): the lead empties
+#: this after merging them.
+LONG_FUNCTIONS_ALLOWED = frozenset({
+    ("mobman_pin.sim.loop", "simulate"),
+    ("mobman_pin.sim.contact_spec", "build_spec"),
+    ("mobman_pin.sweep.runner", "sweep"),
+})
+
+
+def _function_lengths() -> dict[tuple[str, str], int]:
+    """(module, function) -> lines, for every function and method, nested ones too (the
+    longest of a name when a module has several)."""
+    lengths: dict[tuple[str, str], int] = {}
+    for name, path in MODULES.items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                key = (name, node.name)
+                lengths[key] = max(lengths.get(key, 0), node.end_lineno - node.lineno + 1)
+    return lengths
+
+
+def test_no_function_is_long():
+    """No function of the package over MAX_FUNCTION_LINES lines (split by meaning: a helper
+    per concept); the allowed ones are still long (an entry that is not is removed)."""
+    lengths = _function_lengths()
+    long = [f"{MODULES[m].relative_to(ROOT)}: {f} ({n} lines)" for (m, f), n in lengths.items()
+            if n > MAX_FUNCTION_LINES and (m, f) not in LONG_FUNCTIONS_ALLOWED]
+    assert not long, f"functions over {MAX_FUNCTION_LINES} lines: " + "; ".join(sorted(long))
+    short = [f"{m}.{f}" for m, f in LONG_FUNCTIONS_ALLOWED
+             if lengths.get((m, f), 0) <= MAX_FUNCTION_LINES]
+    assert not short, f"no longer over {MAX_FUNCTION_LINES} lines, remove from " \
+        f"LONG_FUNCTIONS_ALLOWED: {', '.join(sorted(short))}"
 
 
 def test_no_function_over_its_module():
