@@ -13,14 +13,21 @@ shared equally by the n_s wheels on that side (the contact plant's map, the bags
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import Any, Protocol
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from mobman_pin.robot.model import MobileManipulator
-
 __all__ = ["side_torque", "spin_matrix", "torque_map"]
+
+
+class WheeledRobot(Protocol):
+    """What the maps read of a robot (a :class:`~mobman_pin.robot.model.MobileManipulator`,
+    which imports this module: a protocol, not an import, keeps the layers one way)."""
+
+    description: Any  # its wheels (side), wheel_radius r and half_track c [m]
+    nv: int
+
+    def wheel_rates(self, v: np.ndarray) -> np.ndarray: ...
 
 
 def side_torque(force: float, yaw_torque: float, side: int, r: float, c: float) -> float:
@@ -29,7 +36,7 @@ def side_torque(force: float, yaw_torque: float, side: int, r: float, c: float) 
     return 0.5 * r * (force - side * yaw_torque / c)
 
 
-def spin_matrix(robot: MobileManipulator) -> np.ndarray:
+def spin_matrix(robot: WheeledRobot) -> np.ndarray:
     """W (w, nv): the wheels' spin rates at no slip per v (eq 3), in ``description.wheels``
     order [rad/s per m/s, rad/s per rad/s, 0 on the arm]."""
     rows = len(robot.description.wheels)
@@ -37,7 +44,7 @@ def spin_matrix(robot: MobileManipulator) -> np.ndarray:
         rows, robot.nv)
 
 
-def torque_map(robot: MobileManipulator) -> np.ndarray:
+def torque_map(robot: WheeledRobot) -> np.ndarray:
     """A (w, 2): each wheel's torque per [F, tau_a] [m, -]: its side's :func:`side_torque`
     shared by that side's wheels, signed by its joint's spin direction, so that A^T W's base
     columns are the identity (the power balance: the wheels' torques A [F, tau_a] at their

@@ -11,7 +11,7 @@ Python loop to rounding (tests/test_realism.py).
 from __future__ import annotations
 
 import dataclasses
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -21,9 +21,6 @@ from mobman_pin.sim import compiled as _compiled
 from mobman_pin.sim.kinematic_loop import KinematicLoop
 from mobman_pin.sim.loop.base import Chunk, LoopSettings, Status, step_plant
 from mobman_pin.sim.tables import Sample
-
-if TYPE_CHECKING:
-    from mobman_pin.sim.realism import Realism
 
 __all__ = ["RealismCompiledLoop"]
 
@@ -35,11 +32,13 @@ class RealismCompiledLoop:
     Args:
         robot: the simulated robot. controller: a built-in controller (reset). reference: a
             joint reference or a :class:`KinematicLoop` (reset). stepper: the plant's stepper
-            (reset). settings: the run's. realism: the run's :class:`Realism`.
+            (reset). settings: the run's. realism: the run's
+            :class:`~mobman_pin.sim.realism.Realism` (not imported: its module keeps this
+            one's old name as a deprecated alias).
     """
 
     def __init__(self, robot: MobileManipulator, controller: Any, reference: Any,
-                 stepper: Any, settings: LoopSettings, realism: Realism) -> None:
+                 stepper: Any, settings: LoopSettings, realism: Any) -> None:
         self.robot, self.controller, self.realism = robot, controller, realism
         self.settings = settings
         self.reference = reference if isinstance(reference, KinematicLoop) else None
