@@ -55,7 +55,7 @@ def torque_map(robot: WheeledRobot) -> np.ndarray:
     r, c = desc.wheel_radius, desc.half_track
     A = np.zeros((len(sides), 2))
     for k, side in enumerate(sides):
-        share = math.copysign(1.0, W[k, 0]) / sides.count(side)
-        A[k] = (share * side_torque(1.0, 0.0, side, r, c),
-                share * side_torque(0.0, 1.0, side, r, c))
+        share = math.copysign(1.0, W[k, 0]) / sides.count(side)  # spin direction / count
+        A[k, 0] = share * 0.5 * r  # side_torque(1, 0, ...) shared, as the plant applies it
+        A[k, 1] = -share * side * 0.5 * r / c  # side_torque(0, 1, ...) shared
     return A

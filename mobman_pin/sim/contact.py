@@ -28,6 +28,7 @@ import numpy as np
 
 from mobman_pin.errors import DivergenceError, ParameterError
 from mobman_pin.results.result import MAX_TICKS
+from mobman_pin.robot.wheel_map import spin_matrix, torque_map
 from mobman_pin.sim.contact_spec import CONES, INTEGRATORS, SOLVERS, build_spec
 from mobman_pin.sim.plant import Plant
 
@@ -253,16 +254,10 @@ class ContactStepper:
                            for n in (*layout.wheel_geoms, *layout.caster_geoms)]
         # the wheels' spin rates at no slip, W v (n_wheels, nv): (u - side c omega) spin / r
         n = robot.n_arm
-        W = np.column_stack([robot.wheel_rates(e) for e in np.eye(self.nv)]).reshape(
-            n_wheels, self.nv)
+        W = spin_matrix(robot)
         # ctrl = A (tau - tau_d): wheels (eq 3 transposed, shared per side), then arm joints
         self._A = np.zeros((m.nu, self.nv))
-        r, c = desc.wheel_radius, desc.half_track
-        sides = [wheel.side for wheel in desc.wheels]
-        for k, side in enumerate(sides):
-            share = math.copysign(1.0, W[k, 0]) / sides.count(side)  # spin direction / count
-            self._A[k, 0] = share * 0.5 * r
-            self._A[k, 1] = -share * side * 0.5 * r / c
+        self._A[:n_wheels, :2] = torque_map(robot)
         self._A[n_wheels + np.arange(n), 2 + np.arange(n)] = 1.0
         # v -> qvel for the wheels (their spin with no slip) and the arm
         self._S_const = np.zeros((m.nv, self.nv))

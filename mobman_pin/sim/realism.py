@@ -34,6 +34,7 @@ import numpy as np
 
 from mobman_pin.errors import ParameterError
 from mobman_pin.robot.model import MobileManipulator
+from mobman_pin.robot.wheel_map import spin_matrix, torque_map
 from mobman_pin.sim.options import Actuation, MotorLimits, Sensing
 
 __all__ = ["Realism", "Encoders", "Odometry", "Lag", "MotorLines"]
@@ -62,13 +63,6 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-def _wheel_map(robot: MobileManipulator) -> np.ndarray:
-    """W (n_wheels, 2): the wheels' spin rates of [u, omega] (eq 3, the arm plays no part)."""
-    n_wheels = len(robot.description.wheels)
-    W = np.column_stack([robot.wheel_rates(e) for e in np.eye(robot.nv)])
-    return W.reshape(n_wheels, robot.nv)[:, :2].copy()
-
-
 class Encoders:
     """The wheels' angles [rad] and spin rates [rad/s] (n_wheels,), description order.
 
@@ -81,7 +75,7 @@ class Encoders:
     """
 
     def __init__(self, robot: MobileManipulator, stepper: Any) -> None:
-        self.W = _wheel_map(robot)
+        self.W = spin_matrix(robot)[:, :2].copy()
         self.nq, self.nv = robot.nq, robot.nv
         self._read = getattr(stepper, "encoders", None)
         self._extras = None
@@ -128,7 +122,8 @@ class Odometry:
     """
 
     def __init__(self, robot: MobileManipulator) -> None:
-        self.inverse = np.linalg.pinv(_wheel_map(robot))  # (2, n_wheels): [u, omega] of rates
+        # (2, n_wheels): [u, omega] of the wheel rates
+        self.inverse = np.linalg.pinv(spin_matrix(robot)[:, :2].copy())
         self.l_p = float(robot.description.l_p)
         self.nq, self.nv = robot.nq, robot.nv
         self.angles: np.ndarray | None = None
@@ -234,13 +229,8 @@ class MotorLines:
         # [F, tau_a] -> wheel torques (eq 3 transposed, each side's torque shared by its wheels,
         # as the contact plant applies them) and back by the power-dual W^T (exact on the
         # wheels' range: W^T A = I)
-        W = _wheel_map(robot)
-        desc = robot.description
-        sides = [wheel.side for wheel in desc.wheels]
-        r, c = desc.wheel_radius, desc.half_track
-        self.to_wheels = np.array([[math.copysign(1.0, W[k, 0]) / sides.count(side) * 0.5 * r,
-                                    -math.copysign(1.0, W[k, 0]) / sides.count(side) * side
-                                    * 0.5 * r / c] for k, side in enumerate(sides)]).reshape(-1, 2)
+        W = spin_matrix(robot)[:, :2].copy()
+        self.to_wheels = torque_map(robot)
         self.from_wheels = W.T
         self.joints = arm
         self.wheels = wheels
