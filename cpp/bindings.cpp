@@ -240,7 +240,7 @@ NB_MODULE(_core, m) {
              return std::make_tuple(D, bias);
            }, "q"_a, "v"_a)
       // the paper robot's generated dynamics (cpp/paper_dynamics.hpp), P from
-      // mobman_pin.robot.paper_parameters (issue 18)
+      // mobman_pin.robot.paper_parameters
       .def("use_generated", [](RobotDynamics& r, const In<1>& P) {
              shape("P", P, {PaperDynamics::kParameters}, "(kParameters,): paper_parameters()");
              PaperDynamics::Parameters parameters;
@@ -261,7 +261,7 @@ NB_MODULE(_core, m) {
              r.ee_position_and_jacobian(vec(q), h, J);
              return std::make_tuple(Eigen::VectorXd(h), J);
            }, "q"_a)
-      // MobileManipulator.ee_jacobian's compiled route (mobman_pin/robot/model.py, issue 18)
+      // MobileManipulator.ee_jacobian's compiled route (mobman_pin/robot/model.py)
       // (J written in place: numpy's array made in Python costs a third of one exported here)
       .def("ee_jacobian", [](RobotDynamics& r, const In<1>& q, Out<2> J) {
              shape("q", q, {r.nq()}, "(nq,) = [x, y, phi, q1..qn]");
@@ -437,7 +437,7 @@ NB_MODULE(_core, m) {
                                Eigen::VectorXd(k.h()), k.damped());
       });
 
-  // The samplers of the loop's input tables (twins of the Python sample()s; issue 18)
+  // The samplers of the loop's input tables (twins of the Python sample()s)
   nb::class_<BezierReference>(m, "BezierReference")
       .def("__init__", [](BezierReference* self, const In<1>& initial, const IntIn& axes,
                           const In<2>& segments) {

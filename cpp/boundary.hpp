@@ -1,4 +1,4 @@
-// The checks at the Python boundary of the core (issue 19): every array that crosses into C++
+// The checks at the Python boundary of the core: every array that crosses into C++
 // has the shape the model gives it (nq = 3 + n, nv = 2 + n, n arm joints, 2 substeps + 1 RK4
 // stages, chunk length n), every index is inside the table it indexes, before any pointer is
 // read. A failed check throws std::invalid_argument, which nanobind raises as ValueError, with
