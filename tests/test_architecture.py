@@ -127,7 +127,6 @@ MAX_FUNCTION_LINES = 80
 #: rule came in (the simulation loop, the contact plant's spec, the sweep): the lead empties
 #: this after merging them.
 LONG_FUNCTIONS_ALLOWED = frozenset({
-    ("mobman_pin.sim.contact_spec", "build_spec"),
     ("mobman_pin.sweep.runner", "sweep"),
 })
 

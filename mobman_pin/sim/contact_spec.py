@@ -109,15 +109,35 @@ def build_spec(robot: MobileManipulator, plant: Any) -> tuple[mujoco.MjSpec, _La
     model, desc = robot.model, robot.description
     data = model.createData()
     pin.forwardKinematics(model, data, pin.neutral(model))
+    yaw_id, base_pose = _base_pose(model, data, desc)
+    base_yaw0 = math.atan2(base_pose.rotation[1, 0], base_pose.rotation[0, 0])
+    spec = _world(model, plant)
+    friction = [plant.friction, _TORSIONAL, _ROLLING]
+    bodies = _bodies(spec, model, data, yaw_id, base_pose)
+    collisions = urdf_collisions(robot.urdf)
+    wheel_geoms = _tyres(bodies, robot, data, collisions, friction, plant.condim)
+    caster_geoms = _casters(bodies[yaw_id], model, yaw_id, collisions)
+    _sites_and_motors(spec, bodies, model, desc)
+    layout = _Layout(desc.arm_joints, tuple(w.joint for w in desc.wheels), tuple(wheel_geoms),
+                     tuple(caster_geoms), base_pose.translation.copy(), base_yaw0)
+    return spec, layout
+
+
+def _base_pose(model: pin.Model, data: pin.Data, desc: Any) -> tuple[int, pin.SE3]:
+    """(the yaw joint's id, its placement at the neutral configuration); the x, y base links
+    must be massless (the free joint carries the chassis from the yaw joint on)."""
     x_id, y_id, yaw_id = (model.getJointId(n) for n in desc.base_joints)
     for jid in (x_id, y_id):
         if model.inertias[jid].mass > 0:
             raise UrdfError(f"base joint {model.names[jid]!r} carries {model.inertias[jid].mass:g}"
                             " kg: the contact plant needs massless x, y base links (the mass "
                             "belongs to the link after the yaw joint)")
-    base_pose = data.oMi[yaw_id]
-    base_yaw0 = math.atan2(base_pose.rotation[1, 0], base_pose.rotation[0, 0])
+    return yaw_id, data.oMi[yaw_id]
 
+
+def _world(model: pin.Model, plant: Any) -> mujoco.MjSpec:
+    """An empty world with the plant's options (step, integrator, cone, solver, gravity), the
+    ground plane at the plant's friction and a light."""
     spec = mujoco.MjSpec()
     spec.modelname = f"{model.name}_contact"
     option = spec.option
@@ -127,10 +147,17 @@ def build_spec(robot: MobileManipulator, plant: Any) -> tuple[mujoco.MjSpec, _La
     option.solver = SOLVERS[plant.solver]
     option.gravity = np.asarray(model.gravity.linear, dtype=float)
     option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)  # we report, not reset
-    friction = [plant.friction, _TORSIONAL, _ROLLING]
     spec.worldbody.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 1],
-                            friction=friction, condim=plant.condim, contype=0, conaffinity=1)
+                            friction=[plant.friction, _TORSIONAL, _ROLLING],
+                            condim=plant.condim, contype=0, conaffinity=1)
     spec.worldbody.add_light(name="sun", pos=[0, 0, 5], dir=[0, 0, -1])
+    return spec
+
+
+def _bodies(spec: mujoco.MjSpec, model: pin.Model, data: pin.Data, yaw_id: int,
+            base_pose: pin.SE3) -> dict[int, Any]:
+    """Pinocchio joint id -> MuJoCo body: the chassis on a free joint, then every 1-DOF joint
+    after the yaw joint (hinge or slide, its armature and its link's inertia)."""
     base = spec.worldbody.add_body(name="base", pos=base_pose.translation.copy(),
                                    quat=_quat(base_pose.rotation))
     base.add_freejoint(name="base_free")
@@ -154,21 +181,32 @@ def build_spec(robot: MobileManipulator, plant: Any) -> tuple[mujoco.MjSpec, _La
                        armature=float(model.armature[model.joints[jid].idx_v]))
         _set_inertia(body, model.inertias[jid], model.names[jid])
         bodies[jid] = body
+    return bodies
 
-    collisions = urdf_collisions(robot.urdf)
-    r = desc.wheel_radius
-    wheel_geoms = []
-    for wheel in desc.wheels:
+
+def _tyres(bodies: dict[int, Any], robot: MobileManipulator, data: pin.Data,
+           collisions: dict, friction: list[float], condim: int) -> list[str]:
+    """A cylinder of the wheel radius per drive wheel, its width from the URDF's collision
+    cylinder, about the wheel's axis; their geom names."""
+    model, r = robot.model, robot.description.wheel_radius
+    names = []
+    for wheel in robot.description.wheels:
         jid = model.getJointId(wheel.joint)
         _, axis = _joint_axis(model, data, jid)
         width = _wheel_width(model, jid, collisions, r)
         name = f"{wheel.joint}_tyre"
         bodies[jid].add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_CYLINDER,
                              size=[r, 0.5 * width, 0], quat=_quat(_axis_from(axis)),
-                             friction=friction, condim=plant.condim, contype=1, conaffinity=0,
+                             friction=friction, condim=condim, contype=1, conaffinity=0,
                              rgba=[0.1, 0.1, 0.1, 1])
-        wheel_geoms.append(name)
-    caster_geoms = []
+        names.append(name)
+    return names
+
+
+def _casters(base: Any, model: pin.Model, yaw_id: int, collisions: dict) -> list[str]:
+    """A frictionless sphere on the chassis per collision sphere of a link fixed to it (the
+    casters); their geom names."""
+    names = []
     for frame in model.frames:
         if frame.parentJoint != yaw_id or frame.type != pin.FrameType.BODY:
             continue
@@ -176,14 +214,20 @@ def build_spec(robot: MobileManipulator, plant: Any) -> tuple[mujoco.MjSpec, _La
             if tag != "sphere":
                 continue
             placement = frame.placement.homogeneous @ origin
-            name = f"{frame.name}_caster{len(caster_geoms)}"
+            name = f"{frame.name}_caster{len(names)}"
             base.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_SPHERE,
                           size=[dimension(attrib, "radius", frame.name, tag), 0, 0],
                           pos=placement[:3, 3].copy(),
                           condim=1, priority=1, contype=1, conaffinity=0,
                           rgba=[0.5, 0.5, 0.5, 1])
-            caster_geoms.append(name)
+            names.append(name)
+    return names
 
+
+def _sites_and_motors(spec: mujoco.MjSpec, bodies: dict[int, Any], model: pin.Model,
+                      desc: Any) -> None:
+    """The end-effector and chassis (O) sites, and a joint motor per wheel and arm joint."""
+    base = next(iter(bodies.values()))
     for site, frame_name in (("ee", desc.ee_frame), ("chassis", desc.chassis_frame)):
         if frame_name is None:  # O: l_p behind h_p, on the base's x axis
             base.add_site(name=site, pos=[-desc.l_p, 0, 0])
@@ -195,9 +239,6 @@ def build_spec(robot: MobileManipulator, plant: Any) -> tuple[mujoco.MjSpec, _La
     for joint in (*(w.joint for w in desc.wheels), *desc.arm_joints):
         spec.add_actuator(name=f"{joint}_motor", target=joint,
                           trntype=mujoco.mjtTrn.mjTRN_JOINT)
-    layout = _Layout(desc.arm_joints, tuple(w.joint for w in desc.wheels), tuple(wheel_geoms),
-                     tuple(caster_geoms), base_pose.translation.copy(), base_yaw0)
-    return spec, layout
 
 
 def _wheel_width(model: pin.Model, jid: int, collisions: dict, r: float) -> float:
