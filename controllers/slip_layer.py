@@ -37,7 +37,13 @@ yaw friction moment off the inner controller's own yaw row,
 
 (the compensation plus what the GPI's double integrators hold, less the reference's inertial
 input; a controller without the GPI's ``integral_input`` contributes its whole yaw input), s
-the tanh above. While |omega*| > ``learning_gate`` and tau_a was not bounded, the running
+the tanh above. It learns only while the base slides the commanded way (the **slide gate**):
+sign(omega_m) = sign(omega*) and |omega_m| > ``slide_share`` |omega*| (0.5), omega_m the
+measured yaw rate, (phi_k - phi_{k-1}) / dt through a first-order filter of 20 ms
+(omega_m += a ((phi_k - phi_{k-1}) / dt - omega_m), a = dt / (0.02 + dt); output feedback,
+no velocity measured): while the base sticks, y reads what the loop holds below the breakaway
+and would pull the estimate down (scenario 3 turns slowly one way for minutes). While
+|omega*| > ``learning_gate``, the base slides and tau_a was not bounded, the running
 average of the turning direction d = sign(omega*) follows dY_d/dt = gamma (d y - Y_d)
 (gamma = ``friction_rate``, 1/s; explicit Euler at the control period); mu_hat = (Y_+ + Y_-)
 / (2 sigma M_hat/mu), projected onto ``friction_range``. sigma = ``sliding_share`` (0.75) is
@@ -80,7 +86,10 @@ from mobman_pin.robot.traction import DISTURBANCE_BOUNDS, Traction, arm_gravity,
 
 from .base import Controller, ControlOutput, Measurement, ReferenceSample
 
-__all__ = ["SlipLayer"]
+__all__ = ["SlipLayer", "SLIDE_FILTER_TIME"]
+
+#: The slide gate's filter time constant on the measured yaw rate [s].
+SLIDE_FILTER_TIME = 0.02
 
 
 def _number(field: str, value: object, low: float, high: float = math.inf, *,
@@ -111,6 +120,8 @@ class SlipLayer(Controller):
         sliding_share: sigma, the share of M_hat the drive supplies while turning [-].
         bound_floor: the traction bounds use max(mu_hat, bound_floor) [-].
         accel_share: the governor's a_max / (max(mu_hat, friction_guess) g) [-] (0: none).
+        slide_share: the slide gate: it learns only while the measured yaw rate
+            |omega_m| > slide_share |omega*| in the commanded direction [-] (0: no gate).
         compensation: k, the fraction of M_hat fed forward [-].
         heading_gain: k_phi [1/s]. sign_width: w, the tanh's width [rad/s].
         top_speed: the wheel driver's top speed [rad/s]; None: ideal torque sources.
@@ -126,6 +137,7 @@ class SlipLayer(Controller):
                  friction_guess: float = 0.8, friction_range: tuple[float, float] = (0.0, 2.0),
                  friction_rate: float = 1.0, learning_gate: float = 0.02,
                  sliding_share: float = 0.75, accel_share: float = 0.25,
+                 slide_share: float = 0.5,
                  bound_floor: float = 0.8, compensation: float = 0.75,
                  heading_gain: float = 80.0, sign_width: float = 0.01,
                  top_speed: float | None = None,
@@ -142,6 +154,7 @@ class SlipLayer(Controller):
         self.friction_guess, self.friction_range = friction_guess, friction_range
         self.friction_rate, self.learning_gate = friction_rate, learning_gate
         self.sliding_share, self.accel_share = sliding_share, accel_share
+        self.slide_share = slide_share
         self.bound_floor, self.compensation = bound_floor, compensation
         self.heading_gain, self.sign_width = heading_gain, sign_width
         self.top_speed, self.disturbance_bounds, self.pivot = top_speed, disturbance_bounds, pivot
@@ -164,6 +177,7 @@ class SlipLayer(Controller):
         self.sliding_share = _number("sliding_share", self.sliding_share, 0.0, 1.0,
                                      open_low=True)
         self.accel_share = _number("accel_share", self.accel_share, 0.0)
+        self.slide_share = _number("slide_share", self.slide_share, 0.0, 1.0)
         self.bound_floor = _number("bound_floor", self.bound_floor, 0.0)
         self.compensation = _number("compensation", self.compensation, 0.0, 2.0)
         self.heading_gain = _number("heading_gain", self.heading_gain, 0.0, unit="[1/s]")
@@ -194,6 +208,8 @@ class SlipLayer(Controller):
         self._saturated = np.zeros(self.model.nv, dtype=bool)
         self._last_p: np.ndarray | None = None
         self._governor: list[float] | None = None  # e_p [m], e_v [m/s]; set at the first tick
+        self._last_phi: float | None = None  # phi of the last tick [rad] (the slide gate)
+        self._yaw_rate = 0.0  # omega_m, the filtered measured yaw rate [rad/s]
         self._gravity = float(np.linalg.norm(self.model.model.gravity.linear))  # g [m/s^2]
 
     def start(self, q: np.ndarray) -> None:
@@ -231,6 +247,7 @@ class SlipLayer(Controller):
         self._bound(tau)  # 3
         if self.top_speed is not None:  # 4
             self._speed_line(tau, measurement.p)
+        self._measure_yaw_rate(float(measurement.p[1]))
         self._learn(reference, q, inner_yaw, self.compensation * moment * s)
         diagnostics: dict[str, Any] = dict(out.diagnostics)
         diagnostics["friction"] = np.full(self.model.nv, self.friction_estimate)
@@ -281,13 +298,28 @@ class SlipLayer(Controller):
         left, right = sides
         tau[0], tau[1] = (left + right) / r, c * (right - left) / r
 
+    def _measure_yaw_rate(self, phi: float) -> None:
+        """omega_m += a ((phi_k - phi_{k-1}) / dt - omega_m), a = dt / (T + dt), T = 20 ms
+        (0 at the first tick)."""
+        last, self._last_phi = self._last_phi, phi
+        if last is not None:
+            a = self.dt / (SLIDE_FILTER_TIME + self.dt)
+            self._yaw_rate += a * ((phi - last) / self.dt - self._yaw_rate)
+
+    def _slides(self, omega_ref: float) -> bool:
+        """The slide gate: the base turns the commanded way at > slide_share |omega*|."""
+        if self.slide_share == 0.0:
+            return True
+        return (self._yaw_rate * omega_ref > 0.0
+                and abs(self._yaw_rate) > self.slide_share * abs(omega_ref))
+
     def _learn(self, reference: ReferenceSample, q: np.ndarray, inner_yaw: float,
                fed: float) -> None:
-        """One step of dY_d/dt = gamma (d y - Y_d) while turning and unbounded; mu_hat from
-        the two directions' mean, projected onto friction_range."""
+        """One step of dY_d/dt = gamma (d y - Y_d) while turning, sliding and unbounded;
+        mu_hat from the two directions' mean, projected onto friction_range."""
         omega_ref = float(reference.dp[1])
         if (not self.learns or self._saturated[1] or abs(omega_ref) <= self.learning_gate
-                or self.friction_rate == 0.0):
+                or self.friction_rate == 0.0 or not self._slides(omega_ref)):
             return
         hook = getattr(self.inner, "integral_input", None)
         if hook is not None:  # the GPIs: what their integrators hold, at their D_bar

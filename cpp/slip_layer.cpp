@@ -5,6 +5,10 @@
 
 namespace mobman {
 
+namespace {
+constexpr double kSlideFilterTime = 0.02;  // the slide gate's filter time constant [s]
+}  // namespace
+
 SlipLayer::SlipLayer(RobustGPI& inner, const RobotDynamics& model, const SlipSettings& settings,
                      const SlipState& state, double dt)
     : inner_(inner), model_(model), settings_(settings), state_(state), dt_(dt),
@@ -27,6 +31,7 @@ void SlipLayer::compute(double t, const Measurement& m, const ReferenceSample& g
   tau.tail(tau.size() - 2) += gravity_.tail(gravity_.size() - 2);
   bound(tau);  // 3
   if (s.top_speed > 0.0) speed_line(tau, m.p);  // 4
+  measure_yaw_rate(m.p[1]);
   learn(ref, fed);
   diagnostics.row(inner_.n_diagnostics()).setConstant(state_.estimate);
 }
@@ -83,11 +88,30 @@ void SlipLayer::speed_line(VectorXd& tau, const VectorXd& p) {
   tau[1] = c * (sides[1] - sides[0]) / r;
 }
 
+// omega_m += a ((phi_k - phi_{k-1}) / dt - omega_m), a = dt / (T + dt), T = 20 ms (0 at the
+// first tick).
+void SlipLayer::measure_yaw_rate(double phi) {
+  const double last = state_.last_phi;
+  const bool had = state_.has_last_phi;
+  state_.last_phi = phi;
+  state_.has_last_phi = true;
+  if (!had) return;
+  const double a = dt_ / (kSlideFilterTime + dt_);
+  state_.yaw_rate += a * ((phi - last) / dt_ - state_.yaw_rate);
+}
+
+// The slide gate: the base turns the commanded way at > slide_share |omega*|.
+bool SlipLayer::slides(double omega_ref) const {
+  if (settings_.slide_share == 0.0) return true;
+  return state_.yaw_rate * omega_ref > 0.0 &&
+         std::abs(state_.yaw_rate) > settings_.slide_share * std::abs(omega_ref);
+}
+
 void SlipLayer::learn(const ReferenceSample& ref, double fed) {
   const SlipSettings& s = settings_;
   const double omega_ref = ref.dp[1];
   if (!(s.moment_per_friction > 1e-9) || state_.saturated[1] ||
-      std::abs(omega_ref) <= s.learning_gate || s.friction_rate == 0.0) {
+      std::abs(omega_ref) <= s.learning_gate || s.friction_rate == 0.0 || !slides(omega_ref)) {
     return;
   }
   const double held_input = inner_.integral_input()[1];

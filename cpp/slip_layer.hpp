@@ -4,7 +4,9 @@
 // traction bounds |F| <= mu_b W + d_F, |tau_a| <= mu_b W c + d_a holding the GPI's integrators
 // on a bounded axis, the wheel driver's torque-speed line, and the friction estimate from two
 // running averages dY_d/dt = gamma (d y - Y_d) of y = k M_hat s - D_bar_1 (I_A + I_B) -
-// D_bar_1 p*'', mu_hat = (Y_+ + Y_-) / (2 sigma M_hat / mu).
+// D_bar_1 p*'', mu_hat = (Y_+ + Y_-) / (2 sigma M_hat / mu), learned only while the base slides
+// the commanded way: omega* omega_m > 0 and |omega_m| > slide_share |omega*|, omega_m the measured
+// yaw rate through a 20 ms first-order filter.
 #pragma once
 
 #include "gpi.hpp"
@@ -19,6 +21,7 @@ struct SlipSettings {
   double learning_gate;               // smallest |omega*| it learns at [rad/s]
   double sliding_share;               // sigma: the share of M_hat the drive supplies [-]
   double accel_share;                 // the governor's a_max / (mu_hat g) [-]; 0: no governor
+  double slide_share;                 // the slide gate's |omega_m| / |omega*| [-]; 0: no gate
   double gravity;                     // g [m/s^2]
   double bound_floor;                 // mu_b = max(mu_hat, bound_floor) [-]
   double compensation;                // k [-]
@@ -41,6 +44,9 @@ struct SlipState {
   bool has_last_p;
   Eigen::Vector2d governor;                   // e_p [m], e_v [m/s] of the linear reference
   bool governed;                              // the governor started
+  double last_phi;                            // phi of the last tick [rad] (the slide gate)
+  bool has_last_phi;
+  double yaw_rate;                            // omega_m, the filtered yaw rate [rad/s]
 };
 
 class SlipLayer : public Controller {
@@ -60,6 +66,8 @@ class SlipLayer : public Controller {
   const ReferenceSample& govern(const ReferenceSample& ref);
   void bound(VectorXd& tau);
   void speed_line(VectorXd& tau, const VectorXd& p);
+  void measure_yaw_rate(double phi);
+  bool slides(double omega_ref) const;
   void learn(const ReferenceSample& ref, double fed);
 
   RobustGPI& inner_;

@@ -5,7 +5,8 @@ layer adds 0.75 M_hat tanh((omega* - 20 e_phi) / 0.01) to tau_a and the arm rows
 the arm, bounds F and tau_a at mu W + d_F and mu W c + d_a (the floor too) and holds the GPI
 on the bounded axis at the next tick; the torque-speed line scales each side's wheel torque
 as the contact plant's law does; the estimator's two running averages cancel a constant yaw
-bias and are projected onto the friction range; bad settings get one line.
+bias and are projected onto the friction range, and learn only while the measured (filtered)
+yaw rate slides the commanded way (the slide gate); bad settings get one line.
 """
 
 from __future__ import annotations
@@ -148,19 +149,70 @@ def test_two_directions_cancel_a_constant_bias(table2):
     for _ in range(100):
         layer.compute(0.0, measurement(q), still)
     assert layer.friction_estimate == 0.4
-    for k in range(8000):  # 2 s each way, four times
-        turn[0] = 1.0 if (k // 2000) % 2 == 0 else -1.0
-        ref = ReferenceSample(ZERO, np.array([0, 0.1 * turn[0], 0, 0, 0]), ZERO)
-        out = layer.compute(k * 1e-3, measurement(q), ref)
+    for k, (p, ref) in enumerate(_turns(8000)):  # 2 s each way, four times, the base following
+        turn[0] = np.sign(ref.dp[1])
+        out = layer.compute(k * 1e-3, measurement(q, p), ref)
     assert layer.friction_estimate == pytest.approx(1.1, rel=0.02)
     assert out.diagnostics["friction"][1] == layer.friction_estimate
     layer.friction_range = (0.0, 0.9)
     layer.reset(1e-3)
-    for k in range(8000):
-        turn[0] = 1.0 if (k // 2000) % 2 == 0 else -1.0
-        layer.compute(k * 1e-3, measurement(q),
-                      ReferenceSample(ZERO, np.array([0, 0.1 * turn[0], 0, 0, 0]), ZERO))
+    for k, (p, ref) in enumerate(_turns(8000)):
+        turn[0] = np.sign(ref.dp[1])
+        layer.compute(k * 1e-3, measurement(q, p), ref)
     assert layer.friction_estimate == 0.9  # projected
+
+
+def _turns(n, rate=0.1, follow=1.0, dt=1e-3):
+    """n ticks of a yaw reference turning at +-rate [rad/s] (2 s each way) and the measured p
+    of a base turning at follow x that rate (phi integrated by the Euler rule)."""
+    phi = 0.0
+    for k in range(n):
+        omega = rate if (k // 2000) % 2 == 0 else -rate
+        yield np.array([0.0, phi, 0, 0, 0]), ReferenceSample(ZERO, np.r_[0.0, omega, ZERO[2:]],
+                                                             ZERO)
+        phi += dt * follow * omega
+
+
+def test_the_slide_gate_filters_the_measured_yaw_rate(table2):
+    """omega_m += a ((phi_k - phi_{k-1}) / dt - omega_m), a = dt / (0.02 + dt), from 0 at the
+    first tick, on a hand-made phi sequence; a constant rate w is approached as 1 - (1 - a)^k."""
+    layer = SlipLayer(Constant(table2, ZERO), friction_guess=0.4)
+    layer.reset(1e-3)
+    q, a, phis = table2.home(), 1e-3 / (0.02 + 1e-3), [0.0, 2e-4, 3e-4, 1e-4, 1e-4]
+    expected, still = [0.0], ReferenceSample(ZERO, ZERO, ZERO)
+    for k in range(1, len(phis)):
+        expected.append(expected[-1] + a * ((phis[k] - phis[k - 1]) / 1e-3 - expected[-1]))
+    for phi, omega in zip(phis, expected):
+        layer.compute(0.0, measurement(q, np.r_[0.0, phi, ZERO[2:]]), still)
+        assert layer._yaw_rate == pytest.approx(omega, rel=1e-14, abs=1e-300)
+    layer.reset(1e-3)
+    for k in range(101):
+        layer.compute(0.0, measurement(q, np.r_[0.0, 0.3e-3 * k, ZERO[2:]]), still)
+    assert layer._yaw_rate == pytest.approx(0.3 * (1 - (1 - a) ** 100), rel=1e-12)
+
+
+@pytest.mark.parametrize("follow, learns", [(1.0, True), (0.6, True), (0.0, False),
+                                            (0.4, False), (-1.0, False)])
+def test_the_slide_gate_learns_only_while_the_base_slides_the_commanded_way(
+        table2, follow, learns):
+    """A held yaw input of 1.1's moment against a base that turns at follow x omega*: it learns
+    while follow > 0.5 (slide_share), not while the base sticks, creeps or turns the other way
+    (but for the ~15 ms after each reversal in which the filtered rate still has the old sign);
+    slide_share = 0 learns in every case."""
+    M = 0.75 * 1.1 * traction(table2).moment_per_friction
+    q, ends, turn = table2.home(), [], [1.0]
+    for share in (0.5, 0.0):
+        layer = SlipLayer(Constant(table2, ZERO, held_yaw=lambda: turn[0] * M),
+                          friction_guess=0.4, compensation=0.0, slide_share=share,
+                          friction_rate=2.0)
+        layer.reset(1e-3)
+        for k, (p, ref) in enumerate(_turns(8000, follow=follow)):
+            turn[0] = np.sign(ref.dp[1])
+            layer.compute(k * 1e-3, measurement(q, p), ref)
+        ends.append(layer.friction_estimate)
+    assert (ends[0] == pytest.approx(1.1, rel=0.05)) == learns
+    assert learns or ends[0] == pytest.approx(0.4, abs=0.02)  # against: the filter's lag only
+    assert ends[1] == pytest.approx(1.1, rel=0.05)
 
 
 def test_a_differential_drive_keeps_its_guess():
@@ -197,6 +249,7 @@ def test_the_built_ins_take_the_layers_keywords(table2):
     ({"top_speed": -5.0}, "top_speed"),
     ({"disturbance_bounds": (1.0,)}, "disturbance_bounds"),
     ({"compensation": True}, "compensation"),
+    ({"slide_share": 1.5}, "slide_share"),
 ])
 def test_bad_settings_get_one_line(table2, kwargs, field):
     with pytest.raises(ParameterError) as info:

@@ -74,6 +74,28 @@ def test_contact_plant_runs_agree(controller, gains):
     assert np.ptp(friction) > 0.01  # it learned
 
 
+def test_the_slide_gate_agrees_where_it_blocks():
+    """Scenario 3 at friction 1.5 from the guess 0.4: the base sticks part of the first turn,
+    the slide gate blocks those readings (the estimate differs from the ungated one) and the
+    twins agree through it."""
+    runs = {}
+    for engine, share in (("auto", 0.5), ("python", 0.5), ("python", 0.0)):
+        runs[engine, share] = run_scenario(
+            "scenario3", plant=ContactPlant(settle_time=0.1, friction=1.5),
+            controller="slip-gpi", gains={"friction_guess": 0.4, "slide_share": share},
+            duration=3.0, progress=False, integration=Integration(engine=engine))
+    compiled, python = runs["auto", 0.5], runs["python", 0.5]
+    assert compiled.engine == "hybrid"
+    for name in ("q", "tau", "e"):
+        scale = np.abs(getattr(python, name)).max()
+        np.testing.assert_allclose(getattr(compiled, name), getattr(python, name), rtol=0,
+                                   atol=RTOL * scale)
+    friction = python.diagnostics["friction"][:, 0]
+    np.testing.assert_allclose(compiled.diagnostics["friction"][:, 0], friction, rtol=RTOL)
+    ungated = runs["python", 0.0].diagnostics["friction"][:, 0]
+    assert abs(friction[-1] - ungated[-1]) > 0.02 and np.ptp(friction) > 0
+
+
 def test_the_state_is_written_back():
     """After a compiled run the Python object holds the twin's estimate, averages and GPI state,
     as a Python run leaves it."""
@@ -83,9 +105,12 @@ def test_the_state_is_written_back():
         ctrl = make_controller("slip-gpi", robot, friction_guess=0.4)
         run_scenario("scenario2", controller=ctrl, duration=4.0, progress=False,
                      integration=Integration(engine=engine))
-        ends.append((ctrl.friction_estimate, list(ctrl._averages), ctrl.inner.states.copy()))
-    assert ends[0][0] != 0.4
+        ends.append((ctrl.friction_estimate, list(ctrl._averages), ctrl.inner.states.copy(),
+                     ctrl._yaw_rate, ctrl._last_phi))
+    assert ends[0][0] != 0.4 and ends[0][3] != 0.0
     assert ends[1][0] == pytest.approx(ends[0][0], rel=RTOL)
+    assert ends[1][3] == pytest.approx(ends[0][3], rel=RTOL)  # the slide gate's filter
+    assert ends[1][4] == ends[0][4]
     np.testing.assert_allclose(ends[1][1], ends[0][1], rtol=RTOL)
     np.testing.assert_allclose(ends[1][2], ends[0][2], rtol=RTOL, atol=1e-300)
 
@@ -109,7 +134,7 @@ def test_arrays_into_the_core_are_checked_on_both_sides():
     twin = _compiled.controller(ctrl)
     arguments = dict(dt=1e-3, friction_range=np.array([0.05, 2.0]), friction_guess=0.8,
                      friction_rate=1.0,
-                     learning_gate=0.02, sliding_share=0.75, accel_share=0.25,
+                     learning_gate=0.02, sliding_share=0.75, accel_share=0.25, slide_share=0.5,
                      gravity=9.81, bound_floor=0.8,
                      compensation=0.75, heading_gain=20.0, sign_width=0.01, top_speed=0.0,
                      disturbance_bounds=np.array([3.5, 4.5]), moment_per_friction=6.0,
@@ -117,12 +142,14 @@ def test_arrays_into_the_core_are_checked_on_both_sides():
                      averages=np.zeros(2), fed_estimate=0.0, measured=np.zeros(2),
                      seen=(False, False),
                      saturated=np.zeros(5, dtype=bool), last_p=np.zeros(2), has_last_p=False,
-                     governor=np.zeros(2), governed=False)
+                     governor=np.zeros(2), governed=False, last_phi=0.0, has_last_phi=False,
+                     yaw_rate=0.0)
     core = _compiled.robot_dynamics(robot)
     for field, value in (("saturated", np.zeros(3, dtype=bool)),
                          ("friction_range", np.array([-0.1, 1.0])),
                          ("sliding_share", 1.5), ("last_p", np.zeros(3)),
-                         ("governor", np.zeros(1)), ("accel_share", -1.0)):
+                         ("governor", np.zeros(1)), ("accel_share", -1.0),
+                         ("slide_share", 1.5), ("yaw_rate", float("nan"))):
         with pytest.raises(ValueError, match=field):
             mm._core.SlipLayer(twin.inner, core, **{**arguments, field: value})
     tiago = _compiled.controller(_reset(make_controller("gpi", mm.load_robot("tiago"))))
