@@ -135,10 +135,10 @@ class SlipLayer(Controller):
 
     def __init__(self, inner: Controller, *, model: MobileManipulator | None = None,
                  friction_guess: float = 0.8, friction_range: tuple[float, float] = (0.0, 2.0),
-                 friction_rate: float = 1.0, learning_gate: float = 0.02,
+                 friction_rate: float = 1.0, learning_gate: float = 0.01,
                  sliding_share: float = 0.75, accel_share: float = 0.25,
                  slide_share: float = 0.5,
-                 bound_floor: float = 0.8, compensation: float = 0.75,
+                 bound_floor: float = 0.0, compensation: float = 0.75,
                  heading_gain: float = 80.0, sign_width: float = 0.01,
                  top_speed: float | None = None,
                  disturbance_bounds: tuple[float, float] = DISTURBANCE_BOUNDS,

@@ -66,12 +66,11 @@ def test_scenario2_on_the_contact_plant_beats_pd_tenfold_and_learns(friction, to
 
 def test_the_same_controller_learns_each_plant_in_turn():
     """One slip-gpi object, never told, on plants of friction 0.3, 1.5, 0.8 in turn: each run's
-    estimate ends within 25 % of that plant's (scenario 2's first 13.5 s, before eq 37's yaw
-    disturbance, which at friction 0.3 outweighs the whole friction moment, and before the
-    negative turn's wheel hop at 0.3 under ideal torque motors, from ~13.6 s: docs/slip.md)."""
+    estimate ends within 25 % of that plant's (scenario 2's first 14.5 s, before eq 37's yaw
+    disturbance, which at friction 0.3 outweighs the whole friction moment)."""
     ctrl = make_controller("slip-gpi", mm.load_robot("table2"), friction_guess=0.4)
     for friction in (0.3, 1.5, 0.8):
-        _scenario2(ctrl, friction, 13.5)
+        _scenario2(ctrl, friction, 14.5)
         assert ctrl.friction_estimate == pytest.approx(friction, rel=0.25), friction
 
 
