@@ -21,7 +21,8 @@ tick, with the inner input tau = [F, tau_a, tau_1..n] [N, N m]:
    (:mod:`mobman_pin.robot.traction`) at the estimated friction mu_hat;
 2. **arm gravity feed-forward**: tau_1..n += the arm rows of G_bar(q) (eq 17);
 3. **traction bounds with anti-windup**: |F| <= mu_b W + d_F, |tau_a| <= mu_b W c + d_a
-   (d_F = 3.5 N, d_a = 4.5 N m: the bounds of eqs 36-37), mu_b = max(mu_hat, bound_floor);
+   (d_F = 3.5 N, d_a = 4.5 N m: the bounds of eqs 36-37), mu_b = max(mu_hat, bound_floor)
+   (``bound_floor`` 0: the learned friction's bounds);
    an inner controller with the hook (``held``: the GPIs) holds its integrator states on an
    axis that was bounded at the last tick;
 4. **the wheel driver's torque-speed line**: each side's torque r/2 (F -+ tau_a / c) (eq 3
