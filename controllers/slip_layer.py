@@ -63,6 +63,12 @@ average starts from the other's when it is first read). The averages start at th
 moment (mu_hat, which sets the bounds and the governor, starts at the guess); the moment fed
 forward (1) comes from the same averages started at 0, so nothing is fed forward before a
 moment has been read, and on a plant where nothing slips almost nothing ever is.
+Once the base has **stuck** for ``stick_time`` (0.1 s; 0: never) while the reference turns
+faster than the learning gate (the slide gate closed, tau_a unbounded), there is friction to
+compensate: the fed averages are raised to the guess's moment (once a run). A plant where
+nothing slips follows its reference and never arms it (the reduced plant, scenarios 1-4); on
+the contact plant the slow turns of scenarios 3-4 stick at once and get the guess's moment from
+0.1 s (scenario 3, 60 s at friction 1.5: heading 2.5e-4 against 4.1e-3 rad unarmed).
 ``feed_guess=True`` feeds the guess's moment from the start instead: on the contact plant far
 better where turns are slow (scenario 3 at friction 1.5: heading 5.4e-4 against 1.6e-2 rad),
 but on a plant without friction a relay of the guess's moment on a free yaw (the reduced plant:
@@ -130,6 +136,8 @@ class SlipLayer(Controller):
         pivot: the turning centre along the heading [m]; None: where the load split puts it.
         feed_guess: feed the guess's moment forward from the start (the fed averages start at
             the guess, as the estimate's do) instead of from the first reading.
+        stick_time: how long the base must stick while the reference turns before the guess's
+            moment is fed [s] (0: never).
     """
 
     name = "slip"
@@ -143,7 +151,8 @@ class SlipLayer(Controller):
                  heading_gain: float = 80.0, sign_width: float = 0.01,
                  top_speed: float | None = None,
                  disturbance_bounds: tuple[float, float] = DISTURBANCE_BOUNDS,
-                 pivot: float | None = None, feed_guess: bool = False) -> None:
+                 pivot: float | None = None, feed_guess: bool = False,
+                 stick_time: float = 0.1) -> None:
         if not isinstance(inner, Controller):
             raise ParameterError("inner", type(inner).__name__, "a Controller")
         self.inner = inner
@@ -159,7 +168,7 @@ class SlipLayer(Controller):
         self.bound_floor, self.compensation = bound_floor, compensation
         self.heading_gain, self.sign_width = heading_gain, sign_width
         self.top_speed, self.disturbance_bounds, self.pivot = top_speed, disturbance_bounds, pivot
-        self.feed_guess = feed_guess
+        self.feed_guess, self.stick_time = feed_guess, stick_time
         self._read_settings()
         self.traction: Traction | None = None
         self.friction_estimate = self.friction_guess
@@ -179,6 +188,7 @@ class SlipLayer(Controller):
                                      open_low=True)
         self.accel_share = _number("accel_share", self.accel_share, 0.0)
         self.slide_share = _number("slide_share", self.slide_share, 0.0, 1.0)
+        self.stick_time = _number("stick_time", self.stick_time, 0.0, unit="[s]")
         self.bound_floor = _number("bound_floor", self.bound_floor, 0.0)
         self.compensation = _number("compensation", self.compensation, 0.0, 2.0)
         self.heading_gain = _number("heading_gain", self.heading_gain, 0.0, unit="[1/s]")
@@ -211,6 +221,8 @@ class SlipLayer(Controller):
         self._governor: list[float] | None = None  # e_p [m], e_v [m/s]; set at the first tick
         self._last_phi: float | None = None  # phi of the last tick [rad] (the slide gate)
         self._yaw_rate = 0.0  # omega_m, the filtered measured yaw rate [rad/s]
+        self._stuck = 0.0  # how long the base has stuck while the reference turns [s]
+        self._armed = False  # the guess's moment fed after a stick
         self._gravity = float(np.linalg.norm(self.model.model.gravity.linear))  # g [m/s^2]
 
     def start(self, q: np.ndarray) -> None:
@@ -249,6 +261,7 @@ class SlipLayer(Controller):
         if self.top_speed is not None:  # 4
             self._speed_line(tau, measurement.p)
         self._measure_yaw_rate(float(measurement.p[1]))
+        self._watch_stick(float(reference.dp[1]))
         self._learn(reference, q, inner_yaw, self.compensation * moment * s)
         diagnostics: dict[str, Any] = dict(out.diagnostics)
         diagnostics["friction"] = np.full(self.model.nv, self.friction_estimate)
@@ -313,6 +326,21 @@ class SlipLayer(Controller):
             return True
         return (self._yaw_rate * omega_ref > 0.0
                 and abs(self._yaw_rate) > self.slide_share * abs(omega_ref))
+
+    def _watch_stick(self, omega_ref: float) -> None:
+        """After the base has stuck stick_time while the reference turns (the slide gate closed,
+        tau_a unbounded), the fed averages raised to the guess's moment, once."""
+        if (self.stick_time == 0.0 or self._armed or not self.learns or self._saturated[1]
+                or abs(omega_ref) <= self.learning_gate or self.friction_rate == 0.0
+                or self._slides(omega_ref)):
+            self._stuck = 0.0
+            return
+        self._stuck += self.dt
+        if self._stuck >= self.stick_time:
+            guess = self.friction_guess * self.sliding_share * self.traction.moment_per_friction
+            self._measured = [max(Y, guess) for Y in self._measured]
+            self._fed_friction = max(self._fed_friction, self.friction_guess)
+            self._armed = True
 
     def _learn(self, reference: ReferenceSample, q: np.ndarray, inner_yaw: float,
                fed: float) -> None:

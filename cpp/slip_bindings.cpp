@@ -34,7 +34,7 @@ void bind_slip_layer(nb::module_& m) {
                           double dt, const In<1>& friction_range, double friction_guess,
                           double friction_rate,
                           double learning_gate, double sliding_share, double accel_share,
-                          double slide_share, double gravity, double bound_floor, double compensation,
+                          double slide_share, double stick_time, double gravity, double bound_floor, double compensation,
                           double heading_gain, double sign_width, double top_speed,
                           const In<1>& disturbance_bounds, double moment_per_friction,
                           double weight, double half_track, double wheel_radius,
@@ -42,7 +42,7 @@ void bind_slip_layer(nb::module_& m) {
                           const In<1>& measured, std::tuple<bool, bool> seen,
                           const BoolIn& saturated, const In<1>& last_p, bool has_last_p,
                           const In<1>& governor, bool governed, double last_phi,
-                          bool has_last_phi, double yaw_rate) {
+                          bool has_last_phi, double yaw_rate, double stuck, bool armed) {
              const std::int64_t nv = model.nv();
              require(inner.nv() == nv, "inner.nv", std::to_string(inner.nv()),
                      ("the model's nv = " + std::to_string(nv)).c_str());
@@ -68,6 +68,8 @@ void bind_slip_layer(nb::module_& m) {
                      std::to_string(slide_share), "a number in [0, 1]");
              finite("last_phi", last_phi);
              finite("yaw_rate", yaw_rate);
+             at_least("stick_time", stick_time, 0.0);
+             at_least("stuck", stuck, 0.0);
              positive("half_track", half_track);
              positive("wheel_radius", wheel_radius);
              shape("disturbance_bounds", disturbance_bounds, {kPair}, "(d_F, d_a)");
@@ -85,14 +87,14 @@ void bind_slip_layer(nb::module_& m) {
              finite("governor", governor.data(), kPair);
              const SlipSettings settings{
                  friction_range.data()[0], friction_range.data()[1], friction_guess, friction_rate,
-                 learning_gate, sliding_share, accel_share, slide_share, gravity, bound_floor, compensation, heading_gain, sign_width, top_speed,
+                 learning_gate, sliding_share, accel_share, slide_share, stick_time, gravity, bound_floor, compensation, heading_gain, sign_width, top_speed,
                  disturbance_bounds.data()[0], disturbance_bounds.data()[1],
                  moment_per_friction, weight, half_track, wheel_radius};
              SlipState state{estimate, Eigen::Vector2d(vec(averages)), fed_estimate,
                              Eigen::Vector2d(vec(measured)), {}, {},
                              Eigen::Vector2d(vec(last_p)), has_last_p,
                              Eigen::Vector2d(vec(governor)), governed, last_phi, has_last_phi,
-                             yaw_rate};
+                             yaw_rate, stuck, armed};
              state.seen << std::get<0>(seen), std::get<1>(seen);
              state.saturated = Eigen::Map<const Eigen::Array<bool, Eigen::Dynamic, 1>>(
                  saturated.data(), nv);
@@ -100,11 +102,12 @@ void bind_slip_layer(nb::module_& m) {
            },
            "inner"_a, "model"_a, "dt"_a, "friction_range"_a, "friction_guess"_a,
            "friction_rate"_a,
-           "learning_gate"_a, "sliding_share"_a, "accel_share"_a, "slide_share"_a, "gravity"_a, "bound_floor"_a, "compensation"_a, "heading_gain"_a,
+           "learning_gate"_a, "sliding_share"_a, "accel_share"_a, "slide_share"_a, "stick_time"_a, "gravity"_a, "bound_floor"_a, "compensation"_a, "heading_gain"_a,
            "sign_width"_a, "top_speed"_a, "disturbance_bounds"_a, "moment_per_friction"_a,
            "weight"_a, "half_track"_a, "wheel_radius"_a, "estimate"_a, "averages"_a,
            "fed_estimate"_a, "measured"_a, "seen"_a, "saturated"_a, "last_p"_a, "has_last_p"_a, "governor"_a, "governed"_a,
-           "last_phi"_a, "has_last_phi"_a, "yaw_rate"_a, nb::keep_alive<1, 2>())
+           "last_phi"_a, "has_last_phi"_a, "yaw_rate"_a, "stuck"_a, "armed"_a,
+           nb::keep_alive<1, 2>())
       .def_prop_ro("inner", [](SlipLayer& c) -> RobustGPI& { return c.inner(); },
                    nb::rv_policy::reference_internal)
       .def_prop_ro("state", [](const SlipLayer& c) {
@@ -115,7 +118,8 @@ void bind_slip_layer(nb::module_& m) {
                                std::vector<bool>(s.saturated.data(),
                                                  s.saturated.data() + s.saturated.size()),
                                VectorXd(s.last_p), s.has_last_p, VectorXd(s.governor),
-                               s.governed, s.last_phi, s.has_last_phi, s.yaw_rate);
+                               s.governed, s.last_phi, s.has_last_phi, s.yaw_rate, s.stuck,
+                               s.armed);
       });
 }
 

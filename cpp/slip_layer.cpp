@@ -32,6 +32,7 @@ void SlipLayer::compute(double t, const Measurement& m, const ReferenceSample& g
   bound(tau);  // 3
   if (s.top_speed > 0.0) speed_line(tau, m.p);  // 4
   measure_yaw_rate(m.p[1]);
+  watch_stick(ref.dp[1]);
   learn(ref, fed);
   diagnostics.row(inner_.n_diagnostics()).setConstant(state_.estimate);
 }
@@ -105,6 +106,25 @@ bool SlipLayer::slides(double omega_ref) const {
   if (settings_.slide_share == 0.0) return true;
   return state_.yaw_rate * omega_ref > 0.0 &&
          std::abs(state_.yaw_rate) > settings_.slide_share * std::abs(omega_ref);
+}
+
+// After the base has stuck stick_time while the reference turns (the slide gate closed, tau_a
+// unbounded), the fed averages raised to the guess's moment, once.
+void SlipLayer::watch_stick(double omega_ref) {
+  const SlipSettings& s = settings_;
+  if (s.stick_time == 0.0 || state_.armed || !(s.moment_per_friction > 1e-9) ||
+      state_.saturated[1] || std::abs(omega_ref) <= s.learning_gate || s.friction_rate == 0.0 ||
+      slides(omega_ref)) {
+    state_.stuck = 0.0;
+    return;
+  }
+  state_.stuck += dt_;
+  if (state_.stuck >= s.stick_time) {
+    const double guess = s.friction_guess * s.sliding_share * s.moment_per_friction;
+    state_.measured = state_.measured.cwiseMax(guess);
+    state_.fed_estimate = std::max(state_.fed_estimate, s.friction_guess);
+    state_.armed = true;
+  }
 }
 
 void SlipLayer::learn(const ReferenceSample& ref, double fed) {

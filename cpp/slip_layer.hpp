@@ -22,6 +22,7 @@ struct SlipSettings {
   double sliding_share;               // sigma: the share of M_hat the drive supplies [-]
   double accel_share;                 // the governor's a_max / (mu_hat g) [-]; 0: no governor
   double slide_share;                 // the slide gate's |omega_m| / |omega*| [-]; 0: no gate
+  double stick_time;                  // a stick this long arms the guess's moment [s]; 0: never
   double gravity;                     // g [m/s^2]
   double bound_floor;                 // mu_b = max(mu_hat, bound_floor) [-]
   double compensation;                // k [-]
@@ -47,6 +48,8 @@ struct SlipState {
   double last_phi;                            // phi of the last tick [rad] (the slide gate)
   bool has_last_phi;
   double yaw_rate;                            // omega_m, the filtered yaw rate [rad/s]
+  double stuck;                               // how long the base has stuck [s]
+  bool armed;                                 // the guess's moment fed after a stick
 };
 
 class SlipLayer : public Controller {
@@ -68,6 +71,7 @@ class SlipLayer : public Controller {
   void speed_line(VectorXd& tau, const VectorXd& p);
   void measure_yaw_rate(double phi);
   bool slides(double omega_ref) const;
+  void watch_stick(double omega_ref);
   void learn(const ReferenceSample& ref, double fed);
 
   RobustGPI& inner_;

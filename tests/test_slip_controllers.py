@@ -88,14 +88,14 @@ def test_tiago_holds_scenario3_on_the_contact_plant(friction):
     assert result.t[-1] == pytest.approx(3.0) and np.abs(result.e).max() < 0.05
 
 
-def test_feeding_the_guess_helps_slow_turns_on_the_contact_plant():
-    """Scenario 3 at friction 1.5, 8 s: with the guess's moment fed from the start the heading
-    is several times better than with the moment fed only once read (the default, which costs
-    nothing where nothing slips); the cost of the option is on a plant without friction."""
+def test_a_stick_arms_the_guess_for_slow_turns_on_the_contact_plant():
+    """Scenario 3 at friction 1.5, 8 s: the base sticks in the first slow turn and the guess's
+    moment is fed from 0.1 s (stick_time): the heading is several times better than with the
+    moment fed only once read (stick_time 0); feeding it from the start (feed_guess) is better
+    still on contact, but a relay on a plant without friction, which never arms the stick."""
     robot = mm.load_robot("table2")
     plant = ContactPlant(friction=1.5)
     heading = [rms(run_scenario("scenario3", plant=plant, duration=8.0, progress=False,
-                                controller=make_controller("slip-bspline", robot,
-                                                           feed_guess=fed)))[1]
-               for fed in (False, True)]
-    assert heading[1] < heading[0] / 3, heading
+                                controller=make_controller("slip-bspline", robot, **gains)))[1]
+               for gains in ({"stick_time": 0.0}, {}, {"feed_guess": True})]
+    assert heading[1] < heading[0] / 5 and heading[2] < heading[1], heading

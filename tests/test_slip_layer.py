@@ -215,6 +215,32 @@ def test_the_slide_gate_learns_only_while_the_base_slides_the_commanded_way(
     assert ends[1] == pytest.approx(1.1, rel=0.05)
 
 
+@pytest.mark.parametrize("follow, stick_time, armed_at", [
+    (0.0, 0.1, 100), (0.0, 0.05, 50), (0.0, 0.0, None), (1.0, 0.1, None)])
+def test_a_stuck_base_arms_the_guess_moment(table2, follow, stick_time, armed_at):
+    """A base turning at follow x omega* (0: stuck) against a reference turning at 0.1 rad/s: after
+    stick_time of the slide gate closed (tick armed_at, counting from the first) the moment
+    fed forward is the guess's, 0.75 M_hat(guess) tanh(...), once; a base that follows, or
+    stick_time 0, never arms it (what it reads is 0: the inner holds no yaw input)."""
+    q = table2.home()
+    layer = SlipLayer(Constant(table2, ZERO, held_yaw=lambda: 0.0), friction_guess=0.6,
+                      stick_time=stick_time)
+    layer.reset(1e-3)
+    moment = 0.75 * traction(table2, q).turning_moment(0.6)
+    fed = []
+    for k, (p, ref) in enumerate(_turns(300, follow=follow)):
+        tau = layer.compute(k * 1e-3, measurement(q, p), ref).tau
+        fed.append(tau[1] - arm_gravity(table2, q)[1])
+    s = math.tanh(0.1 / 0.01)
+    if armed_at is None:
+        assert not layer._armed and np.abs(fed).max() < 1e-12 * moment
+    else:  # armed at the end of tick armed_at - 1 or armed_at (the sum of the periods' rounding)
+        assert layer._armed
+        first = int(np.argmax(np.abs(fed) > 0))
+        assert first in (armed_at, armed_at + 1), first
+        np.testing.assert_allclose(fed[first:], moment * s, rtol=1e-9)
+
+
 def test_a_differential_drive_keeps_its_guess():
     """No turning moment: nothing to learn from, the guess stays; the layer still bounds."""
     tiago = mm.load_robot("tiago")
@@ -250,6 +276,7 @@ def test_the_built_ins_take_the_layers_keywords(table2):
     ({"disturbance_bounds": (1.0,)}, "disturbance_bounds"),
     ({"compensation": True}, "compensation"),
     ({"slide_share": 1.5}, "slide_share"),
+    ({"stick_time": -0.1}, "stick_time"),
 ])
 def test_bad_settings_get_one_line(table2, kwargs, field):
     with pytest.raises(ParameterError) as info:

@@ -76,8 +76,8 @@ def test_contact_plant_runs_agree(controller, gains):
 
 def test_the_slide_gate_agrees_where_it_blocks():
     """Scenario 3 at friction 1.5 from the guess 0.4: the base sticks part of the first turn,
-    the slide gate blocks those readings (the estimate differs from the ungated one) and the
-    twins agree through it."""
+    the slide gate blocks those readings (the estimate differs from the ungated one), the stick
+    arms the guess's moment at 0.1 s, and the twins agree through it."""
     runs = {}
     for engine, share in (("auto", 0.5), ("python", 0.5), ("python", 0.0)):
         runs[engine, share] = run_scenario(
@@ -106,11 +106,11 @@ def test_the_state_is_written_back():
         run_scenario("scenario2", controller=ctrl, duration=4.0, progress=False,
                      integration=Integration(engine=engine))
         ends.append((ctrl.friction_estimate, list(ctrl._averages), ctrl.inner.states.copy(),
-                     ctrl._yaw_rate, ctrl._last_phi))
+                     ctrl._yaw_rate, ctrl._last_phi, ctrl._armed, ctrl._stuck))
     assert ends[0][0] != 0.4 and ends[0][3] != 0.0
     assert ends[1][0] == pytest.approx(ends[0][0], rel=RTOL)
     assert ends[1][3] == pytest.approx(ends[0][3], rel=RTOL)  # the slide gate's filter
-    assert ends[1][4] == ends[0][4]
+    assert ends[1][4] == ends[0][4] and ends[1][5:] == ends[0][5:]  # the stick watch
     np.testing.assert_allclose(ends[1][1], ends[0][1], rtol=RTOL)
     np.testing.assert_allclose(ends[1][2], ends[0][2], rtol=RTOL, atol=1e-300)
 
@@ -143,13 +143,14 @@ def test_arrays_into_the_core_are_checked_on_both_sides():
                      seen=(False, False),
                      saturated=np.zeros(5, dtype=bool), last_p=np.zeros(2), has_last_p=False,
                      governor=np.zeros(2), governed=False, last_phi=0.0, has_last_phi=False,
-                     yaw_rate=0.0)
+                     yaw_rate=0.0, stick_time=0.1, stuck=0.0, armed=False)
     core = _compiled.robot_dynamics(robot)
     for field, value in (("saturated", np.zeros(3, dtype=bool)),
                          ("friction_range", np.array([-0.1, 1.0])),
                          ("sliding_share", 1.5), ("last_p", np.zeros(3)),
                          ("governor", np.zeros(1)), ("accel_share", -1.0),
-                         ("slide_share", 1.5), ("yaw_rate", float("nan"))):
+                         ("slide_share", 1.5), ("yaw_rate", float("nan")),
+                         ("stick_time", -1.0)):
         with pytest.raises(ValueError, match=field):
             mm._core.SlipLayer(twin.inner, core, **{**arguments, field: value})
     tiago = _compiled.controller(_reset(make_controller("gpi", mm.load_robot("tiago"))))

@@ -268,7 +268,7 @@ def _slip_layer(ctrl: SlipLayer, inner: _core.RobustGPI) -> _core.SlipLayer:
         friction_guess=float(ctrl.friction_guess), friction_rate=float(ctrl.friction_rate),
         learning_gate=float(ctrl.learning_gate),
         sliding_share=float(ctrl.sliding_share), accel_share=float(ctrl.accel_share),
-        slide_share=float(ctrl.slide_share),
+        slide_share=float(ctrl.slide_share), stick_time=float(ctrl.stick_time),
         gravity=float(ctrl._gravity), bound_floor=float(ctrl.bound_floor),
         compensation=float(ctrl.compensation), heading_gain=float(ctrl.heading_gain),
         sign_width=_period("sign_width", ctrl.sign_width),
@@ -286,7 +286,8 @@ def _slip_layer(ctrl: SlipLayer, inner: _core.RobustGPI) -> _core.SlipLayer:
         governor=np.zeros(2) if governor is None else _read("governor", governor, (2,)),
         governed=governor is not None,
         last_phi=0.0 if ctrl._last_phi is None else float(ctrl._last_phi),
-        has_last_phi=ctrl._last_phi is not None, yaw_rate=float(ctrl._yaw_rate))
+        has_last_phi=ctrl._last_phi is not None, yaw_rate=float(ctrl._yaw_rate),
+        stuck=float(ctrl._stuck), armed=bool(ctrl._armed))
 
 
 def _flags(field: str, value: object, size: int) -> np.ndarray:
@@ -489,13 +490,14 @@ def write_back(ctrl: Controller, core_ctrl: _core.Controller, loop: KinematicLoo
     """Put a compiled run's final state into the Python objects, as a Python run leaves it."""
     if isinstance(core_ctrl, _core.SlipLayer):
         (estimate, averages, fed, measured, seen, saturated, last_p, has_last_p, governor,
-         governed, last_phi, has_last_phi, yaw_rate) = core_ctrl.state
+         governed, last_phi, has_last_phi, yaw_rate, stuck, armed) = core_ctrl.state
         ctrl.friction_estimate, ctrl._averages, ctrl._seen = estimate, list(averages), list(seen)
         ctrl._fed_friction, ctrl._measured = fed, list(measured)
         ctrl._saturated[:] = saturated
         ctrl._last_p = last_p if has_last_p else None
         ctrl._governor = list(governor) if governed else None
         ctrl._last_phi, ctrl._yaw_rate = (last_phi if has_last_phi else None), yaw_rate
+        ctrl._stuck, ctrl._armed = stuck, armed
         write_back(ctrl.inner, core_ctrl.inner, None, None)
     if isinstance(core_ctrl, _core.RobustGPI):
         ctrl.states[...], ctrl.integrands[...], ctrl.started = core_ctrl.state
