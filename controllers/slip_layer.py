@@ -21,7 +21,8 @@ tick, with the inner input tau = [F, tau_a, tau_1..n] [N, N m]:
    (:mod:`mobman_pin.robot.traction`) at the estimated friction mu_hat;
 2. **arm gravity feed-forward**: tau_1..n += the arm rows of G_bar(q) (eq 17);
 3. **traction bounds with anti-windup**: |F| <= mu_b W + d_F, |tau_a| <= mu_b W c + d_a
-   (d_F = 3.5 N, d_a = 4.5 N m: the bounds of eqs 36-37), mu_b = max(mu_hat, bound_floor);
+   (d_F = 3.5 N, d_a = 4.5 N m: the bounds of eqs 36-37), mu_b = max(mu_hat, bound_floor)
+   (``bound_floor`` 0: the learned friction's bounds);
    an inner controller with the hook (``held``: the GPIs) holds its integrator states on an
    axis that was bounded at the last tick;
 4. **the wheel driver's torque-speed line**: each side's torque r/2 (F -+ tau_a / c) (eq 3
@@ -38,7 +39,13 @@ else 0.8) and reads the yaw friction moment off the inner controller's own yaw r
 
 (the compensation plus what the GPI's double integrators hold, less the reference's inertial
 input; a controller without the GPI's ``integral_input`` contributes its whole yaw input), s
-the tanh above. While |omega*| > ``learning_gate`` and tau_a was not bounded, the running
+the tanh above. It learns only while the base slides the commanded way (the **slide gate**):
+sign(omega_m) = sign(omega*) and |omega_m| > ``slide_share`` |omega*| (0.5), omega_m the
+measured yaw rate, (phi_k - phi_{k-1}) / dt through a first-order filter of 20 ms
+(omega_m += a ((phi_k - phi_{k-1}) / dt - omega_m), a = dt / (0.02 + dt); output feedback,
+no velocity measured): while the base sticks, y reads what the loop holds below the breakaway
+and would pull the estimate down (scenario 3 turns slowly one way for minutes). While
+|omega*| > ``learning_gate``, the base slides and tau_a was not bounded, the running
 average of the turning direction d = sign(omega*) follows dY_d/dt = gamma (d y - Y_d)
 (gamma = ``friction_rate``, 1/s; explicit Euler at the control period); mu_hat = (Y_+ + Y_-)
 / (2 sigma M_hat/mu), projected onto ``friction_range``. sigma = ``sliding_share`` (0.75) is
@@ -57,6 +64,12 @@ average starts from the other's when it is first read). The averages start at th
 moment (mu_hat, which sets the bounds and the governor, starts at the guess); the moment fed
 forward (1) comes from the same averages started at 0, so nothing is fed forward before a
 moment has been read, and on a plant where nothing slips almost nothing ever is.
+Once the base has **stuck** for ``stick_time`` (0.1 s; 0: never) while the reference turns
+faster than the learning gate (the slide gate closed, tau_a unbounded), there is friction to
+compensate: the fed averages are raised to the guess's moment (once a run). A plant where
+nothing slips follows its reference and never arms it (the reduced plant, scenarios 1-4); on
+the contact plant the slow turns of scenarios 3-4 stick at once and get the guess's moment from
+0.1 s (scenario 3, 60 s at friction 1.5: heading 2.5e-4 against 4.1e-3 rad unarmed).
 ``feed_guess=True`` feeds the guess's moment from the start instead: on the contact plant far
 better where turns are slow (scenario 3 at friction 1.5: heading 5.4e-4 against 1.6e-2 rad),
 but on a plant without friction a relay of the guess's moment on a free yaw (the reduced plant:
@@ -82,10 +95,12 @@ from mobman_pin.robot.wheel_map import side_torque
 
 from .base import Controller, ControlOutput, Measurement, ReferenceSample
 
-__all__ = ["SlipLayer", "DEFAULT_FRICTION_GUESS"]
+__all__ = ["SlipLayer", "DEFAULT_FRICTION_GUESS", "SLIDE_FILTER_TIME"]
 
 #: The friction the layer starts from on a model with no identified friction [-].
 DEFAULT_FRICTION_GUESS = 0.8
+#: The slide gate's filter time constant on the measured yaw rate [s].
+SLIDE_FILTER_TIME = 0.02
 
 
 def _number(field: str, value: object, low: float, high: float = math.inf, *,
@@ -118,6 +133,8 @@ class SlipLayer(Controller):
         sliding_share: sigma, the share of M_hat the drive supplies while turning [-].
         bound_floor: the traction bounds use max(mu_hat, bound_floor) [-].
         accel_share: the governor's a_max / (max(mu_hat, friction_guess) g) [-] (0: none).
+        slide_share: the slide gate: it learns only while the measured yaw rate
+            |omega_m| > slide_share |omega*| in the commanded direction [-] (0: no gate).
         compensation: k, the fraction of M_hat fed forward [-].
         heading_gain: k_phi [1/s]. sign_width: w, the tanh's width [rad/s].
         top_speed: the wheel driver's top speed [rad/s]; None: ideal torque sources.
@@ -125,6 +142,8 @@ class SlipLayer(Controller):
         pivot: the turning centre along the heading [m]; None: where the load split puts it.
         feed_guess: feed the guess's moment forward from the start (the fed averages start at
             the guess, as the estimate's do) instead of from the first reading.
+        stick_time: how long the base must stick while the reference turns before the guess's
+            moment is fed [s] (0: never).
     """
 
     name = "slip"
@@ -132,13 +151,15 @@ class SlipLayer(Controller):
     def __init__(self, inner: Controller, *, model: MobileManipulator | None = None,
                  friction_guess: float | None = None,
                  friction_range: tuple[float, float] = (0.0, 2.0),
-                 friction_rate: float = 1.0, learning_gate: float = 0.02,
+                 friction_rate: float = 1.0, learning_gate: float = 0.01,
                  sliding_share: float = 0.75, accel_share: float = 0.25,
-                 bound_floor: float = 0.8, compensation: float = 0.75,
+                 slide_share: float = 0.5,
+                 bound_floor: float = 0.0, compensation: float = 0.75,
                  heading_gain: float = 80.0, sign_width: float = 0.01,
                  top_speed: float | None = None,
                  disturbance_bounds: tuple[float, float] = DISTURBANCE_BOUNDS,
-                 pivot: float | None = None, feed_guess: bool = False) -> None:
+                 pivot: float | None = None, feed_guess: bool = False,
+                 stick_time: float = 0.1) -> None:
         if not isinstance(inner, Controller):
             raise ParameterError("inner", type(inner).__name__, "a Controller")
         self.inner = inner
@@ -150,10 +171,11 @@ class SlipLayer(Controller):
         self.friction_guess, self.friction_range = friction_guess, friction_range
         self.friction_rate, self.learning_gate = friction_rate, learning_gate
         self.sliding_share, self.accel_share = sliding_share, accel_share
+        self.slide_share = slide_share
         self.bound_floor, self.compensation = bound_floor, compensation
         self.heading_gain, self.sign_width = heading_gain, sign_width
         self.top_speed, self.disturbance_bounds, self.pivot = top_speed, disturbance_bounds, pivot
-        self.feed_guess = feed_guess
+        self.feed_guess, self.stick_time = feed_guess, stick_time
         self._read_settings()
         self.traction: Traction | None = None
         self.friction_estimate = self.friction_guess
@@ -176,6 +198,8 @@ class SlipLayer(Controller):
         self.sliding_share = _number("sliding_share", self.sliding_share, 0.0, 1.0,
                                      open_low=True)
         self.accel_share = _number("accel_share", self.accel_share, 0.0)
+        self.slide_share = _number("slide_share", self.slide_share, 0.0, 1.0)
+        self.stick_time = _number("stick_time", self.stick_time, 0.0, unit="[s]")
         self.bound_floor = _number("bound_floor", self.bound_floor, 0.0)
         self.compensation = _number("compensation", self.compensation, 0.0, 2.0)
         self.heading_gain = _number("heading_gain", self.heading_gain, 0.0, unit="[1/s]")
@@ -206,6 +230,10 @@ class SlipLayer(Controller):
         self._saturated = np.zeros(self.model.nv, dtype=bool)
         self._last_p: np.ndarray | None = None
         self._governor: list[float] | None = None  # e_p [m], e_v [m/s]; set at the first tick
+        self._last_phi: float | None = None  # phi of the last tick [rad] (the slide gate)
+        self._yaw_rate = 0.0  # omega_m, the filtered measured yaw rate [rad/s]
+        self._stuck = 0.0  # how long the base has stuck while the reference turns [s]
+        self._armed = False  # the guess's moment fed after a stick
         self._gravity = float(np.linalg.norm(self.model.model.gravity.linear))  # g [m/s^2]
 
     def start(self, q: np.ndarray) -> None:
@@ -243,6 +271,8 @@ class SlipLayer(Controller):
         self._bound(tau)  # 3
         if self.top_speed is not None:  # 4
             self._speed_line(tau, measurement.p)
+        self._measure_yaw_rate(float(measurement.p[1]))
+        self._watch_stick(float(reference.dp[1]))
         self._learn(reference, q, inner_yaw, self.compensation * moment * s)
         diagnostics: dict[str, Any] = dict(out.diagnostics)
         diagnostics["friction"] = np.full(self.model.nv, self.friction_estimate)
@@ -293,13 +323,43 @@ class SlipLayer(Controller):
         left, right = sides
         tau[0], tau[1] = (left + right) / r, c * (right - left) / r
 
+    def _measure_yaw_rate(self, phi: float) -> None:
+        """omega_m += a ((phi_k - phi_{k-1}) / dt - omega_m), a = dt / (T + dt), T = 20 ms
+        (0 at the first tick)."""
+        last, self._last_phi = self._last_phi, phi
+        if last is not None:
+            a = self.dt / (SLIDE_FILTER_TIME + self.dt)
+            self._yaw_rate += a * ((phi - last) / self.dt - self._yaw_rate)
+
+    def _slides(self, omega_ref: float) -> bool:
+        """The slide gate: the base turns the commanded way at > slide_share |omega*|."""
+        if self.slide_share == 0.0:
+            return True
+        return (self._yaw_rate * omega_ref > 0.0
+                and abs(self._yaw_rate) > self.slide_share * abs(omega_ref))
+
+    def _watch_stick(self, omega_ref: float) -> None:
+        """After the base has stuck stick_time while the reference turns (the slide gate closed,
+        tau_a unbounded), the fed averages raised to the guess's moment, once."""
+        if (self.stick_time == 0.0 or self._armed or not self.learns or self._saturated[1]
+                or abs(omega_ref) <= self.learning_gate or self.friction_rate == 0.0
+                or self._slides(omega_ref)):
+            self._stuck = 0.0
+            return
+        self._stuck += self.dt
+        if self._stuck >= self.stick_time:
+            guess = self.friction_guess * self.sliding_share * self.traction.moment_per_friction
+            self._measured = [max(Y, guess) for Y in self._measured]
+            self._fed_friction = max(self._fed_friction, self.friction_guess)
+            self._armed = True
+
     def _learn(self, reference: ReferenceSample, q: np.ndarray, inner_yaw: float,
                fed: float) -> None:
-        """One step of dY_d/dt = gamma (d y - Y_d) while turning and unbounded; mu_hat from
-        the two directions' mean, projected onto friction_range."""
+        """One step of dY_d/dt = gamma (d y - Y_d) while turning, sliding and unbounded;
+        mu_hat from the two directions' mean, projected onto friction_range."""
         omega_ref = float(reference.dp[1])
         if (not self.learns or self._saturated[1] or abs(omega_ref) <= self.learning_gate
-                or self.friction_rate == 0.0):
+                or self.friction_rate == 0.0 or not self._slides(omega_ref)):
             return
         hook = getattr(self.inner, "integral_input", None)
         if hook is not None:  # the GPIs: what their integrators hold, at their D_bar
