@@ -105,7 +105,7 @@ def _measured_breakaway(robot: mm.MobileManipulator, friction: float) -> float:
     q_arm, D = x[3:robot.nq].copy(), robot.reduced_mass(x[:robot.nq])
     for k in range(1, 10_000):
         q, v = x[:robot.nq], x[robot.nq:robot.nq + robot.nv]
-        tau = robot.bias(q, v)
+        tau = robot.reduced_mass_and_bias(q, v)[1]
         tau[:2] = 0.0, 2 * k * 1e-3
         tau[2:] += np.diag(D)[2:] * (100.0 * (q_arm - q[3:]) - 20.0 * v[2:])
         stepper.advance(x, tau, np.zeros((3, robot.nv)), 1, 1e-3)

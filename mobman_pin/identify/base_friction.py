@@ -92,7 +92,7 @@ def fit_friction(log: Result, robot: MobileManipulator, *,
     y = savgol_filter(log.tau - log.tau_d, window, 3, axis=0)
     inner = slice(window, -window)
     t, q, v, v_dot, y = log.t[inner], log.q[inner], v[inner], v_dot[inner], y[inner]
-    modelled = np.array([robot.reduced_mass(qi) @ ai + robot.bias(qi, vi)
+    modelled = np.array([robot.reduced_mass(qi) @ ai + robot.reduced_mass_and_bias(qi, vi)[1]
                          for qi, vi, ai in zip(q, v, v_dot)])
     r = y - modelled
     u, omega = v[:, 0], v[:, 1]
