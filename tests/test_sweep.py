@@ -201,15 +201,18 @@ def test_a_row_equals_the_run_built_by_hand_from_its_seeds():
 
 
 @pytest.mark.parametrize(("changes", "field"), [
-    ({"uncertainty": 1.5}, "uncertainty"), ({"uncertainty": float("nan")}, "uncertainty"),
+    ({"uncertainty": 1.5}, "Draws.uncertainty"),
+    ({"uncertainty": float("nan")}, "Draws.uncertainty"),
     ({"controllers": "pd,foo"}, "controllers"), ({"controllers": "pd,pd"}, "controllers"),
-    ({"runs": 0}, "runs"), ({"seed": -1}, "seed"), ({"noise_std": -1.0}, "noise_std"),
-    ({"duration": 0.0}, "duration"), ({"workers": 0}, "workers"),
-    ({"workers": 2, "scheduler": "tcp://127.0.0.1:1"}, "workers"),
+    ({"runs": 0}, "runs"), ({"seed": -1}, "Draws.seed"),
+    ({"noise_std": -1.0}, "Sensing.noise_std"), ({"duration": 0.0}, "duration"),
+    ({"workers": 0}, "Placement.workers"),
+    ({"workers": 2, "scheduler": "tcp://127.0.0.1:1"}, "Placement.workers"),
     ({"runs": sweep_module.MAX_RUNS + 1}, "runs"), ({"runs": 10**9}, "runs"),
-    ({"workers": 10**6}, "workers"), ({"retries": 11}, "retries"), ({"group": 0}, "group"),
-    ({"group": sweep_module.MAX_GROUP + 1}, "group"), ({"engine": "fast"}, "engine"),
-    ({"connect_timeout": 0}, "connect_timeout"), ({"weights": "no-such.npz"}, "weights"),
+    ({"workers": 10**6}, "Placement.workers"), ({"retries": 11}, "Placement.retries"),
+    ({"group": 0}, "Placement.group"), ({"group": sweep_module.MAX_GROUP + 1}, "Placement.group"),
+    ({"engine": "fast"}, "Integration.engine"),
+    ({"connect_timeout": 0}, "Placement.connect_timeout"), ({"weights": "no-such.npz"}, "weights"),
     ({"scheduler": "tcp://127.0.0.1:1", "security": "no-such.yaml"}, "security"),
 ], ids=lambda x: x if isinstance(x, str) else None)
 def test_bad_settings_name_their_field_before_anything_starts(tmp_path, changes, field):
@@ -781,7 +784,7 @@ def test_settings_a_worker_refuses_stop_the_sweep_with_one_line_and_no_files(das
             "--out", str(tmp_path / "new")]
     assert cli.main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("mobman: error: duration = 1000000000.0")
+    assert len(err) == 1 and err[0].startswith("mobman: error: --duration = 1000000000.0")
     assert not (tmp_path / "new").exists()
 
 

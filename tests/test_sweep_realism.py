@@ -31,11 +31,12 @@ def _by_hand(settings: SweepSettings, run: int, controller: str, plant=None):
                         plant=draw.plant if plant is None else plant, controller=controller,
                         seed=draw.noise_seed, duration=settings.duration,
                         disturbance=draw.disturbance,
-                        sensing=Sensing(noise_std=settings.noise_std, delay=settings.delay,
-                                        base=settings.sensing),
-                        actuation=Actuation(lag=settings.actuator_lag,
-                                            motor_limits=settings.motor_limits),
-                        integration=Integration(dt=settings.dt, engine=settings.engine))
+                        sensing=Sensing(noise_std=settings.sensing.noise_std,
+                                        delay=settings.sensing.delay, base=settings.sensing.base),
+                        actuation=Actuation(lag=settings.actuation.lag,
+                                            motor_limits=settings.actuation.motor_limits),
+                        integration=Integration(dt=settings.integration.dt,
+                                                engine=settings.integration.engine))
 
 
 def _assert_row_is(row: dict, result) -> None:
@@ -80,20 +81,20 @@ def test_motor_limits_from_a_file_are_stored_as_their_tables(tmp_path):
 
 
 @pytest.mark.parametrize("options, field", [
-    ({"delay": -1}, "delay"),
-    ({"delay": 1.5}, "delay"),
-    ({"delay": 500}, "delay"),  # as long as the run (0.5 s at 1 ms)
-    ({"sensing": "gps"}, "sensing"),
-    ({"actuator_lag": -0.1}, "actuator_lag"),
-    ({"actuator_lag": math.nan}, "actuator_lag"),
-    ({"motor_limits": "no-such-file.toml"}, "motor_limits"),
-    ({"motor_limits": {"torque": {"wheels": 1.0}}}, "motor_limits"),
+    ({"delay": -1}, "Sensing.delay"),
+    ({"delay": 1.5}, "Sensing.delay"),
+    ({"delay": 500}, "Sensing.delay"),  # as long as the run (0.5 s at 1 ms)
+    ({"sensing": "gps"}, "Sensing.base"),
+    ({"actuator_lag": -0.1}, "Actuation.lag"),
+    ({"actuator_lag": math.nan}, "Actuation.lag"),
+    ({"motor_limits": "no-such-file.toml"}, "Actuation.motor_limits"),
+    ({"motor_limits": {"torque": {"wheels": 1.0}}}, "Actuation.motor_limits"),
     ({"wheel_top_speed": 30.0}, "wheel_top_speed"),  # the reduced plant has no wheel motors
     ({"wheel_top_speed": 0.0, "friction": 0.8}, "wheel_top_speed"),
 ], ids=["negative-delay", "fractional-delay", "delay-as-long-as-the-run", "unknown-sensing",
         "negative-lag", "nan-lag", "missing-motor-file", "motor-table",
         "top-speed-without-contact", "zero-top-speed"])
-def test_a_bad_option_is_refused_in_one_line_naming_it(options, field):
+def test_a_bad_old_keyword_is_refused_in_one_line_naming_its_python_field(options, field):
     with pytest.raises(ParameterError) as info:
         SweepSettings.for_scenario("scenario2", **{**SHORT, **options})
     assert info.value.field == field and "\n" not in str(info.value)
@@ -140,8 +141,8 @@ def test_mobman_sweep_takes_the_flags_of_mobman_run(tmp_path, capsys):
     assert cli.main(["sweep", "scenario2", "--runs", "1", "--wheel-top-speed", "30",
                      "--out", str(tmp_path / "other")]) == 2
     error = capsys.readouterr().err.strip()
-    assert "wheel_top_speed" in error and "--plant contact" in error and "\n" not in error
-    assert not (tmp_path / "other").exists()
+    assert "--wheel-top-speed = 30.0" in error and "--plant contact" in error
+    assert "\n" not in error and not (tmp_path / "other").exists()
 
 
 def test_mobman_run_takes_the_wheel_top_speed_of_the_contact_plant():

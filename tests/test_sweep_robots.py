@@ -136,7 +136,7 @@ def test_a_prismatic_joint_is_summarised_in_metres_and_a_changed_robot_file_is_r
 
 def test_a_worker_whose_robot_differs_refuses_the_run():
     settings = SweepSettings.for_scenario("scenario1", robot=ROBOT, duration=0.05)
-    other = SweepSettings(**{**settings.to_dict(), "robot_digest": "0" * 16})
+    other = SweepSettings.from_dict({**settings.to_dict(), "robot_digest": "0" * 16})
     with pytest.raises(ParameterError) as info:
         run_one(other, 0, "pd")
     assert info.value.field == "robot" and "digest 0000000000000000" in str(info.value)
@@ -173,7 +173,7 @@ def test_the_paper_robot_keeps_its_settings_and_digest():
 def test_inconsistent_robot_settings_name_the_field(fields, bad):
     base = SweepSettings.for_scenario("scenario1").to_dict()
     with pytest.raises(ParameterError) as info:
-        SweepSettings(**{**base, **fields})
+        SweepSettings.from_dict({**base, **fields})
     assert info.value.field == bad
 
 

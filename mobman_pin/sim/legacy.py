@@ -15,7 +15,7 @@ from mobman_pin.errors import ParameterError
 from mobman_pin.sim.options import Integration
 from mobman_pin.sim.plant import Mismatch
 
-__all__ = ["legacy_keywords"]
+__all__ = ["legacy_keywords", "replace_keywords"]
 
 
 def legacy_keywords(legacy: Mapping[str, Any], plant: Any, integration: Integration | None,
@@ -38,3 +38,32 @@ def legacy_keywords(legacy: Mapping[str, Any], plant: Any, integration: Integrat
                       "Integration(engine=E)", DeprecationWarning, stacklevel=3)
         integration = dataclasses.replace(integration or Integration(), engine=legacy["engine"])
     return plant, integration
+
+
+#: A deprecated keyword's place among the option objects: (parameter, field of its object).
+Place = tuple[str, str]
+
+
+def replace_keywords(caller: str, legacy: Mapping[str, Any], table: Mapping[str, Place],
+                     objects: dict[str, Any], classes: Mapping[str, type]) -> dict[str, Any]:
+    """``objects`` (parameter -> option object or None) with the deprecated loose keywords
+    ``legacy`` set on them, each keyword's place given by ``table`` (``{"dt": ("integration",
+    "dt")}``) and each with a DeprecationWarning naming the new spelling; a parameter left
+    None takes ``classes[parameter]()`` before it is changed. A keyword not in ``table`` is
+    the TypeError Python gives for an unexpected one."""
+    unknown = sorted(set(legacy) - set(table))
+    if unknown:
+        raise TypeError(f"{caller}() got an unexpected keyword argument {unknown[0]!r}")
+    changes: dict[str, dict[str, Any]] = {}
+    for keyword, value in legacy.items():
+        parameter, field = table[keyword]
+        cls = classes[parameter].__name__
+        warnings.warn(f"{caller}({keyword}=...) is deprecated: pass {parameter}={cls}({field}="
+                      "...)", DeprecationWarning, stacklevel=3)
+        changes.setdefault(parameter, {})[field] = value
+    result = dict(objects)
+    for parameter, fields in changes.items():
+        given = result.get(parameter)
+        result[parameter] = (classes[parameter](**fields) if given is None
+                             else dataclasses.replace(given, **fields))
+    return result

@@ -17,9 +17,10 @@ shorter than the run) is checked by the run plan (:func:`~mobman_pin.sim.plan.pl
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +29,7 @@ import numpy as np
 from mobman_pin.errors import ParameterError
 
 __all__ = ["Sensing", "Actuation", "Integration", "MotorLimits", "ENGINES", "BASE_SENSING",
-           "add_realism_options"]
+           "add_realism_options", "FLAGS", "named_by_flags"]
 
 #: The engine choices (see :mod:`mobman_pin.sim.loop`).
 ENGINES = ("auto", "compiled", "python")
@@ -315,3 +316,28 @@ def add_realism_options(parser: Any) -> None:
                         help="with --plant contact: the wheel motors' top speed, their torque "
                              "falling linearly to zero at it [rad/s] (default: ideal torque "
                              "sources)")
+
+
+#: The command-line flag of each option field (``mobman run``, ``compare``, ``demo``,
+#: ``sweep``): an error raised from Python names the field, the same error from a command line
+#: names the flag (:func:`named_by_flags`).
+FLAGS: Mapping[str, str] = {
+    "Sensing.noise_std": "--noise", "Sensing.delay": "--delay", "Sensing.base": "--sensing",
+    "Actuation.saturation": "--saturate", "Actuation.lag": "--actuator-lag",
+    "Actuation.motor_limits": "--motor-limits", "Integration.dt": "--dt",
+    "Integration.substeps": "--substeps", "Integration.engine": "--engine",
+    "friction": "--friction", "wheel_top_speed": "--wheel-top-speed"}
+
+
+@contextlib.contextmanager
+def named_by_flags(flags: Mapping[str, str] = FLAGS) -> Iterator[None]:
+    """A ParameterError raised inside, its field (a key of ``flags``, e.g. ``Actuation.lag``)
+    named by its command-line flag (``--actuator-lag``); any other error as it is."""
+    from mobman_pin.errors import ParameterError
+
+    try:
+        yield
+    except ParameterError as exc:
+        if exc.field not in flags:
+            raise
+        raise ParameterError(flags[exc.field], exc.value, exc.allowed, hint=exc.hint) from None

@@ -10,10 +10,19 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from mobman_pin.sim.options import add_realism_options
+from mobman_pin.errors import ParameterError
+from mobman_pin.sim.options import (
+    FLAGS,
+    Actuation,
+    Integration,
+    Sensing,
+    add_realism_options,
+    named_by_flags,
+)
 from mobman_pin.sim.user_controllers import add_controller_args_option
 from mobman_pin.sweep.cluster import CONNECT_TIMEOUT
 from mobman_pin.sweep.fingerprint import code_fingerprint
+from mobman_pin.sweep.options import Draws, Placement, SweepOutput
 from mobman_pin.sweep.report import _row_axes
 from mobman_pin.sweep.rerun import _row_differences, replay, skipped_users
 from mobman_pin.sweep.runner import SweepInterrupted, SweepLostScheduler, sweep
@@ -90,26 +99,13 @@ def command(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.update(1)
 
-    for name in ("friction", "wheel_top_speed"):
-        if getattr(args, name) is not None and args.plant != "contact":
-            print(f"mobman: {name} = {getattr(args, name)!r} is not allowed: expected with "
-                  f"--plant contact (the reduced plant has no {name.replace('_', ' ')})",
-                  file=sys.stderr)
-            return 2
-    friction = None if args.plant == "reduced" else (
-        0.8 if args.friction is None else args.friction)
     try:
-        result = sweep(args.scenario, controllers=args.controllers, runs=args.runs,
-                       uncertainty=args.uncertainty, noise_std=args.noise, seed=args.seed,
-                       workers=args.workers, scheduler=args.scheduler, security=args.security,
-                       connect_timeout=args.connect_timeout, out_dir=args.out,
-                       duration=args.duration, dt=args.dt,
-                       disturbance_scale=args.disturbance_scale, engine=args.engine,
-                       weights=args.weights, robot=args.robot, plots=not args.no_plot,
-                       controller_args=args.controller_args, friction=friction,
-                       delay=args.delay, sensing=args.sensing, actuator_lag=args.actuator_lag,
-                       motor_limits=args.motor_limits, wheel_top_speed=args.wheel_top_speed,
-                       on_start=start, on_row=row_done)
+        with named_by_flags(SWEEP_FLAGS):
+            result = sweep(args.scenario, controllers=args.controllers, runs=args.runs,
+                           out_dir=SweepOutput(args.out, plots=not args.no_plot,
+                                               on_row=row_done, on_start=start),
+                           robot=args.robot, **_options(args), duration=args.duration,
+                           controller_args=args.controller_args, weights=args.weights)
     except SweepInterrupted as exc:
         if bar is not None:
             bar.close()
@@ -134,6 +130,38 @@ def command(args: argparse.Namespace) -> int:
     for run, name, error in result.failed[:10]:
         print(f"failed: run {run} {name}: {error}", file=sys.stderr)
     return 1 if result.failed else 0
+
+
+#: The flags of ``mobman sweep`` by the Python fields they set (errors name the flag).
+SWEEP_FLAGS = {**FLAGS, "Draws.seed": "--seed", "Draws.uncertainty": "--uncertainty",
+               "uncertainty": "--uncertainty", "Draws.disturbance_scale": "--disturbance-scale",
+               "Placement.workers": "--workers", "Placement.scheduler": "--scheduler",
+               "Placement.security": "--security", "security": "--security",
+               "Placement.connect_timeout": "--connect-timeout", "SweepOutput.out_dir": "--out",
+               "out_dir": "--out", "runs": "--runs", "duration": "--duration",
+               "controllers": "--controllers", "weights": "--weights", "robot": "--robot"}
+
+
+def _options(args: argparse.Namespace) -> dict[str, Any]:
+    """sweep()'s option objects from the flags of ``mobman sweep``."""
+    from mobman_pin.sim.contact import ContactPlant  # MuJoCo: only when a sweep runs
+
+    for name in ("friction", "wheel_top_speed"):
+        if getattr(args, name) is not None and args.plant != "contact":
+            raise ParameterError(name, getattr(args, name), "with --plant contact (the "
+                                 f"reduced plant has no {name.replace('_', ' ')})")
+    plant = None
+    if args.plant == "contact":
+        plant = ContactPlant(**{} if args.friction is None else {"friction": args.friction},
+                             wheel_top_speed=args.wheel_top_speed)
+    return {"plant": plant, "draws": Draws(seed=args.seed, uncertainty=args.uncertainty,
+                                           disturbance_scale=args.disturbance_scale),
+            "sensing": Sensing(noise_std=args.noise, delay=args.delay, base=args.sensing),
+            "actuation": Actuation(lag=args.actuator_lag, motor_limits=args.motor_limits),
+            "integration": Integration(dt=args.dt, engine=args.engine),
+            "placement": Placement(workers=args.workers, scheduler=args.scheduler,
+                                   security=args.security,
+                                   connect_timeout=args.connect_timeout)}
 
 
 def configure_replay_parser(p: argparse.ArgumentParser) -> None:

@@ -96,7 +96,7 @@ def summary_markdown(summary: Sequence[dict[str, Any]], settings: SweepSettings 
     if settings is not None:
         lines += [f"{settings.scenario} on {settings.label}: "
                   f"{summary[0]['runs'] if summary else 0} runs, plant "
-                  f"±{settings.uncertainty:.0%}, noise {settings.noise_std:g}, duration "
+                  f"±{settings.uncertainty:.0%}, noise {settings.sensing.noise_std:g}, duration "
                   f"{settings.duration:g} s, seed {settings.seed}", ""]
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for s in summary:
@@ -146,7 +146,7 @@ def _figure(rows: Sequence[dict[str, Any]], settings: SweepSettings, path: Path)
     drawn = "plant parameters" if settings.robot is None else "body masses and inertias"
     fig.suptitle(f"{settings.scenario} on {settings.label}: RMS tracking error over {runs} "
                  f"runs, {drawn} and disturbance amplitudes ±{settings.uncertainty:.0%}, noise "
-                 f"{settings.noise_std:g}, {settings.duration:g} s", fontsize=10)
+                 f"{settings.sensing.noise_std:g}, {settings.duration:g} s", fontsize=10)
     try:
         with atomic_open(path, "wb") as handle:
             fig.savefig(handle, format="png", dpi=100)

@@ -91,7 +91,6 @@ def _simulate(settings: SweepSettings, draw: RunDraw, controller: str,
     :class:`~mobman_pin.sim.user_controllers.UserController`) builds a fresh instance on the
     nominal model."""
     from mobman_pin.scenarios.disturbances import NoDisturbance
-    from mobman_pin.sim.options import Actuation, Integration, Sensing
     from mobman_pin.sim.run import run_scenario
 
     models: dict[str, Any] = {
@@ -104,12 +103,9 @@ def _simulate(settings: SweepSettings, draw: RunDraw, controller: str,
         models["plant"] = ContactPlant(robot=models["plant"],
                                        friction=run_friction(settings, draw.run),
                                        wheel_top_speed=settings.wheel_top_speed)
-    options = {"sensing": Sensing(noise_std=settings.noise_std, delay=settings.delay,
-                                  base=settings.sensing),
-               "actuation": Actuation(lag=settings.actuator_lag,
-                                      motor_limits=settings.motor_limits),
-               "integration": Integration(dt=settings.dt, engine=settings.engine),
-               "seed": draw.noise_seed, "duration": settings.duration, "progress": False,
+    options = {"sensing": settings.sensing, "actuation": settings.actuation,
+               "integration": settings.integration, "seed": draw.noise_seed,
+               "duration": settings.duration, "progress": False,
                "disturbance": draw.disturbance or NoDisturbance(len(axes(settings)))}
     if user is None:
         return run_scenario(settings.scenario, controller=controller, **models, **options,
@@ -132,9 +128,9 @@ def _row_head(settings: SweepSettings, run: int, controller: str, draw: RunDraw,
                                     "controller_args": user.args}
     return {"run": run, "seed": settings.seed, "controller": controller, **code,
             "scenario": settings.scenario, **robot, "uncertainty": settings.uncertainty,
-            "noise_std": settings.noise_std, "duration_s": settings.duration,
-            "dt_s": settings.dt, "plant_seed": draw.seeds[0], "disturbance_seed": draw.seeds[1],
-            "noise_seed": draw.seeds[2]}
+            "noise_std": settings.sensing.noise_std, "duration_s": settings.duration,
+            "dt_s": settings.integration.dt, "plant_seed": draw.seeds[0],
+            "disturbance_seed": draw.seeds[1], "noise_seed": draw.seeds[2]}
 
 
 def _row_tail(settings: SweepSettings, draw: RunDraw) -> dict[str, Any]:

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import math
 import os
 import time
 import uuid
@@ -18,9 +17,10 @@ from typing import Any
 
 from mobman_pin._io import FOLDER_MARK, atomic_write_text
 from mobman_pin.errors import MobmanError, ParameterError
+from mobman_pin.sim.legacy import replace_keywords
+from mobman_pin.sim.options import Actuation, Integration, Sensing
+from mobman_pin.sim.plant import PlantSpec
 from mobman_pin.sweep.cluster import (
-    _WORKERS_PER_CPU,
-    CONNECT_TIMEOUT,
     SCHEDULER_PATIENCE,
     SchedulerLost,
     _close,
@@ -32,12 +32,20 @@ from mobman_pin.sweep.cluster import (
     default_workers,
 )
 from mobman_pin.sweep.fingerprint import file_sha256, source_fingerprint
+from mobman_pin.sweep.options import (
+    LEGACY_KEYWORDS,
+    MAX_GROUP,
+    Draws,
+    Placement,
+    SweepOutput,
+)
 from mobman_pin.sweep.placement import ClusterStart, worth_a_cluster
 from mobman_pin.sweep.report import _write_outputs, summary_markdown
 from mobman_pin.sweep.rows import run_one
 from mobman_pin.sweep.settings import (
     _SETTINGS_FIELDS,
     MAX_RUNS,
+    STORED_FIELDS,
     SweepSettings,
     _check_controllers,
     _check_int,
@@ -59,8 +67,6 @@ from mobman_pin.sweep.storage import (
 __all__ = ["sweep", "SweepResult", "SweepInterrupted", "SweepLostScheduler", "group_size",
            "MAX_GROUP"]
 
-#: Most (run, controller) pairs in one Dask task (see :func:`group_size`).
-MAX_GROUP = 8
 
 
 @dataclasses.dataclass(frozen=True)
@@ -137,44 +143,14 @@ def group_size(pairs: int, threads: int) -> int:
     return max(1, min(MAX_GROUP, pairs // (4 * max(1, threads))))
 
 
-def _check_options(runs: int, workers: int | None, scheduler: str | None, retries: int,
-                   connect_timeout: float, group: int | None) -> None:
-    _check_int("runs", runs, 1)
-    if runs > MAX_RUNS:
-        raise ParameterError("runs", runs, f"an integer in [1, {MAX_RUNS}]")
-    if _check_int("retries", retries, 0) > 10:
-        raise ParameterError("retries", retries, "an integer in [0, 10]")
-    if workers is not None:
-        most = _WORKERS_PER_CPU * (os.cpu_count() or 1)
-        if _check_int("workers", workers, 1) > most:
-            raise ParameterError("workers", workers, f"an integer in [1, {most}] "
-                                 f"({_WORKERS_PER_CPU} per CPU)")
-        if scheduler is not None:
-            raise ParameterError("workers", workers, "unset when a scheduler is given (the "
-                                 "cluster has its own workers)")
-    if scheduler is not None and not (isinstance(scheduler, str) and scheduler.strip()):
-        raise ParameterError("scheduler", scheduler, "an address such as tls://HOST:PORT")
-    if isinstance(connect_timeout, bool) or not isinstance(connect_timeout, (int, float)) \
-            or not (math.isfinite(connect_timeout) and 0 < connect_timeout <= 3600):
-        raise ParameterError("connect_timeout", connect_timeout, "a number in (0, 3600] [s]")
-    if group is not None and _check_int("group", group, 1) > MAX_GROUP:
-        raise ParameterError("group", group, f"an integer in [1, {MAX_GROUP}]")
-
-
 def sweep(scenario: str, *, controllers: str | Sequence[Any] = ("pd", "gpi", "bspline"),
-          runs: int, uncertainty: float = 0.3, noise_std: float = 0.0, seed: int = 0,
-          workers: int | None = None, scheduler: str | None = None,
-          security: str | Path | None = None, connect_timeout: float = CONNECT_TIMEOUT,
-          out_dir: str | Path, duration: float | None = None, dt: float = 1e-3,
-          disturbance_scale: float = 1.0, engine: str = "auto",
-          weights: str | Path | None = None, robot: str | Path | None = None,
+          runs: int, out_dir: str | Path | SweepOutput, robot: str | Path | None = None,
+          plant: PlantSpec = None, sensing: Sensing | None = None,
+          actuation: Actuation | None = None, integration: Integration | None = None,
+          draws: Draws | None = None, duration: float | None = None,
           controller_args: str | Path | Mapping[str, Mapping[str, Any]] | None = None,
-          friction: float | None = None, delay: int = 0, sensing: str = "truth",
-          actuator_lag: float = 0.0, motor_limits: Any = None,
-          wheel_top_speed: float | None = None,
-          retries: int = 2, group: int | None = None, plots: bool = True,
-          on_row: Callable[[dict[str, Any], dict[str, Any]], None] | None = None,
-          on_start: Callable[[int], None] | None = None, client: Any = None) -> SweepResult:
+          weights: str | Path | None = None, placement: Placement | None = None,
+          **legacy: Any) -> SweepResult:
     """Run ``runs`` randomised runs of ``scenario`` with every controller on Dask.
 
     Args:
@@ -188,78 +164,58 @@ def sweep(scenario: str, *, controllers: str | Sequence[Any] = ("pd", "gpi", "bs
             changed file is another sweep.
         runs: number of runs, 1 .. :data:`~mobman_pin.sweep.settings.MAX_RUNS` (indices
             0 .. runs-1; a later call with more runs extends).
-        uncertainty: plant masses, lengths, inertias and disturbance amplitudes within
-            ±uncertainty of nominal, a fraction in [0, 1).
-        noise_std: measurement noise standard deviation [m, rad].
-        seed: the sweep's seed (integer >= 0).
-        workers: worker processes of a local cluster; not with ``scheduler``. Default: the
-            work decides (:mod:`mobman_pin.sweep.placement`): the pairs run in this process,
-            and once those left are worth it, on a local cluster of one worker per CPU this
-            process may run on (:func:`~mobman_pin.sweep.cluster.default_workers`), started
-            meanwhile.
-        scheduler: address of an existing Dask scheduler ("tls://HOST:PORT"; "tcp://" works
-            but lets anyone who reaches the port run code on the cluster).
-        security: a Dask configuration YAML file with the client's TLS settings for
-            ``scheduler`` (default: the Dask configuration alone).
-        connect_timeout: how long to wait for ``scheduler`` to answer [s].
-        out_dir: the sweep's folder (see :mod:`mobman_pin.sweep`).
+        out_dir: the sweep's folder (see :mod:`mobman_pin.sweep`), or a
+            :class:`~mobman_pin.sweep.options.SweepOutput` (the folder, plots, callbacks).
+        robot: None or table2/table3 (the paper's robot), or another robot of the registry
+            (``mobman robots``) or a .toml/.urdf robot file; the scenario carried over to it
+            (:mod:`mobman_pin.scenarios.carry_over`). Its model digest is part of the
+            settings, and the workers must load the same model.
+        plant: None or ``"reduced"`` (eq 18), or ``"contact"`` or a
+            :class:`~mobman_pin.sim.contact.ContactPlant` of which the friction (each run
+            drawing its own within ±uncertainty) and wheel_top_speed are set: the MuJoCo
+            contact plant.
+        sensing, actuation, integration: the run options
+            (:mod:`mobman_pin.sim.options`; one noise level, no saturation), part of the
+            settings (sweep.json, the digest) away from their defaults.
+        draws: the seed, the uncertainty and the disturbance scale (:class:`Draws`).
         duration: simulated time of each run [s] (default: the scenario's).
-        dt: control period [s]. disturbance_scale: multiplies eqs 36-40 [-].
-        engine: run_scenario's engine (auto, compiled, python).
+        controller_args: keyword arguments of the ``module:Class`` controllers: a TOML file
+            or a mapping, one table per class (``[JointPD] kp = 80``).
         weights: initial weights file (.npz) of the bspline controller (default: the
             shipped ones); its SHA-256 is part of the settings, and the workers must read
             the same file at the same path.
-        robot: None or table2/table3 (the paper's robot), or another robot of the registry
-            (``mobman robots``) or a .toml/.urdf robot file; the scenario carried over to it
-            (:mod:`mobman_pin.scenarios.carry_over`). Its model digest is part of the settings, and
-            the workers must load the same model.
-        controller_args: keyword arguments of the ``module:Class`` controllers: a TOML file
-            or a mapping, one table per class (``[JointPD] kp = 80``).
-        friction: None (the reduced plant), or run on the MuJoCo contact plant
-            (:mod:`mobman_pin.sim.contact`) with this nominal wheel-ground friction, each run
-            drawing its own within ±uncertainty; part of the settings.
-        delay, sensing: the measurement delay [control periods] and where the base pose comes
-            from (truth, odometry), as :class:`~mobman_pin.sim.options.Sensing` has them.
-        actuator_lag, motor_limits: the torque's first-order lag [s] and the motors'
-            torque-speed lines (None, urdf, a MotorLimits or a TOML file, read here), as
-            :class:`~mobman_pin.sim.options.Actuation` has them.
-        wheel_top_speed: with ``friction``, the contact plant's wheel motors' top speed
-            [rad/s]. These five are part of the settings when set (sweep.json, the digest).
-        retries: how often Dask retries a task that raised (worker deaths are handled by the
-            scheduler, see :mod:`mobman_pin.sweep`).
-        group: pairs per Dask task (default: :func:`group_size` of the pairs left, task by
-            task).
-        plots: write errors.png.
-        on_row: called in this process with (row, timing) after each row is written.
-        on_start: called with the number of pairs to compute, before the first is submitted.
-        client: an open :class:`distributed.Client` to run on, left open (several sweeps on
-            one cluster, as the bench does), or a callable returning one, called only when
-            there is something to compute; not with ``workers`` or ``scheduler``.
+        placement: where the pairs run (:class:`Placement`); default: the work decides
+            (:mod:`mobman_pin.sweep.placement`).
+        legacy: the loose keywords of before (``workers=4``, ``dt=2e-3``, ``seed=1``, ...:
+            :data:`~mobman_pin.sweep.options.LEGACY_KEYWORDS`), deprecated.
 
     Raises:
         SweepInterrupted: on Ctrl-C, after the outputs are written.
     """
     started = time.perf_counter()
-    _check_options(runs, workers, scheduler, retries, connect_timeout, group)
-    if client is not None and (workers is not None or scheduler is not None):
-        raise ParameterError("client", type(client).__name__, "None with workers or scheduler")
+    options = _options(legacy, sensing=sensing, actuation=actuation, integration=integration,
+                       plant=plant, draws=draws, placement=placement, out_dir=out_dir)
+    _check_int("runs", runs, 1)
+    if runs > MAX_RUNS:
+        raise ParameterError("runs", runs, f"an integer in [1, {MAX_RUNS}]")
+    where, output, drawn = options["placement"], options["out_dir"], options["draws"]
     weights_file = None if weights is None else str(Path(weights).resolve())
     settings = SweepSettings.for_scenario(
-        scenario, seed=seed, uncertainty=uncertainty, noise_std=noise_std, duration=duration,
-        dt=dt, disturbance_scale=disturbance_scale, engine=engine,
+        scenario, seed=drawn.seed, uncertainty=drawn.uncertainty, duration=duration,
+        disturbance_scale=drawn.disturbance_scale, sensing=options["sensing"],
+        actuation=options["actuation"], integration=options["integration"],
         weights=None if weights_file is None else file_sha256(weights_file), robot=robot,
-        friction=friction, delay=delay, sensing=sensing, actuator_lag=actuator_lag,
-        motor_limits=motor_limits, wheel_top_speed=wheel_top_speed)
+        **_contact_settings(options["plant"]))
+    out = Path(output.out_dir)
     names, users = _resolve_controllers(controllers, controller_args, settings,
-                                        stored_users(Path(out_dir)))
+                                        stored_users(out))
     if weights_file is not None and {"bspline", "slip-bspline"} & set(names):
         from mobman_pin.controllers import BSplineNetwork
 
         BSplineNetwork.load(weights_file)  # a file that is not a network fails here, not in tasks
-    tls = _security_from_file(security) if scheduler is not None else None
+    tls = _security_from_file(where.security) if where.scheduler is not None else None
     from mobman_pin.results.result import check_writable
 
-    out = Path(out_dir)
     created = [folder for folder in (out, *out.parents) if not folder.exists()]
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -270,14 +226,65 @@ def sweep(scenario: str, *, controllers: str | Sequence[Any] = ("pd", "gpi", "bs
         try:
             check_writable(out)  # in the lock: its probe file is the same for every process
             return _sweep_locked(out, settings, names, users, runs, weights_file, started,
-                                 workers=workers, scheduler=scheduler, security=tls,
-                                 connect_timeout=float(connect_timeout), retries=retries,
-                                 group=group, plots=plots, on_row=on_row, on_start=on_start,
-                                 given_client=client)
+                                 workers=where.workers, scheduler=where.scheduler,
+                                 security=tls, connect_timeout=where.connect_timeout,
+                                 retries=where.retries, group=where.group, plots=output.plots,
+                                 on_row=output.on_row, on_start=output.on_start,
+                                 given_client=where.client)
         finally:
             with contextlib.suppress(OSError):  # folders still empty: a sweep that never ran
                 for folder in created:
                     folder.rmdir()
+
+
+def _options(legacy: Mapping[str, Any], **given: Any) -> dict[str, Any]:
+    """sweep()'s option objects, each of its class, the deprecated loose keywords set on
+    them (:data:`LEGACY_KEYWORDS`); ``plant`` None unless it is the contact plant."""
+    from mobman_pin.sim.contact import ContactPlant  # MuJoCo: only when a sweep runs
+
+    classes = {"sensing": Sensing, "actuation": Actuation, "integration": Integration,
+               "plant": ContactPlant, "draws": Draws, "placement": Placement,
+               "out_dir": SweepOutput}
+    legacy = dict(legacy)
+    if isinstance(given["sensing"], str):  # the base's name, as the loose keyword had it
+        legacy["sensing"], given["sensing"] = given["sensing"], None
+    if isinstance(given["out_dir"], (str, Path)):
+        given["out_dir"] = SweepOutput(given["out_dir"])
+    plant = given["plant"]
+    if plant is None or isinstance(plant, str) and plant == "reduced":
+        given["plant"] = None
+    elif isinstance(plant, str) and plant == "contact":
+        given["plant"] = ContactPlant()
+    if legacy.get("friction") is None and given["plant"] is None:  # the reduced plant
+        legacy.pop("friction", None)
+        if legacy.get("wheel_top_speed") is not None:
+            raise ParameterError("wheel_top_speed", legacy["wheel_top_speed"], "None on the "
+                                 "reduced plant (the contact plant's wheel motors)")
+        legacy.pop("wheel_top_speed", None)
+    options = replace_keywords("sweep", legacy, LEGACY_KEYWORDS, given, classes)
+    for parameter, cls in classes.items():
+        value = options[parameter]
+        if value is None and parameter != "plant":
+            options[parameter] = cls()
+        elif value is not None and not isinstance(value, cls):
+            allowed = ("None, reduced, contact or a ContactPlant" if parameter == "plant"
+                       else f"None or a {cls.__name__}")
+            raise ParameterError(parameter, type(value).__name__, allowed)
+    return options
+
+
+def _contact_settings(plant: Any) -> dict[str, Any]:
+    """The contact plant's settings of a sweep: its friction and wheel_top_speed (a plant of
+    other fields is refused: the sweep draws the robot and stores only those two)."""
+    if plant is None:
+        return {}
+    other = [f.name for f in dataclasses.fields(plant)
+             if f.name not in ("friction", "wheel_top_speed")
+             and getattr(plant, f.name) != f.default]
+    if other:
+        raise ParameterError(f"ContactPlant.{other[0]}", getattr(plant, other[0]), "its "
+                             "default in a sweep (a sweep sets friction and wheel_top_speed)")
+    return {"friction": plant.friction, "wheel_top_speed": plant.wheel_top_speed}
 
 
 def _resolve_controllers(controllers: Any, controller_args: Any, settings: SweepSettings,
@@ -365,9 +372,10 @@ def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...],
                              "another folder")
     previous = _load_folder(out)
     if previous is not None and previous.settings != settings:
-        diff = [f"{k}: {getattr(previous.settings, k)!r} there, {getattr(settings, k)!r} asked"
-                for k in (f.name for f in dataclasses.fields(settings))
-                if getattr(previous.settings, k) != getattr(settings, k)]
+        there, asked = previous.settings.to_dict(), settings.to_dict()  # by sweep.json's names
+        diff = [f"{k}: {there.get(k)!r} there, {asked.get(k)!r} asked"
+                for k in sorted(set(there) | set(asked), key=list(STORED_FIELDS).index)
+                if there.get(k) != asked.get(k)]
         raise ParameterError("out_dir", str(out), "an empty folder or one holding the same "
                              "sweep", hint="; ".join(diff))
     folder_users = _merged_users(out, previous, users)

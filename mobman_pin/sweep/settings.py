@@ -4,19 +4,21 @@ sweep may ask for and its limits."""
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import json
 import math
-from collections.abc import Iterator, Sequence
+import warnings
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from mobman_pin.errors import ParameterError
+from mobman_pin.sim.options import Actuation, Integration, Sensing
 
-__all__ = ["SweepSettings", "AXES", "AXIS_UNITS", "ENGINES", "MAX_RUNS"]
+__all__ = ["SweepSettings", "AXES", "AXIS_UNITS", "ENGINES", "MAX_RUNS", "STORED_FIELDS",
+           "REALISM_KEYWORDS"]
 
 #: The controlled axes of the paper's robot, in the order of mobman_pin.controllers.base.AXES
 #: (not imported here so that ``mobman --help`` does not load the controllers); another robot's
@@ -64,12 +66,14 @@ class SweepSettings:
         scenario: scenario1 .. scenario4.
         seed: the sweep's seed (an integer >= 0); run k uses SeedSequence(seed, spawn_key=(k,)).
         uncertainty: plant parameters and disturbance amplitudes within ±uncertainty [-].
-        noise_std: measurement noise standard deviation [m, rad].
         duration: simulated time of each run [s].
-        dt: control period [s].
         disturbance_scale: multiplies the nominal disturbances of eqs 36-40 [-].
         params: the paper's robot's nominal parameter set (table2 or table3); None with robot.
-        engine: what run_scenario runs (one of :data:`ENGINES`).
+        sensing: what the controllers measure (:class:`~mobman_pin.sim.options.Sensing`; one
+            noise level for every axis, as the rows record it).
+        actuation: what reaches the plant (:class:`~mobman_pin.sim.options.Actuation`; the lag
+            and the motors' lines, no saturation: sweep.json does not hold one).
+        integration: how each run's loop runs (:class:`~mobman_pin.sim.options.Integration`).
         weights: SHA-256 (hex) of the initial weights file of the bspline controller, or None
             for the shipped ones.
         robot: None (the paper's robot of ``params``), or another robot: a registry name
@@ -79,35 +83,29 @@ class SweepSettings:
         friction: None (the reduced plant, eq 18) or the MuJoCo contact plant's nominal
             wheel-ground friction; each run draws its own within ±uncertainty
             (:func:`~mobman_pin.sweep.rows.run_friction`).
-        delay, sensing: the measurement delay [control periods] and where the base pose comes
-            from (truth, odometry): :class:`~mobman_pin.sim.options.Sensing`'s delay and base.
-        actuator_lag, motor_limits: the first-order lag of the torque [s] and the motors'
-            torque-speed lines (None, or a :class:`~mobman_pin.sim.options.MotorLimits`):
-            :class:`~mobman_pin.sim.options.Actuation`'s lag and motor_limits.
         wheel_top_speed: with friction, the contact plant's wheel motors' top speed [rad/s]
             (:class:`~mobman_pin.sim.contact.ContactPlant`); None: ideal torque sources.
 
-    Every field from robot on is left out of :meth:`to_dict` at its default, so that a sweep
-    without it keeps the digest it had before the field existed.
+    sweep.json holds the options flat, by the names they had before they were objects
+    (:data:`STORED_FIELDS`: ``noise_std``, ``dt``, ``engine``, ``delay``, ``sensing`` for the
+    base, ``actuator_lag``, ``motor_limits``), and every field from robot on only when it is
+    not at its default, so that a sweep keeps the digest it had before the field existed.
+    The flat names read as attributes for one release (a DeprecationWarning naming the new).
     """
 
     scenario: str
     seed: int
     uncertainty: float
-    noise_std: float
     duration: float
-    dt: float
     disturbance_scale: float
     params: str | None
-    engine: str = "auto"
+    sensing: Sensing = dataclasses.field(default_factory=Sensing)
+    actuation: Actuation = dataclasses.field(default_factory=Actuation)
+    integration: Integration = dataclasses.field(default_factory=Integration)
     weights: str | None = None
     robot: str | None = None
     robot_digest: str | None = None
     friction: float | None = None
-    delay: int = 0
-    sensing: str = "truth"
-    actuator_lag: float = 0.0
-    motor_limits: Any = None
     wheel_top_speed: float | None = None
 
     def __post_init__(self) -> None:
@@ -116,21 +114,13 @@ class SweepSettings:
         get_scenario(self.scenario)
         object.__setattr__(self, "seed", _check_int("seed", self.seed, 0))
         object.__setattr__(self, "uncertainty", _check_fraction("uncertainty", self.uncertainty))
-        object.__setattr__(self, "noise_std",
-                           _check_nonnegative("noise_std", self.noise_std, "m, rad"))
-        for field in ("duration", "dt"):
-            value = getattr(self, field)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                    or not (math.isfinite(value) and value > 0):
-                raise ParameterError(field, value, "a finite number > 0 [s]")
-            object.__setattr__(self, field, float(value))
-        if self.dt > self.duration:
-            raise ParameterError("dt", self.dt, f"<= duration = {self.duration} s")
+        if isinstance(self.duration, bool) or not isinstance(self.duration, (int, float)) \
+                or not (math.isfinite(self.duration) and self.duration > 0):
+            raise ParameterError("duration", self.duration, "a finite number > 0 [s]")
+        object.__setattr__(self, "duration", float(self.duration))
         object.__setattr__(self, "disturbance_scale", _check_nonnegative(
             "disturbance_scale", self.disturbance_scale, "-"))
         self._check_robot()
-        if self.engine not in ENGINES:
-            raise ParameterError("engine", self.engine, f"one of {', '.join(ENGINES)}")
         if self.weights is not None and not _is_hex(self.weights, 64):
             raise ParameterError("weights", self.weights, "None or a SHA-256 in hex")
         if self.friction is not None:  # the contact plant (mobman_pin.sim.contact)
@@ -144,22 +134,29 @@ class SweepSettings:
                                      f"friction, whose draws reach {MAX_FRICTION:g} at "
                                      f"uncertainty {self.uncertainty:g}")
             object.__setattr__(self, "friction", float(self.friction))
-        self._check_realism()
+        self._check_options()
 
-    def _check_realism(self) -> None:
-        """The closed loop's realism options, checked by their own classes (and with the
-        engine and the run's length as the loop checks them); wheel_top_speed with friction."""
-        from mobman_pin.sim.options import Actuation, MotorLimits, Sensing
+    def _check_options(self) -> None:
+        """The run options (each checked itself when made): of their classes, one noise level,
+        no saturation, a delay and a control period within the run; wheel_top_speed with
+        friction."""
         from mobman_pin.sim.plan import check_delay
 
-        if self.motor_limits is not None and not isinstance(self.motor_limits, MotorLimits):
-            raise ParameterError("motor_limits", self.motor_limits, "None or a MotorLimits "
-                                 "(for_scenario and sweep() also take urdf or a TOML file)")
-        with _named_as_sweep_fields():
-            sensing = Sensing(delay=self.delay, base=self.sensing)
-            Actuation(lag=self.actuator_lag, motor_limits=self.motor_limits)
-            object.__setattr__(self, "actuator_lag", float(self.actuator_lag))
-            check_delay(sensing, int(round(self.duration / self.dt)))
+        for field, cls in (("sensing", Sensing), ("actuation", Actuation),
+                           ("integration", Integration)):
+            if not isinstance(getattr(self, field), cls):
+                raise ParameterError(field, type(getattr(self, field)).__name__,
+                                     f"a {cls.__name__}")
+        if not isinstance(self.sensing.noise_std, float):
+            raise ParameterError("Sensing.noise_std", self.sensing.noise_std, "one number >= 0 "
+                                 "in a sweep (its rows record one noise level) [m, rad]")
+        if self.actuation.saturation is not None:
+            raise ParameterError("Actuation.saturation", self.actuation.saturation, "None in a "
+                                 "sweep (sweep.json does not hold a saturation)")
+        if self.integration.dt > self.duration:
+            raise ParameterError("Integration.dt", self.integration.dt,
+                                 f"<= duration = {self.duration} s")
+        check_delay(self.sensing, int(round(self.duration / self.integration.dt)))
         if self.wheel_top_speed is not None:
             top = self.wheel_top_speed
             if isinstance(top, bool) or not isinstance(top, (int, float)) \
@@ -170,6 +167,15 @@ class SweepSettings:
                 raise ParameterError("wheel_top_speed", top, "None on the reduced plant (the "
                                      "contact plant's wheel motors: with friction)")
             object.__setattr__(self, "wheel_top_speed", float(top))
+
+    def __getattr__(self, name: str) -> Any:
+        """The flat option names of before (``settings.dt``), deprecated."""
+        if name in REALISM_KEYWORDS and name != "sensing":
+            parameter, field = REALISM_KEYWORDS[name]
+            warnings.warn(f"SweepSettings.{name} is deprecated: read SweepSettings.{parameter}."
+                          f"{field}", DeprecationWarning, stacklevel=2)
+            return getattr(object.__getattribute__(self, parameter), field)
+        raise AttributeError(f"'SweepSettings' object has no attribute {name!r}")
 
     def _check_robot(self) -> None:
         """params names the paper's robot, or robot and robot_digest another one."""
@@ -194,22 +200,27 @@ class SweepSettings:
 
     @classmethod
     def for_scenario(cls, scenario: str, *, seed: int = 0, uncertainty: float = 0.3,
-                     noise_std: float = 0.0, duration: float | None = None, dt: float = 1e-3,
-                     disturbance_scale: float = 1.0, engine: str = "auto",
-                     weights: str | None = None, robot: str | Path | None = None,
-                     friction: float | None = None, delay: int = 0, sensing: str = "truth",
-                     actuator_lag: float = 0.0, motor_limits: Any = None,
-                     wheel_top_speed: float | None = None) -> SweepSettings:
+                     duration: float | None = None, disturbance_scale: float = 1.0,
+                     sensing: Sensing | None = None, actuation: Actuation | None = None,
+                     integration: Integration | None = None, weights: str | None = None,
+                     robot: str | Path | None = None, friction: float | None = None,
+                     wheel_top_speed: float | None = None, **legacy: Any) -> SweepSettings:
         """Settings for ``scenario``; ``duration=None`` is the scenario's own length [s].
         ``robot``: None or table2/table3 (the paper's robot of the scenario's parameter set or
         of the one named), or another robot of the registry or a .toml/.urdf file (loaded
-        here, for its digest). ``motor_limits``: as ``Actuation`` takes it (None, urdf, a
-        MotorLimits or a TOML file, read here: the settings hold its tables)."""
+        here, for its digest). ``legacy``: the flat option keywords of before
+        (:data:`REALISM_KEYWORDS`, ``delay=1``), deprecated."""
         from mobman_pin.robot.registry import load_robot
         from mobman_pin.scenarios.carry_over import PAPER_ROBOTS
         from mobman_pin.scenarios.paper import get_scenario
-        from mobman_pin.sim.options import Actuation
+        from mobman_pin.sim.legacy import replace_keywords
 
+        if isinstance(sensing, str):  # the base's name, as the flat keyword had it
+            legacy, sensing = {**legacy, "sensing": sensing}, None
+        options = replace_keywords(
+            "SweepSettings.for_scenario", legacy, REALISM_KEYWORDS,
+            {"sensing": sensing, "actuation": actuation, "integration": integration},
+            {"sensing": Sensing, "actuation": Actuation, "integration": Integration})
         spec = get_scenario(scenario)
         params, robot_name, robot_digest = spec.params, None, None
         if robot is not None and str(robot) in PAPER_ROBOTS:
@@ -218,14 +229,14 @@ class SweepSettings:
             is_file = isinstance(robot, Path) or str(robot).endswith((".toml", ".urdf"))
             robot_name = str(Path(robot).resolve()) if is_file else str(robot)
             params, robot_digest = None, load_robot(robot_name).digest()
-        with _named_as_sweep_fields():
-            motor_limits = Actuation(motor_limits=motor_limits).motor_limits
-        return cls(scenario=scenario, seed=seed, uncertainty=uncertainty, noise_std=noise_std,
-                   duration=spec.duration if duration is None else duration, dt=dt,
-                   disturbance_scale=disturbance_scale, params=params, engine=engine,
-                   weights=weights, robot=robot_name, robot_digest=robot_digest,
-                   friction=friction, delay=delay, sensing=sensing, actuator_lag=actuator_lag,
-                   motor_limits=motor_limits, wheel_top_speed=wheel_top_speed)
+        return cls(scenario=scenario, seed=seed, uncertainty=uncertainty,
+                   duration=spec.duration if duration is None else duration,
+                   disturbance_scale=disturbance_scale, params=params,
+                   sensing=options["sensing"] or Sensing(),
+                   actuation=options["actuation"] or Actuation(),
+                   integration=options["integration"] or Integration(), weights=weights,
+                   robot=robot_name, robot_digest=robot_digest, friction=friction,
+                   wheel_top_speed=wheel_top_speed)
 
     @property
     def label(self) -> str:
@@ -240,50 +251,74 @@ class SweepSettings:
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def to_dict(self) -> dict[str, Any]:
-        """The settings as a JSON-ready dict (each optional field only when it is not at its
-        default, so that older sweeps keep their digest; motor limits as their two tables,
-        an infinite limit as None)."""
-        data = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
-                if f.name not in _OPTIONAL_FIELDS or getattr(self, f.name) != f.default}
-        if self.motor_limits is not None:
+        """The settings as a JSON-ready dict, the options flat (:data:`STORED_FIELDS`); each
+        optional field only when it is not at its default, so that older sweeps keep their
+        digest; motor limits as their two tables, an infinite limit as None."""
+        data: dict[str, Any] = {}
+        for name, (parameter, field, default) in STORED_FIELDS.items():
+            value = getattr(self, name) if parameter is None \
+                else getattr(getattr(self, parameter), field)
+            if default is _REQUIRED or value != default:
+                data[name] = value
+        limits = self.actuation.motor_limits
+        if limits is not None:
             data["motor_limits"] = {table: {name: None if math.isinf(value) else value
-                                            for name, value in getattr(self.motor_limits, table)}
+                                            for name, value in getattr(limits, table)}
                                     for table in ("torque", "speed")}
         return data
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> SweepSettings:
         """Settings from :meth:`to_dict` (validated again)."""
-        fields = dataclasses.fields(cls)
-        missing = [f.name for f in fields if f.name not in data and f.name not in _OPTIONAL_FIELDS]
+        missing = [name for name, (_, _, default) in STORED_FIELDS.items()
+                   if default is _REQUIRED and name not in data]
         if missing:
             raise ParameterError(missing[0], None, "a value", hint="the key is missing")
-        values = {f.name: data.get(f.name, f.default) for f in fields}
-        values["motor_limits"] = _motor_limits(values["motor_limits"])
-        return cls(**values)
+        values: dict[str, Any] = {}
+        options: dict[str, dict[str, Any]] = {"sensing": {}, "actuation": {}, "integration": {}}
+        for name, (parameter, field, default) in STORED_FIELDS.items():
+            value = data.get(name, None if default is _REQUIRED else default)
+            if name == "motor_limits":
+                value = _motor_limits(value)
+            if parameter is None:
+                values[name] = value
+            else:
+                options[parameter][field] = value
+        return cls(**values, sensing=Sensing(**options["sensing"]),
+                   actuation=Actuation(**options["actuation"]),
+                   integration=Integration(**options["integration"]))
 
 
-#: The run options' fields by the sweep's own (flat) names for them.
-_SWEEP_FIELDS = {"Sensing.delay": "delay", "Sensing.base": "sensing",
-                 "Integration.engine": "engine", "Actuation.lag": "actuator_lag",
-                 "Actuation.motor_limits": "motor_limits"}
+#: The realism keywords of a sweep and its settings before the run options were objects:
+#: keyword -> (parameter, field of its object).
+REALISM_KEYWORDS: dict[str, tuple[str, str]] = {
+    "noise_std": ("sensing", "noise_std"), "delay": ("sensing", "delay"),
+    "sensing": ("sensing", "base"), "actuator_lag": ("actuation", "lag"),
+    "motor_limits": ("actuation", "motor_limits"), "dt": ("integration", "dt"),
+    "engine": ("integration", "engine")}
 
+_REQUIRED = object()
+_DEFAULT_INTEGRATION = Integration()
 
-@contextlib.contextmanager
-def _named_as_sweep_fields() -> Iterator[None]:
-    """A run option's ParameterError with the field named as the sweep names it."""
-    try:
-        yield
-    except ParameterError as exc:
-        if exc.field not in _SWEEP_FIELDS:
-            raise
-        raise ParameterError(_SWEEP_FIELDS[exc.field], exc.value, exc.allowed,
-                             hint=exc.hint) from None
-
-
-#: The fields of sweep.json that older sweeps do not have (left out at their defaults).
-_OPTIONAL_FIELDS = ("robot", "robot_digest", "friction", "delay", "sensing", "actuator_lag",
-                    "motor_limits", "wheel_top_speed")
+#: sweep.json's settings, in their order: name -> (option parameter or None, its field, the
+#: default at which the name is left out, or _REQUIRED). The names before robot are in every
+#: sweep.json; the others only away from their defaults (those after wheel_top_speed: the
+#: integration fields sweeps could not set before they took an Integration).
+STORED_FIELDS: dict[str, tuple[str | None, str, Any]] = {
+    "scenario": (None, "scenario", _REQUIRED), "seed": (None, "seed", _REQUIRED),
+    "uncertainty": (None, "uncertainty", _REQUIRED),
+    "noise_std": ("sensing", "noise_std", _REQUIRED), "duration": (None, "duration", _REQUIRED),
+    "dt": ("integration", "dt", _REQUIRED),
+    "disturbance_scale": (None, "disturbance_scale", _REQUIRED),
+    "params": (None, "params", _REQUIRED), "engine": ("integration", "engine", _REQUIRED),
+    "weights": (None, "weights", _REQUIRED), "robot": (None, "robot", None),
+    "robot_digest": (None, "robot_digest", None), "friction": (None, "friction", None),
+    "delay": ("sensing", "delay", 0), "sensing": ("sensing", "base", "truth"),
+    "actuator_lag": ("actuation", "lag", 0.0),
+    "motor_limits": ("actuation", "motor_limits", None),
+    "wheel_top_speed": (None, "wheel_top_speed", None),
+    **{field: ("integration", field, getattr(_DEFAULT_INTEGRATION, field))
+       for field in ("substeps", "record_period", "velocity_limit")}}
 
 
 def _motor_limits(data: Any) -> Any:
@@ -306,7 +341,8 @@ def _is_hex(value: object, length: int) -> bool:
 
 
 #: A ParameterError naming one of these, raised in a task, is wrong for every run.
-_SETTINGS_FIELDS = frozenset(f.name for f in dataclasses.fields(SweepSettings))
+_SETTINGS_FIELDS = frozenset({*STORED_FIELDS, *(f"{cls.__name__}.{f.name}" for cls in (
+    Sensing, Actuation, Integration) for f in dataclasses.fields(cls))})
 
 
 def _check_controllers(controllers: str | Sequence[str]) -> tuple[str, ...]:
