@@ -134,11 +134,12 @@ def _task(task: Any, out: Path, cluster: _cluster, controllers: list[Any],
     worker that imported other code than this process's (the package changed while the bench
     ran: rows would be refused) is restarted and the task run again, once."""
     from mobman_pin.sweep import sweep
+    from mobman_pin.sweep.options import Placement, SweepOutput
 
     for attempt in range(2):
         result = sweep(task.scenario, controllers=controllers, controller_args=controller_args,
-                       out_dir=out / "tasks" / task.name, plots=False, client=cluster.get,
-                       **task.sweep_options())
+                       out_dir=SweepOutput(out / "tasks" / task.name, plots=False),
+                       placement=Placement(client=cluster.get), **task.sweep_options())
         if attempt or not any(error.startswith("the worker runs other code")
                               for _, _, error in result.failed):
             return result

@@ -99,26 +99,39 @@ class Task:
         value in range, the run length within the loop's bound): a bad task is refused before
         any task of its suite runs, naming the task."""
         from mobman_pin.results.result import MAX_TICKS
+        from mobman_pin.sim.options import Sensing
         from mobman_pin.sweep.settings import MAX_RUNS, SweepSettings
 
-        options = self.sweep_options()
         try:
-            if options.pop("runs") > MAX_RUNS:
+            if self.runs > MAX_RUNS:
                 raise ParameterError("runs", self.runs, f"an integer in [1, {MAX_RUNS}]")
-            settings = SweepSettings.for_scenario(self.scenario, **options)
-            if settings.duration / settings.dt > MAX_TICKS:
+            settings = SweepSettings.for_scenario(
+                self.scenario, seed=self.seed, uncertainty=self.uncertainty,
+                duration=self.duration, disturbance_scale=self.disturbance_scale,
+                sensing=Sensing(noise_std=self.noise_std), robot=self.robot,
+                friction=self.friction)
+            dt = settings.integration.dt
+            if settings.duration / dt > MAX_TICKS:
                 raise ParameterError("duration", settings.duration, f"<= "
-                                     f"{MAX_TICKS * settings.dt:.6g} s at dt = {settings.dt:g} s")
+                                     f"{MAX_TICKS * dt:.6g} s at dt = {dt:g} s")
         except ParameterError as exc:
             raise ParameterError(f"task {self.name}: {exc.field}", exc.value, exc.allowed,
                                  exc.hint) from None
 
     def sweep_options(self) -> dict[str, Any]:
         """The keyword arguments of :func:`~mobman_pin.sweep.sweep` for this task."""
-        return {"runs": self.runs, "duration": self.duration, "uncertainty": self.uncertainty,
-                "noise_std": self.noise_std, "seed": self.seed,
-                "disturbance_scale": self.disturbance_scale, "robot": self.robot,
-                "friction": self.friction}
+        from mobman_pin.sim.options import Sensing
+        from mobman_pin.sweep.options import Draws
+
+        plant = None
+        if self.friction is not None:
+            from mobman_pin.sim.contact import ContactPlant  # MuJoCo: only when it runs
+
+            plant = ContactPlant(friction=self.friction)
+        return {"runs": self.runs, "duration": self.duration, "robot": self.robot,
+                "draws": Draws(seed=self.seed, uncertainty=self.uncertainty,
+                               disturbance_scale=self.disturbance_scale),
+                "sensing": Sensing(noise_std=self.noise_std), "plant": plant}
 
     def to_dict(self) -> dict[str, Any]:
         """The task's fields (without ``friction`` on the reduced plant, so that the tasks of
