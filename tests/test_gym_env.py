@@ -28,6 +28,7 @@ from mobman_pin.envs import (
     EPISODE_SECONDS,
     TRACKING_ID,
     TRACKING_V0_ID,
+    ActionMap,
     TrackingEnv,
     TrackingVectorEnv,
     register_envs,
@@ -47,7 +48,8 @@ def _env(**kwargs) -> gym.Env:
 
 
 @pytest.mark.parametrize("kwargs", [
-    dict(), dict(action="gains"), dict(scenario="scenario3", noise_std=1e-4, init_noise=0.01),
+    dict(), dict(action="gains"),
+    dict(scenario="scenario3", sensing=mm.Sensing(noise_std=1e-4), init_noise=0.01),
     dict(robot="table2+panda", scenario="scenario1", frame_skip=4),
 ], ids=["tau", "gains", "cartesian-noisy", "panda-frame-skip"])
 def test_gymnasium_checker_passes(kwargs):
@@ -275,12 +277,12 @@ def test_normalised_actions_stand_for_documented_ranges():
         old = gym.make(TRACKING_V0_ID, duration=0.01)
     assert old.spec.max_episode_steps is None and old.unwrapped.action_scale == "physical"
     assert old.action_space.high.tolist() == [100, 100, 1000, 1000, 1000]
-    with pytest.raises(ParameterError, match="action_scale"):
-        TrackingEnv(action_scale="unit")
-    with pytest.raises(ParameterError, match="tau_range"):
-        TrackingEnv(action_scale="physical", tau_range=1.0)
-    with pytest.raises(ParameterError, match="tau_range"):
-        TrackingEnv(tau_range=[1.0, -2.0, 1.0, 1.0, 1.0])
+    with pytest.raises(ParameterError, match=r"ActionMap\.scale"):
+        ActionMap(scale="unit")
+    with pytest.raises(ParameterError, match=r"ActionMap\.tau_range"):
+        ActionMap(scale="physical", tau_range=1.0)
+    with pytest.raises(ParameterError, match=r"ActionMap\.tau_range"):
+        TrackingEnv(action_map=ActionMap(tau_range=[1.0, -2.0, 1.0, 1.0, 1.0]))
 
 
 @pytest.mark.parametrize("vector", [False, True], ids=["single", "vector"])

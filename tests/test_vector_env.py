@@ -196,16 +196,20 @@ def test_bad_inputs_name_the_field(make, field):
     assert info.value.field == field
 
 
-@pytest.mark.parametrize("key, value", [("frame_skip", 3), ("dt", 2e-3), ("substeps", 2)])
-def test_overrides_of_what_the_batch_shares_are_refused(key, value):
+@pytest.mark.parametrize("key, value, field", [
+    ("frame_skip", 3, "frame_skip"), ("integration", mm.Integration(dt=2e-3), "Integration.dt"),
+    ("integration", mm.Integration(substeps=2), "Integration.substeps")],
+    ids=["frame_skip", "dt", "substeps"])
+def test_overrides_of_what_the_batch_shares_are_refused(key, value, field):
     """dt, frame_skip, substeps: one per batch; another in overrides is refused at once (it
     was used as environment 0's, or broke at the first step); the common value is accepted."""
     with pytest.raises(ParameterError) as info:
         TrackingVectorEnv(2, overrides=[{}, {key: value}], duration=0.01)
-    assert info.value.field == f"overrides[1].{key}" and "every environment" in str(info.value)
+    assert info.value.field == f"overrides[1].{field}" and "every environment" in str(info.value)
     same = TrackingVectorEnv(2, overrides=[{key: value}, {key: value}], duration=0.01,
                              **{key: value})
-    assert all(getattr(env.simulator, key, None) in (value, None) for env in same.envs)
+    assert len({(env.simulator.dt, env.simulator.substeps, env.frame_skip)
+                for env in same.envs}) == 1
 
 
 @pytest.mark.parametrize("engine", ["auto", "python"], ids=["batched", "one-by-one"])

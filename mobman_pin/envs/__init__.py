@@ -34,17 +34,19 @@ except ImportError as _error:  # pragma: no cover - exercised without the extra 
     raise ImportError("mobman_pin.envs needs Gymnasium: pip install 'mobman_pin[gym]' "
                       "(or pip install 'gymnasium>=1.0')") from _error
 
+from mobman_pin.envs.options import ActionMap, Reward
 from mobman_pin.envs.tracking import TrackingEnv
 from mobman_pin.envs.vector import TrackingVectorEnv
 
-__all__ = ["TrackingEnv", "TrackingVectorEnv", "TRACKING_ID", "TRACKING_V0_ID",
-           "EPISODE_SECONDS", "register_envs"]
+__all__ = ["TrackingEnv", "TrackingVectorEnv", "ActionMap", "Reward", "TRACKING_ID",
+           "TRACKING_V0_ID", "EPISODE_SECONDS", "register_envs"]
 
 #: The id of :class:`~mobman_pin.envs.tracking.TrackingEnv` in Gymnasium's registry: actions
 #: in [-1, 1], episodes of :data:`EPISODE_SECONDS` (``max_episode_steps`` at 1 ms).
 TRACKING_ID = "mobman/Tracking-v1"
 #: The first version, kept for the scripts written for it: actions in physical units
-#: (``action_scale="physical"``), episodes as long as the scenario, no ``max_episode_steps``.
+#: (``action_map=ActionMap(scale="physical")``), episodes as long as the scenario, no
+#: ``max_episode_steps``.
 TRACKING_V0_ID = "mobman/Tracking-v0"
 #: A registered episode's length [s].
 EPISODE_SECONDS = 3.0
@@ -63,7 +65,7 @@ def register_envs() -> None:
     if TRACKING_V0_ID not in _gymnasium.registry:
         _gymnasium.register(id=TRACKING_V0_ID, entry_point=_ENTRY,
                             vector_entry_point=_VECTOR_ENTRY,
-                            kwargs={"action_scale": "physical"})
+                            kwargs={"action_map": ActionMap(scale="physical")})
 
 
 register_envs()

@@ -21,12 +21,12 @@ h - h* (3,) [m].
 Action (``Box``, float64; docs/gym.md has the tables):
 
 - ``action="tau"`` (default): tau (nv,) [N, N m], held for the step (zero-order hold).
-  With ``action_scale="normalized"`` (default) the action a is in [-1, 1] and
+  With ``ActionMap(scale="normalized")`` (default) the action a is in [-1, 1] and
   tau = a * tau_range; tau_range is ``tau_range`` (at most tau_max), by default
   :func:`default_tau_range`: per axis the gravity at the start plus the input that gives the
   axis alone :data:`RANGE_ACCELERATION` (table2: [100 N, 5.0, 1.3, 5.1, 1.8 N m]), so that
   a random action (``action_space.sample()``) does not make the plant diverge. With
-  ``action_scale="physical"`` (``mobman/Tracking-v0``) the action is tau itself in
+  ``ActionMap(scale="physical")`` (``mobman/Tracking-v0``) the action is tau itself in
   [-tau_max, tau_max]. tau_max is ``tau_limit``, by default the URDF effort limits of the
   arm joints and :data:`BASE_LIMITS` for the base (:data:`JOINT_LIMIT` for a joint whose
   URDF has none). An action outside the box is clipped to it before the plant.
@@ -60,19 +60,22 @@ perturbation ``init_noise`` are drawn from the environment's generator); ``optio
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
+import warnings
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
 from mobman_pin.controllers.base import ReferenceSample
+from mobman_pin.envs.options import ACTION_SCALES, LEGACY_KEYWORDS, ActionMap, Reward
 from mobman_pin.errors import DivergenceError, ParameterError
 from mobman_pin.robot.registry import RobotSpec, load_robot
 from mobman_pin.scenarios.disturbances import Disturbance
 from mobman_pin.scenarios.paper import get_scenario
 from mobman_pin.sim.kinematic_loop import KinematicLoop
-from mobman_pin.sim.options import Integration, Sensing
+from mobman_pin.sim.legacy import replace_keywords
+from mobman_pin.sim.options import Actuation, Integration, Sensing
 from mobman_pin.sim.plant import PlantSpec
 from mobman_pin.sim.run import make_controller, scenario_inputs
 from mobman_pin.sim.simulator import Observation, Simulator
@@ -86,8 +89,9 @@ BASE_LIMITS = (100.0, 100.0)
 JOINT_LIMIT = 100.0
 #: The action kinds.
 ACTIONS = ("tau", "gains")
-#: How an action maps to tau or the gains: from [-1, 1] (default), or in physical units.
-ACTION_SCALES = ("normalized", "physical")
+#: The classes of TrackingEnv's option parameters that its old keywords map onto.
+_OPTION_CLASSES = {"sensing": Sensing, "integration": Integration, "action_map": ActionMap,
+                   "reward": Reward}
 #: The acceleration [m/s^2, rad/s^2] of each axis alone that the default normalised tau range
 #: gives beyond the gravity at the start (:func:`default_tau_range`).
 RANGE_ACCELERATION = 10.0
@@ -108,63 +112,75 @@ class TrackingEnv(gym.Env):
         plant: what is simulated (:mod:`mobman_pin.sim.plant`): None (the robot), another
             robot of the same joints, ``Mismatch(fraction, seed)``, a plant kind.
         duration: episode length [s] (default the scenario's).
-        dt: control period [s]. frame_skip: control periods per step (the action is held,
-            or the gains kept, over them). substeps: RK4 sub-steps per period.
-        engine: the simulator's (``"auto"``, ``"compiled"``, ``"python"``).
-        disturbance: replaces the scenario's tau_d(t) (``NoDisturbance()`` switches it off);
-            None keeps it. disturbance_scale: multiplies the scenario's (eqs 36-40).
-        noise_std: measurement noise [m, rad, m/s, rad/s], a number or one per axis.
+        frame_skip: control periods per step (the action is held, or the gains kept, over
+            them).
+        sensing, actuation, integration: the simulator's options (:mod:`mobman_pin.sim.options`:
+            the measurement noise [m, rad, m/s, rad/s] and delay, the actuator lag and motor
+            lines, the control period dt [s], RK4 sub-steps, engine and the divergence bound
+            on |v_i| [m/s, rad/s]).
+        disturbance: None (the scenario's tau_d(t), eqs 36-40), a number (the scenario's
+            times it) or a Disturbance replacing it (``NoDisturbance()`` switches it off).
         init_noise: standard deviation [rad, or m for a prismatic joint] of a Gaussian
             added to phi and the arm joints of q0 at every reset, the joints then clipped
             into their position limits (0: the scenario's start exactly).
-        tau_limit: |tau_i| bound [N, N m], a number or nv (default in the module docstring).
-        kp_max, kd_max: the gains' upper bounds [1/s^2], [1/s] (``action="gains"``).
-        action_scale: ``"normalized"`` (actions in [-1, 1]) or ``"physical"`` (tau or the
-            gains themselves, ``mobman/Tracking-v0``'s); module docstring.
-        tau_range: |tau_i| [N, N m] of a normalised action of 1, a number or nv (default
-            :func:`default_tau_range`; at most tau_max).
-        error_weights, effort_weight, divergence_penalty: the reward's w, c and penalty.
-        velocity_limit: the divergence bound on |v_i| [m/s, rad/s].
+        action_map: how an action maps to tau or the gains (:class:`ActionMap`: the scale,
+            tau_limit, tau_range, kp_max, kd_max; module docstring).
+        reward: the reward's w, c and penalty (:class:`Reward`).
         render_mode: None (nothing is rendered; :mod:`mobman_pin.viz` views saved runs).
+        legacy: the loose keywords of before (``dt=``, ``noise_std=``, ``tau_limit=``, ...:
+            :data:`~mobman_pin.envs.options.LEGACY_KEYWORDS`; ``disturbance_scale=S``, now
+            ``disturbance=S``), deprecated.
     """
 
     metadata: dict[str, Any] = {"render_modes": []}
 
     def __init__(self, robot: RobotSpec | None = None, scenario: str = "scenario2", *,
                  action: str = "tau", plant: PlantSpec = None, duration: float | None = None,
-                 dt: float = 1e-3, frame_skip: int = 1, substeps: int = 1,
-                 engine: str = "auto", disturbance: Disturbance | None = None,
-                 disturbance_scale: float = 1.0, noise_std: float | Sequence[float] = 0.0,
-                 init_noise: float = 0.0, tau_limit: float | Sequence[float] | None = None,
-                 kp_max: float = 2500.0, kd_max: float = 100.0,
-                 action_scale: str = "normalized",
-                 tau_range: float | Sequence[float] | None = None,
-                 error_weights: float | Sequence[float] = 1.0, effort_weight: float = 1e-4,
-                 divergence_penalty: float = 10.0, velocity_limit: float = 100.0,
-                 render_mode: str | None = None) -> None:
+                 frame_skip: int = 1, sensing: Sensing | None = None,
+                 actuation: Actuation | None = None, integration: Integration | None = None,
+                 disturbance: Disturbance | float | None = None, init_noise: float = 0.0,
+                 action_map: ActionMap | None = None, reward: Reward | None = None,
+                 render_mode: str | None = None, **legacy: Any) -> None:
+        if "disturbance_scale" in legacy:
+            warnings.warn("TrackingEnv(disturbance_scale=S) is deprecated: pass disturbance=S "
+                          "(the scenario's disturbance times S)", DeprecationWarning,
+                          stacklevel=2)
+            scale = legacy.pop("disturbance_scale")
+            if disturbance is not None:
+                raise ParameterError("disturbance_scale", scale, "unset when disturbance is "
+                                     "given (disturbance=S scales the scenario's)")
+            disturbance = scale
+        options = replace_keywords(
+            "TrackingEnv", legacy, LEGACY_KEYWORDS,
+            {"sensing": sensing, "integration": integration, "action_map": action_map,
+             "reward": reward}, _OPTION_CLASSES)
+        for name, cls in _OPTION_CLASSES.items():
+            if options[name] is not None and not isinstance(options[name], cls):
+                raise ParameterError(name, type(options[name]).__name__,
+                                     f"None or a {cls.__name__}")
+        integration = options["integration"] or Integration()
+        action_map, reward = options["action_map"] or ActionMap(), options["reward"] or Reward()
         if action not in ACTIONS:
             raise ParameterError("action", action, f"one of {', '.join(ACTIONS)}")
-        if action_scale not in ACTION_SCALES:
-            raise ParameterError("action_scale", action_scale,
-                                 f"one of {', '.join(ACTION_SCALES)}")
-        self.action_scale = action_scale
+        self.action_scale = action_map.scale
         if render_mode is not None:
             raise ParameterError("render_mode", render_mode, "None (the environment renders "
                                  "nothing; mobman viz shows a saved run)")
         self.render_mode = None
+        scale = 1.0
+        if isinstance(disturbance, (int, float)) and not isinstance(disturbance, bool):
+            scale, disturbance = _at_least("disturbance", disturbance, 0.0, "[-] (the "
+                                           "scenario's disturbance times it)"), None
         spec = get_scenario(scenario)
         nominal = load_robot(spec.params if robot is None else robot)
-        q0, target, scenario_disturbance = scenario_inputs(scenario, nominal,
-                                                           disturbance_scale)
+        q0, target, scenario_disturbance = scenario_inputs(scenario, nominal, scale)
         self.scenario, self.action = scenario, action
         self._cartesian = spec.kind == "cartesian"
         self._reference = (KinematicLoop(nominal, target, kp=spec.kp) if self._cartesian
                            else target)
         self._sim = Simulator(
             nominal, plant,
-            integration=Integration(dt=dt, substeps=substeps, engine=engine,
-                                    velocity_limit=velocity_limit),
-            sensing=Sensing(noise_std=noise_std) if np.any(noise_std) else None,
+            integration=integration, sensing=options["sensing"], actuation=actuation,
             disturbance=scenario_disturbance if disturbance is None else disturbance)
         self._nq, self._nv = nq, nv = nominal.nq, nominal.nv
         self._dt = self._sim.dt
@@ -177,17 +193,17 @@ class TrackingEnv(gym.Env):
         self._n_steps = max(1, math.ceil(length / (self._dt * frame_skip) - 1e-9))
         self._init_noise = _at_least("init_noise", init_noise, 0.0, "[rad]")
         self._q_limits = nominal.position_limits.T  # (2, n) [rad or m], inf where none
-        if tau_limit is None:
+        if action_map.tau_limit is None:
             arm = nominal.effort_limits
             self._tau_max = np.concatenate([BASE_LIMITS, np.where(np.isfinite(arm), arm,
                                                                   JOINT_LIMIT)])
         else:
-            self._tau_max = _real("tau_limit", tau_limit, nv, positive=True)
-        self._weights = _real("error_weights", error_weights, nv, minimum=0.0)
-        self._effort = _at_least("effort_weight", effort_weight, 0.0, "[1/(N m)^2]")
-        self._penalty = _at_least("divergence_penalty", divergence_penalty, 0.0, "")
+            self._tau_max = _real("ActionMap.tau_limit", action_map.tau_limit, nv,
+                                  positive=True)
+        self._weights = _real("Reward.error_weights", reward.error_weights, nv, minimum=0.0)
+        self._effort, self._penalty = reward.effort_weight, reward.divergence_penalty
         self._controller = make_controller("pd", nominal) if action == "gains" else None
-        self.action_space = self._action_box(nominal, tau_range, kp_max, kd_max)
+        self.action_space = self._action_box(nominal, action_map)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (4 * nv,), dtype=np.float64)
         self._p_true = np.r_[nq + nv, 2:nq]  # p = [p_ml, phi, q1..qn] (eq 21) in x
         self._k = -1  # steps done; -1: not reset, -2: ended
@@ -227,26 +243,22 @@ class TrackingEnv(gym.Env):
         the action space's low and high stand for (the space itself when physical)."""
         return self._center - self._half, self._center + self._half
 
-    def _action_box(self, nominal: Any, tau_range: Any, kp_max: Any, kd_max: Any
-                    ) -> gym.spaces.Box:
+    def _action_box(self, nominal: Any, action_map: ActionMap) -> gym.spaces.Box:
         """The action space; sets the map a -> center + half a of a normalised action."""
         nv = self._nv
         if self.action == "gains":
-            bounds = np.concatenate([
-                np.full(nv, _at_least("kp_max", kp_max, 0.0, "[1/s^2]", strict=True)),
-                np.full(nv, _at_least("kd_max", kd_max, 0.0, "[1/s]", strict=True))])
+            bounds = np.concatenate([np.full(nv, action_map.kp_max),
+                                     np.full(nv, action_map.kd_max)])
             self._center = self._half = bounds / 2
         else:
             self._center = np.zeros(nv)
             if self.action_scale == "physical":
-                if tau_range is not None:
-                    raise ParameterError("tau_range", tau_range, "None with action_scale="
-                                         "'physical' (the action box is +-tau_limit)")
                 self._half = self._tau_max.copy()
-            elif tau_range is None:
+            elif action_map.tau_range is None:
                 self._half = default_tau_range(nominal, self._q0, self._tau_max)
             else:
-                self._half = np.minimum(_real("tau_range", tau_range, nv, positive=True),
+                self._half = np.minimum(_real("ActionMap.tau_range", action_map.tau_range, nv,
+                                              positive=True),
                                         self._tau_max)
         if self.action_scale == "normalized":
             return gym.spaces.Box(-1.0, 1.0, self._center.shape, dtype=np.float64)

@@ -33,7 +33,6 @@ ended it (``info["final_obs"]``, ``info["final_info"]`` hold the ended episode's
 from __future__ import annotations
 
 import functools
-import inspect
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -49,8 +48,11 @@ from mobman_pin.sim import compiled as _compiled
 __all__ = ["TrackingVectorEnv", "SHARED"]
 
 _Step = tuple[np.ndarray, float, bool, bool, dict[str, Any]]
-#: TrackingEnv keywords every environment of the batch shares (one period, one step).
-SHARED = ("dt", "frame_skip", "substeps")
+#: What every environment of the batch shares (one period, one step), by the field that sets
+#: it, read from an environment.
+SHARED = {"Integration.dt": lambda env: env.simulator.dt,
+          "Integration.substeps": lambda env: env.simulator.substeps,
+          "frame_skip": lambda env: env.frame_skip}
 
 
 class TrackingVectorEnv(gym.vector.VectorEnv):
@@ -92,8 +94,8 @@ class TrackingVectorEnv(gym.vector.VectorEnv):
                 and all(isinstance(o, Mapping) for o in overrides)):
             raise ParameterError("overrides", type(overrides).__name__,
                                  f"{num_envs} mappings of TrackingEnv keywords, one per env")
-        _check_shared(kwargs, overrides)
         self._envs = tuple(TrackingEnv(**{**kwargs, **o}) for o in overrides)
+        _check_shared(self._envs)
         if max_episode_steps is not None:  # Gymnasium's TimeLimit, as gymnasium.make adds
             if (isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, int)
                     or max_episode_steps < 1):
@@ -252,15 +254,12 @@ class TrackingVectorEnv(gym.vector.VectorEnv):
             results[i] = envs[i]._end()
 
 
-def _check_shared(kwargs: Mapping[str, Any], overrides: Sequence[Mapping[str, Any]]) -> None:
-    """ParameterError for an override of a :data:`SHARED` keyword that differs from the
-    common value (the batch advances every plant by one period, one step at a time)."""
-    defaults = inspect.signature(TrackingEnv).parameters
-    for i, override in enumerate(overrides):
-        for key in SHARED:
-            common = kwargs.get(key, defaults[key].default)
-            if key in override and override[key] != common:
-                raise ParameterError(f"overrides[{i}].{key}", override[key],
-                                     f"{common!r}, the value of every environment ({key} "
-                                     "is one for the batch: give it as a keyword of "
-                                     "TrackingVectorEnv)")
+def _check_shared(envs: Sequence[TrackingEnv]) -> None:
+    """ParameterError for an environment whose :data:`SHARED` value differs from environment
+    0's (the batch advances every plant by one period, one step at a time)."""
+    for i, env in enumerate(envs):
+        for field, read in SHARED.items():
+            if read(env) != read(envs[0]):
+                raise ParameterError(f"overrides[{i}].{field}", read(env), f"{read(envs[0])!r}, "
+                                     f"the value of every environment ({field} is one for the "
+                                     "batch: give it as a keyword of TrackingVectorEnv)")
