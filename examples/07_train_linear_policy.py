@@ -47,8 +47,10 @@ INIT_STD = 0.1
 
 def env_kwargs(robot: str, scenario: str) -> dict[str, Any]:
     """The environment of training and scoring (``mobman/Tracking-v1``'s, a few options)."""
+    from mobman_pin.envs import Reward
+
     return dict(robot=robot, scenario=scenario, duration=DURATION, init_noise=0.02,
-                divergence_penalty=1e3)
+                reward=Reward(divergence_penalty=1e3))
 
 
 def actions(theta: np.ndarray, obs: np.ndarray, nv: int) -> np.ndarray:
@@ -101,14 +103,14 @@ def train(generations: int, population: int, elite: int, *, robot: str = "table2
 def scores(policy: dict[str, Any], seed: int = 1) -> dict[str, float]:
     """Returns of one episode (seed) of the trained policy, the zero action and the PD-like
     controller with the paper's gains (kp 400 1/s^2, kd 40 1/s)."""
-    from mobman_pin.envs import TrackingEnv
+    from mobman_pin.envs import ActionMap, TrackingEnv
 
     kwargs = env_kwargs(policy["robot"], policy["scenario"])
     theta = np.c_[np.array(policy["W"]), policy["b"]].reshape(1, -1)
     out = {}
     for name in ("trained", "zero", "pd"):
         env = TrackingEnv(**kwargs, action="gains" if name == "pd" else "tau",
-                          kp_max=800.0, kd_max=80.0)  # a = 0: kp 400, kd 40
+                          action_map=ActionMap(kp_max=800.0, kd_max=80.0))  # a = 0: 400, 40
         obs, _ = env.reset(seed=seed)
         total, ended = 0.0, False
         while not ended:
