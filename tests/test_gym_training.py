@@ -54,9 +54,10 @@ def test_the_controller_is_the_policy(tmp_path):
     integration = mm.Integration(dt=1e-3, record_period=1e-3)
     result = mm.run_scenario("scenario2", controller=controller, duration=0.05,
                              integration=integration, progress=False)
-    from mobman_pin.envs import TrackingEnv
+    from mobman_pin.envs import ActionMap, TrackingEnv
 
-    env = TrackingEnv("table2", "scenario2", duration=0.05, tau_range=policy["tau_range"])
+    env = TrackingEnv("table2", "scenario2", duration=0.05,
+                      action_map=ActionMap(tau_range=policy["tau_range"]))
     theta = np.c_[policy["W"], policy["b"]].reshape(1, -1)
     obs, _ = env.reset(seed=0)
     worst = 0.0
