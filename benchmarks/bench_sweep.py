@@ -42,7 +42,16 @@ import statistics
 import tempfile
 import time
 
-from mobman_pin.sweep import ENGINES, SweepSettings, run_one, sweep
+from mobman_pin.sim.options import Integration
+from mobman_pin.sweep import (
+    ENGINES,
+    Draws,
+    Placement,
+    SweepOutput,
+    SweepSettings,
+    run_one,
+    sweep,
+)
 from mobman_pin.sweep.cluster import default_workers
 
 CONTROLLERS = ("pd", "gpi", "bspline")
@@ -76,12 +85,13 @@ def bench_sweep(args: argparse.Namespace, settings: SweepSettings
         main, workers = time.process_time(), sum(client.run(time.process_time).values())
         with tempfile.TemporaryDirectory(prefix="bench-sweep-") as out:
             started = time.perf_counter()
+            output = SweepOutput(
+                out, plots=False, on_start=lambda total: submitted.append(time.perf_counter()),
+                on_row=lambda row, timing: finished.append(time.perf_counter()))
             result = sweep(args.scenario, controllers=CONTROLLERS, runs=args.runs,
-                           uncertainty=0.3, seed=args.seed, out_dir=out,
-                           duration=args.duration, engine=args.engine, group=args.group,
-                           plots=False, client=client,
-                           on_start=lambda total: submitted.append(time.perf_counter()),
-                           on_row=lambda row, timing: finished.append(time.perf_counter()))
+                           draws=Draws(seed=args.seed, uncertainty=0.3), out_dir=output,
+                           duration=args.duration, integration=Integration(engine=args.engine),
+                           placement=Placement(client=client, group=args.group))
             wall = time.perf_counter() - started
         workers = sum(client.run(time.process_time).values()) - workers
         main = time.process_time() - main
@@ -100,9 +110,11 @@ def _whole_sweep(args: argparse.Namespace, runs: int, workers: int | None) -> fl
     included (a cluster's start-up and closing, the output files)."""
     with tempfile.TemporaryDirectory(prefix="bench-sweep-") as out:
         started = time.perf_counter()
-        result = sweep(args.scenario, controllers=CONTROLLERS, runs=runs, uncertainty=0.3,
-                       seed=args.seed, out_dir=out, duration=args.duration, engine=args.engine,
-                       workers=workers, plots=False)
+        result = sweep(args.scenario, controllers=CONTROLLERS, runs=runs,
+                       draws=Draws(seed=args.seed, uncertainty=0.3),
+                       out_dir=SweepOutput(out, plots=False), duration=args.duration,
+                       integration=Integration(engine=args.engine),
+                       placement=Placement(workers=workers))
         wall = time.perf_counter() - started
     if result.failed:
         raise SystemExit(f"{len(result.failed)} pairs failed: {result.failed[0]}")
@@ -175,7 +187,8 @@ def main() -> None:
                              "where to run: 8 and 40 runs are 24 and 120 pairs)")
     args = parser.parse_args()
     settings = SweepSettings.for_scenario(args.scenario, seed=args.seed, uncertainty=0.3,
-                                          duration=args.duration, engine=args.engine)
+                                          duration=args.duration,
+                                          integration=Integration(engine=args.engine))
     if args.placement:
         print(f"{args.scenario}, {settings.duration:g} s simulated per run, engine "
               f"{args.engine}, {os.cpu_count()} CPUs; load average before: {_load()}")

@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from mobman_pin.sweep import summary_markdown, sweep
+from mobman_pin.sweep import Draws, Placement, SweepOutput, summary_markdown, sweep
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -26,8 +26,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", type=Path, default=Path("runs") / "example-04")
     args = parser.parse_args(argv)
     result = sweep("scenario2", controllers=("pd", "bspline"), runs=args.runs,
-                   uncertainty=0.3, duration=args.duration, robot=args.robot, workers=1,
-                   out_dir=args.out, plots=False)
+                   draws=Draws(uncertainty=0.3), duration=args.duration, robot=args.robot,
+                   placement=Placement(workers=1), out_dir=SweepOutput(args.out, plots=False))
     print(summary_markdown(result.summary, result.settings))
     print(f"rows and summary in {args.out}")
 

@@ -93,6 +93,7 @@ from mobman_pin.sweep.draws import (
     sweep_robot,
 )
 from mobman_pin.sweep.fingerprint import code_fingerprint, source_fingerprint
+from mobman_pin.sweep.options import Draws, Placement, SweepOutput
 from mobman_pin.sweep.report import summarise, summary_markdown
 from mobman_pin.sweep.rerun import replay
 from mobman_pin.sweep.rows import run_one
@@ -107,8 +108,8 @@ from mobman_pin.sweep.runner import (
 from mobman_pin.sweep.settings import ENGINES, MAX_RUNS, SweepSettings
 from mobman_pin.sweep.storage import read_rows
 
-__all__ = ["SweepSettings", "SweepResult", "SweepInterrupted", "SweepLostScheduler", "RunDraw",
-           "sweep", "replay",
+__all__ = ["SweepSettings", "Draws", "Placement", "SweepOutput", "SweepResult",
+           "SweepInterrupted", "SweepLostScheduler", "RunDraw", "sweep", "replay",
            "run_seeds", "draw_disturbance", "draw_run", "sweep_robot", "axes", "axis_units",
            "run_one", "read_rows", "summarise",
            "summary_markdown", "code_fingerprint", "source_fingerprint", "group_size",
