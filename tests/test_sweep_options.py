@@ -199,3 +199,9 @@ def test_an_error_names_the_flag_from_the_cli_and_the_field_from_python(
     with pytest.raises(ParameterError) as info:  # the same values from Python
         _options(args)
     assert info.value.field == field
+
+
+def test_the_warning_points_at_the_callers_line(tmp_path):
+    with pytest.warns(DeprecationWarning) as caught:
+        sweep("scenario2", controllers="pd", runs=1, out_dir=tmp_path, duration=0.05, seed=2)
+    assert {Path(w.filename).name for w in caught} == {Path(__file__).name}

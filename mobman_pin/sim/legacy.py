@@ -45,12 +45,14 @@ Place = tuple[str, str]
 
 
 def replace_keywords(caller: str, legacy: Mapping[str, Any], table: Mapping[str, Place],
-                     objects: dict[str, Any], classes: Mapping[str, type]) -> dict[str, Any]:
+                     objects: dict[str, Any], classes: Mapping[str, type], *,
+                     stacklevel: int = 3) -> dict[str, Any]:
     """``objects`` (parameter -> option object or None) with the deprecated loose keywords
     ``legacy`` set on them, each keyword's place given by ``table`` (``{"dt": ("integration",
     "dt")}``) and each with a DeprecationWarning naming the new spelling; a parameter left
     None takes ``classes[parameter]()`` before it is changed. A keyword not in ``table`` is
-    the TypeError Python gives for an unexpected one."""
+    the TypeError Python gives for an unexpected one. ``stacklevel``: the warnings' frame
+    (3: the caller of the function that calls this one)."""
     unknown = sorted(set(legacy) - set(table))
     if unknown:
         raise TypeError(f"{caller}() got an unexpected keyword argument {unknown[0]!r}")
@@ -59,7 +61,7 @@ def replace_keywords(caller: str, legacy: Mapping[str, Any], table: Mapping[str,
         parameter, field = table[keyword]
         cls = classes[parameter].__name__
         warnings.warn(f"{caller}({keyword}=...) is deprecated: pass {parameter}={cls}({field}="
-                      "...)", DeprecationWarning, stacklevel=3)
+                      "...)", DeprecationWarning, stacklevel=stacklevel)
         changes.setdefault(parameter, {})[field] = value
     result = dict(objects)
     for parameter, fields in changes.items():

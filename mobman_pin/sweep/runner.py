@@ -261,7 +261,8 @@ def _options(legacy: Mapping[str, Any], **given: Any) -> dict[str, Any]:
             raise ParameterError("wheel_top_speed", legacy["wheel_top_speed"], "None on the "
                                  "reduced plant (the contact plant's wheel motors)")
         legacy.pop("wheel_top_speed", None)
-    options = replace_keywords("sweep", legacy, LEGACY_KEYWORDS, given, classes)
+    options = replace_keywords("sweep", legacy, LEGACY_KEYWORDS, given, classes,
+                               stacklevel=4)  # the caller of sweep()
     for parameter, cls in classes.items():
         value = options[parameter]
         if value is None and parameter != "plant":
