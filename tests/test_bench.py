@@ -177,6 +177,16 @@ def test_a_bad_entry_is_one_line_and_leaves_no_folder(tmp_path, capsys):
     assert not out.exists()
 
 
+
+def test_a_bad_worker_count_is_refused_before_any_task_naming_the_flag(tmp_path, capsys):
+    out = tmp_path / "bench"
+    assert main(["bench", "--workers", "0", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("mobman: error: --workers = 0 is not allowed") and not out.exists()
+    with pytest.raises(ParameterError) as info:  # from Python, the parameter's name
+        bench("quick", out_dir=out, workers=0)
+    assert info.value.field == "workers"
+
 class GainPD(Controller):
     """tau = kp (p* - p) + kd (dp* - v): a factory's controller, built fresh for every run."""
 

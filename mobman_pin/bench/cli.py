@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from mobman_pin.sim.options import named_by_flags
 from mobman_pin.sim.user_controllers import add_controller_args_option
 
 __all__ = ["configure_parser", "command"]
@@ -27,6 +28,11 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", required=True, help="the bench's folder (resumable)")
 
 
+#: The flags of ``mobman bench`` by the fields bench() names (errors name the flag).
+BENCH_FLAGS = {"suite": "--suite", "controllers": "--controller", "workers": "--workers",
+               "out": "--out"}
+
+
 def command(args: argparse.Namespace) -> int:
     """``mobman bench``: exit status 0 when the bench completed (a task a controller failed
     is scored as failed, its reason in the leaderboard), 1 when some pairs could not be
@@ -36,9 +42,10 @@ def command(args: argparse.Namespace) -> int:
     def on_task(name: str, index: int, count: int) -> None:
         print(f"task {index + 1}/{count}: {name}", file=sys.stderr, flush=True)
 
-    result = bench(args.suite, controllers=args.controller,
-                   controller_args=args.controller_args, out_dir=args.out,
-                   workers=args.workers, on_task=on_task)
+    with named_by_flags(BENCH_FLAGS):
+        result = bench(args.suite, controllers=args.controller,
+                       controller_args=args.controller_args, out_dir=args.out,
+                       workers=args.workers, on_task=on_task)
     print(result.markdown().split("\n## ")[0].rstrip())
     for task, run, name, error in result.failed[:10]:
         print(f"failed: {task} run {run} {name}: {error}", file=sys.stderr)

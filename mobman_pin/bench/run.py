@@ -217,6 +217,13 @@ def bench(suite: str | Path | Suite = "quick", *, controllers: Sequence[Any] = (
         raise ParameterError("built_ins", list(built_ins), "a list holding pd (the baseline)")
     for task in chosen.tasks:  # every task checked before the first runs
         task.check()
+    if workers is not None:  # as a sweep's Placement checks it, named as bench() names it
+        from mobman_pin.sweep.options import Placement
+
+        try:
+            Placement(workers=workers)
+        except ParameterError as exc:
+            raise ParameterError("workers", exc.value, exc.allowed) from None
     out = Path(out_dir)
     _check_entries(controllers, controller_args, out)
     _check_folder(out, chosen)
