@@ -98,3 +98,11 @@ def test_an_unknown_keyword_is_the_usual_type_error():
 def test_at_most_15_parameters(function):
     names = [n for n in inspect.signature(function).parameters if n != "self"]
     assert len(names) <= 15
+
+
+def test_the_warnings_point_at_the_callers_line():
+    from pathlib import Path
+
+    with pytest.warns(DeprecationWarning) as caught:
+        TrackingEnv(duration=0.01, dt=1e-3, disturbance_scale=0.5)
+    assert {Path(w.filename).name for w in caught} == {Path(__file__).name}

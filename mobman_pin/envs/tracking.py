@@ -98,6 +98,34 @@ RANGE_ACCELERATION = 10.0
 _OPTIONS = frozenset({"q0", "v0"})
 
 
+def _options(legacy: dict[str, Any], **given: Any) -> dict[str, Any]:
+    """TrackingEnv's option objects (defaults for None but sensing), the deprecated loose
+    keywords set on them (:data:`~mobman_pin.envs.options.LEGACY_KEYWORDS`); ``scale`` and
+    ``disturbance``: the scale of the scenario's disturbance, or the one replacing it."""
+    disturbance = given.pop("disturbance")
+    if "disturbance_scale" in legacy:
+        warnings.warn("TrackingEnv(disturbance_scale=S) is deprecated: pass disturbance=S "
+                      "(the scenario's disturbance times S)", DeprecationWarning, stacklevel=3)
+        scale = legacy.pop("disturbance_scale")
+        if disturbance is not None:
+            raise ParameterError("disturbance_scale", scale, "unset when disturbance is given "
+                                 "(disturbance=S scales the scenario's)")
+        disturbance = scale
+    options = replace_keywords("TrackingEnv", legacy, LEGACY_KEYWORDS, given, _OPTION_CLASSES,
+                               stacklevel=4)  # the caller of TrackingEnv()
+    for name, cls in _OPTION_CLASSES.items():
+        if options[name] is not None and not isinstance(options[name], cls):
+            raise ParameterError(name, type(options[name]).__name__, f"None or a {cls.__name__}")
+        if name != "sensing":
+            options[name] = options[name] or cls()
+    options["scale"], options["disturbance"] = 1.0, disturbance
+    if isinstance(disturbance, (int, float)) and not isinstance(disturbance, bool):
+        options["scale"] = _at_least("disturbance", disturbance, 0.0, "[-] (the scenario's "
+                                     "disturbance times it)")
+        options["disturbance"] = None
+    return options
+
+
 class TrackingEnv(gym.Env):
     """One of the paper's scenarios as an episode (the module docstring gives the spaces, the
     reward and the ends of an episode).
@@ -141,25 +169,10 @@ class TrackingEnv(gym.Env):
                  disturbance: Disturbance | float | None = None, init_noise: float = 0.0,
                  action_map: ActionMap | None = None, reward: Reward | None = None,
                  render_mode: str | None = None, **legacy: Any) -> None:
-        if "disturbance_scale" in legacy:
-            warnings.warn("TrackingEnv(disturbance_scale=S) is deprecated: pass disturbance=S "
-                          "(the scenario's disturbance times S)", DeprecationWarning,
-                          stacklevel=2)
-            scale = legacy.pop("disturbance_scale")
-            if disturbance is not None:
-                raise ParameterError("disturbance_scale", scale, "unset when disturbance is "
-                                     "given (disturbance=S scales the scenario's)")
-            disturbance = scale
-        options = replace_keywords(
-            "TrackingEnv", legacy, LEGACY_KEYWORDS,
-            {"sensing": sensing, "integration": integration, "action_map": action_map,
-             "reward": reward}, _OPTION_CLASSES)
-        for name, cls in _OPTION_CLASSES.items():
-            if options[name] is not None and not isinstance(options[name], cls):
-                raise ParameterError(name, type(options[name]).__name__,
-                                     f"None or a {cls.__name__}")
-        integration = options["integration"] or Integration()
-        action_map, reward = options["action_map"] or ActionMap(), options["reward"] or Reward()
+        options = _options(legacy, sensing=sensing, integration=integration,
+                           action_map=action_map, reward=reward, disturbance=disturbance)
+        integration, action_map, reward = (options["integration"], options["action_map"],
+                                           options["reward"])
         if action not in ACTIONS:
             raise ParameterError("action", action, f"one of {', '.join(ACTIONS)}")
         self.action_scale = action_map.scale
@@ -167,10 +180,7 @@ class TrackingEnv(gym.Env):
             raise ParameterError("render_mode", render_mode, "None (the environment renders "
                                  "nothing; mobman viz shows a saved run)")
         self.render_mode = None
-        scale = 1.0
-        if isinstance(disturbance, (int, float)) and not isinstance(disturbance, bool):
-            scale, disturbance = _at_least("disturbance", disturbance, 0.0, "[-] (the "
-                                           "scenario's disturbance times it)"), None
+        scale, disturbance = options["scale"], options["disturbance"]
         spec = get_scenario(scenario)
         nominal = load_robot(spec.params if robot is None else robot)
         q0, target, scenario_disturbance = scenario_inputs(scenario, nominal, scale)
