@@ -170,13 +170,11 @@ def sweep(scenario: str, *, controllers: str | Sequence[Any] = ("pd", "gpi", "bs
             (``mobman robots``) or a .toml/.urdf robot file; the scenario carried over to it
             (:mod:`mobman_pin.scenarios.carry_over`). Its model digest is part of the
             settings, and the workers must load the same model.
-        plant: None or ``"reduced"`` (eq 18), or ``"contact"`` or a
-            :class:`~mobman_pin.sim.contact.ContactPlant` of which the friction (each run
-            drawing its own within ±uncertainty) and wheel_top_speed are set: the MuJoCo
-            contact plant.
-        sensing, actuation, integration: the run options
-            (:mod:`mobman_pin.sim.options`; one noise level, no saturation), part of the
-            settings (sweep.json, the digest) away from their defaults.
+        plant: None or ``"reduced"`` (eq 18); ``"contact"`` or a :class:`~mobman_pin.sim.
+            contact.ContactPlant` setting friction (each run drawing its own within
+            ±uncertainty) and wheel_top_speed alone: the MuJoCo contact plant.
+        sensing, actuation, integration: the run options (:mod:`mobman_pin.sim.options`; one
+            noise level, no saturation), in the settings (sweep.json) off their defaults.
         draws: the seed, the uncertainty and the disturbance scale (:class:`Draws`).
         duration: simulated time of each run [s] (default: the scenario's).
         controller_args: keyword arguments of the ``module:Class`` controllers: a TOML file
@@ -195,8 +193,7 @@ def sweep(scenario: str, *, controllers: str | Sequence[Any] = ("pd", "gpi", "bs
     started = time.perf_counter()
     options = _options(legacy, sensing=sensing, actuation=actuation, integration=integration,
                        plant=plant, draws=draws, placement=placement, out_dir=out_dir)
-    _check_int("runs", runs, 1)
-    if runs > MAX_RUNS:
+    if _check_int("runs", runs, 1) > MAX_RUNS:
         raise ParameterError("runs", runs, f"an integer in [1, {MAX_RUNS}]")
     where, output, drawn = options["placement"], options["out_dir"], options["draws"]
     weights_file = None if weights is None else str(Path(weights).resolve())
@@ -216,21 +213,12 @@ def sweep(scenario: str, *, controllers: str | Sequence[Any] = ("pd", "gpi", "bs
     tls = _security_from_file(where.security) if where.scheduler is not None else None
     from mobman_pin.results.result import check_writable
 
-    created = [folder for folder in (out, *out.parents) if not folder.exists()]
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ParameterError("out_dir", str(out), "a folder that can be created and written",
-                             hint=exc.strerror or str(exc)) from None
+    created = _make_folder(out)
     with _locked(out):
         try:
             check_writable(out)  # in the lock: its probe file is the same for every process
             return _sweep_locked(out, settings, names, users, runs, weights_file, started,
-                                 workers=where.workers, scheduler=where.scheduler,
-                                 security=tls, connect_timeout=where.connect_timeout,
-                                 retries=where.retries, group=where.group, plots=output.plots,
-                                 on_row=output.on_row, on_start=output.on_start,
-                                 given_client=where.client)
+                                 where, security=tls, output=output)
         finally:
             with contextlib.suppress(OSError):  # folders still empty: a sweep that never ran
                 for folder in created:
@@ -272,6 +260,17 @@ def _options(legacy: Mapping[str, Any], **given: Any) -> dict[str, Any]:
                        else f"None or a {cls.__name__}")
             raise ParameterError(parameter, type(value).__name__, allowed)
     return options
+
+
+def _make_folder(out: Path) -> list[Path]:
+    """Make the sweep's folder; the folders this made (removed if the sweep never ran)."""
+    created = [folder for folder in (out, *out.parents) if not folder.exists()]
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ParameterError("out_dir", str(out), "a folder that can be created and written",
+                             hint=exc.strerror or str(exc)) from None
+    return created
 
 
 def _contact_settings(plant: Any) -> dict[str, Any]:
@@ -360,13 +359,12 @@ def _merged_users(out: Path, previous: Any, users: tuple[Any, ...]) -> tuple[Any
 
 def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...],
                   users: tuple[Any, ...], runs: int,
-                  weights_file: str | None, started: float, *, workers: int | None,
-                  scheduler: str | None, security, connect_timeout: float, retries: int,
-                  group: int | None, plots: bool,
-                  on_row: Callable[[dict, dict], None] | None,
-                  on_start: Callable[[int], None] | None, given_client: Any = None
-                  ) -> SweepResult:
-    """:func:`sweep` once the folder is locked."""
+                  weights_file: str | None, started: float, where: Placement, *, security: Any,
+                  output: SweepOutput) -> SweepResult:
+    """:func:`sweep` once the folder is locked (``security``: the TLS settings read)."""
+    workers, scheduler, given_client = where.workers, where.scheduler, where.client
+    connect_timeout, retries, group = where.connect_timeout, where.retries, where.group
+    plots, on_row, on_start = output.plots, output.on_row, output.on_start
     if (out / FOLDER_MARK).is_file():  # a run's folder: a sweep never mixes into it
         raise ParameterError("out_dir", str(out), "an empty folder or one holding the same "
                              "sweep", hint="it holds a run (mobman run/compare/demo); choose "
