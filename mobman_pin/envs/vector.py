@@ -66,7 +66,7 @@ class TrackingVectorEnv(gym.vector.VectorEnv):
         overrides: one mapping per environment of TrackingEnv keywords replacing ``kwargs``
             for it (domain randomisation: e.g. ``[{"plant": mm.Mismatch(0.2, seed=i)} for i
             in range(N)]``, each plant its own in the batch); the spaces must agree, and
-            :data:`SHARED` keywords (one control period and step for the batch) cannot vary.
+            :data:`SHARED` values (one control period and step for the batch) cannot vary.
         max_episode_steps: None, or an episode truncated after that many steps (as
             Gymnasium's ``TimeLimit``; ``gymnasium.make_vec`` passes the registered one).
         **kwargs: the keywords of :class:`~mobman_pin.envs.tracking.TrackingEnv`, the same
