@@ -205,3 +205,17 @@ def test_the_warning_points_at_the_callers_line(tmp_path):
     with pytest.warns(DeprecationWarning) as caught:
         sweep("scenario2", controllers="pd", runs=1, out_dir=tmp_path, duration=0.05, seed=2)
     assert {Path(w.filename).name for w in caught} == {Path(__file__).name}
+
+
+def test_named_by_flags_renames_a_known_field_and_passes_any_other_error():
+    from mobman_pin.sim.options import FLAGS, named_by_flags
+
+    with pytest.raises(ParameterError) as info, named_by_flags():
+        Actuation(lag=-1.0)
+    assert info.value.field == FLAGS["Actuation.lag"] == "--actuator-lag"
+    assert str(info.value).startswith("--actuator-lag = -1.0 is not allowed")
+    with pytest.raises(ParameterError) as info, named_by_flags():
+        raise ParameterError("Sensing.unknown", 1, "x")
+    assert info.value.field == "Sensing.unknown"
+    with pytest.raises(KeyError), named_by_flags():
+        raise KeyError("not a ParameterError")
