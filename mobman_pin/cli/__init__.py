@@ -20,6 +20,7 @@ from mobman_pin._interrupt import command_line_interrupts
 from mobman_pin.cli.parser import build_parser
 from mobman_pin.cli.statuses import EXIT_STATUSES, exit_status
 from mobman_pin.errors import MobmanError
+from mobman_pin.sim.options import named_by_flags
 
 __all__ = ["main", "build_parser", "EXIT_STATUSES", "exit_status"]
 
@@ -33,7 +34,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        with command_line_interrupts():  # a second Ctrl-C ends at once, in one line
+        # a second Ctrl-C ends at once, in one line; an option's field named by its flag
+        with command_line_interrupts(), named_by_flags():
             status = int(args.func(args))
         sys.stdout.flush()  # a closed pipe shows here, not at the interpreter's exit
         return status
