@@ -108,7 +108,7 @@ def _security_from_file(path: str | Path | None):
 
     if path is None:
         return Security()
-    text = read_text(path, field="security", limit=_FILE_BYTES)  # bounded: a crafted file is refused unread
+    text = read_text(path, field="security", limit=_FILE_BYTES)  # a huge file is refused unread
     try:
         _check_yaml_shape(text, path)
         loaded = yaml.safe_load(text)
