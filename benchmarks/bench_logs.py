@@ -39,8 +39,8 @@ def main() -> None:
             run = mm.run_scenario("scenario2", controller="pd", duration=20.0, plant=plant,
                                   progress=False)
             path = Path(folder) / f"{label}.mcap"
-            write, _ = _best(lambda: write_bag(run, path, overwrite=True))
-            read, _ = _best(lambda: mm.Result.from_bag(path))
+            write, _ = _best(lambda run=run, path=path: write_bag(run, path, overwrite=True))
+            read, _ = _best(lambda path=path: mm.Result.from_bag(path))
             print(f"{label:8s} {len(run.t)} samples: {path.stat().st_size / 1e6:.2f} MB, write "
                   f"{write:.2f} s, read {read:.2f} s")
     robot = mm.load_robot("table2")

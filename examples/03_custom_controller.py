@@ -2,8 +2,9 @@
 
 Subclass mobman_pin.Controller, say whether it measures velocities, and return tau (nv,)
 [N, N m] each control period (nv: the robot's axes, five on the paper's). This one adds the
-model's G_bar(q) to a PD on every axis; run on scenario 2 beside the package's PD-like (eq 41) and adaptive GPI, it shows what the
-disturbances of eqs 36-40 leave to a controller without integral action.
+model's G_bar(q) to a PD on every axis; run on scenario 2 beside the package's PD-like (eq 41)
+and adaptive GPI, it shows what the disturbances of eqs 36-40 leave to a controller without
+integral action.
 
     python examples/03_custom_controller.py [--duration 20]
 """
