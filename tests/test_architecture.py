@@ -123,12 +123,9 @@ def test_module_is_short(name):
 
 
 MAX_FUNCTION_LINES = 80
-#: Functions over MAX_FUNCTION_LINES in modules that other branches were rewriting when this
-#: rule came in (the simulation loop, the contact plant's spec, the sweep): the lead empties
-#: this after merging them.
-LONG_FUNCTIONS_ALLOWED = frozenset({
-    ("mobman_pin.sweep.runner", "sweep"),
-})
+#: Functions allowed over MAX_FUNCTION_LINES, each with the reason in a comment (none today; the
+#: check below fails once an entry is short again, so the list never holds a stale entry).
+LONG_FUNCTIONS_ALLOWED: frozenset[tuple[str, str]] = frozenset()
 
 
 def _function_lengths() -> dict[tuple[str, str], int]:

@@ -173,7 +173,7 @@ def test_the_command_line_refuses_huge_sub_steps_in_one_line(tmp_path, capsys):
     assert cli.main(["run", "scenario1", "--substeps", "200000", "--duration", "2",
                      "--no-plot", "--out", str(tmp_path / "run")]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("mobman: error: Integration.substeps") and err.count("\n") == 1
+    assert err.startswith("mobman: error: --substeps") and err.count("\n") == 1
     assert not (tmp_path / "run").exists()
 
 
