@@ -1,21 +1,27 @@
-"""The contact-plant study of issue 15: the paper's controllers on a plant not designed for.
+"""The contact-plant study: the paper's controllers and the slip-aware ones on a real base, as
+distributions.
 
-Scenarios 2-4, the three controllers (pd: PD-like of eq 41, gpi: robust GPI, bspline: adaptive
-B-spline GPI), on the reduced plant (eq 18, no slip) and on the MuJoCo contact plant
-(:mod:`mobman_pin.sim.contact`) at friction 0.3 / 0.8 / 1.5, with ideal wheel motors and with a
-wheel top speed, on the paper's robot (Table 2 for scenarios 2-3, Table 3 for scenario 4, as
-the paper) and on TIAGo (the scenarios carried over). Per run: RMS of the error per axis, the
-end-effector error (Cartesian scenarios), the RMS lateral slip velocity of O, and where the run
-diverged (time and cause).
+Scenarios 2-4; five controllers: pd (PD-like of eq 41), gpi (robust GPI), bspline (adaptive
+B-spline GPI), slip-gpi and slip-bspline (the two inside the slip layer,
+:mod:`mobman_pin.controllers.slip_layer`, default-built: friction learned from
+``friction_guess``, never told); the reduced plant (eq 18) and the MuJoCo contact plant
+(:mod:`mobman_pin.sim.contact`) at friction 0.3 / 0.8 / 1.5 with ideal wheel motors and at 0.8
+with a 30 rad/s wheel top speed; the paper's robot (Table 2 for scenarios 2-3, Table 3 for 4)
+and TIAGo. A single contact run is chaotic (stick-slip), so each cell is ``--runs`` runs (5)
+that differ by the seed of a 1e-5 measurement noise, reported as the divergence fraction and
+the median and worst errors over the runs that did not diverge.
 
-    python scripts/contact_study.py                      # horizons cut to 20 s (~30 min)
-    python scripts/contact_study.py --duration 0         # the scenarios' full horizons
-    python scripts/contact_study.py --figure-only        # docs/contact_vs_reduced.png only
+    python scripts/contact_study.py                          # everything, full horizons
+    python scripts/contact_study.py --quick                  # 5 s horizons, 2 runs a cell
+    python scripts/contact_study.py --robots paper --scenarios scenario3 --controllers pd slip-gpi
+    python scripts/contact_study.py --table-only             # the tables again from the rows
+    python scripts/contact_study.py --figure-only            # docs/slip_heading.png only
 
-Writes ``docs/contact_study.json`` (every number), the table into ``docs/contact.md`` (between
-its ``contact-study`` markers), and the figure ``docs/contact_vs_reduced.png``: scenario 2,
-robust GPI on the paper's robot, the reduced plant beside the contact plant at friction 0.8.
-``--table-only`` writes the table again from the JSON.
+Each run's row is appended to ``docs/contact_study.jsonl`` as it ends (``--resume`` skips the
+runs already there with the same settings, so a long grid can be run in pieces); the tables go
+into ``docs/contact.md`` between its ``contact-study`` markers, with the commit they were made
+with. The figure: scenario 2 at friction 0.8, heading error of gpi and slip-gpi, and
+slip-gpi's friction estimate from a guess of 0.4 at each friction.
 """
 
 from __future__ import annotations
@@ -23,7 +29,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import subprocess
 import time
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -31,18 +39,33 @@ import numpy as np
 import mobman_pin as mm
 from mobman_pin.errors import DivergenceError
 from mobman_pin.sim.contact import ContactPlant
+from mobman_pin.sim.options import Sensing
 
 SCENARIOS = ("scenario2", "scenario3", "scenario4")
-CONTROLLERS = ("pd", "gpi", "bspline")
-FRICTIONS = (0.3, 0.8, 1.5)
-#: The wheel motors: ideal torque sources, or a top speed [rad/s] (the issue's 30 rad/s).
-TOP_SPEEDS = (None, 30.0)
-#: The robots: the scenario's own parameter set (None), and TIAGo.
-ROBOTS = (None, "tiago")
-DOCS = Path(__file__).resolve().parent.parent / "docs"
+CONTROLLERS = ("pd", "gpi", "bspline", "slip-gpi", "slip-bspline")
+#: The plants: (friction, wheel top speed [rad/s]); (None, None) is the reduced plant.
+PLANTS = ((None, None), (0.3, None), (0.8, None), (1.5, None), (0.8, 30.0))
+ROBOTS = ("paper", "tiago")
+#: The perturbation that makes a cell's runs differ: measurement noise [m, rad], seeded.
+NOISE = 1e-5
+ROOT = Path(__file__).resolve().parent.parent
+DOCS = ROOT / "docs"
 
 
-def lateral_slip_rms(result: mm.Result, robot: mm.MobileManipulator) -> float:
+def robot_name(robot: str, scenario: str) -> str:
+    """The registered robot of a cell: the paper's parameter set of the scenario, or TIAGo."""
+    if robot == "paper":
+        return "table3" if scenario == "scenario4" else "table2"
+    return robot
+
+
+def run_key(row: dict) -> tuple:
+    """What identifies a run (the resume key)."""
+    return (row["robot"], row["scenario"], row["controller"], row["friction"],
+            row["top_speed"], row["seed"], row["duration"])
+
+
+def lateral_slip_rms(result: mm.Result, l_p: float) -> float:
     """RMS over the record of O's lateral velocity -ẋ sin φ + ẏ cos φ - l_p ω [m/s], ẋ and ẏ
     by central differences of the recorded base point (0 on the reduced plant up to
     rounding: its constraint)."""
@@ -50,159 +73,280 @@ def lateral_slip_rms(result: mm.Result, robot: mm.MobileManipulator) -> float:
     if len(t) < 3:
         return float("nan")
     xd, yd = np.gradient(q[:, 0], t), np.gradient(q[:, 1], t)
-    phi = q[:, 2]
-    slip = -xd * np.sin(phi) + yd * np.cos(phi) - robot.description.l_p * v[:, 1]
+    slip = -xd * np.sin(q[:, 2]) + yd * np.cos(q[:, 2]) - l_p * v[:, 1]
     return float(np.sqrt(np.mean(slip[1:-1] ** 2)))
 
 
-def one_run(scenario: str, controller: str, robot: str | None, plant: ContactPlant | None,
-            duration: float | None) -> dict:
-    """Metrics of one run (the partial run's when it diverged)."""
+def one_run(robot: str, scenario: str, controller: str, friction: float | None,
+            top_speed: float | None, seed: int, duration: float | None) -> dict:
+    """The metrics of one run (of the partial run when it diverged) as a JSON-ready row."""
+    name = robot_name(robot, scenario)
+    plant = None if friction is None else ContactPlant(friction=friction,
+                                                       wheel_top_speed=top_speed)
     started = time.perf_counter()
     diverged = None
     try:
-        result = mm.run_scenario(scenario, robot=robot, plant=plant, controller=controller,
-                                 duration=duration, progress=False)
+        result = mm.run_scenario(scenario, robot=name, plant=plant, controller=controller,
+                                 duration=duration, seed=seed,
+                                 sensing=Sensing(noise_std=NOISE), progress=False)
     except DivergenceError as error:
         result = error.result
         diverged = {"time": error.time, "axis": error.axis, "what": error.what}
-    model = mm.load_robot(robot if robot is not None else
-                          ("table3" if scenario == "scenario4" else "table2"))
-    row = {"scenario": scenario, "controller": controller,
-           "robot": robot or ("table3" if scenario == "scenario4" else "table2"),
-           "plant": "reduced" if plant is None else "contact",
-           "friction": None if plant is None else plant.friction,
-           "top_speed": None if plant is None else plant.wheel_top_speed,
-           "diverged": diverged, "wall_s": time.perf_counter() - started}
-    if result is None:
+    row = {"robot": robot, "scenario": scenario, "controller": controller,
+           "friction": friction, "top_speed": top_speed, "seed": seed, "duration": duration,
+           "robot_name": name, "diverged": diverged, "wall_s": time.perf_counter() - started}
+    if result is None or not len(result.t):
         return row
-    metrics = result.metrics()
-    row["axes"] = {axis: m["rms"] for axis, m in metrics["axes"].items()}
-    row["ee_rms"] = metrics["ee"]["rms"] if "ee" in metrics else None
-    row["ee_late"] = None
-    if result.h is not None and len(result.t):  # the second half: after the convergence
-        late = result.t >= 0.5 * result.t[-1] if diverged is None else result.t >= np.inf
-        if late.any():
-            row["ee_late"] = float(np.sqrt(np.mean(np.sum(
-                (result.h[late] - result.h_ref[late]) ** 2, axis=1))))
-    row["slip_rms"] = lateral_slip_rms(result, model)
-    row["duration"] = float(result.t[-1]) if len(result.t) else 0.0
+    row.update(run_metrics(result, diverged is None, mm.load_robot(name).description.l_p))
     return row
 
 
-def plants(all_top_speeds: bool) -> list[ContactPlant | None]:
-    """The reduced plant, the contact plant at every friction with ideal motors, and with the
-    top speed at every friction (``all_top_speeds``) or at 0.8 only."""
-    tops = [ContactPlant(friction=mu, wheel_top_speed=top) for top in TOP_SPEEDS[1:]
-            for mu in (FRICTIONS if all_top_speeds else (0.8,))]
-    return [None] + [ContactPlant(friction=mu) for mu in FRICTIONS] + tops
+def run_metrics(result: mm.Result, finished: bool, l_p: float) -> dict:
+    """RMS per axis over the run [m, rad], the end-effector RMS over the second half (after the
+    convergence from the off-path start; finished runs only) [m], O's lateral slip [m/s], the
+    slip layer's friction estimate at the end and the time simulated [s]."""
+    metrics = result.metrics()
+    out = {"axes": {axis: m["rms"] for axis, m in metrics["axes"].items()},
+           "ee_rms": metrics["ee"]["rms"] if "ee" in metrics else None, "ee_late": None,
+           "slip_rms": lateral_slip_rms(result, l_p), "t_end": float(result.t[-1])}
+    if result.h is not None and finished:
+        late = result.t >= 0.5 * result.t[-1]
+        out["ee_late"] = float(np.sqrt(np.mean(np.sum(
+            (result.h[late] - result.h_ref[late]) ** 2, axis=1))))
+    friction = (result.diagnostics or {}).get("friction")
+    out["friction_end"] = None if friction is None else float(np.asarray(friction)[-1, 0])
+    return out
 
 
-def table(rows: list[dict]) -> str:
-    """The markdown table: one line per run."""
-    lines = ["| robot | scenario | controller | plant | mu | top speed | linear | angular | "
-             "arm (worst) | ee rms [m] | ee rms 2nd half [m] | slip rms [m/s] | diverged |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        axes = r.get("axes", {})
-        arm = max((v for k, v in axes.items() if k not in ("linear", "angular")), default=None)
+def grid(robots: Iterable[str], scenarios: Iterable[str], controllers: Iterable[str],
+         plants: Iterable[tuple], runs: int) -> Iterator[tuple]:
+    """Every run of the study: (robot, scenario, controller, friction, top speed, seed)."""
+    for robot in robots:
+        for scenario in scenarios:
+            for controller in controllers:
+                for friction, top in plants:
+                    for seed in range(1, runs + 1):
+                        yield robot, scenario, controller, friction, top, seed
 
-        def cell(value, fmt=".2e"):
-            return "-" if value is None or (isinstance(value, float) and math.isnan(value)) \
-                else format(value, fmt)
 
-        d = r["diverged"]
+# -- the cells: distributions over the runs --------------------------------------------------
+def cell_key(row: dict) -> tuple:
+    return (row["robot_name"], row["scenario"], row["controller"], row["friction"],
+            row["top_speed"])
+
+
+def _arm_worst(row: dict) -> float | None:
+    axes = row.get("axes") or {}
+    arm = [v for k, v in axes.items() if k not in ("linear", "angular")]
+    return max(arm) if arm else None
+
+
+def summarise(rows: list[dict]) -> list[dict]:
+    """One summary per cell: runs, diverged runs (and the earliest divergence), and per measure
+    the median and the worst over the runs that did not diverge (None when all did)."""
+    cells: dict[tuple, list[dict]] = {}
+    for row in rows:
+        cells.setdefault(cell_key(row), []).append(row)
+    out = []
+    for key, members in cells.items():
+        held = [r for r in members if r["diverged"] is None and "axes" in r]
+        failed = sorted((r["diverged"] for r in members if r["diverged"] is not None),
+                        key=lambda d: d["time"])
+        summary = {"cell": key, "runs": len(members), "diverged": len(failed),
+                   "first_divergence": failed[0] if failed else None}
+        measures = {"angular": lambda r: r["axes"]["angular"],
+                    "linear": lambda r: r["axes"]["linear"], "arm": _arm_worst,
+                    "ee_late": lambda r: r.get("ee_late"),
+                    "friction_end": lambda r: r.get("friction_end")}
+        for name, read in measures.items():
+            values = [v for v in (read(r) for r in held) if v is not None]
+            summary[name] = ((float(np.median(values)), float(np.max(values)))
+                             if values else None)
+        out.append(summary)
+    return out
+
+
+def _fmt(value: float | None, fmt: str = ".2e") -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    return format(value, fmt)
+
+
+def _pair(pair: tuple[float, float] | None, fmt: str = ".2e") -> str:
+    return "-" if pair is None else f"{_fmt(pair[0], fmt)} / {_fmt(pair[1], fmt)}"
+
+
+def table(summaries: list[dict]) -> str:
+    """The markdown table: one line per cell, PD-like's median heading over this cell's as the
+    ratio (same robot, scenario and plant)."""
+    pd = {(s["cell"][0], s["cell"][1], s["cell"][3], s["cell"][4]): s["angular"]
+          for s in summaries if s["cell"][2] == "pd"}
+    lines = ["| robot | scen. | controller | plant | mu | top | diverged | heading rms [rad] "
+             "median / worst | PD ÷ this | arm rms (worst axis) | ee rms 2nd half [m] | "
+             "friction estimate at end |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for s in summaries:
+        robot, scenario, controller, friction, top = s["cell"]
+        reference = pd.get((robot, scenario, friction, top))
+        ratio = (reference[0] / s["angular"][0] if reference and s["angular"]
+                 and s["angular"][0] > 0 else None)
+        first = s["first_divergence"]
+        diverged = f"{s['diverged']}/{s['runs']}" + (
+            f" ({first['time']:.2f} s: {first['what']})" if first else "")
         lines.append(
-            f"| {r['robot']} | {r['scenario'][-1]} | {r['controller']} | {r['plant']} | "
-            f"{cell(r['friction'], 'g')} | {cell(r['top_speed'], 'g')} | "
-            f"{cell(axes.get('linear'))} | {cell(axes.get('angular'))} | {cell(arm)} | "
-            f"{cell(r.get('ee_rms'))} | {cell(r.get('ee_late'))} | {cell(r.get('slip_rms'))} | "
-            f"{'-' if d is None else format(d['time'], '.2f') + ' s: ' + d['what']} |")
+            f"| {robot} | {scenario[-1]} | {controller} | "
+            f"{'reduced' if friction is None else 'contact'} | {_fmt(friction, 'g')} | "
+            f"{_fmt(top, 'g')} | {diverged} | {_pair(s['angular'])} | {_fmt(ratio, '.1f')} | "
+            f"{_pair(s['arm'])} | {_pair(s['ee_late'])} | {_pair(s['friction_end'], '.2f')} |")
     return "\n".join(lines)
 
 
-def figure(path: Path, duration: float) -> None:
-    """Scenario 2, robust GPI, paper's robot: errors per axis on both plants."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    runs = {}
-    for label, plant in (("reduced plant (eq 18)", None),
-                         ("contact plant, friction 0.8", ContactPlant(friction=0.8))):
-        try:
-            runs[label] = mm.run_scenario("scenario2", controller="gpi", plant=plant,
-                                          duration=duration, progress=False)
-        except DivergenceError as error:
-            runs[label] = error.result
-    axes_names = next(iter(runs.values())).axes
-    fig, axes = plt.subplots(len(axes_names), 2, figsize=(11, 1.9 * len(axes_names)),
-                             sharex=True, sharey="row", squeeze=False)
-    for col, (label, run) in enumerate(runs.items()):
-        for row, axis in enumerate(axes_names):
-            ax = axes[row, col]
-            ax.plot(run.t, run.e[:, row], lw=0.8)
-            unit = run.axis_units[row]
-            ax.set_ylabel(f"e {axis} [{unit}]")
-            ax.grid(alpha=0.3)
-            if row == 0:
-                ax.set_title(label)
-        axes[-1, col].set_xlabel("t [s]")
-    fig.suptitle("Scenario 2, robust GPI, Table 2 robot: tracking error on the plant it was "
-                 "designed on (left) and on MuJoCo wheel-ground contact (right)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+def commit() -> str:
+    """The commit the study runs on (short hash, ``+dirty`` with uncommitted changes)."""
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, check=True,
+                              capture_output=True, text=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                               cwd=ROOT, check=True, capture_output=True, text=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return head + ("+dirty" if dirty.strip() else "")
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--duration", type=float, default=20.0,
-                        help="horizon of every run [s]; 0: the scenarios' own")
-    parser.add_argument("--figure-only", action="store_true")
-    parser.add_argument("--table-only", action="store_true",
-                        help="the table in docs/contact.md from docs/contact_study.json")
-    parser.add_argument("--scenarios", nargs="*", default=list(SCENARIOS))
-    parser.add_argument("--robots", nargs="*", default=[r or "paper" for r in ROBOTS])
-    parser.add_argument("--all-top-speeds", action="store_true",
-                        help="the top speed at every friction (default: at 0.8 only)")
-    args = parser.parse_args()
-    duration = args.duration or None
-    DOCS.mkdir(exist_ok=True)
-    if args.table_only:
-        saved = json.loads((DOCS / "contact_study.json").read_text())
-        write_table(saved["rows"], saved["duration"])
-        return
-    figure(DOCS / "contact_vs_reduced.png", duration or 20.0)
-    if args.figure_only:
-        return
-    rows = []
-    for robot in (None if r == "paper" else r for r in args.robots):
-        for scenario in args.scenarios:
-            for controller in CONTROLLERS:
-                for plant in plants(args.all_top_speeds):
-                    row = one_run(scenario, controller, robot, plant, duration)
-                    rows.append(row)
-                    print(table([row]).splitlines()[-1], f"({row['wall_s']:.0f} s)",
-                          flush=True)
-    (DOCS / "contact_study.json").write_text(json.dumps(
-        {"duration": duration, "rows": rows}, indent=1))
-    write_table(rows, duration)
+def read_rows(path: Path) -> list[dict]:
+    """The rows of a JSON-lines file (none if it does not exist)."""
+    if not path.exists():
+        return []
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
 
 
-def write_table(rows: list[dict], duration: float | None) -> None:
-    """The table into docs/contact.md between its markers (and on standard output)."""
-    text = (f"Horizon of every run: {duration or 'the scenario'}"
-            f"{' s' if duration else ''}.\n\n" + table(rows) + "\n")
-    page = DOCS / "contact.md"
+def write_table(rows: list[dict], page: Path) -> str:
+    """The tables into ``page`` between its markers (the commits the rows were made with)."""
+    commits = sorted({r.get("commit", "unknown") for r in rows})
+    horizons = sorted({"the scenario's" if r["duration"] is None else f"{r['duration']:g} s"
+                       for r in rows})
+    text = (f"Made with commit {', '.join(commits)} ({len(rows)} runs; horizon: "
+            f"{', '.join(horizons)}; each run a seed of {NOISE:g} measurement noise).\n\n"
+            + table(summarise(rows)) + "\n")
     start, end = "<!-- contact-study:start -->\n", "<!-- contact-study:end -->"
     old = page.read_text(encoding="utf-8")
     if start not in old or end not in old:
         raise SystemExit(f"{page}: the markers {start.strip()} ... {end} are missing")
     head, rest = old.split(start, 1)
     page.write_text(head + start + text + end + rest.split(end, 1)[1], encoding="utf-8")
-    print(text)
+    return text
+
+
+def figure(path: Path, duration: float | None) -> None:
+    """Scenario 2, paper's robot: the heading error of gpi and slip-gpi at friction 0.8 (top),
+    slip-gpi's friction estimate from friction_guess = 0.4 at friction 0.3 / 0.8 / 1.5
+    (bottom, dashed: the plant's)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    def run(controller: str, friction: float, **gains: float) -> mm.Result:
+        try:
+            return mm.run_scenario("scenario2", plant=ContactPlant(friction=friction),
+                                   controller=controller, gains=gains or None,
+                                   duration=duration, progress=False)
+        except DivergenceError as error:
+            return error.result
+
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True)
+    for controller, colour in (("gpi", "tab:red"), ("slip-gpi", "tab:blue")):
+        result = run(controller, 0.8)
+        top.plot(result.t, result.e[:, 1], lw=0.8, color=colour, label=controller)
+    top.set_ylabel("heading error [rad]")
+    top.set_title("Scenario 2, Table 2 robot, contact plant at friction 0.8")
+    top.legend()
+    for friction, colour in ((0.3, "tab:green"), (0.8, "tab:blue"), (1.5, "tab:purple")):
+        result = run("slip-gpi", friction, friction_guess=0.4)
+        bottom.plot(result.t, result.diagnostics["friction"][:, 0], color=colour,
+                    label=f"plant {friction}")
+        bottom.axhline(friction, color=colour, ls="--", lw=0.8)
+    bottom.set_ylabel("slip-gpi friction estimate [-]")
+    bottom.set_xlabel("t [s]")
+    bottom.set_title("the same slip-gpi (friction_guess 0.4) on three plants: learned, never told")
+    bottom.legend(loc="upper left")
+    for ax in (top, bottom):
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def parse(argv: list[str] | None = None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--duration", type=float, default=0.0,
+                        help="horizon of every run [s]; 0 (default): the scenarios' own")
+    parser.add_argument("--runs", type=int, default=5, help="seeded runs per cell (5)")
+    parser.add_argument("--quick", action="store_true", help="5 s horizons, 2 runs a cell")
+    parser.add_argument("--scenarios", nargs="*", default=list(SCENARIOS))
+    parser.add_argument("--controllers", nargs="*", default=list(CONTROLLERS))
+    parser.add_argument("--robots", nargs="*", default=list(ROBOTS))
+    parser.add_argument("--frictions", nargs="*", type=float, default=None,
+                        help="contact frictions to run (default all; the reduced plant and "
+                        "0.8 + top speed stay unless --no-reduced / --no-top-speed)")
+    parser.add_argument("--no-reduced", action="store_true")
+    parser.add_argument("--no-top-speed", action="store_true")
+    parser.add_argument("--out", type=Path, default=DOCS,
+                        help="folder of contact_study.jsonl, contact.md and the figure")
+    parser.add_argument("--resume", action="store_true",
+                        help="skip the runs already in contact_study.jsonl")
+    parser.add_argument("--table-only", action="store_true")
+    parser.add_argument("--figure-only", action="store_true")
+    parser.add_argument("--no-figure", action="store_true")
+    args = parser.parse_args(argv)
+    if args.quick:
+        args.duration, args.runs = args.duration or 5.0, 2
+    if args.runs < 1:
+        parser.error("--runs must be >= 1")
+    return args
+
+
+def selected_plants(args: argparse.Namespace) -> list[tuple]:
+    plants = []
+    for friction, top in PLANTS:
+        if friction is None and args.no_reduced or top is not None and args.no_top_speed:
+            continue
+        if friction is not None and top is None and args.frictions is not None \
+                and friction not in args.frictions:
+            continue
+        plants.append((friction, top))
+    return plants
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = parse(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    rows_path, page = args.out / "contact_study.jsonl", args.out / "contact.md"
+    if args.figure_only:
+        figure(args.out / "slip_heading.png", args.duration or None)
+        return
+    rows = read_rows(rows_path) if args.resume or args.table_only else []
+    if not args.table_only:
+        duration = args.duration or None
+        done = {run_key(r) for r in rows}
+        stamp = commit()
+        with rows_path.open("a" if args.resume else "w") as out:
+            for robot, scenario, controller, friction, top, seed in grid(
+                    args.robots, args.scenarios, args.controllers, selected_plants(args),
+                    args.runs):
+                key = (robot, scenario, controller, friction, top, seed, duration)
+                if key in done:
+                    continue
+                row = one_run(robot, scenario, controller, friction, top, seed, duration)
+                row["commit"] = stamp
+                rows.append(row)
+                out.write(json.dumps(row) + "\n")
+                out.flush()
+                print(table(summarise([row])).splitlines()[-1], f"seed {seed} "
+                      f"({row['wall_s']:.0f} s)", flush=True)
+        if not args.no_figure:
+            figure(args.out / "slip_heading.png", duration)
+    print(write_table(rows, page))
 
 
 if __name__ == "__main__":
