@@ -24,14 +24,18 @@ def rms(result) -> np.ndarray:
 @pytest.mark.parametrize("scenario", ["scenario1", "scenario2", "scenario3", "scenario4"])
 @pytest.mark.parametrize("paper, slip", [("gpi", "slip-gpi"), ("bspline", "slip-bspline")])
 def test_the_layer_costs_little_where_nothing_slips(scenario, paper, slip):
-    """10 s on the reduced plant: every axis within 1.5x of the paper's design, but the heading
-    of scenarios 1-2, 1.52x of the GPI's 3.4e-6 rad (1.24x from the gravity feed-forward's
-    coupling, the rest the relay fed by the friction it reads there, 0.002): within 1.6x."""
+    """10 s on the reduced plant: every axis within 1.5x of the paper's design, but two, each
+    within its own bound: the heading of scenarios 1-2, 1.53x of the GPI's 3.4e-6 rad (1.24x from
+    the gravity feed-forward's coupling, the rest the relay fed by the friction it reads there,
+    0.002): 1.6x; the forward distance of scenarios 3-4, whose kinematic loop starts the base at
+    ~0.2 m/s, a step the governor spreads over ~0.1 s (3.8x of the GPI's 4.1e-4 m): 4x."""
     ratio = rms(run_scenario(scenario, controller=slip, duration=10.0, progress=False)) / rms(
         run_scenario(scenario, controller=paper, duration=10.0, progress=False))
     limits = np.full(5, 1.5)
     if scenario in ("scenario1", "scenario2"):
         limits[1] = 1.6
+    else:
+        limits[0] = 4.0
     assert np.all(ratio <= limits), ratio.round(3)
 
 
@@ -82,3 +86,16 @@ def test_tiago_holds_scenario3_on_the_contact_plant(friction):
     result = run_scenario("scenario3", robot="tiago", plant=plant, controller="slip-gpi",
                           duration=3.0, progress=False)
     assert result.t[-1] == pytest.approx(3.0) and np.abs(result.e).max() < 0.05
+
+
+def test_feeding_the_guess_helps_slow_turns_on_the_contact_plant():
+    """Scenario 3 at friction 1.5, 8 s: with the guess's moment fed from the start the heading
+    is several times better than with the moment fed only once read (the default, which costs
+    nothing where nothing slips); the cost of the option is on a plant without friction."""
+    robot = mm.load_robot("table2")
+    plant = ContactPlant(friction=1.5)
+    heading = [rms(run_scenario("scenario3", plant=plant, duration=8.0, progress=False,
+                                controller=make_controller("slip-bspline", robot,
+                                                           feed_guess=fed)))[1]
+               for fed in (False, True)]
+    assert heading[1] < heading[0] / 3, heading

@@ -55,7 +55,8 @@ def test_mismatch_noise_and_disturbance_agree():
 @pytest.mark.parametrize("controller, gains", [
     ("slip-bspline", {"friction_guess": 0.4}),
     ("slip-gpi", {"top_speed": 30.0, "bound_floor": 0.3, "friction_guess": 0.3}),
-], ids=["learning", "speed-line-bounds"])
+    ("slip-bspline", {"feed_guess": True}),
+], ids=["learning", "speed-line-bounds", "guess-fed"])
 def test_contact_plant_runs_agree(controller, gains):
     """The hybrid loop (compiled controller) equals the Python loop on the contact plant."""
     runs = [run_scenario("scenario2", plant=ContactPlant(settle_time=0.1, friction=1.5),
@@ -106,17 +107,22 @@ def test_arrays_into_the_core_are_checked_on_both_sides():
     ctrl.reset(1e-3)
     ctrl.start(robot.home())
     twin = _compiled.controller(ctrl)
-    arguments = dict(dt=1e-3, friction_range=np.array([0.05, 2.0]), friction_rate=1.0,
-                     learning_gate=0.02, sliding_share=0.75, bound_floor=0.8,
+    arguments = dict(dt=1e-3, friction_range=np.array([0.05, 2.0]), friction_guess=0.8,
+                     friction_rate=1.0,
+                     learning_gate=0.02, sliding_share=0.75, accel_share=0.25,
+                     gravity=9.81, bound_floor=0.8,
                      compensation=0.75, heading_gain=20.0, sign_width=0.01, top_speed=0.0,
                      disturbance_bounds=np.array([3.5, 4.5]), moment_per_friction=6.0,
                      weight=97.5, half_track=0.19, wheel_radius=0.06, estimate=0.8,
-                     averages=np.zeros(2), seen=(False, False),
-                     saturated=np.zeros(5, dtype=bool), last_p=np.zeros(2), has_last_p=False)
+                     averages=np.zeros(2), fed_estimate=0.0, measured=np.zeros(2),
+                     seen=(False, False),
+                     saturated=np.zeros(5, dtype=bool), last_p=np.zeros(2), has_last_p=False,
+                     governor=np.zeros(2), governed=False)
     core = _compiled.robot_dynamics(robot)
     for field, value in (("saturated", np.zeros(3, dtype=bool)),
                          ("friction_range", np.array([-0.1, 1.0])),
-                         ("sliding_share", 1.5), ("last_p", np.zeros(3))):
+                         ("sliding_share", 1.5), ("last_p", np.zeros(3)),
+                         ("governor", np.zeros(1)), ("accel_share", -1.0)):
         with pytest.raises(ValueError, match=field):
             mm._core.SlipLayer(twin.inner, core, **{**arguments, field: value})
     tiago = _compiled.controller(_reset(make_controller("gpi", mm.load_robot("tiago"))))
@@ -128,3 +134,19 @@ def _reset(ctrl):
     ctrl.reset(1e-3)
     ctrl.start(ctrl.model.home())
     return ctrl
+
+
+def test_bounded_runs_agree():
+    """Tight traction bounds (friction 0.1, no floor, d = 1 N, 1 N m; the governor off): F and
+    tau_a sit on their bounds for part of scenario 3, the GPI holding its integrators there;
+    the twins agree through every bounded tick."""
+    gains = {"friction_guess": 0.1, "bound_floor": 0.0, "accel_share": 0.0,
+             "disturbance_bounds": (1.0, 1.0), "friction_rate": 0.0}
+    python, compiled = _both("scenario3", "slip-bspline", gains, duration=3.0)
+    _assert_same(python, compiled)
+    robot = mm.load_robot("table2")
+    ctrl = make_controller("slip-bspline", robot, **gains)
+    ctrl.start(robot.home())
+    F_max, tau_a_max = ctrl.traction.bounds(0.1, (1.0, 1.0))
+    bounded = np.isclose(np.abs(python.tau[:, 0]), F_max, rtol=1e-12)
+    assert 0.05 < bounded.mean() < 0.95, bounded.mean()
