@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from mobman_pin.bench.scoring import BASELINE, DIVERGED_RATIO, FLOOR, VERSION, aggregate
@@ -17,8 +17,9 @@ from mobman_pin.bench.scoring import BASELINE, DIVERGED_RATIO, FLOOR, VERSION, a
 __all__ = ["FORMAT", "DIGITS", "build_leaderboard", "to_json", "to_markdown", "title",
            "ranking_table", "task_table"]
 
-#: Version of the leaderboard files' layout (2: the limit violations per task).
-FORMAT = 2
+#: Version of the leaderboard files' layout (2: the limit violations per task; 3: tasks a
+#: controller failed, with the reason).
+FORMAT = 3
 #: Significant digits of every number in the files.
 DIGITS = 6
 
@@ -52,6 +53,7 @@ def build_leaderboard(suite: Any, entries: Sequence[Mapping[str, Any]],
         statuses = [tasks[task.name][name]["status"] for task in suite.tasks]
         ranking.append({**entry, "aggregate": aggregate(ratios),
                         "tasks_diverged": statuses.count("diverged"),
+                        "tasks_failed": statuses.count("failed"),
                         "tasks_incomplete": statuses.count("incomplete")})
     ranking.sort(key=lambda e: (e["aggregate"] is None, e["aggregate"] or 0.0, e["name"]))
     for rank, entry in enumerate(ranking, 1):
@@ -77,10 +79,11 @@ def _fmt(value: Any) -> str:
     return "—" if value is None else f"{value:.3g}"
 
 
-def title(board: Mapping[str, Any]) -> str:
-    """The files' first line: the suite, its version, the package's and the scoring's."""
+def title(board: Mapping[str, Any], escape: Callable[[str], str] = str) -> str:
+    """The files' first line: the suite, its version, the package's and the scoring's; the
+    suite's name and version (a user's suite file's strings) through ``escape``."""
     suite = board["suite"]
-    return (f"mobman bench: suite {suite['name']} v{suite['version']} "
+    return (f"mobman bench: suite {escape(suite['name'])} v{escape(suite['version'])} "
             f"(mobman_pin {board['mobman_pin']}, scoring v{board['scoring']['version']})")
 
 
@@ -102,10 +105,10 @@ def ranking_table(board: Mapping[str, Any]) -> tuple[list[str], list[list[str]]]
     for entry in board["ranking"]:
         source = entry.get("spec", "built-in")
         if entry.get("digest"):
-            source += f" (sha256 {entry['digest'][:12]})"
+            source += f" (code {entry['digest'][:12]})"
         rows.append([str(entry["rank"] or "—"), entry["name"], _fmt(entry["aggregate"]),
-                     str(entry["tasks_diverged"]), source])
-    return ["rank", "controller", "aggregate", "tasks diverged", "source"], rows
+                     str(entry["tasks_diverged"]), str(entry.get("tasks_failed", 0)), source])
+    return ["rank", "controller", "aggregate", "tasks diverged", "tasks failed", "source"], rows
 
 
 def task_table(task: Mapping[str, Any]) -> tuple[list[str], list[list[str]]]:
@@ -134,15 +137,27 @@ def task_table(task: Mapping[str, Any]) -> tuple[list[str], list[list[str]]]:
     return head, rows
 
 
+def _escaped(text: str) -> str:
+    """Text as Markdown shows it literally: HTML and Markdown's own characters escaped, on one
+    line (a suite's name and a failure's reason come from users)."""
+    text = " ".join(str(text).split())
+    text = text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+    return "".join(f"\\{ch}" if ch in "\\`*_[]|~" else ch for ch in text)
+
+
 def _markdown_table(head: list[str], rows: list[list[str]]) -> list[str]:
     return ["| " + " | ".join(head) + " |", "|" + "---|" * len(head),
-            *("| " + " | ".join(cells) + " |" for cells in rows)]
+            *("| " + " | ".join(map(_escaped, cells)) + " |" for cells in rows)]
 
 
 def to_markdown(board: Mapping[str, Any]) -> str:
     """The ranking, then one table per task."""
-    lines = [f"# {title(board)}", "", AGGREGATE_TEXT, "", *_markdown_table(*ranking_table(board))]
+    lines = [f"# {title(board, _escaped)}", "", AGGREGATE_TEXT, "",
+             *_markdown_table(*ranking_table(board))]
     for name, task in board["tasks"].items():
-        lines += ["", f"## {name}: {task['description']}", "", *_markdown_table(*task_table(task))]
+        lines += ["", f"## {name}: {_escaped(task['description'])}", "",
+                  *_markdown_table(*task_table(task))]
+        lines += [f"\n{controller} failed: {_escaped(s['reason'])}"
+                  for controller, s in task["controllers"].items() if s.get("reason")]
     lines += ["", UNITS_TEXT, ""]
     return "\n".join(lines)

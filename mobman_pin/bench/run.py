@@ -43,7 +43,8 @@ class BenchResult:
 
     Attributes:
         out_dir: the folder. suite: the suite run. board: the leaderboard (as in the JSON file).
-        failed: (task, run, controller, error) of pairs with no row (re-run to retry).
+        failed: (task, run, controller, error) of pairs with no row: scored as failed when the
+            controller failed them (:meth:`incomplete` are the others; re-run to retry).
         files: the files written. wall_time_s: duration of the call [s] (not in any file).
     """
 
@@ -56,6 +57,10 @@ class BenchResult:
 
     def markdown(self) -> str:
         return to_markdown(self.board)
+
+    def incomplete(self) -> tuple[tuple[str, int, str, str], ...]:
+        """The failed pairs that are not the controller's own failure (a worker lost)."""
+        return tuple(f for f in self.failed if not f[3].startswith(_OWN_FAILURE))
 
 
 def _entry(name: str, record: Mapping[str, str] | None) -> dict[str, Any]:
@@ -141,14 +146,20 @@ def _task(task: Any, out: Path, cluster: _cluster, controllers: list[Any],
     return result
 
 
-def _check_entries(controllers: Sequence[Any], controller_args: Any) -> None:
+def _check_entries(controllers: Sequence[Any], controller_args: Any, out: Path) -> None:
     """Every entry loaded and built once on the paper's robot (a bad spec fails here, before
-    any folder is written)."""
+    any folder is written); a spec whose code differs from the one a task folder of ``out``
+    holds is refused before it is imported."""
     from mobman_pin.robot.registry import load_robot
     from mobman_pin.sim import user_controllers as uc
+    from mobman_pin.sweep.storage import stored_users
 
     if isinstance(controllers, str):
         raise ParameterError("controllers", controllers, "a list of entries")
+    for task in sorted((out / "tasks").glob("*")) if (out / "tasks").is_dir() else ():
+        for entry in controllers:
+            if isinstance(entry, str):
+                uc.stored_as(entry, stored_users(task))
     tables = (uc.load_controller_args(controller_args)
               if controller_args is None or isinstance(controller_args, (str, Path))
               else {k: dict(v) for k, v in controller_args.items()})
@@ -159,6 +170,20 @@ def _check_entries(controllers: Sequence[Any], controller_args: Any) -> None:
         else:
             uc.user_controller(entry, robot=robot)
     uc.check_tables_used(tables, controllers)
+
+
+#: How a sweep reports a pair the controller itself failed (its code raised, or its tau had
+#: another size than the robot's): a ParameterError of the run, not a lost worker.
+_OWN_FAILURE = "ParameterError: "
+
+
+def _failures(failed: Sequence[tuple[int, str, str]]) -> dict[str, str]:
+    """Controller -> the reason it failed a draw of a task (its first failed draw's error)."""
+    reasons: dict[str, str] = {}
+    for run, name, error in sorted(failed):
+        if error.startswith(_OWN_FAILURE):
+            reasons.setdefault(name, f"run {run}: {error[len(_OWN_FAILURE):]}")
+    return reasons
 
 
 def bench(suite: str | Path | Suite = "quick", *, controllers: Sequence[Any] = (),
@@ -189,8 +214,10 @@ def bench(suite: str | Path | Suite = "quick", *, controllers: Sequence[Any] = (
     chosen = get_suite(suite)
     if "pd" not in built_ins:
         raise ParameterError("built_ins", list(built_ins), "a list holding pd (the baseline)")
-    _check_entries(controllers, controller_args)
+    for task in chosen.tasks:  # every task checked before the first runs
+        task.check()
     out = Path(out_dir)
+    _check_entries(controllers, controller_args, out)
     _check_folder(out, chosen)
     scores: dict[str, dict[str, dict[str, Any]]] = {}
     scored: dict[str, list[dict[str, Any]]] = {}
@@ -210,7 +237,8 @@ def bench(suite: str | Path | Suite = "quick", *, controllers: Sequence[Any] = (
                     if row["controller"] in result.controllers and row["run"] < task.runs]
             scored[task.name] = rows
             scores[task.name] = task_scores(rows, result.controllers, task.runs,
-                                            get_scenario(task.scenario).kind == "cartesian")
+                                            get_scenario(task.scenario).kind == "cartesian",
+                                            _failures(result.failed))
     board = build_leaderboard(chosen, list(entries.values()), scores)
     files = (atomic_write_text(out / "leaderboard.json", to_json(board)),
              atomic_write_text(out / "leaderboard.md", to_markdown(board)),

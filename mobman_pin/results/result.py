@@ -47,10 +47,10 @@ _OLD_LABELS = ("params", "plant_params")
 #: The labels of metrics.json (the rest are the running metrics).
 _META_KEYS = ("scenario", "controller", "duration_s", "dt_s", "wall_time_s", "engine",
               "real_time_factor", "units", "robot", "robot_digest", "plant", "sensing",
-              "actuation", *_OLD_LABELS)
+              "actuation", "run_plan", *_OLD_LABELS)
 # Labels that runs saved by earlier versions may lack (and the old labels, no longer written).
 _OPTIONAL_META_KEYS = ("engine", "real_time_factor", "units", "robot", "robot_digest", "plant",
-                       "sensing", "actuation", *_OLD_LABELS)
+                       "sensing", "actuation", "run_plan", *_OLD_LABELS)
 #: Most control periods one run may take (~28 h of simulated time at 1 ms): the simulator's
 #: bound, and what a loaded run may claim.
 MAX_TICKS = 100_000_000
@@ -166,7 +166,9 @@ class Result:
         "seed": 3}}``). None where a run did not say (:func:`simulate` of a robot object).
         sensing, actuation: the run's options (:mod:`mobman_pin.sim.options`: noise, delay,
         base pose source; saturation, lag, motor lines as resolved), None in runs saved
-        before they were recorded. arm_axes: the arm's axis names (n,), the robot's
+        before they were recorded. run_plan: how the run went (:class:`~mobman_pin.sim.plan.
+        RunPlan`'s settings: engine, loop, the side of each piece, the reasons), None in runs
+        saved before it was recorded. arm_axes: the arm's axis names (n,), the robot's
         ``axes[2:]`` (the CSV's and metrics' names); None: q1..qn.
         base_pose (N, 7), wheel_angles: wheel joint -> (N,): the contact plant's base where
         MuJoCo put it (its free joint, the yaw joint's frame in the world: x, y, z [m],
@@ -205,6 +207,7 @@ class Result:
     plant: dict[str, Any] | None = None
     sensing: dict[str, Any] | None = None
     actuation: dict[str, Any] | None = None
+    run_plan: dict[str, Any] | None = None
     arm_axes: tuple[str, ...] | None = None
     base_pose: np.ndarray | None = None
     wheel_angles: dict[str, np.ndarray] | None = None
@@ -251,7 +254,7 @@ class Result:
         """The run's metrics, JSON-ready (the README's "Metrics" section lists them).
 
         Keys: scenario, controller; duration_s, dt_s, wall_time_s, real_time_factor; engine,
-        units, robot, robot_digest, plant, sensing, actuation; ``axes``: per axis of
+        units, robot, robot_digest, plant, sensing, actuation, run_plan; ``axes``: per axis of
         :attr:`axes`, over every control tick of the whole run, ``rms`` and ``max`` of |e|
         and ``final`` |e| [m or rad], ``effort_rms`` of tau
         [N or N m]; for Cartesian runs ``ee``: rms, max, final of |h - h*| [m]. With
@@ -264,7 +267,8 @@ class Result:
                "real_time_factor": self.duration / self.wall_time_s if self.wall_time_s else None,
                "engine": self.engine, "units": list(self.axis_units), "robot": self.robot,
                "robot_digest": self.robot_digest, "plant": self.plant,
-               "sensing": self.sensing, "actuation": self.actuation, **self.running}
+               "sensing": self.sensing, "actuation": self.actuation,
+               "run_plan": self.run_plan, **self.running}
         if self.since is not None and len(self.t) and self.t[-1] >= self.since:
             window = self.window_rms(self.since)
             out["rms_since_s"] = self.since
@@ -391,7 +395,7 @@ class Result:
             units=None if metrics.get("units") is None else tuple(metrics["units"]),
             robot=metrics.get("robot"), robot_digest=metrics.get("robot_digest"),
             plant=metrics.get("plant"), sensing=metrics.get("sensing"),
-            actuation=metrics.get("actuation"), arm_axes=arm,
+            actuation=metrics.get("actuation"), run_plan=metrics.get("run_plan"), arm_axes=arm,
             base_pose=None if contact is None else np.column_stack(
                 [columns[name] for name in _POSE_NAMES]),
             wheel_angles=None if contact is None else {
@@ -399,10 +403,11 @@ class Result:
             plant_series=_load_series(folder, metrics, metrics["duration_s"] + metrics["dt_s"]),
         )
 
-    def save(self, out_dir: str | Path, *, plots: bool = True, overwrite: bool = False
-             ) -> list[Path]:
+    def save(self, out_dir: str | Path, *, plots: bool = True, overwrite: bool = False,
+             mcap: bool = False) -> list[Path]:
         """Write timeseries.csv, metrics.json, contact.csv (the :attr:`plant_series`, when
-        there is one) and (if ``plots``) the figures as one folder,
+        there is one), (if ``plots``) the figures and (if ``mcap``) ``run.mcap``, the run as a
+        ROS 2 bag (:func:`~mobman_pin.logs.writer.write_bag`, docs/logs.md) as one folder,
         built beside ``out_dir`` and swapped in whole (:func:`~mobman_pin._io.atomic_folder`):
         no file of an earlier run survives, and a kill leaves the old folder or the new one.
         ``out_dir`` must be new, empty or written by mobman, unless ``overwrite``."""
@@ -413,11 +418,39 @@ class Result:
                                          json.dumps(self.metrics(), indent=2) + "\n")]
             if self.plant_series is not None:
                 written.append(self.plant_series.save(staging / _SERIES_FILE))
+            if mcap:
+                from mobman_pin.logs.writer import write_bag
+
+                written.append(write_bag(self, staging / BAG_FILE))
             if plots:
                 from mobman_pin.results.figures import save_figures
 
                 written += save_figures(self, staging)
         return [out / path.relative_to(staging) for path in written]
+
+    @classmethod
+    def from_bag(cls, path: str | Path, *, robot: Any = None, topics: Any = None) -> Result:
+        """Read a run from a ROS 2 bag: an MCAP file or a rosbag2 folder (sqlite3 or MCAP)
+        with the topics of :class:`~mobman_pin.logs.topics.Topics` (``topics``: other names,
+        for a real robot's bag); ``robot``: the robot that moved (None: the one the bag's run
+        names). :mod:`mobman_pin.logs.reader` says what is made of a bag that lacks the run's
+        own topics; the metrics are the run's (``/mobman/run``), else those of the samples."""
+        from mobman_pin.logs.reader import bag_fields
+
+        fields, run, model = bag_fields(path, robot=robot, topics=topics)
+        if run is not None:  # the run's own metrics, every tick
+            running = {k: v for k, v in run.items() if k not in _META_KEYS
+                       and k != "rms_since_s"}
+        else:  # those of the samples
+            metrics = RunningMetrics(
+                cartesian=fields["h"] is not None, size=model.nv, axes=model.axes,
+                limits=JointLimits(names=model.arm_joints, position=model.position_limits,
+                                   velocity=model.velocity_limits, effort=model.effort_limits))
+            h, h_ref = fields["h"], fields["h_ref"]
+            metrics.add_batch(fields["e"], fields["tau"], None if h is None or h_ref is None
+                              else h - h_ref, fields["q"], fields["v"])
+            running = metrics.as_dict()
+        return cls(**fields, running=running)
 
     def _save_csv(self, path: Path) -> Path:
         cols = self.columns()
@@ -428,6 +461,8 @@ class Result:
         return path
 
 
+#: The run's ROS 2 bag in a folder written with ``save(..., mcap=True)``.
+BAG_FILE = "run.mcap"
 _PATH_NAMES = [f"{kind}_{c}" for kind in ("h", "h_ref") for c in "xyz"]
 #: The contact plant's base pose columns (Result.base_pose).
 _POSE_NAMES = ("base_x", "base_y", "base_z", "base_qw", "base_qx", "base_qy", "base_qz")
@@ -490,7 +525,7 @@ def _check_loaded(metrics: dict[str, Any], columns: dict[str, np.ndarray],
     if metrics.get("plant") is not None and not (
             isinstance(metrics["plant"], dict) and isinstance(metrics["plant"].get("kind"), str)):
         raise bad(f"metrics.json: plant = {metrics['plant']!r:.60} is not a plant's settings")
-    for key in ("sensing", "actuation"):
+    for key in ("sensing", "actuation", "run_plan"):
         if metrics.get(key) is not None and not isinstance(metrics[key], dict):
             raise bad(f"metrics.json: {key} = {metrics[key]!r:.60} is not the run's options")
     for key in ("dt_s", "duration_s", "wall_time_s"):
@@ -593,6 +628,15 @@ class _Recorder:
                       h=a.get("h"), h_ref=a.get("h_ref"), running=running.as_dict(), **meta)
 
 
+def _plant_label(result: Result) -> str:
+    """The plant column of :func:`summary_table`: its robot, and the contact plant's friction
+    (``table2 contact mu=0.8``)."""
+    plant = result.plant or {}
+    if plant.get("kind") != "contact":
+        return result.plant_params
+    return f"{result.plant_params} contact mu={plant.get('friction', float('nan')):g}"
+
+
 def summary_table(results: list[Result], *, since: float | None = None,
                   ratio: tuple[str, str] | None = None) -> str:
     """A plain-text table: one row per result, the RMS of |e| per axis [m or rad] (and the
@@ -611,7 +655,7 @@ def summary_table(results: list[Result], *, since: float | None = None,
         m = r.metrics()
         rms = r.window_rms(since) if since is not None else {a: m["axes"][a]["rms"] for a in axes}
         rms_of[r.controller] = rms
-        row = [r.controller, r.plant_params] + [f"{rms[a]:.2e}" for a in axes]
+        row = [r.controller, _plant_label(r)] + [f"{rms[a]:.2e}" for a in axes]
         if cartesian:
             ee = m.get("ee", {})
             row += [f"{ee.get('rms', float('nan')):.2e}", f"{ee.get('final', float('nan')):.2e}"]

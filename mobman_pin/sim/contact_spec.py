@@ -23,7 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from mobman_pin.errors import UrdfError
-from mobman_pin.robot.collisions import urdf_collisions
+from mobman_pin.robot.collisions import dimension, urdf_collisions
 
 if TYPE_CHECKING:
     from mobman_pin.robot.model import MobileManipulator
@@ -103,7 +103,8 @@ def build_spec(robot: MobileManipulator, plant: Any) -> tuple[mujoco.MjSpec, _La
     options of ``plant`` (a :class:`~mobman_pin.sim.contact.ContactPlant`).
 
     Raises UrdfError when the robot cannot be a free-floating MuJoCo model (massive x, y base
-    links, a joint that is not 1-DOF, an inertia MuJoCo refuses).
+    links, a joint that is not 1-DOF, an inertia MuJoCo refuses, a wheel cylinder or caster
+    sphere without a size > 0), naming the joint, body or URDF element.
     """
     model, desc = robot.model, robot.description
     data = model.createData()
@@ -177,7 +178,8 @@ def build_spec(robot: MobileManipulator, plant: Any) -> tuple[mujoco.MjSpec, _La
             placement = frame.placement.homogeneous @ origin
             name = f"{frame.name}_caster{len(caster_geoms)}"
             base.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_SPHERE,
-                          size=[float(attrib["radius"]), 0, 0], pos=placement[:3, 3].copy(),
+                          size=[dimension(attrib, "radius", frame.name, tag), 0, 0],
+                          pos=placement[:3, 3].copy(),
                           condim=1, priority=1, contype=1, conaffinity=0,
                           rgba=[0.5, 0.5, 0.5, 1])
             caster_geoms.append(name)
@@ -204,5 +206,5 @@ def _wheel_width(model: pin.Model, jid: int, collisions: dict, r: float) -> floa
         if frame.parentJoint == jid and frame.type == pin.FrameType.BODY:
             for tag, attrib, _ in collisions.get(frame.name, ()):
                 if tag == "cylinder" and "length" in attrib:
-                    return float(attrib["length"])
+                    return dimension(attrib, "length", frame.name, tag)
     return 2.0 * r / 3.0

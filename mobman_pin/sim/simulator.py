@@ -18,14 +18,17 @@ Engines: ``"python"``, the numpy plant (:class:`~mobman_pin.sim.plant.PythonPlan
 loop calls ``"hybrid"`` (:attr:`Simulator.engine` says so); ``"auto"``, the compiled plant when
 the build has it and it can run the robot and the plant kind, else the numpy one.
 
-The realism options (issue 15) act as in the loop, by the loop's own
+The realism options act as in the loop, by the loop's own
 :class:`~mobman_pin.sim.realism.Realism` (made again at every reset): the measurement of tick k
 is the one of tick k - ``Sensing.delay`` (the one at t = 0 before), its base pose from wheel
 odometry with ``Sensing.base="odometry"``; the applied tau goes through the saturation, the
 ``Actuation.lag`` and the ``Actuation.motor_limits`` lines at the rates of the step's start.
 
-The loop's private helpers (:mod:`mobman_pin.sim.loop`) check the options and sample the
-disturbance here too, so the two cannot drift apart. A plant stepped elsewhere (the vector
+The run plan (:func:`~mobman_pin.sim.plan.plan`, :attr:`Simulator.plan`) checks the options and
+picks the engine, :class:`~mobman_pin.sim.tables.Tables` samples the noise and a built-in
+disturbance, and :func:`~mobman_pin.sim.loop.base.diverged` checks the state, as for the loop,
+so the two cannot drift apart; a user's own disturbance is called at the tick it acts. Steps
+from several threads are serialised (one at a time). A plant stepped elsewhere (the vector
 environment's batched plant) is reached through the two halves of :meth:`Simulator.step`,
 :meth:`Simulator.begin_step` and :meth:`Simulator.end_step`.
 
@@ -41,24 +44,25 @@ Example::
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
 
-from mobman_pin._values import check_positive, check_seed
+from mobman_pin._values import check_seed
 from mobman_pin.controllers.base import Measurement
 from mobman_pin.errors import DivergenceError, ParameterError
 from mobman_pin.robot.model import MobileManipulator
 from mobman_pin.robot.registry import RobotSpec, load_robot
 from mobman_pin.scenarios.disturbances import Disturbance
-from mobman_pin.sim import compiled as _compiled
-from mobman_pin.sim import loop as _loop
-from mobman_pin.sim.options import ENGINES, Actuation, Integration, Sensing
+from mobman_pin.sim.loop.base import diverged, divergence
+from mobman_pin.sim.options import Actuation, Integration, Sensing
+from mobman_pin.sim.plan import CHUNK_TICKS, RunPlan, vector
+from mobman_pin.sim.plan import plan as make_plan
 from mobman_pin.sim.plant import PlantSpec, resolve_plant
-from mobman_pin.sim.realism import Realism, realism_pieces
-from mobman_pin.sim.run import _urdf_limits
-from mobman_pin.sim.tables import sampled_disturbance
+from mobman_pin.sim.realism import Realism
+from mobman_pin.sim.tables import Sample, Tables, builtin_disturbance
 
 __all__ = ["Simulator", "Observation"]
 
@@ -122,35 +126,30 @@ class Simulator:
                  seed: int = 0) -> None:
         kind = resolve_plant(plant)
         self._model = model = kind.model(load_robot(robot))
-        integration = _loop._option(integration, Integration, "integration")
-        sensing = _loop._option(sensing, Sensing, "sensing")
-        actuation = _urdf_limits(_loop._option(actuation, Actuation, "actuation"), model)
-        self._nq, self._nv = nq, nv = model.nq, model.nv
-        self._dt = dt = check_positive("dt", integration.dt)
-        if dt < _loop.MIN_DT:
-            raise ParameterError("dt", dt, f">= {_loop.MIN_DT:g} s")
-        substeps = integration.substeps
-        if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
-            raise ParameterError("substeps", substeps, "an integer >= 1")
-        self._substeps, self._h = substeps, dt / substeps
-        self._velocity_limit = check_positive("velocity_limit", integration.velocity_limit,
-                                             "[m/s, rad/s]")
-        noise = _loop._vector("noise_std", sensing.noise_std, nv, minimum=0.0)
-        self._noise_std = noise if noise.any() else None
-        self._limits = (None if actuation.saturation is None
-                        else _loop._saturation(actuation.saturation, nv))
         if disturbance is not None and not isinstance(disturbance, Disturbance):
             raise ParameterError("disturbance", type(disturbance).__name__,
                                  "a Disturbance (FunctionDisturbance wraps a function) or None")
+        self._plan = run_plan = make_plan(model, kind, sensing=sensing, actuation=actuation,
+                                          integration=integration)
+        self._nq, self._nv = nq, nv = model.nq, model.nv
+        self._dt = dt = run_plan.dt
+        self._substeps = substeps = run_plan.substeps
+        self._h = dt / substeps
+        self._velocity_limit = run_plan.integration.velocity_limit
+        self._noise_std, self._limits = run_plan.noise_std, run_plan.saturation
         self._disturbance = disturbance
         self._seed = check_seed(seed)
-        self._engine = _choose_engine(integration.engine, kind, model)
+        self._engine = run_plan.engine
         self._stepper = kind.stepper(model, self._engine)
+        if hasattr(self._stepper, "recording"):  # the contact plant's: nothing is recorded
+            self._stepper.recording = False
         self._advance = self._stepper.advance
+        # a built-in disturbance sampled ahead with the noise, a user's own at its tick
+        self._per_tick = disturbance is not None and not builtin_disturbance(disturbance)
+        self._tables: Tables | None = None
+        self._lock = threading.Lock()  # one step at a time: steps from threads serialise
         # delay, odometry, lag, motor lines (sim/realism.py): checked now, made at every reset
-        self._options = (sensing, actuation) if realism_pieces(sensing, actuation) else None
-        self._realism = None if self._options is None else self._new_realism()
-        self._stages = np.arange(2 * substeps + 1) * (0.5 * dt / substeps)  # as the loop's
+        self._realism = self._new_realism()
         self._shape, self._v_slice = (nv,), slice(nq, nq + nv)
         self._q, self._v, self._p = slice(0, nq), slice(nq, nq + nv), slice(nq + nv, nq + 2 * nv)
         self._s = slice(nq + 2 * nv, None)
@@ -158,9 +157,10 @@ class Simulator:
         self._gather = np.r_[0:nq + nv, nq + nv, 2:nq, 0:nq + nv + 1]
         self._rng: np.random.Generator | None = None
         self._x = np.zeros(nq + nv + 1)
-        self._k = -1  # ticks done; -1: not reset, -2: diverged
-        self._k0 = 0  # first tick of the tables below
-        self._tau_d = self._noise = np.empty((0,))
+        self._k = -1  # ticks done; -1: not reset
+        self._diverged = False  # after a divergence only reset() is allowed
+        self._k0 = 0  # first tick of the chunk's tables below
+        self._chunk: Sample | None = None
 
     @property
     def model(self) -> MobileManipulator:
@@ -188,6 +188,12 @@ class Simulator:
         return self._substeps
 
     @property
+    def plan(self) -> RunPlan:
+        """How the simulator runs (:class:`~mobman_pin.sim.plan.RunPlan`: the engine, the side
+        of each piece, why)."""
+        return self._plan
+
+    @property
     def engine(self) -> str:
         """``"hybrid"`` (the compiled plant stepped from Python) or ``"python"`` (numpy)."""
         return self._engine
@@ -202,20 +208,22 @@ class Simulator:
         ``seed`` restarts the noise generator (one seed, one trajectory); None keeps the
         generator going (the constructor's seed at the first reset), as Gymnasium does.
         """
-        q = _loop._vector("q0", np.zeros(self._nq) if q0 is None else q0, self._nq)
-        v = _loop._vector("v0", np.zeros(self._nv) if v0 is None else v0, self._nv)
+        q = vector("q0", np.zeros(self._nq) if q0 is None else q0, self._nq)
+        v = vector("v0", np.zeros(self._nv) if v0 is None else v0, self._nv)
         if (np.abs(v) > self._velocity_limit).any():
             raise ParameterError("v0", v.tolist(), f"|v0_i| <= velocity_limit = "
                                  f"{self._velocity_limit:g} [m/s, rad/s]")
         if seed is not None or self._rng is None:
             self._rng = np.random.default_rng(self._seed if seed is None else check_seed(seed))
-        self._k = -1  # until the new start is complete
+            self._tables = Tables(None, None if self._per_tick else self._disturbance,
+                                  self._noise_std, self._rng, self._dt, self._substeps,
+                                  self._nv, path_ahead=False)
+        self._k, self._diverged = -1, False  # until the new start is complete
         x = np.concatenate([q, v, [0.0]])
         if hasattr(self._stepper, "reset"):
             self._stepper.reset(x)  # a contact plant settles and writes x back
         self._x = x
-        if self._options is not None:  # a new lag, delay line, odometry from this start
-            self._realism = self._new_realism()
+        self._realism = self._new_realism()  # a new lag, delay line, odometry from here
         self._sample(0)
         self._k = 0
         return self._observe()
@@ -226,13 +234,14 @@ class Simulator:
         Raises ParameterError for a tau of another shape, not real or not finite, or a step
         before :meth:`reset`; DivergenceError when the plant diverges.
         """
-        applied, tau_d = self.begin_step(tau)
-        try:
-            self._advance(self._x, applied, tau_d, self._substeps, self._h)
-        except DivergenceError:  # a plant that sees its own (the contact plant's MuJoCo)
-            self._k = -2
-            raise
-        return self._advanced()
+        with self._lock:
+            applied, tau_d = self.begin_step(tau)
+            try:
+                self._advance(self._x, applied, tau_d, self._substeps, self._h)
+            except DivergenceError:  # a plant that sees its own (the contact plant's MuJoCo)
+                self._diverged = True
+                raise
+            return self._advanced()
 
     def begin_step(self, tau: np.ndarray | Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
         """The first half of :meth:`step`, for a plant stepped elsewhere (a batched plant):
@@ -249,7 +258,9 @@ class Simulator:
             tau = np.minimum(np.maximum(tau, -self._limits), self._limits)
         if self._realism is not None:  # lag, motor lines at the rates of the step's start
             tau = self._realism.actuate(tau, self._x)
-        return tau, self._tau_d[k - self._k0]
+        if self._per_tick:  # the user's disturbance at the stages of this tick
+            return tau, self._tables.tick_disturbance(self._disturbance, k)
+        return tau, self._chunk.tau_d[k - self._k0]
 
     def end_step(self, x: np.ndarray) -> Observation:
         """The second half of :meth:`step`: the plant's state x (nq + nv + 1,) one control
@@ -271,7 +282,8 @@ class Simulator:
 
     @property
     def time(self) -> float:
-        """The simulated time t = k dt [s] after k steps."""
+        """The simulated time t = k dt [s] after k steps (after a divergence: where it
+        diverged)."""
         self._require_reset("Simulator.time")
         return self._k * self._dt
 
@@ -282,25 +294,27 @@ class Simulator:
         x = self._x
         # diverged: a velocity beyond the limit or a non-finite entry, as the loop checks it
         # (a finite sum means finite entries; the exact check only when it overflows)
-        values = x.tolist()
-        if not (max(map(abs, values[self._v_slice])) <= self._velocity_limit
-                and (math.isfinite(sum(values)) or all(map(math.isfinite, values)))):
-            self._k = -2
-            raise _loop._divergence(k * self._dt, x, self._nq, self._model.axes,
-                                    self._velocity_limit)
-        if k - self._k0 == _loop.CHUNK_TICKS:
+        if diverged(x, self._nq, self._nv, self._velocity_limit):
+            self._diverged = True
+            raise divergence(k * self._dt, x, self._nq, self._model.axes, self._velocity_limit)
+        if k - self._k0 == CHUNK_TICKS:
             self._sample(k)
         return self._observe()
 
-    def _new_realism(self) -> Realism:
-        """The run's sensing and actuation from this reset (no end: a delay of any length)."""
-        return Realism(self._model, self._stepper, *self._options, self._dt, None)
+    def _new_realism(self) -> Realism | None:
+        """The run's sensing and actuation from this reset (no end: a delay of any length),
+        None when every realism option is off."""
+        run_plan = self._plan
+        if not run_plan.realism:
+            return None
+        return Realism(self._model, self._stepper, run_plan.sensing, run_plan.actuation,
+                       self._dt)
 
     def _require_running(self, field: str) -> int:
         """The tick k, or ParameterError before a reset or after a divergence."""
         k = self._k
-        if k < 0:
-            raise ParameterError(field, "before reset()" if k == -1 else "after a divergence",
+        if k < 0 or self._diverged:
+            raise ParameterError(field, "before reset()" if k < 0 else "after a divergence",
                                  "a call of reset(q0, v0) first")
         return k
 
@@ -322,19 +336,10 @@ class Simulator:
         return array.astype(np.float64)
 
     def _sample(self, k0: int) -> None:
-        """The disturbance (at every RK4 stage) and the noise of ticks k0 .. k0 + CHUNK_TICKS
-        - 1: the arrays the closed loop samples for its chunk starting there
-        (:class:`~mobman_pin.sim.tables.Tables`), drawn in the same order."""
-        n = _loop.CHUNK_TICKS
-        ts = np.arange(k0, k0 + n) * self._dt
-        stages = (ts[:, None] + self._stages).reshape(-1)
-        if self._disturbance is None:
-            tau_d = np.zeros((stages.size, self._nv))
-        else:
-            tau_d = sampled_disturbance(self._disturbance, stages, self._nv)
-        self._tau_d = tau_d.reshape(n, self._stages.size, self._nv)
-        if self._noise_std is not None:
-            self._noise = self._rng.standard_normal((n, 2, self._nv)) * self._noise_std
+        """The tables of ticks k0 .. k0 + CHUNK_TICKS - 1 (a built-in disturbance at every
+        RK4 stage, the noise): those the closed loop samples for its chunk starting there
+        (:class:`~mobman_pin.sim.tables.Tables`, the same draws in the same order)."""
+        self._chunk = self._tables.chunk(k0, CHUNK_TICKS)
         self._k0 = k0
 
     def _observe(self) -> Observation:
@@ -347,25 +352,9 @@ class Simulator:
                 out[:self._s.start] = measured[self._gather[:self._s.start]]
         q, v, p, state = out[self._q], out[self._v], out[self._p], out[self._s]
         if self._noise_std is not None:  # the same noise on phi in p and in q, as the loop
-            n_p, n_v = self._noise[self._k - self._k0]
+            n_p, n_v = self._chunk.noise[self._k - self._k0]
             p += n_p
             q[2:] += n_p[1:]
             v += n_v
         # (tuple.__new__: the NamedTuples without their Python-level constructors)
         return _new(Observation, (_new(Measurement, (p, q, v)), state, self._k * self._dt))
-
-
-def _choose_engine(engine: str, kind: Any, model: MobileManipulator) -> str:
-    """``"hybrid"`` (the compiled plant) or ``"python"`` for the requested ``engine``."""
-    if engine not in ENGINES:
-        raise ParameterError("engine", engine, f"one of {', '.join(ENGINES)}")
-    if engine == "python" or (engine == "auto" and not _compiled.available()):
-        return "python"
-    why = (f"the {kind.kind} plant runs in Python" if not kind.compiled
-           else _compiled.unsupported(model) if _compiled.available() else "")
-    if engine == "compiled":
-        _compiled.require()
-        if why:
-            raise ParameterError("engine", "compiled", "a plant the compiled core can run",
-                                 hint=f"{why}: use engine='auto' or 'python'")
-    return "python" if why else "hybrid"

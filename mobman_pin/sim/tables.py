@@ -28,10 +28,13 @@ from mobman_pin.scenarios.references import BezierReference, JointReference, Sin
 from mobman_pin.sim import compiled as _compiled
 from mobman_pin.sim.kinematic_loop import KinematicLoop
 
-__all__ = ["Sample", "Tables", "sampled_disturbance", "builtin_disturbance", "describe"]
+__all__ = ["Sample", "Tables", "sampled_disturbance", "builtin_disturbance", "describe",
+           "check_table_memory"]
 
 #: The disturbances sampled vectorised (exact types: a subclass is the user's own).
 BUILTIN_DISTURBANCES = (NoDisturbance, Sinusoid, Step, SinusoidBank)
+#: Most bytes of one chunk's tables (the disturbance at every RK4 stage dominates).
+MAX_TABLE_BYTES = 2**28
 #: Whether the engines on the compiled core sample the built-ins by their C++ twins (False:
 #: by numpy in every engine; tests and benchmarks compare the two).
 COMPILED_SAMPLING = True
@@ -43,21 +46,43 @@ def builtin_disturbance(disturbance: Disturbance) -> bool:
     return type(disturbance) in BUILTIN_DISTURBANCES
 
 
+def check_table_memory(substeps: int, nv: int, ticks: int) -> None:
+    """Refuse, before anything is allocated, sub-steps whose chunk of ``ticks`` control periods
+    would need a disturbance table (ticks, 2 substeps + 1, nv) above :data:`MAX_TABLE_BYTES`."""
+    need = ticks * (2 * substeps + 1) * nv * 8
+    if need > MAX_TABLE_BYTES:
+        most = max(1, (MAX_TABLE_BYTES // (ticks * nv * 8) - 1) // 2)
+        raise ParameterError("Integration.substeps", substeps, f"<= {most} for nv = {nv} (a "
+                             f"chunk's disturbance table of {ticks} control periods would take "
+                             f"{need / 2**30:.3g} GiB; at most {MAX_TABLE_BYTES / 2**20:.0f} "
+                             "MiB)")
+
+
 # -- tables ------------------------------------------------------------------------
 class Sample:
-    """The inputs of one chunk of n ticks (row-major, as the compiled loop reads them; the
-    Python loop's kinematic loop evaluates its own path)."""
+    """The inputs of one chunk of n ticks k0 .. k0 + n - 1 (row-major, as the compiled loop
+    reads them; the Python loop's kinematic loop evaluates its own path)."""
 
-    def __init__(self, reference: np.ndarray, tau_d: np.ndarray, noise: np.ndarray | None):
+    def __init__(self, reference: np.ndarray | None, tau_d: np.ndarray,
+                 noise: np.ndarray | None, k0: int = 0) -> None:
         self.reference = reference  # joint: (n, 3, nv) p*, ṗ*, p̈*; Cartesian: (n, 2, 3) h*, ḣ*
         self.tau_d = tau_d          # (n, 2 substeps + 1, nv) at t_k + m h / 2
         self.noise = noise          # (n, 2, nv) position then velocity noise, or None
+        self.k0 = k0                # the first row's tick
+
+    def row(self, i: int) -> Sample:
+        """Row i alone (tick k0 + i), as views."""
+        rows = slice(i, i + 1)
+        return Sample(None if self.reference is None else self.reference[rows],
+                      self.tau_d[rows], None if self.noise is None else self.noise[rows],
+                      self.k0 + i)
 
 
 class Tables:
-    """Samples the reference, the disturbance and the noise of each chunk, ahead of the loop."""
+    """Samples the reference, the disturbance and the noise of each chunk, ahead of the loop
+    (``reference`` None: none, for the steppable simulator, whose caller has the reference)."""
 
-    def __init__(self, reference: JointReference | KinematicLoop,
+    def __init__(self, reference: JointReference | KinematicLoop | None,
                  disturbance: Disturbance | None, noise_std: np.ndarray | None,
                  rng: np.random.Generator, dt: float, substeps: int, nv: int, *,
                  path_ahead: bool, compiled: bool = False) -> None:
@@ -69,13 +94,16 @@ class Tables:
         cartesian = isinstance(reference, KinematicLoop)
         twins = compiled and COMPILED_SAMPLING
         self.reference_twin = _compiled.sampler(reference.path if cartesian else reference,
-                                                3 if cartesian else nv) if twins else None
+                                                3 if cartesian else nv) \
+            if twins and reference is not None else None
         self.disturbance_twin = (_compiled.sampler(disturbance, nv)
                                  if twins and disturbance is not None else None)
 
     def chunk(self, k0: int, n: int) -> Sample:
         ts = np.arange(k0, k0 + n) * self.dt
-        if isinstance(self.reference, KinematicLoop) and not self.path_ahead:
+        if self.reference is None:
+            reference = None
+        elif isinstance(self.reference, KinematicLoop) and not self.path_ahead:
             reference = np.zeros((n, 2, 3))
         elif self.reference_twin is not None:
             reference = _compiled.sample(self.reference_twin, ts)
@@ -95,8 +123,13 @@ class Tables:
         noise = None
         if self.noise_std is not None:  # the same draws, in the same order, as tick by tick
             noise = self.rng.standard_normal((n, 2, self.nv)) * self.noise_std
-        return Sample(np.ascontiguousarray(reference),
-                       tau_d.reshape(n, self.stage_offsets.size, self.nv), noise)
+        return Sample(None if reference is None else np.ascontiguousarray(reference),
+                      tau_d.reshape(n, self.stage_offsets.size, self.nv), noise, k0)
+
+    def tick_disturbance(self, disturbance: Disturbance, k: int) -> np.ndarray:
+        """tau_d (2 substeps + 1, nv) at the RK4 stages of tick k, evaluated now (a user's
+        disturbance, called at the tick it acts at rather than a chunk ahead)."""
+        return sampled_disturbance(disturbance, k * self.dt + self.stage_offsets, self.nv)
 
 
 def _sampled(source: Any, ts: np.ndarray, shape: tuple[int, ...], field: str

@@ -10,20 +10,83 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from mobman_pin._interrupt import WORKER_ENV, deferred_interrupts
 from mobman_pin._reading import MAX_DEPTH, read_text
 from mobman_pin.errors import ParameterError
 from mobman_pin.sweep.settings import _FILE_BYTES
 
-__all__ = ["CONNECT_TIMEOUT", "default_workers"]
+__all__ = ["CONNECT_TIMEOUT", "SCHEDULER_PATIENCE", "SchedulerLost", "default_workers"]
 
 #: Most worker processes of the local cluster, per CPU of this machine.
 _WORKERS_PER_CPU = 4
 #: How long to wait for an existing scheduler to answer [s].
 CONNECT_TIMEOUT = 20.0
+#: How much longer than the client's own reconnection attempts (``connect_timeout``) a sweep
+#: waits for a scheduler it lost before it stops [s].
+SCHEDULER_PATIENCE = 10.0
 # Run in every worker process of the local cluster as it starts: Ctrl-C in the terminal
 # reaches the whole process group, and the main process alone handles it (it cancels the
-# tasks and closes the cluster), so the workers print no KeyboardInterrupt tracebacks.
+# tasks and closes the cluster), so the workers print no KeyboardInterrupt tracebacks. (With
+# WORKER_ENV set they already ignore it from their first import of the package on.)
 _WORKER_IGNORES_SIGINT = "import signal; signal.signal(signal.SIGINT, signal.SIG_IGN)"
+
+
+class SchedulerLost(Exception):
+    """The client lost its scheduler (it died, or its host was cut off) and did not get it
+    back within its reconnection time and :data:`SCHEDULER_PATIENCE`."""
+
+
+def _completed(running: Any, client: Any, patience: float) -> Iterator[Any]:
+    """The futures of ``running`` (a :class:`distributed.as_completed`) as they complete, as
+    iterating it gives them, while watching the scheduler: SchedulerLost once the client has
+    been without it (status not ``running``, or no answer to :func:`_answers` when no task has
+    completed for a third of ``patience``: a host cut off, a stopped process) for ``patience``
+    seconds, or has closed itself."""
+    import time
+
+    lost, quiet, probe = None, time.monotonic(), patience / 3
+    while True:
+        if running.has_ready():
+            quiet = time.monotonic()
+            yield from running.next_batch(block=False)
+            continue
+        if running.is_empty():
+            return
+        now = time.monotonic()
+        if client.status != "running":
+            there = False
+        elif now - quiet > (1.0 if lost else probe):  # silent: ask (each second once lost)
+            there, quiet = _answers(client, probe), now
+        else:
+            there = lost is None
+        if there:
+            lost = None
+        else:
+            lost = time.monotonic() if lost is None else lost
+            if client.status in ("closing", "closed") or time.monotonic() - lost > patience:
+                raise SchedulerLost
+        with running.thread_condition:
+            running.thread_condition.wait(timeout=0.1)
+
+
+def _answers(client: Any, timeout: float) -> bool:
+    """Whether the client's scheduler completes a handshake on a new connection within
+    ``timeout`` seconds (with the client's TLS settings)."""
+    import asyncio
+
+    from distributed.comm import connect
+
+    async def handshake() -> None:
+        comm = await asyncio.wait_for(connect(client.scheduler.address, timeout=timeout,
+                                              **client.security.get_connection_args("client")),
+                                      timeout)
+        await comm.close()
+
+    try:
+        asyncio.run(handshake())
+    except Exception:
+        return False
+    return True
 
 
 def default_workers() -> int:
@@ -121,14 +184,28 @@ def _local_cluster(workers: int):
     # default MALLOC_TRIM_THRESHOLD_=65536 makes every small numpy allocation trim the heap:
     # ~35 % slower runs here, for no gain (a run holds a few MB), so the workers keep glibc's.
     with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+                          f"distributed.nanny.pre-spawn-environ.{WORKER_ENV}": "1",
                           "distributed.scheduler.http.routes": [],
                           "distributed.worker.http.routes": []}):
-        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                            host="127.0.0.1", protocol="tls://", security=Security.temporary(),
-                            dashboard_address=None, scheduler_port=0,
-                            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-                            worker_dashboard_address="127.0.0.1:0",
-                            preload=[_WORKER_IGNORES_SIGINT])
+        with deferred_interrupts() as pressed:  # Ctrl-C as it starts: closed, then raised
+            try:
+                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                       host="127.0.0.1", protocol="tls://",
+                                       security=Security.temporary(), dashboard_address=None,
+                                       scheduler_port=0,
+                                       scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                                       worker_dashboard_address="127.0.0.1:0",
+                                       preload=[_WORKER_IGNORES_SIGINT])
+            except Exception:
+                if not pressed():
+                    raise
+                # a worker took the terminal's Ctrl-C as its interpreter started (before the
+                # package's first import could ignore it): the user stopped, not a failure
+                raise KeyboardInterrupt from None
+            if pressed():
+                with _quiet_logging():
+                    cluster.close()
+    return cluster
 
 
 def _open_client(workers: int | None, scheduler: str | None, security, connect_timeout: float):
@@ -178,6 +255,8 @@ def _quiet_after_sigint() -> Iterator[None]:
     with contextlib.ExitStack() as stack:
         def interrupt(signum: int, frame: Any) -> None:
             stack.enter_context(_quiet_logging())
+            if callable(previous):  # the command line's: a second Ctrl-C ends the process
+                previous(signum, frame)
             raise KeyboardInterrupt
 
         previous = signal.signal(signal.SIGINT, interrupt)
@@ -187,17 +266,35 @@ def _quiet_after_sigint() -> Iterator[None]:
             signal.signal(signal.SIGINT, previous)
 
 
-def _close(client, cluster, interrupted: bool) -> None:
+def _close(client, cluster, interrupted: bool, lost: bool = False) -> None:
     """Close the client and the local cluster; after Ctrl-C quietly: the scheduler would log
     each result it no longer holds, the workers each task they drop, the nannies each worker
-    they have to kill."""
+    they have to kill. A client that lost its scheduler (``lost``) is closed within seconds,
+    and Dask's loggers in this process stay muted: its reconnection attempts, cut short, would
+    log their tracebacks (the sweep says what happened in one line)."""
+    if lost:
+        import logging
+
+        for name in ["distributed", *logging.root.manager.loggerDict]:
+            if name.split(".")[0] == "distributed":
+                logging.getLogger(name).setLevel(logging.CRITICAL + 1)
     with _quiet_logging(interrupted):
         if interrupted and cluster is not None:
+            _silence_workers(client)
+        if lost:
             with contextlib.suppress(Exception):
-                client.run(_silence_logging)
-        client.close()
+                client.close(timeout=5)
+        else:
+            client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _silence_workers(client) -> None:
+    """Mute the logs of ``client``'s workers (before a stopped sweep drops its futures: each
+    worker would log every task it cancels)."""
+    with contextlib.suppress(Exception):
+        client.run(_silence_logging)
 
 
 def _silence_logging() -> None:

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import json
 import math
 import os
 import time
@@ -17,14 +16,18 @@ from pathlib import Path
 from typing import Any
 
 from mobman_pin._io import FOLDER_MARK, atomic_write_text
-from mobman_pin.errors import ParameterError
+from mobman_pin.errors import MobmanError, ParameterError
 from mobman_pin.sweep.cluster import (
     _WORKERS_PER_CPU,
     CONNECT_TIMEOUT,
+    SCHEDULER_PATIENCE,
+    SchedulerLost,
     _close,
+    _completed,
     _open_client,
     _quiet_after_sigint,
     _security_from_file,
+    _silence_workers,
 )
 from mobman_pin.sweep.fingerprint import file_sha256, source_fingerprint
 from mobman_pin.sweep.report import _write_outputs, summary_markdown
@@ -40,14 +43,18 @@ from mobman_pin.sweep.storage import (
     _FORMAT,
     _ROWS_DIR,
     _Folder,
+    _folder_text,
     _load_folder,
     _locked,
     _row_path,
     _scan_rows,
     _write_folder,
+    bounded_json,
+    stored_users,
 )
 
-__all__ = ["sweep", "SweepResult", "SweepInterrupted", "group_size", "MAX_GROUP"]
+__all__ = ["sweep", "SweepResult", "SweepInterrupted", "SweepLostScheduler", "group_size",
+           "MAX_GROUP"]
 
 #: Most (run, controller) pairs in one Dask task (see :func:`group_size`).
 MAX_GROUP = 8
@@ -96,6 +103,22 @@ class SweepInterrupted(KeyboardInterrupt):
         self.out_dir = out_dir
         self.stored = stored
         super().__init__(f"interrupted; {stored} pairs stored in {out_dir}, rerun to resume")
+
+
+class SweepLostScheduler(MobmanError, RuntimeError):
+    """The sweep's Dask scheduler died (or fell silent) mid-sweep; every finished row is stored
+    and the outputs are written (``mobman sweep`` exits 1 with its line, others with 2).
+
+    Attributes:
+        out_dir: the sweep's folder. stored: the valid rows it holds (rerun to resume).
+    """
+
+    def __init__(self, out_dir: Path, stored: int) -> None:
+        self.out_dir = out_dir
+        self.stored = stored
+        super().__init__(f"the sweep lost its scheduler (it died or cannot be reached); the "
+                         f"{stored} pairs stored in {out_dir} are kept: rerun the same command "
+                         "with a running scheduler to resume")
 
 
 def group_size(pairs: int, threads: int) -> int:
@@ -221,7 +244,8 @@ def sweep(scenario: str, *, controllers: str | Sequence[Any] = ("pd", "gpi", "bs
         weights=None if weights_file is None else file_sha256(weights_file), robot=robot,
         friction=friction, delay=delay, sensing=sensing, actuator_lag=actuator_lag,
         motor_limits=motor_limits, wheel_top_speed=wheel_top_speed)
-    names, users = _resolve_controllers(controllers, controller_args, settings)
+    names, users = _resolve_controllers(controllers, controller_args, settings,
+                                        stored_users(Path(out_dir)))
     if weights_file is not None and {"bspline", "slip-bspline"} & set(names):
         from mobman_pin.controllers import BSplineNetwork
 
@@ -250,10 +274,12 @@ def sweep(scenario: str, *, controllers: str | Sequence[Any] = ("pd", "gpi", "bs
                     folder.rmdir()
 
 
-def _resolve_controllers(controllers: Any, controller_args: Any, settings: SweepSettings
+def _resolve_controllers(controllers: Any, controller_args: Any, settings: SweepSettings,
+                         stored: tuple[Any, ...] = ()
                          ) -> tuple[tuple[str, ...], tuple[Any, ...]]:
     """The controllers' names, and the user controllers among them (built once here on the
-    nominal model: a constructor that raises fails before any run)."""
+    nominal model: a constructor that raises fails before any run). A spec the folder holds
+    (``stored``) with other code is refused before that code is imported."""
     from mobman_pin.sim import user_controllers as uc
 
     given = (tuple(c.strip() for c in controllers.split(",")) if isinstance(controllers, str)
@@ -277,6 +303,8 @@ def _resolve_controllers(controllers: Any, controller_args: Any, settings: Sweep
 
             nominal = (load_robot(settings.params) if settings.robot is None
                        else sweep_robot(settings))
+        if isinstance(item, str):
+            uc.stored_as(item, stored)
         user = (uc.user_controller(item, uc.args_for(item, tables), robot=nominal)
                 if isinstance(item, str) else uc.user_controller(item, robot=nominal))
         if user.kind == "factory":
@@ -344,13 +372,14 @@ def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...],
     total = runs * len(names) - skipped
     folder = _Folder(settings, max(runs, previous.runs if previous else 0), weights_file,
                      folder_users)
+    _folder_text(folder)  # a sweep.json over its read cap is refused before any run
     client = cluster = None
     if total and given_client is not None:
         client = given_client() if callable(given_client) else given_client
     elif total:
         client, cluster = _open_client(workers, scheduler, security, connect_timeout)
     failed: list[tuple[int, str, str]] = []
-    interrupted = False
+    interrupted = lost = False
     written = previous == folder
 
     def prepare() -> None:
@@ -378,16 +407,23 @@ def _sweep_locked(out: Path, settings: SweepSettings, names: tuple[str, ...],
                         if (run, name) not in found)
                 failed = _compute(out, settings, todo, total, client, code, retries, group,
                                   weights_file, found, prepare, on_row,
-                                  {u.name: u for u in users})
+                                  {u.name: u for u in users},
+                                  patience=connect_timeout + SCHEDULER_PATIENCE)
         except KeyboardInterrupt:
             interrupted = True
+            if client is not None and given_client is not None:  # the caller's cluster
+                _silence_workers(client)  # before this sweep's futures are dropped
+        except SchedulerLost:
+            lost = True
         finally:
             if client is not None and given_client is None:
-                _close(client, cluster, interrupted)
+                _close(client, cluster, interrupted, lost)
             if written:
                 rows, summary, files = _write_outputs(out, settings, found, plots=plots)
     if interrupted:
         raise SweepInterrupted(out, len(rows))
+    if lost:
+        raise SweepLostScheduler(out, len(rows))
     return SweepResult(out, settings, names, tuple(rows), tuple(summary), total - len(failed),
                        skipped, tuple(failed), tuple(rejected), time.perf_counter() - started,
                        tuple(files))
@@ -429,12 +465,16 @@ def _compute(out: Path, settings: SweepSettings, todo: Iterable[tuple[int, str]]
              client, code: str, retries: int, group: int | None, weights_file: str | None,
              found: dict[tuple[int, str], tuple[dict, dict]], prepare: Callable[[], None],
              on_row: Callable[[dict, dict], None] | None,
-             users: Mapping[str, Any] | None = None) -> list[tuple[int, str, str]]:
+             users: Mapping[str, Any] | None = None, patience: float = 60.0
+             ) -> list[tuple[int, str, str]]:
     """Compute the pairs ``todo`` (``total`` of them) on ``client``: tasks of ``group`` pairs,
     at most two per worker thread in flight. Each row is written as its task ends (after
     ``prepare()``) and added to ``found``; returns the failed pairs. A pair refused for
     one of the settings (a ParameterError naming a SweepSettings field: every run would be)
-    stops the sweep with that error; refused for its own draw, it is a failed pair."""
+    stops the sweep with that error; refused for its own draw, it is a failed pair. A client
+    without its scheduler for ``patience`` seconds raises SchedulerLost."""
+    import asyncio
+
     from distributed import as_completed
 
     threads = sum(client.nthreads().values()) or 1
@@ -449,18 +489,26 @@ def _compute(out: Path, settings: SweepSettings, todo: Iterable[tuple[int, str]]
         if pairs is not None:
             run, name = pairs[0]
             mine = {name: users[name] for _, name in pairs if users and name in users}
-            future = client.submit(_task, settings, pairs, weights_file, mine, retries=retries,
-                                   key=f"mobman-{token}-{run}-{name}-{len(pairs)}", pure=False)
+            try:
+                future = client.submit(_task, settings, pairs, weights_file, mine,
+                                       retries=retries, pure=False,
+                                       key=f"mobman-{token}-{run}-{name}-{len(pairs)}")
+            except Exception:
+                if client.status != "running":  # it closed itself: no scheduler
+                    raise SchedulerLost from None
+                raise
             pending[future] = pairs
             running.add(future)
 
     for _ in range(2 * threads):
         submit()
-    for future in running:
+    for future in _completed(running, client, patience):
         pairs = pending.pop(future)
         try:
             results, refused = future.result()
-        except Exception as exc:  # the task raised after its retries, or KilledWorker
+        except (Exception, asyncio.CancelledError) as exc:  # raised after its retries, or
+            if client.status != "running":  # KilledWorker; cancelled: the scheduler was lost
+                raise SchedulerLost from None
             failed += [(run, name, f"{type(exc).__name__}: {exc}") for run, name in pairs]
             results, refused = [], []
         future.release()  # not on Ctrl-C: closing the client releases every future quietly
@@ -477,9 +525,9 @@ def _compute(out: Path, settings: SweepSettings, todo: Iterable[tuple[int, str]]
                                           f"this process runs {code})"))
                 continue
             prepare()
-            atomic_write_text(_row_path(out, run, name), json.dumps(
+            atomic_write_text(_row_path(out, run, name), bounded_json(
                 {"format": _FORMAT, "settings": settings.digest(), "row": row,
-                 "timing": timing}) + "\n")
+                 "timing": timing}, _row_path(out, run, name).name))
             found[(run, name)] = (row, timing)
             if on_row is not None:
                 on_row(row, timing)

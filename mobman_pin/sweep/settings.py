@@ -4,10 +4,11 @@ sweep may ask for and its limits."""
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -133,10 +134,15 @@ class SweepSettings:
         if self.weights is not None and not _is_hex(self.weights, 64):
             raise ParameterError("weights", self.weights, "None or a SHA-256 in hex")
         if self.friction is not None:  # the contact plant (mobman_pin.sim.contact)
+            from mobman_pin.sim.contact import MAX_FRICTION
+
+            most = MAX_FRICTION / (1.0 + self.uncertainty)  # every run's draw within range
             if isinstance(self.friction, bool) or not isinstance(self.friction, (int, float)) \
-                    or not (math.isfinite(self.friction) and self.friction >= 0):
+                    or not (math.isfinite(self.friction) and 0 <= self.friction <= most):
                 raise ParameterError("friction", self.friction, "None (the reduced plant) or "
-                                     "a finite number >= 0: the contact plant's nominal friction")
+                                     f"a number in [0, {most:.6g}]: the contact plant's nominal "
+                                     f"friction, whose draws reach {MAX_FRICTION:g} at "
+                                     f"uncertainty {self.uncertainty:g}")
             object.__setattr__(self, "friction", float(self.friction))
         self._check_realism()
 
@@ -144,18 +150,16 @@ class SweepSettings:
         """The closed loop's realism options, checked by their own classes (and with the
         engine and the run's length as the loop checks them); wheel_top_speed with friction."""
         from mobman_pin.sim.options import Actuation, MotorLimits, Sensing
-        from mobman_pin.sim.realism import realism_engine, realism_pieces
+        from mobman_pin.sim.plan import check_delay
 
         if self.motor_limits is not None and not isinstance(self.motor_limits, MotorLimits):
             raise ParameterError("motor_limits", self.motor_limits, "None or a MotorLimits "
                                  "(for_scenario and sweep() also take urdf or a TOML file)")
-        sensing = Sensing(delay=self.delay, base=self.sensing)
-        actuation = Actuation(lag=self.actuator_lag, motor_limits=self.motor_limits)
-        object.__setattr__(self, "actuator_lag", float(self.actuator_lag))
-        pieces = realism_pieces(sensing, actuation)
-        if pieces:  # refuses engine="compiled", and a delay as long as the run
-            realism_engine(self.engine, self.engine, False, pieces, self.delay,
-                           int(round(self.duration / self.dt)))
+        with _named_as_sweep_fields():
+            sensing = Sensing(delay=self.delay, base=self.sensing)
+            Actuation(lag=self.actuator_lag, motor_limits=self.motor_limits)
+            object.__setattr__(self, "actuator_lag", float(self.actuator_lag))
+            check_delay(sensing, int(round(self.duration / self.dt)))
         if self.wheel_top_speed is not None:
             top = self.wheel_top_speed
             if isinstance(top, bool) or not isinstance(top, (int, float)) \
@@ -214,13 +218,14 @@ class SweepSettings:
             is_file = isinstance(robot, Path) or str(robot).endswith((".toml", ".urdf"))
             robot_name = str(Path(robot).resolve()) if is_file else str(robot)
             params, robot_digest = None, load_robot(robot_name).digest()
+        with _named_as_sweep_fields():
+            motor_limits = Actuation(motor_limits=motor_limits).motor_limits
         return cls(scenario=scenario, seed=seed, uncertainty=uncertainty, noise_std=noise_std,
                    duration=spec.duration if duration is None else duration, dt=dt,
                    disturbance_scale=disturbance_scale, params=params, engine=engine,
                    weights=weights, robot=robot_name, robot_digest=robot_digest,
                    friction=friction, delay=delay, sensing=sensing, actuator_lag=actuator_lag,
-                   motor_limits=Actuation(motor_limits=motor_limits).motor_limits,
-                   wheel_top_speed=wheel_top_speed)
+                   motor_limits=motor_limits, wheel_top_speed=wheel_top_speed)
 
     @property
     def label(self) -> str:
@@ -258,6 +263,24 @@ class SweepSettings:
         return cls(**values)
 
 
+#: The run options' fields by the sweep's own (flat) names for them.
+_SWEEP_FIELDS = {"Sensing.delay": "delay", "Sensing.base": "sensing",
+                 "Integration.engine": "engine", "Actuation.lag": "actuator_lag",
+                 "Actuation.motor_limits": "motor_limits"}
+
+
+@contextlib.contextmanager
+def _named_as_sweep_fields() -> Iterator[None]:
+    """A run option's ParameterError with the field named as the sweep names it."""
+    try:
+        yield
+    except ParameterError as exc:
+        if exc.field not in _SWEEP_FIELDS:
+            raise
+        raise ParameterError(_SWEEP_FIELDS[exc.field], exc.value, exc.allowed,
+                             hint=exc.hint) from None
+
+
 #: The fields of sweep.json that older sweeps do not have (left out at their defaults).
 _OPTIONAL_FIELDS = ("robot", "robot_digest", "friction", "delay", "sensing", "actuator_lag",
                     "motor_limits", "wheel_top_speed")
@@ -288,14 +311,14 @@ _SETTINGS_FIELDS = frozenset(f.name for f in dataclasses.fields(SweepSettings))
 
 def _check_controllers(controllers: str | Sequence[str]) -> tuple[str, ...]:
     from mobman_pin.controllers import CONTROLLERS
+    from mobman_pin.sim.user_controllers import check_built_in
 
     names = tuple(c.strip() for c in controllers.split(",")) if isinstance(controllers, str) \
         else tuple(controllers)
     if not names:
         raise ParameterError("controllers", controllers, f"some of {', '.join(CONTROLLERS)}")
     for name in names:
-        if name not in CONTROLLERS:
-            raise ParameterError("controllers", name, f"one of {', '.join(CONTROLLERS)}")
+        check_built_in(name, "controllers")
     if len(set(names)) != len(names):
         raise ParameterError("controllers", list(names), "distinct names")
     return names

@@ -10,11 +10,13 @@ meshcat and ``pinocchio.visualize`` are imported inside functions, so that ``mob
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import time
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from mobman_pin.errors import ParameterError, ViewerError
+from mobman_pin.sim.user_controllers import add_controller_args_option, guarded
 from mobman_pin.viz._checks import _check_fps, _check_port, _check_positive
 from mobman_pin.viz.animation import animate, live
 from mobman_pin.viz.export import export_html
@@ -35,7 +37,8 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
         "simulate a scenario and show it live (--live). The web server listens on 127.0.0.1 "
         "only unless --host is given; it stops when this command ends (Ctrl-C).")
     parser.add_argument("result_dir", nargs="?", metavar="RESULT_DIR", default=None,
-                        help="folder with timeseries.csv and metrics.json; with --live, where "
+                        help="folder with timeseries.csv and metrics.json, or a ROS 2 bag (an "
+                             ".mcap file, a rosbag2 folder: docs/logs.md); with --live, where "
                              "the run is saved (optional)")
     parser.add_argument("--html", metavar="FILE", default=None,
                         help="write a self-contained HTML file of the animation (opens in any "
@@ -56,21 +59,32 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--live", metavar="SCENARIO", default=None,
                         help="simulate SCENARIO (scenario1 .. scenario4) and show it as it runs")
     parser.add_argument("--controller", default="bspline",
-                        help="with --live: pd, gpi, bspline, slip-gpi or slip-bspline "
-                             "(default bspline)")
+                        help="with --live: pd, gpi, bspline, slip-gpi, slip-bspline, or your own: "
+                             "module:Class or "
+                             "path/to/file.py:Class (a mobman_pin.Controller subclass, as mobman "
+                             "run takes it; default bspline)")
+    add_controller_args_option(parser)
     parser.add_argument("--robot", default=None, metavar="NAME|FILE",
                         help="a robot of `mobman robots` or a robot's .toml/.urdf description: "
-                             "with --live, the robot that runs the scenario (default: the "
-                             "paper's); replaying, the robot drawn (default: the run's own)")
+                             "with --live, the robot that runs the scenario; replaying, the "
+                             "robot drawn (default: the paper's with --live, else the run's "
+                             "own)")
     parser.add_argument("--duration", type=float, default=None,
                         help="with --live: simulated time [s] (default: the scenario's)")
     parser.add_argument("--serve-for", type=float, default=None, metavar="SECONDS",
                         help="stop the server after SECONDS (default: at Ctrl-C)")
 
 
-def _load(folder: str) -> Result:
+def _load(folder: str, robot: Any = None) -> Result:
+    """A run folder, or a ROS 2 bag (an .mcap file, a folder with metadata.yaml) of ``robot``
+    (None: the one the bag names)."""
+    from pathlib import Path
+
     from mobman_pin.results.result import Result
 
+    path = Path(folder)
+    if path.is_file() or (path / "metadata.yaml").is_file():
+        return Result.from_bag(path, robot=robot)
     return Result.load(folder)
 
 
@@ -93,7 +107,7 @@ def command(args: argparse.Namespace) -> int:
         if args.result_dir is None:
             raise ParameterError("result_dir", None, "a folder written by 'mobman run' "
                                  "(timeseries.csv, metrics.json), or --live SCENARIO")
-        result = _load(args.result_dir)
+        result = _load(args.result_dir, robot)
         if robot is not None and robot.nq != result.q.shape[1]:
             raise ParameterError("robot", args.robot, f"a robot with the run's {result.q.shape[1]}"
                                  f" coordinates (it has {robot.nq})")
@@ -103,12 +117,8 @@ def command(args: argparse.Namespace) -> int:
             return 0
     else:
         from mobman_pin._io import check_result_folder
-        from mobman_pin.controllers import CONTROLLERS
-        from mobman_pin.scenarios.paper import get_scenario
 
-        get_scenario(args.live)  # fail fast, before a server starts
-        if args.controller not in CONTROLLERS:
-            raise ParameterError("controller", args.controller, f"one of {', '.join(CONTROLLERS)}")
+        user = _live_controller(args, robot)  # fail fast, before a server starts
         if args.result_dir is not None:
             check_result_folder(args.result_dir)
     server = None
@@ -119,8 +129,10 @@ def command(args: argparse.Namespace) -> int:
         if args.live is None:
             animate(result, robot=robot, viewer=viewer, speed=speed, fps=fps)
         else:
-            result = live(args.live, controller=args.controller, duration=args.duration,
-                          speed=speed, fps=fps, viewer=viewer, robot=robot)
+            with guarded(user) if user is not None else contextlib.nullcontext():
+                result = live(args.live, duration=args.duration, speed=speed, fps=fps,
+                              viewer=viewer, robot=robot, controller=args.controller
+                              if user is None else user.build(_nominal(args, robot)))
             if args.result_dir is not None:
                 paths = result.save(args.result_dir, plots=False)
                 print(f"wrote {len(paths)} files to {args.result_dir}")
@@ -133,6 +145,33 @@ def command(args: argparse.Namespace) -> int:
         if server is not None:
             server.stop()
     return 0
+
+
+def _nominal(args: argparse.Namespace, robot):
+    """The robot ``--live`` runs: ``--robot``'s, else the scenario's own."""
+    from mobman_pin.robot.registry import load_robot
+    from mobman_pin.scenarios.paper import get_scenario
+
+    return robot if robot is not None else load_robot(get_scenario(args.live).params)
+
+
+def _live_controller(args: argparse.Namespace, robot):
+    """``--live``'s scenario and controller checked: a built-in's name (None returned), or a
+    user controller's spec with ``--controller-args``, built once on the nominal model (its
+    :class:`~mobman_pin.sim.user_controllers.UserController` returned)."""
+    from mobman_pin.scenarios.paper import get_scenario
+    from mobman_pin.sim import user_controllers as uc
+
+    get_scenario(args.live)
+    tables = uc.load_controller_args(args.controller_args)
+    if not uc.is_spec(args.controller):
+        uc.check_tables_used(tables, [])
+        uc.check_built_in(args.controller)
+        return None
+    user = uc.user_controller(args.controller, uc.args_for(args.controller, tables),
+                              robot=_nominal(args, robot))
+    uc.check_tables_used(tables, [args.controller])
+    return user
 
 
 def _serve(server: MeshcatServer, seconds: float | None) -> None:
