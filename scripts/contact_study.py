@@ -9,7 +9,10 @@ B-spline GPI), slip-gpi and slip-bspline (the two inside the slip layer,
 with a 30 rad/s wheel top speed; the paper's robot (Table 2 for scenarios 2-3, Table 3 for 4)
 and TIAGo. A single contact run is chaotic (stick-slip), so each cell is ``--runs`` runs (5)
 that differ by the seed of a 1e-5 measurement noise, reported as the divergence fraction and
-the median and worst errors over the runs that did not diverge.
+the median and worst errors over the runs that did not diverge. ``--controllers`` also takes
+``slip-gpi+fed`` and ``slip-bspline+fed``: the same with ``feed_guess=True`` (the guess's
+turning moment fed forward from the start: for the contact plant only, on the frictionless
+reduced plant it is a relay).
 
     python scripts/contact_study.py                          # everything, full horizons
     python scripts/contact_study.py --quick                  # 5 s horizons, 2 runs a cell
@@ -43,6 +46,9 @@ from mobman_pin.sim.options import Sensing
 
 SCENARIOS = ("scenario2", "scenario3", "scenario4")
 CONTROLLERS = ("pd", "gpi", "bspline", "slip-gpi", "slip-bspline")
+#: Variants that ``--controllers`` may name beside the built-ins: (built-in, its gains).
+VARIANTS = {"slip-gpi+fed": ("slip-gpi", {"feed_guess": True}),
+            "slip-bspline+fed": ("slip-bspline", {"feed_guess": True})}
 #: The plants: (friction, wheel top speed [rad/s]); (None, None) is the reduced plant.
 PLANTS = ((None, None), (0.3, None), (0.8, None), (1.5, None), (0.8, 30.0))
 ROBOTS = ("paper", "tiago")
@@ -86,8 +92,9 @@ def one_run(robot: str, scenario: str, controller: str, friction: float | None,
     started = time.perf_counter()
     diverged = None
     try:
-        result = mm.run_scenario(scenario, robot=name, plant=plant, controller=controller,
-                                 duration=duration, seed=seed,
+        built_in, gains = VARIANTS.get(controller, (controller, None))
+        result = mm.run_scenario(scenario, robot=name, plant=plant, controller=built_in,
+                                 gains=gains, duration=duration, seed=seed,
                                  sensing=Sensing(noise_std=NOISE), progress=False)
     except DivergenceError as error:
         result = error.result
@@ -284,7 +291,8 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--runs", type=int, default=5, help="seeded runs per cell (5)")
     parser.add_argument("--quick", action="store_true", help="5 s horizons, 2 runs a cell")
     parser.add_argument("--scenarios", nargs="*", default=list(SCENARIOS))
-    parser.add_argument("--controllers", nargs="*", default=list(CONTROLLERS))
+    parser.add_argument("--controllers", nargs="*", default=list(CONTROLLERS),
+                        choices=[*CONTROLLERS, *VARIANTS])
     parser.add_argument("--robots", nargs="*", default=list(ROBOTS))
     parser.add_argument("--frictions", nargs="*", type=float, default=None,
                         help="contact frictions to run (default all; the reduced plant and "

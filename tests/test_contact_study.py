@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 
 import pytest
-
 from conftest import load_script
 
 study = load_script("contact_study")
@@ -69,3 +68,13 @@ def test_the_study_runs_end_to_end_records_its_commit_and_resumes(tmp_path):
     study.main([*argv, "--resume"])  # nothing left to run: the same four rows
     assert study.read_rows(tmp_path / "contact_study.jsonl") == json.loads(
         json.dumps(rows))
+
+
+def test_the_variants_are_built_ins_with_gains_they_accept():
+    import mobman_pin as mm
+    from mobman_pin.sim.run import make_controller
+
+    robot = mm.load_robot("table2")
+    for name, (built_in, gains) in study.VARIANTS.items():
+        assert built_in in study.CONTROLLERS and name not in study.CONTROLLERS
+        assert make_controller(built_in, robot, **gains).name == built_in
