@@ -228,11 +228,15 @@ def read_rows(path: Path) -> list[dict]:
 
 
 def write_table(rows: list[dict], page: Path) -> str:
-    """The tables into ``page`` between its markers (the commits the rows were made with)."""
-    commits = sorted({r.get("commit", "unknown") for r in rows})
+    """The table into ``page`` between its markers, with the commits the rows were made with
+    (and which robot's controllers each made)."""
+    made: dict[str, set[str]] = {}
+    for r in rows:
+        made.setdefault(r.get("commit", "unknown"), set()).add(f"{r['robot']} {r['controller']}")
+    commits = [f"{c} ({', '.join(sorted(made[c]))})" for c in sorted(made)]
     horizons = sorted({"the scenario's" if r["duration"] is None else f"{r['duration']:g} s"
                        for r in rows})
-    text = (f"Made with commit {', '.join(commits)} ({len(rows)} runs; horizon: "
+    text = (f"Made with commit {'; '.join(commits)} ({len(rows)} runs; horizon: "
             f"{', '.join(horizons)}; each run a seed of {NOISE:g} measurement noise).\n\n"
             + table(summarise(rows)) + "\n")
     start, end = "<!-- contact-study:start -->\n", "<!-- contact-study:end -->"

@@ -63,7 +63,7 @@ def test_the_study_runs_end_to_end_records_its_commit_and_resumes(tmp_path):
     assert rows[2]["friction_end"] is not None and rows[0]["friction_end"] is None
     page = (tmp_path / "contact.md").read_text()
     assert "old" not in page and page.endswith("tail\n")
-    assert f"Made with commit {rows[0]['commit']} (4 runs" in page
+    assert f"Made with commit {rows[0]['commit']} (paper pd, paper slip-gpi) (4 runs" in page
     assert "| table2 | 2 | slip-gpi | contact | 0.8 | - | 0/2 |" in page
     study.main([*argv, "--resume"])  # nothing left to run: the same four rows
     assert study.read_rows(tmp_path / "contact_study.jsonl") == json.loads(
