@@ -22,7 +22,8 @@ tick, with the inner input tau = [F, tau_a, tau_1..n] [N, N m]:
 2. **arm gravity feed-forward**: tau_1..n += the arm rows of G_bar(q) (eq 17);
 3. **traction bounds with anti-windup**: |F| <= mu_b W + d_F, |tau_a| <= mu_b W c + d_a
    (d_F = 3.5 N, d_a = 4.5 N m: the bounds of eqs 36-37), mu_b = max(mu_hat, bound_floor)
-   (``bound_floor`` 0: the learned friction's bounds);
+   (``bound_floor`` 0.8: a plant that shows no friction to learn, the reduced one, still gets
+   the bounds of a dry floor);
    an inner controller with the hook (``held``: the GPIs) holds its integrator states on an
    axis that was bounded at the last tick;
 4. **the wheel driver's torque-speed line**: each side's torque r/2 (F -+ tau_a / c) (eq 3
@@ -154,7 +155,7 @@ class SlipLayer(Controller):
                  friction_rate: float = 1.0, learning_gate: float = 0.01,
                  sliding_share: float = 0.75, accel_share: float = 0.25,
                  slide_share: float = 0.5,
-                 bound_floor: float = 0.0, compensation: float = 0.75,
+                 bound_floor: float = 0.8, compensation: float = 0.75,
                  heading_gain: float = 80.0, sign_width: float = 0.01,
                  top_speed: float | None = None,
                  disturbance_bounds: tuple[float, float] = DISTURBANCE_BOUNDS,

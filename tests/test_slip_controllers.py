@@ -24,13 +24,17 @@ def rms(result) -> np.ndarray:
 @pytest.mark.parametrize("scenario", ["scenario1", "scenario2", "scenario3", "scenario4"])
 @pytest.mark.parametrize("paper, slip", [("gpi", "slip-gpi"), ("bspline", "slip-bspline")])
 def test_the_layer_costs_little_where_nothing_slips(scenario, paper, slip):
-    """10 s on the reduced plant: every axis within 1.5x of the paper's design, but two, each
+    """10 s on the reduced plant (scenario 2 whole, 40 s: its disturbances of eqs 36-40 need the
+    traction bounds' floor; bounds at the friction the layer reads there, ~0.06, put the forward
+    distance ~1900x the GPI's by 40 s): every axis within 1.5x of the paper's design, but two,
+    each
     within its own bound: the heading of scenarios 1-2, 1.53x of the GPI's 3.4e-6 rad (1.24x from
     the gravity feed-forward's coupling, the rest the relay fed by the friction it reads there,
     0.002): 1.6x; the forward distance of scenarios 3-4, whose kinematic loop starts the base at
     ~0.2 m/s, a step the governor spreads over ~0.1 s (3.8x of the GPI's 4.1e-4 m): 4x."""
-    ratio = rms(run_scenario(scenario, controller=slip, duration=10.0, progress=False)) / rms(
-        run_scenario(scenario, controller=paper, duration=10.0, progress=False))
+    duration = 40.0 if scenario == "scenario2" else 10.0
+    ratio = rms(run_scenario(scenario, controller=slip, duration=duration, progress=False)) / rms(
+        run_scenario(scenario, controller=paper, duration=duration, progress=False))
     limits = np.full(5, 1.5)
     if scenario in ("scenario1", "scenario2"):
         limits[1] = 1.6
