@@ -138,10 +138,12 @@ def test_limit_violations_average_the_fractions_keep_the_worst_excess_and_skip_d
 
 #: The frozen suites' content: a change to a task must bump the suite's version (and this).
 FROZEN = {"quick": ("1", "1043a3520801"), "full": ("1", "15c8176409cb"),
-          "contact": ("1", "ce135a902dfd")}
+          "contact": ("2", "5fa695dbbf36")}
 PAPER_TASKS = ["s1-table2", "s2-table2", "s3-table2", "s4-table3", "s2-tiago", "s3-tiago",
                "s2-panda"]
-CONTACT_TASKS = [f"s{s}-table2-mu{mu}" for s in (2, 3) for mu in ("0.3", "0.8", "1.5")]
+CONTACT_TASKS = [f"s{s}-{robot}-mu{mu}" for s, robot in ((2, "table2"), (3, "table2"),
+                                                        (4, "table3"))
+                 for mu in ("0.3", "0.8", "1.5")]
 
 
 @pytest.mark.parametrize("name", sorted(SUITES))

@@ -195,10 +195,13 @@ FRICTIONS = (0.3, 0.8, 1.5)
 
 
 def _contact_tasks() -> tuple[Task, ...]:
-    """Scenarios 2 (15 s: 5 s of the disturbances) and 3 (10 s) on the contact plant."""
+    """Scenarios 2 (15 s: 5 s of the disturbances), 3 (10 s) and, from version 2, 4 (Table 3,
+    20 s: the slow one-way turn where a learned friction moment matters) on the contact
+    plant."""
     return tuple(Task(f"{name}-mu{mu:g}", scenario, runs=2, duration=length, friction=mu)
                  for name, scenario, length in (("s2-table2", "scenario2", 15.0),
-                                                ("s3-table2", "scenario3", 10.0))
+                                                ("s3-table2", "scenario3", 10.0),
+                                                ("s4-table3", "scenario4", 20.0))
                  for mu in FRICTIONS)
 
 
@@ -206,7 +209,7 @@ def _contact_tasks() -> tuple[Task, ...]:
 SUITES: dict[str, Suite] = {
     "quick": Suite("quick", "1", _tasks(runs=2, short=True)),
     "full": Suite("full", "1", _tasks(runs=20, short=False)),
-    "contact": Suite("contact", "1", _contact_tasks()),
+    "contact": Suite("contact", "2", _contact_tasks()),
 }
 
 

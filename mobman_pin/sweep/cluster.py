@@ -216,6 +216,11 @@ def _open_client(workers: int | None, scheduler: str | None, security, connect_t
         raise ParameterError("scheduler", scheduler, "an installed Dask distributed",
                              hint="pip install 'dask[distributed]>=2024.1'") from None
     if scheduler is not None:
+        import logging
+
+        # a scheduler that dies closes the client's batched comm, which Dask logs at INFO with
+        # its traceback before the sweep can tell: the sweep says what happened in one line
+        logging.getLogger("distributed.batched").setLevel(logging.WARNING)
         return _connect(scheduler, security, connect_timeout), None
     cluster = _local_cluster(workers or default_workers())
     try:
