@@ -23,34 +23,22 @@ import numpy as np
 from mobman_pin.errors import MobmanError, ParameterError
 from mobman_pin.logs.frames import BagRobot
 from mobman_pin.logs.topics import ODOM_FRAME, TYPES, Topics, stamp_ns
+from mobman_pin.results.run_series import RunSeries
 
 if TYPE_CHECKING:
-    from mobman_pin.results.plant_series import PlantSeries
     from mobman_pin.robot.model import MobileManipulator
 
 __all__ = ["write_bag", "typestore", "require_rosbags", "STORAGES"]
 
 
-class Run(Protocol):
+class Run(RunSeries, Protocol):
     """What a bag is written from: a :class:`~mobman_pin.results.result.Result`, which writes
     its bags (so this module does not import it). Arrays (N, ...) per recorded sample."""
 
-    t: np.ndarray  # (N,) [s]
     q: np.ndarray  # (N, nq) [m, rad]
-    v: np.ndarray  # (N, nv) [m/s, rad/s]
-    p: np.ndarray  # (N, nv) the controlled positions p
-    p_ref: np.ndarray  # (N, nv) the reference p*
-    e: np.ndarray  # (N, nv) p - p*
-    tau: np.ndarray  # (N, nv) [N, N m]
-    tau_d: np.ndarray  # (N, nv) the disturbance [N, N m]
-    h: np.ndarray | None  # (N, 3) the end effector (Cartesian runs) [m]
-    h_ref: np.ndarray | None  # (N, 3) its reference [m]
-    diagnostics: Mapping[str, np.ndarray]
-    axes: tuple[str, ...]
     robot: str | None  # what the controllers modelled (a registered name or a file)
     base_pose: np.ndarray | None  # (N, 7) the contact plant's base [x, y, z, qw, qx, qy, qz]
     wheel_angles: Mapping[str, np.ndarray] | None  # wheel joint -> (N,) [rad]
-    plant_series: PlantSeries | None  # the contact plant's own samples
 
     def metrics(self) -> dict[str, Any]: ...
 

@@ -38,25 +38,14 @@ from matplotlib.figure import Figure
 from mobman_pin._io import atomic_open
 from mobman_pin.controllers.base import AXES
 from mobman_pin.errors import ParameterError
-from mobman_pin.results.plant_series import PlantSeries
+from mobman_pin.results.run_series import RunSeries
 from mobman_pin.robot.params import NAMED_PARAMS
 
 
-class Run(Protocol):
+class Run(RunSeries, Protocol):
     """What the figures read of a run: a :class:`~mobman_pin.results.result.Result`, which
     saves them (so this module does not import it). Arrays (N, ...) per recorded sample."""
 
-    t: np.ndarray  # (N,) [s]
-    p: np.ndarray  # (N, nv) the controlled positions p [m, rad]
-    p_ref: np.ndarray  # (N, nv) the reference p*
-    e: np.ndarray  # (N, nv) p - p*
-    v: np.ndarray  # (N, nv) the velocities [m/s, rad/s]
-    tau: np.ndarray  # (N, nv) [N, N m]
-    tau_d: np.ndarray  # (N, nv) the disturbance [N, N m]
-    h: np.ndarray | None  # (N, 3) the end effector (Cartesian runs) [m]
-    h_ref: np.ndarray | None  # (N, 3) its reference [m]
-    diagnostics: Mapping[str, np.ndarray]
-    axes: tuple[str, ...]
     axis_units: tuple[str, ...]
     cartesian: bool
     scenario: str
@@ -64,7 +53,6 @@ class Run(Protocol):
     params: str
     plant_params: str
     plant: Mapping[str, Any] | None  # the plant's settings (its friction on the contact plant)
-    plant_series: PlantSeries | None  # slip and normal force per wheel (the contact plant)
 
 __all__ = [
     "axis_figure", "disturbance_figure", "cartesian_figure", "slip_figure", "compare_figure",
