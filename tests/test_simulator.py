@@ -278,13 +278,19 @@ def test_a_user_disturbance_is_evaluated_at_the_tick_it_acts():
     assert abs(u - u_calm) > 1e-3  # the push acts on the base at once
 
 
-def test_after_a_divergence_the_time_is_where_it_diverged():
+def _diverged() -> tuple[Simulator, DivergenceError]:
+    """A Simulator driven past its velocity limit (500 N m on q3), and the error it raised."""
     sim = Simulator("table2", integration=mm.Integration(velocity_limit=5.0))
     sim.reset([0, 0, 0, 0, 0.5, -1.0])
     with pytest.raises(DivergenceError) as info:
         for _ in range(1000):
             sim.step(np.array([0.0, 0.0, 0.0, 0.0, 500.0]))
-    assert sim.time == pytest.approx(info.value.time) and sim.time > 0
+    return sim, info.value
+
+
+def test_after_a_divergence_the_time_is_where_it_diverged():
+    sim, error = _diverged()
+    assert sim.time == pytest.approx(error.time) and sim.time > 0
 
 
 def test_steps_from_several_threads_are_serialised():
@@ -328,13 +334,9 @@ def test_a_contact_simulator_keeps_no_records():
 
 
 def test_divergence_is_reported_and_needs_a_reset():
-    sim = Simulator("table2", integration=mm.Integration(velocity_limit=5.0))
-    sim.reset([0, 0, 0, 0, 0.5, -1.0])
-    with pytest.raises(DivergenceError) as info:
-        for _ in range(1000):
-            sim.step(np.array([0.0, 0.0, 0.0, 0.0, 500.0]))
-    assert info.value.axis in ("q1", "q2", "q3") and info.value.what == "velocity"
-    assert 0 < info.value.time < 1.0
+    sim, error = _diverged()
+    assert error.axis in ("q1", "q2", "q3") and error.what == "velocity"
+    assert 0 < error.time < 1.0
     with pytest.raises(ParameterError, match="after a divergence"):
         sim.step(np.zeros(5))
     assert sim.reset().time == 0.0 and sim.step(np.zeros(5)).time == DT
